@@ -1,0 +1,76 @@
+cmake_minimum_required(VERSION 3.18)
+project(skid_nmpc VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SKID_BUILD_TESTS "Build the tests" ON)
+option(SKID_BUILD_APPS "Build the daemon and tools (sockets, Ipopt apps)" ON)
+set(SKID_PYTHON "/usr/bin/python3" CACHE FILEPATH
+    "Python with Debian's python3-sympy (codegen must match CI byte for byte)")
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+find_package(yaml-cpp REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+# --- generated model code (checked in; see codegen/) --------------------------------
+add_library(skid_gen STATIC codegen/generated/skid_model_gen.c)
+target_include_directories(skid_gen PUBLIC codegen/generated)
+target_compile_options(skid_gen PRIVATE -Wno-unused-parameter -Wno-unused-variable)
+
+# --- core library: one small library per concept, so a test links only what it needs --
+# skid_module(<name> DEPS <targets...>) builds src/<name>.cpp (+ src/<name>_*.cpp).
+function(skid_module name)
+  cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${name}.cpp
+       ${CMAKE_CURRENT_SOURCE_DIR}/src/${name}_*.cpp)
+  add_library(skid_${name} STATIC ${srcs})
+  target_include_directories(skid_${name} PUBLIC
+      $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+  target_link_libraries(skid_${name} PUBLIC Eigen3::Eigen ${M_DEPS})
+endfunction()
+
+skid_module(metrics)
+skid_module(protocol)
+skid_module(model DEPS skid_gen)
+skid_module(trajectory DEPS skid_model)
+skid_module(plant)
+skid_module(estimator DEPS skid_model)
+skid_module(ocp DEPS skid_model)
+skid_module(solver DEPS skid_ocp PkgConfig::IPOPT)
+skid_module(rti DEPS skid_ocp skid_solver)
+skid_module(controller DEPS skid_ocp skid_solver skid_rti skid_trajectory)
+skid_module(config DEPS skid_controller skid_plant skid_estimator yaml-cpp)
+skid_module(sim DEPS skid_controller skid_plant skid_estimator skid_metrics skid_config)
+
+add_library(skid_core INTERFACE)
+target_link_libraries(skid_core INTERFACE skid_metrics skid_protocol skid_model skid_trajectory
+    skid_plant skid_estimator skid_ocp skid_solver skid_rti skid_controller skid_config skid_sim)
+add_library(skid::core ALIAS skid_core)
+
+# Regenerate codegen/generated from the symbolic model (Debian's python3-sympy).
+add_custom_target(codegen
+  COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/codegen/generate.py
+          --out ${CMAKE_CURRENT_SOURCE_DIR}/codegen/generated
+  COMMENT "Regenerating model code from codegen/generate.py")
+
+if(SKID_BUILD_APPS)
+  add_subdirectory(tools)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/daemon/CMakeLists.txt)
+    add_subdirectory(src/daemon)
+  endif()
+endif()
+
+if(SKID_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

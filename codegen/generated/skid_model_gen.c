@@ -1,0 +1,2 @@
+/* placeholder: run the codegen target */
+#include "skid_model_gen.h"

@@ -1,0 +1,61 @@
+// The NMPC controller: reference window, warm start, solve, command (DESIGN Algorithm 1).
+#pragma once
+#include <memory>
+#include <string>
+
+#include "skid/ocp.hpp"
+#include "skid/solver.hpp"
+#include "skid/trajectory.hpp"
+
+namespace skid {
+
+struct ControllerInput {
+  double time_s = 0.0;  // trajectory time
+  Pose pose = Pose::Zero();              // estimated current pose
+  WheelSpeeds wheel_speeds = WheelSpeeds::Zero();  // measured side speeds [rad/s]
+};
+
+struct ControllerOutput {
+  WheelSpeeds command = WheelSpeeds::Zero();  // u*_1, clamped to [u_min, u_max]
+  bool fallback = false;          // this step used the previous shifted plan
+  SolveSummary solve;
+  long fallbacks_total = 0;
+  long consecutive_fallbacks = 0;
+};
+
+class Controller {
+ public:
+  // `trajectory` must outlive the controller.
+  Controller(const PlatformParams& platform, const OcpParams& ocp, const SolverParams& solver,
+             const Trajectory& trajectory);
+  ~Controller();
+  bool ok(std::string* error) const;  // false when the solver could not be made
+
+  // Converged solve from a guess that follows the reference from the measured state.
+  SolveSummary initialise(const ControllerInput& in);
+  // One real-time step. Never returns a non-finite or out-of-bounds command.
+  ControllerOutput step(const ControllerInput& in);
+
+  const Plan& plan() const;
+  const Model& model() const { return model_; }
+  const OcpParams& ocp() const { return ocp_; }
+  // Feed-forward wheel speeds of the reference at time t.
+  WheelSpeeds feed_forward(double t_s) const;
+
+ private:
+  void fill_input(const ControllerInput& in);
+  Model model_;
+  OcpParams ocp_;
+  SolverParams solver_params_;
+  const Trajectory& trajectory_;
+  std::unique_ptr<Solver> solver_;
+  std::string error_;
+  OcpInput input_;
+  Plan fallback_plan_;
+  double last_time_s_ = 0.0;
+  bool initialised_ = false;
+  long fallbacks_total_ = 0;
+  long consecutive_fallbacks_ = 0;
+};
+
+}  // namespace skid

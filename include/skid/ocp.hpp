@@ -1,0 +1,114 @@
+// The optimal control problem (DESIGN section 1) and its multiple-shooting NLP transcription.
+#pragma once
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "skid/model.hpp"
+#include "skid/types.hpp"
+
+namespace skid {
+
+// |u|_R (the paper: makes the platform lag the reference) or |u - u_ref|_R (deviation from the
+// reference's feed-forward wheel speeds).
+enum class EffortTerm { kAbsolute, kDeviation };
+
+struct OcpParams {
+  int horizon = 30;                      // N
+  double stage_dt_s = 0.1;               // dt
+  Integrator integrator = Integrator::kEuler;
+  Vec3 q_pose = Vec3(20.0, 20.0, 12.0);  // Qx (diagonal)
+  Vec3 q_rate = Vec3(2.0, 2.0, 2.0);     // Qxd (not given in the paper: assumption)
+  Vec2 r_effort = Vec2(0.2, 0.2);        // R
+  Vec3 q_pose_terminal = Vec3(20.0, 20.0, 12.0);  // QxN
+  Vec3 q_rate_terminal = Vec3(2.0, 2.0, 2.0);     // QxdN (assumption)
+  EffortTerm effort = EffortTerm::kAbsolute;
+  Vec2 u_min = Vec2(0.1, 0.1);           // [rad/s], positive: forward only, away from dead zone
+  Vec2 u_max = Vec2(0.8, 0.8);           // [rad/s]
+  Vec2 du_min = Vec2(-0.2, -0.2);        // [rad/s^2]
+  Vec2 du_max = Vec2(0.2, 0.2);          // [rad/s^2]
+  Vec3 x_min = Vec3::Constant(-std::numeric_limits<double>::infinity());
+  Vec3 x_max = Vec3::Constant(std::numeric_limits<double>::infinity());
+
+  bool IsValid(std::string* error) const;
+};
+
+// The reference over the horizon, stage k = 0..N at t + k dt.
+struct ReferenceWindow {
+  std::vector<Pose> pose;         // N + 1
+  std::vector<Vec3> rate;         // N + 1
+  std::vector<WheelSpeeds> u_ff;  // N + 1, feed-forward wheel speeds
+  void resize(int horizon);
+};
+
+// Everything one solve needs besides the warm start.
+struct OcpInput {
+  Pose x0 = Pose::Zero();           // measured pose (alpha unwrapped near the reference)
+  WheelSpeeds u0 = WheelSpeeds::Zero();  // measured wheel speeds, projected onto [u_min, u_max]
+  ReferenceWindow ref;
+};
+
+// Primal plan: x_0..x_N and u_0..u_{N-1}.
+struct Plan {
+  std::vector<Pose> x;
+  std::vector<WheelSpeeds> u;
+  void resize(int horizon);
+  bool all_finite() const;
+  // Move the plan forward by shift_s seconds (0 < shift_s, usually << dt): every stage is
+  // linearly interpolated at t_k + shift_s; the tail extrapolates the last stage. No allocation.
+  void shift(double shift_s, double stage_dt_s);
+};
+
+// Multiple-shooting transcription, z = [x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, x_N]
+// (size 5N + 3). Constraints, in this order:
+//   x_0 - x0_msr = 0 (3), u_0 - u0_msr = 0 (2),
+//   x_{k+1} - F(x_k, u_k) = 0, k = 0..N-1 (3N),
+//   du_min <= (u_{k+1} - u_k) / dt <= du_max, k = 0..N-2 (2(N-1), linear).
+// Variable bounds: x_min <= x_k <= x_max, u_min <= u_k <= u_max.
+// Cost: 1/2 sum_{k=1}^{N-1} |r_k|^2 + |r_N|^2 with r_N the terminal residual (pose and rate,
+// the rate evaluated as f(x_N, u_{N-1})), as in the paper (J = 1/2 sum L_k + L_N).
+// All memory is sized at construction.
+class MultipleShootingNlp {
+ public:
+  MultipleShootingNlp(const Model& model, const OcpParams& params);
+
+  int horizon() const { return n_; }
+  int num_variables() const { return 5 * n_ + 3; }
+  int num_constraints() const { return 5 + 3 * n_ + 2 * (n_ - 1); }
+  static int x_index(int k) { return 5 * k; }
+  static int u_index(int k) { return 5 * k + 3; }
+
+  const OcpParams& params() const { return params_; }
+  const Model& model() const { return model_; }
+
+  void set_input(const OcpInput& in);  // copies (no allocation once sized)
+  const OcpInput& input() const { return in_; }
+
+  void bounds(double* z_lo, double* z_hi, double* g_lo, double* g_hi) const;
+  double cost(const double* z) const;
+  void cost_gradient(const double* z, double* grad) const;
+  void constraints(const double* z, double* g) const;
+
+  int jacobian_nnz() const;
+  void jacobian_structure(int* rows, int* cols) const;
+  void jacobian_values(const double* z, double* values) const;
+
+  // Lower triangle of the Lagrangian Hessian, fixed block structure (5x5 stage blocks).
+  enum class HessianKind { kExact, kGaussNewton };
+  int hessian_nnz() const;
+  void hessian_structure(int* rows, int* cols) const;
+  void hessian_values(HessianKind kind, const double* z, double obj_factor, const double* lambda,
+                      double* values) const;
+
+  void plan_to_z(const Plan& plan, double* z) const;
+  void z_to_plan(const double* z, Plan* plan) const;
+
+ private:
+  const Model& model_;
+  OcpParams params_;
+  int n_;
+  OcpInput in_;
+  ResidualWeights w_stage_, w_terminal_;
+};
+
+}  // namespace skid

@@ -1,0 +1,90 @@
+// The simulated platform (not the controller's model): per side a hydraulic drive with lag,
+// dead zone and saturation under a robust wheel-velocity loop at 1 kHz (the Beckhoff loop);
+// skid-steer kinematics with slip; noisy wheel-speed sensors; VSLAM with noise, latency, dropouts.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <random>
+#include <string>
+
+#include "skid/types.hpp"
+
+namespace skid {
+
+struct PlantParams {
+  // True geometry (may differ from the controller's PlatformParams on purpose).
+  double wheel_radius_m = 0.5;
+  double half_track_m = 0.95;
+  // Hydraulic drive per side: first-order lag from valve command to wheel speed.
+  double drive_time_constant_s = 0.15;
+  double drive_dead_zone_rad_s = 0.05;   // valve command magnitude that gives no motion
+  double drive_max_speed_rad_s = 1.2;
+  double drive_max_accel_rad_s2 = 2.0;
+  // Low-level wheel-velocity controller (PI with anti-windup + dead-zone compensation).
+  double loop_rate_hz = 1000.0;
+  double vel_kp = 2.0;
+  double vel_ki = 8.0;
+  double dead_zone_compensation_rad_s = 0.04;
+  // Slip: ICR expansion factor (>= 1: actual yaw rate = kinematic / chi), lateral slip gain
+  // (side velocity = gain * vx * wz), and longitudinal slip (fraction of wheel speed lost).
+  double icr_expansion = 1.1;
+  double lateral_slip_gain = 0.05;
+  double longitudinal_slip = 0.01;
+  // Sensors.
+  double wheel_speed_noise_rad_s = 0.005;  // std per wheel sample
+  double vslam_rate_hz = 20.0;
+  double vslam_position_noise_m = 0.01;    // std
+  double vslam_heading_noise_rad = 0.003;  // std
+  double vslam_latency_s = 0.06;           // capture to delivery
+  double vslam_dropout_probability = 0.02; // per fix
+  uint64_t seed = 1;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct VslamFix {
+  double capture_time_s = 0.0;
+  double delivery_time_s = 0.0;
+  Pose pose = Pose::Zero();
+};
+
+class Plant {
+ public:
+  Plant(const PlantParams& params, const Pose& initial_pose);
+
+  // Wheel speed setpoints [right, left] rad/s for the low-level loop (held until changed).
+  void set_command(const WheelSpeeds& cmd);
+  // Advance the true state by one low-level cycle (1 / loop_rate_hz) to time t + dt.
+  void step();
+  double time_s() const { return t_; }
+
+  const Pose& true_pose() const { return pose_; }
+  // True world-frame pose rate [m/s, m/s, rad/s].
+  const Vec3& true_rate() const { return rate_; }
+  // True side wheel speeds [right, left].
+  WheelSpeeds true_wheel_speeds() const { return wheel_; }
+
+  // Noisy wheel speed measurement, wheels FL, FR, RR, RL [rad/s].
+  std::array<double, 4> measure_wheel_speeds();
+  // A VSLAM fix whose delivery time has come (at most one per call); false when none is due.
+  bool poll_vslam(VslamFix* fix);
+
+ private:
+  PlantParams p_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+  std::uniform_real_distribution<double> uniform_{0.0, 1.0};
+  double t_ = 0.0;
+  Pose pose_;
+  Vec3 rate_ = Vec3::Zero();
+  WheelSpeeds cmd_ = WheelSpeeds::Zero();
+  WheelSpeeds wheel_ = WheelSpeeds::Zero();
+  WheelSpeeds valve_ = WheelSpeeds::Zero();
+  WheelSpeeds integ_ = WheelSpeeds::Zero();
+  double next_capture_s_ = 0.0;
+  // Fixes captured but not yet delivered (latency), small fixed ring.
+  std::array<VslamFix, 64> pending_{};
+  int pending_head_ = 0, pending_count_ = 0;
+};
+
+}  // namespace skid

@@ -1,0 +1,33 @@
+// The closed loop in simulated time: plant, sensors, estimator and controller at their rates,
+// deterministic for a seed. Shared by skid-eval and the closed-loop tests.
+#pragma once
+#include <cstdio>
+#include <string>
+
+#include "skid/config.hpp"
+#include "skid/metrics.hpp"
+
+namespace skid {
+
+struct ClosedLoopResult {
+  std::string name;
+  long cycles = 0;
+  ErrorStats position_error_m;           // against ground truth
+  ErrorStats position_error_measured_m;  // against the estimated (measured) pose
+  ErrorStats heading_error_rad;
+  ErrorStats velocity_error_mps;         // |true speed - reference speed|
+  LatencyHistogram cycle_time_us{100000};
+  long commands_out_of_bounds = 0;
+  double max_command_rate_rad_s2 = 0.0;  // max |u*_1 - u_0| / dt over the run
+  long fallbacks = 0;
+  long non_finite = 0;
+  double init_solve_time_us = 0.0;
+  int init_iterations = 0;
+};
+
+// Runs one trajectory. `log` (may be null) gets CSV rows at every control cycle.
+ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& trajectory,
+                                 std::FILE* log);
+const char* closed_loop_csv_header();
+
+}  // namespace skid

@@ -1,0 +1,66 @@
+// The NLP solver interface and its settings; backends: Ipopt (solver_ipopt.cpp), SQP-RTI (rti.hpp).
+#pragma once
+#include <map>
+#include <memory>
+#include <string>
+
+#include "skid/ocp.hpp"
+
+namespace skid {
+
+enum class SolverBackend { kIpopt, kRti };
+enum class HessianMode { kLimitedMemory, kExact, kGaussNewton };
+
+struct SolverParams {
+  SolverBackend backend = SolverBackend::kIpopt;
+  HessianMode hessian = HessianMode::kLimitedMemory;  // Ipopt only; rti is always Gauss-Newton
+  double tol = 1e-6;
+  int max_iter_init = 200;   // converged initial solve
+  int max_iter = 1;          // per control cycle (real-time iteration)
+  int qp_max_iter = 30;      // rti: interior-point iterations per QP
+  double qp_tol = 1e-8;      // rti: QP complementarity / residual tolerance
+  // Extra Ipopt options (name -> value as text; numeric/integer/string detected by Ipopt's type).
+  std::map<std::string, std::string> ipopt_options;
+
+  bool IsValid(std::string* error) const;
+};
+
+enum class SolveStatus {
+  kConverged,       // tolerance met
+  kIterationLimit,  // iteration budget used (the normal outcome of a real-time step)
+  kFailed,          // solver error / restoration failure / infeasible QP
+  kNonFinite,       // NaN or Inf in the result or the inputs
+};
+const char* to_string(SolveStatus s);
+
+struct SolveSummary {
+  SolveStatus status = SolveStatus::kFailed;
+  int iterations = 0;
+  double objective = 0.0;
+  double constraint_violation = 0.0;  // max |g - clamp(g)| incl. bounds
+  double solve_time_us = 0.0;         // wall time of the call (the only clock read in the core)
+  bool usable() const { return status == SolveStatus::kConverged || status == SolveStatus::kIterationLimit; }
+  std::string BriefReport() const;
+};
+
+// A backend owns its warm start (primal and dual). Typical use per control cycle:
+//   solver.shift(elapsed_s); summary = solver.solve(input, false); u = solver.plan().u[1];
+class Solver {
+ public:
+  virtual ~Solver() = default;
+  virtual const char* name() const = 0;
+  // Solve for `in`: to convergence (initialisation, max_iter_init) or with the real-time budget.
+  virtual SolveSummary solve(const OcpInput& in, bool converge) = 0;
+  // Move the warm start forward by shift_s seconds (primal and dual, interpolated).
+  virtual void shift(double shift_s) = 0;
+  // Replace the primal warm start (duals reset).
+  virtual void reset(const Plan& guess) = 0;
+  virtual const Plan& plan() const = 0;
+};
+
+std::unique_ptr<Solver> make_solver(const Model& model, const OcpParams& ocp,
+                                    const SolverParams& params, std::string* error);
+std::unique_ptr<Solver> make_ipopt_solver(const Model& model, const OcpParams& ocp,
+                                          const SolverParams& params, std::string* error);
+
+}  // namespace skid

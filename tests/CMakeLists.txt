@@ -1,0 +1,25 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Every tests/<module>_test.cpp or tests/<module>_<what>_test.cpp becomes an executable
+# linked to skid_<module>; closedloop_*/e2e_* tests link the whole core.
+file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src ${test_srcs})
+  get_filename_component(name ${src} NAME_WE)
+  string(REGEX REPLACE "_.*$" "" module ${name})
+  add_executable(${name} ${src})
+  if(TARGET skid_${module})
+    target_link_libraries(${name} PRIVATE skid_${module} GTest::gtest_main)
+  else()
+    target_link_libraries(${name} PRIVATE skid_core GTest::gtest_main)
+  endif()
+  target_compile_definitions(${name} PRIVATE
+      SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SKID_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
+endforeach()
+
+# Extra tests that are not plain gtest files (codegen check, end-to-end with processes, ...).
+file(GLOB extra CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/*.cmake)
+foreach(f ${extra})
+  include(${f})
+endforeach()
