@@ -29,6 +29,7 @@ struct CircleParams {
   double speed_mps = 0.25;   // keeps both wheels well inside [0.1, 0.8] rad/s
   double laps = 1.0;
   Vec2 center_m = Vec2(0.0, 6.0);  // starts at the origin heading +x, turning left
+  double ramp_s = 8.0;  // smooth start from rest / stop at the end (keeps |du| <= 0.2 rad/s^2)
 };
 
 // Gerono lemniscate x = A sin(w t), y = B sin(2 w t): 19 x 10 m means A = 9.5, B = 5.
@@ -37,6 +38,7 @@ struct LemniscateParams {
   double half_width_m = 5.0;   // B
   double period_s = 240.0;     // one lap
   int laps = 1;
+  double ramp_s = 8.0;  // smooth start from rest / stop at the end (keeps |du| <= 0.2 rad/s^2)
 };
 
 std::unique_ptr<Trajectory> make_circle(const CircleParams& p);
