@@ -1,2 +1,216 @@
-// placeholder until implemented
+// The simulated platform. Deliberately independent of skid::Model: it is the "real machine".
 #include "skid/plant.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+namespace skid {
+namespace {
+
+// Returns false and sets *error to "plant.<key>: must be <what>, got <v>".
+bool Fail(std::string* error, const char* key, const char* what, double v) {
+  if (error) {
+    char buf[256];
+    std::snprintf(buf, sizeof(buf), "plant.%s: must be %s, got %g", key, what, v);
+    *error = buf;
+  }
+  return false;
+}
+
+double Sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
+
+// Hydraulic dead zone: no flow below the threshold, then linear (shifted) above it.
+double DeadZone(double valve, double dz) {
+  const double m = std::abs(valve) - dz;
+  return m > 0.0 ? Sign(valve) * m : 0.0;
+}
+
+// Exact pose after moving for dt_s with the constant body twist (vx, vy, wz) from pose p.
+Pose ExactStep(const Pose& p, double vx, double vy, double wz, double dt_s) {
+  const double th = wz * dt_s;
+  double s_over, c_over;  // sin(th)/th and (1 - cos(th))/th, series near 0
+  if (std::abs(th) < 1e-6) {
+    s_over = 1.0 - th * th / 6.0;
+    c_over = th / 2.0 - th * th * th / 24.0;
+  } else {
+    s_over = std::sin(th) / th;
+    c_over = (1.0 - std::cos(th)) / th;
+  }
+  const double dx = (vx * s_over - vy * c_over) * dt_s;  // body-frame displacement
+  const double dy = (vx * c_over + vy * s_over) * dt_s;
+  const double ca = std::cos(p.z()), sa = std::sin(p.z());
+  return Pose(p.x() + ca * dx - sa * dy, p.y() + sa * dx + ca * dy, p.z() + th);
+}
+
+}  // namespace
+
+bool PlantParams::IsValid(std::string* error) const {
+  struct Check { const char* key; double v; };
+  // Everything must be finite first.
+  const Check all[] = {
+      {"wheel_radius_m", wheel_radius_m}, {"half_track_m", half_track_m},
+      {"drive_time_constant_s", drive_time_constant_s},
+      {"drive_dead_zone_rad_s", drive_dead_zone_rad_s},
+      {"drive_max_speed_rad_s", drive_max_speed_rad_s},
+      {"drive_max_accel_rad_s2", drive_max_accel_rad_s2}, {"loop_rate_hz", loop_rate_hz},
+      {"vel_kp", vel_kp}, {"vel_ki", vel_ki}, {"vel_feedforward", vel_feedforward},
+      {"vel_integral_limit_rad_s", vel_integral_limit_rad_s},
+      {"dead_zone_compensation_rad_s", dead_zone_compensation_rad_s},
+      {"icr_expansion", icr_expansion}, {"lateral_slip_gain", lateral_slip_gain},
+      {"longitudinal_slip", longitudinal_slip},
+      {"wheel_speed_noise_rad_s", wheel_speed_noise_rad_s}, {"vslam_rate_hz", vslam_rate_hz},
+      {"vslam_position_noise_m", vslam_position_noise_m},
+      {"vslam_heading_noise_rad", vslam_heading_noise_rad},
+      {"vslam_latency_s", vslam_latency_s},
+      {"vslam_dropout_probability", vslam_dropout_probability}};
+  for (const Check& c : all)
+    if (!std::isfinite(c.v)) return Fail(error, c.key, "finite", c.v);
+
+  const Check positive[] = {
+      {"wheel_radius_m", wheel_radius_m}, {"half_track_m", half_track_m},
+      {"drive_time_constant_s", drive_time_constant_s},
+      {"drive_max_speed_rad_s", drive_max_speed_rad_s},
+      {"drive_max_accel_rad_s2", drive_max_accel_rad_s2}, {"loop_rate_hz", loop_rate_hz},
+      {"vslam_rate_hz", vslam_rate_hz}};
+  for (const Check& c : positive)
+    if (!(c.v > 0.0)) return Fail(error, c.key, "> 0", c.v);
+
+  const Check non_negative[] = {
+      {"drive_dead_zone_rad_s", drive_dead_zone_rad_s}, {"vel_kp", vel_kp}, {"vel_ki", vel_ki},
+      {"vel_feedforward", vel_feedforward},
+      {"vel_integral_limit_rad_s", vel_integral_limit_rad_s},
+      {"dead_zone_compensation_rad_s", dead_zone_compensation_rad_s},
+      {"wheel_speed_noise_rad_s", wheel_speed_noise_rad_s},
+      {"vslam_position_noise_m", vslam_position_noise_m},
+      {"vslam_heading_noise_rad", vslam_heading_noise_rad},
+      {"vslam_latency_s", vslam_latency_s}};
+  for (const Check& c : non_negative)
+    if (!(c.v >= 0.0)) return Fail(error, c.key, ">= 0", c.v);
+
+  if (loop_rate_hz > 1e6) return Fail(error, "loop_rate_hz", "<= 1e6", loop_rate_hz);
+  if (vslam_rate_hz > loop_rate_hz)
+    return Fail(error, "vslam_rate_hz", "<= plant.loop_rate_hz", vslam_rate_hz);
+  if (icr_expansion < 1.0) return Fail(error, "icr_expansion", ">= 1", icr_expansion);
+  if (!(longitudinal_slip >= 0.0 && longitudinal_slip < 1.0))
+    return Fail(error, "longitudinal_slip", "in [0, 1)", longitudinal_slip);
+  if (!(vslam_dropout_probability >= 0.0 && vslam_dropout_probability <= 1.0))
+    return Fail(error, "vslam_dropout_probability", "in [0, 1]", vslam_dropout_probability);
+  // The pending-fix ring holds 64 fixes: the latency may span at most 60 capture periods.
+  if (vslam_latency_s * vslam_rate_hz > 60.0)
+    return Fail(error, "vslam_latency_s", "<= 60 / plant.vslam_rate_hz", vslam_latency_s);
+  return true;
+}
+
+Plant::Plant(const PlantParams& params, const Pose& initial_pose)
+    : p_(params), rng_(params.seed), vslam_rng_(params.seed ^ 0x9E3779B97F4A7C15ULL),
+      pose_(initial_pose) {
+  std::string error;
+  if (!p_.IsValid(&error)) throw std::invalid_argument(error);
+  if (!initial_pose.allFinite()) throw std::invalid_argument("plant: initial pose not finite");
+  capture_vslam();  // first fix captured at t = 0
+}
+
+void Plant::set_command(const WheelSpeeds& cmd) {
+  // A non-finite setpoint is treated as stop (the Beckhoff loop never sees NaN).
+  for (int i = 0; i < 2; ++i) cmd_[i] = std::isfinite(cmd[i]) ? cmd[i] : 0.0;
+}
+
+void Plant::step() {
+  const double dt = 1.0 / p_.loop_rate_hz;
+  const double decay = std::exp(-dt / p_.drive_time_constant_s);
+  const double valve_max = p_.drive_max_speed_rad_s + p_.drive_dead_zone_rad_s;
+  const WheelSpeeds w_old = wheel_;
+
+  for (int i = 0; i < 2; ++i) {
+    // Low-level loop (uses the drive's own encoder: the true speed).
+    const double sp = cmd_[i];
+    const double e = sp - wheel_[i];
+    const double u_pi = p_.vel_feedforward * sp + p_.vel_kp * e + p_.vel_ki * integ_[i];
+    const double u = u_pi + p_.dead_zone_compensation_rad_s * Sign(sp);
+    const double valve = std::clamp(u, -valve_max, valve_max);
+    // Anti-windup: conditional integration (not while saturated in the error's direction),
+    // plus a clamp on the integral's contribution.
+    const bool saturated = (u != valve) && (Sign(e) == Sign(u));
+    if (!saturated) integ_[i] += e * dt;
+    if (p_.vel_ki > 0.0) {
+      const double lim = p_.vel_integral_limit_rad_s / p_.vel_ki;
+      integ_[i] = std::clamp(integ_[i], -lim, lim);
+    }
+    valve_[i] = valve;
+
+    // Hydraulic drive: dead zone, first-order lag (exact over dt), acceleration and speed limits.
+    const double target = std::clamp(DeadZone(valve, p_.drive_dead_zone_rad_s),
+                                     -p_.drive_max_speed_rad_s, p_.drive_max_speed_rad_s);
+    double w = target + (wheel_[i] - target) * decay;
+    const double dw_max = p_.drive_max_accel_rad_s2 * dt;
+    w = wheel_[i] + std::clamp(w - wheel_[i], -dw_max, dw_max);
+    wheel_[i] = std::clamp(w, -p_.drive_max_speed_rad_s, p_.drive_max_speed_rad_s);
+  }
+
+  // Skid-steer kinematics with slip, over the step's mean wheel speed (midpoint / RK2 in the
+  // wheel speeds, exact in the pose for that constant twist).
+  auto twist = [&](const WheelSpeeds& w, double* vx, double* vy, double* wz) {
+    const double g = p_.wheel_radius_m * (1.0 - p_.longitudinal_slip);  // ground speed per rad/s
+    *vx = g * (w[0] + w[1]) / 2.0;
+    *wz = g * (w[0] - w[1]) / (2.0 * p_.half_track_m * p_.icr_expansion);
+    *vy = p_.lateral_slip_gain * *vx * *wz;
+  };
+  double vx, vy, wz;
+  twist((w_old + wheel_) / 2.0, &vx, &vy, &wz);
+  pose_ = ExactStep(pose_, vx, vy, wz, dt);
+
+  twist(wheel_, &vx, &vy, &wz);
+  const double ca = std::cos(pose_.z()), sa = std::sin(pose_.z());
+  rate_ = Vec3(ca * vx - sa * vy, sa * vx + ca * vy, wz);
+
+  ++steps_;
+  t_ = static_cast<double>(steps_) / p_.loop_rate_hz;
+  if (t_ >= static_cast<double>(vslam_captures_) / p_.vslam_rate_hz - 1e-9) capture_vslam();
+}
+
+void Plant::capture_vslam() {
+  ++vslam_captures_;
+  // Draw every random number whether or not the fix is dropped: the sequence stays aligned.
+  const double nx = vslam_normal_(vslam_rng_), ny = vslam_normal_(vslam_rng_);
+  const double na = vslam_normal_(vslam_rng_);
+  const bool dropped = uniform_(vslam_rng_) < p_.vslam_dropout_probability;
+  if (dropped) return;
+  const int cap = static_cast<int>(pending_.size());
+  if (pending_count_ == cap) {  // nobody polls: the oldest undelivered fix is lost, not the newest
+    pending_head_ = (pending_head_ + 1) % cap;
+    --pending_count_;
+  }
+  VslamFix f;
+  f.capture_time_s = t_;
+  f.delivery_time_s = t_ + p_.vslam_latency_s;
+  f.pose = Pose(pose_.x() + p_.vslam_position_noise_m * nx,
+                pose_.y() + p_.vslam_position_noise_m * ny,
+                wrap_angle(pose_.z() + p_.vslam_heading_noise_rad * na));
+  const int tail = (pending_head_ + pending_count_) % cap;
+  pending_[tail] = f;
+  ++pending_count_;
+}
+
+std::array<double, 4> Plant::measure_wheel_speeds() {
+  const double s = p_.wheel_speed_noise_rad_s;
+  std::array<double, 4> m;
+  m[0] = wheel_[1] + s * normal_(rng_);  // FL
+  m[1] = wheel_[0] + s * normal_(rng_);  // FR
+  m[2] = wheel_[0] + s * normal_(rng_);  // RR
+  m[3] = wheel_[1] + s * normal_(rng_);  // RL
+  return m;
+}
+
+bool Plant::poll_vslam(VslamFix* fix) {
+  if (pending_count_ == 0) return false;
+  const VslamFix& f = pending_[pending_head_];
+  if (t_ < f.delivery_time_s - 1e-9) return false;
+  if (fix) *fix = f;
+  pending_head_ = (pending_head_ + 1) % static_cast<int>(pending_.size());
+  --pending_count_;
+  return true;
+}
+
+}  // namespace skid

@@ -24,7 +24,9 @@ struct PlantParams {
   double loop_rate_hz = 1000.0;
   double vel_kp = 2.0;
   double vel_ki = 8.0;
-  double dead_zone_compensation_rad_s = 0.04;
+  double vel_feedforward = 1.0;            // valve = kff * setpoint + PI + compensation
+  double vel_integral_limit_rad_s = 0.1;   // anti-windup clamp on |ki * integral|
+  double dead_zone_compensation_rad_s = 0.04;  // added along the setpoint's sign
   // Slip: ICR expansion factor (>= 1: actual yaw rate = kinematic / chi), lateral slip gain
   // (side velocity = gain * vx * wz), and longitudinal slip (fraction of wheel speed lost).
   double icr_expansion = 1.1;
@@ -42,6 +44,7 @@ struct PlantParams {
   bool IsValid(std::string* error) const;
 };
 
+// pose.alpha is wrapped to (-pi, pi] like a real VSLAM's: unwrap it near a known heading.
 struct VslamFix {
   double capture_time_s = 0.0;
   double delivery_time_s = 0.0;
@@ -50,6 +53,7 @@ struct VslamFix {
 
 class Plant {
  public:
+  // Throws std::invalid_argument (IsValid's message) for invalid params.
   Plant(const PlantParams& params, const Pose& initial_pose);
 
   // Wheel speed setpoints [right, left] rad/s for the low-level loop (held until changed).
@@ -71,8 +75,12 @@ class Plant {
 
  private:
   PlantParams p_;
-  std::mt19937_64 rng_;
+  std::mt19937_64 rng_;        // wheel-speed noise
+  std::mt19937_64 vslam_rng_;  // VSLAM noise and dropouts (independent of how often wheels are read)
+  long steps_ = 0;             // t_ = steps_ / loop_rate_hz (no drift)
+  long vslam_captures_ = 0;    // next capture at vslam_captures_ / vslam_rate_hz
   std::normal_distribution<double> normal_{0.0, 1.0};
+  std::normal_distribution<double> vslam_normal_{0.0, 1.0};  // own cache: streams stay apart
   std::uniform_real_distribution<double> uniform_{0.0, 1.0};
   double t_ = 0.0;
   Pose pose_;
@@ -81,10 +89,10 @@ class Plant {
   WheelSpeeds wheel_ = WheelSpeeds::Zero();
   WheelSpeeds valve_ = WheelSpeeds::Zero();
   WheelSpeeds integ_ = WheelSpeeds::Zero();
-  double next_capture_s_ = 0.0;
   // Fixes captured but not yet delivered (latency), small fixed ring.
   std::array<VslamFix, 64> pending_{};
   int pending_head_ = 0, pending_count_ = 0;
+  void capture_vslam();
 };
 
 }  // namespace skid
