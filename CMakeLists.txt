@@ -49,7 +49,7 @@ skid_module(ocp DEPS skid_model)
 skid_module(solver DEPS skid_ocp PkgConfig::IPOPT)
 skid_module(rti DEPS skid_ocp skid_solver)
 skid_module(controller DEPS skid_ocp skid_solver skid_rti skid_trajectory)
-skid_module(config DEPS skid_controller skid_plant skid_estimator yaml-cpp)
+skid_module(config DEPS skid_controller skid_plant skid_estimator skid_protocol yaml-cpp)
 skid_module(sim DEPS skid_controller skid_plant skid_estimator skid_metrics skid_config)
 
 add_library(skid_core INTERFACE)
@@ -74,3 +74,6 @@ if(SKID_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# Install rules, exported package skid_nmpc (skid::core) and CPack DEB.
+include(cmake/install.cmake)

@@ -1,2 +1,383 @@
-// placeholder until implemented
+// Wire formats: byte-by-byte little-endian encoding, CRC-32, validation, sequence filtering.
 #include "skid/protocol.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace skid {
+namespace protocol {
+namespace {
+
+// --- little-endian primitives (independent of the host's byte order) --------------------------
+void put_u16(std::uint8_t* p, std::uint16_t v) {
+  p[0] = static_cast<std::uint8_t>(v);
+  p[1] = static_cast<std::uint8_t>(v >> 8);
+}
+void put_u32(std::uint8_t* p, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));
+}
+void put_u64(std::uint8_t* p, std::uint64_t v) {
+  for (int i = 0; i < 8; ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));
+}
+// IEEE 754 binary64 bit pattern, sent as a u64 (memcpy of one scalar into its bits is
+// well-defined and independent of struct layout; the byte order is fixed by put_u64).
+void put_f64(std::uint8_t* p, double v) {
+  std::uint64_t bits;
+  static_assert(sizeof(bits) == sizeof(v), "binary64 expected");
+  std::memcpy(&bits, &v, sizeof(bits));
+  put_u64(p, bits);
+}
+std::uint16_t get_u16(const std::uint8_t* p) {
+  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+}
+std::uint32_t get_u32(const std::uint8_t* p) {
+  std::uint32_t v = 0;
+  for (int i = 3; i >= 0; --i) v = (v << 8) | p[i];
+  return v;
+}
+std::uint64_t get_u64(const std::uint8_t* p) {
+  std::uint64_t v = 0;
+  for (int i = 7; i >= 0; --i) v = (v << 8) | p[i];
+  return v;
+}
+double get_f64(const std::uint8_t* p) {
+  const std::uint64_t bits = get_u64(p);
+  double v;
+  std::memcpy(&v, &bits, sizeof(v));
+  return v;
+}
+
+struct CrcTable {
+  std::uint32_t t[256];
+  constexpr CrcTable() : t() {
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1u) ? (0xEDB88320u ^ (c >> 1)) : (c >> 1);
+      t[i] = c;
+    }
+  }
+};
+constexpr CrcTable kCrcTable;  // built by the compiler: no start-up order or first-call cost
+
+// Header at p[0..20); returns the payload pointer.
+std::uint8_t* put_header(std::uint8_t* p, MessageType type, std::uint32_t seq, std::uint64_t t_ns) {
+  put_u32(p + 0, kMagic);
+  put_u16(p + 4, kVersion);
+  put_u16(p + 6, static_cast<std::uint16_t>(type));
+  put_u32(p + 8, seq);
+  put_u64(p + 12, t_ns);
+  return p + kHeaderSize;
+}
+void put_crc(std::uint8_t* buffer, std::size_t size) {
+  put_u32(buffer + size - kCrcSize, crc32(buffer, size - kCrcSize));
+}
+
+bool known_type(std::uint16_t t) {
+  return t == static_cast<std::uint16_t>(MessageType::kPose) ||
+         t == static_cast<std::uint16_t>(MessageType::kWheelSpeeds) ||
+         t == static_cast<std::uint16_t>(MessageType::kWheelCommand);
+}
+
+// Header checks plus the expected type; returns the payload pointer via *payload.
+RejectReason check_typed(const std::uint8_t* buffer, std::size_t length, MessageType expected,
+                         Header* h, const std::uint8_t** payload) {
+  const RejectReason r = decode_header(buffer, length, h);
+  if (r != RejectReason::kNone) return r;
+  if (h->type != expected) return RejectReason::kBadType;
+  *payload = buffer + kHeaderSize;
+  return RejectReason::kNone;
+}
+
+}  // namespace
+
+const char* to_string(MessageType t) {
+  switch (t) {
+    case MessageType::kPose: return "pose";
+    case MessageType::kWheelSpeeds: return "wheel_speeds";
+    case MessageType::kWheelCommand: return "wheel_command";
+  }
+  return "unknown";
+}
+
+const char* to_string(CommandMode m) {
+  switch (m) {
+    case CommandMode::kRun: return "run";
+    case CommandMode::kHold: return "hold";
+    case CommandMode::kStop: return "stop";
+  }
+  return "unknown";
+}
+
+const char* to_string(RejectReason r) {
+  switch (r) {
+    case RejectReason::kNone: return "none";
+    case RejectReason::kWrongSize: return "wrong_size";
+    case RejectReason::kBadMagic: return "bad_magic";
+    case RejectReason::kBadVersion: return "bad_version";
+    case RejectReason::kBadType: return "bad_type";
+    case RejectReason::kBadCrc: return "bad_crc";
+    case RejectReason::kNonFinite: return "non_finite";
+    case RejectReason::kOutOfRange: return "out_of_range";
+    case RejectReason::kStale: return "stale";
+    case RejectReason::kDuplicate: return "duplicate";
+    case RejectReason::kForeignSender: return "foreign_sender";
+    case RejectReason::kCount: break;
+  }
+  return "unknown";
+}
+
+bool Limits::IsValid(std::string* error) const {
+  const struct { const char* name; double v; } items[] = {
+      {"max_abs_position_m", max_abs_position_m},
+      {"max_abs_heading_rad", max_abs_heading_rad},
+      {"max_abs_wheel_speed_rad_s", max_abs_wheel_speed_rad_s},
+      {"max_abs_command_rad_s", max_abs_command_rad_s},
+  };
+  for (const auto& it : items) {
+    if (!(std::isfinite(it.v) && it.v > 0.0)) {
+      if (error) *error = std::string(it.name) + ": must be finite and > 0, got " +
+                          std::to_string(it.v);
+      return false;
+    }
+  }
+  return true;
+}
+
+std::uint32_t crc32(const std::uint8_t* data, std::size_t length) {
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < length; ++i) c = kCrcTable.t[(c ^ data[i]) & 0xFFu] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+// --- encode ----------------------------------------------------------------------------------
+std::size_t encode(const PoseMessage& m, std::uint8_t* buffer, std::size_t capacity) {
+  if (buffer == nullptr || capacity < kPoseSize) return 0;
+  std::uint8_t* p = put_header(buffer, MessageType::kPose, m.sequence, m.sender_time_ns);
+  put_f64(p + 0, m.x_m);
+  put_f64(p + 8, m.y_m);
+  put_f64(p + 16, m.alpha_rad);
+  put_u64(p + 24, m.capture_time_ns);
+  put_f64(p + 32, m.quality);
+  put_crc(buffer, kPoseSize);
+  return kPoseSize;
+}
+
+std::size_t encode(const WheelSpeedsMessage& m, std::uint8_t* buffer, std::size_t capacity) {
+  if (buffer == nullptr || capacity < kWheelSpeedsSize) return 0;
+  std::uint8_t* p = put_header(buffer, MessageType::kWheelSpeeds, m.sequence, m.sender_time_ns);
+  for (int i = 0; i < 4; ++i) put_f64(p + 8 * i, m.wheel_rad_s[static_cast<std::size_t>(i)]);
+  put_u64(p + 32, m.sample_time_ns);
+  put_crc(buffer, kWheelSpeedsSize);
+  return kWheelSpeedsSize;
+}
+
+std::size_t encode(const WheelCommandMessage& m, std::uint8_t* buffer, std::size_t capacity) {
+  if (buffer == nullptr || capacity < kWheelCommandSize) return 0;
+  std::uint8_t* p = put_header(buffer, MessageType::kWheelCommand, m.sequence, m.sender_time_ns);
+  put_f64(p + 0, m.right_rad_s);
+  put_f64(p + 8, m.left_rad_s);
+  put_u32(p + 16, static_cast<std::uint32_t>(m.mode));
+  put_u32(p + 20, m.pose_sequence);
+  put_u32(p + 24, m.wheel_sequence);
+  put_crc(buffer, kWheelCommandSize);
+  return kWheelCommandSize;
+}
+
+// --- decode ----------------------------------------------------------------------------------
+RejectReason decode_header(const std::uint8_t* buffer, std::size_t length, Header* out) {
+  if (buffer == nullptr || length < kHeaderSize + kCrcSize) return RejectReason::kWrongSize;
+  const std::uint32_t magic = get_u32(buffer + 0);
+  if (magic != kMagic) return RejectReason::kBadMagic;
+  const std::uint16_t version = get_u16(buffer + 4);
+  if (version != kVersion) return RejectReason::kBadVersion;
+  const std::uint16_t type = get_u16(buffer + 6);
+  if (!known_type(type)) return RejectReason::kBadType;
+  const MessageType mt = static_cast<MessageType>(type);
+  if (length != message_size(mt)) return RejectReason::kWrongSize;
+  if (get_u32(buffer + length - kCrcSize) != crc32(buffer, length - kCrcSize)) {
+    return RejectReason::kBadCrc;
+  }
+  if (out) {
+    out->magic = magic;
+    out->version = version;
+    out->type = mt;
+    out->sequence = get_u32(buffer + 8);
+    out->sender_time_ns = get_u64(buffer + 12);
+  }
+  return RejectReason::kNone;
+}
+
+RejectReason decode(const std::uint8_t* buffer, std::size_t length, PoseMessage* out,
+                    const Limits& limits) {
+  Header h;
+  const std::uint8_t* p = nullptr;
+  const RejectReason r = check_typed(buffer, length, MessageType::kPose, &h, &p);
+  if (r != RejectReason::kNone) return r;
+  PoseMessage m;
+  m.sequence = h.sequence;
+  m.sender_time_ns = h.sender_time_ns;
+  m.x_m = get_f64(p + 0);
+  m.y_m = get_f64(p + 8);
+  m.alpha_rad = get_f64(p + 16);
+  m.capture_time_ns = get_u64(p + 24);
+  m.quality = get_f64(p + 32);
+  if (!std::isfinite(m.x_m) || !std::isfinite(m.y_m) || !std::isfinite(m.alpha_rad) ||
+      !std::isfinite(m.quality)) {
+    return RejectReason::kNonFinite;
+  }
+  if (!(std::fabs(m.x_m) < limits.max_abs_position_m) ||
+      !(std::fabs(m.y_m) < limits.max_abs_position_m) ||
+      !(std::fabs(m.alpha_rad) < limits.max_abs_heading_rad) || m.quality < 0.0 ||
+      m.quality > 1.0) {
+    return RejectReason::kOutOfRange;
+  }
+  if (out) *out = m;
+  return RejectReason::kNone;
+}
+
+RejectReason decode(const std::uint8_t* buffer, std::size_t length, WheelSpeedsMessage* out,
+                    const Limits& limits) {
+  Header h;
+  const std::uint8_t* p = nullptr;
+  const RejectReason r = check_typed(buffer, length, MessageType::kWheelSpeeds, &h, &p);
+  if (r != RejectReason::kNone) return r;
+  WheelSpeedsMessage m;
+  m.sequence = h.sequence;
+  m.sender_time_ns = h.sender_time_ns;
+  for (std::size_t i = 0; i < 4; ++i) m.wheel_rad_s[i] = get_f64(p + 8 * i);
+  m.sample_time_ns = get_u64(p + 32);
+  for (double w : m.wheel_rad_s) {
+    if (!std::isfinite(w)) return RejectReason::kNonFinite;
+  }
+  for (double w : m.wheel_rad_s) {
+    if (!(std::fabs(w) < limits.max_abs_wheel_speed_rad_s)) return RejectReason::kOutOfRange;
+  }
+  if (out) *out = m;
+  return RejectReason::kNone;
+}
+
+RejectReason decode(const std::uint8_t* buffer, std::size_t length, WheelCommandMessage* out,
+                    const Limits& limits) {
+  Header h;
+  const std::uint8_t* p = nullptr;
+  const RejectReason r = check_typed(buffer, length, MessageType::kWheelCommand, &h, &p);
+  if (r != RejectReason::kNone) return r;
+  WheelCommandMessage m;
+  m.sequence = h.sequence;
+  m.sender_time_ns = h.sender_time_ns;
+  m.right_rad_s = get_f64(p + 0);
+  m.left_rad_s = get_f64(p + 8);
+  const std::uint32_t mode = get_u32(p + 16);
+  m.pose_sequence = get_u32(p + 20);
+  m.wheel_sequence = get_u32(p + 24);
+  if (!std::isfinite(m.right_rad_s) || !std::isfinite(m.left_rad_s)) {
+    return RejectReason::kNonFinite;
+  }
+  if (mode != static_cast<std::uint32_t>(CommandMode::kRun) &&
+      mode != static_cast<std::uint32_t>(CommandMode::kHold) &&
+      mode != static_cast<std::uint32_t>(CommandMode::kStop)) {
+    return RejectReason::kOutOfRange;
+  }
+  m.mode = static_cast<CommandMode>(mode);
+  if (!(std::fabs(m.right_rad_s) < limits.max_abs_command_rad_s) ||
+      !(std::fabs(m.left_rad_s) < limits.max_abs_command_rad_s)) {
+    return RejectReason::kOutOfRange;
+  }
+  if (out) *out = m;
+  return RejectReason::kNone;
+}
+
+// --- sequence filter -------------------------------------------------------------------------
+RejectReason SequenceFilter::check(std::uint32_t sequence, std::uint64_t now_ns) {
+  constexpr std::int64_t kMaxRunStep = 16;
+  auto accept = [&](bool restart) {
+    if (restart) {
+      ++restarts_;
+    } else if (has_last_) {
+      lost_ += static_cast<std::uint32_t>(sequence - last_) - 1u;
+    }
+    has_last_ = true;
+    last_ = sequence;
+    last_accept_ns_ = now_ns;
+    has_candidate_ = false;
+    candidate_run_ = 0;
+    return RejectReason::kNone;
+  };
+  if (!has_last_) return accept(false);
+  // Serial-number difference: the unsigned difference reinterpreted as two's complement.
+  const std::uint32_t diff_u = sequence - last_;
+  const std::int64_t d = diff_u < 0x80000000u ? static_cast<std::int64_t>(diff_u)
+                                              : static_cast<std::int64_t>(diff_u) - (1LL << 32);
+  if (d > 0) return accept(false);
+  if (d == 0) return RejectReason::kDuplicate;
+  // Backwards: (a) after silence the sender restarted.
+  if (now_ns >= last_accept_ns_ && now_ns - last_accept_ns_ >= params_.restart_timeout_ns) {
+    return accept(true);
+  }
+  // (b) a run of consecutive, increasing backwards numbers is a live restarted sender.
+  if (has_candidate_) {
+    const std::uint32_t step_u = sequence - candidate_;
+    if (step_u >= 1u && step_u <= static_cast<std::uint32_t>(kMaxRunStep)) {
+      ++candidate_run_;
+    } else {
+      candidate_run_ = 1;
+    }
+  } else {
+    candidate_run_ = 1;
+  }
+  has_candidate_ = true;
+  candidate_ = sequence;
+  if (candidate_run_ >= std::max(2, params_.restart_run_length)) return accept(true);
+  return RejectReason::kStale;
+}
+
+void SequenceFilter::reset() {
+  const Params p = params_;
+  *this = SequenceFilter(p);
+}
+
+// --- counters --------------------------------------------------------------------------------
+std::uint64_t RejectCounters::rejected() const {
+  std::uint64_t s = 0;
+  for (std::size_t i = 1; i < count.size(); ++i) s += count[i];
+  return s;
+}
+
+RejectCounters& RejectCounters::operator+=(const RejectCounters& o) {
+  for (std::size_t i = 0; i < count.size(); ++i) count[i] += o.count[i];
+  return *this;
+}
+
+std::string RejectCounters::to_string() const {
+  std::string s = "accepted " + std::to_string(accepted()) + ", rejected " +
+                  std::to_string(rejected());
+  bool first = true;
+  for (std::size_t i = 1; i < count.size(); ++i) {
+    if (count[i] == 0) continue;
+    s += first ? " (" : ", ";
+    first = false;
+    s += protocol::to_string(static_cast<RejectReason>(i));
+    s += ' ';
+    s += std::to_string(count[i]);
+  }
+  if (!first) s += ')';
+  return s;
+}
+
+// --- side speeds -----------------------------------------------------------------------------
+double SideSpeeds::max_abs_slip_rad_s() const {
+  return std::max(std::fabs(right_slip_rad_s), std::fabs(left_slip_rad_s));
+}
+
+SideSpeeds side_speeds(const std::array<double, 4>& w) {
+  SideSpeeds s;
+  s.right_rad_s = 0.5 * (w[kFR] + w[kRR]);
+  s.left_rad_s = 0.5 * (w[kFL] + w[kRL]);
+  s.right_slip_rad_s = w[kFR] - w[kRR];
+  s.left_slip_rad_s = w[kFL] - w[kRL];
+  return s;
+}
+
+}  // namespace protocol
+}  // namespace skid

@@ -1,2 +1,218 @@
-// Wire formats (docs/protocol.md): encode, decode, validate. Placeholder until issue 3.
+// Wire formats between skid-nmpcd, the VSLAM / wheel-speed senders and the low-level controller
+// (docs/protocol.md has the byte tables). Fixed-size little-endian messages, encoded byte by byte
+// (portable, no struct memcpy):
+//
+//   header (20 bytes) | payload (fixed per type) | CRC-32 (4 bytes, IEEE, over header + payload)
+//   header = magic u32 | version u16 | type u16 | sequence u32 | sender_time_ns u64
+//
+// No allocation, no I/O, no clocks: the receive time enters as an argument, so the daemon's
+// real-time loop can call everything here. Only RejectCounters::to_string() allocates.
 #pragma once
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+namespace skid {
+namespace protocol {
+
+constexpr std::uint32_t kMagic = 0x44494B53u;  // bytes 'S' 'K' 'I' 'D' on the wire
+constexpr std::uint16_t kVersion = 1;
+
+enum class MessageType : std::uint16_t {
+  kPose = 1,         // VSLAM -> daemon
+  kWheelSpeeds = 2,  // low-level controller (or skid-sim) -> daemon
+  kWheelCommand = 3, // daemon -> low-level controller (or skid-sim)
+};
+const char* to_string(MessageType t);  // "pose", "wheel_speeds", "wheel_command", "unknown"
+
+// What the low-level controller does with a WHEEL_COMMAND.
+enum class CommandMode : std::uint32_t {
+  kRun = 1,   // track right/left wheel speeds
+  kHold = 2,  // hold the platform at rest (speeds are 0 on the wire; brakes engaged)
+  kStop = 3,  // stop: ramp to zero and stay (safety stop); speeds are 0 on the wire
+};
+const char* to_string(CommandMode m);  // "run", "hold", "stop", "unknown"
+
+constexpr std::size_t kHeaderSize = 20;
+constexpr std::size_t kCrcSize = 4;
+constexpr std::size_t kPosePayloadSize = 40;         // 5 x 8
+constexpr std::size_t kWheelSpeedsPayloadSize = 40;  // 5 x 8
+constexpr std::size_t kWheelCommandPayloadSize = 28; // 8 + 8 + 4 + 4 + 4
+constexpr std::size_t kPoseSize = kHeaderSize + kPosePayloadSize + kCrcSize;                  // 64
+constexpr std::size_t kWheelSpeedsSize = kHeaderSize + kWheelSpeedsPayloadSize + kCrcSize;    // 64
+constexpr std::size_t kWheelCommandSize = kHeaderSize + kWheelCommandPayloadSize + kCrcSize;  // 52
+constexpr std::size_t kMaxMessageSize = 64;  // a receive buffer of this size holds any message
+// Size of a message of type t on the wire (0 for an unknown type).
+constexpr std::size_t message_size(MessageType t) {
+  return t == MessageType::kPose           ? kPoseSize
+         : t == MessageType::kWheelSpeeds  ? kWheelSpeedsSize
+         : t == MessageType::kWheelCommand ? kWheelCommandSize
+                                           : 0;
+}
+
+struct Header {
+  std::uint32_t magic = kMagic;
+  std::uint16_t version = kVersion;
+  MessageType type = MessageType::kPose;
+  std::uint32_t sequence = 0;        // per stream, +1 per message, wraps at 2^32
+  std::uint64_t sender_time_ns = 0;  // sender's clock when sent (e.g. CLOCK_MONOTONIC)
+};
+
+// VSLAM pose of the body frame in the world frame.
+struct PoseMessage {
+  std::uint32_t sequence = 0;
+  std::uint64_t sender_time_ns = 0;
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double alpha_rad = 0.0;             // heading; any representative (receiver unwraps)
+  std::uint64_t capture_time_ns = 0;  // when the images were taken (sender's clock), <= send time
+  double quality = 1.0;               // [0, 1]; 1 when the sender has no quality measure
+};
+
+// Measured wheel angular speeds, wheels in the paper's order FL, FR, RR, RL.
+struct WheelSpeedsMessage {
+  std::uint32_t sequence = 0;
+  std::uint64_t sender_time_ns = 0;
+  std::array<double, 4> wheel_rad_s = {0.0, 0.0, 0.0, 0.0};  // FL, FR, RR, RL [rad/s]
+  std::uint64_t sample_time_ns = 0;  // when the speeds were sampled (sender's clock)
+};
+enum WheelIndex : int { kFL = 0, kFR = 1, kRR = 2, kRL = 3 };
+
+struct WheelCommandMessage {
+  std::uint32_t sequence = 0;
+  std::uint64_t sender_time_ns = 0;
+  double right_rad_s = 0.0;
+  double left_rad_s = 0.0;
+  CommandMode mode = CommandMode::kStop;
+  std::uint32_t pose_sequence = 0;   // sequence of the newest POSE the command was computed from
+  std::uint32_t wheel_sequence = 0;  // sequence of the newest WHEEL_SPEEDS used
+};
+
+// Why a packet was dropped. kNone means accepted.
+enum class RejectReason : int {
+  kNone = 0,
+  kWrongSize,      // length differs from the type's fixed size (or shorter than a header)
+  kBadMagic,
+  kBadVersion,
+  kBadType,        // unknown type, or not the type expected on this stream
+  kBadCrc,
+  kNonFinite,      // NaN or Inf in a floating-point field
+  kOutOfRange,     // implausible value (see Limits) or invalid mode
+  kStale,          // sequence number older than the newest accepted one (SequenceFilter)
+  kDuplicate,      // sequence number equal to the newest accepted one (SequenceFilter)
+  kForeignSender,  // source address not allowed (counted by the socket layer, not decode())
+  kCount
+};
+constexpr int kNumRejectReasons = static_cast<int>(RejectReason::kCount);
+// snake_case names, usable as JSON keys: "none", "wrong_size", "bad_magic", ... "foreign_sender".
+const char* to_string(RejectReason r);
+
+// Plausibility limits applied by decode() (daemon.limits / simulator.limits in the YAML).
+// Every bound is strict: a value is accepted when |value| < limit.
+struct Limits {
+  double max_abs_position_m = 1e4;        // |x|, |y| of POSE
+  double max_abs_heading_rad = 1e4;       // |alpha| of POSE (may be unwrapped: many turns allowed)
+  double max_abs_wheel_speed_rad_s = 50;  // each wheel of WHEEL_SPEEDS
+  double max_abs_command_rad_s = 50;      // right / left of WHEEL_COMMAND
+  // POSE quality must be in [0, 1] and WHEEL_COMMAND mode one of CommandMode (not configurable).
+  bool IsValid(std::string* error) const;  // every limit finite and > 0
+};
+
+// Encode into buffer[0 .. size) and return the size written (kPoseSize, ...), or 0 when capacity
+// is too small. The header's magic, version and type are filled in; values are not validated.
+std::size_t encode(const PoseMessage& m, std::uint8_t* buffer, std::size_t capacity);
+std::size_t encode(const WheelSpeedsMessage& m, std::uint8_t* buffer, std::size_t capacity);
+std::size_t encode(const WheelCommandMessage& m, std::uint8_t* buffer, std::size_t capacity);
+
+// Checks, in order: length >= header + CRC (kWrongSize), magic, version, known type,
+// length == message_size(type) (kWrongSize), CRC. Does not check the payload. On kNone *out holds
+// the header. Use it to dispatch a packet of unknown type; the typed decode() does all of this too.
+RejectReason decode_header(const std::uint8_t* buffer, std::size_t length, Header* out);
+
+// Full decode of one packet: decode_header(), the expected type (kBadType otherwise), then the
+// payload: non-finite values (kNonFinite) and the limits (kOutOfRange). *out is written only on
+// kNone. Sequence numbers are not judged here: pass them through a SequenceFilter.
+RejectReason decode(const std::uint8_t* buffer, std::size_t length, PoseMessage* out,
+                    const Limits& limits = Limits());
+RejectReason decode(const std::uint8_t* buffer, std::size_t length, WheelSpeedsMessage* out,
+                    const Limits& limits = Limits());
+RejectReason decode(const std::uint8_t* buffer, std::size_t length, WheelCommandMessage* out,
+                    const Limits& limits = Limits());
+
+// CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320, init and final xor 0xFFFFFFFF; the zlib /
+// PNG / Ethernet CRC; crc32("123456789") = 0xCBF43926).
+std::uint32_t crc32(const std::uint8_t* data, std::size_t length);
+
+// Drops stale and repeated sequence numbers of one stream (one filter per stream and sender).
+// Sequence numbers are compared in serial-number arithmetic (RFC 1982): with
+// d = int32(seq - newest_accepted), d > 0 is newer (d - 1 packets were lost: counted), d == 0 a
+// duplicate, d < 0 stale. So the wrap from 2^32 - 1 to 0 is just "newer".
+// Sender restart: a restarted sender begins again at some lower number. A backwards number
+// (d < 0) is accepted as a restart, and becomes the new reference, when either
+//   (a) the stream was silent: no packet was accepted for at least restart_timeout_ns before it
+//       (a packet delayed that long does not happen on the platform's LAN or loopback), or
+//   (b) it completes a run of restart_run_length consecutive backwards packets, each 1..16 above
+//       the one before (a live new sender counting up while the old one's number is still
+//       recent); the earlier packets of the run were rejected as kStale.
+// Everything else backwards is kStale. The first packet is always accepted.
+class SequenceFilter {
+ public:
+  struct Params {
+    std::uint64_t restart_timeout_ns = 500000000;  // 0.5 s of silence
+    int restart_run_length = 3;                    // >= 2
+  };
+  SequenceFilter() = default;
+  explicit SequenceFilter(const Params& params) : params_(params) {}
+
+  // Judge a packet that decode() accepted, received at now_ns (receiver's monotonic clock).
+  // Returns kNone (accepted: state updated), kDuplicate or kStale.
+  RejectReason check(std::uint32_t sequence, std::uint64_t now_ns);
+  void reset();  // forget the stream (the next packet is accepted as the first)
+
+  bool has_accepted() const { return has_last_; }
+  std::uint32_t newest() const { return last_; }      // valid when has_accepted()
+  std::uint64_t lost() const { return lost_; }        // gaps in accepted numbers
+  std::uint64_t restarts() const { return restarts_; }
+  const Params& params() const { return params_; }
+
+ private:
+  Params params_;
+  bool has_last_ = false;
+  std::uint32_t last_ = 0;
+  std::uint64_t last_accept_ns_ = 0;
+  bool has_candidate_ = false;  // rule (b): run of consecutive backwards numbers
+  std::uint32_t candidate_ = 0;
+  int candidate_run_ = 0;
+  std::uint64_t lost_ = 0;
+  std::uint64_t restarts_ = 0;
+};
+
+// One counter per RejectReason (kNone counts accepted packets). No allocation in add().
+struct RejectCounters {
+  std::array<std::uint64_t, kNumRejectReasons> count{};
+  void add(RejectReason r) { ++count[static_cast<std::size_t>(r)]; }
+  std::uint64_t operator[](RejectReason r) const { return count[static_cast<std::size_t>(r)]; }
+  std::uint64_t accepted() const { return count[0]; }
+  std::uint64_t rejected() const;  // sum over every reason except kNone
+  std::uint64_t received() const { return accepted() + rejected(); }
+  RejectCounters& operator+=(const RejectCounters& o);
+  // One line for logs and summaries, only the non-zero reasons:
+  // "accepted 1200, rejected 3 (bad_crc 2, stale 1)" or "accepted 1200, rejected 0".
+  std::string to_string() const;
+};
+
+// Side speeds under the skid-steer assumption (right wheels share one speed, left another) and
+// the front/rear disagreement that the assumption hides, as a slip indicator.
+struct SideSpeeds {
+  double right_rad_s = 0.0;       // mean(FR, RR)
+  double left_rad_s = 0.0;        // mean(FL, RL)
+  double right_slip_rad_s = 0.0;  // FR - RR (signed: front faster > 0)
+  double left_slip_rad_s = 0.0;   // FL - RL
+  double max_abs_slip_rad_s() const;
+};
+SideSpeeds side_speeds(const std::array<double, 4>& wheel_rad_s);  // FL, FR, RR, RL
+inline SideSpeeds side_speeds(const WheelSpeedsMessage& m) { return side_speeds(m.wheel_rad_s); }
+
+}  // namespace protocol
+}  // namespace skid

@@ -1,0 +1,101 @@
+# skid-nmpcd: the defaults (used when --config is not given). Every key is optional: a key left
+# out keeps the built-in default, an unknown key is an error ("unknown key 'ocp.horizn'"), and the
+# whole file is validated before anything starts (errors name the key and the bound; exit 78).
+# Check a file with `skid-nmpcd --check-config --config FILE`.
+#
+# Sections read by the daemon: platform, ocp, solver, estimator, trajectory, daemon. The simulator
+# (skid-sim) reads config/skid-sim.yaml; the two files match each other on loopback
+# (127.0.0.1, ports 47601 pose / 47602 wheel speeds / 47603 commands) and must name the same
+# trajectory.
+#
+# "paper" = value from Paz et al. 2025 (DESIGN.md section 1); "assumption" = the paper gives no
+# number, chosen for a 6 t, 3.7 x 2.3 m hydraulic skid-steer platform.
+
+platform:                      # the controller's model of the platform (all assumptions)
+  wheel_radius_m: 0.5          # r (assumption)
+  half_track_m: 0.95           # c, half the lateral wheel spacing (assumption, 2.3 m wide body)
+  half_wheelbase_m: 1.3        # a, half the longitudinal wheel spacing (assumption, 3.7 m long)
+  dead_zone_rad_s: 0.05        # wheel speed below which the drive does not move (assumption)
+  dead_zone_width_rad_s: 0.01  # smoothness of the model's dead-zone step (assumption)
+
+ocp:
+  horizon: 30                  # N (paper)
+  stage_dt_s: 0.1              # dt (paper)
+  integrator: euler            # euler | rk4 (paper: Euler)
+  q_pose: [20, 20, 12]         # Qx diagonal (paper)
+  q_rate: [2, 2, 2]            # Qxd diagonal (assumption)
+  r_effort: [0.2, 0.2]         # R diagonal (paper)
+  q_pose_terminal: [20, 20, 12]  # QxN diagonal (paper)
+  q_rate_terminal: [2, 2, 2]   # QxdN diagonal (assumption)
+  effort: absolute             # absolute: |u|_R (paper) | deviation: |u - u_ref|_R
+  u_min: [0.1, 0.1]            # [right, left] rad/s (paper: forward only, away from the dead zone)
+  u_max: [0.8, 0.8]            # rad/s (paper)
+  du_min: [-0.2, -0.2]         # rad/s^2 (paper)
+  du_max: [0.2, 0.2]           # rad/s^2 (paper)
+  x_min: [-.inf, -.inf, -.inf] # [m, m, rad] (paper: no state bounds)
+  x_max: [.inf, .inf, .inf]
+
+solver:
+  backend: ipopt               # ipopt | rti (structured SQP-RTI, issue 4)
+  hessian: limited-memory      # limited-memory (paper: BFGS) | exact | gauss-newton (Ipopt only)
+  tol: 1.0e-6                  # (paper)
+  max_iter_init: 200           # converged start-up solve (paper: "many iterations")
+  max_iter: 1                  # iterations per control cycle (paper: 1)
+  qp_max_iter: 30              # rti: interior-point iterations per QP
+  qp_tol: 1.0e-8               # rti: QP tolerance
+  ipopt_options: {}            # extra Ipopt options on top of the tuned built-in set, e.g.
+                               # {mu_init: 1e-6, linear_solver: mumps}
+
+estimator:
+  history_s: 2.0               # wheel odometry kept for latency compensation (> VSLAM latency)
+  wheel_rate_hz: 1000          # expected WHEEL_SPEEDS rate; sizes the history ring
+  max_odometry_gap_s: 0.05     # a longer gap between wheel samples is not integrated
+
+trajectory:
+  name: lemniscate             # circle | lemniscate | multi-lemniscate | a CSV / TUM file path
+                               # (relative paths from the working directory)
+  circle:
+    diameter_m: 12.0           # (paper)
+    speed_mps: 0.25            # (assumption: wheels well inside [0.1, 0.8] rad/s)
+    laps: 1.0
+    center_m: [0.0, 6.0]       # starts at the origin heading +x, turning left
+    ramp_s: 8.0                # smooth start and stop (keeps |du| <= 0.2 rad/s^2)
+  lemniscate:                  # Gerono: x = A sin(w t), y = B sin(2 w t); 19 x 10 m (paper)
+    half_length_m: 9.5         # A
+    half_width_m: 5.0          # B
+    period_s: 240.0            # one lap (assumption)
+    laps: 1
+    ramp_s: 8.0
+  multi_laps: 3                # laps of multi-lemniscate (assumption; the paper's long run)
+
+daemon:
+  bind_address: 127.0.0.1      # local IPv4 address of the two input sockets
+  pose_port: 47601             # POSE in (VSLAM or skid-sim)
+  wheel_port: 47602            # WHEEL_SPEEDS in (low-level controller or skid-sim)
+  command_address: 127.0.0.1   # WHEEL_COMMAND out (the Beckhoff CX2043 or skid-sim)
+  command_port: 47603
+  allowed_senders: [127.0.0.1] # source addresses accepted; [] = any; others are counted and dropped
+  control_rate_hz: 1000        # one command per cycle (paper: 1 ms)
+  pose_timeout_s: 0.25         # pose older than 5 VSLAM periods: continue on odometry (assumption)
+  odometry_limit_s: 1.0        # ... for at most this long, then decelerate to STOP (assumption)
+  wheel_timeout_s: 0.02        # wheel speeds older than 20 samples: STOP (assumption)
+  max_consecutive_fallbacks: 50  # K failed / non-finite solves in a row (50 ms): STOP
+  recovery_hold_s: 0.5         # after a fault, data fresh this long: re-initialise, then RUN
+  decel_rad_s2: 0.2            # stopping ramp; <= the smallest ocp.du bound magnitude
+  sequence_restart_timeout_s: 0.5  # silence after which a lower sequence number is a sender restart
+  min_pose_quality: 0.0        # POSE below this quality is ignored
+  limits:                      # plausibility limits of the decoder (docs/protocol.md)
+    max_abs_position_m: 1.0e4
+    max_abs_heading_rad: 1.0e4
+    max_abs_wheel_speed_rad_s: 50
+    max_abs_command_rad_s: 50
+  realtime:                    # each best effort: a failure is reported, never fatal
+    fifo_priority: 0           # SCHED_FIFO 1..99; 0 = off (needs CAP_SYS_NICE / rtprio limits)
+    cpu_affinity: -1           # pin the loop thread to this CPU; -1 = off
+    lock_memory: false         # mlockall
+  status:
+    interval_s: 1.0            # status line and sd_notify STATUS period
+    log_level: info            # trace | debug | info | warn | error | off
+    log_file: ""               # "" = stderr (journald under systemd)
+    warn_throttle_s: 1.0       # at most one warning of a kind per this
+  histogram_max_us: 100000     # cycle-time histogram range (1 us bins)

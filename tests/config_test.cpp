@@ -1,0 +1,611 @@
+// YAML configuration: defaults, shipped files, every key, and errors that name the key.
+#include "skid/config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+
+namespace skid {
+namespace {
+
+const std::string kSource = SKID_SOURCE_DIR;
+
+// Applies `yaml` to the defaults; returns the error ("" on success).
+std::string apply_error(const std::string& yaml, SkidConfig* out = nullptr) {
+  SkidConfig c;
+  std::string error;
+  const bool ok = apply_config_yaml(yaml, &c, &error);
+  if (out) *out = c;
+  if (ok) return "";
+  EXPECT_FALSE(error.empty()) << "failure without a message for:\n" << yaml;
+  return error.empty() ? "?" : error;
+}
+
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+TEST(Config, DefaultsValidate) {
+  SkidConfig c;
+  std::string error;
+  EXPECT_TRUE(validate(c, &error)) << error;
+  EXPECT_TRUE(validate(c.daemon, &error)) << error;
+  EXPECT_TRUE(validate(c.simulator, &error)) << error;
+  EXPECT_TRUE(c.sim.IsValid(&error)) << error;
+}
+
+TEST(Config, EmptyDocumentChangesNothing) {
+  SkidConfig c;
+  c.ocp.horizon = 17;
+  std::string error;
+  ASSERT_TRUE(apply_config_yaml("", &c, &error)) << error;
+  ASSERT_TRUE(apply_config_yaml("# only a comment\n", &c, &error)) << error;
+  ASSERT_TRUE(apply_config_yaml("daemon:\n", &c, &error)) << error;  // empty section
+  EXPECT_EQ(c.ocp.horizon, 17);
+}
+
+TEST(Config, ShippedFilesLoadAndMatchOnLoopback) {
+  SkidConfig d, s;
+  std::string error;
+  ASSERT_TRUE(apply_config_file(kSource + "/config/skid-nmpcd.yaml", &d, &error)) << error;
+  ASSERT_TRUE(apply_config_file(kSource + "/config/skid-sim.yaml", &s, &error)) << error;
+  // The simulator sends where the daemon listens, and listens where the daemon sends.
+  EXPECT_EQ(s.simulator.pose_address, d.daemon.bind_address);
+  EXPECT_EQ(s.simulator.wheel_address, d.daemon.bind_address);
+  EXPECT_EQ(s.simulator.pose_port, d.daemon.pose_port);
+  EXPECT_EQ(s.simulator.wheel_port, d.daemon.wheel_port);
+  EXPECT_EQ(s.simulator.command_port, d.daemon.command_port);
+  EXPECT_EQ(s.simulator.bind_address, d.daemon.command_address);
+  EXPECT_EQ(d.daemon.bind_address, "127.0.0.1");
+  // Each accepts the other's (loopback) address.
+  ASSERT_EQ(d.daemon.allowed_senders.size(), 1u);
+  EXPECT_EQ(d.daemon.allowed_senders[0], "127.0.0.1");
+  ASSERT_EQ(s.simulator.allowed_senders.size(), 1u);
+  EXPECT_EQ(s.simulator.allowed_senders[0], "127.0.0.1");
+  // Same trajectory on both sides.
+  EXPECT_EQ(s.trajectory.name, d.trajectory.name);
+  EXPECT_EQ(s.trajectory.lemniscate.period_s, d.trajectory.lemniscate.period_s);
+  EXPECT_EQ(s.trajectory.circle.diameter_m, d.trajectory.circle.diameter_m);
+  EXPECT_EQ(s.trajectory.multi_laps, d.trajectory.multi_laps);
+  // Both files on top of each other still validate (one config for skid-eval).
+  ASSERT_TRUE(apply_config_file(kSource + "/config/skid-sim.yaml", &d, &error)) << error;
+}
+
+// The shipped files are documented defaults: they agree with the code's defaults.
+TEST(Config, ShippedFilesRestateTheBuiltInDefaults) {
+  const SkidConfig def;
+  SkidConfig d, s;
+  std::string error;
+  ASSERT_TRUE(apply_config_file(kSource + "/config/skid-nmpcd.yaml", &d, &error)) << error;
+  ASSERT_TRUE(apply_config_file(kSource + "/config/skid-sim.yaml", &s, &error)) << error;
+  EXPECT_EQ(d.platform.wheel_radius_m, def.platform.wheel_radius_m);
+  EXPECT_EQ(d.platform.half_track_m, def.platform.half_track_m);
+  EXPECT_EQ(d.ocp.horizon, def.ocp.horizon);
+  EXPECT_EQ(d.ocp.stage_dt_s, def.ocp.stage_dt_s);
+  EXPECT_EQ(d.ocp.q_pose, def.ocp.q_pose);
+  EXPECT_EQ(d.ocp.q_rate, def.ocp.q_rate);
+  EXPECT_EQ(d.ocp.u_min, def.ocp.u_min);
+  EXPECT_EQ(d.ocp.du_max, def.ocp.du_max);
+  EXPECT_EQ(d.ocp.x_min, def.ocp.x_min);
+  EXPECT_EQ(d.solver.max_iter, def.solver.max_iter);
+  EXPECT_EQ(d.solver.tol, def.solver.tol);
+  EXPECT_EQ(d.estimator.history_s, def.estimator.history_s);
+  EXPECT_EQ(d.daemon.pose_timeout_s, def.daemon.pose_timeout_s);
+  EXPECT_EQ(d.daemon.wheel_timeout_s, def.daemon.wheel_timeout_s);
+  EXPECT_EQ(d.daemon.command_port, def.daemon.command_port);
+  EXPECT_EQ(d.daemon.decel_rad_s2, def.daemon.decel_rad_s2);
+  EXPECT_EQ(s.plant.drive_time_constant_s, def.plant.drive_time_constant_s);
+  EXPECT_EQ(s.plant.vslam_latency_s, def.plant.vslam_latency_s);
+  EXPECT_EQ(s.plant.vel_integral_limit_rad_s, def.plant.vel_integral_limit_rad_s);
+  EXPECT_EQ(s.plant.seed, def.plant.seed);
+  EXPECT_EQ(s.simulator.command_timeout_s, def.simulator.command_timeout_s);
+  EXPECT_EQ(s.simulator.wheel_rate_hz, def.simulator.wheel_rate_hz);
+  EXPECT_EQ(s.trajectory.lemniscate.half_length_m, def.trajectory.lemniscate.half_length_m);
+}
+
+// Every key of every section, each set to a value different from its default.
+TEST(Config, EveryKeyParses) {
+  const char* yaml = R"(
+platform:
+  wheel_radius_m: 0.6
+  half_track_m: 1.0
+  half_wheelbase_m: 1.4
+  dead_zone_rad_s: 0.06
+  dead_zone_width_rad_s: 0.02
+ocp:
+  horizon: 20
+  stage_dt_s: 0.05
+  integrator: rk4
+  q_pose: [1, 2, 3]
+  q_rate: [4, 5, 6]
+  r_effort: [0.3, 0.4]
+  q_pose_terminal: [7, 8, 9]
+  q_rate_terminal: [1.5, 2.5, 3.5]
+  effort: deviation
+  u_min: [0.15, 0.12]
+  u_max: [0.7, 0.75]
+  du_min: [-0.3, -0.25]
+  du_max: [0.3, 0.35]
+  x_min: [-100, -200, -.inf]
+  x_max: [100, 200, .inf]
+solver:
+  backend: rti
+  hessian: gauss-newton
+  tol: 1e-5
+  max_iter_init: 100
+  max_iter: 2
+  qp_max_iter: 40
+  qp_tol: 1e-9
+  ipopt_options: {mu_init: 1e-6, linear_solver: mumps, print_level: 3}
+estimator:
+  history_s: 3.0
+  wheel_rate_hz: 500
+  max_odometry_gap_s: 0.1
+plant:
+  wheel_radius_m: 0.52
+  half_track_m: 0.97
+  drive_time_constant_s: 0.2
+  drive_dead_zone_rad_s: 0.07
+  drive_max_speed_rad_s: 1.5
+  drive_max_accel_rad_s2: 3.0
+  loop_rate_hz: 2000
+  vel_kp: 3.0
+  vel_ki: 9.0
+  vel_feedforward: 0.9
+  vel_integral_limit_rad_s: 0.2
+  dead_zone_compensation_rad_s: 0.03
+  icr_expansion: 1.2
+  lateral_slip_gain: 0.06
+  longitudinal_slip: 0.02
+  wheel_speed_noise_rad_s: 0.004
+  vslam_rate_hz: 25
+  vslam_position_noise_m: 0.02
+  vslam_heading_noise_rad: 0.004
+  vslam_latency_s: 0.08
+  vslam_dropout_probability: 0.05
+  seed: 18446744073709551615
+sim:
+  control_rate_hz: 500
+  duration_s: 30
+  initial_offset: [0.1, -0.2, 0.05]
+trajectory:
+  name: circle
+  circle: {diameter_m: 10, speed_mps: 0.2, laps: 2.5, center_m: [1, 5], ramp_s: 6}
+  lemniscate: {half_length_m: 8, half_width_m: 4, period_s: 200, laps: 2, ramp_s: 5}
+  multi_laps: 4
+daemon:
+  bind_address: 0.0.0.0
+  pose_port: 5001
+  wheel_port: 5002
+  command_address: 192.168.1.10
+  command_port: 5003
+  allowed_senders: [10.0.0.2, 10.0.0.3]
+  control_rate_hz: 500
+  pose_timeout_s: 0.3
+  odometry_limit_s: 2.0
+  wheel_timeout_s: 0.03
+  max_consecutive_fallbacks: 20
+  recovery_hold_s: 0.7
+  decel_rad_s2: 0.1
+  sequence_restart_timeout_s: 0.8
+  min_pose_quality: 0.3
+  limits: {max_abs_position_m: 500, max_abs_heading_rad: 100, max_abs_wheel_speed_rad_s: 10,
+           max_abs_command_rad_s: 2}
+  realtime: {fifo_priority: 80, cpu_affinity: 1, lock_memory: true}
+  status: {interval_s: 2.0, log_level: debug, log_file: /tmp/skid.log, warn_throttle_s: 5}
+  histogram_max_us: 20000
+simulator:
+  bind_address: 10.0.0.5
+  command_port: 6003
+  pose_address: 10.0.0.6
+  pose_port: 6001
+  wheel_address: 10.0.0.7
+  wheel_port: 6002
+  allowed_senders: []
+  wheel_rate_hz: 500
+  command_timeout_s: 0.1
+  brake_decel_rad_s2: 2.0
+  duration_s: 60
+  sequence_restart_timeout_s: 0.9
+  limits: {max_abs_position_m: 600, max_abs_heading_rad: 200, max_abs_wheel_speed_rad_s: 20,
+           max_abs_command_rad_s: 3}
+  realtime: {fifo_priority: 70, cpu_affinity: 0, lock_memory: true}
+  status: {interval_s: 3.0, log_level: warn, log_file: sim.log, warn_throttle_s: 2}
+)";
+  SkidConfig c;
+  ASSERT_EQ(apply_error(yaml, &c), "");
+
+  EXPECT_EQ(c.platform.wheel_radius_m, 0.6);
+  EXPECT_EQ(c.platform.half_track_m, 1.0);
+  EXPECT_EQ(c.platform.half_wheelbase_m, 1.4);
+  EXPECT_EQ(c.platform.dead_zone_rad_s, 0.06);
+  EXPECT_EQ(c.platform.dead_zone_width_rad_s, 0.02);
+
+  EXPECT_EQ(c.ocp.horizon, 20);
+  EXPECT_EQ(c.ocp.stage_dt_s, 0.05);
+  EXPECT_EQ(c.ocp.integrator, Integrator::kRk4);
+  EXPECT_EQ(c.ocp.q_pose, Vec3(1, 2, 3));
+  EXPECT_EQ(c.ocp.q_rate, Vec3(4, 5, 6));
+  EXPECT_EQ(c.ocp.r_effort, Vec2(0.3, 0.4));
+  EXPECT_EQ(c.ocp.q_pose_terminal, Vec3(7, 8, 9));
+  EXPECT_EQ(c.ocp.q_rate_terminal, Vec3(1.5, 2.5, 3.5));
+  EXPECT_EQ(c.ocp.effort, EffortTerm::kDeviation);
+  EXPECT_EQ(c.ocp.u_min, Vec2(0.15, 0.12));
+  EXPECT_EQ(c.ocp.u_max, Vec2(0.7, 0.75));
+  EXPECT_EQ(c.ocp.du_min, Vec2(-0.3, -0.25));
+  EXPECT_EQ(c.ocp.du_max, Vec2(0.3, 0.35));
+  EXPECT_EQ(c.ocp.x_min[1], -200.0);
+  EXPECT_TRUE(std::isinf(c.ocp.x_min[2]) && c.ocp.x_min[2] < 0);
+  EXPECT_EQ(c.ocp.x_max[0], 100.0);
+  EXPECT_TRUE(std::isinf(c.ocp.x_max[2]) && c.ocp.x_max[2] > 0);
+
+  EXPECT_EQ(c.solver.backend, SolverBackend::kRti);
+  EXPECT_EQ(c.solver.hessian, HessianMode::kGaussNewton);
+  EXPECT_EQ(c.solver.tol, 1e-5);
+  EXPECT_EQ(c.solver.max_iter_init, 100);
+  EXPECT_EQ(c.solver.max_iter, 2);
+  EXPECT_EQ(c.solver.qp_max_iter, 40);
+  EXPECT_EQ(c.solver.qp_tol, 1e-9);
+  ASSERT_EQ(c.solver.ipopt_options.size(), 3u);
+  EXPECT_EQ(c.solver.ipopt_options.at("mu_init"), "1e-6");
+  EXPECT_EQ(c.solver.ipopt_options.at("linear_solver"), "mumps");
+  EXPECT_EQ(c.solver.ipopt_options.at("print_level"), "3");
+
+  EXPECT_EQ(c.estimator.history_s, 3.0);
+  EXPECT_EQ(c.estimator.wheel_rate_hz, 500);
+  EXPECT_EQ(c.estimator.max_odometry_gap_s, 0.1);
+
+  const PlantParams& p = c.plant;
+  EXPECT_EQ(p.wheel_radius_m, 0.52);
+  EXPECT_EQ(p.half_track_m, 0.97);
+  EXPECT_EQ(p.drive_time_constant_s, 0.2);
+  EXPECT_EQ(p.drive_dead_zone_rad_s, 0.07);
+  EXPECT_EQ(p.drive_max_speed_rad_s, 1.5);
+  EXPECT_EQ(p.drive_max_accel_rad_s2, 3.0);
+  EXPECT_EQ(p.loop_rate_hz, 2000.0);
+  EXPECT_EQ(p.vel_kp, 3.0);
+  EXPECT_EQ(p.vel_ki, 9.0);
+  EXPECT_EQ(p.vel_feedforward, 0.9);
+  EXPECT_EQ(p.vel_integral_limit_rad_s, 0.2);
+  EXPECT_EQ(p.dead_zone_compensation_rad_s, 0.03);
+  EXPECT_EQ(p.icr_expansion, 1.2);
+  EXPECT_EQ(p.lateral_slip_gain, 0.06);
+  EXPECT_EQ(p.longitudinal_slip, 0.02);
+  EXPECT_EQ(p.wheel_speed_noise_rad_s, 0.004);
+  EXPECT_EQ(p.vslam_rate_hz, 25.0);
+  EXPECT_EQ(p.vslam_position_noise_m, 0.02);
+  EXPECT_EQ(p.vslam_heading_noise_rad, 0.004);
+  EXPECT_EQ(p.vslam_latency_s, 0.08);
+  EXPECT_EQ(p.vslam_dropout_probability, 0.05);
+  EXPECT_EQ(p.seed, 18446744073709551615ull);  // the full u64 range survives
+
+  EXPECT_EQ(c.sim.control_rate_hz, 500.0);
+  EXPECT_EQ(c.sim.duration_s, 30.0);
+  EXPECT_EQ(c.sim.initial_offset, Pose(0.1, -0.2, 0.05));
+
+  const TrajectoryConfig& t = c.trajectory;
+  EXPECT_EQ(t.name, "circle");
+  EXPECT_EQ(t.circle.diameter_m, 10.0);
+  EXPECT_EQ(t.circle.speed_mps, 0.2);
+  EXPECT_EQ(t.circle.laps, 2.5);
+  EXPECT_EQ(t.circle.center_m, Vec2(1, 5));
+  EXPECT_EQ(t.circle.ramp_s, 6.0);
+  EXPECT_EQ(t.lemniscate.half_length_m, 8.0);
+  EXPECT_EQ(t.lemniscate.half_width_m, 4.0);
+  EXPECT_EQ(t.lemniscate.period_s, 200.0);
+  EXPECT_EQ(t.lemniscate.laps, 2);
+  EXPECT_EQ(t.lemniscate.ramp_s, 5.0);
+  EXPECT_EQ(t.multi_laps, 4);
+
+  const DaemonParams& d = c.daemon;
+  EXPECT_EQ(d.bind_address, "0.0.0.0");
+  EXPECT_EQ(d.pose_port, 5001);
+  EXPECT_EQ(d.wheel_port, 5002);
+  EXPECT_EQ(d.command_address, "192.168.1.10");
+  EXPECT_EQ(d.command_port, 5003);
+  EXPECT_EQ(d.allowed_senders, (std::vector<std::string>{"10.0.0.2", "10.0.0.3"}));
+  EXPECT_EQ(d.control_rate_hz, 500.0);
+  EXPECT_EQ(d.pose_timeout_s, 0.3);
+  EXPECT_EQ(d.odometry_limit_s, 2.0);
+  EXPECT_EQ(d.wheel_timeout_s, 0.03);
+  EXPECT_EQ(d.max_consecutive_fallbacks, 20);
+  EXPECT_EQ(d.recovery_hold_s, 0.7);
+  EXPECT_EQ(d.decel_rad_s2, 0.1);
+  EXPECT_EQ(d.sequence_restart_timeout_s, 0.8);
+  EXPECT_EQ(d.min_pose_quality, 0.3);
+  EXPECT_EQ(d.limits.max_abs_position_m, 500.0);
+  EXPECT_EQ(d.limits.max_abs_heading_rad, 100.0);
+  EXPECT_EQ(d.limits.max_abs_wheel_speed_rad_s, 10.0);
+  EXPECT_EQ(d.limits.max_abs_command_rad_s, 2.0);
+  EXPECT_EQ(d.realtime.fifo_priority, 80);
+  EXPECT_EQ(d.realtime.cpu_affinity, 1);
+  EXPECT_TRUE(d.realtime.lock_memory);
+  EXPECT_EQ(d.status.interval_s, 2.0);
+  EXPECT_EQ(d.status.log_level, "debug");
+  EXPECT_EQ(d.status.log_file, "/tmp/skid.log");
+  EXPECT_EQ(d.status.warn_throttle_s, 5.0);
+  EXPECT_EQ(d.histogram_max_us, 20000);
+
+  const SimProcessParams& s = c.simulator;
+  EXPECT_EQ(s.bind_address, "10.0.0.5");
+  EXPECT_EQ(s.command_port, 6003);
+  EXPECT_EQ(s.pose_address, "10.0.0.6");
+  EXPECT_EQ(s.pose_port, 6001);
+  EXPECT_EQ(s.wheel_address, "10.0.0.7");
+  EXPECT_EQ(s.wheel_port, 6002);
+  EXPECT_TRUE(s.allowed_senders.empty());
+  EXPECT_EQ(s.wheel_rate_hz, 500.0);
+  EXPECT_EQ(s.command_timeout_s, 0.1);
+  EXPECT_EQ(s.brake_decel_rad_s2, 2.0);
+  EXPECT_EQ(s.duration_s, 60.0);
+  EXPECT_EQ(s.sequence_restart_timeout_s, 0.9);
+  EXPECT_EQ(s.limits.max_abs_position_m, 600.0);
+  EXPECT_EQ(s.limits.max_abs_heading_rad, 200.0);
+  EXPECT_EQ(s.limits.max_abs_wheel_speed_rad_s, 20.0);
+  EXPECT_EQ(s.limits.max_abs_command_rad_s, 3.0);
+  EXPECT_EQ(s.realtime.fifo_priority, 70);
+  EXPECT_EQ(s.realtime.cpu_affinity, 0);
+  EXPECT_TRUE(s.realtime.lock_memory);
+  EXPECT_EQ(s.status.interval_s, 3.0);
+  EXPECT_EQ(s.status.log_level, "warn");
+  EXPECT_EQ(s.status.log_file, "sim.log");
+  EXPECT_EQ(s.status.warn_throttle_s, 2.0);
+}
+
+TEST(Config, MissingKeysKeepTheirValuesAcrossOverlays) {
+  SkidConfig c;
+  std::string error;
+  ASSERT_TRUE(apply_config_yaml("ocp: {horizon: 25}\nsolver: {ipopt_options: {a: '1'}}", &c,
+                                &error))
+      << error;
+  ASSERT_TRUE(apply_config_yaml("ocp: {stage_dt_s: 0.2}\nsolver: {ipopt_options: {b: x}}", &c,
+                                &error))
+      << error;
+  EXPECT_EQ(c.ocp.horizon, 25);    // from the first overlay
+  EXPECT_EQ(c.ocp.stage_dt_s, 0.2);
+  EXPECT_EQ(c.ocp.q_pose, SkidConfig().ocp.q_pose);  // never mentioned: default
+  EXPECT_EQ(c.solver.ipopt_options.size(), 2u);      // options merge by name
+  EXPECT_EQ(c.daemon.pose_port, SkidConfig().daemon.pose_port);
+  // A failing overlay changes nothing, not even the keys before the bad one.
+  EXPECT_FALSE(apply_config_yaml("ocp: {horizon: 12, stage_dt_s: -1}", &c, &error));
+  EXPECT_EQ(c.ocp.horizon, 25);
+  EXPECT_EQ(c.ocp.stage_dt_s, 0.2);
+}
+
+TEST(Config, UnknownKeysNameTheFullKey) {
+  EXPECT_EQ(apply_error("ocp:\n  horizn: 30\n"),
+            "unknown key 'ocp.horizn' (did you mean 'ocp.horizon'?)");
+  EXPECT_EQ(apply_error("daemon: {realtime: {fifo_prio: 3}}"),
+            "unknown key 'daemon.realtime.fifo_prio' (did you mean 'daemon.realtime.fifo_priority'?)");
+  EXPECT_EQ(apply_error("controler: {}"), "unknown key 'controler'");
+  EXPECT_EQ(apply_error("trajectory: {circle: {radius_m: 6}}"),
+            "unknown key 'trajectory.circle.radius_m'");
+  EXPECT_TRUE(contains(apply_error("simulator: {pose_prt: 1}"), "'simulator.pose_prt'"));
+  EXPECT_EQ(apply_error("ocp:\n  horizon: 30\n  horizon: 40\n"), "duplicate key 'ocp.horizon'");
+}
+
+TEST(Config, TypeErrorsNameTheKey) {
+  EXPECT_EQ(apply_error("ocp: {horizon: thirty}"), "ocp.horizon: expected an integer, got 'thirty'");
+  EXPECT_EQ(apply_error("ocp: {horizon: 30.5}"), "ocp.horizon: expected an integer, got '30.5'");
+  EXPECT_EQ(apply_error("ocp: {stage_dt_s: [1]}"), "ocp.stage_dt_s: expected a number, got a list");
+  EXPECT_EQ(apply_error("ocp: {stage_dt_s: }"),
+            "ocp.stage_dt_s: expected a number, got an empty value");
+  EXPECT_EQ(apply_error("ocp: {q_pose: [1, 2]}"),
+            "ocp.q_pose: expected a list of 3 numbers, got 2 items");
+  EXPECT_EQ(apply_error("ocp: {u_max: [0.8, fast]}"),
+            "ocp.u_max[1]: expected a number, got 'fast'");
+  EXPECT_EQ(apply_error("ocp: {integrator: rk45}"),
+            "ocp.integrator: expected one of euler | rk4, got 'rk45'");
+  EXPECT_EQ(apply_error("solver: {hessian: bfgs}"),
+            "solver.hessian: expected one of limited-memory | exact | gauss-newton, got 'bfgs'");
+  EXPECT_EQ(apply_error("solver: {backend: acados}"),
+            "solver.backend: expected one of ipopt | rti, got 'acados'");
+  EXPECT_EQ(apply_error("ocp: {effort: both}"),
+            "ocp.effort: expected one of absolute | deviation, got 'both'");
+  EXPECT_EQ(apply_error("daemon: {realtime: {lock_memory: maybe}}"),
+            "daemon.realtime.lock_memory: expected true or false, got 'maybe'");
+  EXPECT_EQ(apply_error("plant: {seed: -1}"),
+            "plant.seed: expected a non-negative integer, got '-1'");
+  EXPECT_EQ(apply_error("daemon: {allowed_senders: 127.0.0.1}"),
+            "daemon.allowed_senders: expected a list, got '127.0.0.1'");
+  EXPECT_EQ(apply_error("daemon: {bind_address: [1, 2]}"),
+            "daemon.bind_address: expected text, got a list");
+  EXPECT_EQ(apply_error("solver: {ipopt_options: [a, b]}"),
+            "solver.ipopt_options: expected a mapping of name: value, got a list");
+  EXPECT_EQ(apply_error("ocp: 5"), "ocp: expected a mapping of keys, got '5'");
+  EXPECT_EQ(apply_error("daemon: {pose_port: 99999999999}"),
+            "daemon.pose_port: expected an integer, got '99999999999'");
+}
+
+TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
+  EXPECT_EQ(apply_error("daemon: {pose_port: 70000}"),
+            "daemon.pose_port: must be in [1, 65535], got 70000");
+  EXPECT_EQ(apply_error("simulator: {command_port: 0}"),
+            "simulator.command_port: must be in [1, 65535], got 0");
+  EXPECT_EQ(apply_error("daemon: {wheel_port: 47601}"),
+            "daemon.wheel_port: must differ from daemon.pose_port (47601)");
+  EXPECT_EQ(apply_error("daemon: {command_port: 47602}"),
+            "daemon.command_port: must differ from daemon.wheel_port (47602)");
+  // A remote command destination may reuse an input port number.
+  EXPECT_EQ(apply_error("daemon: {command_address: 192.168.0.20, command_port: 47602}"), "");
+  EXPECT_EQ(apply_error("daemon: {bind_address: localhost}"),
+            "daemon.bind_address: must be an IPv4 address like 127.0.0.1, got 'localhost'");
+  EXPECT_EQ(apply_error("daemon: {allowed_senders: [127.0.0.1, 10.0.0.256]}"),
+            "daemon.allowed_senders[1]: must be an IPv4 address like 127.0.0.1, got '10.0.0.256'");
+  EXPECT_EQ(apply_error("daemon: {control_rate_hz: 0}"),
+            "daemon.control_rate_hz: must be in (0, 10000], got 0");
+  EXPECT_EQ(apply_error("daemon: {pose_timeout_s: -1}"),
+            "daemon.pose_timeout_s: must be in (0, 60], got -1");
+  EXPECT_EQ(apply_error("daemon: {max_consecutive_fallbacks: 0}"),
+            "daemon.max_consecutive_fallbacks: must be in [1, 1000000], got 0");
+  EXPECT_EQ(apply_error("daemon: {realtime: {fifo_priority: 100}}"),
+            "daemon.realtime.fifo_priority: must be in [0, 99], got 100");
+  EXPECT_EQ(apply_error("simulator: {realtime: {cpu_affinity: -2}}"),
+            "simulator.realtime.cpu_affinity: must be in [-1, 1023], got -2");
+  EXPECT_EQ(apply_error("daemon: {status: {log_level: loud}}"),
+            "daemon.status.log_level: must be one of trace | debug | info | warn | error | off, "
+            "got 'loud'");
+  EXPECT_EQ(apply_error("daemon: {limits: {max_abs_wheel_speed_rad_s: 0}}"),
+            "daemon.limits.max_abs_wheel_speed_rad_s: must be finite and > 0, got 0");
+  EXPECT_EQ(apply_error("daemon: {min_pose_quality: 1.5}"),
+            "daemon.min_pose_quality: must be in [0, 1], got 1.5");
+  EXPECT_EQ(apply_error("simulator: {command_timeout_s: .nan}"),
+            "simulator.command_timeout_s: must be in (0, 60], got nan");
+  EXPECT_EQ(apply_error("sim: {control_rate_hz: -5}"),
+            "sim.control_rate_hz: must be in (0, 100000], got -5");
+  EXPECT_EQ(apply_error("sim: {initial_offset: [0, .inf, 0]}"),
+            "sim.initial_offset[1]: must be finite, got inf");
+  EXPECT_EQ(apply_error("trajectory: {multi_laps: 0}"),
+            "trajectory.multi_laps: must be in [1, 1000000], got 0");
+  EXPECT_EQ(apply_error("trajectory: {circle: {diameter_m: -12}}"),
+            "trajectory.circle.diameter_m: must be finite and > 0, got -12");
+  EXPECT_EQ(apply_error("daemon: {wheel_timeout_s: 0.0005}"),
+            "daemon.wheel_timeout_s: must be >= one control period (0.001 s), got 0.0005");
+}
+
+// The owners' IsValid messages come through with the section's key.
+TEST(Config, SectionChecksOfTheOwnersNameTheKey) {
+  EXPECT_TRUE(contains(apply_error("ocp: {horizon: 1}"), "ocp.horizon")) << apply_error("ocp: {horizon: 1}");
+  const std::string u = apply_error("ocp: {u_max: [0.8, 0.05]}");
+  EXPECT_TRUE(contains(u, "ocp.u_max[1]")) << u;
+  const std::string s = apply_error("solver: {tol: 0}");
+  EXPECT_TRUE(contains(s, "solver.tol")) << s;
+  const std::string e = apply_error("estimator: {max_odometry_gap_s: 0}");
+  EXPECT_TRUE(contains(e, "estimator.max_odometry_gap_s")) << e;
+  const std::string p = apply_error("plant: {drive_time_constant_s: -1}");
+  EXPECT_TRUE(contains(p, "plant.drive_time_constant_s")) << p;
+  const std::string m = apply_error("platform: {wheel_radius_m: 0}");
+  EXPECT_TRUE(contains(m, "platform.wheel_radius_m")) << m;
+}
+
+TEST(Config, CrossChecksBetweenSections) {
+  EXPECT_EQ(apply_error("estimator: {history_s: 0.05}"),
+            "estimator.history_s: must be > plant.vslam_latency_s (0.06 s) to compensate the "
+            "latency, got 0.05");
+  // Same check from the other side: the latency grows past the history.
+  EXPECT_TRUE(contains(apply_error("plant: {vslam_latency_s: 2.5}"), "estimator.history_s"));
+  EXPECT_EQ(apply_error("daemon: {control_rate_hz: 5, wheel_timeout_s: 0.5}"),
+            "daemon.control_rate_hz: must be > 1 / ocp.stage_dt_s (10 Hz), got 5");
+  EXPECT_EQ(apply_error("sim: {control_rate_hz: 2000}"),
+            "sim.control_rate_hz: must be <= plant.loop_rate_hz (1000 Hz), got 2000");
+  EXPECT_EQ(apply_error("daemon: {pose_timeout_s: 0.04}"),
+            "daemon.pose_timeout_s: must be > one VSLAM period 1 / plant.vslam_rate_hz (0.05 s), "
+            "got 0.04");
+  EXPECT_EQ(apply_error("daemon: {decel_rad_s2: 0.5}"),
+            "daemon.decel_rad_s2: must be <= the smallest ocp.du bound magnitude (0.2), got 0.5");
+  EXPECT_EQ(apply_error("daemon: {decel_rad_s2: 0.5}\nocp: {du_min: [-0.6, -0.6], "
+                        "du_max: [0.6, 0.6]}"),
+            "");
+}
+
+TEST(Config, FilesNameThePath) {
+  SkidConfig c;
+  std::string error;
+  const std::string missing = "/nonexistent/dir/skid.yaml";
+  EXPECT_FALSE(apply_config_file(missing, &c, &error));
+  EXPECT_EQ(error, missing + ": cannot open the config file");
+
+  const std::string bad = std::string(SKID_BINARY_DIR) + "/config_test_bad.yaml";
+  {
+    std::FILE* f = std::fopen(bad.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("ocp:\n  horizon: 30\n  horizn: 3\n", f);
+    std::fclose(f);
+  }
+  EXPECT_FALSE(apply_config_file(bad, &c, &error));
+  EXPECT_EQ(error, bad + ": unknown key 'ocp.horizn' (did you mean 'ocp.horizon'?)");
+  std::remove(bad.c_str());
+}
+
+TEST(Config, SyntaxErrorsGiveTheLine) {
+  const std::string e = apply_error("ocp:\n  horizon: 30\n  q_pose: [1, 2\n");
+  EXPECT_TRUE(contains(e, "YAML syntax error at line")) << e;
+  EXPECT_EQ(apply_error("- a\n- b\n"),
+            "config: expected a mapping of sections (platform, ocp, ...) at the top");
+}
+
+// Mutated copies of the shipped file: each either loads or fails with a message; never throws.
+TEST(Config, MutatedFilesNeverCrash) {
+  std::ifstream in(kSource + "/config/skid-nmpcd.yaml");
+  ASSERT_TRUE(in.good());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string base = ss.str();
+  std::mt19937 rng(3);
+  const std::string alphabet = "abc019.-:[]{},# \n'\"";
+  std::uniform_int_distribution<std::size_t> pos(0, base.size() - 1), ch(0, alphabet.size() - 1);
+  int failed = 0;
+  for (int i = 0; i < 300; ++i) {
+    std::string text = base;
+    for (int k = 0; k < 3; ++k) text[pos(rng)] = alphabet[ch(rng)];
+    SkidConfig c;
+    std::string error;
+    bool ok = false;
+    EXPECT_NO_THROW(ok = apply_config_yaml(text, &c, &error));
+    if (!ok) {
+      ++failed;
+      EXPECT_FALSE(error.empty());
+    }
+  }
+  EXPECT_GT(failed, 0);  // the mutations did reach the checks
+}
+
+TEST(Config, Ipv4Addresses) {
+  EXPECT_TRUE(is_ipv4_address("127.0.0.1"));
+  EXPECT_TRUE(is_ipv4_address("0.0.0.0"));
+  EXPECT_TRUE(is_ipv4_address("255.255.255.255"));
+  EXPECT_FALSE(is_ipv4_address(""));
+  EXPECT_FALSE(is_ipv4_address("256.0.0.1"));
+  EXPECT_FALSE(is_ipv4_address("1.2.3"));
+  EXPECT_FALSE(is_ipv4_address("1.2.3.4.5"));
+  EXPECT_FALSE(is_ipv4_address("1.2.3.4 "));
+  EXPECT_FALSE(is_ipv4_address("1..3.4"));
+  EXPECT_FALSE(is_ipv4_address("0001.2.3.4"));
+  EXPECT_FALSE(is_ipv4_address("::1"));
+}
+
+TEST(MakeTrajectory, NamesAndFiles) {
+  std::string error;
+  TrajectoryConfig t;
+  t.name = "circle";
+  t.circle.diameter_m = 10.0;
+  auto circle = make_trajectory(t, &error);
+  ASSERT_NE(circle, nullptr) << error;
+  EXPECT_EQ(circle->name(), "circle");
+  // The configured diameter is used: every point between the ramps is 5 m from the centre.
+  const double mid = 0.5 * circle->duration_s();
+  const ReferenceSample s = circle->sample(mid);
+  EXPECT_NEAR(std::hypot(s.pose[0] - t.circle.center_m[0], s.pose[1] - t.circle.center_m[1]), 5.0,
+              1e-6);
+
+  t.name = "lemniscate";
+  auto one = make_trajectory(t, &error);
+  ASSERT_NE(one, nullptr) << error;
+  t.name = "multi-lemniscate";
+  t.multi_laps = 3;
+  auto three = make_trajectory(t, &error);
+  ASSERT_NE(three, nullptr) << error;
+  EXPECT_EQ(three->name(), "multi-lemniscate");
+  EXPECT_GT(three->duration_s(), 2.5 * one->duration_s());
+
+  t.name = kSource + "/config/trajectories/bump.csv";
+  auto file = make_trajectory(t, &error);
+  ASSERT_NE(file, nullptr) << error;
+  EXPECT_GT(file->duration_s(), 0.0);
+
+  t.name = "/nonexistent/path.csv";
+  EXPECT_EQ(make_trajectory(t, &error), nullptr);
+  EXPECT_TRUE(contains(error, "/nonexistent/path.csv")) << error;
+
+  t.name = "circle";
+  t.circle.speed_mps = 0.0;
+  EXPECT_EQ(make_trajectory(t, &error), nullptr);
+  EXPECT_TRUE(contains(error, "trajectory.circle.speed_mps")) << error;
+}
+
+}  // namespace
+}  // namespace skid
