@@ -50,6 +50,7 @@ estimator:
   history_s: 2.0               # wheel odometry kept for latency compensation (> VSLAM latency)
   wheel_rate_hz: 1000          # expected WHEEL_SPEEDS rate; sizes the history ring
   max_odometry_gap_s: 0.05     # a longer gap between wheel samples is not integrated
+  fix_gain: 1.0                # share of each VSLAM correction applied at once (1: jump to the fix)
 
 trajectory:
   name: lemniscate             # circle | lemniscate | multi-lemniscate | a CSV / TUM file path

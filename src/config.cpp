@@ -315,6 +315,7 @@ void read(Section& s, EstimatorParams* p) {
   s.number("history_s", &p->history_s);
   s.integer("wheel_rate_hz", &p->wheel_rate_hz);
   s.number("max_odometry_gap_s", &p->max_odometry_gap_s);
+  s.number("fix_gain", &p->fix_gain);
 }
 
 void read(Section& s, PlantParams* p) {

@@ -11,6 +11,7 @@ namespace skid {
 
 struct ClosedLoopResult {
   std::string name;
+  std::string error;  // non-empty: the run could not start (solver, no VSLAM fix)
   long cycles = 0;
   ErrorStats position_error_m;           // against ground truth
   ErrorStats position_error_measured_m;  // against the estimated (measured) pose
