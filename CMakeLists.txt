@@ -76,4 +76,4 @@ if(SKID_BUILD_TESTS)
 endif()
 
 # Install rules, exported package skid_nmpc (skid::core) and CPack DEB.
-include(cmake/install.cmake)
+include(cmake/install.cmake OPTIONAL)

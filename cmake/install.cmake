@@ -1,0 +1,148 @@
+# Install rules, the exported CMake package `skid_nmpc` (targets skid::core, skid::model, ...)
+# and the Debian package (`cpack -G DEB` in the build dir). Included at the end of the top-level
+# CMakeLists.txt, after every target exists.
+#
+# Components: Development (static libraries, headers, CMake package) and Runtime (executables,
+# config, systemd unit, docs). `cmake --install <build> --component Development` needs only the
+# libraries built.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+set(SKID_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/skid_nmpc")
+set(SKID_INSTALL_DATADIR "${CMAKE_INSTALL_DATADIR}/skid-nmpc")
+set(SKID_INSTALL_DOCDIR "${CMAKE_INSTALL_DATADIR}/doc/skid-nmpc")
+
+# --- libraries and headers ------------------------------------------------------------------
+# Every static skid_* library of the top-level directory (the modules and skid_gen), so a new
+# module is exported without editing this file. skid_daemon (src/daemon) is the apps' glue and
+# stays private.
+get_property(_skid_dir_targets DIRECTORY "${PROJECT_SOURCE_DIR}" PROPERTY BUILDSYSTEM_TARGETS)
+set(SKID_EXPORTED_LIBS "")
+foreach(_t IN LISTS _skid_dir_targets)
+  get_target_property(_type ${_t} TYPE)
+  if(_t MATCHES "^skid_" AND _type STREQUAL "STATIC_LIBRARY")
+    list(APPEND SKID_EXPORTED_LIBS ${_t})
+  endif()
+endforeach()
+
+# Exported as skid::<name without skid_>: skid::model, skid::gen, ... and skid::core.
+foreach(_t IN LISTS SKID_EXPORTED_LIBS ITEMS skid_core)
+  string(REGEX REPLACE "^skid_" "" _name ${_t})
+  set_target_properties(${_t} PROPERTIES EXPORT_NAME ${_name})
+endforeach()
+
+# skid_gen's include directory is a plain source path, which an installed package must not
+# carry; point the installed target at the installed copy of the generated header instead.
+set_property(TARGET skid_gen PROPERTY INTERFACE_INCLUDE_DIRECTORIES
+    "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/codegen/generated>"
+    "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/skid/generated>")
+
+install(TARGETS ${SKID_EXPORTED_LIBS} skid_core
+        EXPORT skid_nmpcTargets
+        ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT Development)
+install(DIRECTORY "${PROJECT_SOURCE_DIR}/include/skid" DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}"
+        COMPONENT Development FILES_MATCHING PATTERN "*.hpp")
+install(DIRECTORY "${PROJECT_SOURCE_DIR}/codegen/generated/"
+        DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/skid/generated"
+        COMPONENT Development FILES_MATCHING PATTERN "*.h")
+
+install(EXPORT skid_nmpcTargets NAMESPACE skid:: FILE skid_nmpcTargets.cmake
+        DESTINATION "${SKID_INSTALL_CMAKEDIR}" COMPONENT Development)
+configure_package_config_file("${CMAKE_CURRENT_LIST_DIR}/skid_nmpcConfig.cmake.in"
+    "${PROJECT_BINARY_DIR}/skid_nmpcConfig.cmake" INSTALL_DESTINATION "${SKID_INSTALL_CMAKEDIR}")
+# 0.x: a minor version may break the API.
+write_basic_package_version_file("${PROJECT_BINARY_DIR}/skid_nmpcConfigVersion.cmake"
+    VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES "${PROJECT_BINARY_DIR}/skid_nmpcConfig.cmake"
+              "${PROJECT_BINARY_DIR}/skid_nmpcConfigVersion.cmake"
+        DESTINATION "${SKID_INSTALL_CMAKEDIR}" COMPONENT Development)
+
+# --- executables ----------------------------------------------------------------------------
+# Only the ones this configuration defines (some are optional or still being written); a target
+# left out of `all` is not installed, since `cmake --install` would fail on its missing file.
+foreach(_exe skid-eval skid-nmpcd skid-sim skid-replay skid-bench)
+  if(TARGET ${_exe})
+    get_target_property(_excluded ${_exe} EXCLUDE_FROM_ALL)
+    if(NOT _excluded)
+      install(TARGETS ${_exe} RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}" COMPONENT Runtime)
+    endif()
+  endif()
+endforeach()
+install(PROGRAMS "${PROJECT_SOURCE_DIR}/tools/plot_results.py"
+        DESTINATION "${SKID_INSTALL_DATADIR}/tools" COMPONENT Runtime OPTIONAL)
+
+# --- configuration, systemd unit, docs ------------------------------------------------------
+# The defaults and example trajectories as reference copies (share/skid-nmpc/config) ...
+install(DIRECTORY "${PROJECT_SOURCE_DIR}/config/" DESTINATION "${SKID_INSTALL_DATADIR}/config"
+        COMPONENT Runtime FILES_MATCHING PATTERN "*.yaml" PATTERN "*.csv" PATTERN "*.tum"
+        PATTERN "*.md")
+# ... and where skid-nmpcd / skid-sim look for their defaults (src/daemon/daemon_io.cpp:
+# /etc/skid-nmpc): <prefix>/etc/skid-nmpc, i.e. /etc/skid-nmpc for the /usr prefix (the GNU rule;
+# decided at install time because cpack and `cmake --install --prefix` pick the prefix then).
+file(GLOB SKID_DEFAULT_CONFIGS CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/config/*.yaml")
+if(SKID_DEFAULT_CONFIGS)
+  list(JOIN SKID_DEFAULT_CONFIGS "\" \"" _skid_quoted)
+  install(CODE "
+    if(CMAKE_INSTALL_PREFIX STREQUAL \"/usr\")
+      set(_skid_etc \"/etc/skid-nmpc\")
+    else()
+      set(_skid_etc \"\${CMAKE_INSTALL_PREFIX}/etc/skid-nmpc\")
+    endif()
+    # (file(INSTALL) prepends DESTDIR itself, as cpack's staging relies on.)
+    file(INSTALL DESTINATION \"\${_skid_etc}\" TYPE FILE FILES \"${_skid_quoted}\")
+    " COMPONENT Runtime)
+endif()
+# The systemd unit (once config/ has it), with its /usr/local/ paths (a hand install) moved to
+# the install prefix: /usr/bin/skid-nmpcd in the .deb.
+install(CODE "
+  set(_unit \"${PROJECT_SOURCE_DIR}/config/skid-nmpcd.service\")
+  if(EXISTS \"\${_unit}\")
+    file(READ \"\${_unit}\" _text)
+    string(REPLACE \"/usr/local/\" \"\${CMAKE_INSTALL_PREFIX}/\" _text \"\${_text}\")
+    file(WRITE \"${PROJECT_BINARY_DIR}/cpack/unit/skid-nmpcd.service\" \"\${_text}\")
+    file(INSTALL DESTINATION \"\${CMAKE_INSTALL_PREFIX}/lib/systemd/system\" TYPE FILE
+         FILES \"${PROJECT_BINARY_DIR}/cpack/unit/skid-nmpcd.service\")
+  endif()
+  " COMPONENT Runtime)
+install(FILES "${PROJECT_SOURCE_DIR}/README.md" DESTINATION "${SKID_INSTALL_DOCDIR}"
+        COMPONENT Runtime)
+install(DIRECTORY "${PROJECT_SOURCE_DIR}/docs/" DESTINATION "${SKID_INSTALL_DOCDIR}"
+        COMPONENT Runtime)
+
+# --- Debian package -------------------------------------------------------------------------
+set(CPACK_PACKAGE_NAME skid-nmpc)
+set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
+set(CPACK_PACKAGE_VENDOR "skid-nmpc")
+if(NOT CPACK_PACKAGE_CONTACT)
+  set(CPACK_PACKAGE_CONTACT "skid-nmpc maintainers <skid-nmpc@localhost>")
+endif()
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
+    "Real-time NMPC for a skid-steered platform (daemon, simulator, evaluation, C++ library)")
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)  # skid-nmpc_<version>_<arch>.deb
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+# Runtime libraries the executables load (Debian 12 names; checked with dpkg-shlibdeps).
+string(JOIN ", " CPACK_DEBIAN_PACKAGE_DEPENDS "libc6 (>= 2.35)" "libstdc++6 (>= 11)"
+    "libgcc-s1 (>= 3.0)" "coinor-libipopt1v5" "libyaml-cpp0.7 (>= 0.7.0)" "libsystemd0"
+    "libpcap0.8")
+# Only for building against the C++ package (find_package(skid_nmpc)).
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS
+    "libeigen3-dev (>= 3.3), coinor-libipopt-dev, libyaml-cpp-dev, pkg-config")
+# The defaults under /etc are the admin's to edit: conffiles, kept on upgrade and removal.
+set(_skid_conffiles "")
+foreach(_f IN LISTS SKID_DEFAULT_CONFIGS)
+  get_filename_component(_n "${_f}" NAME)
+  string(APPEND _skid_conffiles "/etc/skid-nmpc/${_n}\n")
+endforeach()
+file(WRITE "${PROJECT_BINARY_DIR}/cpack/conffiles" "${_skid_conffiles}")
+# Maintainer scripts: the unit's system user `skid`, systemd reload, stop on removal (the unit
+# is never enabled or started by the package).
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA "${CMAKE_CURRENT_LIST_DIR}/debian/postinst"
+    "${CMAKE_CURRENT_LIST_DIR}/debian/prerm" "${CMAKE_CURRENT_LIST_DIR}/debian/postrm")
+if(SKID_DEFAULT_CONFIGS)
+  list(APPEND CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA "${PROJECT_BINARY_DIR}/cpack/conffiles")
+endif()
+set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
+set(CPACK_SOURCE_IGNORE_FILES "/\\\\.git/" "/build[^/]*/" "__pycache__")
+include(CPack)
