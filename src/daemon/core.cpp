@@ -1,0 +1,263 @@
+#include "core.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace skid {
+
+namespace {
+bool finite3(const Pose& p) { return std::isfinite(p(0)) && std::isfinite(p(1)) && std::isfinite(p(2)); }
+bool finite4(const std::array<double, 4>& w) {
+  for (double v : w)
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+constexpr double kNever = -1e300;
+}  // namespace
+
+bool SafetyParams::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!(control_rate_hz > 0.0 && control_rate_hz <= 10000.0))
+    return fail("control_rate_hz: must be in (0, 10000], got " + std::to_string(control_rate_hz));
+  if (!(pose_timeout_s > 0.0)) return fail("pose_timeout_s: must be > 0");
+  if (!(odometry_limit_s >= 0.0)) return fail("odometry_limit_s: must be >= 0");
+  if (!(wheel_timeout_s > 0.0)) return fail("wheel_timeout_s: must be > 0");
+  if (max_consecutive_failures < 1) return fail("max_consecutive_failures: must be >= 1");
+  if (!(recovery_hold_s >= 0.0)) return fail("recovery_hold_s: must be >= 0");
+  if (!(decel_rad_s2 > 0.0)) return fail("decel_rad_s2: must be > 0");
+  return true;
+}
+
+const char* to_string(State s) {
+  switch (s) {
+    case State::kWaitData: return "WAIT_DATA";
+    case State::kRun: return "RUN";
+    case State::kDecel: return "DECEL";
+    case State::kStop: return "STOP";
+    case State::kFinished: return "FINISHED";
+  }
+  return "?";
+}
+
+protocol::CommandMode wire_mode(State s) {
+  switch (s) {
+    case State::kWaitData: return protocol::CommandMode::kHold;
+    case State::kRun:
+    case State::kDecel: return protocol::CommandMode::kRun;
+    default: return protocol::CommandMode::kStop;
+  }
+}
+
+DaemonCore::DaemonCore(const PlatformParams& platform, const OcpParams& ocp,
+                       const SolverParams& solver, const EstimatorParams& estimator,
+                       const SafetyParams& safety, const Trajectory& trajectory)
+    : p_(safety),
+      ocp_(ocp),
+      traj_(trajectory),
+      estimator_(platform, estimator),
+      controller_(platform, ocp, solver, trajectory) {
+  changes_.reserve(4096);
+}
+
+void DaemonCore::on_pose(double rx_time_s, double capture_time_s, const Pose& pose, uint32_t seq) {
+  if (!std::isfinite(capture_time_s) || !finite3(pose)) return;  // the decoder already rejects these
+  if (pending_pose_.valid) ++c_.pose_backlog_dropped;
+  pending_pose_ = {true, rx_time_s, capture_time_s, pose, seq};
+  ++c_.pose_samples;
+}
+
+void DaemonCore::on_wheels(double t_s, const std::array<double, 4>& w, uint32_t seq) {
+  if (!std::isfinite(t_s) || !finite4(w)) return;
+  if (pending_wheels_.valid) ++c_.wheel_backlog_dropped;
+  // FL, FR, RR, RL: a side's speed is the mean of its wheels; front/rear disagreement is slip.
+  pending_wheels_ = {true, t_s, WheelSpeeds(0.5 * (w[1] + w[2]), 0.5 * (w[0] + w[3])), seq};
+  const double slip = std::max(std::abs(w[1] - w[2]), std::abs(w[0] - w[3]));
+  c_.max_slip_rad_s = std::max(c_.max_slip_rad_s, slip);
+  c_.slip_sum_rad_s += slip;
+  ++c_.slip_count;
+  ++c_.wheel_samples;
+}
+
+void DaemonCore::request_stop(double now_s, const char* reason) {
+  stop_requested_ = true;
+  if (state_ != State::kStop && state_ != State::kFinished) {
+    CycleResult dummy;
+    set_state(now_s, State::kStop, reason, &dummy);
+  }
+}
+
+void DaemonCore::set_state(double now_s, State s, const char* reason, CycleResult* r) {
+  if (s == state_) return;
+  ModeChange m{now_s, state_, s, reason};
+  if (changes_.size() < changes_.capacity())
+    changes_.push_back(m);
+  else
+    ++changes_dropped_;
+  r->mode_changed = true;
+  r->change = m;
+  state_ = s;
+  if (s == State::kStop) {
+    // Whatever comes back (maybe a restarted simulator) starts from a fresh fix.
+    estimator_.reset();
+    have_pose_ = false;
+    pose_rx_s_ = kNever;
+    fresh_since_s_ = -1.0;
+  }
+}
+
+WheelSpeeds DaemonCore::ramp_down(double dt_s) const {
+  WheelSpeeds u = last_cmd_;
+  const double step = p_.decel_rad_s2 * dt_s;
+  for (int i = 0; i < 2; ++i) {
+    if (u(i) > 0.0) u(i) = std::max(0.0, u(i) - step);
+    else u(i) = std::min(0.0, u(i) + step);
+  }
+  return u;
+}
+
+bool DaemonCore::start_run(double now_s, CycleResult* r) {
+  ControllerInput in;
+  in.time_s = traj_t_;
+  in.pose = estimator_.estimate(now_s);
+  in.wheel_speeds = wheels_;
+  if (!finite3(in.pose)) {
+    ++c_.non_finite_estimates;
+    return false;
+  }
+  const SolveSummary s = controller_.initialise(in);
+  ++c_.init_solves;
+  c_.init_solve_time_us_max = std::max(c_.init_solve_time_us_max, s.solve_time_us);
+  r->initialised = true;
+  r->solved = true;
+  r->solve = s;
+  if (!s.usable()) {
+    ++c_.init_failures;
+    fresh_since_s_ = now_s;  // retry after another hold period
+    return false;
+  }
+  set_state(now_s, State::kRun, ever_ran_ ? "recovered" : "started", r);
+  ever_ran_ = true;
+  consecutive_failures_ = 0;
+  skip_dt_ = true;  // the slow start-up solve does not eat trajectory time
+  return true;
+}
+
+CycleResult DaemonCore::cycle(double now_s) {
+  CycleResult r;
+  double dt = first_cycle_ ? 1.0 / p_.control_rate_hz : now_s - last_cycle_s_;
+  dt = std::clamp(dt, 0.0, 1.0);  // a stalled process catches up with real time
+  if (skip_dt_) {
+    dt = 0.0;
+    skip_dt_ = false;
+  }
+  first_cycle_ = false;
+  last_cycle_s_ = now_s;
+  ++c_.cycles;
+
+  // Move the newest samples into the estimator.
+  if (pending_wheels_.valid) {
+    estimator_.add_wheel_speeds(pending_wheels_.t, pending_wheels_.w);
+    wheels_ = pending_wheels_.w;
+    wheel_rx_s_ = pending_wheels_.t;
+    wheel_seq_ = pending_wheels_.seq;
+    have_wheels_ = true;
+    pending_wheels_.valid = false;
+  }
+  if (pending_pose_.valid) {
+    if (estimator_.add_pose(pending_pose_.t, pending_pose_.pose)) {
+      pose_rx_s_ = pending_pose_.rx;
+      pose_seq_ = pending_pose_.seq;
+      have_pose_ = true;
+    }
+    pending_pose_.valid = false;
+  }
+  const bool wheels_fresh = have_wheels_ && now_s - wheel_rx_s_ <= p_.wheel_timeout_s;
+  const double pose_age_s = have_pose_ ? now_s - pose_rx_s_ : 1e300;
+
+  WheelSpeeds cmd = WheelSpeeds::Zero();
+  switch (state_) {
+    case State::kWaitData:
+    case State::kStop: {
+      if (stop_requested_) break;
+      if (wheels_fresh && pose_age_s <= p_.pose_timeout_s && estimator_.has_pose()) {
+        if (fresh_since_s_ < 0.0) fresh_since_s_ = now_s;
+        const double hold = ever_ran_ ? p_.recovery_hold_s : 0.0;
+        if (now_s - fresh_since_s_ >= hold) start_run(now_s, &r);
+      } else {
+        fresh_since_s_ = -1.0;
+      }
+      break;
+    }
+    case State::kRun: {
+      if (!wheels_fresh) {
+        set_state(now_s, State::kStop, "wheel_speeds_timeout", &r);
+        break;
+      }
+      traj_t_ += dt;
+      if (traj_t_ >= traj_.duration_s()) {
+        finish_after_decel_ = true;
+        set_state(now_s, State::kDecel, "end_of_trajectory", &r);
+        cmd = ramp_down(dt);
+        break;
+      }
+      if (pose_age_s > p_.pose_timeout_s + p_.odometry_limit_s) {
+        set_state(now_s, State::kDecel, "pose_timeout", &r);
+        cmd = ramp_down(dt);
+        break;
+      }
+      ++c_.run_cycles;
+      r.on_odometry = pose_age_s > p_.pose_timeout_s;
+      if (r.on_odometry) ++c_.odometry_cycles;
+      ControllerInput in;
+      in.time_s = traj_t_;
+      in.pose = estimator_.estimate(now_s);
+      in.wheel_speeds = wheels_;
+      // A non-finite estimate still goes to the controller: the solver refuses it (kNonFinite)
+      // and the controller answers from its shifted fallback plan, which counts towards K.
+      if (!finite3(in.pose)) ++c_.non_finite_estimates;
+      const ControllerOutput out = controller_.step(in);
+      r.solved = true;
+      r.solve = out.solve;
+      r.fallback = out.fallback || !finite3(in.pose);
+      cmd = out.command;
+      if (!std::isfinite(cmd(0)) || !std::isfinite(cmd(1))) cmd = last_cmd_;  // never sent
+      if (r.fallback) {
+        ++c_.fallbacks;
+        ++consecutive_failures_;
+      } else {
+        consecutive_failures_ = 0;
+      }
+      if (consecutive_failures_ >= p_.max_consecutive_failures) {
+        set_state(now_s, State::kDecel, "consecutive_failures", &r);
+        cmd = ramp_down(dt);
+      }
+      break;
+    }
+    case State::kDecel: {
+      if (!wheels_fresh) {
+        set_state(now_s, State::kStop, "wheel_speeds_timeout", &r);
+        break;
+      }
+      cmd = ramp_down(dt);
+      if (cmd(0) == 0.0 && cmd(1) == 0.0)
+        set_state(now_s, finish_after_decel_ ? State::kFinished : State::kStop,
+                  finish_after_decel_ ? "trajectory_complete" : "decelerated", &r);
+      break;
+    }
+    case State::kFinished:
+      break;
+  }
+  if (wire_mode(state_) != protocol::CommandMode::kRun) cmd.setZero();
+  last_cmd_ = cmd;
+  r.command = cmd;
+  r.state = state_;
+  r.trajectory_time_s = traj_t_;
+  r.pose_seq = pose_seq_;
+  r.wheel_seq = wheel_seq_;
+  return r;
+}
+
+}  // namespace skid

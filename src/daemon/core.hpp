@@ -1,0 +1,132 @@
+// The daemon's logic without sockets or clocks: newest-sample buffers, estimator, controller and
+// the safety modes (DESIGN section 3, issue 3 item 3). Time enters as an argument [s, daemon
+// clock], so skid-nmpcd, skid-replay and the tests run exactly the same code.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "skid/controller.hpp"
+#include "skid/estimator.hpp"
+#include "skid/protocol.hpp"
+#include "skid/trajectory.hpp"
+
+namespace skid {
+
+struct SafetyParams {
+  double control_rate_hz = 1000.0;
+  // Ages are measured from the receive time of the newest accepted packet of each stream.
+  double pose_timeout_s = 0.25;      // pose older than this: continue on odometry
+  double odometry_limit_s = 1.0;     // ... for at most this long more, then decelerate to STOP
+  double wheel_timeout_s = 0.02;     // wheel speeds older than this: STOP at once
+  int max_consecutive_failures = 50; // K failed / non-finite cycles in a row: decelerate to STOP
+  double recovery_hold_s = 0.5;      // data fresh this long after a fault before re-initialising
+  double decel_rad_s2 = 0.2;         // ramp to zero within the acceleration bound
+  bool IsValid(std::string* error) const;
+};
+
+// Internal state. On the wire: kWaitData -> HOLD (at rest, waiting for data), kRun and kDecel ->
+// RUN (during kDecel the daemon itself ramps the speeds down within the acceleration bound),
+// kStop and kFinished -> STOP (speeds 0).
+enum class State { kWaitData, kRun, kDecel, kStop, kFinished };
+const char* to_string(State s);
+protocol::CommandMode wire_mode(State s);
+
+struct ModeChange {
+  double time_s = 0.0;  // daemon clock
+  State from = State::kWaitData, to = State::kWaitData;
+  const char* reason = "";  // static string
+};
+
+struct CycleResult {
+  WheelSpeeds command = WheelSpeeds::Zero();
+  State state = State::kWaitData;
+  double trajectory_time_s = 0.0;  // reference time of this command (advances only in RUN)
+  bool solved = false;             // controller.step or initialise ran this cycle
+  bool initialised = false;        // the converged start-up solve ran this cycle
+  SolveSummary solve;
+  bool fallback = false;
+  bool on_odometry = false;        // RUN while the pose is older than pose_timeout_s
+  uint32_t pose_seq = 0, wheel_seq = 0;  // inputs used
+  bool mode_changed = false;
+  ModeChange change;
+};
+
+struct CoreCounters {
+  long cycles = 0;
+  long run_cycles = 0;
+  long odometry_cycles = 0;
+  long fallbacks = 0;
+  long non_finite_estimates = 0;
+  long init_solves = 0, init_failures = 0;
+  long pose_samples = 0, wheel_samples = 0;   // accepted into the newest-sample buffers
+  long pose_backlog_dropped = 0, wheel_backlog_dropped = 0;  // superseded before being used
+  double max_slip_rad_s = 0.0;               // max |front - rear| on one side
+  double slip_sum_rad_s = 0.0;
+  long slip_count = 0;
+  double init_solve_time_us_max = 0.0;
+};
+
+class DaemonCore {
+ public:
+  DaemonCore(const PlatformParams& platform, const OcpParams& ocp, const SolverParams& solver,
+             const EstimatorParams& estimator, const SafetyParams& safety,
+             const Trajectory& trajectory);
+  bool ok(std::string* error) const { return controller_.ok(error); }
+
+  // Newest-sample buffers: a newer sample replaces an unused older one (counted as backlog).
+  // Times on the daemon clock; capture_time_s = receive time minus the sender-reported age.
+  void on_pose(double rx_time_s, double capture_time_s, const Pose& pose, uint32_t seq);
+  // Wheels FL, FR, RR, RL [rad/s] sampled at t_s.
+  void on_wheels(double t_s, const std::array<double, 4>& wheels, uint32_t seq);
+
+  CycleResult cycle(double now_s);
+  // Emergency stop request (SIGTERM): the next cycles send STOP.
+  void request_stop(double now_s, const char* reason);
+
+  State state() const { return state_; }
+  const CoreCounters& counters() const { return c_; }
+  const std::vector<ModeChange>& mode_changes() const { return changes_; }
+  long mode_changes_dropped() const { return changes_dropped_; }
+  const Controller& controller() const { return controller_; }
+  double trajectory_time_s() const { return traj_t_; }
+  bool finished() const { return state_ == State::kFinished; }
+
+ private:
+  void set_state(double now_s, State s, const char* reason, CycleResult* r);
+  bool start_run(double now_s, CycleResult* r);
+  WheelSpeeds ramp_down(double dt_s) const;
+
+  SafetyParams p_;
+  OcpParams ocp_;
+  const Trajectory& traj_;
+  Estimator estimator_;
+  Controller controller_;
+  State state_ = State::kWaitData;
+  // Newest samples not yet moved into the estimator.
+  struct PendingPose { bool valid = false; double rx = 0, t = 0; Pose pose = Pose::Zero(); uint32_t seq = 0; };
+  struct PendingWheels { bool valid = false; double t = 0; WheelSpeeds w = WheelSpeeds::Zero(); uint32_t seq = 0; };
+  PendingPose pending_pose_;
+  PendingWheels pending_wheels_;
+  bool have_pose_ = false, have_wheels_ = false;
+  double pose_rx_s_ = -1e300, wheel_rx_s_ = -1e300;
+  uint32_t pose_seq_ = 0, wheel_seq_ = 0;
+  WheelSpeeds wheels_ = WheelSpeeds::Zero();
+  WheelSpeeds last_cmd_ = WheelSpeeds::Zero();
+  double last_cycle_s_ = 0.0;
+  bool first_cycle_ = true;
+  double traj_t_ = 0.0;
+  double fresh_since_s_ = -1.0;
+  bool ever_ran_ = false;
+  bool finish_after_decel_ = false;
+  bool skip_dt_ = false;
+  bool stop_requested_ = false;
+  long consecutive_failures_ = 0;
+  CoreCounters c_;
+  std::vector<ModeChange> changes_;  // reserved at construction, never grows past it
+  long changes_dropped_ = 0;
+};
+
+}  // namespace skid

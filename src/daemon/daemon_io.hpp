@@ -1,0 +1,64 @@
+// Glue shared by skid-nmpcd, skid-sim and skid-replay: config loading with the exit codes of
+// sysexits.h, the daemon's packet intake (decode, sequence filter, newest sample into the core)
+// and small JSON helpers for the summaries.
+#pragma once
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "core.hpp"
+#include "skid/config.hpp"
+#include "skid/metrics.hpp"
+#include "skid/protocol.hpp"
+
+namespace skid {
+
+constexpr int kExitUsage = 64;     // EX_USAGE: bad flags
+constexpr int kExitNoInput = 66;   // EX_NOINPUT: a file cannot be read
+constexpr int kExitSoftware = 70;  // EX_SOFTWARE: internal error (solver could not be made)
+constexpr int kExitOsErr = 71;     // EX_OSERR: sockets
+constexpr int kExitConfig = 78;    // EX_CONFIG: invalid configuration
+
+// Applies the files in order on top of the built-in defaults; with no file, `default_file`
+// when it exists. Validates everything. Returns 0 or kExitConfig with *error naming the key.
+int load_config(const std::vector<std::string>& files, const std::string& default_file,
+                SkidConfig* config, std::string* error);
+// Where the default YAML of `name` lives: $SKID_CONFIG_DIR, the source tree, /etc/skid-nmpc.
+std::string default_config_path(const std::string& name);
+
+SafetyParams safety_params(const SkidConfig& c);
+
+// Decodes, filters and hands packets of the two input streams to the core. The caller passes
+// the receive time on the daemon clock and the monotonic ns for the sequence filter.
+class PacketIntake {
+ public:
+  PacketIntake(const DaemonParams& d, DaemonCore* core);
+  void pose_packet(const uint8_t* data, std::size_t size, int64_t rx_ns, double rx_s);
+  void wheel_packet(const uint8_t* data, std::size_t size, int64_t rx_ns, double rx_s);
+  // Streams gone quiet longer than the restart timeout may come back from a restarted sender.
+  const protocol::RejectCounters& pose_counts() const { return pose_; }
+  const protocol::RejectCounters& wheel_counts() const { return wheel_; }
+  protocol::RejectCounters& pose_counts() { return pose_; }
+  protocol::RejectCounters& wheel_counts() { return wheel_; }
+  long low_quality_poses() const { return low_quality_; }
+  const protocol::SequenceFilter& pose_filter() const { return pose_seq_; }
+  const protocol::SequenceFilter& wheel_filter() const { return wheel_seq_; }
+
+ private:
+  DaemonCore* core_;
+  protocol::Limits limits_;
+  double min_quality_;
+  protocol::SequenceFilter pose_seq_, wheel_seq_;
+  protocol::RejectCounters pose_, wheel_;
+  long low_quality_ = 0;
+};
+
+// JSON fragments (numbers printed so that the summary stays valid JSON for NaN / Inf).
+std::string json_number(double v);
+std::string json_string(const std::string& s);
+std::string json_latency(const LatencyHistogram& h);  // {"median", "p99", "p999", "max", "count"}
+std::string json_error_stats(const ErrorStats& e);     // {"avg", "rms", "max"}
+std::string json_counts(const protocol::RejectCounters& c);  // {"received", "accepted", "rejected": {...}}
+bool write_text_file(const std::string& path, const std::string& text, std::string* error);
+
+}  // namespace skid

@@ -1,0 +1,215 @@
+#include "replay.hpp"
+
+#include <pcap/pcap.h>
+
+#include <cmath>
+#include <memory>
+
+#include "daemon_io.hpp"
+
+namespace skid {
+
+namespace {
+
+uint16_t be16(const uint8_t* p) { return static_cast<uint16_t>((p[0] << 8) | p[1]); }
+
+bool parse_ipv4(const std::string& s, uint32_t* out) {
+  unsigned a, b, c, d;
+  char tail;
+  if (std::sscanf(s.c_str(), "%u.%u.%u.%u%c", &a, &b, &c, &d, &tail) != 4 || a > 255 || b > 255 ||
+      c > 255 || d > 255)
+    return false;
+  *out = (a << 24) | (b << 16) | (c << 8) | d;
+  return true;
+}
+
+struct Udp {
+  uint32_t src_ip = 0;
+  uint16_t dst_port = 0;
+  const uint8_t* data = nullptr;
+  std::size_t size = 0;
+};
+
+// Finds the IPv4 packet inside a frame of the capture's link type, then the UDP payload.
+bool extract_udp(int linktype, const uint8_t* f, std::size_t n, Udp* u) {
+  std::size_t off = 0;
+  switch (linktype) {
+    case DLT_EN10MB: {
+      if (n < 14) return false;
+      uint16_t et = be16(f + 12);
+      off = 14;
+      while (et == 0x8100 || et == 0x88A8) {  // VLAN tags
+        if (n < off + 4) return false;
+        et = be16(f + off + 2);
+        off += 4;
+      }
+      if (et != 0x0800) return false;
+      break;
+    }
+    case DLT_NULL:
+    case DLT_LOOP: {
+      if (n < 4) return false;
+      const uint32_t fam_le = f[0] | (f[1] << 8) | (f[2] << 16) | (static_cast<uint32_t>(f[3]) << 24);
+      const uint32_t fam_be = (static_cast<uint32_t>(f[0]) << 24) | (f[1] << 16) | (f[2] << 8) | f[3];
+      if (fam_le != 2 && fam_be != 2) return false;  // AF_INET
+      off = 4;
+      break;
+    }
+    case DLT_RAW:
+    case 228:  // LINKTYPE_IPV4
+#if DLT_RAW != 12
+    case 12:
+#endif
+      off = 0;
+      break;
+    case 113:  // DLT_LINUX_SLL (tcpdump -i any)
+      if (n < 16 || be16(f + 14) != 0x0800) return false;
+      off = 16;
+      break;
+    case 276:  // DLT_LINUX_SLL2
+      if (n < 20 || be16(f) != 0x0800) return false;
+      off = 20;
+      break;
+    default:
+      return false;
+  }
+  if (n < off + 20) return false;
+  const uint8_t* ip = f + off;
+  if ((ip[0] >> 4) != 4) return false;
+  const std::size_t ihl = static_cast<std::size_t>(ip[0] & 0x0F) * 4;
+  const std::size_t total = be16(ip + 2);
+  if (ihl < 20 || total < ihl + 8 || n < off + total) return false;  // truncated (snaplen)
+  const uint16_t frag = be16(ip + 6);
+  if ((frag & 0x2000) || (frag & 0x1FFF)) return false;  // fragments: not ours (messages are small)
+  if (ip[9] != 17) return false;
+  const uint8_t* udp = ip + ihl;
+  const std::size_t ulen = be16(udp + 4);
+  if (ulen < 8 || ihl + ulen > total) return false;
+  u->src_ip = (static_cast<uint32_t>(ip[12]) << 24) | (ip[13] << 16) | (ip[14] << 8) | ip[15];
+  u->dst_port = be16(udp + 2);
+  u->data = udp + 8;
+  u->size = ulen - 8;
+  return true;
+}
+
+}  // namespace
+
+ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
+                         const ReplayOptions& opt) {
+  ReplayResult res;
+  char errbuf[PCAP_ERRBUF_SIZE] = {0};
+  pcap_t* pc = pcap_open_offline_with_tstamp_precision(path.c_str(), PCAP_TSTAMP_PRECISION_NANO, errbuf);
+  if (!pc) {
+    res.error = path + ": " + errbuf;
+    return res;
+  }
+  std::unique_ptr<pcap_t, void (*)(pcap_t*)> guard(pc, pcap_close);
+  const int linktype = pcap_datalink(pc);
+
+  std::string error;
+  std::unique_ptr<Trajectory> traj = make_trajectory(config.trajectory, &error);
+  if (!traj) {
+    res.error = "trajectory.name: " + error;
+    return res;
+  }
+  const DaemonParams& d = config.daemon;
+  DaemonCore core(config.platform, config.ocp, config.solver, config.estimator, safety_params(config),
+                  *traj);
+  if (!core.ok(&error)) {
+    res.error = "controller: " + error;
+    return res;
+  }
+  PacketIntake intake(d, &core);
+  std::vector<uint32_t> allowed;
+  for (const auto& s : d.allowed_senders) {
+    uint32_t a;
+    if (parse_ipv4(s, &a)) allowed.push_back(a);
+  }
+  auto is_allowed = [&](uint32_t a) {
+    if (allowed.empty()) return true;
+    for (uint32_t b : allowed)
+      if (a == b) return true;
+    return false;
+  };
+
+  const double period_s = 1.0 / d.control_rate_hz;
+  long k = 0;  // next cycle at k * period_s
+  double print_next_s = 0.0;
+  auto run_cycle = [&](double t) {
+    const CycleResult r = core.cycle(t);
+    ++res.cycles;
+    if (r.state == State::kRun) ++res.run_cycles;
+    if (r.fallback) ++res.fallbacks;
+    res.last_command = r.command;
+    if (opt.commands_csv)
+      std::fprintf(opt.commands_csv, "%.4f,%.4f,%s,%.6f,%.6f,%u,%u,%d\n", t, r.trajectory_time_s,
+                   to_string(r.state), r.command(0), r.command(1), r.pose_seq, r.wheel_seq,
+                   r.fallback ? 1 : 0);
+    if (opt.out && opt.print_every_s > 0.0 && t >= print_next_s) {
+      print_next_s += opt.print_every_s;
+      std::fprintf(opt.out, "t %8.3f s  %-9s  right %.4f  left %.4f rad/s  (pose #%u, wheels #%u)%s\n", t,
+                   to_string(r.state), r.command(0), r.command(1), r.pose_seq, r.wheel_seq,
+                   r.fallback ? "  fallback" : "");
+    }
+    if (r.mode_changed && opt.out)
+      std::fprintf(opt.out, "t %8.3f s  mode %s -> %s (%s)\n", t, to_string(r.change.from),
+                   to_string(r.change.to), r.change.reason);
+  };
+
+  pcap_pkthdr* h = nullptr;
+  const u_char* frame = nullptr;
+  bool first = true;
+  int64_t t0_ns = 0;
+  double t = 0.0;
+  int rc;
+  while ((rc = pcap_next_ex(pc, &h, &frame)) == 1) {
+    ++res.frames;
+    const int64_t ts_ns = static_cast<int64_t>(h->ts.tv_sec) * 1000000000LL + h->ts.tv_usec;  // ns precision
+    if (first) {
+      t0_ns = ts_ns;
+      first = false;
+    }
+    t = 1e-9 * static_cast<double>(ts_ns - t0_ns);
+    if (opt.max_duration_s > 0.0 && t > opt.max_duration_s) break;
+    // The control cycles that happened before this packet arrived.
+    while (static_cast<double>(k) * period_s < t) run_cycle(static_cast<double>(k++) * period_s);
+
+    Udp u;
+    if (!extract_udp(linktype, frame, h->caplen, &u)) {
+      ++res.not_udp;
+      continue;
+    }
+    ++res.udp_packets;
+    const bool to_pose = u.dst_port == d.pose_port, to_wheel = u.dst_port == d.wheel_port;
+    if (to_pose || to_wheel) {
+      if (!is_allowed(u.src_ip)) {
+        ++res.foreign;
+        (to_pose ? intake.pose_counts() : intake.wheel_counts()).add(protocol::RejectReason::kForeignSender);
+        continue;
+      }
+      if (to_pose) intake.pose_packet(u.data, u.size, ts_ns, t);
+      else intake.wheel_packet(u.data, u.size, ts_ns, t);
+    } else if (u.dst_port == d.command_port) {
+      protocol::WheelCommandMessage m;
+      const protocol::RejectReason r = protocol::decode(u.data, u.size, &m, d.limits);
+      res.recorded_commands.add(r);
+      if (r == protocol::RejectReason::kNone) {
+        if (m.mode == protocol::CommandMode::kRun) ++res.recorded_run;
+        else if (m.mode == protocol::CommandMode::kStop) ++res.recorded_stop;
+        else ++res.recorded_hold;
+      }
+    } else {
+      ++res.other_ports;
+    }
+  }
+  if (rc == -1) res.error = path + ": " + pcap_geterr(pc);
+  res.duration_s = t;
+  res.pose = intake.pose_counts();
+  res.wheel = intake.wheel_counts();
+  res.mode_changes = core.mode_changes();
+  res.counters = core.counters();
+  res.final_state = core.state();
+  return res;
+}
+
+}  // namespace skid

@@ -1,0 +1,177 @@
+// The daemon's glue without the controller loop: lock-free queue, UDP endpoint (drain, allow-list,
+// newest sample through the intake), config loading exit codes, JSON helpers.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <boost/asio/io_context.hpp>
+#include <cmath>
+#include <fstream>
+#include <thread>
+
+#include "daemon_io.hpp"
+#include "rt.hpp"
+#include "spsc_queue.hpp"
+#include "udp.hpp"
+
+namespace skid {
+namespace {
+
+// Unique per process: two builds may run their tests at the same time.
+std::string tmp_path(const std::string& name) {
+  return ::testing::TempDir() + "skid" + std::to_string(::getpid()) + "_" + name;
+}
+
+TEST(SpscQueue, KeepsOrderAndCountsWhatDoesNotFit) {
+  SpscQueue<int, 8> q;
+  for (int i = 0; i < 10; ++i) q.push(i);
+  EXPECT_EQ(q.dropped(), 2);
+  int v;
+  for (int i = 0; i < 8; ++i) {
+    ASSERT_TRUE(q.pop(&v));
+    EXPECT_EQ(v, i);
+  }
+  EXPECT_FALSE(q.pop(&v));
+}
+
+TEST(SpscQueue, TwoThreadsSeeEveryValueOnce) {
+  SpscQueue<long, 64> q;
+  const long n = 200000;
+  long sum = 0, got = 0;
+  std::thread consumer([&] {
+    long v;
+    while (got < n - q.dropped()) {
+      if (q.pop(&v)) {
+        sum += v;
+        ++got;
+      }
+    }
+  });
+  long pushed_sum = 0;
+  for (long i = 0; i < n; ++i)
+    if (q.push(i)) pushed_sum += i;
+  consumer.join();
+  EXPECT_EQ(got + q.dropped(), n);
+  EXPECT_EQ(sum, pushed_sum);
+}
+
+class UdpTest : public ::testing::Test {
+ protected:
+  boost::asio::io_context io_;
+};
+
+TEST_F(UdpTest, DrainReadsEverythingAndDropsForeignSenders) {
+  UdpEndpoint rx(io_), good(io_), foreign(io_);
+  std::string err;
+  ASSERT_TRUE(rx.open("127.0.0.1", 0, {"127.0.0.1"}, &err)) << err;
+  ASSERT_TRUE(good.open("127.0.0.1", 0, {}, &err)) << err;
+  ASSERT_TRUE(foreign.open("127.0.0.2", 0, {}, &err)) << err;  // all of 127/8 is loopback
+  boost::asio::ip::udp::endpoint to;
+  ASSERT_TRUE(UdpEndpoint::make_endpoint("127.0.0.1", rx.local_port(), &to, &err));
+  for (uint8_t i = 0; i < 50; ++i) ASSERT_TRUE(good.send_to(&i, 1, to));
+  for (uint8_t i = 0; i < 10; ++i) ASSERT_TRUE(foreign.send_to(&i, 1, to));
+  int seen = 0, last = -1;
+  const int n = rx.drain([&](const uint8_t* p, std::size_t size, int64_t, const auto&) {
+    ++seen;
+    EXPECT_EQ(size, 1u);
+    last = p[0];
+  });
+  EXPECT_EQ(n, 60);
+  EXPECT_EQ(seen, 50);
+  EXPECT_EQ(last, 49);
+  EXPECT_EQ(rx.foreign_dropped(), 10);
+  EXPECT_EQ(rx.drain([&](const uint8_t*, std::size_t, int64_t, const auto&) { ++seen; }), 0)
+      << "empty socket: drain returns at once";
+}
+
+TEST_F(UdpTest, DrainIsBoundedPerCall) {
+  UdpEndpoint rx(io_), tx(io_);
+  std::string err;
+  ASSERT_TRUE(rx.open("127.0.0.1", 0, {}, &err)) << err;
+  ASSERT_TRUE(tx.open("127.0.0.1", 0, {}, &err)) << err;
+  boost::asio::ip::udp::endpoint to;
+  ASSERT_TRUE(UdpEndpoint::make_endpoint("127.0.0.1", rx.local_port(), &to, &err));
+  const uint8_t b = 1;
+  for (int i = 0; i < 30; ++i) tx.send_to(&b, 1, to);
+  auto nop = [](const uint8_t*, std::size_t, int64_t, const auto&) {};
+  EXPECT_EQ(rx.drain(nop, 20), 20);
+  EXPECT_EQ(rx.drain(nop, 20), 10);
+}
+
+TEST_F(UdpTest, BadAddressesAreErrorsNotCrashes) {
+  UdpEndpoint a(io_);
+  std::string err;
+  EXPECT_FALSE(a.open("not-an-ip", 0, {}, &err));
+  EXPECT_NE(err.find("not-an-ip"), std::string::npos);
+  EXPECT_FALSE(a.open("127.0.0.1", 0, {"999.1.1.1"}, &err));
+  EXPECT_NE(err.find("999.1.1.1"), std::string::npos);
+}
+
+std::string write_tmp(const std::string& name, const std::string& text) {
+  const std::string p = tmp_path(name);
+  std::ofstream(p) << text;
+  return p;
+}
+
+TEST(RtSettings, AFailureIsReportedAndTheThreadCarriesOn) {
+  rt::RtResult r;
+  bool ran_after = false;
+  std::thread t([&] {
+    rt::RtSettings s;
+    s.cpu = 4095;  // no such CPU
+    r = rt::apply_rt_settings(s);
+    ran_after = true;
+  });
+  t.join();
+  EXPECT_TRUE(ran_after);
+  EXPECT_FALSE(r.affinity_ok);
+  EXPECT_TRUE(r.fifo_ok && r.mlock_ok) << "settings not asked for are not reported";
+  EXPECT_NE(r.messages.find("cpu 4095"), std::string::npos) << r.messages;
+  rt::RtResult none = rt::apply_rt_settings(rt::RtSettings());
+  EXPECT_TRUE(none.messages.empty());
+}
+
+TEST(LoadConfig, ExitCodesNameTheProblem) {
+  SkidConfig c;
+  std::string err;
+  EXPECT_EQ(load_config({"/nonexistent/x.yaml"}, "", &c, &err), kExitNoInput);
+  EXPECT_NE(err.find("/nonexistent/x.yaml"), std::string::npos);
+  const std::string bad = write_tmp("bad_daemon.yaml", "daemon: {wheel_timeout_s: -1}\n");
+  c = SkidConfig();
+  EXPECT_EQ(load_config({bad}, "", &c, &err), kExitConfig);
+  EXPECT_NE(err.find("daemon.wheel_timeout_s"), std::string::npos) << err;
+  const std::string good = write_tmp("good_daemon.yaml", "daemon: {pose_port: 40001}\n");
+  c = SkidConfig();
+  EXPECT_EQ(load_config({good}, "", &c, &err), 0) << err;
+  EXPECT_EQ(c.daemon.pose_port, 40001);
+  // The shipped defaults are valid.
+  c = SkidConfig();
+  EXPECT_EQ(load_config({}, std::string(SKID_SOURCE_DIR) + "/config/skid-nmpcd.yaml", &c, &err), 0) << err;
+  c = SkidConfig();
+  EXPECT_EQ(load_config({}, std::string(SKID_SOURCE_DIR) + "/config/skid-sim.yaml", &c, &err), 0) << err;
+}
+
+TEST(SafetyFromConfig, DecelerationNeverExceedsTheOcpBound) {
+  SkidConfig c;
+  c.daemon.decel_rad_s2 = 5.0;
+  c.ocp.du_min = Vec2(-0.15, -0.3);
+  EXPECT_DOUBLE_EQ(safety_params(c).decel_rad_s2, 0.15);
+  c.daemon.decel_rad_s2 = 0.1;
+  EXPECT_DOUBLE_EQ(safety_params(c).decel_rad_s2, 0.1);
+  EXPECT_DOUBLE_EQ(safety_params(c).odometry_limit_s, c.daemon.odometry_limit_s);
+}
+
+TEST(Json, NonFiniteNumbersStayValidJson) {
+  EXPECT_EQ(json_number(std::nan("")), "null");
+  EXPECT_EQ(json_number(INFINITY), "null");
+  EXPECT_EQ(json_number(1.5), "1.5");
+  EXPECT_EQ(json_string("a\"b\\c\n"), "\"a\\\"b\\\\c\\u000a\"");
+  protocol::RejectCounters rc;
+  rc.add(protocol::RejectReason::kNone);
+  rc.add(protocol::RejectReason::kBadCrc);
+  const std::string j = json_counts(rc);
+  EXPECT_NE(j.find("\"received\": 2"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"bad_crc\": 1"), std::string::npos) << j;
+}
+
+}  // namespace
+}  // namespace skid

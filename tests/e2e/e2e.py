@@ -1,0 +1,517 @@
+#!/usr/bin/python3
+"""End-to-end tests: skid-nmpcd and skid-sim as real processes on 127.0.0.1 (free ports).
+
+    e2e.py SCENARIO --source-dir DIR --build-dir DIR
+
+Scenarios (each bounded, well under a minute): tracking, restart, inject, sigterm, stall,
+pose_outage, config.
+Every process started here is stopped on every exit path (by its pid). Exit 0 = pass.
+"""
+import argparse
+import json
+import os
+import random
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import zlib
+
+MAGIC, VERSION = 0x44494B53, 1
+POSE, WHEELS, COMMAND = 1, 2, 3
+
+
+def free_ports(n):
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
+    for s in socks:
+        s.bind(("127.0.0.1", 0))
+    ports = [s.getsockname()[1] for s in socks]
+    for s in socks:
+        s.close()
+    return ports
+
+
+def packet(mtype, seq, payload, sender_ns=None, magic=MAGIC, version=VERSION, crc_ok=True):
+    """A wire message as docs/protocol.md describes it (CRC-32 = zlib.crc32)."""
+    if sender_ns is None:
+        sender_ns = time.monotonic_ns()
+    body = struct.pack("<IHHIQ", magic, version, mtype, seq & 0xFFFFFFFF, sender_ns) + payload
+    crc = zlib.crc32(body) & 0xFFFFFFFF
+    if not crc_ok:
+        crc ^= 0x1
+    return body + struct.pack("<I", crc)
+
+
+def pose_payload(x, y, a, capture_ns, quality=1.0):
+    return struct.pack("<dddQd", x, y, a, capture_ns, quality)
+
+
+def wheel_payload(w, sample_ns):
+    return struct.pack("<ddddQ", *w, sample_ns)
+
+
+class Fail(Exception):
+    pass
+
+
+def check(cond, msg):
+    if not cond:
+        raise Fail(msg)
+    print("  ok:", msg)
+
+
+class Run:
+    """One daemon + simulator setup with its own ports, config and logs."""
+
+    def __init__(self, args, name, extra_yaml=""):
+        self.args = args
+        self.dir = tempfile.mkdtemp(prefix=f"skid-e2e-{name}-")
+        self.pose_port, self.wheel_port, self.cmd_port = free_ports(3)
+        # Timeouts relaxed for a shared 2-core machine (other builds stall processes for tens of
+        # ms); the behaviour under test is the same.
+        self.override = os.path.join(self.dir, "test.yaml")
+        with open(self.override, "w") as f:
+            f.write(f"daemon: {{pose_port: {self.pose_port}, wheel_port: {self.wheel_port}, "
+                    f"command_port: {self.cmd_port}, wheel_timeout_s: 0.1, pose_timeout_s: 0.5, "
+                    f"recovery_hold_s: 0.3, status: {{log_level: info}}}}\n")
+            f.write(f"simulator: {{command_port: {self.cmd_port}, pose_port: {self.pose_port}, "
+                    f"wheel_port: {self.wheel_port}, command_timeout_s: 0.15, "
+                    f"realtime: {{fifo_priority: 40}}}}\n")
+            f.write(extra_yaml)
+        self.procs = []
+        self.daemon = None
+        self.sims = []
+
+    def daemon_cmd(self):
+        return [os.path.join(self.args.build_dir, "src/daemon/skid-nmpcd"),
+                "--config", os.path.join(self.args.source_dir, "config/skid-nmpcd.yaml"),
+                "--config", self.override]
+
+    def sim_cmd(self):
+        return [os.path.join(self.args.build_dir, "tools/skid-sim"),
+                "--config", os.path.join(self.args.source_dir, "config/skid-sim.yaml"),
+                "--config", self.override]
+
+    def start(self, cmd, log_name, env=None):
+        log = open(os.path.join(self.dir, log_name), "w")
+        p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env)
+        p.log_path = log.name
+        self.procs.append(p)
+        return p
+
+    def start_daemon(self, env=None):
+        self.daemon_json = os.path.join(self.dir, "daemon.json")
+        self.daemon = self.start(self.daemon_cmd() + ["--summary-json", self.daemon_json], "daemon.log", env)
+        return self.daemon
+
+    def start_sim(self, extra=()):
+        i = len(self.sims)
+        js = os.path.join(self.dir, f"sim{i}.json")
+        p = self.start(self.sim_cmd() + ["--summary-json", js] + list(extra), f"sim{i}.log")
+        p.json = js
+        self.sims.append(p)
+        return p
+
+    def log(self, p):
+        with open(p.log_path) as f:
+            return f.read()
+
+    def wait_log(self, p, text, timeout_s, count=1):
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if self.log(p).count(text) >= count:
+                return True
+            if p.poll() is not None:
+                break
+            time.sleep(0.02)
+        return self.log(p).count(text) >= count
+
+    def stop(self, p, sig=signal.SIGTERM, timeout_s=10.0):
+        if p.poll() is None:
+            p.send_signal(sig)
+        try:
+            return p.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+            raise Fail(f"{p.args[0]} did not exit within {timeout_s} s of signal {sig}")
+
+    def cleanup(self):
+        for p in self.procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+
+    def dump(self):
+        for p in self.procs:
+            print(f"--- {p.log_path}")
+            print(self.log(p)[-3000:])
+
+
+def load(path):
+    with open(path) as f:
+        return json.load(f)
+
+
+# --- scenarios ------------------------------------------------------------------------------
+
+def scenario_tracking(args):
+    """tools/run-e2e (README command (a)) on the lemniscate: tracking within the stated bound."""
+    out = tempfile.mkdtemp(prefix="skid-e2e-tracking-")
+    cfg = os.path.join(out, "relaxed.yaml")
+    with open(cfg, "w") as f:
+        f.write("daemon: {wheel_timeout_s: 0.1, pose_timeout_s: 0.5}\nsimulator: {command_timeout_s: 0.15}\n")
+    js = os.path.join(out, "result.json")
+    r = subprocess.run([os.path.join(args.source_dir, "tools/run-e2e"), "--build-dir", args.build_dir,
+                        "--duration-s", str(args.duration_s), "--config", cfg, "--out-dir", out,
+                        "--json", js], timeout=args.duration_s + 40)
+    check(r.returncode == 0, f"run-e2e exits 0 (got {r.returncode})")
+    res = load(js)
+    t, d, sm = res["trajectories"][0], res["daemon"], res["simulator"]
+    check(t["tracked_s"] >= 0.8 * args.duration_s, f"tracked {t['tracked_s']:.1f} s of {args.duration_s} s")
+    rms, mx = t["position_error_m"]["rms"], t["position_error_m"]["max"]
+    check(rms <= args.rms_bound_m, f"position RMS against ground truth {rms:.4f} m <= {args.rms_bound_m} m")
+    check(mx <= 3 * args.rms_bound_m, f"position max {mx:.4f} m <= {3 * args.rms_bound_m} m")
+    check(t["commands_out_of_bounds"] == 0, "no RUN command outside [0, u_max]")
+    with open(os.path.join(out, "sim.csv")) as f:
+        header, rows = f.readline().strip().split(","), sum(1 for _ in f)
+    check(header[:2] == ["time_s", "ref_time_s"] and "pos_err_m" in header and rows >= 50 * args.duration_s,
+          f"--log-csv: {rows} rows of {len(header)} columns")
+    reasons = [m["reason"] for m in d["mode_changes"]]
+    check(reasons == ["started", "signal"], f"modes: started, then STOP on SIGTERM only ({reasons})")
+    check(d["stop_sent"] and sm["last_command_mode"] == "stop", "STOP was the last command the simulator got")
+    # Every deadline is either served or counted as skipped (overruns are never hidden): over the
+    # daemon's run, cycles + skipped deadlines = elapsed time x rate, less the start-up solve.
+    rate = d["control_rate_hz"]
+    elapsed = d["mode_changes"][-1]["time_s"]
+    got = d["cycles"] + d["skipped_deadlines"]
+    lo = (elapsed - d["init_solve_time_us_max"] * 1e-6 - 0.5) * rate
+    check(lo <= got <= (elapsed + 0.1) * rate,
+          f"{d['cycles']} cycles + {d['skipped_deadlines']} skipped deadlines = {got} over {elapsed:.1f} s at "
+          f"{rate:.0f} Hz ({d['overruns']} overruns)")
+
+
+def scenario_restart(args):
+    """Kill the simulator mid-run: the daemon reaches STOP within its wheel timeout (+ one
+    status cycle) and resumes (re-initialise, RUN) when a new simulator comes back."""
+    run = Run(args, "restart")
+    try:
+        run.start_sim()
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        time.sleep(3.0)
+        kill_ns = time.monotonic_ns()
+        run.sims[0].kill()
+        run.sims[0].wait()
+        check(run.wait_log(d, "wheel_speeds_timeout", 5), "daemon reports the wheel-speed timeout")
+        time.sleep(1.0)
+        run.start_sim()
+        check(run.wait_log(d, "(recovered)", 30), "daemon recovers (re-initialise, RUN) with the new simulator")
+        time.sleep(2.0)
+        check(run.stop(d) == 0, "daemon exits 0 on SIGTERM")
+        check(run.stop(run.sims[1]) == 0, "simulator exits 0")
+        s = load(run.daemon_json)
+        changes = [(m["to"], m["reason"]) for m in s["mode_changes"]]
+        print("  mode changes:", changes)
+        check(changes[:3] == [("RUN", "started"), ("STOP", "wheel_speeds_timeout"), ("RUN", "recovered")],
+              "RUN, STOP (wheel speeds timeout), RUN (recovered)")
+        stop_ns = s["start_monotonic_ns"] + s["mode_changes"][1]["time_s"] * 1e9
+        delay = (stop_ns - kill_ns) * 1e-9
+        # wheel_timeout_s = 0.1 here; detection happens at the next cycle, so the bound adds the
+        # longest cycle (Ipopt on a shared machine) and 50 ms of scheduling slack.
+        bound = 0.1 + s["cycle_time_us"]["max"] * 1e-6 + 0.05
+        check(0.05 < delay <= bound,
+              f"STOP {delay * 1000:.0f} ms after the kill (timeout 100 ms, bound {bound * 1000:.0f} ms)")
+        check(s["init_solves"] >= 2, f"re-initialised ({s['init_solves']} start-up solves)")
+        sim1 = load(run.sims[1].json)["simulator"]
+        check(sim1["commands_by_mode"]["run"] > 100, f"new simulator got {sim1['commands_by_mode']['run']} RUN commands")
+        check(sim1["last_command_mode"] == "stop", "and STOP at the end")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+def inject(run, seconds, rate_hz):
+    """Malformed and foreign-sender packets at rate_hz to both input ports. Returns the counts
+    sent per (stream, reason)."""
+    ok = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    ok.bind(("127.0.0.1", 0))  # an allowed sender sending garbage
+    foreign = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    foreign.bind(("127.0.0.2", 0))  # not in allowed_senders
+    rng = random.Random(7)
+    now = time.monotonic_ns
+    far_pose = lambda: pose_payload(500.0, -300.0, 2.0, now())  # would wreck tracking if used
+    kinds = [
+        ("pose", "foreign_sender", foreign, lambda: packet(POSE, 10**9, far_pose())),
+        ("wheel_speeds", "foreign_sender", foreign, lambda: packet(WHEELS, 10**9, wheel_payload([5.0] * 4, now()))),
+        ("pose", "wrong_size", ok, lambda: bytes(rng.randrange(256) for _ in range(rng.randrange(1, 24)))),  # shorter than header + CRC
+        ("pose", "bad_magic", ok, lambda: packet(POSE, 10**9, far_pose(), magic=0x12345678)),
+        ("pose", "bad_version", ok, lambda: packet(POSE, 10**9, far_pose(), version=7)),
+        ("pose", "bad_type", ok, lambda: packet(WHEELS, 10**9, wheel_payload([5.0] * 4, now()))),
+        ("pose", "bad_crc", ok, lambda: packet(POSE, 10**9, far_pose(), crc_ok=False)),
+        ("pose", "non_finite", ok, lambda: packet(POSE, 10**9, pose_payload(float("nan"), 0.0, 0.0, now()))),
+        ("pose", "out_of_range", ok, lambda: packet(POSE, 10**9, pose_payload(0.0, 0.0, 0.0, now(), quality=3.0))),
+        ("pose", "stale", ok, lambda: packet(POSE, 0, far_pose())),
+        ("wheel_speeds", "bad_crc", ok, lambda: packet(WHEELS, 10**9, wheel_payload([5.0] * 4, now()), crc_ok=False)),
+        ("wheel_speeds", "non_finite", ok, lambda: packet(WHEELS, 10**9, wheel_payload([float("inf"), 0, 0, 0], now()))),
+        ("wheel_speeds", "out_of_range", ok, lambda: packet(WHEELS, 10**9, wheel_payload([99.0, 0, 0, 0], now()))),
+        ("wheel_speeds", "stale", ok, lambda: packet(WHEELS, 0, wheel_payload([5.0] * 4, now()))),
+        ("wheel_speeds", "bad_type", ok, lambda: packet(POSE, 10**9, far_pose())),
+    ]
+    ports = {"pose": run.pose_port, "wheel_speeds": run.wheel_port}
+    sent = {}
+    t0 = time.monotonic()
+    n = 0
+    while time.monotonic() - t0 < seconds:
+        stream, reason, sock, make = kinds[n % len(kinds)]
+        sock.sendto(make(), ("127.0.0.1", ports[stream]))
+        sent[(stream, reason)] = sent.get((stream, reason), 0) + 1
+        n += 1
+        ahead = n / rate_hz - (time.monotonic() - t0)
+        if ahead > 0.001:
+            time.sleep(ahead)
+    return sent, n / (time.monotonic() - t0)
+
+
+def scenario_inject(args):
+    """Malformed and foreign-sender packets at a high rate: counted per reason, ignored, and the
+    command stream goes on unchanged (no mode change, no fallback, tracking intact)."""
+    run = Run(args, "inject")
+    try:
+        run.start_sim()
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        time.sleep(1.0)
+        sent, rate = inject(run, 6.0, 10000.0)
+        total = sum(sent.values())
+        print(f"  injected {total} packets at {rate:.0f} /s")
+        check(rate > 3000, f"injection rate {rate:.0f} packets/s (> 3000)")
+        time.sleep(1.0)
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(run.sims[0]) == 0, "simulator exits 0")
+        s, sim = load(run.daemon_json), load(run.sims[0].json)
+        for (stream, reason), n in sorted(sent.items()):
+            got = s["packets"][stream]["rejected"][reason]
+            # The kernel may drop some of a burst (socket buffer); none may be accepted.
+            check(0.8 * n <= got <= n, f"{stream}/{reason}: {got} counted of {n} injected")
+        sm = sim["simulator"]
+        for stream, key in [("pose", "pose_sent"), ("wheel_speeds", "wheel_speeds_sent")]:
+            acc = s["packets"][stream]["accepted"]
+            check(acc <= sm[key], f"{stream}: accepted {acc} <= {sm[key]} sent by the simulator (no injected one)")
+        reasons = [m["reason"] for m in s["mode_changes"]]
+        check(reasons == ["started", "signal"], f"no mode change during the injection ({reasons})")
+        check(s["fallbacks"] == 0, f"no fallback ({s['fallbacks']})")
+        gap_bound = max(0.1, s["cycle_time_us"]["max"] * 1e-6 + 0.02)
+        check(sm["max_run_command_gap_s"] < gap_bound,
+              f"command stream without gaps in RUN (max {sm['max_run_command_gap_s'] * 1000:.0f} ms, "
+              f"bound {gap_bound * 1000:.0f} ms: the longest daemon cycle + 20 ms)")
+        t = sim["trajectories"][0]
+        check(t["position_error_m"]["max"] < 0.3, f"tracking intact (max error {t['position_error_m']['max']:.3f} m)")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+def scenario_sigterm(args):
+    """SIGTERM (and SIGINT): STOP is sent, the summary is written, exit 0. Under systemd
+    (NOTIFY_SOCKET, WATCHDOG_USEC set as systemd sets them): READY=1, STATUS=, WATCHDOG=1,
+    STOPPING=1."""
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        run = Run(args, "sigterm")
+        notify = None
+        try:
+            env = None
+            if sig == signal.SIGTERM:
+                notify_path = os.path.join(run.dir, "notify.sock")
+                notify = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+                notify.bind(notify_path)
+                notify.settimeout(0.2)
+                msgs, stop_reader = [], threading.Event()
+
+                def reader():  # systemd reads at once; a full queue would block the sender
+                    while not stop_reader.is_set():
+                        try:
+                            msgs.append(notify.recv(4096).decode())
+                        except socket.timeout:
+                            pass
+                        except OSError:
+                            break
+                th = threading.Thread(target=reader, daemon=True)
+                th.start()
+                env = dict(os.environ, NOTIFY_SOCKET=notify_path, WATCHDOG_USEC="400000")
+            run.start_sim()
+            d = run.start_daemon(env)
+            check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+            time.sleep(1.5)
+            t0 = time.monotonic()
+            rc = run.stop(d, sig, timeout_s=5.0)
+            check(rc == 0, f"{signal.Signals(sig).name}: daemon exits 0 in {time.monotonic() - t0:.2f} s")
+            time.sleep(0.3)
+            check(run.stop(run.sims[0]) == 0, "simulator exits 0")
+            s, sm = load(run.daemon_json), load(run.sims[0].json)["simulator"]
+            check(s["stop_sent"], "daemon summary: STOP sent")
+            check(s["mode_changes"][-1]["to"] == "STOP" and s["mode_changes"][-1]["reason"] == "signal",
+                  "last mode change: STOP (signal)")
+            check(sm["last_command_mode"] == "stop" and sm["commands_by_mode"]["stop"] >= 1,
+                  f"simulator received STOP ({sm['commands_by_mode']['stop']} STOP commands) last")
+            for k in ["cycles", "overruns", "cycle_time_us", "share_under_1ms", "packets", "backlog_dropped",
+                      "mode_changes", "fallbacks"]:
+                check(k in s, f"summary has {k}")
+            if notify is not None:
+                time.sleep(0.3)
+                stop_reader.set()
+                th.join()
+                text = "\n".join(msgs)
+                check(msgs and msgs[0].startswith("READY=1"), "sd_notify: READY=1 first")
+                check("STATUS=RUN (started)" in text, "sd_notify: STATUS on the mode change to RUN")
+                # 0.4 s watchdog, pinged every 0.1 s while the loop runs (> 1.5 s).
+                check(10 <= text.count("WATCHDOG=1") <= 60, f"sd_notify: {text.count('WATCHDOG=1')} watchdog pings")
+                check(msgs[-1].startswith("STOPPING=1"), "sd_notify: STOPPING=1 last")
+        except Exception:
+            run.dump()
+            raise
+        finally:
+            if notify is not None:
+                notify.close()
+            run.cleanup()
+
+
+def scenario_stall(args):
+    """The daemon is frozen (SIGSTOP) for 0.4 s while the simulator keeps sending at 1 kHz: the
+    first command after SIGCONT is computed from the newest wheel sample, not the backlog."""
+    run = Run(args, "stall")
+    try:
+        run.start_sim()
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        time.sleep(1.0)
+        d.send_signal(signal.SIGSTOP)
+        time.sleep(0.4)
+        d.send_signal(signal.SIGCONT)
+        time.sleep(1.0)
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(run.sims[0]) == 0, "simulator exits 0")
+        s, sm = load(run.daemon_json), load(run.sims[0].json)["simulator"]
+        # (the kernel keeps only what fits the socket buffer, ~280 datagrams by default)
+        check(s["backlog_dropped"]["wheel_speeds"] >= 200,
+              f"backlog read and dropped: {s['backlog_dropped']['wheel_speeds']} wheel samples")
+        # 400 samples (1 kHz) queued during the stall. Working through the backlog would send
+        # hundreds of commands computed from old samples; with the newest sample only the command
+        # whose cycle the stall interrupted is old (and the few cycles slower than 100 ms).
+        slow = s["cycle_time_us"]["max"] > 100000
+        check(sm["commands_lagging_100_samples"] <= (10 if slow else 2),
+              f"{sm['commands_lagging_100_samples']} commands computed from a sample > 100 behind the newest "
+              f"(max lag {sm['max_wheel_seq_lag']})")
+        check(s["overruns"] >= 1 and s["skipped_deadlines"] >= 300,
+              f"the stall is counted: {s['overruns']} overruns, {s['skipped_deadlines']} deadlines skipped")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+def scenario_pose_outage(args):
+    """VSLAM silent for 4 s: the daemon continues on odometry for odometry_limit_s after the pose
+    timeout, decelerates within the bound to STOP, and recovers when poses return."""
+    run = Run(args, "pose-outage")
+    try:
+        gap_at, gap = 4.0, 4.0
+        sim = run.start_sim(["--pose-gap-at-s", str(gap_at), "--pose-gap-s", str(gap)])
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        check(run.wait_log(d, "(recovered)", gap_at + gap + 15), "daemon recovers after the outage")
+        time.sleep(1.0)
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(sim) == 0, "simulator exits 0")
+        s, sm = load(run.daemon_json), load(sim.json)["simulator"]
+        ch = s["mode_changes"]
+        seq = [(m["to"], m["reason"]) for m in ch]
+        print("  mode changes:", seq)
+        check(seq[:4] == [("RUN", "started"), ("DECEL", "pose_timeout"), ("STOP", "decelerated"),
+                          ("RUN", "recovered")], "RUN, DECEL (pose timeout), STOP (decelerated), RUN (recovered)")
+        check(sm["poses_withheld"] >= 60, f"{sm['poses_withheld']} poses withheld by the simulator")
+        # pose_timeout_s 0.5 (test config) + odometry_limit_s 1.0 after the last pose; the
+        # simulator's clock starts a little before the daemon's.
+        t_decel = ch[1]["time_s"] - ch[0]["time_s"]
+        check(s["odometry_cycles"] > 0, f"{s['odometry_cycles']} cycles on odometry before decelerating")
+        decel_s = ch[2]["time_s"] - ch[1]["time_s"]
+        check(0.05 < decel_s <= 0.8 / 0.2 + 0.2, f"deceleration took {decel_s:.2f} s (<= u_max / 0.2 rad/s^2)")
+        check(ch[3]["time_s"] - ch[2]["time_s"] > 0.3, "recovery waited for the hold time and the poses")
+        # Expected 0.5 + 1.0 s after the outage began; the simulator started up to ~1.5 s before
+        # the daemon reached RUN, so its outage begins that much earlier on the daemon's clock.
+        expect = gap_at + 0.5 + 1.0
+        check(expect - 1.5 <= t_decel <= expect + 0.3,
+              f"DECEL {t_decel:.2f} s after RUN (outage at {gap_at} s of simulator time, expected ~{expect} s)")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+def scenario_config(args):
+    """--check-config validates only (0); a bad value exits 78 with the key named."""
+    run = Run(args, "config")
+    try:
+        r = subprocess.run(run.daemon_cmd() + ["--check-config"], capture_output=True, text=True, timeout=30)
+        check(r.returncode == 0, f"valid config: exit 0 ({r.stdout.strip()})")
+        bad = os.path.join(run.dir, "bad.yaml")
+        for text, key in [("daemon: {wheel_timeout_s: -1}\n", "daemon.wheel_timeout_s"),
+                          ("daemon: {pose_port: 70000}\n", "daemon.pose_port"),
+                          ("ocp: {horizon: 0}\n", "ocp.horizon"),
+                          ("daemon: {no_such_key: 1}\n", "no_such_key")]:
+            with open(bad, "w") as f:
+                f.write(text)
+            for cmd in (run.daemon_cmd(), run.sim_cmd()):
+                r = subprocess.run(cmd + ["--config", bad, "--check-config"], capture_output=True, text=True, timeout=30)
+                name = os.path.basename(cmd[0])  # both validate the whole file
+                check(r.returncode == 78 and key in r.stderr,
+                      f"{name}: {text.strip()} -> exit {r.returncode}, '{r.stderr.strip()[:100]}'")
+        taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        taken.bind(("127.0.0.1", run.pose_port))
+        try:
+            r = subprocess.run(run.daemon_cmd() + ["--duration-s", "1"], capture_output=True, text=True, timeout=30)
+        finally:
+            taken.close()
+        check(r.returncode == 71 and "cannot bind" in r.stdout + r.stderr,
+              f"pose port in use: exit {r.returncode} (71), '{(r.stdout + r.stderr).strip()[-90:]}'")
+        r = subprocess.run(run.daemon_cmd() + ["--bogus-flag"], capture_output=True, text=True, timeout=30)
+        check(r.returncode == 64, f"unknown flag: exit 64 (got {r.returncode})")
+        r = subprocess.run(run.daemon_cmd() + ["--config", "/nonexistent.yaml", "--check-config"],
+                           capture_output=True, text=True, timeout=30)
+        check(r.returncode == 66 and "nonexistent" in r.stderr, f"missing file named: exit {r.returncode} (66)")
+    finally:
+        run.cleanup()
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("scenario", choices=["tracking", "restart", "inject", "sigterm", "stall", "config",
+                                         "pose_outage"])
+    ap.add_argument("--source-dir", required=True)
+    ap.add_argument("--build-dir", required=True)
+    ap.add_argument("--duration-s", type=float, default=20.0, help="tracking: run length")
+    ap.add_argument("--rms-bound-m", type=float, default=0.05,
+                    help="tracking: position RMS bound (measured here: 1.9 cm over the first 20 s)")
+    args = ap.parse_args()
+    print(f"e2e {args.scenario}:")
+    try:
+        globals()["scenario_" + args.scenario](args)
+    except Fail as e:
+        print("FAILED:", e)
+        return 1
+    print("passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,82 @@
+// skid-replay: re-run a packet capture (tcpdump -w, UDP/IPv4) through the daemon's intake,
+// estimator and controller offline, in packet time. Prints packet counts per stream and reason,
+// the commands it computes (and those recorded in the capture, if any) and the mode changes.
+//
+//   tcpdump -i lo -w run.pcap udp and port '(47601 or 47602 or 47603)'
+//   skid-replay run.pcap [--config FILE]... [--print-every-s 0.5] [--commands-csv out.csv]
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "daemon_io.hpp"
+#include "replay.hpp"
+
+int main(int argc, char** argv) {
+  using namespace skid;
+  CLI::App app{"skid-replay: replay a pcap of the daemon's UDP streams offline"};
+  std::string pcap_path, csv_path, summary_path;
+  std::vector<std::string> config_files;
+  ReplayOptions opt;
+  opt.print_every_s = 1.0;
+  app.add_option("pcap", pcap_path, "capture file (tcpdump -w)")->required();
+  app.add_option("--config", config_files, "YAML config (repeatable; default config/skid-nmpcd.yaml)");
+  app.add_option("--print-every-s", opt.print_every_s, "print a command every this many seconds (0: none)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--commands-csv", csv_path, "write every replayed command");
+  app.add_option("--max-duration-s", opt.max_duration_s, "stop after this much packet time")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--summary-json", summary_path, "counts as JSON");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : kExitUsage;
+  }
+  SkidConfig config;
+  std::string error;
+  if (int rc = load_config(config_files, default_config_path("skid-nmpcd.yaml"), &config, &error)) {
+    std::fprintf(stderr, "skid-replay: invalid configuration: %s\n", error.c_str());
+    return rc;
+  }
+  std::FILE* csv = nullptr;
+  if (!csv_path.empty()) {
+    csv = std::fopen(csv_path.c_str(), "w");
+    if (!csv) {
+      std::fprintf(stderr, "skid-replay: cannot write %s\n", csv_path.c_str());
+      return kExitNoInput;
+    }
+    std::fprintf(csv, "time_s,trajectory_time_s,state,right_rad_s,left_rad_s,pose_seq,wheel_seq,fallback\n");
+  }
+  opt.out = stdout;
+  opt.commands_csv = csv;
+  const ReplayResult r = replay_pcap(pcap_path, config, opt);
+  if (csv) std::fclose(csv);
+  if (!r.error.empty()) {
+    std::fprintf(stderr, "skid-replay: %s\n", r.error.c_str());
+    return r.frames == 0 ? kExitNoInput : kExitSoftware;
+  }
+  std::printf("frames %ld, UDP/IPv4 %ld, other frames %ld, other ports %ld, packet time %.3f s\n",
+              r.frames, r.udp_packets, r.not_udp, r.other_ports, r.duration_s);
+  std::printf("pose:          %s\n", r.pose.to_string().c_str());
+  std::printf("wheel speeds:  %s\n", r.wheel.to_string().c_str());
+  std::printf("recorded commands: %s (run %ld, hold %ld, stop %ld)\n", r.recorded_commands.to_string().c_str(),
+              r.recorded_run, r.recorded_hold, r.recorded_stop);
+  std::printf("replayed: %ld cycles, %ld in RUN, %ld fallbacks, backlog dropped pose %ld wheel %ld, final %s\n",
+              r.cycles, r.run_cycles, r.fallbacks, r.counters.pose_backlog_dropped,
+              r.counters.wheel_backlog_dropped, to_string(r.final_state));
+  for (const ModeChange& m : r.mode_changes)
+    std::printf("mode %s -> %s at %.3f s (%s)\n", to_string(m.from), to_string(m.to), m.time_s, m.reason);
+  if (!summary_path.empty()) {
+    std::string j = "{\n  \"frames\": " + std::to_string(r.frames) + ",\n  \"udp_packets\": " +
+                    std::to_string(r.udp_packets) + ",\n  \"duration_s\": " + json_number(r.duration_s) +
+                    ",\n  \"packets\": {\"pose\": " + json_counts(r.pose) + ",\n    \"wheel_speeds\": " +
+                    json_counts(r.wheel) + ",\n    \"recorded_commands\": " + json_counts(r.recorded_commands) +
+                    "},\n  \"cycles\": " + std::to_string(r.cycles) + ",\n  \"run_cycles\": " +
+                    std::to_string(r.run_cycles) + ",\n  \"fallbacks\": " + std::to_string(r.fallbacks) +
+                    ",\n  \"final_state\": " + json_string(to_string(r.final_state)) + "\n}\n";
+    if (!write_text_file(summary_path, j, &error)) {
+      std::fprintf(stderr, "skid-replay: %s\n", error.c_str());
+      return kExitNoInput;
+    }
+  }
+  return 0;
+}
