@@ -1,2 +1,137 @@
-// placeholder until implemented
+// NMPC controller (DESIGN Algorithm 1): reference window at t, shifted warm start, one
+// real-time solve, command u*_1; a failed solve falls back to the previous plan, shifted.
 #include "skid/controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "skid/rti.hpp"
+
+namespace skid {
+
+namespace {
+WheelSpeeds clamp(const WheelSpeeds& u, const WheelSpeeds& lo, const WheelSpeeds& hi) {
+  return u.cwiseMax(lo).cwiseMin(hi);
+}
+}  // namespace
+
+Controller::Controller(const PlatformParams& platform, const OcpParams& ocp,
+                       const SolverParams& solver, const Trajectory& trajectory)
+    : model_(platform), ocp_(ocp), solver_params_(solver), trajectory_(trajectory) {
+  std::string e;
+  if (!platform.IsValid(&e) || !ocp.IsValid(&e) || !solver.IsValid(&e)) {
+    error_ = e;
+    ocp_.horizon = std::max(ocp_.horizon, 2);  // keep the buffers below well-formed
+  } else {
+    // The RTI backend is called by name here: skid_solver reaches it only through a weak
+    // reference (skid_rti links against skid_solver), and this reference is what links it in.
+    solver_ = solver.backend == SolverBackend::kRti
+                  ? make_rti_solver(model_, ocp_, solver_params_, &e)
+                  : make_solver(model_, ocp_, solver_params_, &e);
+    if (!solver_) error_ = e.empty() ? "controller: could not make the solver" : e;
+  }
+  input_.ref.resize(ocp_.horizon);
+  fallback_plan_.resize(ocp_.horizon);
+  last_command_ = ocp_.u_min;
+}
+
+Controller::~Controller() = default;
+
+bool Controller::ok(std::string* error) const {
+  if (solver_) return true;
+  if (error) *error = error_;
+  return false;
+}
+
+const Plan& Controller::plan() const { return fallback_plan_; }
+
+WheelSpeeds Controller::feed_forward(double t_s) const {
+  const ReferenceSample s = trajectory_.sample(t_s);
+  const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
+  if (!u.allFinite()) return ocp_.u_min;
+  return clamp(u, ocp_.u_min, ocp_.u_max);
+}
+
+void Controller::fill_input(const ControllerInput& in) {
+  const int N = ocp_.horizon;
+  for (int k = 0; k <= N; ++k) {
+    const ReferenceSample s = trajectory_.sample(in.time_s + k * ocp_.stage_dt_s);
+    input_.ref.pose[k] = s.pose;
+    input_.ref.rate[k] = s.rate;
+    const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
+    input_.ref.u_ff[k] = u.allFinite() ? clamp(u, ocp_.u_min, ocp_.u_max) : ocp_.u_min;
+  }
+  input_.x0 = in.pose;
+  // The measured heading may be wrapped; the reference is continuous along the path.
+  if (std::isfinite(in.pose[2]) && std::isfinite(input_.ref.pose[0][2]))
+    input_.x0[2] = unwrap_near(in.pose[2], input_.ref.pose[0][2]);
+  // Projected, so that the pinned u_0 is consistent with the bounds of the other stages.
+  input_.u0 = in.wheel_speeds.allFinite() ? clamp(in.wheel_speeds, ocp_.u_min, ocp_.u_max)
+                                          : in.wheel_speeds;
+}
+
+SolveSummary Controller::initialise(const ControllerInput& in) {
+  SolveSummary s;
+  last_time_s_ = in.time_s;
+  initialised_ = true;
+  fill_input(in);
+  // Guess: the reference window moved to start at the measured pose, the feed-forward controls.
+  const int N = ocp_.horizon;
+  const bool x0_ok = input_.x0.allFinite();
+  const Pose d = x0_ok ? Pose(input_.x0 - input_.ref.pose[0]) : Pose::Zero();
+  for (int k = 0; k <= N; ++k) fallback_plan_.x[k] = input_.ref.pose[k] + d;
+  for (int k = 0; k < N; ++k) fallback_plan_.u[k] = input_.ref.u_ff[k];
+  if (input_.u0.allFinite()) fallback_plan_.u[0] = input_.u0;
+  if (!solver_) {
+    s.status = SolveStatus::kFailed;
+    return s;
+  }
+  solver_->reset(fallback_plan_);
+  s = solver_->solve(input_, true);
+  if (s.usable() && solver_->plan().all_finite()) fallback_plan_ = solver_->plan();
+  return s;
+}
+
+ControllerOutput Controller::step(const ControllerInput& in) {
+  ControllerOutput out;
+  if (!initialised_) initialise(in);
+  const double elapsed_s = in.time_s - last_time_s_;
+  if (elapsed_s > 0.0 && std::isfinite(elapsed_s)) {
+    if (solver_) solver_->shift(elapsed_s);
+    fallback_plan_.shift(elapsed_s, ocp_.stage_dt_s);
+    last_time_s_ = in.time_s;
+  }
+  fill_input(in);
+  if (solver_) {
+    out.solve = solver_->solve(input_, false);
+  } else {
+    out.solve.status = SolveStatus::kFailed;
+  }
+  if (solver_ && out.solve.usable() && solver_->plan().all_finite()) {
+    fallback_plan_ = solver_->plan();  // same sizes: copies without allocating
+    consecutive_fallbacks_ = 0;
+  } else {
+    out.fallback = true;
+    ++fallbacks_total_;
+    ++consecutive_fallbacks_;
+    // The previous accepted plan, already shifted to now, becomes the warm start again.
+    if (solver_) solver_->reset(fallback_plan_);
+  }
+  out.fallbacks_total = fallbacks_total_;
+  out.consecutive_fallbacks = consecutive_fallbacks_;
+
+  // u*_1, within the wheel-speed bounds and within one stage of acceleration from u_0.
+  WheelSpeeds u = fallback_plan_.u.size() > 1 ? fallback_plan_.u[1] : fallback_plan_.u[0];
+  if (!u.allFinite()) u = last_command_;
+  // Without a valid wheel-speed measurement the rate bound applies to the last command.
+  const WheelSpeeds u_ref = input_.u0.allFinite() ? input_.u0 : last_command_;
+  const double dt = ocp_.stage_dt_s;
+  u = clamp(u, u_ref + dt * ocp_.du_min, u_ref + dt * ocp_.du_max);
+  u = clamp(u, ocp_.u_min, ocp_.u_max);
+  if (!u.allFinite()) u = ocp_.u_min;
+  out.command = u;
+  last_command_ = u;
+  return out;
+}
+
+}  // namespace skid

@@ -56,6 +56,7 @@ class Controller {
   bool initialised_ = false;
   long fallbacks_total_ = 0;
   long consecutive_fallbacks_ = 0;
+  WheelSpeeds last_command_ = WheelSpeeds::Zero();  // for the rate clamp when u_msr is bad
 };
 
 }  // namespace skid

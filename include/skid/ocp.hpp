@@ -55,7 +55,8 @@ struct Plan {
   void resize(int horizon);
   bool all_finite() const;
   // Move the plan forward by shift_s seconds (0 < shift_s, usually << dt): every stage is
-  // linearly interpolated at t_k + shift_s; the tail extrapolates the last stage. No allocation.
+  // linearly interpolated at t_k + shift_s; the tail extrapolates the last stage linearly (x and
+  // u: an active acceleration bound at the end stays active). No allocation.
   void shift(double shift_s, double stage_dt_s);
 };
 
@@ -64,7 +65,9 @@ struct Plan {
 //   x_0 - x0_msr = 0 (3), u_0 - u0_msr = 0 (2),
 //   x_{k+1} - F(x_k, u_k) = 0, k = 0..N-1 (3N),
 //   du_min <= (u_{k+1} - u_k) / dt <= du_max, k = 0..N-2 (2(N-1), linear).
-// Variable bounds: x_min <= x_k <= x_max, u_min <= u_k <= u_max.
+// Variable bounds: x_min <= x_k <= x_max, u_min <= u_k <= u_max for k >= 1 (x_0 and u_0 are
+// pinned by their equalities and carry no bounds: a bound active together with the equality,
+// e.g. u0 projected onto u_min at rest, would make the constraint Jacobian rank-deficient).
 // Cost: 1/2 sum_{k=1}^{N-1} |r_k|^2 + |r_N|^2 with r_N the terminal residual (pose and rate,
 // the rate evaluated as f(x_N, u_{N-1})), as in the paper (J = 1/2 sum L_k + L_N).
 // All memory is sized at construction.

@@ -1,0 +1,228 @@
+// Controller: bounds on every command, fallback on bad data, and tracking in a nominal closed
+// loop where the plant is the controller's own model with rate-limited wheel drives.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "skid/controller.hpp"
+
+namespace skid {
+namespace {
+
+// A circle at constant speed from t = 0 (no ramp), starting at the origin heading +x.
+class TestCircle final : public Trajectory {
+ public:
+  TestCircle(double radius_m, double speed_mps) : r_(radius_m), v_(speed_mps) {}
+  ReferenceSample sample(double t_s) const override {
+    const double w = v_ / r_;
+    ReferenceSample s;
+    const double a = w * t_s;
+    s.pose = Pose(r_ * std::sin(a), r_ * (1 - std::cos(a)), a);
+    s.rate = Vec3(v_ * std::cos(a), v_ * std::sin(a), w);
+    s.speed_mps = v_;
+    s.yaw_rate_radps = w;
+    return s;
+  }
+  double duration_s() const override { return 1e9; }
+  const std::string& name() const override { return name_; }
+
+ private:
+  double r_, v_;
+  std::string name_ = "test-circle";
+};
+
+// Plant: the controller's model, wheel speeds that follow the command within the acceleration
+// bound (an ideal version of the low-level wheel-speed loop).
+struct NominalPlant {
+  const Model& model;
+  Pose x = Pose::Zero();
+  WheelSpeeds u = WheelSpeeds::Zero();
+  void advance(const WheelSpeeds& cmd, double h_s, double accel_radps2) {
+    const WheelSpeeds du = (cmd - u).cwiseMax(-accel_radps2 * h_s).cwiseMin(accel_radps2 * h_s);
+    u += du;
+    const int sub = 10;
+    for (int i = 0; i < sub; ++i) x = model.step(Integrator::kRk4, x, u, h_s / sub);
+  }
+};
+
+struct Loop {
+  TestCircle traj{6.0, 0.25};
+  PlatformParams platform;
+  OcpParams ocp;
+  SolverParams sp;
+};
+
+void expect_command_ok(const ControllerOutput& out, const OcpParams& ocp, const WheelSpeeds& u0) {
+  ASSERT_TRUE(out.command.allFinite());
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_GE(out.command[i], ocp.u_min[i]);
+    EXPECT_LE(out.command[i], ocp.u_max[i]);
+    if (u0.allFinite()) {
+      const double u0p = std::min(std::max(u0[i], ocp.u_min[i]), ocp.u_max[i]);
+      EXPECT_GE(out.command[i], u0p + ocp.du_min[i] * ocp.stage_dt_s - 1e-12);
+      EXPECT_LE(out.command[i], u0p + ocp.du_max[i] * ocp.stage_dt_s + 1e-12);
+    }
+  }
+}
+
+struct TrackingCase {
+  HessianMode hessian;
+  EffortTerm effort;
+};
+class Tracking : public ::testing::TestWithParam<TrackingCase> {};
+
+// From rest at the start of a 12 m circle; after the run-in the position error is small.
+TEST_P(Tracking, NominalCircleConvergesAndCommandsStayInBounds) {
+  Loop L;
+  L.sp.hessian = GetParam().hessian;
+  L.ocp.effort = GetParam().effort;
+  Controller c(L.platform, L.ocp, L.sp, L.traj);
+  std::string e;
+  ASSERT_TRUE(c.ok(&e)) << e;
+  NominalPlant plant{c.model()};
+  const double h = 0.04;  // 25 Hz keeps the test fast; the daemon runs at 1 kHz
+  ControllerInput in;
+  in.pose = plant.x;
+  in.wheel_speeds = plant.u;
+  const SolveSummary init = c.initialise(in);
+  ASSERT_EQ(init.status, SolveStatus::kConverged) << init.BriefReport();
+  double max_err_late = 0.0, sum_sq = 0.0;
+  int n_late = 0;
+  long fallbacks = 0;
+  for (int i = 1; i <= 750; ++i) {  // 30 s
+    const double t = i * h;
+    in.time_s = t;
+    in.pose = plant.x;
+    in.wheel_speeds = plant.u;
+    const ControllerOutput out = c.step(in);
+    expect_command_ok(out, L.ocp, plant.u);
+    fallbacks = out.fallbacks_total;
+    plant.advance(out.command, h, L.ocp.du_max[0]);
+    if (t > 15.0) {
+      const double err = (plant.x.head<2>() - L.traj.sample(t + h).pose.head<2>()).norm();
+      max_err_late = std::max(max_err_late, err);
+      sum_sq += err * err;
+      ++n_late;
+    }
+  }
+  const double rms = std::sqrt(sum_sq / n_late);
+  std::printf("hessian %d effort %d: late position error rms %.4f m, max %.4f m, fallbacks %ld\n",
+              static_cast<int>(GetParam().hessian), static_cast<int>(GetParam().effort), rms,
+              max_err_late, fallbacks);
+  EXPECT_EQ(fallbacks, 0);
+  EXPECT_LT(max_err_late, 0.04);  // measured 0.015-0.018 m
+  EXPECT_LT(rms, 0.015);          // measured 0.0056-0.0068 m
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    All, Tracking,
+    ::testing::Values(TrackingCase{HessianMode::kLimitedMemory, EffortTerm::kAbsolute},
+                      TrackingCase{HessianMode::kExact, EffortTerm::kAbsolute},
+                      TrackingCase{HessianMode::kGaussNewton, EffortTerm::kAbsolute},
+                      TrackingCase{HessianMode::kExact, EffortTerm::kDeviation}));
+
+TEST(Controller, NanMeasurementFallsBackToTheShiftedPlanAndRecovers) {
+  Loop L;
+  L.sp.hessian = HessianMode::kExact;
+  Controller c(L.platform, L.ocp, L.sp, L.traj);
+  ASSERT_TRUE(c.ok(nullptr));
+  NominalPlant plant{c.model()};
+  ControllerInput in;
+  in.pose = plant.x;
+  in.wheel_speeds = plant.u;
+  ASSERT_TRUE(c.initialise(in).usable());
+  const double h = 0.01;
+  WheelSpeeds prev_cmd = WheelSpeeds::Zero();
+  for (int i = 1; i <= 60; ++i) {
+    in.time_s = i * h;
+    in.pose = plant.x;
+    in.wheel_speeds = plant.u;
+    const bool inject = i == 30 || i == 31;
+    if (i == 30) in.pose[0] = std::nan("");
+    if (i == 31) in.wheel_speeds[1] = std::numeric_limits<double>::infinity();
+    const ControllerOutput out = c.step(in);
+    expect_command_ok(out, L.ocp, in.wheel_speeds);
+    if (inject) {
+      EXPECT_TRUE(out.fallback);
+      EXPECT_EQ(out.solve.status, SolveStatus::kNonFinite);
+      EXPECT_EQ(out.consecutive_fallbacks, i - 29);
+      EXPECT_EQ(out.fallbacks_total, i - 29);
+      // Within one stage of acceleration of the previous command (wheel speeds unknown at 31).
+      EXPECT_LE((out.command - prev_cmd).lpNorm<Eigen::Infinity>(),
+                L.ocp.du_max[0] * L.ocp.stage_dt_s + 1e-12);
+    } else {
+      EXPECT_FALSE(out.fallback) << i;
+      EXPECT_EQ(out.consecutive_fallbacks, 0);
+      EXPECT_EQ(out.fallbacks_total, i > 31 ? 2 : 0);
+    }
+    EXPECT_TRUE(c.plan().all_finite());
+    prev_cmd = out.command;
+    plant.advance(out.command, h, L.ocp.du_max[0]);
+  }
+}
+
+// A heading measured wrapped (alpha - 2 pi) gives the same command as the continuous one.
+TEST(Controller, WrappedHeadingIsUnwrappedNearTheReference) {
+  Loop L;
+  L.sp.hessian = HessianMode::kExact;
+  Controller a(L.platform, L.ocp, L.sp, L.traj), b(L.platform, L.ocp, L.sp, L.traj);
+  const double t0 = 0.75 * 2 * M_PI * 6.0 / 0.25;  // three quarters of a lap: alpha = 3 pi / 2
+  ControllerInput in;
+  in.time_s = t0;
+  in.pose = L.traj.sample(t0).pose + Pose(0.05, -0.05, 0.02);
+  in.wheel_speeds = a.feed_forward(t0);
+  ControllerInput wrapped = in;
+  wrapped.pose[2] = wrap_angle(in.pose[2]);
+  ASSERT_GT(std::abs(wrapped.pose[2] - in.pose[2]), 6.0);
+  ASSERT_TRUE(a.initialise(in).usable());
+  ASSERT_TRUE(b.initialise(wrapped).usable());
+  in.time_s = wrapped.time_s = t0 + 0.01;
+  const ControllerOutput oa = a.step(in), ob = b.step(wrapped);
+  EXPECT_LT((oa.command - ob.command).norm(), 1e-6);
+  // One interior-point step need not reach x_0 = x0 exactly (fraction to the boundary).
+  EXPECT_NEAR(b.plan().x[0][2], in.pose[2], 1e-3);
+}
+
+TEST(Controller, InvalidSettingsAreReportedAndStepStaysSafe) {
+  Loop L;
+  L.ocp.u_max[1] = 0.0;  // below u_min
+  Controller c(L.platform, L.ocp, L.sp, L.traj);
+  std::string e;
+  EXPECT_FALSE(c.ok(&e));
+  EXPECT_NE(e.find("ocp.u_max[1]"), std::string::npos) << e;
+  ControllerInput in;
+  in.time_s = 1.0;
+  const ControllerOutput out = c.step(in);
+  EXPECT_TRUE(out.fallback);
+  EXPECT_TRUE(out.command.allFinite());
+}
+
+// Both backends are reachable from a binary that links the controller.
+TEST(Controller, MakesEitherBackend) {
+  Loop L;
+  for (SolverBackend b : {SolverBackend::kIpopt, SolverBackend::kRti}) {
+    L.sp.backend = b;
+    Controller c(L.platform, L.ocp, L.sp, L.traj);
+    std::string e;
+    EXPECT_TRUE(c.ok(&e)) << e;
+    std::string e2;
+    auto s = make_solver(c.model(), L.ocp, L.sp, &e2);
+    ASSERT_TRUE(s) << e2;
+    EXPECT_STREQ(s->name(), b == SolverBackend::kIpopt ? "ipopt" : "rti");
+  }
+}
+
+TEST(Controller, FeedForwardIsTheClampedInverseKinematics) {
+  Loop L;
+  Controller c(L.platform, L.ocp, L.sp, L.traj);
+  const WheelSpeeds u = c.feed_forward(3.0);
+  const Vec2 tw = c.model().twist(u);
+  EXPECT_NEAR(tw[0], 0.25, 1e-12);
+  EXPECT_NEAR(tw[1], 0.25 / 6.0, 1e-12);
+  TestCircle fast(6.0, 2.0);  // beyond u_max: clamped
+  Controller f(L.platform, L.ocp, L.sp, fast);
+  EXPECT_EQ(f.feed_forward(0.0), L.ocp.u_max);
+}
+
+}  // namespace
+}  // namespace skid
