@@ -47,14 +47,20 @@ skid_module(plant)
 skid_module(estimator DEPS skid_model)
 skid_module(ocp DEPS skid_model)
 skid_module(solver DEPS skid_ocp PkgConfig::IPOPT)
-skid_module(rti DEPS skid_ocp skid_solver)
-skid_module(controller DEPS skid_ocp skid_solver skid_rti skid_trajectory)
+# Both backends live in skid_solver so that make_solver reaches either of them; skid_rti
+# stays as a name for the rti tests.
+file(GLOB rti_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/rti.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/rti_*.cpp)
+target_sources(skid_solver PRIVATE ${rti_srcs})
+add_library(skid_rti INTERFACE)
+target_link_libraries(skid_rti INTERFACE skid_solver)
+skid_module(controller DEPS skid_ocp skid_solver skid_trajectory)
 skid_module(config DEPS skid_controller skid_plant skid_estimator skid_protocol yaml-cpp)
 skid_module(sim DEPS skid_controller skid_plant skid_estimator skid_metrics skid_config)
 
 add_library(skid_core INTERFACE)
 target_link_libraries(skid_core INTERFACE skid_metrics skid_protocol skid_model skid_trajectory
-    skid_plant skid_estimator skid_ocp skid_solver skid_rti skid_controller skid_config skid_sim)
+    skid_plant skid_estimator skid_ocp skid_solver skid_controller skid_config skid_sim)
 add_library(skid::core ALIAS skid_core)
 
 # Regenerate codegen/generated from the symbolic model (Debian's python3-sympy).

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "skid/rti.hpp"
 
 namespace skid {
 
@@ -23,11 +22,7 @@ Controller::Controller(const PlatformParams& platform, const OcpParams& ocp,
     error_ = e;
     ocp_.horizon = std::max(ocp_.horizon, 2);  // keep the buffers below well-formed
   } else {
-    // The RTI backend is called by name here: skid_solver reaches it only through a weak
-    // reference (skid_rti links against skid_solver), and this reference is what links it in.
-    solver_ = solver.backend == SolverBackend::kRti
-                  ? make_rti_solver(model_, ocp_, solver_params_, &e)
-                  : make_solver(model_, ocp_, solver_params_, &e);
+    solver_ = make_solver(model_, ocp_, solver_params_, &e);
     if (!solver_) error_ = e.empty() ? "controller: could not make the solver" : e;
   }
   input_.ref.resize(ocp_.horizon);

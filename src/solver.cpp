@@ -6,15 +6,6 @@
 
 #include "skid/rti.hpp"
 
-// The RTI backend lives in skid_rti, which links against skid_solver (not the other way round).
-// A weak reference keeps skid_solver linkable on its own; the factory reports when the RTI
-// backend was not linked in.
-namespace skid {
-std::unique_ptr<Solver> make_rti_solver(const Model& model, const OcpParams& ocp,
-                                        const SolverParams& params, std::string* error)
-    __attribute__((weak));
-}
-
 namespace skid {
 
 bool SolverParams::IsValid(std::string* error) const {
@@ -70,12 +61,7 @@ std::unique_ptr<Solver> make_solver(const Model& model, const OcpParams& ocp,
   }
   switch (params.backend) {
     case SolverBackend::kIpopt: return make_ipopt_solver(model, ocp, params, error);
-    case SolverBackend::kRti:
-      if (&make_rti_solver == nullptr) {
-        if (error) *error = "solver.backend: rti is not available in this build";
-        return nullptr;
-      }
-      return make_rti_solver(model, ocp, params, error);
+    case SolverBackend::kRti: return make_rti_solver(model, ocp, params, error);
   }
   if (error) *error = "solver.backend: unknown backend";
   return nullptr;

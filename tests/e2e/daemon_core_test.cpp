@@ -222,7 +222,9 @@ TEST_F(CoreTest, FailedCyclesUseTheFallbackPlanAndAfterKInARowDecelerate) {
     now_ += kDt;
     ++n;
     if (r.state != State::kRun) break;
-    if (n >= 2) EXPECT_TRUE(r.fallback) << n;  // the first sample still averages with a sane one
+    if (n >= 2) {
+      EXPECT_TRUE(r.fallback) << n;  // the first sample still averages with a sane one
+    }
     fallbacks += r.fallback;
     EXPECT_TRUE(std::isfinite(r.command(0)) && std::isfinite(r.command(1)));
   }
