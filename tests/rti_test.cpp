@@ -1,0 +1,205 @@
+// The SQP-RTI backend against Ipopt on the same NLP (random states and references, fixed seed),
+// and its bounds along a simulated run.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "skid/model.hpp"
+#include "skid/ocp.hpp"
+#include "skid/rti.hpp"
+#include "skid/solver.hpp"
+
+namespace {
+
+using namespace skid;
+
+struct Case {
+  OcpInput in;
+  Plan guess;
+};
+
+// A reference arc at speed v [m/s] and yaw rate w [rad/s] from pose p0, with its feed-forward.
+Case random_case(const Model& model, const OcpParams& ocp, std::mt19937* rng) {
+  auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(*rng); };
+  Case c;
+  c.in.ref.resize(ocp.horizon);
+  const double v = uni(0.1, 0.38), w = uni(-0.06, 0.06);
+  Pose p(uni(-20, 20), uni(-20, 20), uni(-3, 3));
+  for (int k = 0; k <= ocp.horizon; ++k) {
+    c.in.ref.pose[k] = p;
+    c.in.ref.rate[k] = Vec3(v * std::cos(p[2]), v * std::sin(p[2]), w);
+    c.in.ref.u_ff[k] = model.wheel_speeds(v, w);
+    p += ocp.stage_dt_s * c.in.ref.rate[k];
+  }
+  c.in.x0 = c.in.ref.pose[0] + Pose(uni(-0.3, 0.3), uni(-0.3, 0.3), uni(-0.15, 0.15));
+  c.in.u0 = WheelSpeeds(uni(ocp.u_min[0], ocp.u_max[0]), uni(ocp.u_min[1], ocp.u_max[1]));
+  // Guess: hold the measured wheel speeds from the measured pose.
+  c.guess.resize(ocp.horizon);
+  c.guess.x[0] = c.in.x0;
+  for (int k = 0; k < ocp.horizon; ++k) {
+    c.guess.u[k] = c.in.u0;
+    c.guess.x[k + 1] = model.step(ocp.integrator, c.guess.x[k], c.guess.u[k], ocp.stage_dt_s);
+  }
+  return c;
+}
+
+double max_rate(const Plan& p, double dt, const OcpParams& ocp, double* over) {
+  double m = 0.0;
+  *over = -1e300;
+  for (size_t k = 0; k + 1 < p.u.size(); ++k) {
+    const Vec2 r = (p.u[k + 1] - p.u[k]) / dt;
+    m = std::max(m, r.cwiseAbs().maxCoeff());
+    *over = std::max({*over, (r - ocp.du_max).maxCoeff(), (ocp.du_min - r).maxCoeff()});
+  }
+  return m;
+}
+
+class RtiVsIpopt : public ::testing::TestWithParam<EffortTerm> {};
+
+TEST_P(RtiVsIpopt, ConvergedSolutionMatchesIpopt) {
+  Model model{PlatformParams{}};
+  OcpParams ocp;
+  ocp.effort = GetParam();
+  SolverParams sp;
+  sp.tol = 1e-10;
+  sp.max_iter_init = 300;
+  sp.hessian = HessianMode::kExact;
+  // Ipopt relaxes bounds by 1e-8 by default, which moves an active-bound solution by as much.
+  sp.ipopt_options["bound_relax_factor"] = "0";
+  std::string err;
+  auto ipopt = make_ipopt_solver(model, ocp, sp, &err);
+  ASSERT_TRUE(ipopt) << err;
+  SolverParams rp = sp;
+  rp.qp_tol = 1e-10;
+  rp.qp_max_iter = 50;
+  auto rti = make_rti_solver(model, ocp, rp, &err);
+  ASSERT_TRUE(rti) << err;
+  std::mt19937 rng(GetParam() == EffortTerm::kAbsolute ? 2024 : 2025);
+  int active_cases = 0;
+  double worst_u = 0.0, worst_x = 0.0, worst_obj = 0.0;
+  for (int trial = 0; trial < 25; ++trial) {
+    const Case c = random_case(model, ocp, &rng);
+    ipopt->reset(c.guess);
+    rti->reset(c.guess);
+    const SolveSummary si = ipopt->solve(c.in, true);
+    const SolveSummary sr = rti->solve(c.in, true);
+    ASSERT_EQ(si.status, SolveStatus::kConverged) << trial << " " << si.BriefReport();
+    ASSERT_EQ(sr.status, SolveStatus::kConverged) << trial << " " << sr.BriefReport();
+    const Plan& pi = ipopt->plan();
+    const Plan& pr = rti->plan();
+    double du = 0.0, dx = 0.0;
+    bool active = false;
+    for (int k = 0; k <= ocp.horizon; ++k) {
+      dx = std::max(dx, (pi.x[k] - pr.x[k]).lpNorm<Eigen::Infinity>());
+      if (k < ocp.horizon) {
+        du = std::max(du, (pi.u[k] - pr.u[k]).lpNorm<Eigen::Infinity>());
+        active = active || (pr.u[k] - ocp.u_min).minCoeff() < 1e-6 ||
+                 (ocp.u_max - pr.u[k]).minCoeff() < 1e-6;
+      }
+    }
+    double over = 0.0;
+    const double rate = max_rate(pr, ocp.stage_dt_s, ocp, &over);
+    active = active || rate > ocp.du_max[0] - 1e-6;
+    active_cases += active;
+    worst_u = std::max(worst_u, du);
+    worst_x = std::max(worst_x, dx);
+    worst_obj = std::max(worst_obj, std::abs(si.objective - sr.objective) / (1.0 + si.objective));
+    // Tolerances: both stop at 1e-10; the plans differ most (~4e-5 rad/s) where the cost is
+    // nearly flat next to a chain of active acceleration bounds, at objective changes ~1e-9.
+    EXPECT_LT(du, 1e-4) << "trial " << trial;
+    EXPECT_LT(dx, 1e-5) << "trial " << trial;
+    EXPECT_NEAR(sr.objective, si.objective, 1e-8 * (1.0 + si.objective)) << trial;
+    EXPECT_LT(sr.constraint_violation, 1e-9) << trial;
+    EXPECT_LT(over, 1e-9) << trial;
+  }
+  // The random cases do reach the wheel-speed or acceleration bounds.
+  EXPECT_GE(active_cases, 5);
+  std::printf("worst |du| %.3g rad/s, |dx| %.3g m, rel objective %.3g, %d cases with active bounds\n",
+              worst_u, worst_x, worst_obj, active_cases);
+}
+
+INSTANTIATE_TEST_SUITE_P(Effort, RtiVsIpopt,
+                         ::testing::Values(EffortTerm::kAbsolute, EffortTerm::kDeviation));
+
+TEST(Rti, RealTimeStepsKeepBoundsAndTrackConvergedSolution) {
+  Model model{PlatformParams{}};
+  OcpParams ocp;
+  SolverParams sp;
+  std::string err;
+  auto rti = make_rti_solver(model, ocp, sp, &err);
+  ASSERT_TRUE(rti) << err;
+  std::mt19937 rng(99);
+  Case c = random_case(model, ocp, &rng);
+  rti->reset(c.guess);
+  ASSERT_EQ(rti->solve(c.in, true).status, SolveStatus::kConverged);
+  const double cycle_s = 0.001;
+  Pose x = c.in.x0;
+  WheelSpeeds u = c.in.u0;
+  int usable = 0;
+  for (int cycle = 0; cycle < 3000; ++cycle) {
+    // Plant = the model at 1 kHz driven by the command u*_1 of the previous cycle.
+    const WheelSpeeds cmd = rti->plan().u[1];
+    u = cmd;
+    x = model.step(Integrator::kEuler, x, u, cycle_s);
+    rti->shift(cycle_s);
+    for (int k = 0; k <= ocp.horizon; ++k) {  // reference moves with time
+      c.in.ref.pose[k] += cycle_s * c.in.ref.rate[k];
+      c.in.ref.rate[k] = Vec3(c.in.ref.rate[k].head<2>().norm() * std::cos(c.in.ref.pose[k][2]),
+                              c.in.ref.rate[k].head<2>().norm() * std::sin(c.in.ref.pose[k][2]),
+                              c.in.ref.rate[k][2]);
+    }
+    c.in.x0 = x;
+    c.in.u0 = u.cwiseMax(ocp.u_min).cwiseMin(ocp.u_max);
+    const SolveSummary s = rti->solve(c.in, false);
+    usable += s.usable();
+    const Plan& p = rti->plan();
+    for (int k = 0; k < ocp.horizon; ++k) {
+      ASSERT_GE((p.u[k] - ocp.u_min).minCoeff(), -1e-12) << cycle << " " << k;
+      ASSERT_LE((p.u[k] - ocp.u_max).maxCoeff(), 1e-12) << cycle << " " << k;
+    }
+    double over = 0.0;
+    max_rate(p, ocp.stage_dt_s, ocp, &over);
+    ASSERT_LT(over, 1e-6) << cycle;
+    ASSERT_LT(s.constraint_violation, 1e-6) << cycle;
+  }
+  EXPECT_EQ(usable, 3000);
+  // After 3 s of real-time iterations the plan is close to the converged solution.
+  auto ref = make_rti_solver(model, ocp, sp, &err);
+  ref->reset(rti->plan());
+  ASSERT_EQ(ref->solve(c.in, true).status, SolveStatus::kConverged);
+  double du = 0.0;
+  for (int k = 0; k < ocp.horizon; ++k)
+    du = std::max(du, (ref->plan().u[k] - rti->plan().u[k]).lpNorm<Eigen::Infinity>());
+  EXPECT_LT(du, 1e-3);
+}
+
+TEST(Rti, BadInputAndSettings) {
+  Model model{PlatformParams{}};
+  OcpParams ocp;
+  SolverParams sp;
+  std::string err;
+  sp.qp_max_iter = 0;
+  EXPECT_FALSE(make_rti_solver(model, ocp, sp, &err));
+  EXPECT_NE(err.find("qp_max_iter"), std::string::npos) << err;
+  sp = SolverParams();
+  ocp.horizon = 1;
+  EXPECT_FALSE(make_rti_solver(model, ocp, sp, &err));
+  EXPECT_NE(err.find("horizon"), std::string::npos) << err;
+  ocp = OcpParams();
+  auto rti = make_rti_solver(model, ocp, sp, &err);
+  ASSERT_TRUE(rti);
+  std::mt19937 rng(5);
+  Case c = random_case(model, ocp, &rng);
+  rti->reset(c.guess);
+  c.in.x0[1] = std::numeric_limits<double>::quiet_NaN();
+  const SolveSummary s = rti->solve(c.in, false);
+  EXPECT_EQ(s.status, SolveStatus::kNonFinite);
+  EXPECT_FALSE(s.usable());
+  EXPECT_TRUE(rti->plan().all_finite());  // the warm start is untouched
+  c.in.x0[1] = 0.0;
+  c.in.ref.rate[7][0] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(rti->solve(c.in, false).status, SolveStatus::kNonFinite);
+  EXPECT_STREQ(rti->name(), "rti");
+}
+
+}  // namespace
