@@ -36,7 +36,8 @@ ocp:
   x_max: [.inf, .inf, .inf]
 
 solver:
-  backend: ipopt               # ipopt | rti (structured SQP-RTI, issue 4)
+  backend: rti                 # rti (structured SQP-RTI: ~30 us, fits the 1 ms cycle) | ipopt (the
+                               # paper's solver: ~0.9-1.4 ms per iteration here, overruns at 1 kHz)
   hessian: limited-memory      # limited-memory (paper: BFGS) | exact | gauss-newton (Ipopt only)
   tol: 1.0e-6                  # (paper)
   max_iter_init: 200           # converged start-up solve (paper: "many iterations")
@@ -50,7 +51,8 @@ estimator:
   history_s: 2.0               # wheel odometry kept for latency compensation (> VSLAM latency)
   wheel_rate_hz: 1000          # expected WHEEL_SPEEDS rate; sizes the history ring
   max_odometry_gap_s: 0.05     # a longer gap between wheel samples is not integrated
-  fix_gain: 1.0                # share of each VSLAM correction applied at once (1: jump to the fix)
+  fix_gain: 0.2                # share of each VSLAM correction applied at once (1: jump to the fix,
+                               # the paper; 0.2 halves the closed-loop velocity error here)
 
 trajectory:
   name: lemniscate             # circle | lemniscate | multi-lemniscate | a CSV / TUM file path

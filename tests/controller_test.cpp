@@ -49,7 +49,11 @@ struct Loop {
   TestCircle traj{6.0, 0.25};
   PlatformParams platform;
   OcpParams ocp;
-  SolverParams sp;
+  SolverParams sp = [] {  // the Hessian-mode cases are Ipopt's; rti has its own case below
+    SolverParams p;
+    p.backend = SolverBackend::kIpopt;
+    return p;
+  }();
 };
 
 void expect_command_ok(const ControllerOutput& out, const OcpParams& ocp, const WheelSpeeds& u0) {

@@ -59,6 +59,7 @@ struct Fixture {
   Model model{PlatformParams{}};
   OcpParams ocp;
   SolverParams sp;
+  Fixture() { sp.backend = SolverBackend::kIpopt; }  // these are the Ipopt backend's tests
   std::unique_ptr<Solver> make(HessianMode h, std::string* e = nullptr) {
     sp.hessian = h;
     std::string err;

@@ -95,11 +95,13 @@ int main(int argc, char** argv) {
     OcpParams ocp;
     ocp.effort = effort;
     SolverParams sp;
+    sp.backend = SolverBackend::kIpopt;
     sp.hessian = h;
     sp.ipopt_options = opts;
     Controller c(platform, ocp, sp, *traj);
     if (!c.ok(&err)) return usage(err.c_str());
     SolverParams ref_params;
+    ref_params.backend = SolverBackend::kIpopt;
     ref_params.hessian = HessianMode::kExact;
     ref_params.tol = 1e-9;
     auto ref = make_solver(c.model(), ocp, ref_params, &err);

@@ -12,7 +12,7 @@ enum class SolverBackend { kIpopt, kRti };
 enum class HessianMode { kLimitedMemory, kExact, kGaussNewton };
 
 struct SolverParams {
-  SolverBackend backend = SolverBackend::kIpopt;
+  SolverBackend backend = SolverBackend::kRti;  // the only one inside the 1 ms cycle here
   HessianMode hessian = HessianMode::kLimitedMemory;  // Ipopt only; rti is always Gauss-Newton
   double tol = 1e-6;
   int max_iter_init = 200;   // converged initial solve

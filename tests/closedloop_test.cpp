@@ -1,0 +1,148 @@
+// Closed-loop tracking against the simulated platform (skid::run_closed_loop), in simulated time.
+// Bounds are the targets with margin for noise; every run is deterministic for its seed.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "skid/config.hpp"
+#include "skid/sim.hpp"
+
+namespace {
+
+struct Case {
+  std::string trajectory;
+  skid::SolverBackend backend;
+  skid::EffortTerm effort;
+  double control_rate_hz;
+  double duration_s;  // 0: the whole trajectory (one lap with ramps)
+};
+
+skid::ClosedLoopResult run(const Case& c) {
+  skid::SkidConfig cfg;
+  cfg.solver.backend = c.backend;
+  cfg.ocp.effort = c.effort;
+  cfg.sim.control_rate_hz = c.control_rate_hz;
+  cfg.sim.duration_s = c.duration_s;
+  std::string error;
+  EXPECT_TRUE(skid::validate(cfg, &error)) << error;
+  cfg.trajectory.name = c.trajectory;
+  auto traj = skid::make_trajectory(cfg.trajectory, &error);
+  EXPECT_TRUE(traj) << error;
+  if (!traj) return {};
+  auto r = skid::run_closed_loop(cfg, *traj, nullptr);
+  EXPECT_TRUE(r.error.empty()) << r.error;
+  std::printf("%s: cycles %ld, pos avg %.2f rms %.2f max %.2f cm, meas rms %.2f cm, "
+              "vel rms %.2f mm/s, fallbacks %ld, max |du| %.3f rad/s^2\n",
+              c.trajectory.c_str(), r.cycles, 100 * r.position_error_m.avg(),
+              100 * r.position_error_m.rms(), 100 * r.position_error_m.max(),
+              100 * r.position_error_measured_m.rms(), 1000 * r.velocity_error_mps.rms(),
+              r.fallbacks, r.max_command_rate_rad_s2);
+  return r;
+}
+
+void expect_safe(const skid::ClosedLoopResult& r, const skid::OcpParams& ocp) {
+  EXPECT_GT(r.cycles, 0);
+  EXPECT_EQ(r.commands_out_of_bounds, 0);
+  EXPECT_EQ(r.non_finite, 0);
+  EXPECT_LE(r.max_command_rate_rad_s2, ocp.du_max.maxCoeff() + 1e-6);
+}
+
+// Bounds reached here with margin (measured values in the README); the ceiling is 6 cm.
+// Measured (fix_gain 0.2, seed 1): position RMS circle 0.98 cm, lemniscate 0.69 cm, repeated
+// lemniscates 0.50 cm with either backend; velocity RMS 8.4 / 6.9 / 5.7 mm/s.
+constexpr double SKID_CIRCLE_RMS_M = 0.015;
+constexpr double SKID_LEMNISCATE_RMS_M = 0.012;
+constexpr double SKID_MULTI_RMS_M = 0.009;
+constexpr double SKID_VELOCITY_RMS_MPS = 0.011;
+
+}  // namespace
+
+// The paper's settings (Ipopt, limited-memory BFGS, one iteration per 1 ms cycle, |u|_R), one
+// whole lap of each trajectory including the start from rest and the stop.
+TEST(ClosedLoop, PaperSettingsCircleFullLap) {
+  skid::OcpParams ocp;
+  const auto r = run({"circle", skid::SolverBackend::kIpopt, skid::EffortTerm::kAbsolute, 1000, 0});
+  expect_safe(r, ocp);
+  EXPECT_LE(r.position_error_m.rms(), SKID_CIRCLE_RMS_M);
+  EXPECT_EQ(r.fallbacks, 0);
+}
+
+TEST(ClosedLoop, PaperSettingsLemniscateFullLap) {
+  skid::OcpParams ocp;
+  const auto r =
+      run({"lemniscate", skid::SolverBackend::kIpopt, skid::EffortTerm::kAbsolute, 1000, 0});
+  expect_safe(r, ocp);
+  EXPECT_LE(r.position_error_m.rms(), SKID_LEMNISCATE_RMS_M);
+  EXPECT_EQ(r.fallbacks, 0);
+}
+
+// The structured backend on whole laps, both effort terms: same bounds, plus velocity, and the
+// deviation term |u - u_ff|_R must not track worse than the paper's |u|_R.
+class RtiFullLap : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(RtiFullLap, TracksWithBothEffortTermsAndDeviationIsNotWorse) {
+  skid::OcpParams ocp;
+  const std::string name = GetParam();
+  const double bound = name == "circle"       ? SKID_CIRCLE_RMS_M
+                       : name == "lemniscate" ? SKID_LEMNISCATE_RMS_M
+                                              : SKID_MULTI_RMS_M;
+  const auto a = run({name, skid::SolverBackend::kRti, skid::EffortTerm::kAbsolute, 1000, 0});
+  const auto d = run({name, skid::SolverBackend::kRti, skid::EffortTerm::kDeviation, 1000, 0});
+  for (const auto* r : {&a, &d}) {
+    expect_safe(*r, ocp);
+    EXPECT_LE(r->position_error_m.rms(), bound);
+    EXPECT_LE(r->velocity_error_mps.rms(), SKID_VELOCITY_RMS_MPS);
+    EXPECT_EQ(r->fallbacks, 0);
+  }
+  EXPECT_LE(d.position_error_m.rms(), a.position_error_m.rms() + 1e-4);
+}
+
+INSTANTIATE_TEST_SUITE_P(Trajectories, RtiFullLap,
+                         ::testing::Values("circle", "lemniscate", "multi-lemniscate"),
+                         [](const auto& info) {
+                           std::string n = info.param;
+                           n.erase(std::remove(n.begin(), n.end(), '-'), n.end());
+                           return n;
+                         });
+
+// A start 0.3 m to the side and 0.1 rad off the reference: the loop converges onto it.
+TEST(ClosedLoop, RecoversFromAnInitialOffset) {
+  skid::SkidConfig cfg;
+  cfg.solver.backend = skid::SolverBackend::kRti;
+  cfg.sim.duration_s = 60.0;
+  cfg.sim.initial_offset = skid::Pose(0.0, 0.3, 0.1);
+  cfg.trajectory.name = "circle";
+  std::string error;
+  auto traj = skid::make_trajectory(cfg.trajectory, &error);
+  ASSERT_TRUE(traj) << error;
+  // The whole run and its last 20 s, separately, from the per-cycle log.
+  char* buf = nullptr;
+  size_t len = 0;
+  std::FILE* log = open_memstream(&buf, &len);
+  const auto r = skid::run_closed_loop(cfg, *traj, log);
+  std::fclose(log);
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  expect_safe(r, cfg.ocp);
+  EXPECT_GT(r.position_error_m.max(), 0.25);  // the offset was really there
+  std::string text(buf, len);
+  std::free(buf);
+  double late_max = 0.0;
+  size_t pos = text.find('\n') + 1;  // skip the header
+  while (pos < text.size()) {
+    const size_t end = text.find('\n', pos);
+    const std::string row = text.substr(pos, end - pos);
+    pos = end + 1;
+    double t = 0, err = 0;
+    // columns: trajectory,time_s,..., pos_err_m is the 16th field
+    size_t c = row.find(',');
+    t = std::atof(row.c_str() + c + 1);
+    for (int i = 0; i < 14; ++i) c = row.find(',', c + 1);
+    err = std::atof(row.c_str() + c + 1);
+    if (t > 40.0) late_max = std::max(late_max, err);
+  }
+  EXPECT_LT(late_max, 0.03);
+}
