@@ -164,7 +164,9 @@ def scenario_tracking(args):
     out = tempfile.mkdtemp(prefix="skid-e2e-tracking-")
     cfg = os.path.join(out, "relaxed.yaml")
     with open(cfg, "w") as f:
-        f.write("daemon: {wheel_timeout_s: 0.1, pose_timeout_s: 0.5}\nsimulator: {command_timeout_s: 0.15}\n")
+        # Timeouts relaxed further than elsewhere: this scenario measures tracking, and a stall of
+        # the shared CI machine must not turn into a STOP (the restart scenario tests timeouts).
+        f.write("daemon: {wheel_timeout_s: 0.3, pose_timeout_s: 0.5}\nsimulator: {command_timeout_s: 0.35}\n")
     js = os.path.join(out, "result.json")
     r = subprocess.run([os.path.join(args.source_dir, "tools/run-e2e"), "--build-dir", args.build_dir,
                         "--duration-s", str(args.duration_s), "--config", cfg, "--out-dir", out,
