@@ -134,7 +134,13 @@ class RtiSolver final : public Solver {
     }
     sum.iterations = it;
     pin_initial_stage();
-    evaluate(&sum.objective, &sum.constraint_violation);
+    // Converged solves report the exact objective; a real-time step reports the Gauss-Newton
+    // model's prediction at the new plan (exact for the linear residual rows; saves the 30
+    // residual evaluations). The constraint violation is always evaluated exactly.
+    const bool predicted = !converge && last_qp_.usable() &&
+                           (status == SolveStatus::kIterationLimit || status == SolveStatus::kConverged);
+    evaluate(predicted ? nullptr : &sum.objective, &sum.constraint_violation);
+    if (predicted) sum.objective = predicted_objective();
     if (!std::isfinite(sum.objective) || !std::isfinite(sum.constraint_violation))
       status = SolveStatus::kNonFinite;
     sum.status = status;
@@ -159,6 +165,7 @@ class RtiSolver final : public Solver {
     if (r.pose.empty() || r.rate.empty() || r.u_ff.empty()) return false;
     x0_ = in.x0;
     u0_ = in.u0;
+    x1_valid_ = false;
     bool ok = x0_.allFinite() && u0_.allFinite();
     for (int k = 0; k <= n_; ++k) {
       ref_.pose[k] = r.pose[std::min<size_t>(k, r.pose.size() - 1)];
@@ -176,10 +183,15 @@ class RtiSolver final : public Solver {
       plan_.x[k + 1] = model_.step(ocp_.integrator, plan_.x[k], plan_.u[k], ocp_.stage_dt_s);
   }
 
+  // x_1 = F(x_0, u_0) is computed once per solve (x_0, u_0 do not change within it).
   void pin_initial_stage() {
     plan_.x[0] = x0_;
     plan_.u[0] = u0_;
-    plan_.x[1] = model_.step(ocp_.integrator, x0_, u0_, ocp_.stage_dt_s);
+    if (!x1_valid_) {
+      x1_ = model_.step(ocp_.integrator, x0_, u0_, ocp_.stage_dt_s);
+      x1_valid_ = true;
+    }
+    plan_.x[1] = x1_;
   }
 
   WheelSpeeds u_ref(int k) const {
@@ -286,20 +298,36 @@ class RtiSolver final : public Solver {
     return dz;
   }
 
-  // Objective and max constraint violation (bounds, rate in rad/s^2, continuity) of plan_.
+  // Gauss-Newton model of the objective after the full QP step: 1/2 sum |r_k + J_k dz_k|^2 at
+  // the linearisation point (r_, J_ from linearize()).
+  double predicted_objective() const {
+    double c = 0.0;
+    for (int j = 0; j < n_; ++j) {
+      const Qp::Point& p = qp_.point(j);
+      Eigen::Matrix<double, 5, 1> dz;
+      dz << p.x, (j < n_ - 1 ? p.u : p.p);  // terminal: over [x_N; u_{N-1}]
+      c += 0.5 * (r_[j + 1] + J_[j + 1] * dz).squaredNorm();
+    }
+    return c;
+  }
+
+  // Objective (if asked) and max constraint violation (bounds, rate in rad/s^2, continuity)
+  // of plan_. Stage 0 has no defect: x_1 = F(x_0, u_0) is pinned.
   void evaluate(double* objective, double* violation) const {
     double c = 0.0, v = 0.0;
     Residual r;
     for (int k = 0; k < n_; ++k) {
       if (k >= 1) {
-        model_.residual(plan_.x[k], plan_.u[k], ref_.pose[k], ref_.rate[k], u_ref(k), w_stage_,
-                        &r, nullptr);
-        c += 0.5 * r.squaredNorm();
+        if (objective) {
+          model_.residual(plan_.x[k], plan_.u[k], ref_.pose[k], ref_.rate[k], u_ref(k), w_stage_,
+                          &r, nullptr);
+          c += 0.5 * r.squaredNorm();
+        }
         v = std::max(v, (plan_.u[k] - ocp_.u_max).maxCoeff());
         v = std::max(v, (ocp_.u_min - plan_.u[k]).maxCoeff());
+        const Pose xn = model_.step(ocp_.integrator, plan_.x[k], plan_.u[k], ocp_.stage_dt_s);
+        v = std::max(v, (xn - plan_.x[k + 1]).lpNorm<Eigen::Infinity>());
       }
-      const Pose xn = model_.step(ocp_.integrator, plan_.x[k], plan_.u[k], ocp_.stage_dt_s);
-      v = std::max(v, (xn - plan_.x[k + 1]).lpNorm<Eigen::Infinity>());
       if (k + 1 < n_) {
         const Vec2 rate = (plan_.u[k + 1] - plan_.u[k]) / ocp_.stage_dt_s;
         v = std::max(v, (rate - ocp_.du_max).maxCoeff());
@@ -308,10 +336,12 @@ class RtiSolver final : public Solver {
       v = std::max(v, (plan_.x[k + 1] - ocp_.x_max).maxCoeff());
       v = std::max(v, (ocp_.x_min - plan_.x[k + 1]).maxCoeff());
     }
-    model_.residual(plan_.x[n_], plan_.u[n_ - 1], ref_.pose[n_], ref_.rate[n_],
-                    WheelSpeeds::Zero(), w_terminal_, &r, nullptr);
-    c += 0.5 * r.squaredNorm();
-    *objective = c;
+    if (objective) {
+      model_.residual(plan_.x[n_], plan_.u[n_ - 1], ref_.pose[n_], ref_.rate[n_],
+                      WheelSpeeds::Zero(), w_terminal_, &r, nullptr);
+      c += 0.5 * r.squaredNorm();
+      *objective = c;
+    }
     *violation = std::max(v, 0.0);
   }
 
@@ -326,6 +356,8 @@ class RtiSolver final : public Solver {
   Plan plan_, trial_;
   ReferenceWindow ref_;
   Pose x0_ = Pose::Zero();
+  Pose x1_ = Pose::Zero();  // F(x0_, u0_), valid when x1_valid_
+  bool x1_valid_ = false;
   WheelSpeeds u0_ = WheelSpeeds::Zero();
   std::vector<Pose> xn_;
   std::vector<Mat33> A_;

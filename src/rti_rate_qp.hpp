@@ -77,7 +77,7 @@ class RateQp {
   template <int N>
   QpInfo solve_impl(const QpSettings& s) {
     QpInfo info;
-    initialize(s);
+    initialize<N>(s);
     double best_merit = kInf;
     for (int iter = 0;; ++iter) {
       residuals<N>();
@@ -136,6 +136,7 @@ class RateQp {
     M2 L; M23 Yx; M2 Yp;   // Quu = L L', Y = L^-1 [Qux Qup]
     M3 Pxx; M32 Pxp; M2 Ppp;  // cost-to-go Hessian over [x; p]
     V3 px; V2 pp; V2 y;    // cost-to-go gradient, L^-1 q_u
+    bool a_unit = false;   // A = [1 0 *; 0 1 *; 0 0 1] exactly (explicit Euler): cheaper products
   };
 
   // Constraint values c (so that the constraint is sign * c - bnd >= 0 in the layout below).
@@ -171,7 +172,7 @@ class RateQp {
       lo << d.u_lo, -d.u_hi, d.rate_lo, -d.rate_hi, d.x_lo, -d.x_hi;
       for (int i = 0; i < NC; ++i) {
         bool valid = i < 8 ? j < m_ : j > 0;
-        valid = valid && std::isfinite(lo[i]) && std::abs(lo[i]) < 1e20;
+        valid = valid && std::abs(lo[i]) < 1e20;  // false for inf and NaN too
         w.m[i] = valid ? 1.0 : 0.0;
         w.bnd[i] = valid ? lo[i] : 0.0;
         m_active_ += valid;
@@ -180,11 +181,15 @@ class RateQp {
       if (j < m_ && ((d.u_lo - d.u_hi).maxCoeff() > 0 || (d.rate_lo - d.rate_hi).maxCoeff() > 0))
         infeasible_box_ = true;
       if (j > 0 && (d.x_lo - d.x_hi).maxCoeff() > 0) infeasible_box_ = true;
+      const M3& A = d.A;
+      w.a_unit = A(0, 0) == 1.0 && A(1, 0) == 0.0 && A(2, 0) == 0.0 && A(0, 1) == 0.0 &&
+                 A(1, 1) == 1.0 && A(2, 1) == 0.0 && A(2, 2) == 1.0 &&
+                 std::isfinite(A(0, 2) + A(1, 2));
     }
   }
 
+  template <int N>
   void initialize(const QpSettings& s) {
-    constexpr int N = NC;
     pt_[0].x = x0_;
     pt_[0].p = p0_;
     if (!s.warm_start_primal) {
@@ -211,10 +216,14 @@ class RateQp {
     for (int j = 0; j <= m_; ++j) {
       Point& q = pt_[j];
       const Work& w = work_[j];
-      const VC c = slack_value<N>(w, q.x, q.u, q.p);
-      for (int i = 0; i < NC; ++i) {
+      const Eigen::Matrix<double, N, 1> c = slack_value<N>(w, q.x, q.u, q.p);
+      for (int i = 0; i < N; ++i) {
         q.t[i] = w.m[i] > 0 ? std::max(c[i], s.slack_min) : 1.0;
         q.lam[i] = w.m[i] * (s.warm_start_duals ? std::max(q.lam[i], s.lam_min) : s.mu0 / q.t[i]);
+      }
+      if constexpr (N < NC) {  // absent state bounds: what the masked formula gives
+        q.t.template tail<NC - N>().setOnes();
+        q.lam.template tail<NC - N>().setZero();
       }
     }
   }
@@ -248,9 +257,21 @@ class RateQp {
       if (j < m_) {
         const Point& qn = pt_[j + 1];
         w.ru = d.R * q.u + d.S * q.x + d.r + d.B.transpose() * qn.pix + qn.pip - gu;
-        w.rx = d.Qx * q.x + d.S.transpose() * q.u + d.qx + d.A.transpose() * qn.pix - gx;
+        if constexpr (N == NC)
+          w.rx = d.Qx * q.x + d.S.transpose() * q.u + d.qx + d.A.transpose() * qn.pix - gx;
+        else  // gx = 0 without state bounds
+          w.rx = d.Qx * q.x + d.S.transpose() * q.u + d.qx + d.A.transpose() * qn.pix;
         w.rp = -gp;
-        w.rb = d.A * q.x + d.B * q.u + d.b - qn.x;
+        if (w.a_unit) {  // as in solve_direction: A x without its zero / unit products
+          const M32& B = d.B;
+          const V3& x = q.x;
+          const V2& u = q.u;
+          w.rb[0] = (((x[0] + d.A(0, 2) * x[2]) + (B(0, 0) * u[0] + B(0, 1) * u[1])) + d.b[0]) - qn.x[0];
+          w.rb[1] = (((x[1] + d.A(1, 2) * x[2]) + (B(1, 0) * u[0] + B(1, 1) * u[1])) + d.b[1]) - qn.x[1];
+          w.rb[2] = ((x[2] + (B(2, 0) * u[0] + B(2, 1) * u[1])) + d.b[2]) - qn.x[2];
+        } else {
+          w.rb = d.A * q.x + d.B * q.u + d.b - qn.x;
+        }
         res_stat_ = std::max(res_stat_, w.ru.cwiseAbs().maxCoeff());
         res_dyn_ = std::max(res_dyn_, w.rb.cwiseAbs().maxCoeff());
       } else {
@@ -355,8 +376,17 @@ class RateQp {
       const double i00 = 1.0 / w.L(0, 0), i11 = 1.0 / w.L(1, 1), l10 = w.L(1, 0);
       // Yx = L^-1 (S + G'A), Yp = L^-1 diag(-wr).
       for (int c = 0; c < 3; ++c) {
-        const double a0 = d.S(0, c) + G[0][0] * A(0, c) + G[1][0] * A(1, c) + G[2][0] * A(2, c);
-        const double a1 = d.S(1, c) + G[0][1] * A(0, c) + G[1][1] * A(1, c) + G[2][1] * A(2, c);
+        double a0, a1;
+        if (w.a_unit && c < 2) {  // column c of A is the unit vector e_c
+          a0 = d.S(0, c) + G[c][0];
+          a1 = d.S(1, c) + G[c][1];
+        } else if (w.a_unit) {
+          a0 = d.S(0, c) + G[0][0] * A(0, c) + G[1][0] * A(1, c) + G[2][0];
+          a1 = d.S(1, c) + G[0][1] * A(0, c) + G[1][1] * A(1, c) + G[2][1];
+        } else {
+          a0 = d.S(0, c) + G[0][0] * A(0, c) + G[1][0] * A(1, c) + G[2][0] * A(2, c);
+          a1 = d.S(1, c) + G[0][1] * A(0, c) + G[1][1] * A(1, c) + G[2][1] * A(2, c);
+        }
         const double y0 = a0 * i00;
         w.Yx(0, c) = y0;
         w.Yx(1, c) = (a1 - l10 * y0) * i11;
@@ -368,23 +398,47 @@ class RateQp {
       if (j == 0) break;  // x_0, p_0 fixed: P_0 is not needed
       // Pxx = Qx + A'Pxx A - Yx'Yx (+ barrier on x), symmetric.
       double T[3][3];  // Pxx A
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) T[r][c] = P(r, 0) * A(0, c) + P(r, 1) * A(1, c) + P(r, 2) * A(2, c);
-      for (int c = 0; c < 3; ++c)
-        for (int r = c; r < 3; ++r) {
-          const double v = 0.5 * (d.Qx(r, c) + d.Qx(c, r)) + A(0, r) * T[0][c] + A(1, r) * T[1][c] +
-                           A(2, r) * T[2][c] - w.Yx(0, r) * w.Yx(0, c) - w.Yx(1, r) * w.Yx(1, c);
-          w.Pxx(r, c) = v;
-          w.Pxx(c, r) = v;
+      if (w.a_unit) {
+        // A = [1 0 a; 0 1 b; 0 0 1]: the same sums with the exact zero / unit terms dropped.
+        const double a = A(0, 2), b = A(1, 2);
+        for (int r = 0; r < 3; ++r) {
+          T[r][0] = P(r, 0);
+          T[r][1] = P(r, 1);
+          T[r][2] = P(r, 0) * a + P(r, 1) * b + P(r, 2);
         }
+        for (int c = 0; c < 3; ++c)
+          for (int r = c; r < 3; ++r) {
+            const double q = 0.5 * (d.Qx(r, c) + d.Qx(c, r));
+            const double at = r == 0 ? q + T[0][c]
+                            : r == 1 ? q + T[1][c]
+                                     : q + a * T[0][c] + b * T[1][c] + T[2][c];
+            const double v = at - w.Yx(0, r) * w.Yx(0, c) - w.Yx(1, r) * w.Yx(1, c);
+            w.Pxx(r, c) = v;
+            w.Pxx(c, r) = v;
+          }
+      } else {
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c)
+            T[r][c] = P(r, 0) * A(0, c) + P(r, 1) * A(1, c) + P(r, 2) * A(2, c);
+        for (int c = 0; c < 3; ++c)
+          for (int r = c; r < 3; ++r) {
+            const double v = 0.5 * (d.Qx(r, c) + d.Qx(c, r)) + A(0, r) * T[0][c] +
+                             A(1, r) * T[1][c] + A(2, r) * T[2][c] - w.Yx(0, r) * w.Yx(0, c) -
+                             w.Yx(1, r) * w.Yx(1, c);
+            w.Pxx(r, c) = v;
+            w.Pxx(c, r) = v;
+          }
+      }
       w.Pxx.diagonal().array() += s.reg;
       if constexpr (N == NC) w.Pxx.diagonal() += W.template segment<3>(8) + W.template segment<3>(11);
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 2; ++c)
-          w.Pxp(r, c) = -(w.Yx(0, r) * w.Yp(0, c) + w.Yx(1, r) * w.Yp(1, c));
-      const double p01 = -(w.Yp(0, 0) * w.Yp(0, 1) + w.Yp(1, 0) * w.Yp(1, 1));
+      // Pxp = -Yx' Yp, Ppp = diag(wr) - Yp' Yp; Yp(0, 1) = 0 drops those products.
+      for (int r = 0; r < 3; ++r) {
+        w.Pxp(r, 0) = -(w.Yx(0, r) * w.Yp(0, 0) + w.Yx(1, r) * w.Yp(1, 0));
+        w.Pxp(r, 1) = -(w.Yx(1, r) * w.Yp(1, 1));
+      }
+      const double p01 = -(w.Yp(1, 0) * w.Yp(1, 1));
       w.Ppp << wr0 + s.reg - (w.Yp(0, 0) * w.Yp(0, 0) + w.Yp(1, 0) * w.Yp(1, 0)), p01, p01,
-          wr1 + s.reg - (w.Yp(0, 1) * w.Yp(0, 1) + w.Yp(1, 1) * w.Yp(1, 1));
+          wr1 + s.reg - w.Yp(1, 1) * w.Yp(1, 1);
     }
     return true;
   }
@@ -419,7 +473,15 @@ class RateQp {
       const V2 qu = gu + d.B.transpose() * vx + vp;
       w.y = lsolve<1>(w.L, qu);
       if (j > 0) {
-        w.px = gx + d.A.transpose() * vx - w.Yx.transpose() * w.y;
+        if (w.a_unit) {  // A' vx with the exact zero / unit terms dropped (same rounding)
+          const double a = d.A(0, 2), b = d.A(1, 2);
+          w.px[0] = (gx[0] + vx[0]) - (w.Yx(0, 0) * w.y[0] + w.Yx(1, 0) * w.y[1]);
+          w.px[1] = (gx[1] + vx[1]) - (w.Yx(0, 1) * w.y[0] + w.Yx(1, 1) * w.y[1]);
+          w.px[2] = (gx[2] + ((a * vx[0] + b * vx[1]) + vx[2])) -
+                    (w.Yx(0, 2) * w.y[0] + w.Yx(1, 2) * w.y[1]);
+        } else {
+          w.px = gx + d.A.transpose() * vx - w.Yx.transpose() * w.y;
+        }
         w.pp = gp - w.Yp.transpose() * w.y;
       }
     }
@@ -435,11 +497,24 @@ class RateQp {
         dq.u = -ltsolve(w.L, V2(w.y + w.Yx * dq.x + w.Yp * dq.p));
         Point& dn = dir_[j + 1];
         const Stage& d = data_[j];
-        dn.x = d.A * dq.x + d.B * dq.u + w.rb;
+        if (w.a_unit) {
+          const M32& B = d.B;
+          const V3& x = dq.x;
+          const V2& u = dq.u;
+          dn.x[0] = ((x[0] + d.A(0, 2) * x[2]) + (B(0, 0) * u[0] + B(0, 1) * u[1])) + w.rb[0];
+          dn.x[1] = ((x[1] + d.A(1, 2) * x[2]) + (B(1, 0) * u[0] + B(1, 1) * u[1])) + w.rb[1];
+          dn.x[2] = (x[2] + (B(2, 0) * u[0] + B(2, 1) * u[1])) + w.rb[2];
+        } else {
+          dn.x = d.A * dq.x + d.B * dq.u + w.rb;
+        }
         dn.p = dq.u;
-        const Work& wn = work_[j + 1];
-        dn.pix = wn.Pxx * dn.x + wn.Pxp * dn.p + wn.px;
-        dn.pip = wn.Pxp.transpose() * dn.x + wn.Ppp * dn.p + wn.pp;
+        // The predictor needs only the primal and slack parts (the multipliers of the
+        // dynamics are taken from the corrector; the last stage feeds the finiteness check).
+        if (corrector || j + 1 == m_) {
+          const Work& wn = work_[j + 1];
+          dn.pix = wn.Pxx * dn.x + wn.Pxp * dn.p + wn.px;
+          dn.pip = wn.Pxp.transpose() * dn.x + wn.Ppp * dn.p + wn.pp;
+        }
       } else {
         dq.u.setZero();
       }
@@ -449,10 +524,12 @@ class RateQp {
                          .cwiseProduct(w.it.template head<N>());
       dq.t.template head<N>() = dt;
       dq.lam.template head<N>() = dl;
-      for (int i = 0; i < N; ++i) {
-        if (dq.t[i] < 0) a = std::min(a, -q.t[i] / dq.t[i]);
-        if (dq.lam[i] < 0) a = std::min(a, -q.lam[i] / dq.lam[i]);
-      }
+      // Fraction to the boundary over the decreasing entries, with selects rather than
+      // branches (the signs change from iteration to iteration and mispredict).
+      const auto rt = (dt.array() < 0.0).select(-q.t.template head<N>().array() / dt.array(), a);
+      const auto rl =
+          (dl.array() < 0.0).select(-q.lam.template head<N>().array() / dl.array(), a);
+      a = std::min(a, rt.min(rl).minCoeff());
     }
     return std::isfinite(dir_[m_].x.sum() + dir_[m_].pix.sum() + dir_[m_].pip.sum()) ? a : -1.0;
   }

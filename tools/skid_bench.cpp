@@ -103,6 +103,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-iter", max_iter, "SQP / Ipopt iterations per cycle");
   app.add_option("--qp-max-iter", qp_max_iter, "rti: interior-point iterations per QP");
   app.add_option("--qp-tol", qp_tol, "rti: QP tolerance");
+  bool digest = false;
+  app.add_flag("--digest", digest,
+               "print the tracking sums to 17 digits (to check a speed-up changes no result)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -194,5 +197,15 @@ int main(int argc, char** argv) {
   }
   if (csv) std::fclose(csv);
   print_runs(runs);
+  if (digest) {
+    std::printf("\nDigest (full precision):\n");
+    for (const Run& r : runs) {
+      const auto& s = r.res;
+      std::printf("%-10s pos avg %.17g rms %.17g max %.17g  vel avg %.17g rms %.17g  du %.17g\n",
+                  r.backend.c_str(), s.position_error_m.avg(), s.position_error_m.rms(),
+                  s.position_error_m.max(), s.velocity_error_mps.avg(),
+                  s.velocity_error_mps.rms(), s.max_command_rate_rad_s2);
+    }
+  }
   return 0;
 }
