@@ -356,8 +356,12 @@ namespace {
 
 using skid::rti::RateQp;
 
-TEST(RtiRateQp, MatchesGenericSolverOnTheSameProblem) {
-  Gen g(777);
+// Random feasible problems with the rate structure, solved by the structured solver and by the
+// generic 5-state one. euler_a: A = [1 0 a; 0 1 b; 0 0 1] exactly, which takes the structured
+// path's cheaper branch; that branch must then equal the general one (forced by an entry far
+// below rounding) to 1e-12.
+void expect_rate_qp_matches_generic(unsigned seed, bool euler_a, double tol) {
+  Gen g(seed);
   const double dt = 0.1;
   int active = 0;
   for (int trial = 0; trial < 60; ++trial) {
@@ -380,7 +384,13 @@ TEST(RtiRateQp, MatchesGenericSolverOnTheSameProblem) {
         r.R = H.bottomRightCorner<2, 2>();
         r.qx = g.mat<RateQp::V3>(3.0);
         r.r = g.mat<RateQp::V2>(3.0);
-        r.A = RateQp::M3::Identity() + g.mat<RateQp::M3>(0.2);
+        if (euler_a) {
+          r.A.setIdentity();
+          r.A(0, 2) = g.uni(-0.05, 0.05);
+          r.A(1, 2) = g.uni(-0.05, 0.05);
+        } else {
+          r.A = RateQp::M3::Identity() + g.mat<RateQp::M3>(0.2);
+        }
         r.B = g.mat<RateQp::M32>(0.5);
         r.b = g.mat<RateQp::V3>(0.2);
         // Feasible around a random trajectory.
@@ -440,6 +450,18 @@ TEST(RtiRateQp, MatchesGenericSolverOnTheSameProblem) {
     QpSettings st = tight();
     st.tol = 1e-10;
     const QpInfo ir = rq.solve(st);
+    if (euler_a) {
+      RateQp rg = rq;
+      for (int j = 0; j < m; ++j) rg.stage(j).A(0, 1) = 1e-300;
+      const QpInfo ig2 = rg.solve(st);
+      ASSERT_EQ(ir.status, ig2.status) << trial;
+      EXPECT_EQ(ir.iterations, ig2.iterations) << trial;
+      for (int j = 0; j <= m; ++j) {
+        EXPECT_LT((rq.point(j).x - rg.point(j).x).cwiseAbs().maxCoeff(), 1e-12) << trial << " " << j;
+        EXPECT_LT((rq.point(j).u - rg.point(j).u).cwiseAbs().maxCoeff(), 1e-12) << trial << " " << j;
+        EXPECT_LT((rq.point(j).pix - rg.point(j).pix).cwiseAbs().maxCoeff(), 1e-10) << trial << " " << j;
+      }
+    }
     const QpInfo ig = gq.solve(st);
     ASSERT_TRUE(ir.usable()) << trial << " " << skid::rti::to_string(ir.status);
     ASSERT_TRUE(ig.usable()) << trial;
@@ -460,10 +482,20 @@ TEST(RtiRateQp, MatchesGenericSolverOnTheSameProblem) {
                   (rate - r.rate_lo).minCoeff() < 1e-5 || (r.rate_hi - rate).minCoeff() < 1e-5;
       }
     }
-    EXPECT_LT(du, 1e-6) << trial;
-    EXPECT_LT(dx, 1e-6) << trial;
+    EXPECT_LT(du, tol) << trial;
+    EXPECT_LT(dx, tol) << trial;
   }
   EXPECT_GT(active, 100);
+}
+
+TEST(RtiRateQp, MatchesGenericSolverOnTheSameProblem) {
+  expect_rate_qp_matches_generic(777, false, 1e-6);
+}
+
+// Near-integrator (Euler) dynamics over long horizons: the two solvers agree less tightly than on
+// contracting random A (the structured solver's general path gives the same).
+TEST(RtiRateQp, EulerStructuredDynamicsMatchGenericSolver) {
+  expect_rate_qp_matches_generic(4242, true, 2e-4);
 }
 
 }  // namespace
