@@ -52,7 +52,7 @@ estimator:
   wheel_rate_hz: 1000          # expected WHEEL_SPEEDS rate; sizes the history ring
   max_odometry_gap_s: 0.05     # a longer gap between wheel samples is not integrated
   fix_gain: 0.2                # share of each VSLAM correction applied at once (1: jump to the fix,
-                               # the paper; 0.2 halves the closed-loop velocity error here)
+                               # the paper; 0.2 cuts the closed-loop velocity RMS by ~1/3 here)
 
 trajectory:
   name: lemniscate             # circle | lemniscate | multi-lemniscate | a CSV / TUM file path

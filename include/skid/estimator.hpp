@@ -15,7 +15,7 @@ struct EstimatorParams {
   double max_odometry_gap_s = 0.05;  // a longer gap between wheel samples is not integrated
   // Weight of a new fix against the odometry-propagated estimate at its capture time, in (0, 1]:
   // 1 takes the fix as is (the paper's scheme); smaller values low-pass the VSLAM noise.
-  double fix_gain = 0.2;  // measured: halves the velocity error of the closed loop (README)
+  double fix_gain = 0.2;  // measured: ~1/3 less closed-loop velocity RMS (README)
   bool IsValid(std::string* error) const;
 };
 
