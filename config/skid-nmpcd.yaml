@@ -43,7 +43,8 @@ solver:
   max_iter_init: 200           # converged start-up solve (paper: "many iterations")
   max_iter: 1                  # iterations per control cycle (paper: 1)
   qp_max_iter: 30              # rti: interior-point iterations per QP
-  qp_tol: 1.0e-8               # rti: QP tolerance
+  qp_tol: 1.0e-6               # rti: QP tolerance of a real-time step (bounds hold to 1e-8)
+  qp_tol_init: 1.0e-8          # rti: QP tolerance of the converged start-up solve
   ipopt_options: {}            # extra Ipopt options on top of the tuned built-in set, e.g.
                                # {mu_init: 1e-6, linear_solver: mumps}
 

@@ -308,6 +308,7 @@ void read(Section& s, SolverParams* p) {
   s.integer("max_iter", &p->max_iter);
   s.integer("qp_max_iter", &p->qp_max_iter);
   s.number("qp_tol", &p->qp_tol);
+  s.number("qp_tol_init", &p->qp_tol_init);
   s.text_map("ipopt_options", &p->ipopt_options);
 }
 

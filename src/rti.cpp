@@ -60,6 +60,7 @@ class RtiSolver final : public Solver {
     qp_settings_converge_ = qp_settings_;
     qp_settings_converge_.lam_min = 1e-3;
     qp_settings_converge_.slack_min = 1e-2;
+    qp_settings_converge_.tol = params.qp_tol_init;
     // Default guess as the Ipopt backend: mid-range wheel speeds at the origin.
     for (auto& u : plan_.u) u = 0.5 * (ocp.u_min + ocp.u_max);
     qp_.x0().setZero();  // dx_1 = 0 (x_1 pinned), du_0 = 0 (u_0 measured)
@@ -372,15 +373,7 @@ class RtiSolver final : public Solver {
 std::unique_ptr<Solver> make_rti_solver(const Model& model, const OcpParams& ocp,
                                         const SolverParams& params, std::string* error) {
   if (!ocp.IsValid(error)) return nullptr;
-  if (!params.IsValid(error)) return nullptr;
-  if (params.qp_max_iter < 1) {
-    if (error) *error = "solver.qp_max_iter: must be >= 1, got " + std::to_string(params.qp_max_iter);
-    return nullptr;
-  }
-  if (!(params.qp_tol > 0.0) || !std::isfinite(params.qp_tol)) {
-    if (error) *error = "solver.qp_tol: must be finite and > 0, got " + std::to_string(params.qp_tol);
-    return nullptr;
-  }
+  if (!params.IsValid(error)) return nullptr;  // includes qp_max_iter, qp_tol, qp_tol_init
   return std::make_unique<RtiSolver>(model, ocp, params);
 }
 

@@ -32,6 +32,7 @@ class RateQp {
   using M23 = Eigen::Matrix<double, 2, 3>;
   using M5 = Eigen::Matrix<double, 5, 5>;
   static constexpr double kInf = std::numeric_limits<double>::infinity();
+  static constexpr double kTiny = std::numeric_limits<double>::min();
 
   struct Stage {
     M3 A = M3::Identity(); M32 B = M32::Zero(); V3 b = V3::Zero();  // j < M
@@ -102,7 +103,11 @@ class RateQp {
       const double a_aff = solve_direction<N>(0.0, false, 1.0);
       if (a_aff < 0.0) { info.status = QpStatus::kNonFinite; break; }
       const double sigma = mu_ > 0.0 ? cube(mu_affine<N>(a_aff) / mu_) : 0.0;
-      const double a_max = solve_direction<N>(std::min(sigma, 1.0) * mu_, true, 1.0 / s.step_fraction);
+      // Complementarity target not below a tenth of the tolerance: driving mu far below it
+      // only makes lam / t extreme and the recursion inaccurate (seen as stationarity rising
+      // again at mu ~ 1e-13).
+      const double target = std::max(std::min(sigma, 1.0) * mu_, 0.1 * s.tol);
+      const double a_max = solve_direction<N>(target, true, 1.0 / s.step_fraction);
       if (a_max < 0.0) { info.status = QpStatus::kNonFinite; break; }
       take_step<N>(std::min(1.0, s.step_fraction * a_max));
     }
@@ -131,7 +136,7 @@ class RateQp {
   };
   struct Work {
     VC m, bnd;             // mask (1 = present), bound value (0 where absent)
-    VC rg, rc, it;         // slack residual, complementarity rhs, 1 / t (masked)
+    VC rg, rc, it, il;     // slack residual, complementarity rhs, 1 / t, 1 / lam (masked)
     V3 rx; V2 ru; V2 rp; V3 rb;  // stationarity (x, u, p), dynamics residual into j+1
     M2 L; M23 Yx; M2 Yp;   // Quu = L L', Y = L^-1 [Qux Qup]
     M3 Pxx; M32 Pxp; M2 Ppp;  // cost-to-go Hessian over [x; p]
@@ -251,6 +256,7 @@ class RateQp {
       const VN m = w.m.template head<N>(), t = q.t.template head<N>(), lam = q.lam.template head<N>();
       w.rg.template head<N>() = m.cwiseProduct(slack_value<N>(w, q.x, q.u, q.p) - t);
       w.it.template head<N>() = m.cwiseQuotient(t);
+      w.il.template head<N>() = m.cwiseQuotient(lam.cwiseMax(kTiny));  // lam > 0 where present
       V2 gu, gp;
       V3 gx;
       gt_times<N>(lam, &gu, &gp, &gx);
@@ -485,7 +491,7 @@ class RateQp {
         w.pp = gp - w.Yp.transpose() * w.y;
       }
     }
-    double a = a_max;
+    double shrink = 0.0;  // max over entries of -d / value (the step a may not exceed 1 / it)
     dir_[0].x.setZero();
     dir_[0].p.setZero();
     for (int j = 0; j <= m_; ++j) {
@@ -524,13 +530,13 @@ class RateQp {
                          .cwiseProduct(w.it.template head<N>());
       dq.t.template head<N>() = dt;
       dq.lam.template head<N>() = dl;
-      // Fraction to the boundary over the decreasing entries, with selects rather than
-      // branches (the signs change from iteration to iteration and mispredict).
-      const auto rt = (dt.array() < 0.0).select(-q.t.template head<N>().array() / dt.array(), a);
-      const auto rl =
-          (dl.array() < 0.0).select(-q.lam.template head<N>().array() / dl.array(), a);
-      a = std::min(a, rt.min(rl).minCoeff());
+      // Fraction to the boundary: the largest shrink rate -dt / t, -dl / lam, from the
+      // reciprocals of t and lam (masked: 0 where absent) instead of 16 divisions a stage.
+      shrink = std::max(shrink, (-dt.cwiseProduct(w.it.template head<N>()))
+                                    .cwiseMax(-dl.cwiseProduct(w.il.template head<N>()))
+                                    .maxCoeff());
     }
+    const double a = shrink * a_max > 1.0 ? 1.0 / shrink : a_max;
     return std::isfinite(dir_[m_].x.sum() + dir_[m_].pix.sum() + dir_[m_].pip.sum()) ? a : -1.0;
   }
 

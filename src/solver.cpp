@@ -27,6 +27,8 @@ bool SolverParams::IsValid(std::string* error) const {
     return fail("solver.qp_max_iter: must be >= 1, got " + std::to_string(qp_max_iter));
   if (!(qp_tol > 0.0) || !std::isfinite(qp_tol))
     return fail("solver.qp_tol: must be finite and > 0, got " + std::to_string(qp_tol));
+  if (!(qp_tol_init > 0.0) || !std::isfinite(qp_tol_init))
+    return fail("solver.qp_tol_init: must be finite and > 0, got " + std::to_string(qp_tol_init));
   for (const auto& kv : ipopt_options) {
     if (kv.first.empty()) return fail("solver.ipopt_options: empty option name");
     if (kv.second.empty())

@@ -140,6 +140,7 @@ solver:
   max_iter: 2
   qp_max_iter: 40
   qp_tol: 1e-9
+  qp_tol_init: 1e-11
   ipopt_options: {mu_init: 1e-6, linear_solver: mumps, print_level: 3}
 estimator:
   history_s: 3.0
@@ -250,6 +251,7 @@ simulator:
   EXPECT_EQ(c.solver.max_iter, 2);
   EXPECT_EQ(c.solver.qp_max_iter, 40);
   EXPECT_EQ(c.solver.qp_tol, 1e-9);
+  EXPECT_EQ(c.solver.qp_tol_init, 1e-11);
   ASSERT_EQ(c.solver.ipopt_options.size(), 3u);
   EXPECT_EQ(c.solver.ipopt_options.at("mu_init"), "1e-6");
   EXPECT_EQ(c.solver.ipopt_options.at("linear_solver"), "mumps");
@@ -465,6 +467,8 @@ TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
             "trajectory.circle.diameter_m: must be finite and > 0, got -12");
   EXPECT_EQ(apply_error("daemon: {wheel_timeout_s: 0.0005}"),
             "daemon.wheel_timeout_s: must be >= one control period (0.001 s), got 0.0005");
+  EXPECT_EQ(apply_error("solver: {qp_tol_init: -1}").rfind("solver.qp_tol_init: must be finite and > 0", 0), 0u);
+  EXPECT_EQ(apply_error("solver: {qp_tol: .nan}").rfind("solver.qp_tol: must be finite and > 0", 0), 0u);
 }
 
 // The owners' IsValid messages come through with the section's key.

@@ -70,7 +70,7 @@ TEST_P(RtiVsIpopt, ConvergedSolutionMatchesIpopt) {
   auto ipopt = make_ipopt_solver(model, ocp, sp, &err);
   ASSERT_TRUE(ipopt) << err;
   SolverParams rp = sp;
-  rp.qp_tol = 1e-10;
+  rp.qp_tol_init = 1e-10;
   rp.qp_max_iter = 50;
   auto rti = make_rti_solver(model, ocp, rp, &err);
   ASSERT_TRUE(rti) << err;
@@ -171,6 +171,52 @@ TEST(Rti, RealTimeStepsKeepBoundsAndTrackConvergedSolution) {
   for (int k = 0; k < ocp.horizon; ++k)
     du = std::max(du, (ref->plan().u[k] - rti->plan().u[k]).lpNorm<Eigen::Infinity>());
   EXPECT_LT(du, 1e-3);
+}
+
+// The real-time QP tolerance (qp_tol, default 1e-6) against a tight one: from the same converged
+// plan, one real-time step after a disturbed measurement gives nearly the same plan.
+TEST(Rti, RealTimeQpToleranceMovesThePlanLittle) {
+  Model model{PlatformParams{}};
+  OcpParams ocp;
+  SolverParams loose;
+  SolverParams tight = loose;
+  tight.qp_tol = 1e-11;
+  tight.qp_max_iter = 60;
+  std::string err;
+  auto a = make_rti_solver(model, ocp, loose, &err);
+  auto b = make_rti_solver(model, ocp, tight, &err);
+  ASSERT_TRUE(a && b) << err;
+  std::mt19937 rng(31);
+  auto uni = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  double worst_u = 0.0, worst_x = 0.0, worst_cmd = 0.0;
+  for (int trial = 0; trial < 25; ++trial) {
+    Case c = random_case(model, ocp, &rng);
+    a->reset(c.guess);
+    b->reset(c.guess);
+    ASSERT_EQ(a->solve(c.in, true).status, SolveStatus::kConverged);
+    ASSERT_EQ(b->solve(c.in, true).status, SolveStatus::kConverged);
+    a->shift(0.001);
+    b->shift(0.001);
+    c.in.x0 = a->plan().x[0] + Pose(uni(-0.05, 0.05), uni(-0.05, 0.05), uni(-0.02, 0.02));
+    c.in.u0 = a->plan().u[0];
+    const SolveSummary sa = a->solve(c.in, false), sb = b->solve(c.in, false);
+    ASSERT_TRUE(sa.usable() && sb.usable()) << trial;
+    worst_cmd = std::max(worst_cmd, (a->plan().u[1] - b->plan().u[1]).lpNorm<Eigen::Infinity>());
+    for (int k = 0; k <= ocp.horizon; ++k) {
+      worst_x = std::max(worst_x, (a->plan().x[k] - b->plan().x[k]).lpNorm<Eigen::Infinity>());
+      if (k < ocp.horizon)
+        worst_u = std::max(worst_u, (a->plan().u[k] - b->plan().u[k]).lpNorm<Eigen::Infinity>());
+    }
+    double over = 0.0;
+    max_rate(a->plan(), ocp.stage_dt_s, ocp, &over);
+    EXPECT_LT(over, 1e-7) << trial;  // bounds hold to feas_tol whatever the tolerance
+  }
+  std::printf("qp_tol %.0e vs %.0e: worst difference of the command u_1 %.2e rad/s, of the plan "
+              "|du| %.2e rad/s, |dx| %.2e m\n", loose.qp_tol, tight.qp_tol, worst_cmd, worst_u, worst_x);
+  // Measured: command 1.1e-4, plan 1.4e-3 (last stage, weakly determined), poses 3.7e-5 m.
+  EXPECT_LT(worst_cmd, 5e-4);
+  EXPECT_LT(worst_u, 5e-3);
+  EXPECT_LT(worst_x, 2e-4);
 }
 
 TEST(Rti, BadInputAndSettings) {

@@ -18,7 +18,10 @@ struct SolverParams {
   int max_iter_init = 200;   // converged initial solve
   int max_iter = 1;          // per control cycle (real-time iteration)
   int qp_max_iter = 30;      // rti: interior-point iterations per QP
-  double qp_tol = 1e-8;      // rti: QP complementarity / residual tolerance
+  // rti: QP complementarity / residual tolerance of a real-time step and of the converged
+  // start-up solve. Bounds hold to 1e-8 whatever the tolerance (rti_qp.hpp, feas_tol).
+  double qp_tol = 1e-6;
+  double qp_tol_init = 1e-8;
   // Extra Ipopt options (name -> value as text; numeric/integer/string detected by Ipopt's type).
   std::map<std::string, std::string> ipopt_options;
 
