@@ -218,6 +218,7 @@ def functions():
             f"{integ}_step_hess",
             f"{integ} step: H[5x5] = sum_i lambda_i d2F_i/dz2, z = [x; u] (symmetric).",
             X + [("dt", None), ("lambda", 3)], [("H", flat(contracted_hessian(F, lam)))]))
+    res_inputs = [("xr", 3), ("xrd", 3), ("uref", 2), ("wp", 3), ("wr", 3), ("we", 2)]
     res = sp.Matrix.vstack(
         sp.Matrix([wp[i] * (x[i] - xr[i]) for i in range(3)]),
         sp.Matrix([wr[i] * (f[i] - xrd[i]) for i in range(3)]),
@@ -226,8 +227,18 @@ def functions():
         "residual",
         "Stage residual r[8] = [wp.*(x - xr); wr.*(f(x,u) - xrd); we.*(u - uref)],\n"
         "J[8x5] = dr/d[x; u] (column-major). wp, wr, we are sqrt weights.",
-        X + [("xr", 3), ("xrd", 3), ("uref", 2), ("wp", 3), ("wr", 3), ("we", 2)],
+        X + res_inputs,
         [("r", list(res)), ("J", flat(res.jacobian(z)))]))
+    # One stage of the SQP linearisation in one call: step, its Jacobians and the residual with
+    # its Jacobian share g(u), g'(u), sin and cos (half the transcendental calls of two calls).
+    for integ, F in (("euler", euler(x)), ("rk4", rk4(x))):
+        out.append(c_function(
+            f"{integ}_stage",
+            f"{integ} step and stage residual at once: xn[3], A[3x3], B[3x2] as {integ}_step_jac,\n"
+            "r[8], J[8x5] as residual (column-major).",
+            X + [("dt", None)] + res_inputs,
+            [("xn", list(F)), ("A", flat(F.jacobian(x))), ("B", flat(F.jacobian(u))),
+             ("r", list(res)), ("J", flat(res.jacobian(z)))]))
     # Only the rate rows are nonlinear, so the Hessian needs wr and m only (not the references).
     out.append(c_function(
         "residual_hess",

@@ -57,7 +57,8 @@ estimator:
 
 trajectory:
   name: lemniscate             # circle | lemniscate | multi-lemniscate | a CSV / TUM file path
-                               # (relative paths from the working directory)
+                               # (a relative path is from this file's folder, not the
+                               # working directory: e.g. trajectories/bump.csv)
   circle:
     diameter_m: 12.0           # (paper)
     speed_mps: 0.25            # (assumption: wheels well inside [0.1, 0.8] rad/s)

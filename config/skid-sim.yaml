@@ -42,6 +42,7 @@ plant:
 
 trajectory:
   name: lemniscate                   # must match config/skid-nmpcd.yaml (see there for the keys)
+                                     # (a relative file path is from this file's folder)
   circle:
     diameter_m: 12.0
     speed_mps: 0.25

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -755,10 +756,13 @@ bool validate(const SkidConfig& config, std::string* error) {
   return c.ok();
 }
 
-bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::string* error) {
-  YAML::Node root;
+namespace {
+
+// YAML text -> document; false and *error (with line and column) on a syntax error.
+bool parse_yaml(const std::string& yaml_text, YAML::Node* root, std::string* error) {
   try {
-    root = YAML::Load(yaml_text);
+    *root = YAML::Load(yaml_text);
+    return true;
   } catch (const YAML::Exception& e) {
     if (error) {
       *error = "YAML syntax error at line " + std::to_string(e.mark.line + 1) + ", column " +
@@ -766,15 +770,48 @@ bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::st
     }
     return false;
   }
+}
+
+bool is_builtin_trajectory(const std::string& name) {
+  return name == "circle" || name == "lemniscate" || name == "multi-lemniscate";
+}
+
+// True when the parsed document itself sets trajectory.name (not merely an earlier overlay).
+bool sets_trajectory_name(const YAML::Node& root) {
+  if (!root.IsDefined() || !root.IsMap()) return false;
+  const YAML::Node t = root["trajectory"];
+  if (!t.IsDefined() || !t.IsMap()) return false;
+  const YAML::Node n = t["name"];
+  return n.IsDefined() && n.IsScalar();
+}
+
+// Overlays the document on *config, all or nothing. With `base_dir` (the config file's folder),
+// a relative trajectory.name that the document sets and that is no built-in name is stored
+// resolved against base_dir.
+bool apply_document(const YAML::Node& root, SkidConfig* config, std::string* error,
+                    const std::filesystem::path* base_dir) {
   try {
     SkidConfig next = *config;  // all or nothing: *config changes only when everything is valid
     if (!read_document(root, &next, error)) return false;
+    std::string& name = next.trajectory.name;
+    if (base_dir && sets_trajectory_name(root) && !name.empty() && !is_builtin_trajectory(name)) {
+      const std::filesystem::path p(name);
+      if (p.is_relative()) name = (*base_dir / p).lexically_normal().string();
+    }
     *config = std::move(next);
     return true;
   } catch (const YAML::Exception& e) {  // not expected: every read is checked; never crash
     if (error) *error = std::string("config: ") + e.what();
     return false;
   }
+}
+
+}  // namespace
+
+bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::string* error) {
+  YAML::Node root;
+  if (!parse_yaml(yaml_text, &root, error)) return false;
+  return apply_document(root, config, error, nullptr);
 }
 
 bool apply_config_file(const std::string& path, SkidConfig* config, std::string* error) {
@@ -790,7 +827,11 @@ bool apply_config_file(const std::string& path, SkidConfig* config, std::string*
     return false;
   }
   std::string e;
-  if (apply_config_yaml(text.str(), config, &e)) return true;
+  YAML::Node root;
+  const std::filesystem::path base_dir = std::filesystem::path(path).parent_path();
+  if (parse_yaml(text.str(), &root, &e) && apply_document(root, config, &e, &base_dir)) {
+    return true;
+  }
   if (error) *error = path + ": " + e;
   return false;
 }

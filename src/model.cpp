@@ -116,6 +116,17 @@ void Model::residual(const Pose& x, const WheelSpeeds& u, const Pose& x_ref,
   if (J != nullptr) *J = J_l;
 }
 
+void Model::stage(Integrator integ, const Pose& x, const WheelSpeeds& u, double dt_s,
+                  const Pose& x_ref, const Vec3& rate_ref, const WheelSpeeds& u_ref,
+                  const ResidualWeights& w, Pose* xn, Mat33* A, Mat32* B, Residual* r,
+                  ResidualJac* J) const {
+  // Outputs are written in place: the generated code reads only the inputs, which are distinct
+  // objects from the outputs in every caller (x, u are plan entries; xn, A, B, r, J are buffers).
+  auto* fn = integ == Integrator::kRk4 ? skid_gen_rk4_stage : skid_gen_euler_stage;
+  fn(x.data(), u.data(), p_, dt_s, x_ref.data(), rate_ref.data(), u_ref.data(), w.pose.data(),
+     w.rate.data(), w.effort.data(), xn->data(), A->data(), B->data(), r->data(), J->data());
+}
+
 Mat55 Model::residual_hessian(const Pose& x, const WheelSpeeds& u, const ResidualWeights& w,
                               const Residual& mult) const {
   Mat55 H;

@@ -201,11 +201,9 @@ class RtiSolver final : public Solver {
 
   // Dynamics Jacobians and residual Jacobians at the current plan (stages 1..N).
   void linearize() {
-    for (int k = 1; k < n_; ++k) {
-      model_.step(ocp_.integrator, plan_.x[k], plan_.u[k], ocp_.stage_dt_s, &xn_[k], &A_[k], &B_[k]);
-      model_.residual(plan_.x[k], plan_.u[k], ref_.pose[k], ref_.rate[k], u_ref(k), w_stage_,
-                      &r_[k], &J_[k]);
-    }
+    for (int k = 1; k < n_; ++k)
+      model_.stage(ocp_.integrator, plan_.x[k], plan_.u[k], ocp_.stage_dt_s, ref_.pose[k],
+                   ref_.rate[k], u_ref(k), w_stage_, &xn_[k], &A_[k], &B_[k], &r_[k], &J_[k]);
     model_.residual(plan_.x[n_], plan_.u[n_ - 1], ref_.pose[n_], ref_.rate[n_],
                     WheelSpeeds::Zero(), w_terminal_, &r_[n_], &J_[n_]);
   }

@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -609,6 +612,161 @@ TEST(MakeTrajectory, NamesAndFiles) {
   t.circle.speed_mps = 0.0;
   EXPECT_EQ(make_trajectory(t, &error), nullptr);
   EXPECT_TRUE(contains(error, "trajectory.circle.speed_mps")) << error;
+}
+
+// --- trajectory.name file paths in config files: relative to the file's folder ---------------
+
+namespace fs = std::filesystem;
+
+// A fresh folder under the build tree for one test; removed on destruction.
+class TempTree {
+ public:
+  explicit TempTree(const std::string& tag)
+      : root_(fs::path(SKID_BINARY_DIR) /
+              ("config_test_" + tag + "_" + std::to_string(::getpid()))) {
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+  }
+  ~TempTree() {
+    std::error_code ec;
+    fs::remove_all(root_, ec);
+  }
+  const fs::path& root() const { return root_; }
+  // Writes `text` to root/rel (folders created); returns the path.
+  fs::path write(const std::string& rel, const std::string& text) const {
+    const fs::path p = root_ / rel;
+    fs::create_directories(p.parent_path());
+    std::ofstream out(p, std::ios::binary);
+    out << text;
+    EXPECT_TRUE(out.good()) << p;
+    return p;
+  }
+
+ private:
+  fs::path root_;
+};
+
+// Applies the YAML as a file at tree/rel to the defaults; returns trajectory.name.
+std::string name_from_file(const TempTree& tree, const std::string& rel, const std::string& yaml) {
+  const fs::path cfg = tree.write(rel, yaml);
+  SkidConfig c;
+  std::string error;
+  EXPECT_TRUE(apply_config_file(cfg.string(), &c, &error)) << error;
+  return c.trajectory.name;
+}
+
+TEST(ConfigFile, RelativeTrajectoryNameIsFromTheFilesFolder) {
+  TempTree tree("relname");
+  const fs::path etc = tree.root() / "etc" / "skid-nmpc";
+  EXPECT_EQ(name_from_file(tree, "etc/skid-nmpc/a.yaml", "trajectory: {name: path.csv}\n"),
+            (etc / "path.csv").string());
+  EXPECT_EQ(name_from_file(tree, "etc/skid-nmpc/b.yaml", "trajectory:\n  name: traj/lap.tum\n"),
+            (etc / "traj" / "lap.tum").string());
+  // Lexically normal: no "." or ".." left.
+  EXPECT_EQ(name_from_file(tree, "etc/skid-nmpc/c.yaml", "trajectory: {name: sub/../x.csv}\n"),
+            (etc / "x.csv").string());
+  EXPECT_EQ(name_from_file(tree, "etc/skid-nmpc/d.yaml", "trajectory: {name: ./a/./b.csv}\n"),
+            (etc / "a" / "b.csv").string());
+  EXPECT_EQ(name_from_file(tree, "etc/skid-nmpc/e.yaml", "trajectory: {name: ../up.csv}\n"),
+            (tree.root() / "etc" / "up.csv").string());
+}
+
+TEST(ConfigFile, AbsoluteAndBuiltInTrajectoryNamesAreUnchanged) {
+  TempTree tree("absname");
+  EXPECT_EQ(name_from_file(tree, "cfg/a.yaml", "trajectory: {name: /srv/traj/path.csv}\n"),
+            "/srv/traj/path.csv");
+  EXPECT_EQ(name_from_file(tree, "cfg/b.yaml", "trajectory: {name: /srv/traj/../x.csv}\n"),
+            "/srv/traj/../x.csv");  // absolute: taken as written
+  EXPECT_EQ(name_from_file(tree, "cfg/c.yaml", "trajectory: {name: circle}\n"), "circle");
+  EXPECT_EQ(name_from_file(tree, "cfg/d.yaml", "trajectory: {name: lemniscate}\n"), "lemniscate");
+  EXPECT_EQ(name_from_file(tree, "cfg/e.yaml", "trajectory: {name: multi-lemniscate}\n"),
+            "multi-lemniscate");
+}
+
+TEST(ConfigFile, FileWithoutTrajectoryNameKeepsAnEarlierName) {
+  TempTree tree("keepname");
+  SkidConfig c;
+  std::string error;
+  c.trajectory.name = "rel/earlier.csv";  // e.g. from the command line: relative to the CWD
+  const fs::path none = tree.write("b/none.yaml", "ocp: {horizon: 25}\n");
+  ASSERT_TRUE(apply_config_file(none.string(), &c, &error)) << error;
+  EXPECT_EQ(c.trajectory.name, "rel/earlier.csv");
+  const fs::path other = tree.write("b/other.yaml", "trajectory: {multi_laps: 4}\n");
+  ASSERT_TRUE(apply_config_file(other.string(), &c, &error)) << error;
+  EXPECT_EQ(c.trajectory.name, "rel/earlier.csv");
+  EXPECT_EQ(c.trajectory.multi_laps, 4);
+  const fs::path empty = tree.write("b/empty.yaml", "# nothing\n");
+  ASSERT_TRUE(apply_config_file(empty.string(), &c, &error)) << error;
+  EXPECT_EQ(c.trajectory.name, "rel/earlier.csv");
+
+  // A name resolved by one file stays as it is under a later file from another folder.
+  const fs::path first = tree.write("a/first.yaml", "trajectory: {name: x.csv}\n");
+  ASSERT_TRUE(apply_config_file(first.string(), &c, &error)) << error;
+  EXPECT_EQ(c.trajectory.name, (tree.root() / "a" / "x.csv").string());
+  ASSERT_TRUE(apply_config_file(other.string(), &c, &error)) << error;
+  EXPECT_EQ(c.trajectory.name, (tree.root() / "a" / "x.csv").string());
+}
+
+TEST(ConfigFile, YamlTextKeepsARelativeName) {
+  SkidConfig c;
+  EXPECT_EQ(apply_error("trajectory: {name: path.csv}\n", &c), "");
+  EXPECT_EQ(c.trajectory.name, "path.csv");
+  EXPECT_EQ(apply_error("trajectory: {name: sub/../x.csv}\n", &c), "");
+  EXPECT_EQ(c.trajectory.name, "sub/../x.csv");
+}
+
+TEST(ConfigFile, InvalidFileLeavesTheConfigUnchanged) {
+  TempTree tree("badname");
+  SkidConfig c;
+  c.trajectory.name = "circle";
+  c.ocp.horizon = 17;
+  std::string error;
+  const fs::path bad =
+      tree.write("d/bad.yaml", "trajectory: {name: path.csv}\nocp: {horizon: 20, horizn: 3}\n");
+  EXPECT_FALSE(apply_config_file(bad.string(), &c, &error));
+  EXPECT_EQ(error, bad.string() + ": unknown key 'ocp.horizn' (did you mean 'ocp.horizon'?)");
+  EXPECT_EQ(c.trajectory.name, "circle");
+  EXPECT_EQ(c.ocp.horizon, 17);
+  const fs::path invalid = tree.write("d/invalid.yaml", "trajectory: {name: path.csv}\n"
+                                                        "ocp: {horizon: 0}\n");
+  EXPECT_FALSE(apply_config_file(invalid.string(), &c, &error));
+  EXPECT_TRUE(contains(error, "ocp.horizon")) << error;
+  EXPECT_EQ(c.trajectory.name, "circle");
+  EXPECT_EQ(c.ocp.horizon, 17);
+}
+
+// The daemon's case: /etc/skid-nmpc/skid-nmpcd.yaml naming a CSV next to it, run from another
+// working directory (here: the test's own, which has no such file).
+TEST(ConfigFile, TrajectoryFileNextToTheConfigLoads) {
+  TempTree tree("e2e");
+  const std::string csv_name = "next_to_config_" + std::to_string(::getpid()) + ".csv";
+  ASSERT_FALSE(fs::exists(csv_name)) << "the working directory must not have " << csv_name;
+  tree.write("etc/skid-nmpc/" + csv_name, "t,x,y\n0,0,0\n1,0.25,0\n2,0.5,0\n3,0.75,0\n4,1,0\n");
+  const fs::path cfg =
+      tree.write("etc/skid-nmpc/skid-nmpcd.yaml", "trajectory: {name: " + csv_name + "}\n");
+  SkidConfig c;
+  std::string error;
+  ASSERT_TRUE(apply_config_file(cfg.string(), &c, &error)) << error;
+  auto tr = make_trajectory(c.trajectory, &error);
+  ASSERT_NE(tr, nullptr) << error;
+  EXPECT_NEAR(tr->duration_s(), 4.0, 1e-9);
+
+  // The name as written (the old behaviour: from the working directory) does not load.
+  TrajectoryConfig unresolved = c.trajectory;
+  unresolved.name = csv_name;
+  error.clear();
+  EXPECT_EQ(make_trajectory(unresolved, &error), nullptr);
+  EXPECT_TRUE(contains(error, csv_name)) << error;
+
+  // A relative config path: the name stays relative to the working directory, and still loads.
+  const fs::path rel_cfg = fs::relative(cfg, fs::current_path());
+  ASSERT_FALSE(rel_cfg.empty());
+  ASSERT_TRUE(rel_cfg.is_relative()) << rel_cfg;
+  SkidConfig r;
+  ASSERT_TRUE(apply_config_file(rel_cfg.string(), &r, &error)) << error;
+  EXPECT_EQ(r.trajectory.name, (rel_cfg.parent_path() / csv_name).lexically_normal().string());
+  EXPECT_TRUE(fs::path(r.trajectory.name).is_relative()) << r.trajectory.name;
+  EXPECT_NE(make_trajectory(r.trajectory, &error), nullptr) << error;
 }
 
 }  // namespace

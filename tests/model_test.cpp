@@ -252,15 +252,32 @@ ResidualWeights RandomWeights(Sampler* s) {
   return w;
 }
 
+// Random weights and reference of a stage residual.
+struct StageRef {
+  ResidualWeights w;
+  Pose xr;
+  Vec3 xrd;
+  WheelSpeeds ur;
+};
+StageRef RandomStageRef(Sampler* s) {
+  StageRef r;
+  r.w = RandomWeights(s);
+  r.xr = s->Vec(-20, 20);
+  r.xrd = s->Vec(-2, 2);
+  r.ur = WheelSpeeds(s->Uniform(-4, 4), s->Uniform(-4, 4));
+  return r;
+}
+
 TEST(ModelTest, ResidualMatchesHandFormula) {
   Sampler s(8);
   for (int k = 0; k < kPoints; ++k) {
     const Point pt = s.Next();
     const Model m(pt.params);
-    const ResidualWeights w = RandomWeights(&s);
-    const Pose xr = s.Vec(-20, 20);
-    const Vec3 xrd = s.Vec(-2, 2);
-    const WheelSpeeds ur(s.Uniform(-4, 4), s.Uniform(-4, 4));
+    const StageRef ref = RandomStageRef(&s);
+    const ResidualWeights& w = ref.w;
+    const Pose& xr = ref.xr;
+    const Vec3& xrd = ref.xrd;
+    const WheelSpeeds& ur = ref.ur;
     Residual r;
     m.residual(pt.x, pt.u, xr, xrd, ur, w, &r, nullptr);
     Residual want;
@@ -276,10 +293,11 @@ TEST(ModelTest, ResidualDerivativesMatchFiniteDifferences) {
   for (int k = 0; k < kPoints; ++k) {
     const Point pt = s.Next();
     const Model m(pt.params);
-    const ResidualWeights w = RandomWeights(&s);
-    const Pose xr = s.Vec(-20, 20);
-    const Vec3 xrd = s.Vec(-2, 2);
-    const WheelSpeeds ur(s.Uniform(-4, 4), s.Uniform(-4, 4));
+    const StageRef ref = RandomStageRef(&s);
+    const ResidualWeights& w = ref.w;
+    const Pose& xr = ref.xr;
+    const Vec3& xrd = ref.xrd;
+    const WheelSpeeds& ur = ref.ur;
     Residual mult;
     for (int i = 0; i < 8; ++i) mult[i] = s.Uniform(-5, 5);
 
@@ -304,6 +322,32 @@ TEST(ModelTest, ResidualDerivativesMatchFiniteDifferences) {
         Stack(pt.x, pt.u));
     EXPECT_TRUE(Near(H, fd_H, kFdTol)) << k;
     EXPECT_TRUE(Near(H, H.transpose(), 1e-12)) << k;
+  }
+}
+
+// The fused stage function (used by the SQP's linearisation) against the separate calls, whose
+// values and derivatives the tests above check: equal to rounding for both integrators.
+TEST(ModelTest, StageEqualsStepJacobiansAndResidual) {
+  Sampler s(10);
+  for (int k = 0; k < kPoints; ++k) {
+    const Point pt = s.Next();
+    const Model m(pt.params);
+    const StageRef q = RandomStageRef(&s);
+    for (Integrator integ : {Integrator::kEuler, Integrator::kRk4}) {
+      Pose xn, xn_want;
+      Mat33 A, A_want;
+      Mat32 B, B_want;
+      Residual r, r_want;
+      ResidualJac J, J_want;
+      m.stage(integ, pt.x, pt.u, pt.dt_s, q.xr, q.xrd, q.ur, q.w, &xn, &A, &B, &r, &J);
+      m.step(integ, pt.x, pt.u, pt.dt_s, &xn_want, &A_want, &B_want);
+      m.residual(pt.x, pt.u, q.xr, q.xrd, q.ur, q.w, &r_want, &J_want);
+      EXPECT_TRUE(Near(xn, xn_want, 1e-12)) << k;
+      EXPECT_TRUE(Near(A, A_want, 1e-12)) << k;
+      EXPECT_TRUE(Near(B, B_want, 1e-12)) << k;
+      EXPECT_TRUE(Near(r, r_want, 1e-12)) << k;
+      EXPECT_TRUE(Near(J, J_want, 1e-12)) << k;
+    }
   }
 }
 

@@ -45,6 +45,14 @@ void skid_gen_rk4_step_hess(const double* x, const double* u, const double* p, d
 /* J[8x5] = dr/d[x; u] (column-major). wp, wr, we are sqrt weights. */
 void skid_gen_residual(const double* x, const double* u, const double* p, const double* xr, const double* xrd, const double* uref, const double* wp, const double* wr, const double* we, double* r, double* J);
 
+/* euler step and stage residual at once: xn[3], A[3x3], B[3x2] as euler_step_jac, */
+/* r[8], J[8x5] as residual (column-major). */
+void skid_gen_euler_stage(const double* x, const double* u, const double* p, double dt, const double* xr, const double* xrd, const double* uref, const double* wp, const double* wr, const double* we, double* xn, double* A, double* B, double* r, double* J);
+
+/* rk4 step and stage residual at once: xn[3], A[3x3], B[3x2] as rk4_step_jac, */
+/* r[8], J[8x5] as residual (column-major). */
+void skid_gen_rk4_stage(const double* x, const double* u, const double* p, double dt, const double* xr, const double* xrd, const double* uref, const double* wp, const double* wr, const double* we, double* xn, double* A, double* B, double* r, double* J);
+
 /* H[5x5] = sum_i m_i d2r_i/d[x; u]^2 (symmetric); only wr and m[3..5] matter. */
 void skid_gen_residual_hess(const double* x, const double* u, const double* p, const double* wr, const double* m, double* H);
 

@@ -27,6 +27,7 @@ struct SimParams {
 
 struct TrajectoryConfig {
   std::string name = "lemniscate";   // circle | lemniscate | multi-lemniscate | file path
+                                     // (relative: see apply_config_file)
   CircleParams circle;
   LemniscateParams lemniscate;
   int multi_laps = 3;                // laps of "multi-lemniscate"
@@ -127,7 +128,16 @@ bool is_ipv4_address(const std::string& text);
 // solver.backend ipopt|rti, solver.hessian limited-memory|exact|gauss-newton); solver.ipopt_options
 // a mapping of option name to scalar (merged by name). config/skid-nmpcd.yaml and
 // config/skid-sim.yaml document every key.
+// apply_config_yaml keeps a relative trajectory.name file path as given (relative to the working
+// directory, like paths on the command line).
 bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::string* error);
+// As apply_config_yaml, except: when the file itself sets trajectory.name to a relative path (not
+// circle | lemniscate | multi-lemniscate), it is stored resolved against the file's folder,
+// lexically normalised (`/etc/skid-nmpc/skid-nmpcd.yaml` with `name: lemniscate.csv` gives
+// `/etc/skid-nmpc/lemniscate.csv`; a relative config path stays relative to the working
+// directory: `config/skid-nmpcd.yaml` with `name: trajectories/bump.csv` gives
+// `config/trajectories/bump.csv`). Absolute paths, built-in names and a name set by an earlier
+// overlay are left as they are. Errors start with the path.
 bool apply_config_file(const std::string& path, SkidConfig* config, std::string* error);
 // Every section's checks (the Params' IsValid) plus cross-checks between sections, e.g.
 // estimator.history_s > plant.vslam_latency_s.

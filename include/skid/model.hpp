@@ -55,6 +55,11 @@ class Model {
   void residual(const Pose& x, const WheelSpeeds& u, const Pose& x_ref, const Vec3& rate_ref,
                 const WheelSpeeds& u_ref, const ResidualWeights& w, Residual* r,
                 ResidualJac* J) const;
+  // step(...) with its Jacobians and residual(...) with its Jacobian in one call (the SQP's
+  // linearisation of a stage; shares the dead-zone and trigonometric terms). No output may be null.
+  void stage(Integrator integ, const Pose& x, const WheelSpeeds& u, double dt_s, const Pose& x_ref,
+             const Vec3& rate_ref, const WheelSpeeds& u_ref, const ResidualWeights& w, Pose* xn,
+             Mat33* A, Mat32* B, Residual* r, ResidualJac* J) const;
   // sum_i mult_i * Hessian(r_i) with respect to [x; u] (only the rate rows are nonlinear).
   Mat55 residual_hessian(const Pose& x, const WheelSpeeds& u, const ResidualWeights& w,
                          const Residual& mult) const;
