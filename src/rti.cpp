@@ -9,7 +9,8 @@
 // Newton step on linear-in-x_1 constraints). The terminal residual r_N(x_N, u_{N-1}) is then a
 // function of the QP state s_{N-1} alone, and the rate bound (u_{k+1} - u_k) / dt a stage
 // constraint. The QP multipliers are kept, shifted with the plan and used as the interior
-// point's warm start (about 4.5 instead of 7 iterations per cycle). All memory is sized in the
+// point's warm start (at qp_tol 1e-8: about 4.5 instead of 7 iterations per cycle; at the
+// real-time default 1e-6: 1.7 on the lemniscate). All memory is sized in the
 // constructor; solve() and shift() do not allocate (tests/rti_alloc_test.cpp).
 #include "skid/rti.hpp"
 
@@ -52,8 +53,8 @@ class RtiSolver final : public Solver {
     qp_settings_.max_iter = params.qp_max_iter;
     qp_settings_.tol = params.qp_tol;
     // Warm start of the real-time step: multipliers floored at 1e-5, slacks at 1e-4 (closed
-    // loop on the lemniscate, 200k cycles: median 31 us against 37-40 us with 1e-3 / 1e-2, p99
-    // about the same). The converged solve keeps the safer 1e-3 / 1e-2: with the small floors a
+    // loop on the lemniscate, 200k cycles, then at qp_tol 1e-8: median 31 us against 37-40 us
+    // with 1e-3 / 1e-2, p99 about the same). The converged solve keeps the safer 1e-3 / 1e-2: with the small floors a
     // changing active set can stall the interior point at tight tolerances.
     qp_settings_.lam_min = 1e-5;
     qp_settings_.slack_min = 1e-4;
