@@ -31,6 +31,13 @@ struct QpSettings {
   double feas_tol = 1e-8;       // inequality (slack) residual: bounds hold to this even when
                                 // tol is loose (a real-time step may stop at mu ~ 1e-4)
   double usable_merit = 1e-6;   // a factorisation failure with a best iterate this good is usable
+
+  // Complementarity target of the corrector: sigma mu, but not below a tenth of the tolerance.
+  // Driving mu far below tol only makes lambda / t extreme and the recursion inaccurate (seen as
+  // stationarity rising again at mu ~ 1e-13) and costs iterations.
+  double corrector_target(double sigma, double mu) const {
+    return std::max(std::min(sigma, 1.0) * mu, 0.1 * tol);
+  }
 };
 
 enum class QpStatus { kSolved, kIterationLimit, kInfeasible, kNonFinite, kFactorizationFailed };
@@ -148,7 +155,7 @@ class RiccatiQp {
       if (a_aff < 0.0) { info.status = QpStatus::kNonFinite; break; }
       const double sigma = mu_ > 0.0 ? std::pow(mu_affine(a_aff) / mu_, 3) : 0.0;
       // Corrector: r_c = lambda t + dlam_aff dt_aff - sigma mu.
-      const double a_max = solve_direction(std::min(sigma, 1.0) * mu_, true, 1.0 / s.step_fraction);
+      const double a_max = solve_direction(s.corrector_target(sigma, mu_), true, 1.0 / s.step_fraction);
       if (a_max < 0.0) { info.status = QpStatus::kNonFinite; break; }
       const double a = std::min(1.0, s.step_fraction * a_max);
       take_step(a);

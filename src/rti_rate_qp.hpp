@@ -103,11 +103,7 @@ class RateQp {
       const double a_aff = solve_direction<N>(0.0, false, 1.0);
       if (a_aff < 0.0) { info.status = QpStatus::kNonFinite; break; }
       const double sigma = mu_ > 0.0 ? cube(mu_affine<N>(a_aff) / mu_) : 0.0;
-      // Complementarity target not below a tenth of the tolerance: driving mu far below it
-      // only makes lam / t extreme and the recursion inaccurate (seen as stationarity rising
-      // again at mu ~ 1e-13).
-      const double target = std::max(std::min(sigma, 1.0) * mu_, 0.1 * s.tol);
-      const double a_max = solve_direction<N>(target, true, 1.0 / s.step_fraction);
+      const double a_max = solve_direction<N>(s.corrector_target(sigma, mu_), true, 1.0 / s.step_fraction);
       if (a_max < 0.0) { info.status = QpStatus::kNonFinite; break; }
       take_step<N>(std::min(1.0, s.step_fraction * a_max));
     }
