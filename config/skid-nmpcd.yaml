@@ -36,7 +36,7 @@ ocp:
   x_max: [.inf, .inf, .inf]
 
 solver:
-  backend: rti                 # rti (structured SQP-RTI: ~30 us, fits the 1 ms cycle) | ipopt (the
+  backend: rti                 # rti (structured SQP-RTI: ~15 us, fits the 1 ms cycle) | ipopt (the
                                # paper's solver: ~0.9-1.4 ms per iteration here, overruns at 1 kHz)
   hessian: limited-memory      # limited-memory (paper: BFGS) | exact | gauss-newton (Ipopt only)
   tol: 1.0e-6                  # (paper)
@@ -58,7 +58,8 @@ estimator:
 trajectory:
   name: lemniscate             # circle | lemniscate | multi-lemniscate | a CSV / TUM file path
                                # (a relative path is from this file's folder, not the
-                               # working directory: e.g. trajectories/bump.csv)
+                               # working directory: trajectories/bump.csv in the source tree;
+                               # installed: /usr/share/skid-nmpc/config/trajectories/bump.csv)
   circle:
     diameter_m: 12.0           # (paper)
     speed_mps: 0.25            # (assumption: wheels well inside [0.1, 0.8] rad/s)

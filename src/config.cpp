@@ -796,7 +796,8 @@ bool apply_document(const YAML::Node& root, SkidConfig* config, std::string* err
     std::string& name = next.trajectory.name;
     if (base_dir && sets_trajectory_name(root) && !name.empty() && !is_builtin_trajectory(name)) {
       const std::filesystem::path p(name);
-      if (p.is_relative()) name = (*base_dir / p).lexically_normal().string();
+      // Joined, not normalised: "a/../b" must keep its meaning when a is a symlink.
+      if (p.is_relative()) name = (*base_dir / p).string();
     }
     *config = std::move(next);
     return true;

@@ -9,8 +9,8 @@
 // Newton step on linear-in-x_1 constraints). The terminal residual r_N(x_N, u_{N-1}) is then a
 // function of the QP state s_{N-1} alone, and the rate bound (u_{k+1} - u_k) / dt a stage
 // constraint. The QP multipliers are kept, shifted with the plan and used as the interior
-// point's warm start (at qp_tol 1e-8: about 4.5 instead of 7 iterations per cycle; at the
-// real-time default 1e-6: 1.7 on the lemniscate). All memory is sized in the
+// point's warm start (measured when introduced, qp_tol 1e-8: about 4.5 instead of 7 iterations
+// per cycle; now, qp_tol 1e-6 and the mu floor: 1.7 on the lemniscate). All memory is sized in the
 // constructor; solve() and shift() do not allocate (tests/rti_alloc_test.cpp).
 #include "skid/rti.hpp"
 

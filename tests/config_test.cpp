@@ -662,13 +662,11 @@ TEST(ConfigFile, RelativeTrajectoryNameIsFromTheFilesFolder) {
             (etc / "path.csv").string());
   EXPECT_EQ(name_from_file(tree, "etc/skid-nmpc/b.yaml", "trajectory:\n  name: traj/lap.tum\n"),
             (etc / "traj" / "lap.tum").string());
-  // Lexically normal: no "." or ".." left.
+  // Joined, not normalised: ".." keeps its file-system meaning when a folder is a symlink.
   EXPECT_EQ(name_from_file(tree, "etc/skid-nmpc/c.yaml", "trajectory: {name: sub/../x.csv}\n"),
-            (etc / "x.csv").string());
-  EXPECT_EQ(name_from_file(tree, "etc/skid-nmpc/d.yaml", "trajectory: {name: ./a/./b.csv}\n"),
-            (etc / "a" / "b.csv").string());
+            (etc / "sub" / ".." / "x.csv").string());
   EXPECT_EQ(name_from_file(tree, "etc/skid-nmpc/e.yaml", "trajectory: {name: ../up.csv}\n"),
-            (tree.root() / "etc" / "up.csv").string());
+            (etc / ".." / "up.csv").string());
 }
 
 TEST(ConfigFile, AbsoluteAndBuiltInTrajectoryNamesAreUnchanged) {
@@ -764,7 +762,7 @@ TEST(ConfigFile, TrajectoryFileNextToTheConfigLoads) {
   ASSERT_TRUE(rel_cfg.is_relative()) << rel_cfg;
   SkidConfig r;
   ASSERT_TRUE(apply_config_file(rel_cfg.string(), &r, &error)) << error;
-  EXPECT_EQ(r.trajectory.name, (rel_cfg.parent_path() / csv_name).lexically_normal().string());
+  EXPECT_EQ(r.trajectory.name, (rel_cfg.parent_path() / csv_name).string());
   EXPECT_TRUE(fs::path(r.trajectory.name).is_relative()) << r.trajectory.name;
   EXPECT_NE(make_trajectory(r.trajectory, &error), nullptr) << error;
 }

@@ -181,14 +181,14 @@ TEST(Rti, RealTimeQpToleranceMovesThePlanLittle) {
   SolverParams loose;
   SolverParams tight = loose;
   tight.qp_tol = 1e-11;
-  tight.qp_max_iter = 60;
+  tight.qp_max_iter = 60;  // (also the start-up solve's budget: both converge, to qp_tol_init)
   std::string err;
   auto a = make_rti_solver(model, ocp, loose, &err);
   auto b = make_rti_solver(model, ocp, tight, &err);
   ASSERT_TRUE(a && b) << err;
   std::mt19937 rng(31);
   auto uni = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
-  double worst_u = 0.0, worst_x = 0.0, worst_cmd = 0.0;
+  double worst_u = 0.0, worst_x = 0.0, worst_cmd = 0.0, worst_over = -1.0;
   for (int trial = 0; trial < 25; ++trial) {
     Case c = random_case(model, ocp, &rng);
     a->reset(c.guess);
@@ -207,12 +207,21 @@ TEST(Rti, RealTimeQpToleranceMovesThePlanLittle) {
       if (k < ocp.horizon)
         worst_u = std::max(worst_u, (a->plan().u[k] - b->plan().u[k]).lpNorm<Eigen::Infinity>());
     }
-    double over = 0.0;
-    max_rate(a->plan(), ocp.stage_dt_s, ocp, &over);
-    EXPECT_LT(over, 1e-7) << trial;  // bounds hold to feas_tol whatever the tolerance
+    for (const Solver* sv : {a.get(), b.get()}) {  // bounds hold whatever the tolerance
+      const Plan& p = sv->plan();
+      double over = 0.0;
+      max_rate(p, ocp.stage_dt_s, ocp, &over);
+      worst_over = std::max(worst_over, over);
+      for (int k = 0; k < ocp.horizon; ++k)
+        worst_over = std::max({worst_over, (p.u[k] - ocp.u_max).maxCoeff(),
+                               (ocp.u_min - p.u[k]).maxCoeff()});
+    }
   }
   std::printf("qp_tol %.0e vs %.0e: worst difference of the command u_1 %.2e rad/s, of the plan "
-              "|du| %.2e rad/s, |dx| %.2e m\n", loose.qp_tol, tight.qp_tol, worst_cmd, worst_u, worst_x);
+              "|du| %.2e rad/s, |dx| %.2e m; worst bound excess %.2e\n", loose.qp_tol, tight.qp_tol,
+              worst_cmd, worst_u, worst_x, worst_over);
+  EXPECT_LT(worst_over, 1e-8);  // wheel speed [rad/s] and rate [rad/s^2] bounds, both plans
+  EXPECT_GT(worst_u, 0.0);      // the tolerance reaches the real-time QP (else both are equal)
   // Measured: command 1.1e-4, plan 1.4e-3 (last stage, weakly determined), poses 3.7e-5 m.
   EXPECT_LT(worst_cmd, 5e-4);
   EXPECT_LT(worst_u, 5e-3);

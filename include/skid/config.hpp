@@ -132,8 +132,9 @@ bool is_ipv4_address(const std::string& text);
 // directory, like paths on the command line).
 bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::string* error);
 // As apply_config_yaml, except: when the file itself sets trajectory.name to a relative path (not
-// circle | lemniscate | multi-lemniscate), it is stored resolved against the file's folder,
-// lexically normalised (`/etc/skid-nmpc/skid-nmpcd.yaml` with `name: lemniscate.csv` gives
+// circle | lemniscate | multi-lemniscate), it is stored joined to the file's folder, not
+// normalised (".." keeps its file-system meaning through symlinks):
+// (`/etc/skid-nmpc/skid-nmpcd.yaml` with `name: lemniscate.csv` gives
 // `/etc/skid-nmpc/lemniscate.csv`; a relative config path stays relative to the working
 // directory: `config/skid-nmpcd.yaml` with `name: trajectories/bump.csv` gives
 // `config/trajectories/bump.csv`). Absolute paths, built-in names and a name set by an earlier

@@ -56,7 +56,8 @@ class Model {
                 const WheelSpeeds& u_ref, const ResidualWeights& w, Residual* r,
                 ResidualJac* J) const;
   // step(...) with its Jacobians and residual(...) with its Jacobian in one call (the SQP's
-  // linearisation of a stage; shares the dead-zone and trigonometric terms). No output may be null.
+  // linearisation of a stage; shares the dead-zone and trigonometric terms). No output may be null
+  // or alias an input (the generated code writes outputs while it still reads inputs).
   void stage(Integrator integ, const Pose& x, const WheelSpeeds& u, double dt_s, const Pose& x_ref,
              const Vec3& rate_ref, const WheelSpeeds& u_ref, const ResidualWeights& w, Pose* xn,
              Mat33* A, Mat32* B, Residual* r, ResidualJac* J) const;
