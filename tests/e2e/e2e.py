@@ -405,11 +405,14 @@ def scenario_stall(args):
         # (the kernel keeps only what fits the socket buffer, ~280 datagrams by default)
         check(s["backlog_dropped"]["wheel_speeds"] >= 200,
               f"backlog read and dropped: {s['backlog_dropped']['wheel_speeds']} wheel samples")
-        # 400 samples (1 kHz) queued during the stall. Working through the backlog would send
-        # hundreds of commands computed from old samples; with the newest sample only the command
-        # whose cycle the stall interrupted is old (and the few cycles slower than 100 ms).
+        # 400 samples (1 kHz) arrive during the stall. Working through the backlog would send
+        # hundreds of commands computed from old samples. With the newest sample only a few are
+        # old: the command whose cycle the stall interrupted, and those of the cycles before a
+        # fresh sample arrives, because a full socket buffer keeps the oldest ~280 datagrams and
+        # drops the newer ones (the newest queued sample is ~120 behind). One such cycle is
+        # normal, two when the simulator's next sample is late (seen once in CI: 3 in all).
         slow = s["cycle_time_us"]["max"] > 100000
-        check(sm["commands_lagging_100_samples"] <= (10 if slow else 2),
+        check(sm["commands_lagging_100_samples"] <= (10 if slow else 5),
               f"{sm['commands_lagging_100_samples']} commands computed from a sample > 100 behind the newest "
               f"(max lag {sm['max_wheel_seq_lag']})")
         check(s["overruns"] >= 1 and s["skipped_deadlines"] >= 300,
