@@ -1,11 +1,15 @@
 // skid-replay: re-run a packet capture (tcpdump -w, UDP/IPv4) through the daemon's intake,
 // estimator and controller offline, in packet time. Prints packet counts per stream and reason,
-// the commands it computes (and those recorded in the capture, if any) and the mode changes.
+// the commands it computes, how they compare with those recorded in the capture (matched by their
+// input sequence numbers) and the mode changes.
 //
 //   tcpdump -i lo -w run.pcap udp and port '(47601 or 47602 or 47603)'
 //   skid-replay run.pcap [--config FILE]... [--print-every-s 0.5] [--commands-csv out.csv]
+//               [--max-command-diff-rad-s 0.05]   (exit 70 beyond it, or when nothing matched)
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "daemon_io.hpp"
 #include "replay.hpp"
@@ -25,6 +29,11 @@ int main(int argc, char** argv) {
   app.add_option("--max-duration-s", opt.max_duration_s, "stop after this much packet time")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--summary-json", summary_path, "counts as JSON");
+  double max_diff_rad_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no check
+  app.add_option("--max-command-diff-rad-s", max_diff_rad_s,
+                 "fail (exit 70) when a replayed RUN command differs from the recorded one of the same "
+                 "inputs by more than this, or when no recorded command matched")
+      ->check(CLI::NonNegativeNumber);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -63,6 +72,11 @@ int main(int argc, char** argv) {
   std::printf("replayed: %ld cycles, %ld in RUN, %ld fallbacks, backlog dropped pose %ld wheel %ld, final %s\n",
               r.cycles, r.run_cycles, r.fallbacks, r.counters.pose_backlog_dropped,
               r.counters.wheel_backlog_dropped, to_string(r.final_state));
+  const CommandComparison& c = r.command_match;
+  std::printf("recorded vs replayed: %ld matched (%ld input pairs), %ld unmatched, %ld mode mismatches; "
+              "%ld RUN pairs: |right diff| max %.3g rms %.3g, |left diff| max %.3g rms %.3g rad/s\n",
+              c.matched, c.pairs, c.unmatched, c.mode_mismatches, c.run_pairs, c.max_right_rad_s,
+              c.rms_right_rad_s, c.max_left_rad_s, c.rms_left_rad_s);
   for (const ModeChange& m : r.mode_changes)
     std::printf("mode %s -> %s at %.3f s (%s)\n", to_string(m.from), to_string(m.to), m.time_s, m.reason);
   if (!summary_path.empty()) {
@@ -72,10 +86,28 @@ int main(int argc, char** argv) {
                     json_counts(r.wheel) + ",\n    \"recorded_commands\": " + json_counts(r.recorded_commands) +
                     "},\n  \"cycles\": " + std::to_string(r.cycles) + ",\n  \"run_cycles\": " +
                     std::to_string(r.run_cycles) + ",\n  \"fallbacks\": " + std::to_string(r.fallbacks) +
-                    ",\n  \"final_state\": " + json_string(to_string(r.final_state)) + "\n}\n";
+                    ",\n  \"final_state\": " + json_string(to_string(r.final_state)) +
+                    ",\n  \"command_match\": {\"matched\": " + std::to_string(c.matched) + ", \"unmatched\": " +
+                    std::to_string(c.unmatched) + ", \"pairs\": " + std::to_string(c.pairs) +
+                    ", \"mode_mismatches\": " + std::to_string(c.mode_mismatches) + ", \"run_pairs\": " +
+                    std::to_string(c.run_pairs) + ",\n    \"right_diff_rad_s\": {\"max\": " +
+                    json_number(c.max_right_rad_s) + ", \"rms\": " + json_number(c.rms_right_rad_s) +
+                    "}, \"left_diff_rad_s\": {\"max\": " + json_number(c.max_left_rad_s) + ", \"rms\": " +
+                    json_number(c.rms_left_rad_s) + "}}\n}\n";
     if (!write_text_file(summary_path, j, &error)) {
       std::fprintf(stderr, "skid-replay: %s\n", error.c_str());
       return kExitNoInput;
+    }
+  }
+  if (!std::isnan(max_diff_rad_s)) {
+    if (c.matched == 0) {
+      std::fprintf(stderr, "skid-replay: no recorded command matched a replayed one\n");
+      return kExitSoftware;
+    }
+    if (c.max_abs_rad_s() > max_diff_rad_s) {
+      std::fprintf(stderr, "skid-replay: command difference %.6g rad/s exceeds --max-command-diff-rad-s %g\n",
+                   c.max_abs_rad_s(), max_diff_rad_s);
+      return kExitSoftware;
     }
   }
   return 0;

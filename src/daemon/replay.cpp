@@ -2,8 +2,10 @@
 
 #include <pcap/pcap.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <unordered_map>
 
 #include "daemon_io.hpp"
 
@@ -92,6 +94,15 @@ bool extract_udp(int linktype, const uint8_t* f, std::size_t n, Udp* u) {
   return true;
 }
 
+// A command reduced to what is compared, and the input pair it was computed from as one key.
+struct Cmd {
+  protocol::CommandMode mode = protocol::CommandMode::kStop;
+  double right_rad_s = 0.0, left_rad_s = 0.0;
+};
+uint64_t pair_key(uint32_t pose_seq, uint32_t wheel_seq) {
+  return (static_cast<uint64_t>(pose_seq) << 32) | wheel_seq;
+}
+
 }  // namespace
 
 ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
@@ -132,15 +143,40 @@ ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
     return false;
   };
 
+  // First replayed command per input pair; first recorded one per pair and how many share it, in
+  // capture order. Matched at the end: a recorded command may precede or follow the replay cycle
+  // of its inputs in packet time.
+  std::unordered_map<uint64_t, Cmd> replayed_first;
+  struct Recorded {
+    Cmd first;
+    long count = 0;
+  };
+  std::unordered_map<uint64_t, Recorded> recorded;
+  std::vector<uint64_t> recorded_order;
+
   const double period_s = 1.0 / d.control_rate_hz;
   long k = 0;  // next cycle at k * period_s
   double print_next_s = 0.0;
+  int64_t t0_ns = 0;  // packet time 0: the first frame's timestamp
   auto run_cycle = [&](double t) {
     const CycleResult r = core.cycle(t);
     ++res.cycles;
     if (r.state == State::kRun) ++res.run_cycles;
     if (r.fallback) ++res.fallbacks;
     res.last_command = r.command;
+    const protocol::CommandMode mode = wire_mode(r.state);
+    replayed_first.emplace(pair_key(r.pose_seq, r.wheel_seq), Cmd{mode, r.command(0), r.command(1)});
+    if (opt.commands) {
+      protocol::WheelCommandMessage m;
+      m.sequence = static_cast<uint32_t>(res.cycles - 1);
+      m.sender_time_ns = static_cast<uint64_t>(t0_ns + std::llround(t * 1e9));
+      m.right_rad_s = r.command(0);
+      m.left_rad_s = r.command(1);
+      m.mode = mode;
+      m.pose_sequence = r.pose_seq;
+      m.wheel_sequence = r.wheel_seq;
+      opt.commands->push_back(m);
+    }
     if (opt.commands_csv)
       std::fprintf(opt.commands_csv, "%.4f,%.4f,%s,%.6f,%.6f,%u,%u,%d\n", t, r.trajectory_time_s,
                    to_string(r.state), r.command(0), r.command(1), r.pose_seq, r.wheel_seq,
@@ -159,7 +195,6 @@ ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
   pcap_pkthdr* h = nullptr;
   const u_char* frame = nullptr;
   bool first = true;
-  int64_t t0_ns = 0;
   double t = 0.0;
   int rc;
   while ((rc = pcap_next_ex(pc, &h, &frame)) == 1) {
@@ -197,6 +232,11 @@ ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
         if (m.mode == protocol::CommandMode::kRun) ++res.recorded_run;
         else if (m.mode == protocol::CommandMode::kStop) ++res.recorded_stop;
         else ++res.recorded_hold;
+        Recorded& rec = recorded[pair_key(m.pose_sequence, m.wheel_sequence)];
+        if (rec.count++ == 0) {
+          rec.first = Cmd{m.mode, m.right_rad_s, m.left_rad_s};
+          recorded_order.push_back(pair_key(m.pose_sequence, m.wheel_sequence));
+        }
       }
     } else {
       ++res.other_ports;
@@ -204,6 +244,36 @@ ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
   }
   if (rc == -1) res.error = path + ": " + pcap_geterr(pc);
   res.duration_s = t;
+
+  CommandComparison& c = res.command_match;
+  double sq_right = 0.0, sq_left = 0.0;
+  for (uint64_t key : recorded_order) {
+    const Recorded& rec = recorded[key];
+    const auto it = replayed_first.find(key);
+    if (it == replayed_first.end()) {
+      c.unmatched += rec.count;
+      continue;
+    }
+    c.matched += rec.count;
+    ++c.pairs;
+    const Cmd& a = it->second;
+    const Cmd& b = rec.first;
+    if (a.mode != b.mode) {
+      ++c.mode_mismatches;
+      continue;
+    }
+    if (a.mode != protocol::CommandMode::kRun) continue;  // speeds are 0 on the wire
+    ++c.run_pairs;
+    const double dr = std::fabs(a.right_rad_s - b.right_rad_s), dl = std::fabs(a.left_rad_s - b.left_rad_s);
+    c.max_right_rad_s = std::max(c.max_right_rad_s, dr);
+    c.max_left_rad_s = std::max(c.max_left_rad_s, dl);
+    sq_right += dr * dr;
+    sq_left += dl * dl;
+  }
+  if (c.run_pairs > 0) {
+    c.rms_right_rad_s = std::sqrt(sq_right / static_cast<double>(c.run_pairs));
+    c.rms_left_rad_s = std::sqrt(sq_left / static_cast<double>(c.run_pairs));
+  }
   res.pose = intake.pose_counts();
   res.wheel = intake.wheel_counts();
   res.mode_changes = core.mode_changes();

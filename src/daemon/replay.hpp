@@ -1,7 +1,8 @@
 // Offline replay of a packet capture (libpcap / tcpdump -w): UDP over IPv4 on loopback, Ethernet,
 // raw IP or Linux cooked captures. The daemon's intake, estimator and controller run in packet
 // time at the control rate, exactly as in skid-nmpcd, so a field recording can be re-run
-// deterministically.
+// deterministically. Commands recorded in the capture are compared with the replayed ones of the
+// same inputs (CommandComparison).
 #pragma once
 #include <cstdint>
 #include <cstdio>
@@ -19,6 +20,26 @@ struct ReplayOptions {
   std::FILE* out = nullptr;
   std::FILE* commands_csv = nullptr;  // every replayed command
   double max_duration_s = 0.0;        // 0: the whole capture
+  // Every replayed command as skid-nmpcd would send it (sequence: cycle index, sender_time_ns:
+  // packet time), exact; for tests that write them into a capture.
+  std::vector<protocol::WheelCommandMessage>* commands = nullptr;
+};
+
+// Recorded WHEEL_COMMANDs against the replayed ones, matched by their input pair (pose_sequence,
+// wheel_sequence). Per pair the first recorded and the first replayed command are compared: both
+// were computed in the first cycle that saw the newer of the two inputs. Later commands of a pair
+// reuse those inputs at a later cycle (the estimate extrapolated further, the reference moved on),
+// and the daemon and the replay repeat a pair a different number of times, so they are not
+// compared. A pair that occurs twice (sender restart) is matched at its first occurrence.
+struct CommandComparison {
+  long matched = 0;    // recorded commands whose input pair the replay also produced
+  long unmatched = 0;  // recorded commands whose input pair the replay never produced
+  long pairs = 0;      // distinct matched pairs: compared once each
+  long mode_mismatches = 0;  // pairs with different modes (RUN / HOLD / STOP)
+  long run_pairs = 0;        // pairs RUN on both sides: the speeds below are over these
+  double max_right_rad_s = 0.0, max_left_rad_s = 0.0;  // max |replayed - recorded|
+  double rms_right_rad_s = 0.0, rms_left_rad_s = 0.0;
+  double max_abs_rad_s() const { return max_right_rad_s > max_left_rad_s ? max_right_rad_s : max_left_rad_s; }
 };
 
 struct ReplayResult {
@@ -30,6 +51,7 @@ struct ReplayResult {
   long foreign = 0;           // from senders not in daemon.allowed_senders (input streams)
   protocol::RejectCounters pose, wheel, recorded_commands;
   long recorded_run = 0, recorded_stop = 0, recorded_hold = 0;
+  CommandComparison command_match;
   long cycles = 0, run_cycles = 0;
   long fallbacks = 0;
   double duration_s = 0.0;  // packet time covered

@@ -4,6 +4,7 @@
 #include <unistd.h>
 #include <pcap/pcap.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -87,13 +88,19 @@ struct Written {
 
 // 2 s of a platform standing at the reference start: wheels at 1 kHz, VSLAM at 20 Hz with 60 ms
 // latency, some corrupted and foreign packets, the daemon's commands, and a non-IP frame.
-Written write_capture(const std::string& path, double duration_s) {
+// With `commands`: those instead of the HOLD commands, command i sent 0.4 ms after its cycle at
+// sequence * period_s (where the daemon would send it; the input packets are the same, so the
+// replay's cycles see the same inputs).
+Written write_capture(const std::string& path, double duration_s,
+                      const std::vector<protocol::WheelCommandMessage>* commands = nullptr,
+                      double period_s = 0.005) {
   Capture cap(path);
   EXPECT_TRUE(cap.ok());
   Written w;
   uint8_t buf[protocol::kMaxMessageSize];
   const uint32_t local = 0x7F000001, other = 0x7F000002;
   const uint64_t clock0 = 5000000000ULL;  // the sender's clock, unrelated to the capture's
+  std::size_t next_cmd = 0;
   for (int k = 0; k < static_cast<int>(duration_s * 1000); ++k) {
     const double t = 0.001 * k;
     const uint64_t now_ns = clock0 + static_cast<uint64_t>(k) * 1000000ULL;
@@ -120,7 +127,15 @@ Written write_capture(const std::string& path, double duration_s) {
       cap.add(t + 0.0003, other, kPosePort, buf, n);  // valid bytes, wrong sender
       ++w.foreign;
     }
-    if (k % 100 == 0) {
+    if (commands) {
+      for (; next_cmd < commands->size(); ++next_cmd) {
+        const double cycle_s = (*commands)[next_cmd].sequence * period_s;
+        if (cycle_s >= t + 0.0005) break;  // a later millisecond's
+        n = protocol::encode((*commands)[next_cmd], buf, sizeof buf);
+        cap.add(cycle_s + 0.0004, local, kCmdPort, buf, n);
+        ++w.commands;
+      }
+    } else if (k % 100 == 0) {
       protocol::WheelCommandMessage cm;
       cm.sequence = static_cast<uint32_t>(k / 100);
       cm.mode = protocol::CommandMode::kHold;
@@ -217,6 +232,110 @@ TEST(Replay, TheToolPrintsCountsAndExitsZero) {
   EXPECT_NE(out.find("mode WAIT_DATA -> RUN"), std::string::npos) << out;
   const std::string bad = std::string(SKID_BINARY_DIR) + "/tools/skid-replay /nonexistent.pcap --config " + cfg + " >/dev/null 2>&1";
   EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), kExitNoInput);
+}
+
+// The replayed commands of a capture written back into it as recorded commands: every one is
+// matched by its input pair and agrees exactly (same code, same inputs); a perturbed one shows
+// up as the max difference, a second command of a pair is not compared, an unknown pair is
+// unmatched, and the tool's threshold check fails on the perturbation.
+TEST(Replay, RecordedCommandsAreMatchedByTheirInputs) {
+  const std::string plain = tmp_path("replay_plain.pcap");
+  const std::vector<protocol::WheelCommandMessage> none;
+  write_capture(plain, 2.0, &none);
+  std::vector<protocol::WheelCommandMessage> cmds;
+  ReplayOptions o;
+  o.commands = &cmds;
+  const ReplayResult r0 = replay_pcap(plain, replay_config(), o);
+  ASSERT_TRUE(r0.error.empty()) << r0.error;
+  ASSERT_EQ(static_cast<long>(cmds.size()), r0.cycles);
+  EXPECT_EQ(r0.command_match.matched, 0);
+  EXPECT_EQ(r0.command_match.unmatched, 0);
+
+  const std::string same = tmp_path("replay_same.pcap");
+  const Written w = write_capture(same, 2.0, &cmds);
+  ASSERT_EQ(w.commands, static_cast<long>(cmds.size()));
+  const ReplayResult r = replay_pcap(same, replay_config(), ReplayOptions());
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  const CommandComparison& c = r.command_match;
+  EXPECT_EQ(c.matched, w.commands);
+  EXPECT_EQ(c.unmatched, 0);
+  EXPECT_EQ(c.mode_mismatches, 0);
+  EXPECT_GT(c.run_pairs, 300);
+  EXPECT_LE(c.max_right_rad_s, 1e-12);
+  EXPECT_LE(c.max_left_rad_s, 1e-12);
+  EXPECT_LE(c.rms_right_rad_s, 1e-12);
+  // The recorded commands do not change the replay.
+  EXPECT_EQ(r.run_cycles, r0.run_cycles);
+  EXPECT_TRUE(r.last_command == r0.last_command);
+
+  // One RUN command off by 0.01 rad/s on the right; a second command of another pair (not
+  // compared: only the first of a pair is); a command of inputs that never occurred.
+  std::vector<protocol::WheelCommandMessage> rec = cmds;
+  std::size_t i = rec.size() / 2;
+  while (i < rec.size() && rec[i].mode != protocol::CommandMode::kRun) ++i;
+  ASSERT_LT(i, rec.size() - 2);
+  rec[i].right_rad_s += 0.01;
+  protocol::WheelCommandMessage second = rec[i + 1];
+  second.right_rad_s += 1.0;
+  rec.insert(rec.begin() + static_cast<long>(i) + 2, second);
+  protocol::WheelCommandMessage unknown = rec[i + 3];
+  unknown.pose_sequence = 999999;
+  rec.insert(rec.begin() + static_cast<long>(i) + 4, unknown);
+  const std::string perturbed = tmp_path("replay_perturbed.pcap");
+  const Written wp = write_capture(perturbed, 2.0, &rec);
+  ASSERT_EQ(wp.commands, w.commands + 2);
+  const ReplayResult rp = replay_pcap(perturbed, replay_config(), ReplayOptions());
+  ASSERT_TRUE(rp.error.empty()) << rp.error;
+  const CommandComparison& p = rp.command_match;
+  EXPECT_EQ(p.matched, w.commands + 1);
+  EXPECT_EQ(p.unmatched, 1);
+  EXPECT_EQ(p.pairs, c.pairs);
+  EXPECT_EQ(p.run_pairs, c.run_pairs);
+  EXPECT_NEAR(p.max_right_rad_s, 0.01, 1e-9);
+  EXPECT_LE(p.max_left_rad_s, 1e-12);
+  EXPECT_NEAR(p.rms_right_rad_s, 0.01 / std::sqrt(static_cast<double>(p.run_pairs)), 1e-9);
+
+  // A recorded HOLD where the replay ran: a mode mismatch, not a speed difference.
+  std::vector<protocol::WheelCommandMessage> held = cmds;
+  held[i].mode = protocol::CommandMode::kHold;
+  held[i].right_rad_s = held[i].left_rad_s = 0.0;
+  const std::string held_path = tmp_path("replay_held.pcap");
+  write_capture(held_path, 2.0, &held);
+  const ReplayResult rh = replay_pcap(held_path, replay_config(), ReplayOptions());
+  EXPECT_EQ(rh.command_match.mode_mismatches, 1);
+  EXPECT_EQ(rh.command_match.run_pairs, c.run_pairs - 1);
+  EXPECT_LE(rh.command_match.max_abs_rad_s(), 1e-12);
+
+  // The tool as a regression check.
+  const std::string cfg = tmp_path("replay_match.yaml");
+  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603}\n";
+  const std::string json = tmp_path("replay_match.json");
+  auto tool = [&](const std::string& pcap, const std::string& flags, std::string* out) {
+    const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + pcap + " --config " + cfg +
+                            " --print-every-s 0 " + flags + " 2>&1";
+    std::FILE* f = popen(cmd.c_str(), "r");
+    if (!f) return -1;
+    char line[512];
+    while (std::fgets(line, sizeof line, f)) *out += line;
+    return WEXITSTATUS(pclose(f));
+  };
+  std::string out;
+  EXPECT_EQ(tool(same, "--max-command-diff-rad-s 1e-9 --summary-json " + json, &out), 0) << out;
+  EXPECT_NE(out.find("recorded vs replayed: " + std::to_string(w.commands) + " matched"), std::string::npos) << out;
+  std::ifstream fj(json);
+  const std::string sj((std::istreambuf_iterator<char>(fj)), {});
+  EXPECT_NE(sj.find("\"command_match\": {\"matched\": " + std::to_string(w.commands) + ", \"unmatched\": 0"),
+            std::string::npos) << sj;
+  out.clear();
+  EXPECT_EQ(tool(perturbed, "--max-command-diff-rad-s 0.005", &out), kExitSoftware) << out;
+  EXPECT_NE(out.find("exceeds --max-command-diff-rad-s"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(tool(perturbed, "--max-command-diff-rad-s 0.02", &out), 0) << out;
+  out.clear();
+  EXPECT_EQ(tool(perturbed, "", &out), 0) << out;  // no flag: no check
+  out.clear();
+  EXPECT_EQ(tool(plain, "--max-command-diff-rad-s 1", &out), kExitSoftware) << out;  // nothing to compare
+  EXPECT_NE(out.find("no recorded command matched"), std::string::npos) << out;
 }
 
 }  // namespace
