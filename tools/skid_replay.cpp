@@ -6,11 +6,11 @@
 //   tcpdump -i lo -w run.pcap udp and port '(47601 or 47602 or 47603)'
 //   skid-replay run.pcap [--config FILE]... [--print-every-s 0.5] [--commands-csv out.csv]
 //               [--max-command-diff-rad-s 0.05]   (exit 70 beyond it, or when nothing matched)
-#include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 
+#include "cli.hpp"
 #include "daemon_io.hpp"
 #include "replay.hpp"
 
@@ -34,18 +34,12 @@ int main(int argc, char** argv) {
                  "fail (exit 70) when a replayed RUN command differs from the recorded one of the same "
                  "inputs by more than this, or when no recorded command matched")
       ->check(CLI::NonNegativeNumber);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : kExitUsage;
-  }
+  if (const int rc = parse_flags(app, argc, argv); rc >= 0) return rc;
   SkidConfig config;
   std::string error;
-  if (int rc = load_config(config_files, default_config_path("skid-nmpcd.yaml"), &config, &error)) {
-    std::fprintf(stderr, "skid-replay: invalid configuration: %s\n", error.c_str());
+  if (const int rc = load_config_or_report("skid-replay", config_files,
+                                           default_config_path("skid-nmpcd.yaml"), &config))
     return rc;
-  }
   std::FILE* csv = nullptr;
   if (!csv_path.empty()) {
     csv = std::fopen(csv_path.c_str(), "w");

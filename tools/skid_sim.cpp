@@ -4,7 +4,6 @@
 // (noise, latency, dropouts). Without a valid RUN command for simulator.command_timeout_s it
 // brakes. Tracking is scored against the configured trajectory with time 0 = the arrival of the
 // daemon's first RUN command (the daemon starts its trajectory clock at its first RUN command).
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
 #include <boost/asio/io_context.hpp>
@@ -14,6 +13,7 @@
 #include <cstring>
 #include <memory>
 
+#include "cli.hpp"
 #include "daemon_io.hpp"
 #include "rt.hpp"
 #include "skid/config.hpp"
@@ -60,24 +60,15 @@ int main(int argc, char** argv) {
   app.add_option("--pose-gap-at-s", pose_gap_at_s, "test: stop sending POSE at this time [s]");
   app.add_option("--pose-gap-s", pose_gap_s, "test: ... for this long [s] (VSLAM outage)")
       ->check(CLI::NonNegativeNumber);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : kExitUsage;
-  }
+  if (const int rc = parse_flags(app, argc, argv); rc >= 0) return rc;
 
   SkidConfig config;
   std::string error;
-  if (int rc = load_config(config_files, default_config_path("skid-sim.yaml"), &config, &error)) {
-    std::fprintf(stderr, "skid-sim: invalid configuration: %s\n", error.c_str());
+  if (const int rc = load_config_or_report("skid-sim", config_files,
+                                           default_config_path("skid-sim.yaml"), &config))
     return rc;
-  }
-  std::unique_ptr<Trajectory> traj = make_trajectory(config.trajectory, &error);
-  if (!traj) {
-    std::fprintf(stderr, "skid-sim: invalid configuration: trajectory.name: %s\n", error.c_str());
-    return kExitConfig;
-  }
+  std::unique_ptr<Trajectory> traj;
+  if (const int rc = make_trajectory_or_report("skid-sim", config, &traj)) return rc;
   if (check_only) {
     std::printf("skid-sim: configuration OK\n");
     return 0;

@@ -4,7 +4,6 @@
 // queue; the loop never waits on it.
 #include <systemd/sd-daemon.h>
 
-#include <CLI/CLI.hpp>
 #include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <csignal>
@@ -15,6 +14,7 @@
 #include <string>
 #include <thread>
 
+#include "cli.hpp"
 #include "core.hpp"
 #include "daemon_io.hpp"
 #include "rt.hpp"
@@ -109,12 +109,7 @@ int main(int argc, char** argv) {
   app.add_option("--summary-json", summary_path, "write the run summary here on exit");
   app.add_option("--duration-s", duration_s, "stop after this many seconds (0: until SIGTERM)")
       ->check(CLI::NonNegativeNumber);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : kExitUsage;
-  }
+  if (const int rc = parse_flags(app, argc, argv); rc >= 0) return rc;
 
   // From here on SIGTERM / SIGINT end the process through the STOP path (even during start-up).
   struct sigaction sa;
@@ -127,20 +122,14 @@ int main(int argc, char** argv) {
   SkidConfig config;
   std::string error;
   const std::string def = default_config_path("skid-nmpcd.yaml");
-  if (int rc = load_config(config_files, def, &config, &error)) {
-    std::fprintf(stderr, "skid-nmpcd: invalid configuration: %s\n", error.c_str());
-    return rc;
-  }
+  if (const int rc = load_config_or_report("skid-nmpcd", config_files, def, &config)) return rc;
   const SafetyParams safety = safety_params(config);
   if (!safety.IsValid(&error)) {
     std::fprintf(stderr, "skid-nmpcd: invalid configuration: daemon.%s\n", error.c_str());
     return kExitConfig;
   }
-  std::unique_ptr<Trajectory> trajectory = make_trajectory(config.trajectory, &error);
-  if (!trajectory) {
-    std::fprintf(stderr, "skid-nmpcd: invalid configuration: trajectory.name: %s\n", error.c_str());
-    return kExitConfig;
-  }
+  std::unique_ptr<Trajectory> trajectory;
+  if (const int rc = make_trajectory_or_report("skid-nmpcd", config, &trajectory)) return rc;
   if (check_only) {
     std::printf("skid-nmpcd: configuration OK (%s)\n",
                 config_files.empty() ? (def.empty() ? "built-in defaults" : def.c_str())

@@ -111,7 +111,9 @@ ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
   char errbuf[PCAP_ERRBUF_SIZE] = {0};
   pcap_t* pc = pcap_open_offline_with_tstamp_precision(path.c_str(), PCAP_TSTAMP_PRECISION_NANO, errbuf);
   if (!pc) {
-    res.error = path + ": " + errbuf;
+    // libpcap names the file in some messages ("x.pcap: No such file ...") but not in others.
+    const std::string e = errbuf;
+    res.error = e.rfind(path, 0) == 0 ? e : path + ": " + e;
     return res;
   }
   std::unique_ptr<pcap_t, void (*)(pcap_t*)> guard(pc, pcap_close);
