@@ -3,19 +3,15 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
+
+#include "param_error.hpp"
 
 namespace skid {
 namespace {
 
 bool Fail(std::string* error, const char* key, const char* what, double v) {
-  if (error) {
-    char buf[256];
-    std::snprintf(buf, sizeof(buf), "estimator.%s: must be %s, got %g", key, what, v);
-    *error = buf;
-  }
-  return false;
+  return param_error(error, "estimator", key, what, v);
 }
 
 constexpr double kMaxRingSamples = 1e7;  // refuse absurd histories instead of a huge allocation

@@ -3,20 +3,15 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
+
+#include "param_error.hpp"
 
 namespace skid {
 namespace {
 
-// Returns false and sets *error to "plant.<key>: must be <what>, got <v>".
 bool Fail(std::string* error, const char* key, const char* what, double v) {
-  if (error) {
-    char buf[256];
-    std::snprintf(buf, sizeof(buf), "plant.%s: must be %s, got %g", key, what, v);
-    *error = buf;
-  }
-  return false;
+  return param_error(error, "plant", key, what, v);
 }
 
 double Sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }

@@ -273,17 +273,13 @@ TEST(ModelTest, ResidualMatchesHandFormula) {
   for (int k = 0; k < kPoints; ++k) {
     const Point pt = s.Next();
     const Model m(pt.params);
-    const StageRef ref = RandomStageRef(&s);
-    const ResidualWeights& w = ref.w;
-    const Pose& xr = ref.xr;
-    const Vec3& xrd = ref.xrd;
-    const WheelSpeeds& ur = ref.ur;
+    const StageRef q = RandomStageRef(&s);
     Residual r;
-    m.residual(pt.x, pt.u, xr, xrd, ur, w, &r, nullptr);
+    m.residual(pt.x, pt.u, q.xr, q.xrd, q.ur, q.w, &r, nullptr);
     Residual want;
-    want << w.pose.cwiseProduct(pt.x - xr),
-        w.rate.cwiseProduct(HandRate(pt.x, pt.u, pt.params) - xrd),
-        w.effort.cwiseProduct(pt.u - ur);
+    want << q.w.pose.cwiseProduct(pt.x - q.xr),
+        q.w.rate.cwiseProduct(HandRate(pt.x, pt.u, pt.params) - q.xrd),
+        q.w.effort.cwiseProduct(pt.u - q.ur);
     EXPECT_TRUE(Near(r, want, 1e-12)) << k;
   }
 }
@@ -293,30 +289,26 @@ TEST(ModelTest, ResidualDerivativesMatchFiniteDifferences) {
   for (int k = 0; k < kPoints; ++k) {
     const Point pt = s.Next();
     const Model m(pt.params);
-    const StageRef ref = RandomStageRef(&s);
-    const ResidualWeights& w = ref.w;
-    const Pose& xr = ref.xr;
-    const Vec3& xrd = ref.xrd;
-    const WheelSpeeds& ur = ref.ur;
+    const StageRef q = RandomStageRef(&s);
     Residual mult;
     for (int i = 0; i < 8; ++i) mult[i] = s.Uniform(-5, 5);
 
     ResidualJac J;
-    m.residual(pt.x, pt.u, xr, xrd, ur, w, nullptr, &J);
+    m.residual(pt.x, pt.u, q.xr, q.xrd, q.ur, q.w, nullptr, &J);
     const MatX fd_J = FdJacobian(
         [&](const Vec5& z) -> VecX {
           Residual r;
-          m.residual(z.head<3>(), z.tail<2>(), xr, xrd, ur, w, &r, nullptr);
+          m.residual(z.head<3>(), z.tail<2>(), q.xr, q.xrd, q.ur, q.w, &r, nullptr);
           return r;
         },
         Stack(pt.x, pt.u));
     EXPECT_TRUE(Near(J, fd_J, kFdTol)) << k;
 
-    const Mat55 H = m.residual_hessian(pt.x, pt.u, w, mult);
+    const Mat55 H = m.residual_hessian(pt.x, pt.u, q.w, mult);
     const MatX fd_H = FdJacobian(
         [&](const Vec5& z) -> VecX {
           ResidualJac Jz;
-          m.residual(z.head<3>(), z.tail<2>(), xr, xrd, ur, w, nullptr, &Jz);
+          m.residual(z.head<3>(), z.tail<2>(), q.xr, q.xrd, q.ur, q.w, nullptr, &Jz);
           return Jz.transpose() * mult;
         },
         Stack(pt.x, pt.u));
