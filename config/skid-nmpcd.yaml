@@ -85,7 +85,7 @@ daemon:
   pose_timeout_s: 0.25         # pose older than 5 VSLAM periods: continue on odometry (assumption)
   odometry_limit_s: 1.0        # ... for at most this long, then decelerate to STOP (assumption)
   wheel_timeout_s: 0.02        # wheel speeds older than 20 samples: STOP (assumption)
-  max_consecutive_fallbacks: 50  # K failed / non-finite solves in a row (50 ms): STOP
+  max_consecutive_failures: 50  # K failed / non-finite solves in a row (50 ms): STOP
   recovery_hold_s: 0.5         # after a fault, data fresh this long: re-initialise, then RUN
   decel_rad_s2: 0.2            # stopping ramp; <= the smallest ocp.du bound magnitude
   sequence_restart_timeout_s: 0.5  # silence after which a lower sequence number is a sender restart

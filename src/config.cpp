@@ -5,23 +5,17 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <limits>
 #include <set>
 #include <sstream>
 #include <utility>
 
+#include "skid/check.hpp"
+#include "skid/names.hpp"
+
 namespace skid {
 namespace {
-
-// %g-like text of a number for messages ("0.05", "70000", "inf").
-std::string num_text(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.10g", v);
-  return buf;
-}
 
 // Levenshtein distance, for "did you mean" hints on unknown keys.
 std::size_t edit_distance(const std::string& a, const std::string& b) {
@@ -179,19 +173,20 @@ class Section {
     }
   }
 
+  // An enum by the names of its table (skid/enum_names.hpp).
   template <typename E>
-  void enumeration(const char* key, E* out, std::initializer_list<std::pair<const char*, E>> names) {
+  void enumeration(const char* key, E* out) {
     YAML::Node n;
     if (!take(key, &n)) return;
-    std::string all;
-    for (const auto& p : names) {
-      if (scalar(n) && n.Scalar() == p.first) {
-        *out = p.second;
-        return;
-      }
-      all += (all.empty() ? "" : " | ") + std::string(p.first);
-    }
-    fail(name(key) + ": expected one of " + all + ", got " + describe(n));
+    if (scalar(n) && parse_enum(n.Scalar(), out)) return;
+    fail(name(key) + ": expected one of " + enum_names_list<E>() + ", got " + describe(n));
+  }
+
+  // A key that was renamed: present, it is an error naming the new key.
+  void renamed(const char* old_key, const char* new_key) {
+    YAML::Node n;
+    if (!take(old_key, &n)) return;
+    fail(name(old_key) + ": renamed to " + name(new_key));
   }
 
   // A nested mapping (a missing one is empty: everything keeps its value).
@@ -280,15 +275,13 @@ void read(Section& s, PlatformParams* p) {
 void read(Section& s, OcpParams* p) {
   s.integer("horizon", &p->horizon);
   s.number("stage_dt_s", &p->stage_dt_s);
-  s.enumeration("integrator", &p->integrator,
-                {{"euler", Integrator::kEuler}, {"rk4", Integrator::kRk4}});
+  s.enumeration("integrator", &p->integrator);
   s.vector("q_pose", &p->q_pose);
   s.vector("q_rate", &p->q_rate);
   s.vector("r_effort", &p->r_effort);
   s.vector("q_pose_terminal", &p->q_pose_terminal);
   s.vector("q_rate_terminal", &p->q_rate_terminal);
-  s.enumeration("effort", &p->effort,
-                {{"absolute", EffortTerm::kAbsolute}, {"deviation", EffortTerm::kDeviation}});
+  s.enumeration("effort", &p->effort);
   s.vector("u_min", &p->u_min);
   s.vector("u_max", &p->u_max);
   s.vector("du_min", &p->du_min);
@@ -298,12 +291,8 @@ void read(Section& s, OcpParams* p) {
 }
 
 void read(Section& s, SolverParams* p) {
-  s.enumeration("backend", &p->backend,
-                {{"ipopt", SolverBackend::kIpopt}, {"rti", SolverBackend::kRti}});
-  s.enumeration("hessian", &p->hessian,
-                {{"limited-memory", HessianMode::kLimitedMemory},
-                 {"exact", HessianMode::kExact},
-                 {"gauss-newton", HessianMode::kGaussNewton}});
+  s.enumeration("backend", &p->backend);
+  s.enumeration("hessian", &p->hessian);
   s.number("tol", &p->tol);
   s.integer("max_iter_init", &p->max_iter_init);
   s.integer("max_iter", &p->max_iter);
@@ -351,34 +340,31 @@ void read(Section& s, SimParams* p) {
   s.vector("initial_offset", &p->initial_offset);
 }
 
-void read(Section& s, CircleParams* p) {
-  s.number("diameter_m", &p->diameter_m);
-  s.number("speed_mps", &p->speed_mps);
-  s.number("laps", &p->laps);
-  s.vector("center_m", &p->center_m);
-  s.number("ramp_s", &p->ramp_s);
-}
+// Reads the fields a struct lists in for_each_field (nested structs as nested sections).
+class FieldReader {
+ public:
+  explicit FieldReader(Section* s) : s_(s) {}
+  void operator()(const char* key, double* p) { s_->number(key, p); }
+  void operator()(const char* key, int* p) { s_->integer(key, p); }
+  void operator()(const char* key, std::string* p) { s_->text(key, p); }
+  template <int N>
+  void operator()(const char* key, Eigen::Matrix<double, N, 1>* p) {
+    s_->vector(key, p);
+  }
+  template <typename T>
+  auto operator()(const char* key, T* p) -> decltype(p->for_each_field(*this), void()) {
+    Section sub = s_->sub(key);
+    FieldReader r(&sub);
+    p->for_each_field(r);
+    sub.finish();
+    s_->merge(sub);
+  }
 
-void read(Section& s, LemniscateParams* p) {
-  s.number("half_length_m", &p->half_length_m);
-  s.number("half_width_m", &p->half_width_m);
-  s.number("period_s", &p->period_s);
-  s.integer("laps", &p->laps);
-  s.number("ramp_s", &p->ramp_s);
-}
+ private:
+  Section* s_;
+};
 
-void read(Section& s, TrajectoryConfig* p) {
-  s.text("name", &p->name);
-  Section c = s.sub("circle");
-  read(c, &p->circle);
-  c.finish();
-  s.merge(c);
-  Section l = s.sub("lemniscate");
-  read(l, &p->lemniscate);
-  l.finish();
-  s.merge(l);
-  s.integer("multi_laps", &p->multi_laps);
-}
+void read(Section& s, TrajectoryConfig* p) { p->for_each_field(FieldReader(&s)); }
 
 void read(Section& s, protocol::Limits* p) {
   s.number("max_abs_position_m", &p->max_abs_position_m);
@@ -419,7 +405,8 @@ void read(Section& s, DaemonParams* p) {
   s.number("pose_timeout_s", &p->pose_timeout_s);
   s.number("odometry_limit_s", &p->odometry_limit_s);
   s.number("wheel_timeout_s", &p->wheel_timeout_s);
-  s.integer("max_consecutive_fallbacks", &p->max_consecutive_fallbacks);
+  s.integer("max_consecutive_failures", &p->max_consecutive_failures);
+  s.renamed("max_consecutive_fallbacks", "max_consecutive_failures");
   s.number("recovery_hold_s", &p->recovery_hold_s);
   s.number("decel_rad_s2", &p->decel_rad_s2);
   s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
@@ -462,58 +449,16 @@ void read(Section& s, SkidConfig* c) {
 
 // --- validation helpers -----------------------------------------------------------------------
 
-// Collects the first failure; every message starts with the full key.
-class Checker {
- public:
-  Checker(std::string prefix, std::string* error) : prefix_(std::move(prefix)), error_(error) {}
-  bool ok() const { return ok_; }
+void check_port(Check& c, const std::string& key, int v) { c.int_range(key, v, 1, 65535); }
 
-  void fail(const std::string& key, const std::string& what) {
-    if (ok_ && error_) *error_ = key_name(key) + ": " + what;
-    ok_ = false;
-  }
-  // lo < v (strict) or lo <= v; v <= hi. Non-finite always fails.
-  void range(const std::string& key, double v, double lo, bool lo_strict, double hi) {
-    if (!ok_) return;
-    const bool good = std::isfinite(v) && (lo_strict ? v > lo : v >= lo) && v <= hi;
-    if (good) return;
-    if (hi == std::numeric_limits<double>::max()) {
-      fail(key, std::string("must be finite and ") + (lo_strict ? "> " : ">= ") + num_text(lo) +
-                    ", got " + num_text(v));
-    } else {
-      fail(key, std::string("must be in ") + (lo_strict ? "(" : "[") + num_text(lo) + ", " +
-                    num_text(hi) + "], got " + num_text(v));
-    }
-  }
-  void positive(const std::string& key, double v) {
-    range(key, v, 0.0, true, std::numeric_limits<double>::max());
-  }
-  void non_negative(const std::string& key, double v) {
-    range(key, v, 0.0, false, std::numeric_limits<double>::max());
-  }
-  void int_range(const std::string& key, long v, long lo, long hi) {
-    if (!ok_ || (v >= lo && v <= hi)) return;
-    fail(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                  std::to_string(v));
-  }
-  void port(const std::string& key, int v) { int_range(key, v, 1, 65535); }
-  void ipv4(const std::string& key, const std::string& v) {
-    if (!ok_ || is_ipv4_address(v)) return;
-    fail(key, "must be an IPv4 address like 127.0.0.1, got '" + v + "'");
-  }
-  void distinct_ports(const std::string& key_a, int a, const std::string& key_b, int b) {
-    if (!ok_ || a != b) return;
-    fail(key_a, "must differ from " + key_name(key_b) + " (" + std::to_string(b) + ")");
-  }
-  std::string key_name(const std::string& key) const {
-    return prefix_.empty() ? key : prefix_ + "." + key;
-  }
+void check_ipv4(Check& c, const std::string& key, const std::string& v) {
+  c.require_text(key, is_ipv4_address(v), "an IPv4 address like 127.0.0.1", "'" + v + "'");
+}
 
- private:
-  std::string prefix_;
-  std::string* error_;
-  bool ok_ = true;
-};
+void check_distinct_ports(Check& c, const std::string& key_a, int a, const std::string& key_b,
+                          int b) {
+  c.require_int(key_a, a != b, "different from " + c.key_name(key_b), a);
+}
 
 bool is_loopback(const std::string& a) { return a.rfind("127.", 0) == 0; }
 // Two endpoints that may be on this host (so their ports could collide).
@@ -521,32 +466,29 @@ bool same_host(const std::string& a, const std::string& b) {
   return a == b || a == "0.0.0.0" || b == "0.0.0.0" || (is_loopback(a) && is_loopback(b));
 }
 
-void check(Checker& c, const protocol::Limits& l) {
-  c.positive("limits.max_abs_position_m", l.max_abs_position_m);
-  c.positive("limits.max_abs_heading_rad", l.max_abs_heading_rad);
-  c.positive("limits.max_abs_wheel_speed_rad_s", l.max_abs_wheel_speed_rad_s);
-  c.positive("limits.max_abs_command_rad_s", l.max_abs_command_rad_s);
+void check(Check& c, const protocol::Limits& l) {
+  std::string m;
+  c.adopt(l.IsValid(&m), m);
 }
 
-void check(Checker& c, const RealtimeParams& r) {
+void check(Check& c, const RealtimeParams& r) {
   c.int_range("realtime.fifo_priority", r.fifo_priority, 0, 99);
   c.int_range("realtime.cpu_affinity", r.cpu_affinity, -1, 1023);
 }
 
-void check(Checker& c, const StatusParams& s) {
-  c.range("status.interval_s", s.interval_s, 0.0, true, 3600.0);
+void check(Check& c, const StatusParams& s) {
+  c.range("status.interval_s", s.interval_s, 0.0, 3600.0, /*lo_open=*/true);
   c.non_negative("status.warn_throttle_s", s.warn_throttle_s);
   static const char* const kLevels[] = {"trace", "debug", "info", "warn", "error", "off"};
-  if (c.ok() && std::none_of(std::begin(kLevels), std::end(kLevels),
-                             [&](const char* l) { return s.log_level == l; })) {
-    c.fail("status.log_level",
-           "must be one of trace | debug | info | warn | error | off, got '" + s.log_level + "'");
-  }
+  c.require_text("status.log_level",
+                 std::any_of(std::begin(kLevels), std::end(kLevels),
+                             [&](const char* l) { return s.log_level == l; }),
+                 "one of trace | debug | info | warn | error | off", "'" + s.log_level + "'");
 }
 
-void check_senders(Checker& c, const std::vector<std::string>& senders) {
+void check_senders(Check& c, const std::vector<std::string>& senders) {
   for (std::size_t i = 0; i < senders.size(); ++i) {
-    c.ipv4("allowed_senders[" + std::to_string(i) + "]", senders[i]);
+    check_ipv4(c, Check::indexed("allowed_senders", static_cast<int>(i)), senders[i]);
   }
 }
 
@@ -600,106 +542,75 @@ bool is_ipv4_address(const std::string& text) {
 }
 
 bool SimParams::IsValid(std::string* error) const {
-  Checker c("sim", error);
-  c.range("control_rate_hz", control_rate_hz, 0.0, true, 100000.0);
+  Check c("sim", error);
+  c.range("control_rate_hz", control_rate_hz, 0.0, 100000.0, /*lo_open=*/true);
   c.non_negative("duration_s", duration_s);
-  for (int i = 0; i < 3; ++i) {
-    if (c.ok() && !std::isfinite(initial_offset[i])) {
-      c.fail("initial_offset[" + std::to_string(i) + "]",
-             "must be finite, got " + num_text(initial_offset[i]));
-    }
-  }
+  c.each_finite("initial_offset", initial_offset);
   return c.ok();
 }
 
 bool validate(const DaemonParams& d, std::string* error, const std::string& prefix) {
-  Checker c(prefix, error);
-  c.ipv4("bind_address", d.bind_address);
-  c.port("pose_port", d.pose_port);
-  c.port("wheel_port", d.wheel_port);
-  c.ipv4("command_address", d.command_address);
-  c.port("command_port", d.command_port);
-  c.distinct_ports("wheel_port", d.wheel_port, "pose_port", d.pose_port);
+  Check c(prefix, error);
+  check_ipv4(c, "bind_address", d.bind_address);
+  check_port(c, "pose_port", d.pose_port);
+  check_port(c, "wheel_port", d.wheel_port);
+  check_ipv4(c, "command_address", d.command_address);
+  check_port(c, "command_port", d.command_port);
+  check_distinct_ports(c, "wheel_port", d.wheel_port, "pose_port", d.pose_port);
   if (same_host(d.command_address, d.bind_address)) {
-    c.distinct_ports("command_port", d.command_port, "pose_port", d.pose_port);
-    c.distinct_ports("command_port", d.command_port, "wheel_port", d.wheel_port);
+    check_distinct_ports(c, "command_port", d.command_port, "pose_port", d.pose_port);
+    check_distinct_ports(c, "command_port", d.command_port, "wheel_port", d.wheel_port);
   }
   check_senders(c, d.allowed_senders);
-  c.range("control_rate_hz", d.control_rate_hz, 0.0, true, 10000.0);
-  c.range("pose_timeout_s", d.pose_timeout_s, 0.0, true, 60.0);
-  c.range("odometry_limit_s", d.odometry_limit_s, 0.0, false, 600.0);
-  c.range("wheel_timeout_s", d.wheel_timeout_s, 0.0, true, 60.0);
-  c.int_range("max_consecutive_fallbacks", d.max_consecutive_fallbacks, 1, 1000000);
-  c.range("recovery_hold_s", d.recovery_hold_s, 0.0, false, 600.0);
+  c.range("control_rate_hz", d.control_rate_hz, 0.0, 10000.0, /*lo_open=*/true);
+  c.range("pose_timeout_s", d.pose_timeout_s, 0.0, 60.0, /*lo_open=*/true);
+  c.range("odometry_limit_s", d.odometry_limit_s, 0.0, 600.0);
+  c.range("wheel_timeout_s", d.wheel_timeout_s, 0.0, 60.0, /*lo_open=*/true);
+  c.int_range("max_consecutive_failures", d.max_consecutive_failures, 1, 1000000);
+  c.range("recovery_hold_s", d.recovery_hold_s, 0.0, 600.0);
   c.positive("decel_rad_s2", d.decel_rad_s2);
-  c.range("sequence_restart_timeout_s", d.sequence_restart_timeout_s, 0.0, true, 3600.0);
-  c.range("min_pose_quality", d.min_pose_quality, 0.0, false, 1.0);
+  c.range("sequence_restart_timeout_s", d.sequence_restart_timeout_s, 0.0, 3600.0, true);
+  c.range("min_pose_quality", d.min_pose_quality, 0.0, 1.0);
   check(c, d.limits);
   check(c, d.realtime);
   check(c, d.status);
   c.int_range("histogram_max_us", d.histogram_max_us, 1000, 10000000);
-  if (c.ok() && d.control_rate_hz > 0 && d.wheel_timeout_s < 1.0 / d.control_rate_hz) {
-    c.fail("wheel_timeout_s", "must be >= one control period (" +
-                                  num_text(1.0 / d.control_rate_hz) + " s), got " +
-                                  num_text(d.wheel_timeout_s));
+  if (c.ok() && d.control_rate_hz > 0) {
+    const double period_s = 1.0 / d.control_rate_hz;
+    c.require("wheel_timeout_s", d.wheel_timeout_s >= period_s,
+              ">= one control period (" + number_text(period_s) + " s)", d.wheel_timeout_s);
   }
   return c.ok();
 }
 
 bool validate(const SimProcessParams& s, std::string* error, const std::string& prefix) {
-  Checker c(prefix, error);
-  c.ipv4("bind_address", s.bind_address);
-  c.port("command_port", s.command_port);
-  c.ipv4("pose_address", s.pose_address);
-  c.port("pose_port", s.pose_port);
-  c.ipv4("wheel_address", s.wheel_address);
-  c.port("wheel_port", s.wheel_port);
+  Check c(prefix, error);
+  check_ipv4(c, "bind_address", s.bind_address);
+  check_port(c, "command_port", s.command_port);
+  check_ipv4(c, "pose_address", s.pose_address);
+  check_port(c, "pose_port", s.pose_port);
+  check_ipv4(c, "wheel_address", s.wheel_address);
+  check_port(c, "wheel_port", s.wheel_port);
   if (same_host(s.pose_address, s.wheel_address)) {
-    c.distinct_ports("wheel_port", s.wheel_port, "pose_port", s.pose_port);
+    check_distinct_ports(c, "wheel_port", s.wheel_port, "pose_port", s.pose_port);
   }
   if (same_host(s.bind_address, s.pose_address)) {
-    c.distinct_ports("command_port", s.command_port, "pose_port", s.pose_port);
+    check_distinct_ports(c, "command_port", s.command_port, "pose_port", s.pose_port);
   }
   if (same_host(s.bind_address, s.wheel_address)) {
-    c.distinct_ports("command_port", s.command_port, "wheel_port", s.wheel_port);
+    check_distinct_ports(c, "command_port", s.command_port, "wheel_port", s.wheel_port);
   }
   check_senders(c, s.allowed_senders);
-  c.range("wheel_rate_hz", s.wheel_rate_hz, 0.0, true, 100000.0);
-  c.range("command_timeout_s", s.command_timeout_s, 0.0, true, 60.0);
+  c.range("wheel_rate_hz", s.wheel_rate_hz, 0.0, 100000.0, /*lo_open=*/true);
+  c.range("command_timeout_s", s.command_timeout_s, 0.0, 60.0, /*lo_open=*/true);
   c.positive("brake_decel_rad_s2", s.brake_decel_rad_s2);
   c.non_negative("duration_s", s.duration_s);
-  c.range("sequence_restart_timeout_s", s.sequence_restart_timeout_s, 0.0, true, 3600.0);
+  c.range("sequence_restart_timeout_s", s.sequence_restart_timeout_s, 0.0, 3600.0, true);
   check(c, s.limits);
   check(c, s.realtime);
   check(c, s.status);
   return c.ok();
 }
-
-namespace {
-
-bool validate_trajectory(const TrajectoryConfig& t, std::string* error) {
-  Checker c("trajectory", error);
-  if (t.name.empty()) c.fail("name", "must be circle, lemniscate, multi-lemniscate or a file path");
-  c.positive("circle.diameter_m", t.circle.diameter_m);
-  c.positive("circle.speed_mps", t.circle.speed_mps);
-  c.positive("circle.laps", t.circle.laps);
-  for (int i = 0; i < 2; ++i) {
-    if (c.ok() && !std::isfinite(t.circle.center_m[i])) {
-      c.fail("circle.center_m[" + std::to_string(i) + "]",
-             "must be finite, got " + num_text(t.circle.center_m[i]));
-    }
-  }
-  c.non_negative("circle.ramp_s", t.circle.ramp_s);
-  c.positive("lemniscate.half_length_m", t.lemniscate.half_length_m);
-  c.positive("lemniscate.half_width_m", t.lemniscate.half_width_m);
-  c.positive("lemniscate.period_s", t.lemniscate.period_s);
-  c.int_range("lemniscate.laps", t.lemniscate.laps, 1, 1000000);
-  c.non_negative("lemniscate.ramp_s", t.lemniscate.ramp_s);
-  c.int_range("multi_laps", t.multi_laps, 1, 1000000);
-  return c.ok();
-}
-
-}  // namespace
 
 bool validate(const SkidConfig& config, std::string* error) {
   std::string m;
@@ -714,45 +625,36 @@ bool validate(const SkidConfig& config, std::string* error) {
   ok = config.plant.IsValid(&m);
   if (!owner_valid(ok, "plant", m, error)) return false;
   if (!config.sim.IsValid(error)) return false;
-  if (!validate_trajectory(config.trajectory, error)) return false;
+  if (!config.trajectory.IsValid(error)) return false;
   if (!validate(config.daemon, error, "daemon")) return false;
   if (!validate(config.simulator, error, "simulator")) return false;
 
   // Cross-checks between sections.
-  Checker c("", error);
+  Check c("", error);
   const double latency_s = config.plant.vslam_latency_s;
-  if (!(config.estimator.history_s > latency_s)) {
-    c.fail("estimator.history_s", "must be > plant.vslam_latency_s (" + num_text(latency_s) +
-                                      " s) to compensate the latency, got " +
-                                      num_text(config.estimator.history_s));
-  }
-  const double stage_dt_s = config.ocp.stage_dt_s;
-  if (c.ok() && !(1.0 / config.daemon.control_rate_hz < stage_dt_s)) {
-    c.fail("daemon.control_rate_hz", "must be > 1 / ocp.stage_dt_s (" + num_text(1.0 / stage_dt_s) +
-                                         " Hz), got " + num_text(config.daemon.control_rate_hz));
-  }
-  if (c.ok() && !(1.0 / config.sim.control_rate_hz < stage_dt_s)) {
-    c.fail("sim.control_rate_hz", "must be > 1 / ocp.stage_dt_s (" + num_text(1.0 / stage_dt_s) +
-                                      " Hz), got " + num_text(config.sim.control_rate_hz));
-  }
-  if (c.ok() && !(config.sim.control_rate_hz <= config.plant.loop_rate_hz)) {
-    // skid-eval's controller cannot see new data faster than the simulated low-level loop.
-    c.fail("sim.control_rate_hz", "must be <= plant.loop_rate_hz (" +
-                                      num_text(config.plant.loop_rate_hz) + " Hz), got " +
-                                      num_text(config.sim.control_rate_hz));
-  }
+  c.require("estimator.history_s", config.estimator.history_s > latency_s,
+            "> plant.vslam_latency_s (" + number_text(latency_s) +
+                " s) to compensate the latency",
+            config.estimator.history_s);
+  const double stage_rate_hz = 1.0 / config.ocp.stage_dt_s;
+  c.require("daemon.control_rate_hz", 1.0 / config.daemon.control_rate_hz < config.ocp.stage_dt_s,
+            "> 1 / ocp.stage_dt_s (" + number_text(stage_rate_hz) + " Hz)",
+            config.daemon.control_rate_hz);
+  c.require("sim.control_rate_hz", 1.0 / config.sim.control_rate_hz < config.ocp.stage_dt_s,
+            "> 1 / ocp.stage_dt_s (" + number_text(stage_rate_hz) + " Hz)",
+            config.sim.control_rate_hz);
+  // skid-eval's controller cannot see new data faster than the simulated low-level loop.
+  c.require("sim.control_rate_hz", config.sim.control_rate_hz <= config.plant.loop_rate_hz,
+            "<= plant.loop_rate_hz (" + number_text(config.plant.loop_rate_hz) + " Hz)",
+            config.sim.control_rate_hz);
   const double vslam_period_s = 1.0 / config.plant.vslam_rate_hz;
-  if (c.ok() && !(config.daemon.pose_timeout_s > vslam_period_s)) {
-    c.fail("daemon.pose_timeout_s", "must be > one VSLAM period 1 / plant.vslam_rate_hz (" +
-                                        num_text(vslam_period_s) + " s), got " +
-                                        num_text(config.daemon.pose_timeout_s));
-  }
+  c.require("daemon.pose_timeout_s", config.daemon.pose_timeout_s > vslam_period_s,
+            "> one VSLAM period 1 / plant.vslam_rate_hz (" + number_text(vslam_period_s) + " s)",
+            config.daemon.pose_timeout_s);
   const double du_bound = std::min(-config.ocp.du_min.maxCoeff(), config.ocp.du_max.minCoeff());
-  if (c.ok() && !(config.daemon.decel_rad_s2 <= du_bound)) {
-    c.fail("daemon.decel_rad_s2", "must be <= the smallest ocp.du bound magnitude (" +
-                                      num_text(du_bound) + "), got " +
-                                      num_text(config.daemon.decel_rad_s2));
-  }
+  c.require("daemon.decel_rad_s2", config.daemon.decel_rad_s2 <= du_bound,
+            "<= the smallest ocp.du bound magnitude (" + number_text(du_bound) + ")",
+            config.daemon.decel_rad_s2);
   return c.ok();
 }
 
@@ -770,10 +672,6 @@ bool parse_yaml(const std::string& yaml_text, YAML::Node* root, std::string* err
     }
     return false;
   }
-}
-
-bool is_builtin_trajectory(const std::string& name) {
-  return name == "circle" || name == "lemniscate" || name == "multi-lemniscate";
 }
 
 // True when the parsed document itself sets trajectory.name (not merely an earlier overlay).
@@ -794,7 +692,7 @@ bool apply_document(const YAML::Node& root, SkidConfig* config, std::string* err
     SkidConfig next = *config;  // all or nothing: *config changes only when everything is valid
     if (!read_document(root, &next, error)) return false;
     std::string& name = next.trajectory.name;
-    if (base_dir && sets_trajectory_name(root) && !name.empty() && !is_builtin_trajectory(name)) {
+    if (base_dir && sets_trajectory_name(root) && !name.empty() && !find_trajectory_type(name)) {
       const std::filesystem::path p(name);
       // Joined, not normalised: "a/../b" must keep its meaning when a is a symlink.
       if (p.is_relative()) name = (*base_dir / p).string();
@@ -835,22 +733,6 @@ bool apply_config_file(const std::string& path, SkidConfig* config, std::string*
   }
   if (error) *error = path + ": " + e;
   return false;
-}
-
-std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& t, std::string* error) {
-  std::string e;
-  if (!validate_trajectory(t, &e)) {
-    if (error) *error = e;
-    return nullptr;
-  }
-  if (t.name == "circle") return make_circle(t.circle);
-  if (t.name == "lemniscate") return make_lemniscate(t.lemniscate);
-  if (t.name == "multi-lemniscate") {
-    LemniscateParams p = t.lemniscate;
-    p.laps = t.multi_laps;
-    return make_lemniscate(p);
-  }
-  return load_trajectory_file(t.name, error);
 }
 
 }  // namespace skid

@@ -5,36 +5,33 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "param_error.hpp"
+#include "skid/check.hpp"
 
 namespace skid {
 namespace {
-
-bool Fail(std::string* error, const char* key, const char* what, double v) {
-  return param_error(error, "estimator", key, what, v);
-}
 
 constexpr double kMaxRingSamples = 1e7;  // refuse absurd histories instead of a huge allocation
 
 }  // namespace
 
 bool EstimatorParams::IsValid(std::string* error) const {
-  if (!(std::isfinite(history_s) && history_s > 0.0))
-    return Fail(error, "history_s", "finite and > 0", history_s);
-  if (wheel_rate_hz <= 0) return Fail(error, "wheel_rate_hz", "> 0", wheel_rate_hz);
-  if (history_s * wheel_rate_hz > kMaxRingSamples)
-    return Fail(error, "history_s", "<= 1e7 / estimator.wheel_rate_hz", history_s);
-  if (!(std::isfinite(max_odometry_gap_s) && max_odometry_gap_s > 0.0))
-    return Fail(error, "max_odometry_gap_s", "finite and > 0", max_odometry_gap_s);
-  if (!(fix_gain > 0.0 && fix_gain <= 1.0)) return Fail(error, "fix_gain", "in (0, 1]", fix_gain);
-  return true;
+  Check c("estimator", error);
+  c.positive("history_s", history_s);
+  c.at_least("wheel_rate_hz", wheel_rate_hz, 1);
+  if (c.ok()) {
+    c.require("history_s", history_s * wheel_rate_hz <= kMaxRingSamples,
+              "<= 1e7 / estimator.wheel_rate_hz", history_s);
+  }
+  c.positive("max_odometry_gap_s", max_odometry_gap_s);
+  c.range("fix_gain", fix_gain, 0.0, 1.0, /*lo_open=*/true);
+  return c.ok();
 }
 
 Estimator::Estimator(const PlatformParams& platform, const EstimatorParams& params)
     : model_(platform), params_(params) {
+  // A documented precondition, enforced once here at construction (not on the real-time path).
   std::string error;
   if (!params_.IsValid(&error)) throw std::invalid_argument(error);
-  if (!platform.IsValid(&error)) throw std::invalid_argument(error);
   // One sample per wheel period over the history, plus the sample at either end.
   ring_.resize(static_cast<size_t>(std::ceil(params_.history_s * params_.wheel_rate_hz)) + 2);
 }

@@ -3,44 +3,26 @@
 // are written straight into the Eigen objects.
 #include "skid/model.hpp"
 
-#include <cmath>
-#include <sstream>
+#include <cassert>
 
+#include "skid/check.hpp"
 #include "skid_model_gen.h"
 
 namespace skid {
-namespace {
-
-// Appends "platform.<field>: must be <bound>, got <value>" to *error unless value is finite and
-// satisfies the bound (> 0, or >= 0 when zero_ok); returns whether it does.
-bool CheckPositive(double value, bool zero_ok, const char* field, std::string* error) {
-  const bool finite = std::isfinite(value);
-  const bool ok = finite && (value > 0.0 || (zero_ok && value == 0.0));
-  if (!ok && error != nullptr) {
-    std::ostringstream os;
-    os << "platform." << field << ": must be " << (finite ? "" : "finite and ")
-       << (zero_ok ? ">= 0" : "> 0") << ", got " << value;
-    if (!error->empty()) *error += "; ";
-    *error += os.str();
-  }
-  return ok;
-}
-
-}  // namespace
 
 bool PlatformParams::IsValid(std::string* error) const {
-  if (error != nullptr) error->clear();
-  bool ok = true;
-  // `&=` rather than `&&` so that every bad field is reported, not just the first.
-  ok &= CheckPositive(wheel_radius_m, false, "wheel_radius_m", error);
-  ok &= CheckPositive(half_track_m, false, "half_track_m", error);
-  ok &= CheckPositive(half_wheelbase_m, false, "half_wheelbase_m", error);
-  ok &= CheckPositive(dead_zone_rad_s, true, "dead_zone_rad_s", error);
-  ok &= CheckPositive(dead_zone_width_rad_s, false, "dead_zone_width_rad_s", error);
-  return ok;
+  // Every bad field is reported, not just the first.
+  Check c("platform", error, Check::Report::kAll);
+  c.positive("wheel_radius_m", wheel_radius_m);
+  c.positive("half_track_m", half_track_m);
+  c.positive("half_wheelbase_m", half_wheelbase_m);
+  c.non_negative("dead_zone_rad_s", dead_zone_rad_s);
+  c.positive("dead_zone_width_rad_s", dead_zone_width_rad_s);
+  return c.ok();
 }
 
 Model::Model(const PlatformParams& params) : params_(params) {
+  assert(params.IsValid(nullptr) && "checked where the parameters enter (config, factories)");
   p_[0] = params.wheel_radius_m;
   p_[1] = params.half_track_m;
   p_[2] = params.dead_zone_rad_s;

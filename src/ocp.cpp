@@ -3,17 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
+#include "skid/check.hpp"
 
 namespace skid {
 
 namespace {
-
-std::string idx(const char* name, int i) {
-  std::ostringstream s;
-  s << "ocp." << name << "[" << i << "]";
-  return s.str();
-}
 
 // Stage residual weights: sqrt of the diagonal cost weights (cost = 1/2 |r|^2).
 ResidualWeights sqrt_weights(const Vec3& qp, const Vec3& qr, const Vec2& re, double scale) {
@@ -30,47 +24,30 @@ inline int tri(int i, int j) { return i * (i + 1) / 2 + j; }
 }  // namespace
 
 bool OcpParams::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (horizon < 2) return fail("ocp.horizon: must be >= 2, got " + std::to_string(horizon));
-  if (horizon > 10000) return fail("ocp.horizon: must be <= 10000, got " + std::to_string(horizon));
-  if (!(stage_dt_s > 0.0) || !std::isfinite(stage_dt_s))
-    return fail("ocp.stage_dt_s: must be finite and > 0, got " + std::to_string(stage_dt_s));
-  auto nonneg = [&](const char* name, const double* v, int n, std::string* msg) {
-    for (int i = 0; i < n; ++i)
-      if (!(v[i] >= 0.0) || !std::isfinite(v[i])) {
-        *msg = idx(name, i) + ": must be finite and >= 0, got " + std::to_string(v[i]);
-        return false;
-      }
-    return true;
-  };
-  std::string m;
-  if (!nonneg("q_pose", q_pose.data(), 3, &m) || !nonneg("q_rate", q_rate.data(), 3, &m) ||
-      !nonneg("r_effort", r_effort.data(), 2, &m) ||
-      !nonneg("q_pose_terminal", q_pose_terminal.data(), 3, &m) ||
-      !nonneg("q_rate_terminal", q_rate_terminal.data(), 3, &m))
-    return fail(m);
+  Check c("ocp", error);
+  c.int_range("horizon", horizon, 2, 10000);
+  c.positive("stage_dt_s", stage_dt_s);
+  c.each_non_negative("q_pose", q_pose);
+  c.each_non_negative("q_rate", q_rate);
+  c.each_non_negative("r_effort", r_effort);
+  c.each_non_negative("q_pose_terminal", q_pose_terminal);
+  c.each_non_negative("q_rate_terminal", q_rate_terminal);
   for (int i = 0; i < 2; ++i) {
-    if (!std::isfinite(u_min[i]))
-      return fail(idx("u_min", i) + ": must be finite, got " + std::to_string(u_min[i]));
-    if (!std::isfinite(u_max[i]))
-      return fail(idx("u_max", i) + ": must be finite, got " + std::to_string(u_max[i]));
-    if (!(u_max[i] > u_min[i]))
-      return fail(idx("u_max", i) + ": must be > u_min[" + std::to_string(i) + "] (" +
-                  std::to_string(u_min[i]) + "), got " + std::to_string(u_max[i]));
-    if (!std::isfinite(du_min[i]) || !(du_min[i] < 0.0))
-      return fail(idx("du_min", i) + ": must be finite and < 0, got " + std::to_string(du_min[i]));
-    if (!std::isfinite(du_max[i]) || !(du_max[i] > 0.0))
-      return fail(idx("du_max", i) + ": must be finite and > 0, got " + std::to_string(du_max[i]));
+    const std::string u_min_i = Check::indexed("u_min", i);
+    c.finite(u_min_i, u_min[i]);
+    c.finite(Check::indexed("u_max", i), u_max[i]);
+    c.require(Check::indexed("u_max", i), u_max[i] > u_min[i],
+              "> " + c.key_name(u_min_i) + " (" + number_text(u_min[i]) + ")", u_max[i]);
+    c.require(Check::indexed("du_min", i), std::isfinite(du_min[i]) && du_min[i] < 0.0,
+              "finite and < 0", du_min[i]);
+    c.positive(Check::indexed("du_max", i), du_max[i]);
   }
   for (int i = 0; i < 3; ++i) {
-    if (std::isnan(x_min[i]) || std::isnan(x_max[i]) || !(x_max[i] > x_min[i]))
-      return fail(idx("x_max", i) + ": must be > x_min[" + std::to_string(i) + "] (" +
-                  std::to_string(x_min[i]) + "), got " + std::to_string(x_max[i]));
+    const std::string x_min_i = Check::indexed("x_min", i);
+    c.require(Check::indexed("x_max", i), x_max[i] > x_min[i],  // false for NaN
+              "> " + c.key_name(x_min_i) + " (" + number_text(x_min[i]) + ")", x_max[i]);
   }
-  return true;
+  return c.ok();
 }
 
 void ReferenceWindow::resize(int horizon) {

@@ -5,14 +5,10 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "param_error.hpp"
+#include "skid/check.hpp"
 
 namespace skid {
 namespace {
-
-bool Fail(std::string* error, const char* key, const char* what, double v) {
-  return param_error(error, "plant", key, what, v);
-}
 
 double Sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
 
@@ -42,65 +38,41 @@ Pose ExactStep(const Pose& p, double vx, double vy, double wz, double dt_s) {
 }  // namespace
 
 bool PlantParams::IsValid(std::string* error) const {
-  struct Check { const char* key; double v; };
-  // Everything must be finite first.
-  const Check all[] = {
-      {"wheel_radius_m", wheel_radius_m}, {"half_track_m", half_track_m},
-      {"drive_time_constant_s", drive_time_constant_s},
-      {"drive_dead_zone_rad_s", drive_dead_zone_rad_s},
-      {"drive_max_speed_rad_s", drive_max_speed_rad_s},
-      {"drive_max_accel_rad_s2", drive_max_accel_rad_s2}, {"loop_rate_hz", loop_rate_hz},
-      {"vel_kp", vel_kp}, {"vel_ki", vel_ki}, {"vel_feedforward", vel_feedforward},
-      {"vel_integral_limit_rad_s", vel_integral_limit_rad_s},
-      {"dead_zone_compensation_rad_s", dead_zone_compensation_rad_s},
-      {"icr_expansion", icr_expansion}, {"lateral_slip_gain", lateral_slip_gain},
-      {"longitudinal_slip", longitudinal_slip},
-      {"wheel_speed_noise_rad_s", wheel_speed_noise_rad_s}, {"vslam_rate_hz", vslam_rate_hz},
-      {"vslam_position_noise_m", vslam_position_noise_m},
-      {"vslam_heading_noise_rad", vslam_heading_noise_rad},
-      {"vslam_latency_s", vslam_latency_s},
-      {"vslam_dropout_probability", vslam_dropout_probability}};
-  for (const Check& c : all)
-    if (!std::isfinite(c.v)) return Fail(error, c.key, "finite", c.v);
-
-  const Check positive[] = {
-      {"wheel_radius_m", wheel_radius_m}, {"half_track_m", half_track_m},
-      {"drive_time_constant_s", drive_time_constant_s},
-      {"drive_max_speed_rad_s", drive_max_speed_rad_s},
-      {"drive_max_accel_rad_s2", drive_max_accel_rad_s2}, {"loop_rate_hz", loop_rate_hz},
-      {"vslam_rate_hz", vslam_rate_hz}};
-  for (const Check& c : positive)
-    if (!(c.v > 0.0)) return Fail(error, c.key, "> 0", c.v);
-
-  const Check non_negative[] = {
-      {"drive_dead_zone_rad_s", drive_dead_zone_rad_s}, {"vel_kp", vel_kp}, {"vel_ki", vel_ki},
-      {"vel_feedforward", vel_feedforward},
-      {"vel_integral_limit_rad_s", vel_integral_limit_rad_s},
-      {"dead_zone_compensation_rad_s", dead_zone_compensation_rad_s},
-      {"wheel_speed_noise_rad_s", wheel_speed_noise_rad_s},
-      {"vslam_position_noise_m", vslam_position_noise_m},
-      {"vslam_heading_noise_rad", vslam_heading_noise_rad},
-      {"vslam_latency_s", vslam_latency_s}};
-  for (const Check& c : non_negative)
-    if (!(c.v >= 0.0)) return Fail(error, c.key, ">= 0", c.v);
-
-  if (loop_rate_hz > 1e6) return Fail(error, "loop_rate_hz", "<= 1e6", loop_rate_hz);
-  if (vslam_rate_hz > loop_rate_hz)
-    return Fail(error, "vslam_rate_hz", "<= plant.loop_rate_hz", vslam_rate_hz);
-  if (icr_expansion < 1.0) return Fail(error, "icr_expansion", ">= 1", icr_expansion);
-  if (!(longitudinal_slip >= 0.0 && longitudinal_slip < 1.0))
-    return Fail(error, "longitudinal_slip", "in [0, 1)", longitudinal_slip);
-  if (!(vslam_dropout_probability >= 0.0 && vslam_dropout_probability <= 1.0))
-    return Fail(error, "vslam_dropout_probability", "in [0, 1]", vslam_dropout_probability);
+  Check c("plant", error);
+  c.positive("wheel_radius_m", wheel_radius_m);
+  c.positive("half_track_m", half_track_m);
+  c.positive("drive_time_constant_s", drive_time_constant_s);
+  c.non_negative("drive_dead_zone_rad_s", drive_dead_zone_rad_s);
+  c.positive("drive_max_speed_rad_s", drive_max_speed_rad_s);
+  c.positive("drive_max_accel_rad_s2", drive_max_accel_rad_s2);
+  c.range("loop_rate_hz", loop_rate_hz, 0.0, 1e6, /*lo_open=*/true);
+  c.non_negative("vel_kp", vel_kp);
+  c.non_negative("vel_ki", vel_ki);
+  c.non_negative("vel_feedforward", vel_feedforward);
+  c.non_negative("vel_integral_limit_rad_s", vel_integral_limit_rad_s);
+  c.non_negative("dead_zone_compensation_rad_s", dead_zone_compensation_rad_s);
+  c.require("icr_expansion", std::isfinite(icr_expansion) && icr_expansion >= 1.0,
+            "finite and >= 1", icr_expansion);
+  c.finite("lateral_slip_gain", lateral_slip_gain);
+  c.range("longitudinal_slip", longitudinal_slip, 0.0, 1.0, false, /*hi_open=*/true);
+  c.non_negative("wheel_speed_noise_rad_s", wheel_speed_noise_rad_s);
+  c.positive("vslam_rate_hz", vslam_rate_hz);
+  c.require("vslam_rate_hz", vslam_rate_hz <= loop_rate_hz,
+            "<= plant.loop_rate_hz (" + number_text(loop_rate_hz) + ")", vslam_rate_hz);
+  c.non_negative("vslam_position_noise_m", vslam_position_noise_m);
+  c.non_negative("vslam_heading_noise_rad", vslam_heading_noise_rad);
+  c.non_negative("vslam_latency_s", vslam_latency_s);
+  c.range("vslam_dropout_probability", vslam_dropout_probability, 0.0, 1.0);
   // The pending-fix ring holds 64 fixes: the latency may span at most 60 capture periods.
-  if (vslam_latency_s * vslam_rate_hz > 60.0)
-    return Fail(error, "vslam_latency_s", "<= 60 / plant.vslam_rate_hz", vslam_latency_s);
-  return true;
+  c.require("vslam_latency_s", vslam_latency_s * vslam_rate_hz <= 60.0,
+            "<= 60 / plant.vslam_rate_hz", vslam_latency_s);
+  return c.ok();
 }
 
 Plant::Plant(const PlantParams& params, const Pose& initial_pose)
     : p_(params), rng_(params.seed), vslam_rng_(params.seed ^ 0x9E3779B97F4A7C15ULL),
       pose_(initial_pose) {
+  // A documented precondition, enforced once here at construction (not on the real-time path).
   std::string error;
   if (!p_.IsValid(&error)) throw std::invalid_argument(error);
   if (!initial_pose.allFinite()) throw std::invalid_argument("plant: initial pose not finite");

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "skid/check.hpp"
+
 namespace skid {
 namespace protocol {
 namespace {
@@ -91,57 +93,19 @@ RejectReason check_typed(const std::uint8_t* buffer, std::size_t length, Message
 
 }  // namespace
 
-const char* to_string(MessageType t) {
-  switch (t) {
-    case MessageType::kPose: return "pose";
-    case MessageType::kWheelSpeeds: return "wheel_speeds";
-    case MessageType::kWheelCommand: return "wheel_command";
-  }
-  return "unknown";
-}
+const char* to_string(MessageType t) { return enum_name(t); }
 
-const char* to_string(CommandMode m) {
-  switch (m) {
-    case CommandMode::kRun: return "run";
-    case CommandMode::kHold: return "hold";
-    case CommandMode::kStop: return "stop";
-  }
-  return "unknown";
-}
+const char* to_string(CommandMode m) { return enum_name(m); }
 
-const char* to_string(RejectReason r) {
-  switch (r) {
-    case RejectReason::kNone: return "none";
-    case RejectReason::kWrongSize: return "wrong_size";
-    case RejectReason::kBadMagic: return "bad_magic";
-    case RejectReason::kBadVersion: return "bad_version";
-    case RejectReason::kBadType: return "bad_type";
-    case RejectReason::kBadCrc: return "bad_crc";
-    case RejectReason::kNonFinite: return "non_finite";
-    case RejectReason::kOutOfRange: return "out_of_range";
-    case RejectReason::kStale: return "stale";
-    case RejectReason::kDuplicate: return "duplicate";
-    case RejectReason::kForeignSender: return "foreign_sender";
-    case RejectReason::kCount: break;
-  }
-  return "unknown";
-}
+const char* to_string(RejectReason r) { return enum_name(r); }
 
 bool Limits::IsValid(std::string* error) const {
-  const struct { const char* name; double v; } items[] = {
-      {"max_abs_position_m", max_abs_position_m},
-      {"max_abs_heading_rad", max_abs_heading_rad},
-      {"max_abs_wheel_speed_rad_s", max_abs_wheel_speed_rad_s},
-      {"max_abs_command_rad_s", max_abs_command_rad_s},
-  };
-  for (const auto& it : items) {
-    if (!(std::isfinite(it.v) && it.v > 0.0)) {
-      if (error) *error = std::string(it.name) + ": must be finite and > 0, got " +
-                          std::to_string(it.v);
-      return false;
-    }
-  }
-  return true;
+  Check c("limits", error);
+  c.positive("max_abs_position_m", max_abs_position_m);
+  c.positive("max_abs_heading_rad", max_abs_heading_rad);
+  c.positive("max_abs_wheel_speed_rad_s", max_abs_wheel_speed_rad_s);
+  c.positive("max_abs_command_rad_s", max_abs_command_rad_s);
+  return c.ok();
 }
 
 std::uint32_t crc32(const std::uint8_t* data, std::size_t length) {

@@ -3,7 +3,9 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
+#include "skid/check.hpp"
 #include "skid/trajectory.hpp"
 
 namespace skid {
@@ -55,8 +57,12 @@ class TimeWarp {
   double duration_;
 };
 
-void require(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument("trajectory: " + what);
+// Parameters are checked where they enter (TrajectoryConfig::IsValid at config load); direct
+// callers with bad parameters get the same message as an exception.
+template <typename P>
+void require_valid(const P& p) {
+  std::string error;
+  if (!p.IsValid(&error)) throw std::invalid_argument(error);
 }
 
 ReferenceSample make_sample(double x, double y, double alpha, double xd, double yd, double ad) {
@@ -136,36 +142,129 @@ class LemniscateTrajectory final : public Trajectory {
 
 }  // namespace
 
-// Invalid parameters are a programming/config error: throw std::invalid_argument with the reason.
+bool CircleParams::IsValid(std::string* error) const {
+  Check c("trajectory.circle", error);
+  c.positive("diameter_m", diameter_m);
+  c.positive("speed_mps", speed_mps);
+  c.positive("laps", laps);
+  c.each_finite("center_m", center_m);
+  c.non_negative("ramp_s", ramp_s);
+  return c.ok();
+}
+
+bool LemniscateParams::IsValid(std::string* error) const {
+  Check c("trajectory.lemniscate", error);
+  c.positive("half_length_m", half_length_m);
+  c.positive("half_width_m", half_width_m);
+  c.positive("period_s", period_s);
+  c.int_range("laps", laps, 1, 1000000);
+  c.non_negative("ramp_s", ramp_s);
+  return c.ok();
+}
+
 std::unique_ptr<Trajectory> make_circle(const CircleParams& p) {
-  require(std::isfinite(p.diameter_m) && p.diameter_m > 0.0, "circle diameter_m must be > 0");
-  require(std::isfinite(p.speed_mps) && p.speed_mps > 0.0, "circle speed_mps must be > 0");
-  require(std::isfinite(p.laps) && p.laps > 0.0, "circle laps must be > 0");
-  require(std::isfinite(p.ramp_s) && p.ramp_s >= 0.0, "circle ramp_s must be >= 0");
-  require(p.center_m.allFinite(), "circle center_m must be finite");
+  require_valid(p);
   return std::make_unique<CircleTrajectory>(p);
 }
 
 std::unique_ptr<Trajectory> make_lemniscate(const LemniscateParams& p) {
-  require(std::isfinite(p.half_length_m) && p.half_length_m > 0.0,
-          "lemniscate half_length_m must be > 0");
-  require(std::isfinite(p.half_width_m) && p.half_width_m > 0.0,
-          "lemniscate half_width_m must be > 0");
-  require(std::isfinite(p.period_s) && p.period_s > 0.0, "lemniscate period_s must be > 0");
-  require(p.laps >= 1, "lemniscate laps must be >= 1");
-  require(std::isfinite(p.ramp_s) && p.ramp_s >= 0.0, "lemniscate ramp_s must be >= 0");
+  require_valid(p);
   return std::make_unique<LemniscateTrajectory>(p);
 }
 
-std::unique_ptr<Trajectory> make_trajectory(const std::string& name, std::string* error) {
-  if (name == "circle") return make_circle(CircleParams{});
-  if (name == "lemniscate") return make_lemniscate(LemniscateParams{});
-  if (name == "multi-lemniscate") {
-    LemniscateParams p;
-    p.laps = 3;
-    return make_lemniscate(p);
+// --- registry -----------------------------------------------------------------------------------
+
+namespace {
+
+// Laps so that a lap of lap_s plus both ramps lasts at least duration_s.
+double laps_for(double duration_s, double lap_s, double ramp_s) {
+  return std::ceil((duration_s + 2.0 * ramp_s) / lap_s);
+}
+
+std::unique_ptr<Trajectory> make_circle_from(const TrajectoryConfig& c) {
+  return make_circle(c.circle);
+}
+void extend_circle(TrajectoryConfig* c, double duration_s) {
+  const CircleParams& p = c->circle;
+  const double lap_s = M_PI * p.diameter_m / p.speed_mps;
+  c->circle.laps = std::max(p.laps, laps_for(duration_s, lap_s, p.ramp_s));
+}
+
+std::unique_ptr<Trajectory> make_lemniscate_from(const TrajectoryConfig& c) {
+  return make_lemniscate(c.lemniscate);
+}
+std::unique_ptr<Trajectory> make_multi_lemniscate_from(const TrajectoryConfig& c) {
+  LemniscateParams p = c.lemniscate;
+  p.laps = c.multi_laps;
+  return make_lemniscate(p);
+}
+// One rule for both lemniscate types: the lap count of either may be the one in use.
+void extend_lemniscate(TrajectoryConfig* c, double duration_s) {
+  const LemniscateParams& p = c->lemniscate;
+  const int laps = static_cast<int>(laps_for(duration_s, p.period_s, p.ramp_s));
+  c->lemniscate.laps = std::max(p.laps, laps);
+  c->multi_laps = std::max(c->multi_laps, laps);
+}
+
+}  // namespace
+
+// Adding a built-in trajectory type touches two files: its parameters (a struct with IsValid and
+// for_each_field, and a member of TrajectoryConfig) in include/skid/trajectory.hpp, and its
+// implementation plus one row of this table in this file. Config files, command lines and the
+// tools read the names from here.
+const std::vector<TrajectoryType>& trajectory_types() {
+  static const std::vector<TrajectoryType> kTypes = {
+      {"circle", make_circle_from, extend_circle},
+      {"lemniscate", make_lemniscate_from, extend_lemniscate},
+      {"multi-lemniscate", make_multi_lemniscate_from, extend_lemniscate},
+  };
+  return kTypes;
+}
+
+const TrajectoryType* find_trajectory_type(const std::string& name) {
+  for (const TrajectoryType& t : trajectory_types())
+    if (name == t.name) return &t;
+  return nullptr;
+}
+
+std::string trajectory_type_names(const char* separator) {
+  std::string all;
+  for (const TrajectoryType& t : trajectory_types()) {
+    if (!all.empty()) all += separator;
+    all += t.name;
   }
-  return load_trajectory_file(name, error);
+  return all;
+}
+
+bool TrajectoryConfig::IsValid(std::string* error) const {
+  Check c("trajectory", error);
+  c.require_text("name", !name.empty(), trajectory_type_names(", ") + " or a file path",
+                 "''");
+  if (!c.ok()) return false;
+  if (!circle.IsValid(error) || !lemniscate.IsValid(error)) return false;
+  Check m("trajectory", error);
+  m.int_range("multi_laps", multi_laps, 1, 1000000);
+  return m.ok();
+}
+
+std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& config, std::string* error) {
+  std::string e;
+  if (!config.IsValid(&e)) {
+    if (error) *error = e;
+    return nullptr;
+  }
+  if (const TrajectoryType* type = find_trajectory_type(config.name)) return type->make(config);
+  std::unique_ptr<Trajectory> file = load_trajectory_file(config.name, &e);
+  if (!file && error) {
+    *error = e + " (trajectory.name is a file path or one of " + trajectory_type_names() + ")";
+  }
+  return file;
+}
+
+std::unique_ptr<Trajectory> make_trajectory(const std::string& name, std::string* error) {
+  TrajectoryConfig config;
+  config.name = name;
+  return make_trajectory(config, error);
 }
 
 }  // namespace skid

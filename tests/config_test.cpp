@@ -192,7 +192,7 @@ daemon:
   pose_timeout_s: 0.3
   odometry_limit_s: 2.0
   wheel_timeout_s: 0.03
-  max_consecutive_fallbacks: 20
+  max_consecutive_failures: 20
   recovery_hold_s: 0.7
   decel_rad_s2: 0.1
   sequence_restart_timeout_s: 0.8
@@ -317,7 +317,7 @@ simulator:
   EXPECT_EQ(d.pose_timeout_s, 0.3);
   EXPECT_EQ(d.odometry_limit_s, 2.0);
   EXPECT_EQ(d.wheel_timeout_s, 0.03);
-  EXPECT_EQ(d.max_consecutive_fallbacks, 20);
+  EXPECT_EQ(d.max_consecutive_failures, 20);
   EXPECT_EQ(d.recovery_hold_s, 0.7);
   EXPECT_EQ(d.decel_rad_s2, 0.1);
   EXPECT_EQ(d.sequence_restart_timeout_s, 0.8);
@@ -432,9 +432,9 @@ TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
   EXPECT_EQ(apply_error("simulator: {command_port: 0}"),
             "simulator.command_port: must be in [1, 65535], got 0");
   EXPECT_EQ(apply_error("daemon: {wheel_port: 47601}"),
-            "daemon.wheel_port: must differ from daemon.pose_port (47601)");
+            "daemon.wheel_port: must be different from daemon.pose_port, got 47601");
   EXPECT_EQ(apply_error("daemon: {command_port: 47602}"),
-            "daemon.command_port: must differ from daemon.wheel_port (47602)");
+            "daemon.command_port: must be different from daemon.wheel_port, got 47602");
   // A remote command destination may reuse an input port number.
   EXPECT_EQ(apply_error("daemon: {command_address: 192.168.0.20, command_port: 47602}"), "");
   EXPECT_EQ(apply_error("daemon: {bind_address: localhost}"),
@@ -445,8 +445,8 @@ TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
             "daemon.control_rate_hz: must be in (0, 10000], got 0");
   EXPECT_EQ(apply_error("daemon: {pose_timeout_s: -1}"),
             "daemon.pose_timeout_s: must be in (0, 60], got -1");
-  EXPECT_EQ(apply_error("daemon: {max_consecutive_fallbacks: 0}"),
-            "daemon.max_consecutive_fallbacks: must be in [1, 1000000], got 0");
+  EXPECT_EQ(apply_error("daemon: {max_consecutive_failures: 0}"),
+            "daemon.max_consecutive_failures: must be in [1, 1000000], got 0");
   EXPECT_EQ(apply_error("daemon: {realtime: {fifo_priority: 100}}"),
             "daemon.realtime.fifo_priority: must be in [0, 99], got 100");
   EXPECT_EQ(apply_error("simulator: {realtime: {cpu_affinity: -2}}"),

@@ -52,7 +52,7 @@ TEST(EstimatorParams, DefaultsValidAndErrorsNameTheKey) {
   p = EstimatorParams();
   p.wheel_rate_hz = 0;
   EXPECT_FALSE(p.IsValid(&err));
-  EXPECT_EQ(err, "estimator.wheel_rate_hz: must be > 0, got 0");
+  EXPECT_EQ(err, "estimator.wheel_rate_hz: must be >= 1, got 0");
   p = EstimatorParams();
   p.max_odometry_gap_s = std::nan("");
   EXPECT_FALSE(p.IsValid(&err));

@@ -451,13 +451,13 @@ TEST(ModelTest, IsValidRejectsBadValuesNamingTheField) {
   };
   using P = PlatformParams;
   const std::vector<Case> cases = {
-      {&P::wheel_radius_m, -1.0, "platform.wheel_radius_m: must be > 0, got -1"},
+      {&P::wheel_radius_m, -1.0, "platform.wheel_radius_m: must be finite and > 0, got -1"},
       {&P::wheel_radius_m, 0.0, "platform.wheel_radius_m"},
       {&P::wheel_radius_m, NAN, "platform.wheel_radius_m: must be finite and > 0, got nan"},
-      {&P::half_track_m, 0.0, "platform.half_track_m: must be > 0, got 0"},
+      {&P::half_track_m, 0.0, "platform.half_track_m: must be finite and > 0, got 0"},
       {&P::half_track_m, INFINITY, "platform.half_track_m"},
       {&P::half_wheelbase_m, -0.5, "platform.half_wheelbase_m"},
-      {&P::dead_zone_rad_s, -0.01, "platform.dead_zone_rad_s: must be >= 0, got -0.01"},
+      {&P::dead_zone_rad_s, -0.01, "platform.dead_zone_rad_s: must be finite and >= 0, got -0.01"},
       {&P::dead_zone_rad_s, NAN, "platform.dead_zone_rad_s"},
       {&P::dead_zone_width_rad_s, 0.0, "platform.dead_zone_width_rad_s"},
       {&P::dead_zone_width_rad_s, -1e-3, "platform.dead_zone_width_rad_s"},

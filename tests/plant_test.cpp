@@ -38,7 +38,7 @@ TEST(PlantParams, DefaultsValidAndErrorsNameTheKey) {
 
   p.vslam_rate_hz = 0.0;
   EXPECT_FALSE(p.IsValid(&err));
-  EXPECT_EQ(err, "plant.vslam_rate_hz: must be > 0, got 0");
+  EXPECT_EQ(err, "plant.vslam_rate_hz: must be finite and > 0, got 0");
 
   p = PlantParams();
   p.drive_time_constant_s = std::nan("");

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "skid/controller.hpp"
+#include "skid/names.hpp"
 
 using namespace skid;
 
@@ -25,15 +26,6 @@ double pct(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
   const size_t i = std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5));
   return v[i];
-}
-
-const char* mode_name(HessianMode h) {
-  switch (h) {
-    case HessianMode::kLimitedMemory: return "limited-memory";
-    case HessianMode::kExact: return "exact";
-    case HessianMode::kGaussNewton: return "gauss-newton";
-  }
-  return "?";
 }
 
 int usage(const char* msg) {
@@ -57,10 +49,10 @@ int main(int argc, char** argv) {
     if (a == "--hessian" && (v = next())) {
       const std::string h = v;
       if (h == "all") continue;
-      if (h == "limited-memory") modes = {HessianMode::kLimitedMemory};
-      else if (h == "exact") modes = {HessianMode::kExact};
-      else if (h == "gauss-newton") modes = {HessianMode::kGaussNewton};
-      else return usage("--hessian: limited-memory|exact|gauss-newton|all");
+      HessianMode m;
+      if (!parse_enum(h, &m))
+        return usage(("--hessian: " + enum_names_list<HessianMode>("|") + "|all").c_str());
+      modes = {m};
     } else if (a == "--cycles" && (v = next())) {
       cycles = std::atoi(v);
     } else if (a == "--cycle-s" && (v = next())) {
@@ -158,7 +150,7 @@ int main(int argc, char** argv) {
       }
     }
     std::printf("%-15s %7d %8.0f %8.0f %8.0f %8.2f %6ld %9.2e %9.2e %9.4f %9.2e %9.2e\n",
-                mode_name(h), cycles, pct(t_us, 0.5), pct(t_us, 0.99), pct(t_us, 1.0),
+                enum_name(h), cycles, pct(t_us, 0.5), pct(t_us, 0.99), pct(t_us, 1.0),
                 it_sum / cycles, fallbacks, pct(du_dev, 0.5), pct(du_dev, 1.0),
                 std::sqrt(sq / std::max(n_sq, 1)), pct(viol, 0.5), pct(viol, 1.0));
   }

@@ -29,14 +29,8 @@ struct Run {
 std::unique_ptr<skid::Trajectory> long_trajectory(const skid::SkidConfig& c, double duration_s,
                                                    std::string* error) {
   skid::TrajectoryConfig t = c.trajectory;
-  if (t.name == "circle") {
-    const double lap_s = M_PI * t.circle.diameter_m / t.circle.speed_mps;
-    t.circle.laps = std::max(t.circle.laps, std::ceil((duration_s + 2 * t.circle.ramp_s) / lap_s));
-  } else if (t.name == "lemniscate" || t.name == "multi-lemniscate") {
-    const int laps = static_cast<int>(
-        std::ceil((duration_s + 2 * t.lemniscate.ramp_s) / t.lemniscate.period_s));
-    t.lemniscate.laps = std::max(t.lemniscate.laps, laps);
-    t.multi_laps = std::max(t.multi_laps, laps);
+  if (const skid::TrajectoryType* type = skid::find_trajectory_type(t.name)) {
+    type->extend(&t, duration_s);
   }
   return skid::make_trajectory(t, error);
 }

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "skid/config.hpp"
+#include "skid/names.hpp"
 #include "skid/sim.hpp"
 
 namespace {
@@ -44,12 +45,9 @@ void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid:
   std::printf("paper (real platform): circle 5.42/5.45 cm, 1.4/1.8 mm/s; lemniscate 4.97/5.93 cm,"
               " 3.5/4.2 mm/s; repeated 5.00/6.20 cm, 3.8/5.0 mm/s (avg/RMS)\n");
   std::printf("\nController cycle time (estimate + reference + warm start + solve), solver %s",
-              c.solver.backend == skid::SolverBackend::kRti ? "rti" : "ipopt");
+              skid::enum_name(c.solver.backend));
   if (c.solver.backend == skid::SolverBackend::kIpopt)
-    std::printf(" (hessian %s)", c.solver.hessian == skid::HessianMode::kExact ? "exact"
-                                 : c.solver.hessian == skid::HessianMode::kGaussNewton
-                                     ? "gauss-newton"
-                                     : "limited-memory");
+    std::printf(" (hessian %s)", skid::enum_name(c.solver.hessian));
   std::printf(", max_iter %d, control rate %.0f Hz:\n", c.solver.max_iter,
               c.sim.control_rate_hz);
   std::printf("%-18s %9s %9s %9s %9s %10s %9s\n", "trajectory", "median", "p99", "p99.9", "max",
@@ -119,10 +117,11 @@ int main(int argc, char** argv) {
   app.add_option("--max-iter", max_iter, "solver iterations per control cycle")
       ->check(CLI::Range(1, 1000));
   app.add_option("--hessian", hessian, "limited-memory|exact|gauss-newton (Ipopt)")
-      ->check(CLI::IsMember({"limited-memory", "exact", "gauss-newton"}));
-  app.add_option("--solver", solver, "ipopt|rti")->check(CLI::IsMember({"ipopt", "rti"}));
+      ->check(CLI::IsMember(skid::enum_names<skid::HessianMode>()));
+  app.add_option("--solver", solver, "ipopt|rti")
+      ->check(CLI::IsMember(skid::enum_names<skid::SolverBackend>()));
   app.add_option("--effort", effort, "absolute (|u|_R, the paper) | deviation (|u - u_ff|_R)")
-      ->check(CLI::IsMember({"absolute", "deviation"}));
+      ->check(CLI::IsMember(skid::enum_names<skid::EffortTerm>()));
   app.add_option("--control-rate-hz", control_rate_hz, "controller rate (default 1000)")
       ->check(CLI::Range(1.0, 10000.0));
   app.add_option("--summary-json", summary_json, "write the results as JSON");
@@ -143,14 +142,11 @@ int main(int argc, char** argv) {
   if (seed >= 0) config.plant.seed = static_cast<uint64_t>(seed);
   if (max_iter > 0) config.solver.max_iter = max_iter;
   if (!hessian.empty())
-    config.solver.hessian = hessian == "exact"          ? skid::HessianMode::kExact
-                            : hessian == "gauss-newton" ? skid::HessianMode::kGaussNewton
-                                                        : skid::HessianMode::kLimitedMemory;
+    skid::parse_enum(hessian, &config.solver.hessian);  // checked by IsMember
   if (!solver.empty())
-    config.solver.backend = solver == "rti" ? skid::SolverBackend::kRti : skid::SolverBackend::kIpopt;
+    skid::parse_enum(solver, &config.solver.backend);
   if (!effort.empty())
-    config.ocp.effort = effort == "deviation" ? skid::EffortTerm::kDeviation
-                                              : skid::EffortTerm::kAbsolute;
+    skid::parse_enum(effort, &config.ocp.effort);
   if (duration_s > 0.0) config.sim.duration_s = duration_s;
   if (control_rate_hz > 0.0) config.sim.control_rate_hz = control_rate_hz;
   if (!skid::validate(config, &error)) {

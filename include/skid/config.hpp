@@ -25,14 +25,6 @@ struct SimParams {
   bool IsValid(std::string* error) const;
 };
 
-struct TrajectoryConfig {
-  std::string name = "lemniscate";   // circle | lemniscate | multi-lemniscate | file path
-                                     // (relative: see apply_config_file)
-  CircleParams circle;
-  LemniscateParams lemniscate;
-  int multi_laps = 3;                // laps of "multi-lemniscate"
-};
-
 // Real-time settings of a process's periodic thread (daemon.realtime, simulator.realtime). Each
 // one is best effort: a failure is reported and the process continues without it.
 struct RealtimeParams {
@@ -65,7 +57,7 @@ struct DaemonParams {
   double odometry_limit_s = 1.0;      // how long after pose_timeout_s to continue on odometry;
                                       // then decelerate within ocp.du bounds to STOP
   double wheel_timeout_s = 0.02;      // newest wheel speeds older than this: STOP
-  int max_consecutive_fallbacks = 50; // K failed / non-finite solves in a row: decelerate to STOP
+  int max_consecutive_failures = 50;  // K failed / non-finite solves in a row: decelerate to STOP
   double recovery_hold_s = 0.5;       // after a fault, both streams fresh this long: re-initialise,
                                       // then RUN
   double decel_rad_s2 = 0.2;          // wheel-speed ramp to zero when stopping; at most the
@@ -124,8 +116,10 @@ bool is_ipv4_address(const std::string& text);
 // errors. Validates the whole result. Returns false and sets *error on the first problem, leaving
 // *config unchanged (all or nothing). An empty document changes nothing.
 // YAML shape: one mapping per struct, keys = field names (`ocp: {horizon: 30, q_pose: [20, 20,
-// 12]}`); vectors as lists; enums as text (integrator euler|rk4, effort absolute|deviation,
-// solver.backend ipopt|rti, solver.hessian limited-memory|exact|gauss-newton); solver.ipopt_options
+// 12]}`); vectors as lists; enums as text, by the names of skid/names.hpp (integrator euler|rk4,
+// effort absolute|deviation, solver.backend ipopt|rti, solver.hessian
+// limited-memory|exact|gauss-newton); a renamed key is an error naming the new key (daemon.
+// max_consecutive_fallbacks -> daemon.max_consecutive_failures); solver.ipopt_options
 // a mapping of option name to scalar (merged by name). config/skid-nmpcd.yaml and
 // config/skid-sim.yaml document every key.
 // apply_config_yaml keeps a relative trajectory.name file path as given (relative to the working
@@ -143,8 +137,5 @@ bool apply_config_file(const std::string& path, SkidConfig* config, std::string*
 // Every section's checks (the Params' IsValid) plus cross-checks between sections, e.g.
 // estimator.history_s > plant.vslam_latency_s.
 bool validate(const SkidConfig& config, std::string* error);
-
-// The trajectory the config names (nullptr and *error on failure).
-std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& t, std::string* error);
 
 }  // namespace skid

@@ -28,7 +28,8 @@ struct EstimatorParams {
 // No allocation after construction.
 class Estimator {
  public:
-  // Throws std::invalid_argument (IsValid's message) for invalid params.
+  // Preconditions: platform.IsValid() (asserted by Model) and params.IsValid(); invalid params
+  // throw std::invalid_argument with IsValid's message.
   Estimator(const PlatformParams& platform, const EstimatorParams& params);
 
   // Measured side wheel speeds [right, left] rad/s sampled at t_s (strictly increasing).

@@ -33,6 +33,7 @@ using ResidualJac = Eigen::Matrix<double, 8, 5>;  // d r / d [x; u]
 
 class Model {
  public:
+  // Precondition: params.IsValid() (checked where parameters enter; asserted in debug builds).
   explicit Model(const PlatformParams& params);
   const PlatformParams& params() const { return params_; }
 

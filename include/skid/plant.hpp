@@ -53,7 +53,8 @@ struct VslamFix {
 
 class Plant {
  public:
-  // Throws std::invalid_argument (IsValid's message) for invalid params.
+  // Precondition: params.IsValid(); invalid params throw std::invalid_argument with IsValid's
+  // message.
   Plant(const PlantParams& params, const Pose& initial_pose);
 
   // Wheel speed setpoints [right, left] rad/s for the low-level loop (held until changed).

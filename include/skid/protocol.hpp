@@ -13,6 +13,8 @@
 #include <cstdint>
 #include <string>
 
+#include "skid/enum_names.hpp"
+
 namespace skid {
 namespace protocol {
 
@@ -215,4 +217,34 @@ SideSpeeds side_speeds(const std::array<double, 4>& wheel_rad_s);  // FL, FR, RR
 inline SideSpeeds side_speeds(const WheelSpeedsMessage& m) { return side_speeds(m.wheel_rad_s); }
 
 }  // namespace protocol
+}  // namespace skid
+
+// The protocol's names (logs, JSON summaries): one table per enum.
+namespace skid {
+
+template <>
+struct EnumNames<protocol::MessageType> {
+  using T = protocol::MessageType;
+  static constexpr EnumName<T> kTable[] = {
+      {T::kPose, "pose"}, {T::kWheelSpeeds, "wheel_speeds"}, {T::kWheelCommand, "wheel_command"}};
+};
+
+template <>
+struct EnumNames<protocol::CommandMode> {
+  using T = protocol::CommandMode;
+  static constexpr EnumName<T> kTable[] = {{T::kRun, "run"}, {T::kHold, "hold"}, {T::kStop, "stop"}};
+};
+
+template <>
+struct EnumNames<protocol::RejectReason> {
+  using T = protocol::RejectReason;
+  static constexpr EnumName<T> kTable[] = {
+      {T::kNone, "none"},          {T::kWrongSize, "wrong_size"},
+      {T::kBadMagic, "bad_magic"}, {T::kBadVersion, "bad_version"},
+      {T::kBadType, "bad_type"},   {T::kBadCrc, "bad_crc"},
+      {T::kNonFinite, "non_finite"}, {T::kOutOfRange, "out_of_range"},
+      {T::kStale, "stale"},        {T::kDuplicate, "duplicate"},
+      {T::kForeignSender, "foreign_sender"}};
+};
+
 }  // namespace skid

@@ -30,6 +30,16 @@ struct CircleParams {
   double laps = 1.0;
   Vec2 center_m = Vec2(0.0, 6.0);  // starts at the origin heading +x, turning left
   double ramp_s = 8.0;  // smooth start from rest / stop at the end (keeps |du| <= 0.2 rad/s^2)
+  bool IsValid(std::string* error) const;  // keys "trajectory.circle.*"
+  // The YAML keys: f(key, &field) for every field (the config reader walks these).
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("diameter_m", &diameter_m);
+    f("speed_mps", &speed_mps);
+    f("laps", &laps);
+    f("center_m", &center_m);
+    f("ramp_s", &ramp_s);
+  }
 };
 
 // Gerono lemniscate x = A sin(w t), y = B sin(2 w t): 19 x 10 m means A = 9.5, B = 5.
@@ -39,14 +49,64 @@ struct LemniscateParams {
   double period_s = 240.0;     // one lap
   int laps = 1;
   double ramp_s = 8.0;  // smooth start from rest / stop at the end (keeps |du| <= 0.2 rad/s^2)
+  bool IsValid(std::string* error) const;  // keys "trajectory.lemniscate.*"
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("half_length_m", &half_length_m);
+    f("half_width_m", &half_width_m);
+    f("period_s", &period_s);
+    f("laps", &laps);
+    f("ramp_s", &ramp_s);
+  }
 };
 
+// YAML section "trajectory": a built-in type by name (see trajectory_types()) or a file path.
+struct TrajectoryConfig {
+  std::string name = "lemniscate";   // circle | lemniscate | multi-lemniscate | file path
+                                     // (relative: see apply_config_file)
+  CircleParams circle;
+  LemniscateParams lemniscate;
+  int multi_laps = 3;                // laps of "multi-lemniscate"
+  // Every built-in type's parameters (also those of types not named, as the config file sets
+  // them all); keys "trajectory.*".
+  bool IsValid(std::string* error) const;
+  // The YAML keys; a struct field is a nested section (trajectory.circle.*).
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("name", &name);
+    f("circle", &circle);
+    f("lemniscate", &lemniscate);
+    f("multi_laps", &multi_laps);
+  }
+};
+
+// Invalid parameters (IsValid false) throw std::invalid_argument with IsValid's message.
 std::unique_ptr<Trajectory> make_circle(const CircleParams& p);
 std::unique_ptr<Trajectory> make_lemniscate(const LemniscateParams& p);
 // Loads CSV (`t,x,y` or `t,x,y,alpha`) or TUM (`t tx ty tz qx qy qz qw`, `#` comments) and
 // interpolates it smoothly (C2). On failure returns nullptr and sets *error (naming the line).
 std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error);
-// "circle" | "lemniscate" | "multi-lemniscate" | a file path.
+
+// A built-in trajectory type: its name in config files and on command lines, how to build it
+// from the config, and how to lengthen the config so that it lasts at least duration_s (more
+// laps; benchmarks run longer than one lap).
+struct TrajectoryType {
+  const char* name;
+  std::unique_ptr<Trajectory> (*make)(const TrajectoryConfig& config);
+  void (*extend)(TrajectoryConfig* config, double duration_s);
+};
+// Every built-in type, in the order of help texts (circle, lemniscate, multi-lemniscate).
+const std::vector<TrajectoryType>& trajectory_types();
+// The built-in type called name; nullptr for any other name (a file path).
+const TrajectoryType* find_trajectory_type(const std::string& name);
+// "circle | lemniscate | multi-lemniscate" (with the given separator).
+std::string trajectory_type_names(const char* separator = " | ");
+
+// The trajectory the config names: validates it (TrajectoryConfig::IsValid), then builds the
+// built-in type or loads the file. nullptr and *error on failure; a file that does not load also
+// lists the built-in names.
+std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& config, std::string* error);
+// The same with default parameters: a built-in name or a file path.
 std::unique_ptr<Trajectory> make_trajectory(const std::string& name, std::string* error);
 
 }  // namespace skid

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "skid/check.hpp"
+
 namespace skid {
 
 namespace {
@@ -16,31 +18,18 @@ constexpr double kNever = -1e300;
 }  // namespace
 
 bool SafetyParams::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (!(control_rate_hz > 0.0 && control_rate_hz <= 10000.0))
-    return fail("control_rate_hz: must be in (0, 10000], got " + std::to_string(control_rate_hz));
-  if (!(pose_timeout_s > 0.0)) return fail("pose_timeout_s: must be > 0");
-  if (!(odometry_limit_s >= 0.0)) return fail("odometry_limit_s: must be >= 0");
-  if (!(wheel_timeout_s > 0.0)) return fail("wheel_timeout_s: must be > 0");
-  if (max_consecutive_failures < 1) return fail("max_consecutive_failures: must be >= 1");
-  if (!(recovery_hold_s >= 0.0)) return fail("recovery_hold_s: must be >= 0");
-  if (!(decel_rad_s2 > 0.0)) return fail("decel_rad_s2: must be > 0");
-  return true;
+  Check c("", error);
+  c.range("control_rate_hz", control_rate_hz, 0.0, 10000.0, /*lo_open=*/true);
+  c.positive("pose_timeout_s", pose_timeout_s);
+  c.non_negative("odometry_limit_s", odometry_limit_s);
+  c.positive("wheel_timeout_s", wheel_timeout_s);
+  c.at_least("max_consecutive_failures", max_consecutive_failures, 1);
+  c.non_negative("recovery_hold_s", recovery_hold_s);
+  c.positive("decel_rad_s2", decel_rad_s2);
+  return c.ok();
 }
 
-const char* to_string(State s) {
-  switch (s) {
-    case State::kWaitData: return "WAIT_DATA";
-    case State::kRun: return "RUN";
-    case State::kDecel: return "DECEL";
-    case State::kStop: return "STOP";
-    case State::kFinished: return "FINISHED";
-  }
-  return "?";
-}
+const char* to_string(State s) { return enum_name(s); }
 
 protocol::CommandMode wire_mode(State s) {
   switch (s) {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "skid/controller.hpp"
+#include "skid/enum_names.hpp"
 #include "skid/estimator.hpp"
 #include "skid/protocol.hpp"
 #include "skid/trajectory.hpp"
@@ -31,6 +32,14 @@ struct SafetyParams {
 // RUN (during kDecel the daemon itself ramps the speeds down within the acceleration bound),
 // kStop and kFinished -> STOP (speeds 0).
 enum class State { kWaitData, kRun, kDecel, kStop, kFinished };
+template <>
+struct EnumNames<State> {  // logs and JSON summaries
+  static constexpr EnumName<State> kTable[] = {{State::kWaitData, "WAIT_DATA"},
+                                               {State::kRun, "RUN"},
+                                               {State::kDecel, "DECEL"},
+                                               {State::kStop, "STOP"},
+                                               {State::kFinished, "FINISHED"}};
+};
 const char* to_string(State s);
 protocol::CommandMode wire_mode(State s);
 

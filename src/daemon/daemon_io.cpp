@@ -62,7 +62,7 @@ SafetyParams safety_params(const SkidConfig& c) {
   s.pose_timeout_s = d.pose_timeout_s;
   s.odometry_limit_s = d.odometry_limit_s;
   s.wheel_timeout_s = d.wheel_timeout_s;
-  s.max_consecutive_failures = d.max_consecutive_fallbacks;
+  s.max_consecutive_failures = d.max_consecutive_failures;
   s.recovery_hold_s = d.recovery_hold_s;
   // Never faster than the tighter of the OCP's acceleration bounds.
   const double du = std::min(-c.ocp.du_min.maxCoeff(), c.ocp.du_max.minCoeff());

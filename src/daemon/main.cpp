@@ -20,6 +20,7 @@
 #include "rt.hpp"
 #include "skid/config.hpp"
 #include "skid/metrics.hpp"
+#include "skid/names.hpp"
 #include "skid/protocol.hpp"
 #include "spsc_queue.hpp"
 #include "udp.hpp"
@@ -160,7 +161,7 @@ int main(int argc, char** argv) {
       "listening on %s (pose %d, wheel speeds %d), commands to %s:%d, %.0f Hz, solver %s, "
       "trajectory %s (%.1f s)",
       d.bind_address.c_str(), d.pose_port, d.wheel_port, d.command_address.c_str(), d.command_port,
-      d.control_rate_hz, config.solver.backend == SolverBackend::kRti ? "rti" : "ipopt",
+      d.control_rate_hz, enum_name(config.solver.backend),
       trajectory->name().c_str(), trajectory->duration_s());
 
   PacketIntake intake(d, &core);
@@ -353,7 +354,7 @@ int main(int argc, char** argv) {
 
   if (!summary_path.empty()) {
     std::string j = "{\n";
-    j += "  \"solver_backend\": " + json_string(config.solver.backend == SolverBackend::kRti ? "rti" : "ipopt") + ",\n";
+    j += "  \"solver_backend\": " + json_string(enum_name(config.solver.backend)) + ",\n";
     j += "  \"trajectory\": " + json_string(trajectory->name()) + ",\n";
     j += "  \"control_rate_hz\": " + json_number(d.control_rate_hz) + ",\n";
     j += "  \"start_monotonic_ns\": " + std::to_string(t_start_ns) + ",\n";

@@ -1,0 +1,46 @@
+// Name tables of the core's enums (the protocol's are in skid/protocol.hpp) (see skid/enum_names.hpp): the spelling in config files, on
+// the command line, in logs and in JSON summaries.
+#pragma once
+#include "skid/enum_names.hpp"
+#include "skid/model.hpp"
+#include "skid/ocp.hpp"
+#include "skid/solver.hpp"
+
+namespace skid {
+
+template <>
+struct EnumNames<Integrator> {
+  static constexpr EnumName<Integrator> kTable[] = {{Integrator::kEuler, "euler"},
+                                                    {Integrator::kRk4, "rk4"}};
+};
+
+template <>
+struct EnumNames<EffortTerm> {
+  static constexpr EnumName<EffortTerm> kTable[] = {{EffortTerm::kAbsolute, "absolute"},
+                                                    {EffortTerm::kDeviation, "deviation"}};
+};
+
+template <>
+struct EnumNames<SolverBackend> {
+  static constexpr EnumName<SolverBackend> kTable[] = {{SolverBackend::kIpopt, "ipopt"},
+                                                       {SolverBackend::kRti, "rti"}};
+};
+
+template <>
+struct EnumNames<HessianMode> {
+  static constexpr EnumName<HessianMode> kTable[] = {
+      {HessianMode::kLimitedMemory, "limited-memory"},
+      {HessianMode::kExact, "exact"},
+      {HessianMode::kGaussNewton, "gauss-newton"}};
+};
+
+template <>
+struct EnumNames<SolveStatus> {
+  static constexpr EnumName<SolveStatus> kTable[] = {
+      {SolveStatus::kConverged, "converged"},
+      {SolveStatus::kIterationLimit, "iteration-limit"},
+      {SolveStatus::kFailed, "failed"},
+      {SolveStatus::kNonFinite, "non-finite"}};
+};
+
+}  // namespace skid
