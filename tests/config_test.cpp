@@ -1,5 +1,6 @@
 // YAML configuration: defaults, shipped files, every key, and errors that name the key.
 #include "skid/config.hpp"
+#include "skid/names.hpp"
 
 #include <gtest/gtest.h>
 
@@ -426,6 +427,73 @@ TEST(Config, TypeErrorsNameTheKey) {
             "daemon.pose_port: expected an integer, got '99999999999'");
 }
 
+TEST(Config, RenamedKeyNamesTheNewKey) {
+  EXPECT_EQ(apply_error("daemon: {max_consecutive_fallbacks: 20}"),
+            "daemon.max_consecutive_fallbacks: renamed to daemon.max_consecutive_failures");
+  SkidConfig c;
+  EXPECT_EQ(apply_error("daemon: {max_consecutive_failures: 20}", &c), "");
+  EXPECT_EQ(c.daemon.max_consecutive_failures, 20);
+}
+
+// Every name of an enum's table parses back to its value, in config files too; an unknown name
+// lists every valid one.
+template <typename E>
+void expect_round_trip(const char* yaml_key, E SkidConfig::*unused = nullptr) {
+  (void)unused;
+  const std::vector<std::string> names = enum_names<E>();
+  ASSERT_FALSE(names.empty());
+  for (const std::string& n : names) {
+    E v{};
+    ASSERT_TRUE(parse_enum(n, &v)) << n;
+    EXPECT_EQ(enum_name(v), n);
+  }
+  E v{};
+  EXPECT_FALSE(parse_enum("no-such-name", &v));
+  std::string section(yaml_key), key(yaml_key);
+  section = section.substr(0, section.find('.'));
+  key = key.substr(key.find('.') + 1);
+  for (const std::string& n : names) {
+    EXPECT_EQ(apply_error(section + ": {" + key + ": " + n + "}"), "") << n;
+  }
+  std::string all;
+  for (const std::string& n : names) all += (all.empty() ? "" : " | ") + n;
+  EXPECT_EQ(apply_error(section + ": {" + key + ": no-such-name}"),
+            std::string(yaml_key) + ": expected one of " + all + ", got 'no-such-name'");
+}
+
+TEST(Config, EnumNamesRoundTrip) {
+  expect_round_trip<Integrator>("ocp.integrator");
+  expect_round_trip<EffortTerm>("ocp.effort");
+  expect_round_trip<SolverBackend>("solver.backend");
+  expect_round_trip<HessianMode>("solver.hessian");
+  EXPECT_STREQ(enum_name(SolverBackend::kRti), "rti");
+  EXPECT_STREQ(enum_name(HessianMode::kGaussNewton), "gauss-newton");
+  EXPECT_EQ(enum_names_list<Integrator>(), "euler | rk4");
+}
+
+TEST(Config, EnumNamesOfLogsAndMessages) {
+  for (SolveStatus s : {SolveStatus::kConverged, SolveStatus::kIterationLimit,
+                        SolveStatus::kFailed, SolveStatus::kNonFinite}) {
+    SolveStatus back{};
+    ASSERT_TRUE(parse_enum(to_string(s), &back)) << to_string(s);
+    EXPECT_EQ(back, s);
+  }
+  for (protocol::CommandMode m : {protocol::CommandMode::kRun, protocol::CommandMode::kHold,
+                                  protocol::CommandMode::kStop}) {
+    protocol::CommandMode back{};
+    ASSERT_TRUE(parse_enum(protocol::to_string(m), &back));
+    EXPECT_EQ(back, m);
+  }
+  for (int i = 0; i < protocol::kNumRejectReasons; ++i) {
+    const auto r = static_cast<protocol::RejectReason>(i);
+    protocol::RejectReason back{};
+    ASSERT_TRUE(parse_enum(protocol::to_string(r), &back)) << i;
+    EXPECT_EQ(back, r);
+  }
+  EXPECT_STREQ(protocol::to_string(protocol::RejectReason::kCount), "unknown");
+  EXPECT_STREQ(protocol::to_string(protocol::MessageType::kWheelCommand), "wheel_command");
+}
+
 TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
   EXPECT_EQ(apply_error("daemon: {pose_port: 70000}"),
             "daemon.pose_port: must be in [1, 65535], got 70000");
@@ -573,6 +641,17 @@ TEST(Config, Ipv4Addresses) {
   EXPECT_FALSE(is_ipv4_address("1..3.4"));
   EXPECT_FALSE(is_ipv4_address("0001.2.3.4"));
   EXPECT_FALSE(is_ipv4_address("::1"));
+}
+
+TEST(MakeTrajectory, EveryRegisteredNameBuildsFromTheConfig) {
+  for (const TrajectoryType& type : trajectory_types()) {
+    SkidConfig c;
+    ASSERT_EQ(apply_error(std::string("trajectory: {name: ") + type.name + "}", &c), "");
+    std::string error;
+    auto t = make_trajectory(c.trajectory, &error);
+    ASSERT_NE(t, nullptr) << type.name << ": " << error;
+    EXPECT_GT(t->duration_s(), 0.0);
+  }
 }
 
 TEST(MakeTrajectory, NamesAndFiles) {

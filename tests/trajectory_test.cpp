@@ -257,6 +257,61 @@ TEST(Trajectory, InvalidParametersThrow) {
   EXPECT_THROW(make_lemniscate(l), std::invalid_argument);
 }
 
+TEST(Trajectory, InvalidParametersNameTheKeyOnce) {
+  // The same check (IsValid) rejects at config load and throws when built directly.
+  CircleParams c;
+  c.speed_mps = 0.0;
+  std::string err;
+  EXPECT_FALSE(c.IsValid(&err));
+  EXPECT_EQ(err, "trajectory.circle.speed_mps: must be finite and > 0, got 0");
+  try {
+    make_circle(c);
+    ADD_FAILURE() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()), err);
+  }
+  TrajectoryConfig t;
+  t.lemniscate.laps = 0;
+  EXPECT_FALSE(t.IsValid(&err));
+  EXPECT_EQ(err, "trajectory.lemniscate.laps: must be in [1, 1000000], got 0");
+  EXPECT_EQ(make_trajectory(t, &err), nullptr);
+  EXPECT_EQ(err, "trajectory.lemniscate.laps: must be in [1, 1000000], got 0");
+  t = TrajectoryConfig{};
+  t.name = "";
+  EXPECT_FALSE(t.IsValid(&err));
+  EXPECT_EQ(err,
+            "trajectory.name: must be circle, lemniscate, multi-lemniscate or a file path, got ''");
+}
+
+TEST(TrajectoryRegistry, EveryNameBuildsAndExtends) {
+  ASSERT_EQ(trajectory_type_names(), "circle | lemniscate | multi-lemniscate");
+  for (const TrajectoryType& type : trajectory_types()) {
+    ASSERT_EQ(find_trajectory_type(type.name), &type);
+    std::string err;
+    TrajectoryConfig t;
+    t.name = type.name;
+    auto tr = make_trajectory(t, &err);
+    ASSERT_NE(tr, nullptr) << type.name << ": " << err;
+    EXPECT_EQ(tr->name(), type.name);
+    // extend: lasts at least the asked duration (and never shortens).
+    const double want_s = 3.0 * tr->duration_s();
+    type.extend(&t, want_s);
+    auto longer = make_trajectory(t, &err);
+    ASSERT_NE(longer, nullptr) << err;
+    EXPECT_GE(longer->duration_s(), want_s) << type.name;
+    type.extend(&t, 1.0);
+    EXPECT_EQ(make_trajectory(t, &err)->duration_s(), longer->duration_s()) << type.name;
+  }
+}
+
+TEST(TrajectoryRegistry, UnknownNameListsTheBuiltInNames) {
+  EXPECT_EQ(find_trajectory_type("spiral"), nullptr);
+  std::string err;
+  EXPECT_EQ(make_trajectory("spiral", &err), nullptr);  // neither a built-in nor a file
+  EXPECT_NE(err.find("spiral"), std::string::npos) << err;
+  EXPECT_NE(err.find("circle | lemniscate | multi-lemniscate"), std::string::npos) << err;
+}
+
 // ---- files -------------------------------------------------------------------------------
 
 enum class Fmt { kCsv, kCsvAlpha, kTum };
