@@ -63,6 +63,7 @@ add_library(skid_core INTERFACE)
 target_link_libraries(skid_core INTERFACE skid_check skid_metrics skid_protocol skid_model skid_trajectory
     skid_plant skid_estimator skid_ocp skid_solver skid_controller skid_config skid_sim)
 add_library(skid::core ALIAS skid_core)
+add_subdirectory(src/apps)  # the applications' config sections (also used by the config tests)
 
 # Regenerate codegen/generated from the symbolic model (Debian's python3-sympy).
 add_custom_target(codegen

@@ -1,266 +1,21 @@
-// YAML -> SkidConfig: overlay, type checks and validation with errors that name the key.
+// YAML -> SkidConfig: overlay, type checks and validation with errors that name the key. The
+// applications' own sections (daemon, simulator) are read by src/apps/app_config.cpp.
 #include "skid/config.hpp"
 
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
-#include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <set>
 #include <sstream>
 #include <utility>
 
+#include "config_section.hpp"
 #include "skid/check.hpp"
 #include "skid/names.hpp"
 
 namespace skid {
-namespace {
-
-// Levenshtein distance, for "did you mean" hints on unknown keys.
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
-    }
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
-// Text of a scalar for error messages.
-std::string describe(const YAML::Node& n) {
-  if (!n.IsDefined() || n.IsNull()) return "an empty value";
-  if (n.IsSequence()) return "a list";
-  if (n.IsMap()) return "a mapping";
-  return "'" + n.Scalar() + "'";
-}
-
-// One YAML mapping bound to one struct. Each field reader records the key as known; finish()
-// reports the first key that no reader asked for. The first error sticks: later calls do nothing.
-class Section {
- public:
-  Section(const YAML::Node& node, std::string path, std::string* error)
-      : node_(node), path_(std::move(path)), error_(error) {
-    if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
-      fail(path_ + ": expected a mapping of keys, got " + describe(node_));
-    }
-  }
-
-  bool ok() const { return ok_; }
-
-  void number(const char* key, double* out) {
-    YAML::Node n;
-    if (!take(key, &n)) return;
-    double v;
-    if (!to_double(n, &v)) {
-      fail(name(key) + ": expected a number, got " + describe(n));
-      return;
-    }
-    *out = v;
-  }
-
-  void integer(const char* key, int* out) {
-    YAML::Node n;
-    if (!take(key, &n)) return;
-    int v;
-    if (!scalar(n) || !YAML::convert<int>::decode(n, v)) {
-      fail(name(key) + ": expected an integer, got " + describe(n));
-      return;
-    }
-    *out = v;
-  }
-
-  void unsigned64(const char* key, std::uint64_t* out) {
-    YAML::Node n;
-    if (!take(key, &n)) return;
-    unsigned long long v;
-    const bool negative = scalar(n) && !n.Scalar().empty() && n.Scalar()[0] == '-';
-    if (!scalar(n) || negative || !YAML::convert<unsigned long long>::decode(n, v)) {
-      fail(name(key) + ": expected a non-negative integer, got " + describe(n));
-      return;
-    }
-    *out = static_cast<std::uint64_t>(v);
-  }
-
-  void boolean(const char* key, bool* out) {
-    YAML::Node n;
-    if (!take(key, &n)) return;
-    bool v;
-    if (!scalar(n) || !YAML::convert<bool>::decode(n, v)) {
-      fail(name(key) + ": expected true or false, got " + describe(n));
-      return;
-    }
-    *out = v;
-  }
-
-  void text(const char* key, std::string* out) {
-    YAML::Node n;
-    if (!take(key, &n)) return;
-    if (n.IsNull()) {  // `key:` or `key: ""` both mean empty text
-      out->clear();
-      return;
-    }
-    if (!scalar(n)) {
-      fail(name(key) + ": expected text, got " + describe(n));
-      return;
-    }
-    *out = n.Scalar();
-  }
-
-  // Fixed-size vector as a YAML list [a, b, ...].
-  template <int N>
-  void vector(const char* key, Eigen::Matrix<double, N, 1>* out) {
-    YAML::Node n;
-    if (!take(key, &n)) return;
-    if (!n.IsSequence() || n.size() != static_cast<std::size_t>(N)) {
-      fail(name(key) + ": expected a list of " + std::to_string(N) + " numbers, got " +
-           (n.IsSequence() ? std::to_string(n.size()) + " items" : describe(n)));
-      return;
-    }
-    Eigen::Matrix<double, N, 1> v;
-    for (int i = 0; i < N; ++i) {
-      if (!to_double(n[static_cast<std::size_t>(i)], &v[i])) {
-        fail(name(key) + "[" + std::to_string(i) + "]: expected a number, got " +
-             describe(n[static_cast<std::size_t>(i)]));
-        return;
-      }
-    }
-    *out = v;
-  }
-
-  void text_list(const char* key, std::vector<std::string>* out) {
-    YAML::Node n;
-    if (!take(key, &n)) return;
-    if (n.IsNull()) {
-      out->clear();
-      return;
-    }
-    if (!n.IsSequence()) {
-      fail(name(key) + ": expected a list, got " + describe(n));
-      return;
-    }
-    std::vector<std::string> v;
-    for (std::size_t i = 0; i < n.size(); ++i) {
-      if (!scalar(n[i])) {
-        fail(name(key) + "[" + std::to_string(i) + "]: expected text, got " + describe(n[i]));
-        return;
-      }
-      v.push_back(n[i].Scalar());
-    }
-    *out = std::move(v);
-  }
-
-  // Mapping of name -> scalar, merged into *out (entries given replace entries of the same name).
-  void text_map(const char* key, std::map<std::string, std::string>* out) {
-    YAML::Node n;
-    if (!take(key, &n)) return;
-    if (n.IsNull()) return;
-    if (!n.IsMap()) {
-      fail(name(key) + ": expected a mapping of name: value, got " + describe(n));
-      return;
-    }
-    for (const auto& kv : n) {
-      const std::string k = kv.first.Scalar();
-      if (!scalar(kv.second)) {
-        fail(name(key) + "." + k + ": expected a scalar value, got " + describe(kv.second));
-        return;
-      }
-      (*out)[k] = kv.second.Scalar();
-    }
-  }
-
-  // An enum by the names of its table (skid/enum_names.hpp).
-  template <typename E>
-  void enumeration(const char* key, E* out) {
-    YAML::Node n;
-    if (!take(key, &n)) return;
-    if (scalar(n) && parse_enum(n.Scalar(), out)) return;
-    fail(name(key) + ": expected one of " + enum_names_list<E>() + ", got " + describe(n));
-  }
-
-  // A key that was renamed: present, it is an error naming the new key.
-  void renamed(const char* old_key, const char* new_key) {
-    YAML::Node n;
-    if (!take(old_key, &n)) return;
-    fail(name(old_key) + ": renamed to " + name(new_key));
-  }
-
-  // A nested mapping (a missing one is empty: everything keeps its value).
-  Section sub(const char* key) {
-    known_.insert(key);
-    YAML::Node n;
-    if (ok_ && node_.IsMap()) n = node_[key];
-    Section s(n, name(key), error_);
-    if (!ok_) s.ok_ = false;
-    if (!s.ok_) ok_ = false;
-    return s;
-  }
-  // Propagate a nested section's result back.
-  void merge(const Section& s) {
-    if (!s.ok_) ok_ = false;
-  }
-
-  // Every key must have been read by some reader.
-  void finish() {
-    if (!ok_ || !node_.IsMap()) return;
-    std::set<std::string> seen;
-    for (const auto& kv : node_) {
-      const std::string k = kv.first.Scalar();
-      if (!seen.insert(k).second) {  // yaml-cpp would silently use the first of the two
-        fail("duplicate key '" + name(k.c_str()) + "'");
-        return;
-      }
-      if (known_.count(k)) continue;
-      // Suggest a close spelling: at most 2 edits, or an abbreviation of a known key.
-      std::string hint;
-      std::size_t best = 3;
-      for (const auto& cand : known_) {
-        std::size_t d = edit_distance(k, cand);
-        if (d >= 3 && k.size() >= 3 && cand.rfind(k, 0) == 0) d = 2;
-        if (d < best) {
-          best = d;
-          hint = " (did you mean '" + name(cand.c_str()) + "'?)";
-        }
-      }
-      fail("unknown key '" + name(k.c_str()) + "'" + hint);
-      return;
-    }
-  }
-
- private:
-  static bool scalar(const YAML::Node& n) { return n.IsDefined() && n.IsScalar(); }
-
-  static bool to_double(const YAML::Node& n, double* v) {
-    return scalar(n) && YAML::convert<double>::decode(n, *v);
-  }
-
-  std::string name(const char* key) const { return path_.empty() ? key : path_ + "." + key; }
-
-  // Marks key as known; true when present and nothing failed yet.
-  bool take(const char* key, YAML::Node* n) {
-    known_.insert(key);
-    if (!ok_ || !node_.IsMap()) return false;
-    const YAML::Node v = node_[key];
-    if (!v.IsDefined()) return false;
-    *n = v;  // `key:` (null) is for the reader to judge: empty text, or a type error
-    return true;
-  }
-
-  void fail(const std::string& m) {
-    if (ok_ && error_) *error_ = m;
-    ok_ = false;
-  }
-
-  YAML::Node node_;
-  std::string path_;
-  std::string* error_;
-  bool ok_ = true;
-  std::set<std::string> known_;
-};
+namespace config_yaml {
 
 // --- one reader per struct (keys = field names) -----------------------------------------------
 
@@ -340,100 +95,7 @@ void read(Section& s, SimParams* p) {
   s.vector("initial_offset", &p->initial_offset);
 }
 
-// Reads the fields a struct lists in for_each_field (nested structs as nested sections).
-class FieldReader {
- public:
-  explicit FieldReader(Section* s) : s_(s) {}
-  void operator()(const char* key, double* p) { s_->number(key, p); }
-  void operator()(const char* key, int* p) { s_->integer(key, p); }
-  void operator()(const char* key, std::string* p) { s_->text(key, p); }
-  template <int N>
-  void operator()(const char* key, Eigen::Matrix<double, N, 1>* p) {
-    s_->vector(key, p);
-  }
-  template <typename T>
-  auto operator()(const char* key, T* p) -> decltype(p->for_each_field(*this), void()) {
-    Section sub = s_->sub(key);
-    FieldReader r(&sub);
-    p->for_each_field(r);
-    sub.finish();
-    s_->merge(sub);
-  }
-
- private:
-  Section* s_;
-};
-
 void read(Section& s, TrajectoryConfig* p) { p->for_each_field(FieldReader(&s)); }
-
-void read(Section& s, protocol::Limits* p) {
-  s.number("max_abs_position_m", &p->max_abs_position_m);
-  s.number("max_abs_heading_rad", &p->max_abs_heading_rad);
-  s.number("max_abs_wheel_speed_rad_s", &p->max_abs_wheel_speed_rad_s);
-  s.number("max_abs_command_rad_s", &p->max_abs_command_rad_s);
-}
-
-void read(Section& s, RealtimeParams* p) {
-  s.integer("fifo_priority", &p->fifo_priority);
-  s.integer("cpu_affinity", &p->cpu_affinity);
-  s.boolean("lock_memory", &p->lock_memory);
-}
-
-void read(Section& s, StatusParams* p) {
-  s.number("interval_s", &p->interval_s);
-  s.text("log_level", &p->log_level);
-  s.text("log_file", &p->log_file);
-  s.number("warn_throttle_s", &p->warn_throttle_s);
-}
-
-template <typename T>
-void read_sub(Section& parent, const char* key, T* p) {
-  Section s = parent.sub(key);
-  read(s, p);
-  s.finish();
-  parent.merge(s);
-}
-
-void read(Section& s, DaemonParams* p) {
-  s.text("bind_address", &p->bind_address);
-  s.integer("pose_port", &p->pose_port);
-  s.integer("wheel_port", &p->wheel_port);
-  s.text("command_address", &p->command_address);
-  s.integer("command_port", &p->command_port);
-  s.text_list("allowed_senders", &p->allowed_senders);
-  s.number("control_rate_hz", &p->control_rate_hz);
-  s.number("pose_timeout_s", &p->pose_timeout_s);
-  s.number("odometry_limit_s", &p->odometry_limit_s);
-  s.number("wheel_timeout_s", &p->wheel_timeout_s);
-  s.integer("max_consecutive_failures", &p->max_consecutive_failures);
-  s.renamed("max_consecutive_fallbacks", "max_consecutive_failures");
-  s.number("recovery_hold_s", &p->recovery_hold_s);
-  s.number("decel_rad_s2", &p->decel_rad_s2);
-  s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
-  s.number("min_pose_quality", &p->min_pose_quality);
-  read_sub(s, "limits", &p->limits);
-  read_sub(s, "realtime", &p->realtime);
-  read_sub(s, "status", &p->status);
-  s.integer("histogram_max_us", &p->histogram_max_us);
-}
-
-void read(Section& s, SimProcessParams* p) {
-  s.text("bind_address", &p->bind_address);
-  s.integer("command_port", &p->command_port);
-  s.text("pose_address", &p->pose_address);
-  s.integer("pose_port", &p->pose_port);
-  s.text("wheel_address", &p->wheel_address);
-  s.integer("wheel_port", &p->wheel_port);
-  s.text_list("allowed_senders", &p->allowed_senders);
-  s.number("wheel_rate_hz", &p->wheel_rate_hz);
-  s.number("command_timeout_s", &p->command_timeout_s);
-  s.number("brake_decel_rad_s2", &p->brake_decel_rad_s2);
-  s.number("duration_s", &p->duration_s);
-  s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
-  read_sub(s, "limits", &p->limits);
-  read_sub(s, "realtime", &p->realtime);
-  read_sub(s, "status", &p->status);
-}
 
 void read(Section& s, SkidConfig* c) {
   read_sub(s, "platform", &c->platform);
@@ -443,54 +105,11 @@ void read(Section& s, SkidConfig* c) {
   read_sub(s, "plant", &c->plant);
   read_sub(s, "sim", &c->sim);
   read_sub(s, "trajectory", &c->trajectory);
-  read_sub(s, "daemon", &c->daemon);
-  read_sub(s, "simulator", &c->simulator);
 }
 
-// --- validation helpers -----------------------------------------------------------------------
+}  // namespace config_yaml
 
-void check_port(Check& c, const std::string& key, int v) { c.int_range(key, v, 1, 65535); }
-
-void check_ipv4(Check& c, const std::string& key, const std::string& v) {
-  c.require_text(key, is_ipv4_address(v), "an IPv4 address like 127.0.0.1", "'" + v + "'");
-}
-
-void check_distinct_ports(Check& c, const std::string& key_a, int a, const std::string& key_b,
-                          int b) {
-  c.require_int(key_a, a != b, "different from " + c.key_name(key_b), a);
-}
-
-bool is_loopback(const std::string& a) { return a.rfind("127.", 0) == 0; }
-// Two endpoints that may be on this host (so their ports could collide).
-bool same_host(const std::string& a, const std::string& b) {
-  return a == b || a == "0.0.0.0" || b == "0.0.0.0" || (is_loopback(a) && is_loopback(b));
-}
-
-void check(Check& c, const protocol::Limits& l) {
-  std::string m;
-  c.adopt(l.IsValid(&m), m);
-}
-
-void check(Check& c, const RealtimeParams& r) {
-  c.int_range("realtime.fifo_priority", r.fifo_priority, 0, 99);
-  c.int_range("realtime.cpu_affinity", r.cpu_affinity, -1, 1023);
-}
-
-void check(Check& c, const StatusParams& s) {
-  c.range("status.interval_s", s.interval_s, 0.0, 3600.0, /*lo_open=*/true);
-  c.non_negative("status.warn_throttle_s", s.warn_throttle_s);
-  static const char* const kLevels[] = {"trace", "debug", "info", "warn", "error", "off"};
-  c.require_text("status.log_level",
-                 std::any_of(std::begin(kLevels), std::end(kLevels),
-                             [&](const char* l) { return s.log_level == l; }),
-                 "one of trace | debug | info | warn | error | off", "'" + s.log_level + "'");
-}
-
-void check_senders(Check& c, const std::vector<std::string>& senders) {
-  for (std::size_t i = 0; i < senders.size(); ++i) {
-    check_ipv4(c, Check::indexed("allowed_senders", static_cast<int>(i)), senders[i]);
-  }
-}
+namespace {
 
 // An owner's IsValid message, with the section prefix added when the owner left it out.
 bool owner_valid(bool ok, const std::string& section, const std::string& owner_msg,
@@ -506,109 +125,33 @@ bool owner_valid(bool ok, const std::string& section, const std::string& owner_m
   return false;
 }
 
-bool read_document(const YAML::Node& root, SkidConfig* config, std::string* error) {
-  if (!root.IsDefined() || root.IsNull()) return validate(*config, error);  // empty file
+bool validate_all(const SkidConfig& config, const ConfigExtension* extension,
+                  std::string* error) {
+  return validate(config, error) && (!extension || extension->validate(config, error));
+}
+
+bool read_document(const YAML::Node& root, SkidConfig* config, ConfigExtension* extension,
+                   std::string* error) {
+  if (!root.IsDefined() || root.IsNull()) return validate_all(*config, extension, error);
   if (!root.IsMap()) {
     if (error) *error = "config: expected a mapping of sections (platform, ocp, ...) at the top";
     return false;
   }
-  Section s(root, "", error);
+  config_yaml::Section s(root, "", error);
   read(s, config);
+  if (extension) extension->read(s);
   s.finish();
   if (!s.ok()) return false;
-  return validate(*config, error);
+  return validate_all(*config, extension, error);
 }
 
 }  // namespace
-
-bool is_ipv4_address(const std::string& text) {
-  int parts = 0;
-  std::size_t i = 0;
-  while (true) {
-    std::size_t digits = 0;
-    int value = 0;
-    while (i < text.size() && text[i] >= '0' && text[i] <= '9') {
-      value = value * 10 + (text[i] - '0');
-      ++digits;
-      ++i;
-      if (digits > 3) return false;
-    }
-    if (digits == 0 || value > 255) return false;
-    ++parts;
-    if (i == text.size()) return parts == 4;
-    if (text[i] != '.' || parts == 4) return false;
-    ++i;
-  }
-}
 
 bool SimParams::IsValid(std::string* error) const {
   Check c("sim", error);
   c.range("control_rate_hz", control_rate_hz, 0.0, 100000.0, /*lo_open=*/true);
   c.non_negative("duration_s", duration_s);
   c.each_finite("initial_offset", initial_offset);
-  return c.ok();
-}
-
-bool validate(const DaemonParams& d, std::string* error, const std::string& prefix) {
-  Check c(prefix, error);
-  check_ipv4(c, "bind_address", d.bind_address);
-  check_port(c, "pose_port", d.pose_port);
-  check_port(c, "wheel_port", d.wheel_port);
-  check_ipv4(c, "command_address", d.command_address);
-  check_port(c, "command_port", d.command_port);
-  check_distinct_ports(c, "wheel_port", d.wheel_port, "pose_port", d.pose_port);
-  if (same_host(d.command_address, d.bind_address)) {
-    check_distinct_ports(c, "command_port", d.command_port, "pose_port", d.pose_port);
-    check_distinct_ports(c, "command_port", d.command_port, "wheel_port", d.wheel_port);
-  }
-  check_senders(c, d.allowed_senders);
-  c.range("control_rate_hz", d.control_rate_hz, 0.0, 10000.0, /*lo_open=*/true);
-  c.range("pose_timeout_s", d.pose_timeout_s, 0.0, 60.0, /*lo_open=*/true);
-  c.range("odometry_limit_s", d.odometry_limit_s, 0.0, 600.0);
-  c.range("wheel_timeout_s", d.wheel_timeout_s, 0.0, 60.0, /*lo_open=*/true);
-  c.int_range("max_consecutive_failures", d.max_consecutive_failures, 1, 1000000);
-  c.range("recovery_hold_s", d.recovery_hold_s, 0.0, 600.0);
-  c.positive("decel_rad_s2", d.decel_rad_s2);
-  c.range("sequence_restart_timeout_s", d.sequence_restart_timeout_s, 0.0, 3600.0, true);
-  c.range("min_pose_quality", d.min_pose_quality, 0.0, 1.0);
-  check(c, d.limits);
-  check(c, d.realtime);
-  check(c, d.status);
-  c.int_range("histogram_max_us", d.histogram_max_us, 1000, 10000000);
-  if (c.ok() && d.control_rate_hz > 0) {
-    const double period_s = 1.0 / d.control_rate_hz;
-    c.require("wheel_timeout_s", d.wheel_timeout_s >= period_s,
-              ">= one control period (" + number_text(period_s) + " s)", d.wheel_timeout_s);
-  }
-  return c.ok();
-}
-
-bool validate(const SimProcessParams& s, std::string* error, const std::string& prefix) {
-  Check c(prefix, error);
-  check_ipv4(c, "bind_address", s.bind_address);
-  check_port(c, "command_port", s.command_port);
-  check_ipv4(c, "pose_address", s.pose_address);
-  check_port(c, "pose_port", s.pose_port);
-  check_ipv4(c, "wheel_address", s.wheel_address);
-  check_port(c, "wheel_port", s.wheel_port);
-  if (same_host(s.pose_address, s.wheel_address)) {
-    check_distinct_ports(c, "wheel_port", s.wheel_port, "pose_port", s.pose_port);
-  }
-  if (same_host(s.bind_address, s.pose_address)) {
-    check_distinct_ports(c, "command_port", s.command_port, "pose_port", s.pose_port);
-  }
-  if (same_host(s.bind_address, s.wheel_address)) {
-    check_distinct_ports(c, "command_port", s.command_port, "wheel_port", s.wheel_port);
-  }
-  check_senders(c, s.allowed_senders);
-  c.range("wheel_rate_hz", s.wheel_rate_hz, 0.0, 100000.0, /*lo_open=*/true);
-  c.range("command_timeout_s", s.command_timeout_s, 0.0, 60.0, /*lo_open=*/true);
-  c.positive("brake_decel_rad_s2", s.brake_decel_rad_s2);
-  c.non_negative("duration_s", s.duration_s);
-  c.range("sequence_restart_timeout_s", s.sequence_restart_timeout_s, 0.0, 3600.0, true);
-  check(c, s.limits);
-  check(c, s.realtime);
-  check(c, s.status);
   return c.ok();
 }
 
@@ -626,8 +169,6 @@ bool validate(const SkidConfig& config, std::string* error) {
   if (!owner_valid(ok, "plant", m, error)) return false;
   if (!config.sim.IsValid(error)) return false;
   if (!config.trajectory.IsValid(error)) return false;
-  if (!validate(config.daemon, error, "daemon")) return false;
-  if (!validate(config.simulator, error, "simulator")) return false;
 
   // Cross-checks between sections.
   Check c("", error);
@@ -637,9 +178,6 @@ bool validate(const SkidConfig& config, std::string* error) {
                 " s) to compensate the latency",
             config.estimator.history_s);
   const double stage_rate_hz = 1.0 / config.ocp.stage_dt_s;
-  c.require("daemon.control_rate_hz", 1.0 / config.daemon.control_rate_hz < config.ocp.stage_dt_s,
-            "> 1 / ocp.stage_dt_s (" + number_text(stage_rate_hz) + " Hz)",
-            config.daemon.control_rate_hz);
   c.require("sim.control_rate_hz", 1.0 / config.sim.control_rate_hz < config.ocp.stage_dt_s,
             "> 1 / ocp.stage_dt_s (" + number_text(stage_rate_hz) + " Hz)",
             config.sim.control_rate_hz);
@@ -647,14 +185,6 @@ bool validate(const SkidConfig& config, std::string* error) {
   c.require("sim.control_rate_hz", config.sim.control_rate_hz <= config.plant.loop_rate_hz,
             "<= plant.loop_rate_hz (" + number_text(config.plant.loop_rate_hz) + " Hz)",
             config.sim.control_rate_hz);
-  const double vslam_period_s = 1.0 / config.plant.vslam_rate_hz;
-  c.require("daemon.pose_timeout_s", config.daemon.pose_timeout_s > vslam_period_s,
-            "> one VSLAM period 1 / plant.vslam_rate_hz (" + number_text(vslam_period_s) + " s)",
-            config.daemon.pose_timeout_s);
-  const double du_bound = std::min(-config.ocp.du_min.maxCoeff(), config.ocp.du_max.minCoeff());
-  c.require("daemon.decel_rad_s2", config.daemon.decel_rad_s2 <= du_bound,
-            "<= the smallest ocp.du bound magnitude (" + number_text(du_bound) + ")",
-            config.daemon.decel_rad_s2);
   return c.ok();
 }
 
@@ -686,11 +216,11 @@ bool sets_trajectory_name(const YAML::Node& root) {
 // Overlays the document on *config, all or nothing. With `base_dir` (the config file's folder),
 // a relative trajectory.name that the document sets and that is no built-in name is stored
 // resolved against base_dir.
-bool apply_document(const YAML::Node& root, SkidConfig* config, std::string* error,
-                    const std::filesystem::path* base_dir) {
+bool apply_document(const YAML::Node& root, SkidConfig* config, ConfigExtension* extension,
+                    std::string* error, const std::filesystem::path* base_dir) {
   try {
     SkidConfig next = *config;  // all or nothing: *config changes only when everything is valid
-    if (!read_document(root, &next, error)) return false;
+    if (!read_document(root, &next, extension, error)) return false;
     std::string& name = next.trajectory.name;
     if (base_dir && sets_trajectory_name(root) && !name.empty() && !find_trajectory_type(name)) {
       const std::filesystem::path p(name);
@@ -707,13 +237,15 @@ bool apply_document(const YAML::Node& root, SkidConfig* config, std::string* err
 
 }  // namespace
 
-bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::string* error) {
+bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::string* error,
+                       ConfigExtension* extension) {
   YAML::Node root;
   if (!parse_yaml(yaml_text, &root, error)) return false;
-  return apply_document(root, config, error, nullptr);
+  return apply_document(root, config, extension, error, nullptr);
 }
 
-bool apply_config_file(const std::string& path, SkidConfig* config, std::string* error) {
+bool apply_config_file(const std::string& path, SkidConfig* config, std::string* error,
+                       ConfigExtension* extension) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     if (error) *error = path + ": cannot open the config file";
@@ -728,7 +260,7 @@ bool apply_config_file(const std::string& path, SkidConfig* config, std::string*
   std::string e;
   YAML::Node root;
   const std::filesystem::path base_dir = std::filesystem::path(path).parent_path();
-  if (parse_yaml(text.str(), &root, &e) && apply_document(root, config, &e, &base_dir)) {
+  if (parse_yaml(text.str(), &root, &e) && apply_document(root, config, extension, &e, &base_dir)) {
     return true;
   }
   if (error) *error = path + ": " + e;

@@ -1,4 +1,5 @@
 // YAML configuration: defaults, shipped files, every key, and errors that name the key.
+#include "app_config.hpp"
 #include "skid/config.hpp"
 #include "skid/names.hpp"
 
@@ -19,8 +20,8 @@ namespace {
 const std::string kSource = SKID_SOURCE_DIR;
 
 // Applies `yaml` to the defaults; returns the error ("" on success).
-std::string apply_error(const std::string& yaml, SkidConfig* out = nullptr) {
-  SkidConfig c;
+std::string apply_error(const std::string& yaml, AppConfig* out = nullptr) {
+  AppConfig c;
   std::string error;
   const bool ok = apply_config_yaml(yaml, &c, &error);
   if (out) *out = c;
@@ -34,7 +35,7 @@ bool contains(const std::string& s, const std::string& part) {
 }
 
 TEST(Config, DefaultsValidate) {
-  SkidConfig c;
+  AppConfig c;
   std::string error;
   EXPECT_TRUE(validate(c, &error)) << error;
   EXPECT_TRUE(validate(c.daemon, &error)) << error;
@@ -43,7 +44,7 @@ TEST(Config, DefaultsValidate) {
 }
 
 TEST(Config, EmptyDocumentChangesNothing) {
-  SkidConfig c;
+  AppConfig c;
   c.ocp.horizon = 17;
   std::string error;
   ASSERT_TRUE(apply_config_yaml("", &c, &error)) << error;
@@ -53,7 +54,7 @@ TEST(Config, EmptyDocumentChangesNothing) {
 }
 
 TEST(Config, ShippedFilesLoadAndMatchOnLoopback) {
-  SkidConfig d, s;
+  AppConfig d, s;
   std::string error;
   ASSERT_TRUE(apply_config_file(kSource + "/config/skid-nmpcd.yaml", &d, &error)) << error;
   ASSERT_TRUE(apply_config_file(kSource + "/config/skid-sim.yaml", &s, &error)) << error;
@@ -81,8 +82,8 @@ TEST(Config, ShippedFilesLoadAndMatchOnLoopback) {
 
 // The shipped files are documented defaults: they agree with the code's defaults.
 TEST(Config, ShippedFilesRestateTheBuiltInDefaults) {
-  const SkidConfig def;
-  SkidConfig d, s;
+  const AppConfig def;
+  AppConfig d, s;
   std::string error;
   ASSERT_TRUE(apply_config_file(kSource + "/config/skid-nmpcd.yaml", &d, &error)) << error;
   ASSERT_TRUE(apply_config_file(kSource + "/config/skid-sim.yaml", &s, &error)) << error;
@@ -221,7 +222,7 @@ simulator:
   realtime: {fifo_priority: 70, cpu_affinity: 0, lock_memory: true}
   status: {interval_s: 3.0, log_level: warn, log_file: sim.log, warn_throttle_s: 2}
 )";
-  SkidConfig c;
+  AppConfig c;
   ASSERT_EQ(apply_error(yaml, &c), "");
 
   EXPECT_EQ(c.platform.wheel_radius_m, 0.6);
@@ -363,7 +364,7 @@ simulator:
 }
 
 TEST(Config, MissingKeysKeepTheirValuesAcrossOverlays) {
-  SkidConfig c;
+  AppConfig c;
   std::string error;
   ASSERT_TRUE(apply_config_yaml("ocp: {horizon: 25}\nsolver: {ipopt_options: {a: '1'}}", &c,
                                 &error))
@@ -373,9 +374,9 @@ TEST(Config, MissingKeysKeepTheirValuesAcrossOverlays) {
       << error;
   EXPECT_EQ(c.ocp.horizon, 25);    // from the first overlay
   EXPECT_EQ(c.ocp.stage_dt_s, 0.2);
-  EXPECT_EQ(c.ocp.q_pose, SkidConfig().ocp.q_pose);  // never mentioned: default
+  EXPECT_EQ(c.ocp.q_pose, AppConfig().ocp.q_pose);  // never mentioned: default
   EXPECT_EQ(c.solver.ipopt_options.size(), 2u);      // options merge by name
-  EXPECT_EQ(c.daemon.pose_port, SkidConfig().daemon.pose_port);
+  EXPECT_EQ(c.daemon.pose_port, AppConfig().daemon.pose_port);
   // A failing overlay changes nothing, not even the keys before the bad one.
   EXPECT_FALSE(apply_config_yaml("ocp: {horizon: 12, stage_dt_s: -1}", &c, &error));
   EXPECT_EQ(c.ocp.horizon, 25);
@@ -427,10 +428,26 @@ TEST(Config, TypeErrorsNameTheKey) {
             "daemon.pose_port: expected an integer, got '99999999999'");
 }
 
+TEST(Config, CoreConfigHasNoProcessSections) {
+  // The core reads its own sections only; the applications add "daemon" and "simulator".
+  SkidConfig core;
+  std::string error;
+  EXPECT_TRUE(apply_config_yaml("ocp: {horizon: 12}", &core, &error)) << error;
+  EXPECT_EQ(core.ocp.horizon, 12);
+  EXPECT_FALSE(apply_config_yaml("daemon: {pose_port: 40000}", &core, &error));
+  EXPECT_EQ(error, "unknown key 'daemon'");
+  AppConfig app;
+  EXPECT_TRUE(apply_config_yaml("daemon: {pose_port: 40000}", &app, &error)) << error;
+  EXPECT_EQ(app.daemon.pose_port, 40000);
+  // The safety part is the daemon section's own fields, not a copy.
+  const SafetyParams& safety = app.daemon;
+  EXPECT_EQ(safety.max_consecutive_failures, 50);
+}
+
 TEST(Config, RenamedKeyNamesTheNewKey) {
   EXPECT_EQ(apply_error("daemon: {max_consecutive_fallbacks: 20}"),
             "daemon.max_consecutive_fallbacks: renamed to daemon.max_consecutive_failures");
-  SkidConfig c;
+  AppConfig c;
   EXPECT_EQ(apply_error("daemon: {max_consecutive_failures: 20}", &c), "");
   EXPECT_EQ(c.daemon.max_consecutive_failures, 20);
 }
@@ -438,7 +455,7 @@ TEST(Config, RenamedKeyNamesTheNewKey) {
 // Every name of an enum's table parses back to its value, in config files too; an unknown name
 // lists every valid one.
 template <typename E>
-void expect_round_trip(const char* yaml_key, E SkidConfig::*unused = nullptr) {
+void expect_round_trip(const char* yaml_key, E AppConfig::*unused = nullptr) {
   (void)unused;
   const std::vector<std::string> names = enum_names<E>();
   ASSERT_FALSE(names.empty());
@@ -578,7 +595,7 @@ TEST(Config, CrossChecksBetweenSections) {
 }
 
 TEST(Config, FilesNameThePath) {
-  SkidConfig c;
+  AppConfig c;
   std::string error;
   const std::string missing = "/nonexistent/dir/skid.yaml";
   EXPECT_FALSE(apply_config_file(missing, &c, &error));
@@ -617,7 +634,7 @@ TEST(Config, MutatedFilesNeverCrash) {
   for (int i = 0; i < 300; ++i) {
     std::string text = base;
     for (int k = 0; k < 3; ++k) text[pos(rng)] = alphabet[ch(rng)];
-    SkidConfig c;
+    AppConfig c;
     std::string error;
     bool ok = false;
     EXPECT_NO_THROW(ok = apply_config_yaml(text, &c, &error));
@@ -645,7 +662,7 @@ TEST(Config, Ipv4Addresses) {
 
 TEST(MakeTrajectory, EveryRegisteredNameBuildsFromTheConfig) {
   for (const TrajectoryType& type : trajectory_types()) {
-    SkidConfig c;
+    AppConfig c;
     ASSERT_EQ(apply_error(std::string("trajectory: {name: ") + type.name + "}", &c), "");
     std::string error;
     auto t = make_trajectory(c.trajectory, &error);
@@ -728,7 +745,7 @@ class TempTree {
 // Applies the YAML as a file at tree/rel to the defaults; returns trajectory.name.
 std::string name_from_file(const TempTree& tree, const std::string& rel, const std::string& yaml) {
   const fs::path cfg = tree.write(rel, yaml);
-  SkidConfig c;
+  AppConfig c;
   std::string error;
   EXPECT_TRUE(apply_config_file(cfg.string(), &c, &error)) << error;
   return c.trajectory.name;
@@ -762,7 +779,7 @@ TEST(ConfigFile, AbsoluteAndBuiltInTrajectoryNamesAreUnchanged) {
 
 TEST(ConfigFile, FileWithoutTrajectoryNameKeepsAnEarlierName) {
   TempTree tree("keepname");
-  SkidConfig c;
+  AppConfig c;
   std::string error;
   c.trajectory.name = "rel/earlier.csv";  // e.g. from the command line: relative to the CWD
   const fs::path none = tree.write("b/none.yaml", "ocp: {horizon: 25}\n");
@@ -785,7 +802,7 @@ TEST(ConfigFile, FileWithoutTrajectoryNameKeepsAnEarlierName) {
 }
 
 TEST(ConfigFile, YamlTextKeepsARelativeName) {
-  SkidConfig c;
+  AppConfig c;
   EXPECT_EQ(apply_error("trajectory: {name: path.csv}\n", &c), "");
   EXPECT_EQ(c.trajectory.name, "path.csv");
   EXPECT_EQ(apply_error("trajectory: {name: sub/../x.csv}\n", &c), "");
@@ -794,7 +811,7 @@ TEST(ConfigFile, YamlTextKeepsARelativeName) {
 
 TEST(ConfigFile, InvalidFileLeavesTheConfigUnchanged) {
   TempTree tree("badname");
-  SkidConfig c;
+  AppConfig c;
   c.trajectory.name = "circle";
   c.ocp.horizon = 17;
   std::string error;
@@ -821,7 +838,7 @@ TEST(ConfigFile, TrajectoryFileNextToTheConfigLoads) {
   tree.write("etc/skid-nmpc/" + csv_name, "t,x,y\n0,0,0\n1,0.25,0\n2,0.5,0\n3,0.75,0\n4,1,0\n");
   const fs::path cfg =
       tree.write("etc/skid-nmpc/skid-nmpcd.yaml", "trajectory: {name: " + csv_name + "}\n");
-  SkidConfig c;
+  AppConfig c;
   std::string error;
   ASSERT_TRUE(apply_config_file(cfg.string(), &c, &error)) << error;
   auto tr = make_trajectory(c.trajectory, &error);
@@ -839,7 +856,7 @@ TEST(ConfigFile, TrajectoryFileNextToTheConfigLoads) {
   const fs::path rel_cfg = fs::relative(cfg, fs::current_path());
   ASSERT_FALSE(rel_cfg.empty());
   ASSERT_TRUE(rel_cfg.is_relative()) << rel_cfg;
-  SkidConfig r;
+  AppConfig r;
   ASSERT_TRUE(apply_config_file(rel_cfg.string(), &r, &error)) << error;
   EXPECT_EQ(r.trajectory.name, (rel_cfg.parent_path() / csv_name).string());
   EXPECT_TRUE(fs::path(r.trajectory.name).is_relative()) << r.trajectory.name;

@@ -1,6 +1,6 @@
 find_package(CLI11 REQUIRED)
 add_executable(skid-eval skid_eval.cpp)
-target_link_libraries(skid-eval PRIVATE skid_core CLI11::CLI11)
+target_link_libraries(skid-eval PRIVATE skid_core skid_app_config CLI11::CLI11)
 file(GLOB extra CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/*.cmake)
 foreach(f ${extra})
   include(${f})

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "app_config.hpp"
 #include "skid/config.hpp"
 #include "skid/rti.hpp"
 #include "skid/sim.hpp"
@@ -107,7 +108,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 64;
   }
 
-  skid::SkidConfig base;
+  skid::AppConfig base;
   std::string error;
   if (!config_path.empty() && !skid::apply_config_file(config_path, &base, &error)) {
     std::fprintf(stderr, "skid-bench: --config %s\n", error.c_str());
@@ -140,7 +141,7 @@ int main(int argc, char** argv) {
     const std::string b = rest.substr(0, comma);
     rest = comma == std::string::npos ? "" : rest.substr(comma + 1);
     if (b.empty()) continue;
-    skid::SkidConfig c = base;
+    skid::AppConfig c = base;
     long n = 0;
     if (b == "rti") {
       c.solver.backend = skid::SolverBackend::kRti;

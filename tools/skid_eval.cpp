@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "app_config.hpp"
 #include "skid/config.hpp"
 #include "skid/names.hpp"
 #include "skid/sim.hpp"
@@ -133,7 +134,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 64;
   }
 
-  skid::SkidConfig config;
+  skid::AppConfig config;
   std::string error;
   if (!config_path.empty() && !skid::apply_config_file(config_path, &config, &error)) {
     std::fprintf(stderr, "skid-eval: %s\n", error.c_str());

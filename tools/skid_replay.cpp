@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
                  "inputs by more than this, or when no recorded command matched")
       ->check(CLI::NonNegativeNumber);
   if (const int rc = parse_flags(app, argc, argv); rc >= 0) return rc;
-  SkidConfig config;
+  AppConfig config;
   std::string error;
   if (const int rc = load_config_or_report("skid-replay", config_files,
                                            default_config_path("skid-nmpcd.yaml"), &config))

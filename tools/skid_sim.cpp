@@ -62,7 +62,7 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   if (const int rc = parse_flags(app, argc, argv); rc >= 0) return rc;
 
-  SkidConfig config;
+  AppConfig config;
   std::string error;
   if (const int rc = load_config_or_report("skid-sim", config_files,
                                            default_config_path("skid-sim.yaml"), &config))

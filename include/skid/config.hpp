@@ -1,17 +1,13 @@
 // YAML -> typed, validated settings. Every error names the key (e.g. "ocp.u_max[1]: must be
 // > ocp.u_min[1] (0.1), got 0.05") so a bad file is fixed in one go.
 #pragma once
-#include <cstdint>
-#include <memory>
 #include <string>
-#include <vector>
 
 #include "skid/controller.hpp"
 #include "skid/estimator.hpp"
 #include "skid/model.hpp"
 #include "skid/ocp.hpp"
 #include "skid/plant.hpp"
-#include "skid/protocol.hpp"
 #include "skid/solver.hpp"
 #include "skid/trajectory.hpp"
 
@@ -25,73 +21,6 @@ struct SimParams {
   bool IsValid(std::string* error) const;
 };
 
-// Real-time settings of a process's periodic thread (daemon.realtime, simulator.realtime). Each
-// one is best effort: a failure is reported and the process continues without it.
-struct RealtimeParams {
-  int fifo_priority = 0;     // SCHED_FIFO priority 1..99; 0 = normal scheduling
-  int cpu_affinity = -1;     // pin the loop thread to this CPU; -1 = no pinning
-  bool lock_memory = false;  // mlockall(MCL_CURRENT | MCL_FUTURE)
-};
-
-// Status and logging (daemon.status / simulator.status); runs off the real-time thread.
-struct StatusParams {
-  double interval_s = 1.0;        // status line / sd_notify STATUS every this often
-  std::string log_level = "info"; // trace | debug | info | warn | error | off
-  std::string log_file;           // empty: stderr (journald under systemd)
-  double warn_throttle_s = 1.0;   // at most one warning of a kind (overrun, reject, ...) per this
-};
-
-// skid-nmpcd (issue 3): sockets, rates, timeouts and the safety behaviour. Times are compared
-// with the receive time of the newest accepted packet of each stream (daemon's monotonic clock).
-struct DaemonParams {
-  std::string bind_address = "127.0.0.1";   // local IPv4 address for the two input sockets
-  int pose_port = 47601;                    // receives POSE (VSLAM)
-  int wheel_port = 47602;                   // receives WHEEL_SPEEDS (low-level controller)
-  std::string command_address = "127.0.0.1";  // WHEEL_COMMAND destination (low-level controller)
-  int command_port = 47603;
-  // Source IPv4 addresses accepted on the input sockets; empty list = any sender. Others are
-  // dropped and counted as protocol::RejectReason::kForeignSender.
-  std::vector<std::string> allowed_senders = {"127.0.0.1"};
-  double control_rate_hz = 1000.0;    // periodic loop (absolute deadlines); one command per cycle
-  double pose_timeout_s = 0.25;       // newest pose older than this: continue on odometry
-  double odometry_limit_s = 1.0;      // how long after pose_timeout_s to continue on odometry;
-                                      // then decelerate within ocp.du bounds to STOP
-  double wheel_timeout_s = 0.02;      // newest wheel speeds older than this: STOP
-  int max_consecutive_failures = 50;  // K failed / non-finite solves in a row: decelerate to STOP
-  double recovery_hold_s = 0.5;       // after a fault, both streams fresh this long: re-initialise,
-                                      // then RUN
-  double decel_rad_s2 = 0.2;          // wheel-speed ramp to zero when stopping; at most the
-                                      // smallest ocp.du bound magnitude
-  double sequence_restart_timeout_s = 0.5;  // SequenceFilter::Params::restart_timeout_ns
-  double min_pose_quality = 0.0;      // POSE with a lower quality is ignored (counted)
-  protocol::Limits limits;            // plausibility limits for decoding
-  RealtimeParams realtime;
-  StatusParams status;
-  int histogram_max_us = 100000;      // cycle-time histogram range (1 us bins)
-};
-
-// skid-sim (issue 3, tools/): the low-level controller and the platform as a process. Its ports
-// mirror the daemon's: it receives on daemon.command_port and sends to daemon.pose_port /
-// daemon.wheel_port. The plant itself is SkidConfig::plant; the start pose is the trajectory's
-// start plus sim.initial_offset.
-struct SimProcessParams {
-  std::string bind_address = "127.0.0.1";  // local IPv4 address for the command socket
-  int command_port = 47603;                // receives WHEEL_COMMAND
-  std::string pose_address = "127.0.0.1";  // POSE destination (the daemon)
-  int pose_port = 47601;
-  std::string wheel_address = "127.0.0.1"; // WHEEL_SPEEDS destination (the daemon)
-  int wheel_port = 47602;
-  std::vector<std::string> allowed_senders = {"127.0.0.1"};  // empty list = any sender
-  double wheel_rate_hz = 1000.0;   // WHEEL_SPEEDS send rate (POSE at plant.vslam_rate_hz)
-  double command_timeout_s = 0.05; // no valid command for this long: brake, as the Beckhoff does
-  double brake_decel_rad_s2 = 1.0; // wheel-speed setpoint ramp to zero when braking / on STOP
-  double duration_s = 0.0;         // 0: run until SIGTERM / SIGINT (--duration-s overrides)
-  double sequence_restart_timeout_s = 0.5;
-  protocol::Limits limits;
-  RealtimeParams realtime;
-  StatusParams status;
-};
-
 struct SkidConfig {
   PlatformParams platform;
   OcpParams ocp;
@@ -100,17 +29,23 @@ struct SkidConfig {
   PlantParams plant;
   SimParams sim;
   TrajectoryConfig trajectory;
-  DaemonParams daemon;        // YAML section "daemon"
-  SimProcessParams simulator; // YAML section "simulator"
 };
 
-// Checks of the process sections (ports in [1, 65535], distinct input ports, dotted-quad IPv4
-// addresses, positive rates and timeouts, ...). `prefix` names the section in errors ("daemon").
-bool validate(const DaemonParams& d, std::string* error, const std::string& prefix = "daemon");
-bool validate(const SimProcessParams& s, std::string* error,
-              const std::string& prefix = "simulator");
-// True when `text` is a dotted-quad IPv4 address ("127.0.0.1").
-bool is_ipv4_address(const std::string& text);
+namespace config_yaml {
+class Section;  // one YAML mapping being read (src/config_section.hpp)
+}
+
+// Sections of an application beyond the core's (skid-nmpcd's "daemon", skid-sim's "simulator";
+// src/apps/app_config.hpp), read in the same pass as the core's so that an unknown key anywhere
+// is still an error. The extension stores what it reads itself and discards it on failure.
+class ConfigExtension {
+ public:
+  virtual ~ConfigExtension() = default;
+  // Reads its top-level sections from the document's root.
+  virtual void read(config_yaml::Section& root) = 0;
+  // After the core's sections are valid: its own sections and the cross-checks with the core's.
+  virtual bool validate(const SkidConfig& core, std::string* error) const = 0;
+};
 
 // Overlay the YAML text / file on *config (keys absent keep their values). Unknown keys are
 // errors. Validates the whole result. Returns false and sets *error on the first problem, leaving
@@ -124,7 +59,8 @@ bool is_ipv4_address(const std::string& text);
 // config/skid-sim.yaml document every key.
 // apply_config_yaml keeps a relative trajectory.name file path as given (relative to the working
 // directory, like paths on the command line).
-bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::string* error);
+bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::string* error,
+                       ConfigExtension* extension = nullptr);
 // As apply_config_yaml, except: when the file itself sets trajectory.name to a relative path (not
 // circle | lemniscate | multi-lemniscate), it is stored joined to the file's folder, not
 // normalised (".." keeps its file-system meaning through symlinks):
@@ -133,7 +69,8 @@ bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::st
 // directory: `config/skid-nmpcd.yaml` with `name: trajectories/bump.csv` gives
 // `config/trajectories/bump.csv`). Absolute paths, built-in names and a name set by an earlier
 // overlay are left as they are. Errors start with the path.
-bool apply_config_file(const std::string& path, SkidConfig* config, std::string* error);
+bool apply_config_file(const std::string& path, SkidConfig* config, std::string* error,
+                       ConfigExtension* extension = nullptr);
 // Every section's checks (the Params' IsValid) plus cross-checks between sections, e.g.
 // estimator.history_s > plant.vslam_latency_s.
 bool validate(const SkidConfig& config, std::string* error);

@@ -9,7 +9,7 @@ file(GLOB daemon_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM daemon_srcs ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(skid_daemon STATIC ${daemon_srcs})
 target_include_directories(skid_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(skid_daemon PUBLIC skid_core Threads::Threads PRIVATE PkgConfig::PCAP)
+target_link_libraries(skid_daemon PUBLIC skid_core skid_app_config Threads::Threads PRIVATE PkgConfig::PCAP)
 
 add_executable(skid-nmpcd main.cpp)
 target_link_libraries(skid-nmpcd PRIVATE skid_daemon CLI11::CLI11 PkgConfig::SYSTEMD)

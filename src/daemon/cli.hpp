@@ -26,7 +26,7 @@ inline int parse_flags(CLI::App& app, int argc, char** argv) {
 
 // load_config(); 0 or its exit code.
 inline int load_config_or_report(const char* tool, const std::vector<std::string>& files,
-                                 const std::string& default_file, SkidConfig* config) {
+                                 const std::string& default_file, AppConfig* config) {
   std::string error;
   const int rc = load_config(files, default_file, config, &error);
   if (rc != 0) std::fprintf(stderr, "%s: invalid configuration: %s\n", tool, error.c_str());

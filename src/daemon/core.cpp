@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "skid/check.hpp"
-
 namespace skid {
 
 namespace {
@@ -16,18 +14,6 @@ bool finite4(const std::array<double, 4>& w) {
 }
 constexpr double kNever = -1e300;
 }  // namespace
-
-bool SafetyParams::IsValid(std::string* error) const {
-  Check c("", error);
-  c.range("control_rate_hz", control_rate_hz, 0.0, 10000.0, /*lo_open=*/true);
-  c.positive("pose_timeout_s", pose_timeout_s);
-  c.non_negative("odometry_limit_s", odometry_limit_s);
-  c.positive("wheel_timeout_s", wheel_timeout_s);
-  c.at_least("max_consecutive_failures", max_consecutive_failures, 1);
-  c.non_negative("recovery_hold_s", recovery_hold_s);
-  c.positive("decel_rad_s2", decel_rad_s2);
-  return c.ok();
-}
 
 const char* to_string(State s) { return enum_name(s); }
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "app_config.hpp"
 #include "skid/controller.hpp"
 #include "skid/enum_names.hpp"
 #include "skid/estimator.hpp"
@@ -16,17 +17,7 @@
 
 namespace skid {
 
-struct SafetyParams {
-  double control_rate_hz = 1000.0;
-  // Ages are measured from the receive time of the newest accepted packet of each stream.
-  double pose_timeout_s = 0.25;      // pose older than this: continue on odometry
-  double odometry_limit_s = 1.0;     // ... for at most this long more, then decelerate to STOP
-  double wheel_timeout_s = 0.02;     // wheel speeds older than this: STOP at once
-  int max_consecutive_failures = 50; // K failed / non-finite cycles in a row: decelerate to STOP
-  double recovery_hold_s = 0.5;      // data fresh this long after a fault before re-initialising
-  double decel_rad_s2 = 0.2;         // ramp to zero within the acceleration bound
-  bool IsValid(std::string* error) const;
-};
+// SafetyParams: src/apps/app_config.hpp (the "daemon" section holds it).
 
 // Internal state. On the wire: kWaitData -> HOLD (at rest, waiting for data), kRun and kDecel ->
 // RUN (during kDecel the daemon itself ramps the speeds down within the acceleration bound),

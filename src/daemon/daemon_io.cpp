@@ -33,7 +33,7 @@ std::string default_config_path(const std::string& name) {
 }
 
 int load_config(const std::vector<std::string>& files, const std::string& default_file,
-                SkidConfig* config, std::string* error) {
+                AppConfig* config, std::string* error) {
   std::vector<std::string> use = files;
   if (use.empty() && !default_file.empty()) use.push_back(default_file);
   for (const auto& f : use) {
@@ -55,18 +55,11 @@ int load_config(const std::vector<std::string>& files, const std::string& defaul
   return 0;
 }
 
-SafetyParams safety_params(const SkidConfig& c) {
-  SafetyParams s;
-  const DaemonParams& d = c.daemon;
-  s.control_rate_hz = d.control_rate_hz;
-  s.pose_timeout_s = d.pose_timeout_s;
-  s.odometry_limit_s = d.odometry_limit_s;
-  s.wheel_timeout_s = d.wheel_timeout_s;
-  s.max_consecutive_failures = d.max_consecutive_failures;
-  s.recovery_hold_s = d.recovery_hold_s;
+SafetyParams safety_params(const AppConfig& c) {
+  SafetyParams s = c.daemon;  // the SafetyParams part of DaemonParams
   // Never faster than the tighter of the OCP's acceleration bounds.
   const double du = std::min(-c.ocp.du_min.maxCoeff(), c.ocp.du_max.minCoeff());
-  s.decel_rad_s2 = du > 0.0 ? std::min(d.decel_rad_s2, du) : d.decel_rad_s2;
+  if (du > 0.0) s.decel_rad_s2 = std::min(s.decel_rad_s2, du);
   return s;
 }
 

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "core.hpp"
-#include "skid/config.hpp"
+#include "app_config.hpp"
 #include "skid/metrics.hpp"
 #include "skid/protocol.hpp"
 
@@ -22,11 +22,12 @@ constexpr int kExitConfig = 78;    // EX_CONFIG: invalid configuration
 // Applies the files in order on top of the built-in defaults; with no file, `default_file`
 // when it exists. Validates everything. Returns 0 or kExitConfig with *error naming the key.
 int load_config(const std::vector<std::string>& files, const std::string& default_file,
-                SkidConfig* config, std::string* error);
+                AppConfig* config, std::string* error);
 // Where the default YAML of `name` lives: $SKID_CONFIG_DIR, the source tree, /etc/skid-nmpc.
 std::string default_config_path(const std::string& name);
 
-SafetyParams safety_params(const SkidConfig& c);
+// The daemon section's safety part, the deceleration never above the tighter ocp.du bound.
+SafetyParams safety_params(const AppConfig& c);
 
 // Decodes, filters and hands packets of the two input streams to the core. The caller passes
 // the receive time on the daemon clock and the monotonic ns for the sequence filter.

@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &sa, nullptr);
   sigaction(SIGINT, &sa, nullptr);
 
-  SkidConfig config;
+  AppConfig config;
   std::string error;
   const std::string def = default_config_path("skid-nmpcd.yaml");
   if (const int rc = load_config_or_report("skid-nmpcd", config_files, def, &config)) return rc;

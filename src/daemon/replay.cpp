@@ -105,7 +105,7 @@ uint64_t pair_key(uint32_t pose_seq, uint32_t wheel_seq) {
 
 }  // namespace
 
-ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
+ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
                          const ReplayOptions& opt) {
   ReplayResult res;
   char errbuf[PCAP_ERRBUF_SIZE] = {0};

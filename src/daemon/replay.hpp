@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "core.hpp"
-#include "skid/config.hpp"
+#include "app_config.hpp"
 #include "skid/protocol.hpp"
 
 namespace skid {
@@ -61,7 +61,7 @@ struct ReplayResult {
   State final_state = State::kWaitData;
 };
 
-ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
+ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
                          const ReplayOptions& options);
 
 }  // namespace skid

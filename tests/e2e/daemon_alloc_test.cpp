@@ -81,7 +81,7 @@ class AllocTest : public ::testing::Test {
     ++k_;
     return core_->cycle(t);
   }
-  SkidConfig cfg_;
+  AppConfig cfg_;
   std::string err_;
   std::unique_ptr<Trajectory> traj_;
   std::unique_ptr<DaemonCore> core_;

@@ -131,27 +131,27 @@ TEST(RtSettings, AFailureIsReportedAndTheThreadCarriesOn) {
 }
 
 TEST(LoadConfig, ExitCodesNameTheProblem) {
-  SkidConfig c;
+  AppConfig c;
   std::string err;
   EXPECT_EQ(load_config({"/nonexistent/x.yaml"}, "", &c, &err), kExitNoInput);
   EXPECT_NE(err.find("/nonexistent/x.yaml"), std::string::npos);
   const std::string bad = write_tmp("bad_daemon.yaml", "daemon: {wheel_timeout_s: -1}\n");
-  c = SkidConfig();
+  c = AppConfig();
   EXPECT_EQ(load_config({bad}, "", &c, &err), kExitConfig);
   EXPECT_NE(err.find("daemon.wheel_timeout_s"), std::string::npos) << err;
   const std::string good = write_tmp("good_daemon.yaml", "daemon: {pose_port: 40001}\n");
-  c = SkidConfig();
+  c = AppConfig();
   EXPECT_EQ(load_config({good}, "", &c, &err), 0) << err;
   EXPECT_EQ(c.daemon.pose_port, 40001);
   // The shipped defaults are valid.
-  c = SkidConfig();
+  c = AppConfig();
   EXPECT_EQ(load_config({}, std::string(SKID_SOURCE_DIR) + "/config/skid-nmpcd.yaml", &c, &err), 0) << err;
-  c = SkidConfig();
+  c = AppConfig();
   EXPECT_EQ(load_config({}, std::string(SKID_SOURCE_DIR) + "/config/skid-sim.yaml", &c, &err), 0) << err;
 }
 
 TEST(SafetyFromConfig, DecelerationNeverExceedsTheOcpBound) {
-  SkidConfig c;
+  AppConfig c;
   c.daemon.decel_rad_s2 = 5.0;
   c.ocp.du_min = Vec2(-0.15, -0.3);
   EXPECT_DOUBLE_EQ(safety_params(c).decel_rad_s2, 0.15);

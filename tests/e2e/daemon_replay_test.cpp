@@ -152,8 +152,8 @@ Written write_capture(const std::string& path, double duration_s,
   return w;
 }
 
-SkidConfig replay_config() {
-  SkidConfig c;
+AppConfig replay_config() {
+  AppConfig c;
   c.daemon.control_rate_hz = 200.0;  // fewer solver calls: the test stays fast
   c.daemon.pose_port = kPosePort;
   c.daemon.wheel_port = kWheelPort;

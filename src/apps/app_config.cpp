@@ -1,0 +1,280 @@
+// The process sections of the applications' config files: readers and checks (the core's
+// sections are read by src/config.cpp in the same pass, see ConfigExtension).
+#include "app_config.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+
+#include "config_section.hpp"
+#include "skid/check.hpp"
+
+namespace skid {
+namespace config_yaml {
+
+void read(Section& s, protocol::Limits* p) {
+  s.number("max_abs_position_m", &p->max_abs_position_m);
+  s.number("max_abs_heading_rad", &p->max_abs_heading_rad);
+  s.number("max_abs_wheel_speed_rad_s", &p->max_abs_wheel_speed_rad_s);
+  s.number("max_abs_command_rad_s", &p->max_abs_command_rad_s);
+}
+
+void read(Section& s, RealtimeParams* p) {
+  s.integer("fifo_priority", &p->fifo_priority);
+  s.integer("cpu_affinity", &p->cpu_affinity);
+  s.boolean("lock_memory", &p->lock_memory);
+}
+
+void read(Section& s, StatusParams* p) {
+  s.number("interval_s", &p->interval_s);
+  s.text("log_level", &p->log_level);
+  s.text("log_file", &p->log_file);
+  s.number("warn_throttle_s", &p->warn_throttle_s);
+}
+
+void read(Section& s, DaemonParams* p) {
+  s.text("bind_address", &p->bind_address);
+  s.integer("pose_port", &p->pose_port);
+  s.integer("wheel_port", &p->wheel_port);
+  s.text("command_address", &p->command_address);
+  s.integer("command_port", &p->command_port);
+  s.text_list("allowed_senders", &p->allowed_senders);
+  s.number("control_rate_hz", &p->control_rate_hz);
+  s.number("pose_timeout_s", &p->pose_timeout_s);
+  s.number("odometry_limit_s", &p->odometry_limit_s);
+  s.number("wheel_timeout_s", &p->wheel_timeout_s);
+  s.integer("max_consecutive_failures", &p->max_consecutive_failures);
+  s.renamed("max_consecutive_fallbacks", "max_consecutive_failures");
+  s.number("recovery_hold_s", &p->recovery_hold_s);
+  s.number("decel_rad_s2", &p->decel_rad_s2);
+  s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
+  s.number("min_pose_quality", &p->min_pose_quality);
+  read_sub(s, "limits", &p->limits);
+  read_sub(s, "realtime", &p->realtime);
+  read_sub(s, "status", &p->status);
+  s.integer("histogram_max_us", &p->histogram_max_us);
+}
+
+void read(Section& s, SimProcessParams* p) {
+  s.text("bind_address", &p->bind_address);
+  s.integer("command_port", &p->command_port);
+  s.text("pose_address", &p->pose_address);
+  s.integer("pose_port", &p->pose_port);
+  s.text("wheel_address", &p->wheel_address);
+  s.integer("wheel_port", &p->wheel_port);
+  s.text_list("allowed_senders", &p->allowed_senders);
+  s.number("wheel_rate_hz", &p->wheel_rate_hz);
+  s.number("command_timeout_s", &p->command_timeout_s);
+  s.number("brake_decel_rad_s2", &p->brake_decel_rad_s2);
+  s.number("duration_s", &p->duration_s);
+  s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
+  read_sub(s, "limits", &p->limits);
+  read_sub(s, "realtime", &p->realtime);
+  read_sub(s, "status", &p->status);
+}
+
+}  // namespace config_yaml
+
+namespace {
+
+void check_port(Check& c, const std::string& key, int v) { c.int_range(key, v, 1, 65535); }
+
+void check_ipv4(Check& c, const std::string& key, const std::string& v) {
+  c.require_text(key, is_ipv4_address(v), "an IPv4 address like 127.0.0.1", "'" + v + "'");
+}
+
+void check_distinct_ports(Check& c, const std::string& key_a, int a, const std::string& key_b,
+                          int b) {
+  c.require_int(key_a, a != b, "different from " + c.key_name(key_b), a);
+}
+bool is_loopback(const std::string& a) { return a.rfind("127.", 0) == 0; }
+// Two endpoints that may be on this host (so their ports could collide).
+bool same_host(const std::string& a, const std::string& b) {
+  return a == b || a == "0.0.0.0" || b == "0.0.0.0" || (is_loopback(a) && is_loopback(b));
+}
+
+void check(Check& c, const protocol::Limits& l) {
+  std::string m;
+  c.adopt(l.IsValid(&m), m);
+}
+
+void check(Check& c, const RealtimeParams& r) {
+  c.int_range("realtime.fifo_priority", r.fifo_priority, 0, 99);
+  c.int_range("realtime.cpu_affinity", r.cpu_affinity, -1, 1023);
+}
+
+void check(Check& c, const StatusParams& s) {
+  c.range("status.interval_s", s.interval_s, 0.0, 3600.0, /*lo_open=*/true);
+  c.non_negative("status.warn_throttle_s", s.warn_throttle_s);
+  static const char* const kLevels[] = {"trace", "debug", "info", "warn", "error", "off"};
+  c.require_text("status.log_level",
+                 std::any_of(std::begin(kLevels), std::end(kLevels),
+                             [&](const char* l) { return s.log_level == l; }),
+                 "one of trace | debug | info | warn | error | off", "'" + s.log_level + "'");
+}
+
+void check_senders(Check& c, const std::vector<std::string>& senders) {
+  for (std::size_t i = 0; i < senders.size(); ++i) {
+    check_ipv4(c, Check::indexed("allowed_senders", static_cast<int>(i)), senders[i]);
+  }
+}
+
+// Reads "daemon" and "simulator" into the staged AppConfig of one apply.
+class ProcessSections final : public ConfigExtension {
+ public:
+  explicit ProcessSections(AppConfig* staged) : staged_(staged) {}
+  void read(config_yaml::Section& root) override {
+    read_sub(root, "daemon", &staged_->daemon);
+    read_sub(root, "simulator", &staged_->simulator);
+  }
+  bool validate(const SkidConfig& core, std::string* error) const override;
+
+ private:
+  AppConfig* staged_;
+};
+
+}  // namespace
+
+bool is_ipv4_address(const std::string& text) {
+  int parts = 0;
+  std::size_t i = 0;
+  while (true) {
+    std::size_t digits = 0;
+    int value = 0;
+    while (i < text.size() && text[i] >= '0' && text[i] <= '9') {
+      value = value * 10 + (text[i] - '0');
+      ++digits;
+      ++i;
+      if (digits > 3) return false;
+    }
+    if (digits == 0 || value > 255) return false;
+    ++parts;
+    if (i == text.size()) return parts == 4;
+    if (text[i] != '.' || parts == 4) return false;
+    ++i;
+  }
+}
+
+bool SafetyParams::IsValid(std::string* error) const {
+  Check c("", error);
+  c.range("control_rate_hz", control_rate_hz, 0.0, 10000.0, /*lo_open=*/true);
+  c.range("pose_timeout_s", pose_timeout_s, 0.0, 60.0, /*lo_open=*/true);
+  c.range("odometry_limit_s", odometry_limit_s, 0.0, 600.0);
+  c.range("wheel_timeout_s", wheel_timeout_s, 0.0, 60.0, /*lo_open=*/true);
+  c.int_range("max_consecutive_failures", max_consecutive_failures, 1, 1000000);
+  c.range("recovery_hold_s", recovery_hold_s, 0.0, 600.0);
+  c.positive("decel_rad_s2", decel_rad_s2);
+  return c.ok();
+}
+
+bool validate(const DaemonParams& d, std::string* error, const std::string& prefix) {
+  Check c(prefix, error);
+  check_ipv4(c, "bind_address", d.bind_address);
+  check_port(c, "pose_port", d.pose_port);
+  check_port(c, "wheel_port", d.wheel_port);
+  check_ipv4(c, "command_address", d.command_address);
+  check_port(c, "command_port", d.command_port);
+  check_distinct_ports(c, "wheel_port", d.wheel_port, "pose_port", d.pose_port);
+  if (same_host(d.command_address, d.bind_address)) {
+    check_distinct_ports(c, "command_port", d.command_port, "pose_port", d.pose_port);
+    check_distinct_ports(c, "command_port", d.command_port, "wheel_port", d.wheel_port);
+  }
+  check_senders(c, d.allowed_senders);
+  std::string m;
+  c.adopt(d.SafetyParams::IsValid(&m), m);
+  c.range("sequence_restart_timeout_s", d.sequence_restart_timeout_s, 0.0, 3600.0, true);
+  c.range("min_pose_quality", d.min_pose_quality, 0.0, 1.0);
+  check(c, d.limits);
+  check(c, d.realtime);
+  check(c, d.status);
+  c.int_range("histogram_max_us", d.histogram_max_us, 1000, 10000000);
+  if (c.ok() && d.control_rate_hz > 0) {
+    const double period_s = 1.0 / d.control_rate_hz;
+    c.require("wheel_timeout_s", d.wheel_timeout_s >= period_s,
+              ">= one control period (" + number_text(period_s) + " s)", d.wheel_timeout_s);
+  }
+  return c.ok();
+}
+
+bool validate(const SimProcessParams& s, std::string* error, const std::string& prefix) {
+  Check c(prefix, error);
+  check_ipv4(c, "bind_address", s.bind_address);
+  check_port(c, "command_port", s.command_port);
+  check_ipv4(c, "pose_address", s.pose_address);
+  check_port(c, "pose_port", s.pose_port);
+  check_ipv4(c, "wheel_address", s.wheel_address);
+  check_port(c, "wheel_port", s.wheel_port);
+  if (same_host(s.pose_address, s.wheel_address)) {
+    check_distinct_ports(c, "wheel_port", s.wheel_port, "pose_port", s.pose_port);
+  }
+  if (same_host(s.bind_address, s.pose_address)) {
+    check_distinct_ports(c, "command_port", s.command_port, "pose_port", s.pose_port);
+  }
+  if (same_host(s.bind_address, s.wheel_address)) {
+    check_distinct_ports(c, "command_port", s.command_port, "wheel_port", s.wheel_port);
+  }
+  check_senders(c, s.allowed_senders);
+  c.range("wheel_rate_hz", s.wheel_rate_hz, 0.0, 100000.0, /*lo_open=*/true);
+  c.range("command_timeout_s", s.command_timeout_s, 0.0, 60.0, /*lo_open=*/true);
+  c.positive("brake_decel_rad_s2", s.brake_decel_rad_s2);
+  c.non_negative("duration_s", s.duration_s);
+  c.range("sequence_restart_timeout_s", s.sequence_restart_timeout_s, 0.0, 3600.0, true);
+  check(c, s.limits);
+  check(c, s.realtime);
+  check(c, s.status);
+  return c.ok();
+}
+
+namespace {
+
+// The process sections and their cross-checks with the core's (already valid) sections.
+bool validate_processes(const SkidConfig& config, const DaemonParams& daemon,
+                        const SimProcessParams& simulator, std::string* error) {
+  if (!validate(daemon, error, "daemon")) return false;
+  if (!validate(simulator, error, "simulator")) return false;
+  Check c("", error);
+  const double stage_rate_hz = 1.0 / config.ocp.stage_dt_s;
+  c.require("daemon.control_rate_hz", 1.0 / daemon.control_rate_hz < config.ocp.stage_dt_s,
+            "> 1 / ocp.stage_dt_s (" + number_text(stage_rate_hz) + " Hz)",
+            daemon.control_rate_hz);
+  const double vslam_period_s = 1.0 / config.plant.vslam_rate_hz;
+  c.require("daemon.pose_timeout_s", daemon.pose_timeout_s > vslam_period_s,
+            "> one VSLAM period 1 / plant.vslam_rate_hz (" + number_text(vslam_period_s) + " s)",
+            daemon.pose_timeout_s);
+  const double du_bound = std::min(-config.ocp.du_min.maxCoeff(), config.ocp.du_max.minCoeff());
+  c.require("daemon.decel_rad_s2", daemon.decel_rad_s2 <= du_bound,
+            "<= the smallest ocp.du bound magnitude (" + number_text(du_bound) + ")",
+            daemon.decel_rad_s2);
+  return c.ok();
+}
+
+}  // namespace
+
+bool validate(const AppConfig& config, std::string* error) {
+  return validate(static_cast<const SkidConfig&>(config), error) &&
+         validate_processes(config, config.daemon, config.simulator, error);
+}
+
+bool ProcessSections::validate(const SkidConfig& core, std::string* error) const {
+  return validate_processes(core, staged_->daemon, staged_->simulator, error);
+}
+
+bool apply_config_yaml(const std::string& yaml_text, AppConfig* config, std::string* error) {
+  AppConfig next = *config;  // all or nothing
+  ProcessSections sections(&next);
+  if (!apply_config_yaml(yaml_text, static_cast<SkidConfig*>(&next), error, &sections)) {
+    return false;
+  }
+  *config = std::move(next);
+  return true;
+}
+
+bool apply_config_file(const std::string& path, AppConfig* config, std::string* error) {
+  AppConfig next = *config;
+  ProcessSections sections(&next);
+  if (!apply_config_file(path, static_cast<SkidConfig*>(&next), error, &sections)) return false;
+  *config = std::move(next);
+  return true;
+}
+
+}  // namespace skid

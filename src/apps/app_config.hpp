@@ -1,0 +1,110 @@
+// The applications' settings (skid-nmpcd, skid-sim, skid-replay, skid-eval, skid-bench): the
+// core's SkidConfig plus the process sections "daemon" and "simulator" (sockets, rates, real-time
+// thread, status). Kept out of the core's public headers: the core has no sockets or processes.
+// config/skid-nmpcd.yaml and config/skid-sim.yaml document every key.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "skid/config.hpp"
+#include "skid/protocol.hpp"
+
+namespace skid {
+
+// Real-time settings of a process's periodic thread (daemon.realtime, simulator.realtime). Each
+// one is best effort: a failure is reported and the process continues without it.
+struct RealtimeParams {
+  int fifo_priority = 0;     // SCHED_FIFO priority 1..99; 0 = normal scheduling
+  int cpu_affinity = -1;     // pin the loop thread to this CPU; -1 = no pinning
+  bool lock_memory = false;  // mlockall(MCL_CURRENT | MCL_FUTURE)
+};
+
+// Status and logging (daemon.status / simulator.status); runs off the real-time thread.
+struct StatusParams {
+  double interval_s = 1.0;        // status line / sd_notify STATUS every this often
+  std::string log_level = "info"; // trace | debug | info | warn | error | off
+  std::string log_file;           // empty: stderr (journald under systemd)
+  double warn_throttle_s = 1.0;   // at most one warning of a kind (overrun, reject, ...) per this
+};
+
+// The daemon core's safety behaviour (src/daemon/core.hpp). Ages are measured from the receive
+// time of the newest accepted packet of each stream (daemon's monotonic clock). In YAML these
+// keys sit directly in the "daemon" section.
+struct SafetyParams {
+  double control_rate_hz = 1000.0;    // periodic loop (absolute deadlines); one command per cycle
+  double pose_timeout_s = 0.25;       // newest pose older than this: continue on odometry
+  double odometry_limit_s = 1.0;      // how long after pose_timeout_s to continue on odometry;
+                                      // then decelerate within ocp.du bounds to STOP
+  double wheel_timeout_s = 0.02;      // newest wheel speeds older than this: STOP
+  int max_consecutive_failures = 50;  // K failed / non-finite solves in a row: decelerate to STOP
+  double recovery_hold_s = 0.5;       // after a fault, both streams fresh this long: re-initialise,
+                                      // then RUN
+  double decel_rad_s2 = 0.2;          // wheel-speed ramp to zero when stopping; at most the
+                                      // smallest ocp.du bound magnitude
+  // Keys without a section prefix ("wheel_timeout_s: must be ...").
+  bool IsValid(std::string* error) const;
+};
+
+// skid-nmpcd: sockets and the safety behaviour (its SafetyParams part, one definition).
+struct DaemonParams : SafetyParams {
+  std::string bind_address = "127.0.0.1";   // local IPv4 address for the two input sockets
+  int pose_port = 47601;                    // receives POSE (VSLAM)
+  int wheel_port = 47602;                   // receives WHEEL_SPEEDS (low-level controller)
+  std::string command_address = "127.0.0.1";  // WHEEL_COMMAND destination (low-level controller)
+  int command_port = 47603;
+  // Source IPv4 addresses accepted on the input sockets; empty list = any sender. Others are
+  // dropped and counted as protocol::RejectReason::kForeignSender.
+  std::vector<std::string> allowed_senders = {"127.0.0.1"};
+  double sequence_restart_timeout_s = 0.5;  // SequenceFilter::Params::restart_timeout_ns
+  double min_pose_quality = 0.0;      // POSE with a lower quality is ignored (counted)
+  protocol::Limits limits;            // plausibility limits for decoding
+  RealtimeParams realtime;
+  StatusParams status;
+  int histogram_max_us = 100000;      // cycle-time histogram range (1 us bins)
+};
+
+// skid-sim (tools/): the low-level controller and the platform as a process. Its ports
+// mirror the daemon's: it receives on daemon.command_port and sends to daemon.pose_port /
+// daemon.wheel_port. The plant itself is SkidConfig::plant; the start pose is the trajectory's
+// start plus sim.initial_offset.
+struct SimProcessParams {
+  std::string bind_address = "127.0.0.1";  // local IPv4 address for the command socket
+  int command_port = 47603;                // receives WHEEL_COMMAND
+  std::string pose_address = "127.0.0.1";  // POSE destination (the daemon)
+  int pose_port = 47601;
+  std::string wheel_address = "127.0.0.1"; // WHEEL_SPEEDS destination (the daemon)
+  int wheel_port = 47602;
+  std::vector<std::string> allowed_senders = {"127.0.0.1"};  // empty list = any sender
+  double wheel_rate_hz = 1000.0;   // WHEEL_SPEEDS send rate (POSE at plant.vslam_rate_hz)
+  double command_timeout_s = 0.05; // no valid command for this long: brake, as the Beckhoff does
+  double brake_decel_rad_s2 = 1.0; // wheel-speed setpoint ramp to zero when braking / on STOP
+  double duration_s = 0.0;         // 0: run until SIGTERM / SIGINT (--duration-s overrides)
+  double sequence_restart_timeout_s = 0.5;
+  protocol::Limits limits;
+  RealtimeParams realtime;
+  StatusParams status;
+};
+
+// Everything one application file holds. Derives from SkidConfig so that the core's functions
+// (run_closed_loop, make_trajectory of config.trajectory, ...) take it as it is.
+struct AppConfig : SkidConfig {
+  DaemonParams daemon;         // YAML section "daemon"
+  SimProcessParams simulator;  // YAML section "simulator"
+};
+
+// Checks of the process sections (ports in [1, 65535], distinct input ports, dotted-quad IPv4
+// addresses, positive rates and timeouts, ...). `prefix` names the section in errors ("daemon").
+bool validate(const DaemonParams& d, std::string* error, const std::string& prefix = "daemon");
+bool validate(const SimProcessParams& s, std::string* error,
+              const std::string& prefix = "simulator");
+// True when `text` is a dotted-quad IPv4 address ("127.0.0.1").
+bool is_ipv4_address(const std::string& text);
+
+// As the core's apply_config_yaml / apply_config_file / validate (skid/config.hpp), with the
+// process sections and their cross-checks with the core's sections (e.g. daemon.control_rate_hz
+// > 1 / ocp.stage_dt_s). All or nothing; unknown keys anywhere are errors.
+bool apply_config_yaml(const std::string& yaml_text, AppConfig* config, std::string* error);
+bool apply_config_file(const std::string& path, AppConfig* config, std::string* error);
+bool validate(const AppConfig& config, std::string* error);
+
+}  // namespace skid

@@ -1,0 +1,301 @@
+// Private to the config readers (src/config.cpp, src/apps/app_config.cpp): one YAML mapping
+// bound to one struct, with type checks, unknown-key detection and errors that name the key.
+#pragma once
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <map>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "skid/enum_names.hpp"
+
+namespace skid {
+namespace config_yaml {
+
+// Levenshtein distance, for "did you mean" hints on unknown keys.
+inline std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+// Text of a scalar for error messages.
+inline std::string describe(const YAML::Node& n) {
+  if (!n.IsDefined() || n.IsNull()) return "an empty value";
+  if (n.IsSequence()) return "a list";
+  if (n.IsMap()) return "a mapping";
+  return "'" + n.Scalar() + "'";
+}
+
+// One YAML mapping bound to one struct. Each field reader records the key as known; finish()
+// reports the first key that no reader asked for. The first error sticks: later calls do nothing.
+class Section {
+ public:
+  Section(const YAML::Node& node, std::string path, std::string* error)
+      : node_(node), path_(std::move(path)), error_(error) {
+    if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
+      fail(path_ + ": expected a mapping of keys, got " + describe(node_));
+    }
+  }
+
+  bool ok() const { return ok_; }
+
+  void number(const char* key, double* out) {
+    YAML::Node n;
+    if (!take(key, &n)) return;
+    double v;
+    if (!to_double(n, &v)) {
+      fail(name(key) + ": expected a number, got " + describe(n));
+      return;
+    }
+    *out = v;
+  }
+
+  void integer(const char* key, int* out) {
+    YAML::Node n;
+    if (!take(key, &n)) return;
+    int v;
+    if (!scalar(n) || !YAML::convert<int>::decode(n, v)) {
+      fail(name(key) + ": expected an integer, got " + describe(n));
+      return;
+    }
+    *out = v;
+  }
+
+  void unsigned64(const char* key, std::uint64_t* out) {
+    YAML::Node n;
+    if (!take(key, &n)) return;
+    unsigned long long v;
+    const bool negative = scalar(n) && !n.Scalar().empty() && n.Scalar()[0] == '-';
+    if (!scalar(n) || negative || !YAML::convert<unsigned long long>::decode(n, v)) {
+      fail(name(key) + ": expected a non-negative integer, got " + describe(n));
+      return;
+    }
+    *out = static_cast<std::uint64_t>(v);
+  }
+
+  void boolean(const char* key, bool* out) {
+    YAML::Node n;
+    if (!take(key, &n)) return;
+    bool v;
+    if (!scalar(n) || !YAML::convert<bool>::decode(n, v)) {
+      fail(name(key) + ": expected true or false, got " + describe(n));
+      return;
+    }
+    *out = v;
+  }
+
+  void text(const char* key, std::string* out) {
+    YAML::Node n;
+    if (!take(key, &n)) return;
+    if (n.IsNull()) {  // `key:` or `key: ""` both mean empty text
+      out->clear();
+      return;
+    }
+    if (!scalar(n)) {
+      fail(name(key) + ": expected text, got " + describe(n));
+      return;
+    }
+    *out = n.Scalar();
+  }
+
+  // Fixed-size vector as a YAML list [a, b, ...].
+  template <int N>
+  void vector(const char* key, Eigen::Matrix<double, N, 1>* out) {
+    YAML::Node n;
+    if (!take(key, &n)) return;
+    if (!n.IsSequence() || n.size() != static_cast<std::size_t>(N)) {
+      fail(name(key) + ": expected a list of " + std::to_string(N) + " numbers, got " +
+           (n.IsSequence() ? std::to_string(n.size()) + " items" : describe(n)));
+      return;
+    }
+    Eigen::Matrix<double, N, 1> v;
+    for (int i = 0; i < N; ++i) {
+      if (!to_double(n[static_cast<std::size_t>(i)], &v[i])) {
+        fail(name(key) + "[" + std::to_string(i) + "]: expected a number, got " +
+             describe(n[static_cast<std::size_t>(i)]));
+        return;
+      }
+    }
+    *out = v;
+  }
+
+  void text_list(const char* key, std::vector<std::string>* out) {
+    YAML::Node n;
+    if (!take(key, &n)) return;
+    if (n.IsNull()) {
+      out->clear();
+      return;
+    }
+    if (!n.IsSequence()) {
+      fail(name(key) + ": expected a list, got " + describe(n));
+      return;
+    }
+    std::vector<std::string> v;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      if (!scalar(n[i])) {
+        fail(name(key) + "[" + std::to_string(i) + "]: expected text, got " + describe(n[i]));
+        return;
+      }
+      v.push_back(n[i].Scalar());
+    }
+    *out = std::move(v);
+  }
+
+  // Mapping of name -> scalar, merged into *out (entries given replace entries of the same name).
+  void text_map(const char* key, std::map<std::string, std::string>* out) {
+    YAML::Node n;
+    if (!take(key, &n)) return;
+    if (n.IsNull()) return;
+    if (!n.IsMap()) {
+      fail(name(key) + ": expected a mapping of name: value, got " + describe(n));
+      return;
+    }
+    for (const auto& kv : n) {
+      const std::string k = kv.first.Scalar();
+      if (!scalar(kv.second)) {
+        fail(name(key) + "." + k + ": expected a scalar value, got " + describe(kv.second));
+        return;
+      }
+      (*out)[k] = kv.second.Scalar();
+    }
+  }
+
+  // An enum by the names of its table (skid/enum_names.hpp).
+  template <typename E>
+  void enumeration(const char* key, E* out) {
+    YAML::Node n;
+    if (!take(key, &n)) return;
+    if (scalar(n) && parse_enum(n.Scalar(), out)) return;
+    fail(name(key) + ": expected one of " + enum_names_list<E>() + ", got " + describe(n));
+  }
+
+  // A key that was renamed: present, it is an error naming the new key.
+  void renamed(const char* old_key, const char* new_key) {
+    YAML::Node n;
+    if (!take(old_key, &n)) return;
+    fail(name(old_key) + ": renamed to " + name(new_key));
+  }
+
+  // A nested mapping (a missing one is empty: everything keeps its value).
+  Section sub(const char* key) {
+    known_.insert(key);
+    YAML::Node n;
+    if (ok_ && node_.IsMap()) n = node_[key];
+    Section s(n, name(key), error_);
+    if (!ok_) s.ok_ = false;
+    if (!s.ok_) ok_ = false;
+    return s;
+  }
+  // Propagate a nested section's result back.
+  void merge(const Section& s) {
+    if (!s.ok_) ok_ = false;
+  }
+
+  // Every key must have been read by some reader.
+  void finish() {
+    if (!ok_ || !node_.IsMap()) return;
+    std::set<std::string> seen;
+    for (const auto& kv : node_) {
+      const std::string k = kv.first.Scalar();
+      if (!seen.insert(k).second) {  // yaml-cpp would silently use the first of the two
+        fail("duplicate key '" + name(k.c_str()) + "'");
+        return;
+      }
+      if (known_.count(k)) continue;
+      // Suggest a close spelling: at most 2 edits, or an abbreviation of a known key.
+      std::string hint;
+      std::size_t best = 3;
+      for (const auto& cand : known_) {
+        std::size_t d = edit_distance(k, cand);
+        if (d >= 3 && k.size() >= 3 && cand.rfind(k, 0) == 0) d = 2;
+        if (d < best) {
+          best = d;
+          hint = " (did you mean '" + name(cand.c_str()) + "'?)";
+        }
+      }
+      fail("unknown key '" + name(k.c_str()) + "'" + hint);
+      return;
+    }
+  }
+
+ private:
+  static bool scalar(const YAML::Node& n) { return n.IsDefined() && n.IsScalar(); }
+
+  static bool to_double(const YAML::Node& n, double* v) {
+    return scalar(n) && YAML::convert<double>::decode(n, *v);
+  }
+
+  std::string name(const char* key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  // Marks key as known; true when present and nothing failed yet.
+  bool take(const char* key, YAML::Node* n) {
+    known_.insert(key);
+    if (!ok_ || !node_.IsMap()) return false;
+    const YAML::Node v = node_[key];
+    if (!v.IsDefined()) return false;
+    *n = v;  // `key:` (null) is for the reader to judge: empty text, or a type error
+    return true;
+  }
+
+  void fail(const std::string& m) {
+    if (ok_ && error_) *error_ = m;
+    ok_ = false;
+  }
+
+  YAML::Node node_;
+  std::string path_;
+  std::string* error_;
+  bool ok_ = true;
+  std::set<std::string> known_;
+};
+
+// Reads the fields a struct lists in for_each_field (nested structs as nested sections).
+class FieldReader {
+ public:
+  explicit FieldReader(Section* s) : s_(s) {}
+  void operator()(const char* key, double* p) { s_->number(key, p); }
+  void operator()(const char* key, int* p) { s_->integer(key, p); }
+  void operator()(const char* key, std::string* p) { s_->text(key, p); }
+  template <int N>
+  void operator()(const char* key, Eigen::Matrix<double, N, 1>* p) {
+    s_->vector(key, p);
+  }
+  template <typename T>
+  auto operator()(const char* key, T* p) -> decltype(p->for_each_field(*this), void()) {
+    Section sub = s_->sub(key);
+    FieldReader r(&sub);
+    p->for_each_field(r);
+    sub.finish();
+    s_->merge(sub);
+  }
+
+ private:
+  Section* s_;
+};
+
+// A nested section read by the struct's read(Section&, T*) (found by argument-dependent lookup
+// in this namespace), then checked for unknown keys.
+template <typename T>
+void read_sub(Section& parent, const char* key, T* p) {
+  Section s = parent.sub(key);
+  read(s, p);
+  s.finish();
+  parent.merge(s);
+}
+
+}  // namespace config_yaml
+}  // namespace skid
