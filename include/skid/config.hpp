@@ -48,13 +48,14 @@ class ConfigExtension {
 };
 
 // Overlay the YAML text / file on *config (keys absent keep their values). Unknown keys are
-// errors. Validates the whole result. Returns false and sets *error on the first problem, leaving
+// errors: the core knows platform, ocp, solver, estimator, plant, sim and trajectory; an
+// application's sections come through `extension` (src/apps/app_config.hpp wraps this). Validates the whole result. Returns false and sets *error on the first problem, leaving
 // *config unchanged (all or nothing). An empty document changes nothing.
 // YAML shape: one mapping per struct, keys = field names (`ocp: {horizon: 30, q_pose: [20, 20,
 // 12]}`); vectors as lists; enums as text, by the names of skid/names.hpp (integrator euler|rk4,
 // effort absolute|deviation, solver.backend ipopt|rti, solver.hessian
-// limited-memory|exact|gauss-newton); a renamed key is an error naming the new key (daemon.
-// max_consecutive_fallbacks -> daemon.max_consecutive_failures); solver.ipopt_options
+// limited-memory|exact|gauss-newton); a renamed key is an error naming the new key
+// (config_yaml::Section::renamed); solver.ipopt_options
 // a mapping of option name to scalar (merged by name). config/skid-nmpcd.yaml and
 // config/skid-sim.yaml document every key.
 // apply_config_yaml keeps a relative trajectory.name file path as given (relative to the working
