@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "skid/names.hpp"
 #include "skid/rti.hpp"
 
 namespace skid {
@@ -37,15 +38,7 @@ bool SolverParams::IsValid(std::string* error) const {
   return true;
 }
 
-const char* to_string(SolveStatus s) {
-  switch (s) {
-    case SolveStatus::kConverged: return "converged";
-    case SolveStatus::kIterationLimit: return "iteration-limit";
-    case SolveStatus::kFailed: return "failed";
-    case SolveStatus::kNonFinite: return "non-finite";
-  }
-  return "unknown";
-}
+const char* to_string(SolveStatus s) { return enum_name(s); }  // skid/names.hpp
 
 std::string SolveSummary::BriefReport() const {
   char buf[160];
