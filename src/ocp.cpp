@@ -37,7 +37,7 @@ bool OcpParams::IsValid(std::string* error) const {
     c.finite(u_min_i, u_min[i]);
     c.finite(Check::indexed("u_max", i), u_max[i]);
     c.require(Check::indexed("u_max", i), u_max[i] > u_min[i],
-              "> " + c.key_name(u_min_i) + " (" + number_text(u_min[i]) + ")", u_max[i]);
+              "> " + u_min_i + " (" + number_text(u_min[i]) + ")", u_max[i]);
     c.require(Check::indexed("du_min", i), std::isfinite(du_min[i]) && du_min[i] < 0.0,
               "finite and < 0", du_min[i]);
     c.positive(Check::indexed("du_max", i), du_max[i]);
@@ -45,7 +45,7 @@ bool OcpParams::IsValid(std::string* error) const {
   for (int i = 0; i < 3; ++i) {
     const std::string x_min_i = Check::indexed("x_min", i);
     c.require(Check::indexed("x_max", i), x_max[i] > x_min[i],  // false for NaN
-              "> " + c.key_name(x_min_i) + " (" + number_text(x_min[i]) + ")", x_max[i]);
+              "> " + x_min_i + " (" + number_text(x_min[i]) + ")", x_max[i]);
   }
   return c.ok();
 }

@@ -1,5 +1,5 @@
 // YAML -> typed, validated settings. Every error names the key (e.g. "ocp.u_max[1]: must be
-// > ocp.u_min[1] (0.1), got 0.05") so a bad file is fixed in one go.
+// > u_min[1] (0.1), got 0.05") so a bad file is fixed in one go.
 #pragma once
 #include <string>
 
