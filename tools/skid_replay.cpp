@@ -12,6 +12,7 @@
 
 #include "cli.hpp"
 #include "daemon_io.hpp"
+#include "log.hpp"
 #include "replay.hpp"
 
 int main(int argc, char** argv) {
@@ -22,7 +23,7 @@ int main(int argc, char** argv) {
   ReplayOptions opt;
   opt.print_every_s = 1.0;
   app.add_option("pcap", pcap_path, "capture file (tcpdump -w)")->required();
-  app.add_option("--config", config_files, "YAML config (repeatable; default config/skid-nmpcd.yaml)");
+  app.add_option("--config", config_files, "YAML config (repeatable; default /etc/skid-nmpc/skid-nmpcd.yaml)");
   app.add_option("--print-every-s", opt.print_every_s, "print a command every this many seconds (0: none)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--commands-csv", csv_path, "write every replayed command");
@@ -44,7 +45,7 @@ int main(int argc, char** argv) {
   if (!csv_path.empty()) {
     csv = std::fopen(csv_path.c_str(), "w");
     if (!csv) {
-      std::fprintf(stderr, "skid-replay: cannot write %s\n", csv_path.c_str());
+      report("skid-replay", "cannot write %s", csv_path.c_str());
       return kExitNoInput;
     }
     std::fprintf(csv, "time_s,trajectory_time_s,state,right_rad_s,left_rad_s,pose_seq,wheel_seq,fallback\n");
@@ -54,7 +55,7 @@ int main(int argc, char** argv) {
   const ReplayResult r = replay_pcap(pcap_path, config, opt);
   if (csv) std::fclose(csv);
   if (!r.error.empty()) {
-    std::fprintf(stderr, "skid-replay: %s\n", r.error.c_str());
+    report("skid-replay", "%s", r.error.c_str());
     return r.frames == 0 ? kExitNoInput : kExitSoftware;
   }
   std::printf("frames %ld, UDP/IPv4 %ld, other frames %ld, other ports %ld, packet time %.3f s\n",
@@ -73,34 +74,18 @@ int main(int argc, char** argv) {
               c.rms_right_rad_s, c.max_left_rad_s, c.rms_left_rad_s);
   for (const ModeChange& m : r.mode_changes)
     std::printf("mode %s -> %s at %.3f s (%s)\n", to_string(m.from), to_string(m.to), m.time_s, m.reason);
-  if (!summary_path.empty()) {
-    std::string j = "{\n  \"frames\": " + std::to_string(r.frames) + ",\n  \"udp_packets\": " +
-                    std::to_string(r.udp_packets) + ",\n  \"duration_s\": " + json_number(r.duration_s) +
-                    ",\n  \"packets\": {\"pose\": " + json_counts(r.pose) + ",\n    \"wheel_speeds\": " +
-                    json_counts(r.wheel) + ",\n    \"recorded_commands\": " + json_counts(r.recorded_commands) +
-                    "},\n  \"cycles\": " + std::to_string(r.cycles) + ",\n  \"run_cycles\": " +
-                    std::to_string(r.run_cycles) + ",\n  \"fallbacks\": " + std::to_string(r.fallbacks) +
-                    ",\n  \"final_state\": " + json_string(to_string(r.final_state)) +
-                    ",\n  \"command_match\": {\"matched\": " + std::to_string(c.matched) + ", \"unmatched\": " +
-                    std::to_string(c.unmatched) + ", \"pairs\": " + std::to_string(c.pairs) +
-                    ", \"mode_mismatches\": " + std::to_string(c.mode_mismatches) + ", \"run_pairs\": " +
-                    std::to_string(c.run_pairs) + ",\n    \"right_diff_rad_s\": {\"max\": " +
-                    json_number(c.max_right_rad_s) + ", \"rms\": " + json_number(c.rms_right_rad_s) +
-                    "}, \"left_diff_rad_s\": {\"max\": " + json_number(c.max_left_rad_s) + ", \"rms\": " +
-                    json_number(c.rms_left_rad_s) + "}}\n}\n";
-    if (!write_text_file(summary_path, j, &error)) {
-      std::fprintf(stderr, "skid-replay: %s\n", error.c_str());
-      return kExitNoInput;
-    }
+  if (!summary_path.empty() && !write_json_file(summary_path, to_json(r), &error)) {
+    report("skid-replay", "%s", error.c_str());
+    return kExitNoInput;
   }
   if (!std::isnan(max_diff_rad_s)) {
     if (c.matched == 0) {
-      std::fprintf(stderr, "skid-replay: no recorded command matched a replayed one\n");
+      report("skid-replay", "no recorded command matched a replayed one");
       return kExitSoftware;
     }
     if (c.max_abs_rad_s() > max_diff_rad_s) {
-      std::fprintf(stderr, "skid-replay: command difference %.6g rad/s exceeds --max-command-diff-rad-s %g\n",
-                   c.max_abs_rad_s(), max_diff_rad_s);
+      report("skid-replay", "command difference %.6g rad/s exceeds --max-command-diff-rad-s %g",
+             c.max_abs_rad_s(), max_diff_rad_s);
       return kExitSoftware;
     }
   }

@@ -2,12 +2,12 @@
 // each failure reported on stderr as "<tool>: ..." with the sysexits code of daemon_io.hpp.
 #pragma once
 #include <CLI/CLI.hpp>
-#include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "daemon_io.hpp"
+#include "log.hpp"
 #include "skid/config.hpp"
 #include "skid/trajectory.hpp"
 
@@ -29,7 +29,7 @@ inline int load_config_or_report(const char* tool, const std::vector<std::string
                                  const std::string& default_file, SkidConfig* config) {
   std::string error;
   const int rc = load_config(files, default_file, config, &error);
-  if (rc != 0) std::fprintf(stderr, "%s: invalid configuration: %s\n", tool, error.c_str());
+  if (rc != 0) report(tool, "invalid configuration: %s", error.c_str());
   return rc;
 }
 
@@ -39,7 +39,7 @@ inline int make_trajectory_or_report(const char* tool, const SkidConfig& config,
   std::string error;
   *trajectory = make_trajectory(config.trajectory, &error);
   if (*trajectory) return 0;
-  std::fprintf(stderr, "%s: invalid configuration: trajectory.name: %s\n", tool, error.c_str());
+  report(tool, "invalid configuration: trajectory.name: %s", error.c_str());
   return kExitConfig;
 }
 

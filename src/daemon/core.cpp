@@ -51,6 +51,19 @@ protocol::CommandMode wire_mode(State s) {
   }
 }
 
+protocol::WheelCommandMessage make_command(const CycleResult& r, uint32_t sequence,
+                                           uint64_t sender_time_ns) {
+  protocol::WheelCommandMessage m;
+  m.sequence = sequence;
+  m.sender_time_ns = sender_time_ns;
+  m.right_rad_s = r.command(0);
+  m.left_rad_s = r.command(1);
+  m.mode = wire_mode(r.state);
+  m.pose_sequence = r.pose_seq;
+  m.wheel_sequence = r.wheel_seq;
+  return m;
+}
+
 DaemonCore::DaemonCore(const PlatformParams& platform, const OcpParams& ocp,
                        const SolverParams& solver, const EstimatorParams& estimator,
                        const SafetyParams& safety, const Trajectory& trajectory)

@@ -54,6 +54,11 @@ struct CycleResult {
   ModeChange change;
 };
 
+// The WHEEL_COMMAND of a cycle, as skid-nmpcd sends it and skid-replay compares it: the state's
+// wire mode, the command and the input pair it was computed from.
+protocol::WheelCommandMessage make_command(const CycleResult& r, uint32_t sequence,
+                                           uint64_t sender_time_ns);
+
 struct CoreCounters {
   long cycles = 0;
   long run_cycles = 0;

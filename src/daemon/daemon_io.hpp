@@ -1,6 +1,5 @@
 // Glue shared by skid-nmpcd, skid-sim and skid-replay: config loading with the exit codes of
-// sysexits.h, the daemon's packet intake (decode, sequence filter, newest sample into the core)
-// and small JSON helpers for the summaries.
+// sysexits.h and the daemon's packet intake (decode, sequence filter, newest sample into the core).
 #pragma once
 #include <cstdio>
 #include <string>
@@ -20,10 +19,17 @@ constexpr int kExitOsErr = 71;     // EX_OSERR: sockets
 constexpr int kExitConfig = 78;    // EX_CONFIG: invalid configuration
 
 // Applies the files in order on top of the built-in defaults; with no file, `default_file`
-// when it exists. Validates everything. Returns 0 or kExitConfig with *error naming the key.
+// (empty: none). Validates everything. Returns 0, kExitNoInput (a file cannot be read, named) or
+// kExitConfig with *error naming the key.
 int load_config(const std::vector<std::string>& files, const std::string& default_file,
                 SkidConfig* config, std::string* error);
-// Where the default YAML of `name` lives: $SKID_CONFIG_DIR, the source tree, /etc/skid-nmpc.
+
+// The config file read when no --config is given: /etc/skid-nmpc/<name>, or, for a binary run
+// from the build folder, <source>/config/<name>. The build writes the source's config folder into
+// kBuildTreeConfigFile next to the executables; nothing installs that file, so an installed
+// binary carries no build path and reads only /etc/skid-nmpc (docs/daemon.md, "Configuration").
+constexpr const char* kSystemConfigDir = "/etc/skid-nmpc";
+constexpr const char* kBuildTreeConfigFile = "skid-build-config-dir";
 std::string default_config_path(const std::string& name);
 
 SafetyParams safety_params(const SkidConfig& c);
@@ -52,13 +58,5 @@ class PacketIntake {
   protocol::RejectCounters pose_, wheel_;
   long low_quality_ = 0;
 };
-
-// JSON fragments (numbers printed so that the summary stays valid JSON for NaN / Inf).
-std::string json_number(double v);
-std::string json_string(const std::string& s);
-std::string json_latency(const LatencyHistogram& h);  // {"median", "p99", "p999", "max", "count"}
-std::string json_error_stats(const ErrorStats& e);     // {"avg", "rms", "max"}
-std::string json_counts(const protocol::RejectCounters& c);  // {"received", "accepted", "rejected": {...}}
-bool write_text_file(const std::string& path, const std::string& text, std::string* error);
 
 }  // namespace skid

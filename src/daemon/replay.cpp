@@ -166,19 +166,11 @@ ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
     if (r.state == State::kRun) ++res.run_cycles;
     if (r.fallback) ++res.fallbacks;
     res.last_command = r.command;
-    const protocol::CommandMode mode = wire_mode(r.state);
-    replayed_first.emplace(pair_key(r.pose_seq, r.wheel_seq), Cmd{mode, r.command(0), r.command(1)});
-    if (opt.commands) {
-      protocol::WheelCommandMessage m;
-      m.sequence = static_cast<uint32_t>(res.cycles - 1);
-      m.sender_time_ns = static_cast<uint64_t>(t0_ns + std::llround(t * 1e9));
-      m.right_rad_s = r.command(0);
-      m.left_rad_s = r.command(1);
-      m.mode = mode;
-      m.pose_sequence = r.pose_seq;
-      m.wheel_sequence = r.wheel_seq;
-      opt.commands->push_back(m);
-    }
+    const protocol::WheelCommandMessage m = make_command(
+        r, static_cast<uint32_t>(res.cycles - 1), static_cast<uint64_t>(t0_ns + std::llround(t * 1e9)));
+    replayed_first.emplace(pair_key(m.pose_sequence, m.wheel_sequence),
+                           Cmd{m.mode, m.right_rad_s, m.left_rad_s});
+    if (opt.commands) opt.commands->push_back(m);
     if (opt.commands_csv)
       std::fprintf(opt.commands_csv, "%.4f,%.4f,%s,%.6f,%.6f,%u,%u,%d\n", t, r.trajectory_time_s,
                    to_string(r.state), r.command(0), r.command(1), r.pose_seq, r.wheel_seq,
@@ -282,6 +274,25 @@ ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
   res.counters = core.counters();
   res.final_state = core.state();
   return res;
+}
+
+Json to_json(const ReplayResult& r) {
+  const CommandComparison& c = r.command_match;
+  Json j;
+  j["frames"] = r.frames;
+  j["udp_packets"] = r.udp_packets;
+  j["duration_s"] = r.duration_s;
+  j["packets"] = Json{{"pose", json_counts(r.pose)}, {"wheel_speeds", json_counts(r.wheel)},
+                      {"recorded_commands", json_counts(r.recorded_commands)}};
+  j["cycles"] = r.cycles;
+  j["run_cycles"] = r.run_cycles;
+  j["fallbacks"] = r.fallbacks;
+  j["final_state"] = to_string(r.final_state);
+  j["command_match"] = Json{{"matched", c.matched}, {"unmatched", c.unmatched}, {"pairs", c.pairs},
+                            {"mode_mismatches", c.mode_mismatches}, {"run_pairs", c.run_pairs},
+                            {"right_diff_rad_s", {{"max", c.max_right_rad_s}, {"rms", c.rms_right_rad_s}}},
+                            {"left_diff_rad_s", {{"max", c.max_left_rad_s}, {"rms", c.rms_left_rad_s}}}};
+  return j;
 }
 
 }  // namespace skid

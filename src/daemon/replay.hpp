@@ -12,6 +12,7 @@
 #include "core.hpp"
 #include "skid/config.hpp"
 #include "skid/protocol.hpp"
+#include "summary_json.hpp"
 
 namespace skid {
 
@@ -63,5 +64,7 @@ struct ReplayResult {
 
 ReplayResult replay_pcap(const std::string& path, const SkidConfig& config,
                          const ReplayOptions& options);
+// skid-replay's --summary-json.
+Json to_json(const ReplayResult& r);
 
 }  // namespace skid

@@ -11,6 +11,7 @@
 #include "daemon_io.hpp"
 #include "rt.hpp"
 #include "spsc_queue.hpp"
+#include "summary_json.hpp"
 #include "udp.hpp"
 
 namespace skid {
@@ -161,14 +162,14 @@ TEST(SafetyFromConfig, DecelerationNeverExceedsTheOcpBound) {
 }
 
 TEST(Json, NonFiniteNumbersStayValidJson) {
-  EXPECT_EQ(json_number(std::nan("")), "null");
-  EXPECT_EQ(json_number(INFINITY), "null");
-  EXPECT_EQ(json_number(1.5), "1.5");
-  EXPECT_EQ(json_string("a\"b\\c\n"), "\"a\\\"b\\\\c\\u000a\"");
+  EXPECT_EQ(json_text(Json(std::nan(""))), "null");
+  EXPECT_EQ(json_text(Json(INFINITY)), "null");
+  EXPECT_EQ(json_text(Json(1.5)), "1.5");
+  EXPECT_EQ(json_text(Json("a\"b\\c\n")), "\"a\\\"b\\\\c\\n\"");
   protocol::RejectCounters rc;
   rc.add(protocol::RejectReason::kNone);
   rc.add(protocol::RejectReason::kBadCrc);
-  const std::string j = json_counts(rc);
+  const std::string j = json_text(json_counts(rc));
   EXPECT_NE(j.find("\"received\": 2"), std::string::npos) << j;
   EXPECT_NE(j.find("\"bad_crc\": 1"), std::string::npos) << j;
 }

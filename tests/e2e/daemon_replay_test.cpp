@@ -324,8 +324,9 @@ TEST(Replay, RecordedCommandsAreMatchedByTheirInputs) {
   EXPECT_NE(out.find("recorded vs replayed: " + std::to_string(w.commands) + " matched"), std::string::npos) << out;
   std::ifstream fj(json);
   const std::string sj((std::istreambuf_iterator<char>(fj)), {});
-  EXPECT_NE(sj.find("\"command_match\": {\"matched\": " + std::to_string(w.commands) + ", \"unmatched\": 0"),
-            std::string::npos) << sj;
+  const Json cm = Json::parse(sj)["command_match"];
+  EXPECT_EQ(cm["matched"], w.commands) << sj;
+  EXPECT_EQ(cm["unmatched"], 0) << sj;
   out.clear();
   EXPECT_EQ(tool(perturbed, "--max-command-diff-rad-s 0.005", &out), kExitSoftware) << out;
   EXPECT_NE(out.find("exceeds --max-command-diff-rad-s"), std::string::npos) << out;

@@ -1,0 +1,128 @@
+#include "control_loop.hpp"
+
+#include <algorithm>
+
+#include "signals.hpp"
+
+namespace skid {
+
+ControlLoop::ControlLoop(const DaemonParams& d, DaemonCore* core, PacketIntake* intake,
+                         const LoopSockets& io)
+    : d_(d),
+      core_(core),
+      intake_(intake),
+      io_(io),
+      start_ns_(rt::now_ns()),
+      timer_(static_cast<int64_t>(1e9 / d.control_rate_hz + 0.5)),
+      stats_(d.histogram_max_us) {}
+
+void ControlLoop::send(const CycleResult& r) {
+  const protocol::WheelCommandMessage cmd =
+      make_command(r, command_seq_++, static_cast<uint64_t>(rt::now_ns()));
+  const std::size_t n = protocol::encode(cmd, out_, sizeof out_);
+  if (io_.wheel->send_to(out_, n, io_.command)) ++stats_.commands_sent;
+  else ++stats_.send_errors;
+}
+
+void ControlLoop::record_times(const CycleResult& r, int64_t deadline, int64_t t0, int64_t t1,
+                               int64_t t2, int64_t t3) {
+  const double solve_us = r.solved ? r.solve.solve_time_us : 0.0;
+  const double cycle_us = 1e-3 * static_cast<double>(t3 - t0);
+  ++stats_.cycles;
+  stats_.cycle.add(cycle_us);
+  if (cycle_us >= 1000.0) ++stats_.cycles_over_1ms;
+  stats_.receive.add(1e-3 * static_cast<double>(t1 - t0));
+  stats_.logic.add(std::max(0.0, 1e-3 * static_cast<double>(t2 - t1) - solve_us));
+  if (r.solved) stats_.solve.add(solve_us);
+  stats_.send.add(1e-3 * static_cast<double>(t3 - t2));
+  stats_.outside_solver.add(std::max(0.0, cycle_us - solve_us));
+  stats_.wake_latency.add(1e-3 * static_cast<double>(t0 - deadline));
+}
+
+void ControlLoop::push_events(const CycleResult& r, int64_t t2, int64_t t3) {
+  if (r.initialised) {
+    Event e;
+    e.kind = EventKind::kInitSolve;
+    e.time_s = daemon_s(t2);
+    e.solve_us = r.solve.solve_time_us;
+    e.iterations = r.solve.iterations;
+    e.usable = r.solve.usable();
+    events_.push(e);
+  }
+  if (r.mode_changed) {
+    Event e;
+    e.kind = EventKind::kModeChange;
+    e.time_s = r.change.time_s;
+    e.from = r.change.from;
+    e.to = r.change.to;
+    e.reason = r.change.reason;
+    e.traj_t_s = r.trajectory_time_s;
+    events_.push(e);
+  }
+  if (t3 >= next_status_ns_) {
+    next_status_ns_ += status_every_ns_;
+    Event e;
+    e.kind = EventKind::kStatus;
+    e.time_s = daemon_s(t3);
+    e.to = r.state;
+    e.cycles = stats_.cycles;
+    e.overruns = timer_.overruns();
+    e.fallbacks = core_->counters().fallbacks;
+    e.pose_rejected = intake_->pose_counts().rejected();
+    e.wheel_rejected = intake_->wheel_counts().rejected();
+    e.foreign = io_.pose->foreign_dropped() + io_.wheel->foreign_dropped();
+    e.cycle_p99_us = stats_.cycle.percentile(0.99);
+    e.traj_t_s = r.trajectory_time_s;
+    events_.push(e);
+  }
+}
+
+void ControlLoop::run(double duration_s) {
+  rt::RtSettings rs;
+  rs.fifo_priority = d_.realtime.fifo_priority;
+  rs.cpu = d_.realtime.cpu_affinity;
+  rs.lock_memory = d_.realtime.lock_memory;
+  rt_messages_ = rt::apply_rt_settings(rs).messages;  // before the loop: allocation is fine here
+  rt_applied_.store(true, std::memory_order_release);
+  rt::prefault_stack();
+  status_every_ns_ = static_cast<int64_t>(d_.status.interval_s * 1e9);
+  next_status_ns_ = rt::now_ns() + status_every_ns_;
+  const int64_t end_ns = duration_s > 0.0 ? rt::now_ns() + static_cast<int64_t>(duration_s * 1e9) : 0;
+  timer_.start(rt::now_ns() + timer_.period_ns());
+  while (stop_signal() == 0) {
+    const int64_t deadline = timer_.wait();
+    const int64_t t0 = rt::now_ns();
+    if (end_ns && t0 >= end_ns) break;
+    io_.pose->drain([&](const uint8_t* p, std::size_t n, int64_t rx, const auto&) {
+      intake_->pose_packet(p, n, rx, daemon_s(rx));
+    }, 1024);
+    io_.wheel->drain([&](const uint8_t* p, std::size_t n, int64_t rx, const auto&) {
+      intake_->wheel_packet(p, n, rx, daemon_s(rx));
+    }, 1024);
+    const int64_t t1 = rt::now_ns();
+    const CycleResult r = core_->cycle(daemon_s(t1));
+    const int64_t t2 = rt::now_ns();
+    send(r);
+    const int64_t t3 = rt::now_ns();
+    if (r.initialised) {
+      // The converged start-up solve is not a real-time cycle: report it apart and re-anchor.
+      ++stats_.init_cycles;
+      stats_.init_solve_us_max = std::max(stats_.init_solve_us_max, r.solve.solve_time_us);
+      timer_.resync();
+    } else {
+      record_times(r, deadline, t0, t1, t2, t3);
+    }
+    push_events(r, t2, t3);
+    heartbeat_.fetch_add(1, std::memory_order_relaxed);
+    // After the trajectory the loop keeps sending STOP until told to exit: the low-level
+    // controller keeps seeing a live command stream.
+  }
+  core_->request_stop(daemon_s(rt::now_ns()), stop_signal() ? "signal" : "duration_elapsed");
+  CycleResult stop;  // zero speeds, input pair (0, 0): "no inputs"
+  stop.state = State::kStop;
+  for (int i = 0; i < 3; ++i) send(stop);
+  stats_.stop_sent = true;
+  done_.store(true);
+}
+
+}  // namespace skid

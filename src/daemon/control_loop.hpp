@@ -1,0 +1,109 @@
+// The real-time loop of skid-nmpcd (docs/daemon.md, "The real-time loop"): one thread, absolute
+// deadlines; each cycle drains both input sockets into the intake, runs DaemonCore::cycle and
+// sends one WHEEL_COMMAND. Cycle and phase times go into preallocated histograms; mode changes
+// and a periodic status record go as plain data through a lock-free queue to the status side
+// (status.hpp). Nothing in the loop logs, blocks or allocates.
+#pragma once
+#include <atomic>
+#include <boost/asio/ip/udp.hpp>
+#include <cstdint>
+#include <string>
+
+#include "core.hpp"
+#include "daemon_io.hpp"
+#include "rt.hpp"
+#include "skid/config.hpp"
+#include "skid/metrics.hpp"
+#include "spsc_queue.hpp"
+#include "udp.hpp"
+
+namespace skid {
+
+enum class EventKind { kModeChange, kStatus, kInitSolve };
+// Plain data only: pushed by the real-time loop, so no strings.
+struct Event {
+  EventKind kind = EventKind::kStatus;
+  double time_s = 0.0;
+  State from = State::kWaitData, to = State::kWaitData;
+  const char* reason = "";
+  long cycles = 0, overruns = 0, fallbacks = 0;
+  uint64_t pose_rejected = 0, wheel_rejected = 0;
+  long foreign = 0;
+  double cycle_p99_us = 0.0, solve_us = 0.0;
+  int iterations = 0;
+  bool usable = false;
+  double traj_t_s = 0.0;
+};
+using EventQueue = SpscQueue<Event, 1024>;
+
+struct LoopStats {
+  explicit LoopStats(int max_us)
+      : cycle(max_us), receive(max_us), logic(max_us), solve(max_us), send(max_us),
+        outside_solver(max_us), wake_latency(max_us) {}
+  LatencyHistogram cycle, receive, logic, solve, send, outside_solver, wake_latency;
+  long cycles = 0;  // timed cycles (start-up solves excluded)
+  long init_cycles = 0;
+  double init_solve_us_max = 0.0;
+  long commands_sent = 0, send_errors = 0;
+  long cycles_over_1ms = 0;
+  bool stop_sent = false;
+};
+
+// The two input sockets (bound) and where the commands go.
+struct LoopSockets {
+  UdpEndpoint* pose = nullptr;
+  UdpEndpoint* wheel = nullptr;
+  boost::asio::ip::udp::endpoint command;
+};
+
+class ControlLoop {
+ public:
+  // The daemon clock starts now (mode-change times are seconds after start_ns()).
+  ControlLoop(const DaemonParams& d, DaemonCore* core, PacketIntake* intake, const LoopSockets& io);
+  ControlLoop(const ControlLoop&) = delete;
+  ControlLoop& operator=(const ControlLoop&) = delete;
+
+  // The loop thread: daemon.realtime (best effort), then cycles until stop_signal() or, when
+  // duration_s > 0, until that much time has passed; then STOP three times (UDP may drop one).
+  void run(double duration_s);
+
+  // For the status side, from another thread.
+  EventQueue& events() { return events_; }
+  const EventQueue& events() const { return events_; }
+  long heartbeat() const { return heartbeat_.load(std::memory_order_relaxed); }
+  bool done() const { return done_.load(); }
+  // The real-time settings' failures (empty: all applied); nullptr until they were applied.
+  const std::string* rt_messages() const {
+    return rt_applied_.load(std::memory_order_acquire) ? &rt_messages_ : nullptr;
+  }
+
+  // After done().
+  const LoopStats& stats() const { return stats_; }
+  const rt::PeriodicTimer& timer() const { return timer_; }
+  int64_t start_ns() const { return start_ns_; }
+  double daemon_s(int64_t ns) const { return rt::ns_to_s(ns - start_ns_); }
+
+ private:
+  void send(const CycleResult& r);
+  void record_times(const CycleResult& r, int64_t deadline, int64_t t0, int64_t t1, int64_t t2,
+                    int64_t t3);
+  void push_events(const CycleResult& r, int64_t t2, int64_t t3);
+
+  const DaemonParams& d_;
+  DaemonCore* core_;
+  PacketIntake* intake_;
+  LoopSockets io_;
+  const int64_t start_ns_;
+  rt::PeriodicTimer timer_;
+  LoopStats stats_;
+  EventQueue events_;
+  std::atomic<bool> done_{false};
+  std::atomic<long> heartbeat_{0};
+  std::string rt_messages_;
+  std::atomic<bool> rt_applied_{false};
+  uint8_t out_[protocol::kMaxMessageSize] = {};
+  uint32_t command_seq_ = 0;
+  int64_t status_every_ns_ = 0, next_status_ns_ = 0;
+};
+
+}  // namespace skid

@@ -1,0 +1,101 @@
+#include "daemon_summary.hpp"
+
+#include "signals.hpp"
+
+namespace skid {
+
+DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, const PacketIntake& intake,
+                           const LoopSockets& io) {
+  DaemonSummary s;
+  const LoopStats& st = loop.stats();
+  const CoreCounters& cc = core.counters();
+  s.start_monotonic_ns = loop.start_ns();
+  s.cycles = st.cycles;
+  s.overruns = loop.timer().overruns();
+  s.skipped_deadlines = loop.timer().skipped();
+  s.cycles_over_1ms = st.cycles_over_1ms;
+  s.cycle_time_us = summarize(st.cycle);
+  s.share_under_1ms = st.cycle.share_under(1000.0);
+  s.phase_time_us = {summarize(st.receive), summarize(st.logic), summarize(st.solve),
+                     summarize(st.send), summarize(st.outside_solver), summarize(st.wake_latency)};
+  s.init_solves = cc.init_solves;
+  s.init_failures = cc.init_failures;
+  s.init_solve_time_us_max = st.init_solve_us_max;
+  s.pose_packets = intake.pose_counts();
+  s.wheel_packets = intake.wheel_counts();
+  s.pose_packets.count[static_cast<int>(protocol::RejectReason::kForeignSender)] += io.pose->foreign_dropped();
+  s.wheel_packets.count[static_cast<int>(protocol::RejectReason::kForeignSender)] += io.wheel->foreign_dropped();
+  s.low_quality_poses = intake.low_quality_poses();
+  s.pose_lost = intake.pose_filter().lost();
+  s.pose_restarts = intake.pose_filter().restarts();
+  s.wheel_lost = intake.wheel_filter().lost();
+  s.wheel_restarts = intake.wheel_filter().restarts();
+  s.pose_backlog_dropped = cc.pose_backlog_dropped;
+  s.wheel_backlog_dropped = cc.wheel_backlog_dropped;
+  s.run_cycles = cc.run_cycles;
+  s.odometry_cycles = cc.odometry_cycles;
+  s.fallbacks = cc.fallbacks;
+  s.non_finite_estimates = cc.non_finite_estimates;
+  s.slip_max_rad_s = cc.max_slip_rad_s;
+  s.slip_avg_rad_s = cc.slip_count ? cc.slip_sum_rad_s / cc.slip_count : 0.0;
+  s.commands_sent = st.commands_sent;
+  s.send_errors = st.send_errors;
+  s.stop_sent = st.stop_sent;
+  s.trajectory_time_s = core.trajectory_time_s();
+  s.final_state = to_string(core.state());
+  s.exit_reason = stop_signal() ? "signal" : "duration";
+  s.queue_dropped = loop.events().dropped();
+  s.mode_changes_dropped = core.mode_changes_dropped();
+  s.mode_changes = core.mode_changes();
+  return s;
+}
+
+Json to_json(const DaemonSummary& s) {
+  Json j;
+  j["solver_backend"] = s.solver_backend;
+  j["trajectory"] = s.trajectory;
+  j["control_rate_hz"] = s.control_rate_hz;
+  j["start_monotonic_ns"] = s.start_monotonic_ns;
+  j["cycles"] = s.cycles;
+  j["overruns"] = s.overruns;
+  j["skipped_deadlines"] = s.skipped_deadlines;
+  j["cycles_over_1ms"] = s.cycles_over_1ms;
+  j["cycle_time_us"] = json_latency(s.cycle_time_us);
+  j["share_under_1ms"] = s.share_under_1ms;
+  const DaemonSummary::Phases& p = s.phase_time_us;
+  j["phase_time_us"] = Json{{"receive", json_latency(p.receive)},
+                            {"estimate_and_logic", json_latency(p.estimate_and_logic)},
+                            {"solve", json_latency(p.solve)},
+                            {"send", json_latency(p.send)},
+                            {"outside_solver", json_latency(p.outside_solver)},
+                            {"wake_latency", json_latency(p.wake_latency)}};
+  j["init_solves"] = s.init_solves;
+  j["init_failures"] = s.init_failures;
+  j["init_solve_time_us_max"] = s.init_solve_time_us_max;
+  j["packets"] = Json{{"pose", json_counts(s.pose_packets)}, {"wheel_speeds", json_counts(s.wheel_packets)}};
+  j["low_quality_poses"] = s.low_quality_poses;
+  j["sequence"] = Json{{"pose_lost", s.pose_lost}, {"pose_restarts", s.pose_restarts},
+                       {"wheel_lost", s.wheel_lost}, {"wheel_restarts", s.wheel_restarts}};
+  j["backlog_dropped"] = Json{{"pose", s.pose_backlog_dropped}, {"wheel_speeds", s.wheel_backlog_dropped}};
+  j["run_cycles"] = s.run_cycles;
+  j["odometry_cycles"] = s.odometry_cycles;
+  j["fallbacks"] = s.fallbacks;
+  j["non_finite_estimates"] = s.non_finite_estimates;
+  j["slip_rad_s"] = Json{{"max", s.slip_max_rad_s}, {"avg", s.slip_avg_rad_s}};
+  j["commands_sent"] = s.commands_sent;
+  j["send_errors"] = s.send_errors;
+  j["stop_sent"] = s.stop_sent;
+  j["trajectory_time_s"] = s.trajectory_time_s;
+  j["final_state"] = s.final_state;
+  j["exit_reason"] = s.exit_reason;
+  j["queue_dropped"] = s.queue_dropped;
+  j["mode_changes_dropped"] = s.mode_changes_dropped;
+  Json changes = Json::array();
+  for (const ModeChange& m : s.mode_changes)
+    changes.push_back(Json{{"time_s", m.time_s}, {"from", to_string(m.from)},
+                           {"to", to_string(m.to)}, {"reason", m.reason}});
+  j["mode_changes"] = changes;
+  return j;
+}
+
+}  // namespace skid

@@ -1,0 +1,47 @@
+// skid-nmpcd's run summary (--summary-json; fields in docs/daemon.md, "Summary"): collected
+// from the loop, the core and the intake after the loop has stopped, written as JSON.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "control_loop.hpp"
+#include "core.hpp"
+#include "summary_json.hpp"
+
+namespace skid {
+
+struct DaemonSummary {
+  std::string solver_backend, trajectory;
+  double control_rate_hz = 0.0;
+  int64_t start_monotonic_ns = 0;  // mode-change times are seconds after it (CLOCK_MONOTONIC)
+  long cycles = 0, overruns = 0, skipped_deadlines = 0, cycles_over_1ms = 0;
+  LatencySummary cycle_time_us;
+  double share_under_1ms = 0.0;
+  struct Phases {
+    LatencySummary receive, estimate_and_logic, solve, send, outside_solver, wake_latency;
+  } phase_time_us;
+  long init_solves = 0, init_failures = 0;
+  double init_solve_time_us_max = 0.0;
+  // Per stream, foreign senders dropped at the socket included.
+  protocol::RejectCounters pose_packets, wheel_packets;
+  long low_quality_poses = 0;
+  uint64_t pose_lost = 0, pose_restarts = 0, wheel_lost = 0, wheel_restarts = 0;
+  long pose_backlog_dropped = 0, wheel_backlog_dropped = 0;
+  long run_cycles = 0, odometry_cycles = 0, fallbacks = 0, non_finite_estimates = 0;
+  double slip_max_rad_s = 0.0, slip_avg_rad_s = 0.0;
+  long commands_sent = 0, send_errors = 0;
+  bool stop_sent = false;
+  double trajectory_time_s = 0.0;
+  std::string final_state;
+  std::string exit_reason;  // "signal" or "duration"
+  long queue_dropped = 0, mode_changes_dropped = 0;
+  std::vector<ModeChange> mode_changes;
+};
+
+// After loop.done(). `io` are the loop's sockets (their foreign-sender counts).
+DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, const PacketIntake& intake,
+                           const LoopSockets& io);
+Json to_json(const DaemonSummary& s);
+
+}  // namespace skid

@@ -1,0 +1,35 @@
+// Log output of skid-nmpcd, skid-sim and skid-replay. Log: levelled lines "<tool> [<level>] ..."
+// to a file or stderr, flushed per line (the daemon's slow thread; never the real-time loop).
+// report(): one line "<tool>: ..." on stderr, for start-up errors and the tools' own reports.
+#pragma once
+#include <cstdio>
+#include <memory>
+#include <string>
+
+namespace skid {
+
+enum class LogLevel { kTrace, kDebug, kInfo, kWarn, kError, kOff };
+// trace | debug | info | warn | error | off; anything else: info.
+LogLevel parse_log_level(const std::string& name);
+const char* to_string(LogLevel level);
+
+class Log {
+ public:
+  // `file` empty or not writable: stderr.
+  Log(const char* tool, LogLevel level, const std::string& file);
+  void operator()(LogLevel level, const char* fmt, ...) __attribute__((format(printf, 3, 4)));
+
+ private:
+  struct Close {
+    void operator()(std::FILE* f) const {
+      if (f != stderr) std::fclose(f);
+    }
+  };
+  const char* tool_;
+  LogLevel level_;
+  std::unique_ptr<std::FILE, Close> file_;
+};
+
+void report(const char* tool, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
+
+}  // namespace skid

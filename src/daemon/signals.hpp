@@ -1,0 +1,12 @@
+// SIGTERM / SIGINT for skid-nmpcd and skid-sim: the handler only records the signal, the loops
+// poll stop_signal() once per cycle and leave through their STOP path.
+#pragma once
+
+namespace skid {
+
+// Installs the handler for SIGTERM and SIGINT (idempotent).
+void install_stop_signals();
+// The signal that asked the process to stop, 0 until one arrived.
+int stop_signal();
+
+}  // namespace skid

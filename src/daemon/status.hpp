@@ -1,0 +1,14 @@
+// The slow side of skid-nmpcd (docs/daemon.md, "The real-time loop"): logs the loop's events,
+// reports READY / STATUS / STOPPING to systemd and pings its watchdog only while the loop is
+// cycling. Runs on the main thread beside ControlLoop::run.
+#pragma once
+#include "control_loop.hpp"
+#include "log.hpp"
+#include "skid/config.hpp"
+
+namespace skid {
+
+// Returns once the loop is done, after STOPPING and the last queued mode changes.
+void run_status(ControlLoop& loop, const StatusParams& p, Log& log);
+
+}  // namespace skid
