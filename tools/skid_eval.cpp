@@ -14,6 +14,7 @@
 
 #include "skid/config.hpp"
 #include "skid/sim.hpp"
+#include "summary_json.hpp"
 
 namespace {
 
@@ -64,41 +65,31 @@ void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid:
   }
 }
 
-bool write_json(const std::string& path, const std::vector<skid::ClosedLoopResult>& results,
-                std::string* error) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) {
-    *error = path + ": " + std::strerror(errno);
-    return false;
-  }
-  std::fprintf(f, "{\"trajectories\": [");
-  for (size_t i = 0; i < results.size(); ++i) {
-    const auto& r = results[i];
+skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
+  using skid::Json;
+  auto stats = [](const skid::ErrorStats& e) { return Json{{"avg", e.avg()}, {"rms", e.rms()}, {"max", e.max()}}; };
+  Json trajectories = Json::array();
+  for (const auto& r : results) {
     const auto& h = r.cycle_time_us;
-    std::fprintf(
-        f,
-        "%s\n  {\"name\": \"%s\", \"cycles\": %ld,\n"
-        "   \"position_error_m\": {\"avg\": %.6f, \"rms\": %.6f, \"max\": %.6f},\n"
-        "   \"position_error_measured_m\": {\"avg\": %.6f, \"rms\": %.6f, \"max\": %.6f},\n"
-        "   \"heading_error_rad\": {\"avg\": %.6f, \"rms\": %.6f, \"max\": %.6f},\n"
-        "   \"velocity_error_mps\": {\"avg\": %.6f, \"rms\": %.6f},\n"
-        "   \"cycle_time_us\": {\"median\": %.1f, \"p99\": %.1f, \"p999\": %.1f, \"max\": %.1f},\n"
-        "   \"share_under_1ms\": %.6f, \"commands_out_of_bounds\": %ld, \"fallbacks\": %ld,\n"
-        "   \"non_finite_commands\": %ld, \"max_command_rate_rad_s2\": %.6f,\n"
-        "   \"init_solve_time_us\": %.1f, \"init_iterations\": %d}",
-        i ? "," : "", r.name.c_str(), r.cycles, r.position_error_m.avg(),
-        r.position_error_m.rms(), r.position_error_m.max(), r.position_error_measured_m.avg(),
-        r.position_error_measured_m.rms(), r.position_error_measured_m.max(),
-        r.heading_error_rad.avg(), r.heading_error_rad.rms(), r.heading_error_rad.max(),
-        r.velocity_error_mps.avg(), r.velocity_error_mps.rms(), h.median(), h.percentile(0.99),
-        h.percentile(0.999), h.max_us(), h.share_under(1000.0), r.commands_out_of_bounds,
-        r.fallbacks, r.non_finite, r.max_command_rate_rad_s2, r.init_solve_time_us,
-        r.init_iterations);
+    Json t;
+    t["name"] = r.name;
+    t["cycles"] = r.cycles;
+    t["position_error_m"] = stats(r.position_error_m);
+    t["position_error_measured_m"] = stats(r.position_error_measured_m);
+    t["heading_error_rad"] = stats(r.heading_error_rad);
+    t["velocity_error_mps"] = Json{{"avg", r.velocity_error_mps.avg()}, {"rms", r.velocity_error_mps.rms()}};
+    t["cycle_time_us"] = Json{{"median", h.median()}, {"p99", h.percentile(0.99)},
+                              {"p999", h.percentile(0.999)}, {"max", h.max_us()}};
+    t["share_under_1ms"] = h.share_under(1000.0);
+    t["commands_out_of_bounds"] = r.commands_out_of_bounds;
+    t["fallbacks"] = r.fallbacks;
+    t["non_finite_commands"] = r.non_finite;
+    t["max_command_rate_rad_s2"] = r.max_command_rate_rad_s2;
+    t["init_solve_time_us"] = r.init_solve_time_us;
+    t["init_iterations"] = r.init_iterations;
+    trajectories.push_back(t);
   }
-  std::fprintf(f, "\n]}\n");
-  const bool ok = std::fclose(f) == 0;
-  if (!ok) *error = path + ": write failed";
-  return ok;
+  return Json{{"trajectories", trajectories}};
 }
 
 }  // namespace
@@ -198,7 +189,7 @@ int main(int argc, char** argv) {
   }
   if (log) std::fclose(log);
   print_table(results, config);
-  if (!summary_json.empty() && !write_json(summary_json, results, &error)) {
+  if (!summary_json.empty() && !skid::write_json_file(summary_json, to_json(results), &error)) {
     std::fprintf(stderr, "skid-eval: --summary-json %s\n", error.c_str());
     return 66;
   }
