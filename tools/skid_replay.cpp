@@ -41,19 +41,19 @@ int main(int argc, char** argv) {
   if (const int rc = load_config_or_report("skid-replay", config_files,
                                            default_config_path("skid-nmpcd.yaml"), &config))
     return rc;
-  std::FILE* csv = nullptr;
+  UniqueFile csv;
   if (!csv_path.empty()) {
-    csv = std::fopen(csv_path.c_str(), "w");
+    csv.reset(std::fopen(csv_path.c_str(), "w"));
     if (!csv) {
       report("skid-replay", "cannot write %s", csv_path.c_str());
       return kExitNoInput;
     }
-    std::fprintf(csv, "time_s,trajectory_time_s,state,right_rad_s,left_rad_s,pose_seq,wheel_seq,fallback\n");
+    std::fprintf(csv.get(), "time_s,trajectory_time_s,state,right_rad_s,left_rad_s,pose_seq,wheel_seq,fallback\n");
   }
   opt.out = stdout;
-  opt.commands_csv = csv;
+  opt.commands_csv = csv.get();
   const ReplayResult r = replay_pcap(pcap_path, config, opt);
-  if (csv) std::fclose(csv);
+  csv.reset();
   if (!r.error.empty()) {
     report("skid-replay", "%s", r.error.c_str());
     return r.frames == 0 ? kExitNoInput : kExitSoftware;

@@ -31,10 +31,6 @@ Pose offset_pose(const Pose& start, const Pose& offset) {
               start(2) + offset(2));
 }
 
-struct CloseFile {
-  void operator()(std::FILE* f) const { std::fclose(f); }
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -77,7 +73,7 @@ int main(int argc, char** argv) {
   opt.pose_gap_s = pose_gap_s;
   opt.log_rate_hz = log_rate_hz;
 
-  std::unique_ptr<std::FILE, CloseFile> log;
+  UniqueFile log;
   static char logbuf[1 << 20];  // large buffer: rare writes from the loop
   if (!log_path.empty()) {
     log.reset(std::fopen(log_path.c_str(), "w"));

@@ -32,4 +32,10 @@ class Log {
 
 void report(const char* tool, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
 
+// A file from std::fopen, closed when it goes out of scope (the tools' CSV logs).
+struct FileCloser {
+  void operator()(std::FILE* f) const { std::fclose(f); }
+};
+using UniqueFile = std::unique_ptr<std::FILE, FileCloser>;
+
 }  // namespace skid
