@@ -1,5 +1,6 @@
-// NMPC controller (DESIGN Algorithm 1): reference window at t, shifted warm start, one
-// real-time solve, command u*_1; a failed solve falls back to the previous plan, shifted.
+// NMPC controller (the reference paper's Algorithm 1; docs/architecture.md): reference window
+// at t, shifted warm start, one real-time solve, command u*_1; a failed solve falls back to the
+// previous plan, shifted.
 #include "skid/controller.hpp"
 
 #include <algorithm>

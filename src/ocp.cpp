@@ -1,4 +1,4 @@
-// Multiple-shooting transcription of the tracking OCP (DESIGN section 1).
+// Multiple-shooting transcription of the tracking OCP (the reference paper's, README.md).
 #include "skid/ocp.hpp"
 
 #include <algorithm>

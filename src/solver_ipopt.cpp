@@ -256,7 +256,7 @@ bool IpoptSolver::init(std::string* error) {
     // iterate is feasible in limited-memory mode; the warm-started multipliers are better.
     // Measured: 1460 -> 920 us per call at the same command quality.
     opt->SetStringValue("recalc_y", "no");
-    // Per-call overhead (DESIGN section 5; measured in tools/ipopt_profile.md).
+    // Per-call overhead (measured in tools/ipopt_profile.md).
     opt->SetStringValue("mu_strategy", "monotone");
     opt->SetStringValue("nlp_scaling_method", "none");
     opt->SetIntegerValue("mumps_scaling", 0);

@@ -146,7 +146,7 @@ TEST_P(IpoptModes, RealTimeIterationsFollowAMovingReference) {
   double du = 0;
   for (int k = 1; k < f.ocp.horizon; ++k)
     du = std::max(du, (rt->plan().u[k] - ref_solver->plan().u[k]).lpNorm<Eigen::Infinity>());
-  // Limited memory restarts its memory each call (DESIGN 5): looser than the exact modes.
+  // Limited memory restarts its memory each call: looser than the exact modes.
   // Measured here (10 ms cycles): 0.026 rad/s limited-memory, 3e-4 exact and Gauss-Newton.
   EXPECT_LT(du, GetParam() == HessianMode::kLimitedMemory ? 0.05 : 0.002);
 }

@@ -49,7 +49,7 @@ struct StatusParams {
   double warn_throttle_s = 1.0;   // at most one warning of a kind (overrun, reject, ...) per this
 };
 
-// skid-nmpcd (issue 3): sockets, rates, timeouts and the safety behaviour. Times are compared
+// skid-nmpcd: sockets, rates, timeouts and the safety behaviour. Times are compared
 // with the receive time of the newest accepted packet of each stream (daemon's monotonic clock).
 struct DaemonParams {
   std::string bind_address = "127.0.0.1";   // local IPv4 address for the two input sockets
@@ -78,7 +78,7 @@ struct DaemonParams {
   int histogram_max_us = 100000;      // cycle-time histogram range (1 us bins)
 };
 
-// skid-sim (issue 3, tools/): the low-level controller and the platform as a process. Its ports
+// skid-sim (tools/): the low-level controller and the platform as a process. Its ports
 // mirror the daemon's: it receives on daemon.command_port and sends to daemon.pose_port /
 // daemon.wheel_port. The plant itself is SkidConfig::plant; the start pose is the trajectory's
 // start plus sim.initial_offset.

@@ -1,4 +1,5 @@
-// The NMPC controller: reference window, warm start, solve, command (DESIGN Algorithm 1).
+// The NMPC controller: reference window, warm start, solve, command (the reference paper's
+// Algorithm 1; docs/architecture.md).
 #pragma once
 #include <memory>
 #include <string>

@@ -1,4 +1,5 @@
-// The optimal control problem (DESIGN section 1) and its multiple-shooting NLP transcription.
+// The optimal control problem of the reference paper (README.md) and its multiple-shooting NLP
+// transcription.
 #pragma once
 #include <limits>
 #include <string>

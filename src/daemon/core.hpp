@@ -1,6 +1,6 @@
 // The daemon's logic without sockets or clocks: newest-sample buffers, estimator, controller and
-// the safety modes (DESIGN section 3, issue 3 item 3). Time enters as an argument [s, daemon
-// clock], so skid-nmpcd, skid-replay and the tests run exactly the same code.
+// the safety modes (docs/daemon.md, "Modes"). Time enters as an argument [s, daemon clock], so
+// skid-nmpcd, skid-replay and the tests run exactly the same code.
 #pragma once
 #include <array>
 #include <cstdint>

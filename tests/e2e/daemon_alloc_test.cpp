@@ -1,6 +1,6 @@
 // The real-time path does not allocate after start-up: packet intake (decode, sequence filter,
 // newest-sample buffers) always, and the whole control cycle with the allocation-free RTI
-// backend (Ipopt allocates inside its own call, which DESIGN section 3 accepts).
+// backend (Ipopt allocates inside its own call, which docs/daemon.md accepts).
 #include <gtest/gtest.h>
 
 #include <atomic>
