@@ -1,6 +1,6 @@
 // The daemon's logic without sockets or clocks: newest-sample buffers, estimator, controller and
-// the safety modes (DESIGN section 3, issue 3 item 3). Time enters as an argument [s, daemon
-// clock], so skid-nmpcd, skid-replay and the tests run exactly the same code.
+// the safety modes (docs/daemon.md, "Modes"). Time enters as an argument [s, daemon clock], so
+// skid-nmpcd, skid-replay and the tests run exactly the same code.
 #pragma once
 #include <array>
 #include <cstdint>
@@ -53,6 +53,11 @@ struct CycleResult {
   bool mode_changed = false;
   ModeChange change;
 };
+
+// The WHEEL_COMMAND of a cycle, as skid-nmpcd sends it and skid-replay compares it: the state's
+// wire mode, the command and the input pair it was computed from.
+protocol::WheelCommandMessage make_command(const CycleResult& r, uint32_t sequence,
+                                           uint64_t sender_time_ns);
 
 struct CoreCounters {
   long cycles = 0;
