@@ -1,6 +1,16 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# tests/support: helpers shared by several tests (header-only) and the one allocation counter,
+# an object library so that its replacement malloc / operator new always reach the executable.
+add_library(skid_test_support INTERFACE)
+target_include_directories(skid_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+add_library(skid_alloc_counter OBJECT support/alloc_counter.cpp)
+target_include_directories(skid_alloc_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+add_executable(alloc_counter_test support/alloc_counter_test.cpp)
+target_link_libraries(alloc_counter_test PRIVATE skid_alloc_counter Eigen3::Eigen GTest::gtest_main)
+gtest_discover_tests(alloc_counter_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS support)
+
 # Every tests/<module>_test.cpp or tests/<module>_<what>_test.cpp becomes an executable
 # linked to skid_<module>; closedloop_*/e2e_* tests link the whole core.
 file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
@@ -13,10 +23,23 @@ foreach(src ${test_srcs})
   else()
     target_link_libraries(${name} PRIVATE skid_core GTest::gtest_main)
   endif()
+  target_link_libraries(${name} PRIVATE skid_test_support)
+  if(name MATCHES "_alloc_test$")  # every no-allocation test counts with the shared counter
+    target_link_libraries(${name} PRIVATE skid_alloc_counter)
+  endif()
   target_compile_definitions(${name} PRIVATE
       SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SKID_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endforeach()
+
+# A test group that cannot be built in this configuration is never silently missing: it is
+# printed at configure time and registered as one skipped ctest entry that names the reason.
+function(skid_test_group_opted_out group reason)
+  message(WARNING "tests: the ${group} test group is NOT registered (${reason})")
+  add_test(NAME ${group}_tests_opted_out
+           COMMAND ${CMAKE_COMMAND} -E echo "${group} tests not built: ${reason}")
+  set_tests_properties(${group}_tests_opted_out PROPERTIES LABELS ${group} DISABLED TRUE)
+endfunction()
 
 # Extra tests that are not plain gtest files (codegen check, end-to-end with processes, ...).
 file(GLOB extra CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/*.cmake)

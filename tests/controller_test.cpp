@@ -114,8 +114,10 @@ TEST_P(Tracking, NominalCircleConvergesAndCommandsStayInBounds) {
               static_cast<int>(GetParam().hessian), static_cast<int>(GetParam().effort), rms,
               max_err_late, fallbacks);
   EXPECT_EQ(fallbacks, 0);
-  EXPECT_LT(max_err_late, 0.04);  // measured 0.015-0.018 m
-  EXPECT_LT(rms, 0.015);          // measured 0.0056-0.0068 m
+  // Deterministic (no noise). Measured over the four cases: max 0.015-0.018 m, RMS
+  // 0.0056-0.0068 m; bounds 1.4x the largest.
+  EXPECT_LT(max_err_late, 0.025);
+  EXPECT_LT(rms, 0.0095);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -163,6 +165,33 @@ TEST(Controller, NanMeasurementFallsBackToTheShiftedPlanAndRecovers) {
     prev_cmd = out.command;
     plant.advance(out.command, h, L.ocp.du_max[0]);
   }
+}
+
+// The rate clamp on the command, with the rti backend: a failed cycle answers from the fallback
+// plan, whose u_1 was planned from other wheel speeds; the command still moves at most one stage
+// of acceleration from the measured speeds (here 0.3 rad/s away from the plan).
+TEST(Controller, FallbackCommandIsWithinOneStageOfAccelerationFromTheMeasurement) {
+  Loop L;
+  L.sp.backend = SolverBackend::kRti;
+  Controller c(L.platform, L.ocp, L.sp, L.traj);
+  std::string e;
+  ASSERT_TRUE(c.ok(&e)) << e;
+  ControllerInput in;
+  in.pose = Pose::Zero();
+  in.wheel_speeds = c.feed_forward(0.0);
+  ASSERT_TRUE(c.initialise(in).usable());
+  in.time_s = 0.01;
+  in.pose[0] = std::nan("");  // the solve fails: the shifted fallback plan answers
+  const WheelSpeeds measured = c.feed_forward(0.0) + WheelSpeeds(0.3, -0.3);
+  in.wheel_speeds = measured;
+  const ControllerOutput out = c.step(in);
+  ASSERT_TRUE(out.fallback);
+  const double reach = L.ocp.du_max[0] * L.ocp.stage_dt_s;
+  const WheelSpeeds m = measured.cwiseMax(L.ocp.u_min).cwiseMin(L.ocp.u_max);
+  // The plan's u_1 is near the feed-forward, 0.3 rad/s away: the clamp puts the command exactly
+  // one stage of acceleration from the measurement, towards the plan.
+  EXPECT_NEAR(out.command[0], m[0] - reach, 1e-12);
+  EXPECT_NEAR(out.command[1], m[1] + reach, 1e-12);
 }
 
 // A heading measured wrapped (alpha - 2 pi) gives the same command as the continuous one.

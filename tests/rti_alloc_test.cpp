@@ -1,8 +1,8 @@
-// No heap allocation in the real-time path of the rti backend: global operator new and
-// malloc / calloc / realloc are counted in this executable during many shift() + solve() calls.
+// No heap allocation in the real-time path of the rti backend: the shared allocation counter
+// (tests/support/alloc_counter.hpp: every operator new and the malloc family) during many
+// shift() + solve() calls.
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cstdlib>
 #include <new>
 #include <random>
@@ -10,76 +10,22 @@
 #include "skid/model.hpp"
 #include "skid/ocp.hpp"
 #include "skid/rti.hpp"
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocs{0};
-inline void count() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocs.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-// glibc's own entry points, so that the hooks below can forward to them.
-extern "C" void* __libc_malloc(size_t);
-extern "C" void* __libc_calloc(size_t, size_t);
-extern "C" void* __libc_realloc(void*, size_t);
-extern "C" void* malloc(size_t n) {
-  count();
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(size_t n, size_t m) {
-  count();
-  return __libc_calloc(n, m);
-}
-extern "C" void* realloc(void* p, size_t n) {
-  count();
-  return __libc_realloc(p, n);
-}
-
-void* operator new(std::size_t n) {
-  count();
-  if (void* p = __libc_malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  count();
-  return __libc_malloc(n ? n : 1);
-}
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  count();
-  return __libc_malloc(n ? n : 1);
-}
-void* operator new(std::size_t n, std::align_val_t a) {
-  count();
-  void* p = nullptr;
-  if (posix_memalign(&p, std::max<std::size_t>(static_cast<std::size_t>(a), sizeof(void*)), n ? n : 1))
-    throw std::bad_alloc();
-  return p;
-}
-void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+#include "alloc_counter.hpp"
 
 namespace {
 
 using namespace skid;
 
 TEST(RtiAlloc, CountingHooksSeeAllocations) {
-  g_allocs = 0;
-  g_counting = true;
-  auto* v = new std::vector<double>(100);
-  void* m = std::malloc(64);
-  g_counting = false;
+  const long news_before = test::allocations(test::AllocKind::kNew);
+  test::AllocationScope scope;
+  std::vector<double>* volatile v = new std::vector<double>(100);  // volatile: not elided
+  void* volatile m = std::malloc(64);
+  const long n = scope.count();
+  const long news = test::allocations(test::AllocKind::kNew) - news_before;
   delete v;
   std::free(m);
-  EXPECT_GE(g_allocs.load(), 3);  // the vector object, its buffer, the malloc
+  EXPECT_EQ(n, 3) << news << " from operator new";  // the vector object, its buffer, the malloc
 }
 
 TEST(RtiAlloc, NoAllocationInSolveAndShift) {
@@ -119,8 +65,7 @@ TEST(RtiAlloc, NoAllocationInSolveAndShift) {
   Pose x = in.x0;
   long usable = 0;
   const int cycles = 5000;
-  g_allocs = 0;
-  g_counting = true;
+  test::AllocationScope scope;
   for (int c = 1; c <= cycles; ++c) {
     const WheelSpeeds u = rti->plan().u[1];
     x = model.step(Integrator::kEuler, x, u, cycle_s);
@@ -131,8 +76,7 @@ TEST(RtiAlloc, NoAllocationInSolveAndShift) {
     usable += rti->solve(in, false).usable();
     if (c % 1000 == 0) usable += rti->solve(in, true).usable() ? 0 : -1000000;  // converged too
   }
-  g_counting = false;
-  EXPECT_EQ(g_allocs.load(), 0);
+  EXPECT_EQ(scope.count(), 0);
   EXPECT_EQ(usable, cycles);
 }
 

@@ -91,6 +91,7 @@ class DaemonCore {
   const std::vector<ModeChange>& mode_changes() const { return changes_; }
   long mode_changes_dropped() const { return changes_dropped_; }
   const Controller& controller() const { return controller_; }
+  const Estimator& estimator() const { return estimator_; }
   double trajectory_time_s() const { return traj_t_; }
   bool finished() const { return state_ == State::kFinished; }
 

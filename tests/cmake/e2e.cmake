@@ -1,7 +1,7 @@
 # End-to-end tests: skid-nmpcd and skid-sim as real processes on 127.0.0.1 (tests/e2e/e2e.py),
-# plus the daemon's socket-free unit tests (tests/e2e/daemon_*_test.cpp, linked to skid_daemon).
+# plus the tests of the daemon's socket glue (tests/e2e/*_test.cpp, real UDP sockets).
 # Real-time processes: RUN_SERIAL so that they do not compete with other tests for the 2 cores.
-if(TARGET skid-nmpcd AND TARGET skid-sim)
+if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
   set(_e2e ${CMAKE_CURRENT_SOURCE_DIR}/e2e/e2e.py)
   foreach(scenario config sigterm restart inject stall pose_outage tracking)
     add_test(NAME e2e_${scenario}
@@ -9,17 +9,17 @@ if(TARGET skid-nmpcd AND TARGET skid-sim)
                      --build-dir ${PROJECT_BINARY_DIR})
     set_tests_properties(e2e_${scenario} PROPERTIES TIMEOUT 90 RUN_SERIAL TRUE LABELS e2e)
   endforeach()
-endif()
-
-if(TARGET skid_daemon)
-  file(GLOB _daemon_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/daemon_*_test.cpp)
-  foreach(src ${_daemon_tests})
+  file(GLOB _socket_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*_test.cpp)
+  foreach(src ${_socket_tests})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE skid_daemon GTest::gtest_main)
-    target_link_libraries(${name} PRIVATE pcap)  # the replay test writes a capture
+    target_link_libraries(${name} PRIVATE skid_daemon skid_test_support GTest::gtest_main)
     target_compile_definitions(${name} PRIVATE SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
         SKID_BINARY_DIR="${PROJECT_BINARY_DIR}")
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon)
   endforeach()
+elseif(SKID_BUILD_APPS)
+  message(FATAL_ERROR "tests/e2e: SKID_BUILD_APPS is ON but skid-nmpcd, skid-sim or skid_daemon is missing")
+else()
+  skid_test_group_opted_out(e2e "SKID_BUILD_APPS=OFF")
 endif()

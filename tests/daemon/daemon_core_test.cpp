@@ -1,11 +1,14 @@
 // The daemon's modes and newest-sample buffers (DaemonCore), in simulated time: start-up, stall,
-// wheel-speed and pose timeouts, deceleration within the bound, recovery, end of trajectory, stop.
+// wheel-speed loss in every mode, pose timeouts, the deceleration ramp, recovery, end of
+// trajectory, stop, command bounds; the intake's sender-reported ages and pose-quality filter.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <memory>
 
 #include "core.hpp"
+#include "daemon_feed.hpp"
+#include "daemon_io.hpp"
 #include "skid/config.hpp"
 
 namespace skid {
@@ -46,6 +49,23 @@ class CoreTest : public ::testing::Test {
     feed(pose, wheels);
     const CycleResult r = core_->cycle(now_);
     now_ += kDt;
+    return r;
+  }
+  // One DECEL step: each side moves towards 0 by exactly decel_rad_s2 * period, or reaches 0.
+  void expect_decel_step(const WheelSpeeds& prev, const WheelSpeeds& cmd) const {
+    const double step = safety_.decel_rad_s2 * kDt;
+    for (int i = 0; i < 2; ++i) {
+      const double want = prev(i) > 0.0 ? std::max(0.0, prev(i) - step) : std::min(0.0, prev(i) + step);
+      EXPECT_NEAR(cmd(i), want, 1e-12) << "side " << i << " from " << prev(i);
+    }
+  }
+  // Up to the given state, at most n cycles, with the given streams.
+  CycleResult run_until(State s, int n, bool pose, bool wheels) {
+    CycleResult r;
+    for (int i = 0; i < n; ++i) {
+      r = step(pose, wheels);
+      if (r.state == s) break;
+    }
     return r;
   }
   void start() {
@@ -132,7 +152,7 @@ TEST_F(CoreTest, StalePoseRunsOnOdometryThenDeceleratesWithinTheBoundToStop) {
     if (r.state == State::kDecel) {
       if (!saw_decel) decel_start = r.change.time_s;
       saw_decel = true;
-      EXPECT_LE((r.command - prev).cwiseAbs().maxCoeff(), safety_.decel_rad_s2 * kDt + 1e-12);
+      expect_decel_step(prev, r.command);
       EXPECT_EQ(wire_mode(r.state), protocol::CommandMode::kRun);
     }
     prev = r.command;
@@ -231,6 +251,162 @@ TEST_F(CoreTest, FailedCyclesUseTheFallbackPlanAndAfterKInARowDecelerate) {
   ASSERT_EQ(r.state, State::kDecel);
   EXPECT_STREQ(r.change.reason, "consecutive_failures");
   EXPECT_EQ(fallbacks + 1, safety_.max_consecutive_failures) << "DECEL on the K-th failure in a row";
+}
+
+TEST_F(CoreTest, WheelSpeedLossInDecelStops) {
+  start();
+  for (int i = 0; i < 300; ++i) step();
+  CycleResult r = run_until(State::kDecel, 2000, /*pose=*/false, /*wheels=*/true);
+  ASSERT_EQ(r.state, State::kDecel);
+  step(false, true);
+  const double last_wheels = now_ - kDt;
+  r = run_until(State::kStop, 100, false, false);
+  ASSERT_EQ(r.state, State::kStop);
+  EXPECT_STREQ(r.change.reason, "wheel_speeds_timeout");
+  EXPECT_EQ(r.command.norm(), 0.0);
+  EXPECT_LE(r.change.time_s - last_wheels, safety_.wheel_timeout_s + kDt + 1e-9);
+  EXPECT_GT(r.change.time_s - last_wheels, safety_.wheel_timeout_s - 1e-9);
+}
+
+TEST_F(CoreTest, WheelSpeedLossBeforeTheStartHoldsAndStartsWhenTheyReturn) {
+  for (int i = 0; i < 3; ++i) step(/*pose=*/false, /*wheels=*/true);
+  const int stale = static_cast<int>(safety_.wheel_timeout_s * kRate) + 2;
+  for (int i = 0; i < stale; ++i) step(false, false);  // the wheel speeds go stale
+  for (int i = 0; i < 100; ++i) {  // then poses only
+    const CycleResult r = step(/*pose=*/true, /*wheels=*/false);
+    EXPECT_EQ(r.state, State::kWaitData) << i;
+    EXPECT_EQ(wire_mode(r.state), protocol::CommandMode::kHold);
+    EXPECT_EQ(r.command.norm(), 0.0);
+  }
+  const CycleResult r = run_until(State::kRun, 10, true, true);
+  EXPECT_EQ(r.state, State::kRun);
+  EXPECT_STREQ(r.change.reason, "started");
+}
+
+TEST_F(CoreTest, WheelSpeedLossInStopRestartsTheRecoveryHold) {
+  start();
+  run_until(State::kStop, 20, true, false);
+  ASSERT_EQ(core_->state(), State::kStop);
+  const int half_hold = static_cast<int>(0.5 * safety_.recovery_hold_s * kRate);
+  for (int i = 0; i < half_hold; ++i) EXPECT_EQ(step().state, State::kStop);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(step(true, false).state, State::kStop);  // lost again
+  const double back = now_;
+  const CycleResult r = run_until(State::kRun, 200, true, true);
+  ASSERT_EQ(r.state, State::kRun);
+  // The hold counts from the second return, not from the first.
+  EXPECT_GE(r.change.time_s - back, safety_.recovery_hold_s - 1e-9);
+}
+
+TEST_F(CoreTest, WheelSpeedLossAfterTheEndStaysFinished) {
+  start();
+  const int max_steps = static_cast<int>((traj_->duration_s() + 10.0) * kRate);
+  ASSERT_EQ(run_until(State::kFinished, max_steps, true, true).state, State::kFinished);
+  for (int i = 0; i < 50; ++i) {
+    const CycleResult r = step(true, false);
+    EXPECT_EQ(r.state, State::kFinished);
+    EXPECT_EQ(wire_mode(r.state), protocol::CommandMode::kStop);
+    EXPECT_EQ(r.command.norm(), 0.0);
+  }
+}
+
+TEST_F(CoreTest, EndOfTrajectoryRampIsExactlyTheDecelerationRate) {
+  start();
+  const int max_steps = static_cast<int>((traj_->duration_s() + 10.0) * kRate);
+  WheelSpeeds prev = WheelSpeeds::Zero();
+  int decel_steps = 0;
+  for (int i = 0; i < max_steps; ++i) {
+    const CycleResult r = step();
+    if (r.state == State::kDecel) {
+      expect_decel_step(prev, r.command);
+      ++decel_steps;
+    }
+    if (r.state == State::kFinished) break;
+    prev = r.command;
+  }
+  EXPECT_GT(decel_steps, 1);
+}
+
+// Every RUN command after the start-up cycle lies in [u_min, u_max] (the controller's box).
+TEST_F(CoreTest, RunCommandsStayWithinTheWheelSpeedBounds) {
+  start();
+  const int max_steps = static_cast<int>(traj_->duration_s() * kRate);
+  int run = 0;
+  for (int i = 0; i < max_steps; ++i) {
+    const CycleResult r = step();
+    if (r.state != State::kRun) break;
+    ++run;
+    for (int s = 0; s < 2; ++s) {
+      EXPECT_GE(r.command(s), cfg_.ocp.u_min(s) - 1e-9) << "cycle " << i;
+      EXPECT_LE(r.command(s), cfg_.ocp.u_max(s) + 1e-9) << "cycle " << i;
+    }
+  }
+  EXPECT_GT(run, 100);
+}
+
+// Known defect (safety work pending): the cycle that enters RUN sends (0, 0), below u_min.
+TEST_F(CoreTest, DISABLED_FirstRunCommandAfterStartIsWithinTheWheelSpeedBounds) {
+  const CycleResult r = run_until(State::kRun, 20, true, true);
+  ASSERT_EQ(r.state, State::kRun);
+  for (int s = 0; s < 2; ++s) EXPECT_GE(r.command(s), cfg_.ocp.u_min(s) - 1e-9);
+}
+
+// Known defect (safety work pending): the rate clamp is applied against the measured speed with
+// one stage of slack, so sent commands 1 ms apart may change by more than du_max * 1 ms.
+TEST_F(CoreTest, DISABLED_SentCommandRateWithinTheBoundAtOneKilohertz) {
+  safety_.control_rate_hz = 1000.0;
+  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
+                                       safety_, *traj_);
+  const double period = 1e-3;
+  WheelSpeeds prev = WheelSpeeds::Zero();
+  bool have_prev = false;
+  for (int i = 0; i < 3000; ++i) {
+    feed(true, true);
+    const CycleResult r = core_->cycle(now_);
+    now_ += period;
+    if (r.state != State::kRun) { have_prev = false; continue; }
+    if (have_prev)
+      for (int s = 0; s < 2; ++s) {
+        EXPECT_LE(r.command(s) - prev(s), cfg_.ocp.du_max(s) * period + 1e-9) << i;
+        EXPECT_GE(r.command(s) - prev(s), cfg_.ocp.du_min(s) * period - 1e-9) << i;
+      }
+    prev = r.command;
+    have_prev = true;
+  }
+}
+
+// A real solver failure, not an absurd input: the workspace bound ocp.x_max lies 0.3 m beyond the
+// path; the platform is then measured 1 m beyond it, so no plan from x_0 can satisfy the state
+// bound and every QP is infeasible. Each such cycle is a fallback; the K-th in a row DECELs.
+TEST_F(CoreTest, InfeasibleQpsInARowDecelerate) {
+  double x_hi = -1e300;
+  for (double t = 0.0; t <= traj_->duration_s(); t += 0.01) x_hi = std::max(x_hi, traj_->sample(t).pose(0));
+  cfg_.ocp.x_max(0) = x_hi + 0.3;
+  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
+                                       safety_, *traj_);
+  std::string err;
+  ASSERT_TRUE(core_->ok(&err)) << err;
+  start();
+  for (int i = 0; i < 50; ++i) ASSERT_FALSE(step().fallback) << "feasible while on the path";
+  CycleResult r;
+  int fallbacks = 0, n = 0, failed = 0;
+  while (n < 400) {
+    const double tr = core_->trajectory_time_s();
+    const ReferenceSample ref = traj_->sample(tr);
+    const WheelSpeeds u = Model(cfg_.platform).wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
+    core_->on_wheels(now_, {u(1), u(0), u(0), u(1)}, wheel_seq_++);
+    core_->on_pose(now_, now_, ref.pose + Pose(x_hi + 1.3 - ref.pose(0), 0.0, 0.0), pose_seq_++);
+    r = core_->cycle(now_);
+    now_ += kDt;
+    ++n;
+    if (r.state != State::kRun) break;
+    fallbacks += r.fallback;
+    failed += r.solve.status == SolveStatus::kFailed;
+    EXPECT_TRUE(std::isfinite(r.command(0)) && std::isfinite(r.command(1)));
+  }
+  ASSERT_EQ(r.state, State::kDecel) << "after " << n << " cycles, " << fallbacks << " fallbacks";
+  EXPECT_STREQ(r.change.reason, "consecutive_failures");
+  EXPECT_EQ(r.solve.status, SolveStatus::kFailed) << r.solve.BriefReport();
+  EXPECT_GE(failed + 1, safety_.max_consecutive_failures) << "real failures, not non-finite input";
 }
 
 TEST(SafetyParams, ValidatesEachField) {

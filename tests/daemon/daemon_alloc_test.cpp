@@ -1,63 +1,28 @@
 // The real-time path does not allocate after start-up: packet intake (decode, sequence filter,
 // newest-sample buffers) always, and the whole control cycle with the allocation-free RTI
-// backend (Ipopt allocates inside its own call, which DESIGN section 3 accepts).
+// backend (Ipopt allocates inside its own call, which docs/ accept for that backend), on the
+// built-in trajectory and on a file trajectory. Counted with the shared counter
+// (tests/support/alloc_counter.hpp: every operator new and the malloc family).
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
 #include <memory>
-#include <new>
+#include <string>
 
+#include "alloc_counter.hpp"
 #include "core.hpp"
+#include "daemon_feed.hpp"
 #include "daemon_io.hpp"
 #include "skid/config.hpp"
 #include "skid/protocol.hpp"
 
-namespace {
-std::atomic<long> g_allocs{0};
-}
-
-void* operator new(std::size_t n) {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-
 namespace skid {
 namespace {
 
-struct Feed {
-  uint8_t pose[protocol::kMaxMessageSize], wheel[protocol::kMaxMessageSize], junk[protocol::kMaxMessageSize];
-  std::size_t pose_n = 0, wheel_n = 0;
-  void make(uint32_t seq, uint64_t now_ns, const Pose& x, const WheelSpeeds& u) {
-    protocol::PoseMessage pm;
-    pm.sequence = seq;
-    pm.sender_time_ns = now_ns;
-    pm.capture_time_ns = now_ns;
-    pm.x_m = x(0);
-    pm.y_m = x(1);
-    pm.alpha_rad = x(2);
-    pose_n = protocol::encode(pm, pose, sizeof pose);
-    protocol::WheelSpeedsMessage wm;
-    wm.sequence = seq;
-    wm.sender_time_ns = now_ns;
-    wm.sample_time_ns = now_ns;
-    wm.wheel_rad_s = {u(1), u(0), u(0), u(1)};
-    wheel_n = protocol::encode(wm, wheel, sizeof wheel);
-    std::memcpy(junk, wheel, wheel_n);
-    junk[25] ^= 0x5A;  // bad CRC
-  }
-};
-
 class AllocTest : public ::testing::Test {
  protected:
-  void make(SolverBackend backend) {
+  void make(SolverBackend backend, const std::string& trajectory_file = "") {
     cfg_.solver.backend = backend;
+    if (!trajectory_file.empty()) cfg_.trajectory.name = trajectory_file;
     cfg_.daemon.control_rate_hz = 100.0;
     traj_ = make_trajectory(cfg_.trajectory, &err_);
     ASSERT_TRUE(traj_) << err_;
@@ -81,18 +46,36 @@ class AllocTest : public ::testing::Test {
     ++k_;
     return core_->cycle(t);
   }
+  // RUN cycles (a pose every 5th, junk every 7th) counted after a warm-up; a missing backend fails.
+  void expect_no_allocation_in_run_cycles() {
+    ASSERT_TRUE(core_->ok(&err_)) << "RTI backend not available: " << err_;
+    for (int i = 0; i < 30 && core_->state() != State::kRun; ++i) cycle(true, false);
+    ASSERT_EQ(core_->state(), State::kRun);
+    for (int i = 0; i < 20; ++i) cycle(i % 5 == 0, false);  // warm-up
+    long fallbacks = 0, not_run = 0;
+    test::AllocationScope scope;
+    for (int i = 0; i < 300; ++i) {
+      const CycleResult r = cycle(i % 5 == 0, i % 7 == 0);
+      not_run += r.state != State::kRun;
+      fallbacks += r.fallback;
+    }
+    EXPECT_EQ(scope.count(), 0) << "allocations in 300 control cycles";
+    EXPECT_EQ(not_run, 0);
+    EXPECT_EQ(fallbacks, 0);
+  }
+
   SkidConfig cfg_;
   std::string err_;
   std::unique_ptr<Trajectory> traj_;
   std::unique_ptr<DaemonCore> core_;
   std::unique_ptr<PacketIntake> intake_;
-  Feed feed_;
+  test::Feed feed_;
   long k_ = 0;
 };
 
 TEST_F(AllocTest, PacketIntakeNeverAllocates) {
   make(SolverBackend::kIpopt);
-  const long before = g_allocs.load();
+  test::AllocationScope scope;
   for (int i = 0; i < 500; ++i) {
     const double t = 1.0 + 0.001 * i;
     feed_.make(static_cast<uint32_t>(i), static_cast<uint64_t>(t * 1e9), Pose::Zero(), WheelSpeeds::Zero());
@@ -101,7 +84,7 @@ TEST_F(AllocTest, PacketIntakeNeverAllocates) {
     intake_->wheel_packet(feed_.junk, feed_.wheel_n, static_cast<int64_t>(t * 1e9), t);
     intake_->wheel_packet(feed_.wheel, feed_.wheel_n, static_cast<int64_t>(t * 1e9), t);  // duplicate
   }
-  EXPECT_EQ(g_allocs.load() - before, 0);
+  EXPECT_EQ(scope.count(), 0);
   EXPECT_EQ(intake_->wheel_counts().accepted(), 500u);
   EXPECT_EQ(intake_->wheel_counts()[protocol::RejectReason::kBadCrc], 500u);
   EXPECT_EQ(intake_->wheel_counts()[protocol::RejectReason::kDuplicate], 500u);
@@ -110,19 +93,12 @@ TEST_F(AllocTest, PacketIntakeNeverAllocates) {
 
 TEST_F(AllocTest, ControlCycleWithTheRtiBackendNeverAllocates) {
   make(SolverBackend::kRti);
-  if (!core_->ok(&err_)) GTEST_SKIP() << "RTI backend not available: " << err_;
-  for (int i = 0; i < 30 && core_->state() != State::kRun; ++i) cycle(true, false);
-  ASSERT_EQ(core_->state(), State::kRun);
-  for (int i = 0; i < 20; ++i) cycle(i % 5 == 0, false);  // warm-up
-  const long before = g_allocs.load();
-  long fallbacks = 0;
-  for (int i = 0; i < 300; ++i) {
-    const CycleResult r = cycle(i % 5 == 0, i % 7 == 0);
-    EXPECT_EQ(r.state, State::kRun);
-    fallbacks += r.fallback;
-  }
-  EXPECT_EQ(g_allocs.load() - before, 0) << "allocations in 300 control cycles";
-  EXPECT_EQ(fallbacks, 0);
+  expect_no_allocation_in_run_cycles();
+}
+
+TEST_F(AllocTest, ControlCycleOnAFileTrajectoryNeverAllocates) {
+  make(SolverBackend::kRti, std::string(SKID_SOURCE_DIR) + "/config/trajectories/arc_with_heading.csv");
+  expect_no_allocation_in_run_cycles();
 }
 
 }  // namespace
