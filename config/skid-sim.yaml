@@ -58,6 +58,8 @@ trajectory:
   multi_laps: 3
 
 sim:
+  control_rate_hz: 1000.0            # in-process closed loop (skid-eval): controller cycle [Hz]
+  duration_s: 0.0                    # ... its length [s]; 0: the trajectory's own duration
   initial_offset: [0.0, 0.0, 0.0]    # start pose relative to the reference start [m, m, rad]
 
 simulator:

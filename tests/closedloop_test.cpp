@@ -7,11 +7,23 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "skid/config.hpp"
 #include "skid/sim.hpp"
 
 namespace {
+
+// Comma-separated fields of one line (the trailing newline of a header dropped).
+std::vector<std::string> csv_fields(std::string line) {
+  if (!line.empty() && line.back() == '\n') line.pop_back();
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  for (std::size_t c; (c = line.find(',', start)) != std::string::npos; start = c + 1)
+    out.push_back(line.substr(start, c - start));
+  out.push_back(line.substr(start));
+  return out;
+}
 
 struct Case {
   std::string trajectory;
@@ -130,19 +142,32 @@ TEST(ClosedLoop, RecoversFromAnInitialOffset) {
   EXPECT_GT(r.position_error_m.max(), 0.25);  // the offset was really there
   std::string text(buf, len);
   std::free(buf);
+  // The log has no header row: columns by name from closed_loop_csv_header().
+  const auto columns = csv_fields(skid::closed_loop_csv_header());
+  const auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(columns.begin(), columns.end(), name) - columns.begin());
+  };
+  const std::size_t t_col = col("time_s"), err_col = col("pos_err_m");
+  ASSERT_LT(err_col, columns.size());
+  ASSERT_LT(t_col, columns.size());
   double late_max = 0.0;
-  size_t pos = text.find('\n') + 1;  // skip the header
+  long rows = 0, late_rows = 0;
+  std::size_t pos = 0;
   while (pos < text.size()) {
-    const size_t end = text.find('\n', pos);
-    const std::string row = text.substr(pos, end - pos);
-    pos = end + 1;
-    double t = 0, err = 0;
-    // columns: trajectory,time_s,..., pos_err_m is the 16th field
-    size_t c = row.find(',');
-    t = std::atof(row.c_str() + c + 1);
-    for (int i = 0; i < 14; ++i) c = row.find(',', c + 1);
-    err = std::atof(row.c_str() + c + 1);
-    if (t > 40.0) late_max = std::max(late_max, err);
+    const std::size_t end = text.find('\n', pos);
+    const auto row = csv_fields(text.substr(pos, end - pos));
+    pos = end == std::string::npos ? text.size() : end + 1;
+    ASSERT_EQ(row.size(), columns.size()) << "row " << rows;
+    ++rows;
+    if (std::atof(row[t_col].c_str()) > 40.0) {
+      late_max = std::max(late_max, std::atof(row[err_col].c_str()));
+      ++late_rows;
+    }
   }
-  EXPECT_LT(late_max, 0.03);
+  EXPECT_EQ(rows, r.cycles) << "one row per cycle, the first included";
+  EXPECT_GT(late_rows, 0);
+  std::printf("late max position error %.5f m\n", late_max);
+  // Measured 0.58 cm with the default seed, 0.49-0.80 cm over plant seeds 1-10; bound 1.5x the
+  // worst seed.
+  EXPECT_LT(late_max, 0.012);
 }

@@ -5,7 +5,15 @@
 
 #include <unistd.h>
 
+#include <yaml-cpp/yaml.h>
+
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <map>
+#include <set>
+#include <type_traits>
+#include <vector>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -16,6 +24,194 @@ namespace skid {
 namespace {
 
 const std::string kSource = SKID_SOURCE_DIR;
+
+// Every field of a SkidConfig as text, keyed by its YAML path ("daemon.limits.max_abs_position_m").
+// The key set is checked against the shipped files (which document every key), so a field
+// missing here or there fails ConfigKeys.* below rather than going unchecked.
+using FieldText = std::map<std::string, std::string>;
+std::string field_text(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+std::string field_text(int v) { return std::to_string(v); }
+std::string field_text(uint64_t v) { return std::to_string(v); }
+std::string field_text(bool v) { return v ? "true" : "false"; }
+std::string field_text(const std::string& v) { return "'" + v + "'"; }
+template <int N>
+std::string field_text(const Eigen::Matrix<double, N, 1>& v) {
+  std::string t = "[";
+  for (int i = 0; i < N; ++i) t += (i ? ", " : "") + field_text(v[i]);
+  return t + "]";
+}
+std::string field_text(const std::vector<std::string>& v) {
+  std::string t = "[";
+  for (const auto& x : v) t += field_text(x) + ",";
+  return t + "]";
+}
+std::string field_text(const std::map<std::string, std::string>& m) {
+  std::string t = "{";
+  for (const auto& [k, v] : m) t += k + ": " + v + ",";
+  return t + "}";
+}
+template <typename E, typename = std::enable_if_t<std::is_enum_v<E>>>
+std::string field_text(E e) {
+  return "enum " + std::to_string(static_cast<int>(e));
+}
+
+FieldText fields(const SkidConfig& c) {
+  FieldText d;
+  auto put = [&](const char* key, const auto& v) { d[key] = field_text(v); };
+  put("platform.wheel_radius_m", c.platform.wheel_radius_m);
+  put("platform.half_track_m", c.platform.half_track_m);
+  put("platform.half_wheelbase_m", c.platform.half_wheelbase_m);
+  put("platform.dead_zone_rad_s", c.platform.dead_zone_rad_s);
+  put("platform.dead_zone_width_rad_s", c.platform.dead_zone_width_rad_s);
+  put("ocp.horizon", c.ocp.horizon);
+  put("ocp.stage_dt_s", c.ocp.stage_dt_s);
+  put("ocp.integrator", c.ocp.integrator);
+  put("ocp.q_pose", c.ocp.q_pose);
+  put("ocp.q_rate", c.ocp.q_rate);
+  put("ocp.r_effort", c.ocp.r_effort);
+  put("ocp.q_pose_terminal", c.ocp.q_pose_terminal);
+  put("ocp.q_rate_terminal", c.ocp.q_rate_terminal);
+  put("ocp.effort", c.ocp.effort);
+  put("ocp.u_min", c.ocp.u_min);
+  put("ocp.u_max", c.ocp.u_max);
+  put("ocp.du_min", c.ocp.du_min);
+  put("ocp.du_max", c.ocp.du_max);
+  put("ocp.x_min", c.ocp.x_min);
+  put("ocp.x_max", c.ocp.x_max);
+  put("solver.backend", c.solver.backend);
+  put("solver.hessian", c.solver.hessian);
+  put("solver.tol", c.solver.tol);
+  put("solver.max_iter_init", c.solver.max_iter_init);
+  put("solver.max_iter", c.solver.max_iter);
+  put("solver.qp_max_iter", c.solver.qp_max_iter);
+  put("solver.qp_tol", c.solver.qp_tol);
+  put("solver.qp_tol_init", c.solver.qp_tol_init);
+  put("solver.ipopt_options", c.solver.ipopt_options);
+  put("estimator.history_s", c.estimator.history_s);
+  put("estimator.wheel_rate_hz", c.estimator.wheel_rate_hz);
+  put("estimator.max_odometry_gap_s", c.estimator.max_odometry_gap_s);
+  put("estimator.fix_gain", c.estimator.fix_gain);
+  put("plant.wheel_radius_m", c.plant.wheel_radius_m);
+  put("plant.half_track_m", c.plant.half_track_m);
+  put("plant.drive_time_constant_s", c.plant.drive_time_constant_s);
+  put("plant.drive_dead_zone_rad_s", c.plant.drive_dead_zone_rad_s);
+  put("plant.drive_max_speed_rad_s", c.plant.drive_max_speed_rad_s);
+  put("plant.drive_max_accel_rad_s2", c.plant.drive_max_accel_rad_s2);
+  put("plant.loop_rate_hz", c.plant.loop_rate_hz);
+  put("plant.vel_kp", c.plant.vel_kp);
+  put("plant.vel_ki", c.plant.vel_ki);
+  put("plant.vel_feedforward", c.plant.vel_feedforward);
+  put("plant.vel_integral_limit_rad_s", c.plant.vel_integral_limit_rad_s);
+  put("plant.dead_zone_compensation_rad_s", c.plant.dead_zone_compensation_rad_s);
+  put("plant.icr_expansion", c.plant.icr_expansion);
+  put("plant.lateral_slip_gain", c.plant.lateral_slip_gain);
+  put("plant.longitudinal_slip", c.plant.longitudinal_slip);
+  put("plant.wheel_speed_noise_rad_s", c.plant.wheel_speed_noise_rad_s);
+  put("plant.vslam_rate_hz", c.plant.vslam_rate_hz);
+  put("plant.vslam_position_noise_m", c.plant.vslam_position_noise_m);
+  put("plant.vslam_heading_noise_rad", c.plant.vslam_heading_noise_rad);
+  put("plant.vslam_latency_s", c.plant.vslam_latency_s);
+  put("plant.vslam_dropout_probability", c.plant.vslam_dropout_probability);
+  put("plant.seed", c.plant.seed);
+  put("sim.control_rate_hz", c.sim.control_rate_hz);
+  put("sim.duration_s", c.sim.duration_s);
+  put("sim.initial_offset", c.sim.initial_offset);
+  put("trajectory.name", c.trajectory.name);
+  put("trajectory.circle.diameter_m", c.trajectory.circle.diameter_m);
+  put("trajectory.circle.speed_mps", c.trajectory.circle.speed_mps);
+  put("trajectory.circle.laps", c.trajectory.circle.laps);
+  put("trajectory.circle.center_m", c.trajectory.circle.center_m);
+  put("trajectory.circle.ramp_s", c.trajectory.circle.ramp_s);
+  put("trajectory.lemniscate.half_length_m", c.trajectory.lemniscate.half_length_m);
+  put("trajectory.lemniscate.half_width_m", c.trajectory.lemniscate.half_width_m);
+  put("trajectory.lemniscate.period_s", c.trajectory.lemniscate.period_s);
+  put("trajectory.lemniscate.laps", c.trajectory.lemniscate.laps);
+  put("trajectory.lemniscate.ramp_s", c.trajectory.lemniscate.ramp_s);
+  put("trajectory.multi_laps", c.trajectory.multi_laps);
+  put("daemon.bind_address", c.daemon.bind_address);
+  put("daemon.pose_port", c.daemon.pose_port);
+  put("daemon.wheel_port", c.daemon.wheel_port);
+  put("daemon.command_address", c.daemon.command_address);
+  put("daemon.command_port", c.daemon.command_port);
+  put("daemon.allowed_senders", c.daemon.allowed_senders);
+  put("daemon.control_rate_hz", c.daemon.control_rate_hz);
+  put("daemon.pose_timeout_s", c.daemon.pose_timeout_s);
+  put("daemon.odometry_limit_s", c.daemon.odometry_limit_s);
+  put("daemon.wheel_timeout_s", c.daemon.wheel_timeout_s);
+  put("daemon.max_consecutive_fallbacks", c.daemon.max_consecutive_fallbacks);
+  put("daemon.recovery_hold_s", c.daemon.recovery_hold_s);
+  put("daemon.decel_rad_s2", c.daemon.decel_rad_s2);
+  put("daemon.sequence_restart_timeout_s", c.daemon.sequence_restart_timeout_s);
+  put("daemon.min_pose_quality", c.daemon.min_pose_quality);
+  put("daemon.limits.max_abs_position_m", c.daemon.limits.max_abs_position_m);
+  put("daemon.limits.max_abs_heading_rad", c.daemon.limits.max_abs_heading_rad);
+  put("daemon.limits.max_abs_wheel_speed_rad_s", c.daemon.limits.max_abs_wheel_speed_rad_s);
+  put("daemon.limits.max_abs_command_rad_s", c.daemon.limits.max_abs_command_rad_s);
+  put("daemon.realtime.fifo_priority", c.daemon.realtime.fifo_priority);
+  put("daemon.realtime.cpu_affinity", c.daemon.realtime.cpu_affinity);
+  put("daemon.realtime.lock_memory", c.daemon.realtime.lock_memory);
+  put("daemon.status.interval_s", c.daemon.status.interval_s);
+  put("daemon.status.log_level", c.daemon.status.log_level);
+  put("daemon.status.log_file", c.daemon.status.log_file);
+  put("daemon.status.warn_throttle_s", c.daemon.status.warn_throttle_s);
+  put("daemon.histogram_max_us", c.daemon.histogram_max_us);
+  put("simulator.bind_address", c.simulator.bind_address);
+  put("simulator.command_port", c.simulator.command_port);
+  put("simulator.pose_address", c.simulator.pose_address);
+  put("simulator.pose_port", c.simulator.pose_port);
+  put("simulator.wheel_address", c.simulator.wheel_address);
+  put("simulator.wheel_port", c.simulator.wheel_port);
+  put("simulator.allowed_senders", c.simulator.allowed_senders);
+  put("simulator.wheel_rate_hz", c.simulator.wheel_rate_hz);
+  put("simulator.command_timeout_s", c.simulator.command_timeout_s);
+  put("simulator.brake_decel_rad_s2", c.simulator.brake_decel_rad_s2);
+  put("simulator.duration_s", c.simulator.duration_s);
+  put("simulator.sequence_restart_timeout_s", c.simulator.sequence_restart_timeout_s);
+  put("simulator.limits.max_abs_position_m", c.simulator.limits.max_abs_position_m);
+  put("simulator.limits.max_abs_heading_rad", c.simulator.limits.max_abs_heading_rad);
+  put("simulator.limits.max_abs_wheel_speed_rad_s", c.simulator.limits.max_abs_wheel_speed_rad_s);
+  put("simulator.limits.max_abs_command_rad_s", c.simulator.limits.max_abs_command_rad_s);
+  put("simulator.realtime.fifo_priority", c.simulator.realtime.fifo_priority);
+  put("simulator.realtime.cpu_affinity", c.simulator.realtime.cpu_affinity);
+  put("simulator.realtime.lock_memory", c.simulator.realtime.lock_memory);
+  put("simulator.status.interval_s", c.simulator.status.interval_s);
+  put("simulator.status.log_level", c.simulator.status.log_level);
+  put("simulator.status.log_file", c.simulator.status.log_file);
+  put("simulator.status.warn_throttle_s", c.simulator.status.warn_throttle_s);
+  return d;
+}
+
+// Leaf keys of a YAML document: scalars and lists; solver.ipopt_options is one key (a map of
+// Ipopt option names).
+void yaml_keys(const YAML::Node& n, const std::string& prefix, std::set<std::string>* out) {
+  for (const auto& kv : n) {
+    const std::string key = prefix + kv.first.as<std::string>();
+    if (kv.second.IsMap() && key != "solver.ipopt_options")
+      yaml_keys(kv.second, key + ".", out);
+    else
+      out->insert(key);
+  }
+}
+std::set<std::string> yaml_keys(const YAML::Node& n) {
+  std::set<std::string> k;
+  yaml_keys(n, "", &k);
+  return k;
+}
+std::set<std::string> field_keys() {
+  std::set<std::string> k;
+  for (const auto& [key, v] : fields(SkidConfig())) k.insert(key);
+  return k;
+}
+std::set<std::string> shipped_keys() {
+  std::set<std::string> k = yaml_keys(YAML::LoadFile(kSource + "/config/skid-nmpcd.yaml"));
+  const std::set<std::string> sim = yaml_keys(YAML::LoadFile(kSource + "/config/skid-sim.yaml"));
+  k.insert(sim.begin(), sim.end());
+  return k;
+}
 
 // Applies `yaml` to the defaults; returns the error ("" on success).
 std::string apply_error(const std::string& yaml, SkidConfig* out = nullptr) {
@@ -108,6 +304,24 @@ TEST(Config, ShippedFilesRestateTheBuiltInDefaults) {
   EXPECT_EQ(s.simulator.command_timeout_s, def.simulator.command_timeout_s);
   EXPECT_EQ(s.simulator.wheel_rate_hz, def.simulator.wheel_rate_hz);
   EXPECT_EQ(s.trajectory.lemniscate.half_length_m, def.trajectory.lemniscate.half_length_m);
+  // Every key each file sets, not only the ones above.
+  const FieldText want = fields(def);
+  for (const auto& [file, got] : {std::pair{"skid-nmpcd.yaml", fields(d)}, std::pair{"skid-sim.yaml", fields(s)}}) {
+    const std::set<std::string> keys = yaml_keys(YAML::LoadFile(kSource + "/config/" + file));
+    EXPECT_GT(keys.size(), 20u) << file;
+    for (const std::string& k : keys) {
+      ASSERT_EQ(want.count(k), 1u) << file << ": " << k << " is not a field";
+      EXPECT_EQ(got.at(k), want.at(k)) << file << ": " << k;
+    }
+  }
+}
+
+// The two shipped files together document every field of the configuration, and no more.
+TEST(Config, ShippedFilesDocumentEveryField) {
+  const std::set<std::string> shipped = shipped_keys(), known = field_keys();
+  for (const std::string& k : known) EXPECT_EQ(shipped.count(k), 1u) << k << " not in config/*.yaml";
+  for (const std::string& k : shipped) EXPECT_EQ(known.count(k), 1u) << k << " is not a field";
+  EXPECT_GT(known.size(), 100u);
 }
 
 // Every key of every section, each set to a value different from its default.
@@ -136,7 +350,7 @@ ocp:
   x_min: [-100, -200, -.inf]
   x_max: [100, 200, .inf]
 solver:
-  backend: rti
+  backend: ipopt
   hessian: gauss-newton
   tol: 1e-5
   max_iter_init: 100
@@ -149,6 +363,7 @@ estimator:
   history_s: 3.0
   wheel_rate_hz: 500
   max_odometry_gap_s: 0.1
+  fix_gain: 0.5
 plant:
   wheel_radius_m: 0.52
   half_track_m: 0.97
@@ -247,7 +462,7 @@ simulator:
   EXPECT_EQ(c.ocp.x_max[0], 100.0);
   EXPECT_TRUE(std::isinf(c.ocp.x_max[2]) && c.ocp.x_max[2] > 0);
 
-  EXPECT_EQ(c.solver.backend, SolverBackend::kRti);
+  EXPECT_EQ(c.solver.backend, SolverBackend::kIpopt);
   EXPECT_EQ(c.solver.hessian, HessianMode::kGaussNewton);
   EXPECT_EQ(c.solver.tol, 1e-5);
   EXPECT_EQ(c.solver.max_iter_init, 100);
@@ -359,6 +574,13 @@ simulator:
   EXPECT_EQ(s.status.log_level, "warn");
   EXPECT_EQ(s.status.log_file, "sim.log");
   EXPECT_EQ(s.status.warn_throttle_s, 2.0);
+  EXPECT_EQ(c.estimator.fix_gain, 0.5);
+
+  // The document above names every field (the key set of the shipped files), each with a value
+  // that differs from its default.
+  EXPECT_EQ(yaml_keys(YAML::Load(yaml)), shipped_keys());
+  const FieldText def = fields(SkidConfig()), got = fields(c);
+  for (const auto& [k, v] : got) EXPECT_NE(v, def.at(k)) << k << " left at its default";
 }
 
 TEST(Config, MissingKeysKeepTheirValuesAcrossOverlays) {
