@@ -228,6 +228,11 @@ TEST(Controller, InvalidSettingsAreReportedAndStepStaysSafe) {
   const ControllerOutput out = c.step(in);
   EXPECT_TRUE(out.fallback);
   EXPECT_TRUE(out.command.allFinite());
+  EXPECT_EQ(out.solve.status, SolveStatus::kFailed) << "no solver was made";
+  for (int i = 0; i < 2; ++i) {  // even the broken box is respected on each side
+    EXPECT_GE(out.command[i], std::min(L.ocp.u_min[i], L.ocp.u_max[i])) << i;
+    EXPECT_LE(out.command[i], std::max(L.ocp.u_min[i], L.ocp.u_max[i])) << i;
+  }
 }
 
 // Both backends are reachable from a binary that links the controller.

@@ -63,8 +63,10 @@ TEST(EstimatorOnPlant, CompensationRemovesTheLatencyError) {
                 "max compensated %.2f mm, max heading err %.4f rad\n",
                 latency_s * 1e3, e.comp_rms_m * 1e3, e.raw_rms_m * 1e3,
                 e.comp_rms_m / e.raw_rms_m, e.comp_max_m * 1e3, e.heading_max_rad);
-    EXPECT_LT(e.comp_rms_m, 0.1 * e.raw_rms_m) << "latency " << latency_s;
-    EXPECT_LT(e.heading_max_rad, 0.01) << "latency " << latency_s;
+    // Measured: ratio 0.010-0.011, max heading error 2.3-4.4 mrad over the three latencies;
+    // bounds 2x and 1.6x.
+    EXPECT_LT(e.comp_rms_m, 0.02 * e.raw_rms_m) << "latency " << latency_s;
+    EXPECT_LT(e.heading_max_rad, 0.007) << "latency " << latency_s;
   }
 }
 

@@ -109,6 +109,9 @@ TEST(Estimator, LatencyCompensationBeatsTheRawFix) {
   truth.x = Pose(0.0, 0.0, 2.8);  // the heading crosses pi: fixes arrive wrapped
   truth.w_mean_diff = 0.2;
   Estimator est(truth.pp, EstimatorParams());
+  // The same inputs with every fix taken as 20 ms fresher than it is (under-compensation).
+  Estimator late(truth.pp, EstimatorParams());
+  double se_late = 0;
   std::mt19937_64 rng(42);
   std::normal_distribution<double> n01(0.0, 1.0);
   std::deque<Fix> in_flight;
@@ -120,7 +123,9 @@ TEST(Estimator, LatencyCompensationBeatsTheRawFix) {
     if (k > 0) truth.advance(1e-3);
     const double t = k * 1e-3;
     const WheelSpeeds w = truth.wheels(t);
-    est.add_wheel_speeds(t, w + 0.005 * WheelSpeeds(n01(rng), n01(rng)));
+    const WheelSpeeds w_meas = w + 0.005 * WheelSpeeds(n01(rng), n01(rng));
+    est.add_wheel_speeds(t, w_meas);
+    late.add_wheel_speeds(t, w_meas);
     if (k % static_cast<int>(fix_period_s * 1000) == 0) {
       const Pose noisy(truth.x.x() + 0.005 * n01(rng), truth.x.y() + 0.005 * n01(rng),
                        wrap_angle(truth.x.z() + 0.002 * n01(rng)));
@@ -128,6 +133,7 @@ TEST(Estimator, LatencyCompensationBeatsTheRawFix) {
     }
     while (!in_flight.empty() && in_flight.front().delivery <= t + 1e-9) {
       EXPECT_TRUE(est.add_pose(in_flight.front().capture, in_flight.front().pose));
+      late.add_pose(in_flight.front().capture + 0.02, in_flight.front().pose);
       raw = in_flight.front().pose;
       have_raw = true;
       in_flight.pop_front();
@@ -136,18 +142,26 @@ TEST(Estimator, LatencyCompensationBeatsTheRawFix) {
     const double e_comp = (est.estimate(t).head<2>() - truth.x.head<2>()).norm();
     const double e_raw = (raw.head<2>() - truth.x.head<2>()).norm();
     se_comp += e_comp * e_comp;
+    se_late += (late.estimate(t).head<2>() - truth.x.head<2>()).squaredNorm();
     se_raw += e_raw * e_raw;
     max_comp = std::max(max_comp, e_comp);
     EXPECT_NEAR(est.estimate(t).z(), truth.x.z(), 0.02);  // unwrapped, continuous heading
     ++n;
   }
   const double rms_comp = std::sqrt(se_comp / n), rms_raw = std::sqrt(se_raw / n);
+  const double rms_late = std::sqrt(se_late / n);
+  std::printf("under-compensated by 20 ms: RMS %.2f mm\n", rms_late * 1e3);
   // Raw: about speed * (latency + half a fix period) = 0.25 m/s * 0.125 s ~ 3 cm.
   EXPECT_GT(rms_raw, 0.02);
-  EXPECT_LT(rms_comp, 0.25 * rms_raw) << "comp " << rms_comp << " raw " << rms_raw;
-  EXPECT_LT(max_comp, 0.03);
-  std::printf("latency %.0f ms: position RMS compensated %.2f mm, raw fix %.2f mm (ratio %.3f)\n",
-              latency_s * 1e3, rms_comp * 1e3, rms_raw * 1e3, rms_comp / rms_raw);
+  // Measured (seed 42): RMS 2.36 mm, max 5.39 mm, ratio to the raw fix 0.070; the same fixes
+  // taken 20 ms fresher than they are: RMS 6.06 mm. Bounds 1.5x the measurement, below that.
+  EXPECT_LT(rms_comp, 0.0035) << "comp " << rms_comp << " raw " << rms_raw;
+  EXPECT_LT(rms_comp, 0.1 * rms_raw) << "comp " << rms_comp << " raw " << rms_raw;
+  EXPECT_LT(max_comp, 0.008);
+  EXPECT_GT(rms_late, 0.0035) << "a 20 ms under-compensation must fail the bound above";
+  std::printf("latency %.0f ms: position RMS compensated %.2f mm (max %.2f mm), raw fix %.2f mm "
+              "(ratio %.3f)\n", latency_s * 1e3, rms_comp * 1e3, max_comp * 1e3, rms_raw * 1e3,
+              rms_comp / rms_raw);
   EXPECT_GT(truth.x.z(), M_PI + 1.0);  // the heading went well past pi
 }
 

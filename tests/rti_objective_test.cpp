@@ -80,11 +80,12 @@ TEST(RtiObjective, ExactWhenConvergedPredictedInRealTimeSteps) {
       nlp.plan_to_z(rti->plan(), z.data());
       const double exact = nlp.cost(z.data());
       worst_rt = std::max(worst_rt, std::abs(s.objective - exact) / (1.0 + exact));
-      ASSERT_NEAR(s.objective, exact, 1e-3 * (1.0 + exact)) << trial << " " << cycle;
+      // Measured worst 3.1e-5 (relative); bound 3x.
+      ASSERT_NEAR(s.objective, exact, 1e-4 * (1.0 + exact)) << trial << " " << cycle;
       // The reported violation is the plan's own (continuity here: no bound is violated).
       const double d = max_defect(model, ocp, rti->plan());
       worst_defect_gap = std::max(worst_defect_gap, std::abs(s.constraint_violation - d));
-      ASSERT_GE(s.constraint_violation, d - 1e-15) << trial << " " << cycle;
+      ASSERT_NEAR(s.constraint_violation, d, 1e-15) << trial << " " << cycle;  // measured gap 0
     }
   }
   std::printf("worst relative |predicted - exact| objective %.3g, violation gap %.3g\n", worst_rt,

@@ -104,10 +104,12 @@ TEST_P(RtiVsIpopt, ConvergedSolutionMatchesIpopt) {
     worst_u = std::max(worst_u, du);
     worst_x = std::max(worst_x, dx);
     worst_obj = std::max(worst_obj, std::abs(si.objective - sr.objective) / (1.0 + si.objective));
-    // Tolerances: both stop at 1e-10; the plans differ most (~4e-5 rad/s) where the cost is
-    // nearly flat next to a chain of active acceleration bounds, at objective changes ~1e-9.
-    EXPECT_LT(du, 1e-4) << "trial " << trial;
-    EXPECT_LT(dx, 1e-5) << "trial " << trial;
+    // Tolerances: both stop at 1e-10; the plans differ most where the cost is nearly flat next
+    // to a chain of active acceleration bounds, at objective changes ~1e-9. Measured worst over
+    // the trials: |du| 2.5e-5 rad/s, |dx| 5.8e-7 m (|u|_R; 3.3e-7 / 9.9e-9 with the deviation
+    // term); bounds 2.4x and 3.4x.
+    EXPECT_LT(du, 6e-5) << "trial " << trial;
+    EXPECT_LT(dx, 2e-6) << "trial " << trial;
     EXPECT_NEAR(sr.objective, si.objective, 1e-8 * (1.0 + si.objective)) << trial;
     EXPECT_LT(sr.constraint_violation, 1e-9) << trial;
     EXPECT_LT(over, 1e-9) << trial;
@@ -222,10 +224,11 @@ TEST(Rti, RealTimeQpToleranceMovesThePlanLittle) {
               worst_cmd, worst_u, worst_x, worst_over);
   EXPECT_LT(worst_over, 1e-8);  // wheel speed [rad/s] and rate [rad/s^2] bounds, both plans
   EXPECT_GT(worst_u, 0.0);      // the tolerance reaches the real-time QP (else both are equal)
-  // Measured: command 1.1e-4, plan 1.4e-3 (last stage, weakly determined), poses 3.7e-5 m.
-  EXPECT_LT(worst_cmd, 5e-4);
-  EXPECT_LT(worst_u, 5e-3);
-  EXPECT_LT(worst_x, 2e-4);
+  // Measured: command 1.15e-4, plan 1.34e-3 (last stage, weakly determined), poses 3.6e-5 m;
+  // bounds about 2.5x.
+  EXPECT_LT(worst_cmd, 3e-4);
+  EXPECT_LT(worst_u, 3.5e-3);
+  EXPECT_LT(worst_x, 1e-4);
 }
 
 TEST(Rti, BadInputAndSettings) {

@@ -110,6 +110,9 @@ TEST_P(IpoptModes, WarmSingleIterationsStayAtTheSolution) {
     const SolveSummary sum = s->solve(in, false);
     EXPECT_TRUE(sum.usable()) << sum.BriefReport();
     EXPECT_LE(sum.iterations, f.sp.max_iter);
+    // Measured in every mode: converged at the start point, no iteration taken.
+    EXPECT_EQ(sum.status, SolveStatus::kConverged) << sum.BriefReport();
+    EXPECT_EQ(sum.iterations, 0);
   }
   double dx = 0, du = 0;
   for (int k = 0; k <= f.ocp.horizon; ++k) dx = std::max(dx, (s->plan().x[k] - ref.x[k]).norm());
@@ -147,8 +150,9 @@ TEST_P(IpoptModes, RealTimeIterationsFollowAMovingReference) {
   for (int k = 1; k < f.ocp.horizon; ++k)
     du = std::max(du, (rt->plan().u[k] - ref_solver->plan().u[k]).lpNorm<Eigen::Infinity>());
   // Limited memory restarts its memory each call (DESIGN 5): looser than the exact modes.
-  // Measured here (10 ms cycles): 0.026 rad/s limited-memory, 3e-4 exact and Gauss-Newton.
-  EXPECT_LT(du, GetParam() == HessianMode::kLimitedMemory ? 0.05 : 0.002);
+  // Measured here (10 ms cycles): 0.0257 rad/s limited-memory, 3.25e-4 exact and Gauss-Newton;
+  // bounds 1.55x and 2x.
+  EXPECT_LT(du, GetParam() == HessianMode::kLimitedMemory ? 0.04 : 6.5e-4);
 }
 
 INSTANTIATE_TEST_SUITE_P(All, IpoptModes,
@@ -191,6 +195,23 @@ TEST(Ipopt, Rk4TranscriptionConvergesFeasible) {
   MultipleShootingNlp nlp(f.model, f.ocp);
   nlp.set_input(in);
   EXPECT_LT(max_violation(nlp, s->plan()), 1e-6);
+  // Against an independent solver of the same transcription: the rti backend, converged.
+  SolverParams rp = f.sp;
+  rp.backend = SolverBackend::kRti;
+  std::string err;
+  auto rti = make_solver(f.model, f.ocp, rp, &err);
+  ASSERT_TRUE(rti) << err;
+  rti->reset(reference_guess(in, f.ocp.horizon));
+  ASSERT_EQ(rti->solve(in, true).status, SolveStatus::kConverged);
+  double du = 0, dx = 0;
+  for (int k = 0; k <= f.ocp.horizon; ++k) {
+    dx = std::max(dx, (rti->plan().x[k] - s->plan().x[k]).lpNorm<Eigen::Infinity>());
+    if (k < f.ocp.horizon) du = std::max(du, (rti->plan().u[k] - s->plan().u[k]).lpNorm<Eigen::Infinity>());
+  }
+  // Measured: |du| 2.25e-4 rad/s, |dx| 3.8e-6 m; bounds 2.2x
+  // and 2.7x.
+  EXPECT_LT(du, 5e-4);
+  EXPECT_LT(dx, 1e-5);
 }
 
 TEST(Ipopt, DerivativeCheckerFindsNoErrors) {

@@ -96,6 +96,12 @@ TEST(Trajectory, SpeedAndYawRateConsistentWithRate) {
       EXPECT_NEAR(s.rate(1), s.speed_mps * std::sin(a), 1e-12) << n.label << " t=" << t;
       EXPECT_GE(s.speed_mps, 0.0) << n.label << " t=" << t;
       EXPECT_EQ(s.yaw_rate_radps, s.rate(2));
+      // Against an independent reference: central differences of the pose.
+      const double h = 1e-4;
+      if (t - h < 0.0 || t + h > n.tr->duration_s()) continue;
+      const Pose p0 = n.tr->sample(t - h).pose, p1 = n.tr->sample(t + h).pose;
+      EXPECT_NEAR(s.yaw_rate_radps, wrap_angle(p1(2) - p0(2)) / (2 * h), 1e-6) << n.label << " t=" << t;
+      EXPECT_NEAR(s.speed_mps, (p1.head<2>() - p0.head<2>()).norm() / (2 * h), 1e-6) << n.label << " t=" << t;
     }
   }
 }
