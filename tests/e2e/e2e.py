@@ -8,6 +8,7 @@ pose_outage, config.
 Every process started here is stopped on every exit path (by its pid). Exit 0 = pass.
 """
 import argparse
+import csv
 import json
 import os
 import random
@@ -157,6 +158,59 @@ def load(path):
         return json.load(f)
 
 
+def shipped_value(args, dotted):
+    """A value of config/skid-nmpcd.yaml (the daemon's settings the scenarios do not override)."""
+    import yaml  # Debian python3-yaml
+    with open(os.path.join(args.source_dir, "config/skid-nmpcd.yaml")) as f:
+        node = yaml.safe_load(f)
+    for key in dotted.split("."):
+        node = node[key]
+    return node
+
+
+def sim_rows(path):
+    """The simulator's --log-csv rows (floats, mode as text): the command it last received
+    (cmd_right, cmd_left; the wire command while mode is run and braking 0) at plant time."""
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        for k, v in r.items():
+            if k != "mode":
+                r[k] = float(v)
+    return rows
+
+
+def known_defect(args, ok, msg):
+    """A check that fails on today's daemon because of a defect whose fix is pending (the
+    rate-limited command stream of docs/safety work): printed, fatal only with SKID_E2E_STRICT=1."""
+    if ok or os.environ.get("SKID_E2E_STRICT") == "1":
+        check(ok, msg)
+    else:
+        print(f"  KNOWN DEFECT (not fatal; SKID_E2E_STRICT=1 makes it fatal): {msg}")
+
+
+def check_run_commands(args, rows):
+    """Wire commands in RUN within [u_min, u_max], and their rate of change within du."""
+    u_min, u_max = shipped_value(args, "ocp.u_min"), shipped_value(args, "ocp.u_max")
+    du_min, du_max = shipped_value(args, "ocp.du_min"), shipped_value(args, "ocp.du_max")
+    run = [r for r in rows if r["mode"] == "run" and r["braking"] == 0]
+    check(len(run) > 100, f"{len(run)} logged RUN commands")
+    out = [r for r in run if not all(u_min[i] - 1e-9 <= r[c] <= u_max[i] + 1e-9
+                                     for i, c in enumerate(("cmd_right", "cmd_left")))]
+    check(not out, f"every RUN command within [u_min, u_max] = [{u_min}, {u_max}] "
+                   f"({len(out)} outside{', first at t=%.3f s' % out[0]['time_s'] if out else ''})")
+    worst = 0.0
+    for a, b in zip(run, run[1:]):
+        dt = b["time_s"] - a["time_s"]
+        if dt <= 0 or dt > 0.05:
+            continue  # not consecutive in RUN
+        for i, c in enumerate(("cmd_right", "cmd_left")):
+            rate = (b[c] - a[c]) / dt
+            worst = max(worst, rate / du_max[i], rate / du_min[i])
+    known_defect(args, worst <= 1.0 + 1e-6,
+                 f"RUN command rate of change within du (worst {worst:.2f}x the bound over logged rows)")
+
+
 # --- scenarios ------------------------------------------------------------------------------
 
 def scenario_tracking(args):
@@ -178,9 +232,10 @@ def scenario_tracking(args):
     rms, mx = t["position_error_m"]["rms"], t["position_error_m"]["max"]
     check(rms <= args.rms_bound_m, f"position RMS against ground truth {rms:.4f} m <= {args.rms_bound_m} m")
     check(mx <= 3 * args.rms_bound_m, f"position max {mx:.4f} m <= {3 * args.rms_bound_m} m")
-    check(t["commands_out_of_bounds"] == 0, "no RUN command outside [0, u_max]")
+    check(t["commands_out_of_bounds"] == 0, "no RUN command outside [0, u_max] (simulator's count)")
     with open(os.path.join(out, "sim.csv")) as f:
         header, rows = f.readline().strip().split(","), sum(1 for _ in f)
+    check_run_commands(args, sim_rows(os.path.join(out, "sim.csv")))
     check(header[:2] == ["time_s", "ref_time_s"] and "pos_err_m" in header and rows >= 50 * args.duration_s,
           f"--log-csv: {rows} rows of {len(header)} columns")
     reasons = [m["reason"] for m in d["mode_changes"]]
@@ -430,7 +485,9 @@ def scenario_pose_outage(args):
     run = Run(args, "pose-outage")
     try:
         gap_at, gap = 4.0, 4.0
-        sim = run.start_sim(["--pose-gap-at-s", str(gap_at), "--pose-gap-s", str(gap)])
+        csv_path = os.path.join(run.dir, "sim.csv")
+        sim = run.start_sim(["--pose-gap-at-s", str(gap_at), "--pose-gap-s", str(gap),
+                             "--log-csv", csv_path, "--log-rate-hz", "1000"])
         d = run.start_daemon()
         check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
         check(run.wait_log(d, "(recovered)", gap_at + gap + 15), "daemon recovers after the outage")
@@ -450,12 +507,45 @@ def scenario_pose_outage(args):
         check(s["odometry_cycles"] > 0, f"{s['odometry_cycles']} cycles on odometry before decelerating")
         decel_s = ch[2]["time_s"] - ch[1]["time_s"]
         check(0.05 < decel_s <= 0.8 / 0.2 + 0.2, f"deceleration took {decel_s:.2f} s (<= u_max / 0.2 rad/s^2)")
+        # The ramp on the wire, from the simulator's log of the commands it received (logged at
+        # 1 kHz while RUN commands arrive): the last rows before the log pauses for the STOP after
+        # the outage. Each side falls at decel_rad_s2 until 0, so the larger one is decel x (time
+        # left to the STOP); the speed before the ramp sets its duration.
+        decel = shipped_value(args, "daemon.decel_rad_s2")
+        rows = sim_rows(csv_path)
+        stop_i = next(i + 1 for i in range(len(rows) - 1)
+                      if rows[i]["time_s"] > gap_at and rows[i + 1]["time_s"] - rows[i]["time_s"] > 0.05)
+        t_stop = rows[stop_i - 1]["time_s"] + 0.001
+        ramp = [r for r in rows[:stop_i] if r["time_s"] >= t_stop - decel_s + 0.02 and r["mode"] == "run"]
+        check(len(ramp) >= 10, f"{len(ramp)} logged DECEL commands")
+        # Least-squares slope of the larger side over the ramp (robust to a stalled cycle, which
+        # holds one command for its length on this shared machine).
+        ts = [r["time_s"] for r in ramp]
+        us = [max(r["cmd_right"], r["cmd_left"]) for r in ramp]
+        tm, um = sum(ts) / len(ts), sum(us) / len(us)
+        slope = sum((t - tm) * (u - um) for t, u in zip(ts, us)) / sum((t - tm) ** 2 for t in ts)
+        check(abs(-slope / decel - 1.0) <= 0.05,
+              f"DECEL on the wire falls at {-slope:.4f} rad/s^2 (decel_rad_s2 {decel} +-5 %)")
+        below = max(decel * (t_stop - t) - u for t, u in zip(ts, us))
+        check(below <= decel * 0.01, f"never ahead of the ramp: at most {below:.4f} rad/s below decel x time "
+                                     f"to STOP (bound {decel * 0.01:.4f}: a cycle and the log phase)")
+        before = [r for r in rows[:stop_i] if r["time_s"] < t_stop - decel_s - 0.01 and r["mode"] == "run"]
+        start = max(before[-1]["cmd_right"], before[-1]["cmd_left"])
+        check(abs(decel_s - start / decel) <= 0.05,
+              f"deceleration took {decel_s:.3f} s = start speed {start:.3f} rad/s / {decel} rad/s^2 (+-0.05 s)")
         check(ch[3]["time_s"] - ch[2]["time_s"] > 0.3, "recovery waited for the hold time and the poses")
         # Expected 0.5 + 1.0 s after the outage began; the simulator started up to ~1.5 s before
         # the daemon reached RUN, so its outage begins that much earlier on the daemon's clock.
         expect = gap_at + 0.5 + 1.0
         check(expect - 1.5 <= t_decel <= expect + 0.3,
               f"DECEL {t_decel:.2f} s after RUN (outage at {gap_at} s of simulator time, expected ~{expect} s)")
+        # Tighter, with the simulator's own start of RUN (plant time - trajectory time of its
+        # log): the outage begins at trajectory time gap_at - that.
+        first_run = rows[0]["time_s"] - rows[0]["ref_time_s"]
+        late = t_decel - (gap_at - first_run + 0.5 + 1.0)
+        print(f"  DECEL {late * 1000:.0f} ms after outage start + pose_timeout_s + odometry_limit_s")
+        check(-0.05 <= late <= 0.25, f"DECEL {late * 1000:.0f} ms after the expected time "
+              "(the last pose's age on arrival up to a VSLAM period + latency, ~0.12 s; bound -50..250 ms)")
     except Exception:
         run.dump()
         raise
