@@ -369,7 +369,8 @@ def scenario_inject(args):
               f"command stream without gaps in RUN (max {sm['max_run_command_gap_s'] * 1000:.0f} ms, "
               f"bound {gap_bound * 1000:.0f} ms: the longest daemon cycle + 20 ms)")
         t = sim["trajectories"][0]
-        check(t["position_error_m"]["max"] < 0.3, f"tracking intact (max error {t['position_error_m']['max']:.3f} m)")
+        # Measured 0.059 m (as without injection: the start of the lemniscate); bound 1.5x.
+        check(t["position_error_m"]["max"] < 0.09, f"tracking intact (max error {t['position_error_m']['max']:.3f} m)")
     except Exception:
         run.dump()
         raise
@@ -595,8 +596,10 @@ def main():
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking: run length")
-    ap.add_argument("--rms-bound-m", type=float, default=0.05,
-                    help="tracking: position RMS bound (measured here: 1.9 cm over the first 20 s)")
+    # Measured 1.85 cm over the first 20 s (on a 2-core machine at load average 10, and in CI);
+    # a daemon that ignores the sender-reported pose age gave 2.42 cm. Bound 1.3x the measurement.
+    ap.add_argument("--rms-bound-m", type=float, default=0.024,
+                    help="tracking: position RMS bound (measured 1.85 cm over the first 20 s)")
     args = ap.parse_args()
     print(f"e2e {args.scenario}:")
     try:
