@@ -13,28 +13,11 @@
 #include "skid/ocp.hpp"
 #include "skid/rti.hpp"
 #include "skid/solver.hpp"
+#include "ocp_cases.hpp"
 
 namespace {
 
 using namespace skid;
-
-// A reference arc from a random pose and the measured state near it (as in rti_test.cpp).
-OcpInput random_input(const Model& model, const OcpParams& ocp, std::mt19937* rng) {
-  auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(*rng); };
-  OcpInput in;
-  in.ref.resize(ocp.horizon);
-  const double v = uni(0.1, 0.38), w = uni(-0.06, 0.06);
-  Pose p(uni(-20, 20), uni(-20, 20), uni(-3, 3));
-  for (int k = 0; k <= ocp.horizon; ++k) {
-    in.ref.pose[k] = p;
-    in.ref.rate[k] = Vec3(v * std::cos(p[2]), v * std::sin(p[2]), w);
-    in.ref.u_ff[k] = model.wheel_speeds(v, w);
-    p += ocp.stage_dt_s * in.ref.rate[k];
-  }
-  in.x0 = in.ref.pose[0] + Pose(uni(-0.3, 0.3), uni(-0.3, 0.3), uni(-0.15, 0.15));
-  in.u0 = WheelSpeeds(uni(ocp.u_min[0], ocp.u_max[0]), uni(ocp.u_min[1], ocp.u_max[1]));
-  return in;
-}
 
 // Max continuity defect |x_{k+1} - F(x_k, u_k)| of a plan.
 double max_defect(const Model& model, const OcpParams& ocp, const Plan& p) {
@@ -57,7 +40,7 @@ TEST(RtiObjective, ExactWhenConvergedPredictedInRealTimeSteps) {
   std::mt19937 rng(7);
   double worst_rt = 0.0, worst_defect_gap = 0.0;
   for (int trial = 0; trial < 5; ++trial) {
-    OcpInput in = random_input(model, ocp, &rng);
+    OcpInput in = test::random_arc_input(model, ocp, &rng);
     const SolveSummary conv = rti->solve(in, true);
     ASSERT_EQ(conv.status, SolveStatus::kConverged) << trial;
     nlp.set_input(in);

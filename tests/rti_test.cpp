@@ -8,6 +8,7 @@
 #include "skid/ocp.hpp"
 #include "skid/rti.hpp"
 #include "skid/solver.hpp"
+#include "ocp_cases.hpp"
 
 namespace {
 
@@ -18,28 +19,11 @@ struct Case {
   Plan guess;
 };
 
-// A reference arc at speed v [m/s] and yaw rate w [rad/s] from pose p0, with its feed-forward.
+// A random reference arc (tests/support/ocp_cases.hpp) and a guess that holds the measured speeds.
 Case random_case(const Model& model, const OcpParams& ocp, std::mt19937* rng) {
-  auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(*rng); };
   Case c;
-  c.in.ref.resize(ocp.horizon);
-  const double v = uni(0.1, 0.38), w = uni(-0.06, 0.06);
-  Pose p(uni(-20, 20), uni(-20, 20), uni(-3, 3));
-  for (int k = 0; k <= ocp.horizon; ++k) {
-    c.in.ref.pose[k] = p;
-    c.in.ref.rate[k] = Vec3(v * std::cos(p[2]), v * std::sin(p[2]), w);
-    c.in.ref.u_ff[k] = model.wheel_speeds(v, w);
-    p += ocp.stage_dt_s * c.in.ref.rate[k];
-  }
-  c.in.x0 = c.in.ref.pose[0] + Pose(uni(-0.3, 0.3), uni(-0.3, 0.3), uni(-0.15, 0.15));
-  c.in.u0 = WheelSpeeds(uni(ocp.u_min[0], ocp.u_max[0]), uni(ocp.u_min[1], ocp.u_max[1]));
-  // Guess: hold the measured wheel speeds from the measured pose.
-  c.guess.resize(ocp.horizon);
-  c.guess.x[0] = c.in.x0;
-  for (int k = 0; k < ocp.horizon; ++k) {
-    c.guess.u[k] = c.in.u0;
-    c.guess.x[k + 1] = model.step(ocp.integrator, c.guess.x[k], c.guess.u[k], ocp.stage_dt_s);
-  }
+  c.in = test::random_arc_input(model, ocp, rng);
+  c.guess = test::hold_measured_guess(model, ocp, c.in);
   return c;
 }
 
