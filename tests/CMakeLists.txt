@@ -32,6 +32,22 @@ foreach(src ${test_srcs})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endforeach()
 
+# A gtest file of the daemon (tests/daemon, tests/e2e): linked to skid_daemon, labelled daemon.
+function(skid_daemon_gtest src)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE skid_daemon skid_test_support GTest::gtest_main)
+  if(name MATCHES "_alloc_test$")
+    target_link_libraries(${name} PRIVATE skid_alloc_counter)
+  endif()
+  if(name STREQUAL "daemon_replay_test")
+    target_link_libraries(${name} PRIVATE pcap)  # writes a capture
+  endif()
+  target_compile_definitions(${name} PRIVATE SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      SKID_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon)
+endfunction()
+
 # A test group that cannot be built in this configuration is never silently missing: it is
 # printed at configure time and registered as one skipped ctest entry that names the reason.
 function(skid_test_group_opted_out group reason)
