@@ -8,6 +8,7 @@
 #include "skid/ocp.hpp"
 #include "skid/rti.hpp"
 #include "skid/solver.hpp"
+#include "ocp_cases.hpp"
 
 namespace {
 
@@ -18,28 +19,11 @@ struct Case {
   Plan guess;
 };
 
-// A reference arc at speed v [m/s] and yaw rate w [rad/s] from pose p0, with its feed-forward.
+// A random reference arc (tests/support/ocp_cases.hpp) and a guess that holds the measured speeds.
 Case random_case(const Model& model, const OcpParams& ocp, std::mt19937* rng) {
-  auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(*rng); };
   Case c;
-  c.in.ref.resize(ocp.horizon);
-  const double v = uni(0.1, 0.38), w = uni(-0.06, 0.06);
-  Pose p(uni(-20, 20), uni(-20, 20), uni(-3, 3));
-  for (int k = 0; k <= ocp.horizon; ++k) {
-    c.in.ref.pose[k] = p;
-    c.in.ref.rate[k] = Vec3(v * std::cos(p[2]), v * std::sin(p[2]), w);
-    c.in.ref.u_ff[k] = model.wheel_speeds(v, w);
-    p += ocp.stage_dt_s * c.in.ref.rate[k];
-  }
-  c.in.x0 = c.in.ref.pose[0] + Pose(uni(-0.3, 0.3), uni(-0.3, 0.3), uni(-0.15, 0.15));
-  c.in.u0 = WheelSpeeds(uni(ocp.u_min[0], ocp.u_max[0]), uni(ocp.u_min[1], ocp.u_max[1]));
-  // Guess: hold the measured wheel speeds from the measured pose.
-  c.guess.resize(ocp.horizon);
-  c.guess.x[0] = c.in.x0;
-  for (int k = 0; k < ocp.horizon; ++k) {
-    c.guess.u[k] = c.in.u0;
-    c.guess.x[k + 1] = model.step(ocp.integrator, c.guess.x[k], c.guess.u[k], ocp.stage_dt_s);
-  }
+  c.in = test::random_arc_input(model, ocp, rng);
+  c.guess = test::hold_measured_guess(model, ocp, c.in);
   return c;
 }
 
@@ -104,10 +88,12 @@ TEST_P(RtiVsIpopt, ConvergedSolutionMatchesIpopt) {
     worst_u = std::max(worst_u, du);
     worst_x = std::max(worst_x, dx);
     worst_obj = std::max(worst_obj, std::abs(si.objective - sr.objective) / (1.0 + si.objective));
-    // Tolerances: both stop at 1e-10; the plans differ most (~4e-5 rad/s) where the cost is
-    // nearly flat next to a chain of active acceleration bounds, at objective changes ~1e-9.
-    EXPECT_LT(du, 1e-4) << "trial " << trial;
-    EXPECT_LT(dx, 1e-5) << "trial " << trial;
+    // Tolerances: both stop at 1e-10; the plans differ most where the cost is nearly flat next
+    // to a chain of active acceleration bounds, at objective changes ~1e-9. Measured worst over
+    // the trials: |du| 2.5e-5 rad/s, |dx| 5.8e-7 m (|u|_R; 3.3e-7 / 9.9e-9 with the deviation
+    // term); bounds 2.4x and 3.4x.
+    EXPECT_LT(du, 6e-5) << "trial " << trial;
+    EXPECT_LT(dx, 2e-6) << "trial " << trial;
     EXPECT_NEAR(sr.objective, si.objective, 1e-8 * (1.0 + si.objective)) << trial;
     EXPECT_LT(sr.constraint_violation, 1e-9) << trial;
     EXPECT_LT(over, 1e-9) << trial;
@@ -222,10 +208,11 @@ TEST(Rti, RealTimeQpToleranceMovesThePlanLittle) {
               worst_cmd, worst_u, worst_x, worst_over);
   EXPECT_LT(worst_over, 1e-8);  // wheel speed [rad/s] and rate [rad/s^2] bounds, both plans
   EXPECT_GT(worst_u, 0.0);      // the tolerance reaches the real-time QP (else both are equal)
-  // Measured: command 1.1e-4, plan 1.4e-3 (last stage, weakly determined), poses 3.7e-5 m.
-  EXPECT_LT(worst_cmd, 5e-4);
-  EXPECT_LT(worst_u, 5e-3);
-  EXPECT_LT(worst_x, 2e-4);
+  // Measured: command 1.15e-4, plan 1.34e-3 (last stage, weakly determined), poses 3.6e-5 m;
+  // bounds about 2.5x.
+  EXPECT_LT(worst_cmd, 3e-4);
+  EXPECT_LT(worst_u, 3.5e-3);
+  EXPECT_LT(worst_x, 1e-4);
 }
 
 TEST(Rti, BadInputAndSettings) {
