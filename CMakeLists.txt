@@ -69,6 +69,8 @@ add_custom_target(codegen
           --out ${CMAKE_CURRENT_SOURCE_DIR}/codegen/generated
   COMMENT "Regenerating model code from codegen/generate.py")
 
+# --version of every tool: project version and git revision (build tree header).
+include(cmake/version.cmake)
 if(SKID_BUILD_APPS)
   add_subdirectory(tools)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/daemon/CMakeLists.txt)

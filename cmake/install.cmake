@@ -57,6 +57,8 @@ install(FILES "${PROJECT_BINARY_DIR}/skid_nmpcConfig.cmake"
               "${PROJECT_BINARY_DIR}/skid_nmpcConfigVersion.cmake"
         DESTINATION "${SKID_INSTALL_CMAKEDIR}" COMPONENT Development)
 
+include("${CMAKE_CURRENT_LIST_DIR}/manpages.cmake")
+
 # --- executables ----------------------------------------------------------------------------
 # Only the ones this configuration defines (some are optional or still being written); a target
 # left out of `all` is not installed, since `cmake --install` would fail on its missing file.

@@ -16,6 +16,7 @@
 #include "skid/config.hpp"
 #include "skid/rti.hpp"
 #include "skid/sim.hpp"
+#include "skid_version.hpp"
 
 namespace {
 
@@ -87,6 +88,7 @@ int main(int argc, char** argv) {
   volatile auto keep_rti = &skid::make_rti_solver;
   (void)keep_rti;
   CLI::App app{"skid-bench: rti vs ipopt cycle time and tracking in the simulated closed loop"};
+  skid::add_version_flag(app, "skid-bench");
   long cycles = 1000000, ipopt_cycles = 20000;
   long seed = 1;
   std::string trajectory = "lemniscate", config_path, csv_path, backends = "rti,ipopt";

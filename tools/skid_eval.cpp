@@ -14,6 +14,7 @@
 
 #include "skid/config.hpp"
 #include "skid/sim.hpp"
+#include "skid_version.hpp"
 
 namespace {
 
@@ -105,6 +106,7 @@ bool write_json(const std::string& path, const std::vector<skid::ClosedLoopResul
 
 int main(int argc, char** argv) {
   CLI::App app{"skid-eval: NMPC against the simulated platform in simulated time"};
+  skid::add_version_flag(app, "skid-eval");
   std::string trajectories = "circle,lemniscate,multi-lemniscate";
   std::string config_path, summary_json, log_csv, hessian, solver, effort;
   double duration_s = 0.0, control_rate_hz = 0.0;

@@ -13,10 +13,12 @@
 #include "cli.hpp"
 #include "daemon_io.hpp"
 #include "replay.hpp"
+#include "skid_version.hpp"
 
 int main(int argc, char** argv) {
   using namespace skid;
   CLI::App app{"skid-replay: replay a pcap of the daemon's UDP streams offline"};
+  skid::add_version_flag(app, "skid-replay");
   std::string pcap_path, csv_path, summary_path;
   std::vector<std::string> config_files;
   ReplayOptions opt;

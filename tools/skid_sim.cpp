@@ -21,6 +21,7 @@
 #include "skid/plant.hpp"
 #include "skid/protocol.hpp"
 #include "udp.hpp"
+#include "skid_version.hpp"
 
 namespace {
 using namespace skid;
@@ -42,6 +43,7 @@ double ramp_to_zero(double v, double step) {
 
 int main(int argc, char** argv) {
   CLI::App app{"skid-sim: simulated low-level controller and platform over UDP"};
+  skid::add_version_flag(app, "skid-sim");
   std::vector<std::string> config_files;
   double duration_s = -1.0;
   std::string summary_path, log_path;

@@ -23,6 +23,7 @@
 #include "skid/protocol.hpp"
 #include "spsc_queue.hpp"
 #include "udp.hpp"
+#include "skid_version.hpp"
 
 namespace {
 
@@ -98,6 +99,7 @@ struct LoopStats {
 
 int main(int argc, char** argv) {
   CLI::App app{"skid-nmpcd: real-time NMPC for a skid-steered platform (UDP in, UDP out)"};
+  skid::add_version_flag(app, "skid-nmpcd");
   std::vector<std::string> config_files;
   bool check_only = false;
   std::string summary_path;
