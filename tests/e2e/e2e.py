@@ -13,15 +13,17 @@ import os
 import random
 import signal
 import socket
-import struct
 import subprocess
 import sys
 import tempfile
 import threading
 import time
-import zlib
 
-MAGIC, VERSION = 0x44494B53, 1
+# The reference codec of docs/protocol.md (tools/codec/skid_wire.py, checked against the C++ one).
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools", "codec"))
+import skid_wire  # noqa: E402
+
+MAGIC, VERSION = skid_wire.MAGIC, skid_wire.VERSION
 POSE, WHEELS, COMMAND = 1, 2, 3
 
 
@@ -36,22 +38,14 @@ def free_ports(n):
 
 
 def packet(mtype, seq, payload, sender_ns=None, magic=MAGIC, version=VERSION, crc_ok=True):
-    """A wire message as docs/protocol.md describes it (CRC-32 = zlib.crc32)."""
+    """A wire message as docs/protocol.md describes it."""
     if sender_ns is None:
         sender_ns = time.monotonic_ns()
-    body = struct.pack("<IHHIQ", magic, version, mtype, seq & 0xFFFFFFFF, sender_ns) + payload
-    crc = zlib.crc32(body) & 0xFFFFFFFF
-    if not crc_ok:
-        crc ^= 0x1
-    return body + struct.pack("<I", crc)
+    return skid_wire.message(mtype, seq, sender_ns, payload, magic, version, crc_ok)
 
 
-def pose_payload(x, y, a, capture_ns, quality=1.0):
-    return struct.pack("<dddQd", x, y, a, capture_ns, quality)
-
-
-def wheel_payload(w, sample_ns):
-    return struct.pack("<ddddQ", *w, sample_ns)
+pose_payload = skid_wire.pose_payload
+wheel_payload = skid_wire.wheel_payload
 
 
 class Fail(Exception):
