@@ -21,6 +21,8 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 find_package(yaml-cpp REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# -DSKID_SANITIZE=ON (ASan + UBSan), -DSKID_FUZZ=ON (libFuzzer targets): cmake/sanitize.cmake
+include(cmake/sanitize.cmake)
 
 # --- generated model code (checked in; see codegen/) --------------------------------
 add_library(skid_gen STATIC codegen/generated/skid_model_gen.c)
@@ -83,5 +85,5 @@ if(SKID_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-# Install rules, exported package skid_nmpc (skid::core) and CPack DEB.
+# Install rules, exported package skid_nmpc (skid::core), man pages (debian/ packages them).
 include(cmake/install.cmake OPTIONAL)

@@ -1,0 +1,45 @@
+# Fuzz targets (tests/fuzz/fuzz_<name>.cpp, one LLVMFuzzerTestOneInput each).
+# - Every build: fuzz_replay_<name>, the target with tests/fuzz/replay_main.cpp, run by ctest over
+#   the generated seed corpus and the kept findings tests/fuzz/regression/<name>/.
+# - -DSKID_FUZZ=ON (clang): fuzz_<name>, the libFuzzer binary (tools/run-tests runs each for a
+#   bounded time).
+set(_fuzz_dir ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
+set(SKID_FUZZ_SEEDS ${PROJECT_BINARY_DIR}/fuzz/seeds)
+add_test(NAME fuzz_seed_corpus
+         COMMAND ${SKID_PYTHON} ${_fuzz_dir}/make_corpus.py ${SKID_FUZZ_SEEDS})
+set_tests_properties(fuzz_seed_corpus PROPERTIES FIXTURES_SETUP fuzz_seeds LABELS fuzz)
+
+set(SKID_FUZZ_TARGETS protocol config trajectory)
+if(TARGET skid_daemon)
+  list(APPEND SKID_FUZZ_TARGETS pcap)
+endif()
+foreach(_t IN LISTS SKID_FUZZ_TARGETS)
+  set(_libs skid_protocol)
+  if(_t STREQUAL "config")
+    set(_libs skid_config)
+  elseif(_t STREQUAL "trajectory")
+    set(_libs skid_trajectory)
+  elseif(_t STREQUAL "pcap")
+    set(_libs skid_daemon)
+  endif()
+  foreach(_kind replay fuzz)
+    if(_kind STREQUAL "fuzz" AND NOT SKID_FUZZ)
+      continue()
+    endif()
+    set(_exe fuzz_${_t})
+    set(_extra "")
+    if(_kind STREQUAL "replay")
+      set(_exe fuzz_replay_${_t})
+      set(_extra ${_fuzz_dir}/replay_main.cpp)
+    endif()
+    add_executable(${_exe} ${_fuzz_dir}/fuzz_${_t}.cpp ${_extra})
+    target_include_directories(${_exe} PRIVATE ${_fuzz_dir} ${PROJECT_SOURCE_DIR}/tools/codec)
+    target_link_libraries(${_exe} PRIVATE ${_libs})
+    if(_kind STREQUAL "fuzz")
+      target_link_options(${_exe} PRIVATE -fsanitize=fuzzer)
+    endif()
+  endforeach()
+  add_test(NAME fuzz_replay_${_t}
+           COMMAND fuzz_replay_${_t} ${SKID_FUZZ_SEEDS}/${_t} ${_fuzz_dir}/regression/${_t})
+  set_tests_properties(fuzz_replay_${_t} PROPERTIES FIXTURES_REQUIRED fuzz_seeds LABELS fuzz)
+endforeach()
