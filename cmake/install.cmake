@@ -1,6 +1,6 @@
-# Install rules, the exported CMake package `skid_nmpc` (targets skid::core, skid::model, ...)
-# and the Debian package (`cpack -G DEB` in the build dir). Included at the end of the top-level
-# CMakeLists.txt, after every target exists.
+# Install rules and the exported CMake package `skid_nmpc` (targets skid::core, skid::model, ...);
+# the Debian packages are built from them by debian/ (tools/build-deb). Included at the end of
+# the top-level CMakeLists.txt, after every target exists.
 #
 # Components: Development (static libraries, headers, CMake package) and Runtime (executables,
 # config, systemd unit, docs). `cmake --install <build> --component Development` needs only the
@@ -90,7 +90,7 @@ if(SKID_DEFAULT_CONFIGS)
     else()
       set(_skid_etc \"\${CMAKE_INSTALL_PREFIX}/etc/skid-nmpc\")
     endif()
-    # (file(INSTALL) prepends DESTDIR itself, as cpack's staging relies on.)
+    # (file(INSTALL) prepends DESTDIR itself, as DESTDIR staging (dh_auto_install) relies on.)
     file(INSTALL DESTINATION \"\${_skid_etc}\" TYPE FILE FILES \"${_skid_quoted}\")
     " COMPONENT Runtime)
 endif()
@@ -101,9 +101,15 @@ install(CODE "
   if(EXISTS \"\${_unit}\")
     file(READ \"\${_unit}\" _text)
     string(REPLACE \"/usr/local/\" \"\${CMAKE_INSTALL_PREFIX}/\" _text \"\${_text}\")
-    file(WRITE \"${PROJECT_BINARY_DIR}/cpack/unit/skid-nmpcd.service\" \"\${_text}\")
-    file(INSTALL DESTINATION \"\${CMAKE_INSTALL_PREFIX}/lib/systemd/system\" TYPE FILE
-         FILES \"${PROJECT_BINARY_DIR}/cpack/unit/skid-nmpcd.service\")
+    file(WRITE \"${PROJECT_BINARY_DIR}/generated/unit/skid-nmpcd.service\" \"\${_text}\")
+    # /lib/systemd/system for the /usr prefix (where Debian 12's systemd and debhelper look).
+    if(CMAKE_INSTALL_PREFIX STREQUAL \"/usr\")
+      set(_unit_dir \"/lib/systemd/system\")
+    else()
+      set(_unit_dir \"\${CMAKE_INSTALL_PREFIX}/lib/systemd/system\")
+    endif()
+    file(INSTALL DESTINATION \"\${_unit_dir}\" TYPE FILE
+         FILES \"${PROJECT_BINARY_DIR}/generated/unit/skid-nmpcd.service\")
   endif()
   " COMPONENT Runtime)
 install(FILES "${PROJECT_SOURCE_DIR}/README.md" DESTINATION "${SKID_INSTALL_DOCDIR}"
@@ -111,40 +117,6 @@ install(FILES "${PROJECT_SOURCE_DIR}/README.md" DESTINATION "${SKID_INSTALL_DOCD
 install(DIRECTORY "${PROJECT_SOURCE_DIR}/docs/" DESTINATION "${SKID_INSTALL_DOCDIR}"
         COMPONENT Runtime)
 
-# --- Debian package -------------------------------------------------------------------------
-set(CPACK_PACKAGE_NAME skid-nmpc)
-set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
-set(CPACK_PACKAGE_VENDOR "skid-nmpc")
-if(NOT CPACK_PACKAGE_CONTACT)
-  set(CPACK_PACKAGE_CONTACT "skid-nmpc maintainers <skid-nmpc@localhost>")
-endif()
-set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
-    "Real-time NMPC for a skid-steered platform (daemon, simulator, evaluation, C++ library)")
-set(CPACK_GENERATOR DEB)
-set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
-set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)  # skid-nmpc_<version>_<arch>.deb
-set(CPACK_DEBIAN_PACKAGE_SECTION science)
-# Runtime libraries the executables load (Debian 12 names; checked with dpkg-shlibdeps).
-string(JOIN ", " CPACK_DEBIAN_PACKAGE_DEPENDS "libc6 (>= 2.35)" "libstdc++6 (>= 11)"
-    "libgcc-s1 (>= 3.0)" "coinor-libipopt1v5" "libyaml-cpp0.7 (>= 0.7.0)" "libsystemd0"
-    "libpcap0.8")
-# Only for building against the C++ package (find_package(skid_nmpc)).
-set(CPACK_DEBIAN_PACKAGE_SUGGESTS
-    "libeigen3-dev (>= 3.3), coinor-libipopt-dev, libyaml-cpp-dev, pkg-config")
-# The defaults under /etc are the admin's to edit: conffiles, kept on upgrade and removal.
-set(_skid_conffiles "")
-foreach(_f IN LISTS SKID_DEFAULT_CONFIGS)
-  get_filename_component(_n "${_f}" NAME)
-  string(APPEND _skid_conffiles "/etc/skid-nmpc/${_n}\n")
-endforeach()
-file(WRITE "${PROJECT_BINARY_DIR}/cpack/conffiles" "${_skid_conffiles}")
-# Maintainer scripts: the unit's system user `skid`, systemd reload, stop on removal (the unit
-# is never enabled or started by the package).
-set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA "${CMAKE_CURRENT_LIST_DIR}/debian/postinst"
-    "${CMAKE_CURRENT_LIST_DIR}/debian/prerm" "${CMAKE_CURRENT_LIST_DIR}/debian/postrm")
-if(SKID_DEFAULT_CONFIGS)
-  list(APPEND CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA "${PROJECT_BINARY_DIR}/cpack/conffiles")
-endif()
-set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
-set(CPACK_SOURCE_IGNORE_FILES "/\\\\.git/" "/build[^/]*/" "__pycache__")
-include(CPack)
+# --- Debian packages ------------------------------------------------------------------------
+# debian/ (dpkg-buildpackage, debhelper) packages what these rules install: skid-nmpc (Runtime),
+# skid-nmpc-dev (Development) and skid-nmpc-dbgsym; tools/build-deb builds and lintian-checks them.
