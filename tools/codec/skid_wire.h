@@ -247,9 +247,10 @@ static inline int skid_wire_decode_pose(const uint8_t* b, size_t length, const s
                                         skid_wire_pose* out) {
   skid_wire_header h;
   skid_wire_pose m;
-  const uint8_t* p = b + SKID_WIRE_HEADER_SIZE;
+  const uint8_t* p; /* set after the checks: b may be NULL */
   int r = skid_wire_check_typed(b, length, SKID_WIRE_POSE, &h);
   if (r != SKID_WIRE_OK) return r;
+  p = b + SKID_WIRE_HEADER_SIZE;
   m.sequence = h.sequence;
   m.sender_time_ns = h.sender_time_ns;
   m.x_m = skid_wire_get_f64(p + 0);
@@ -271,9 +272,10 @@ static inline int skid_wire_decode_wheel_speeds(const uint8_t* b, size_t length,
                                                 skid_wire_wheel_speeds* out) {
   skid_wire_header h;
   skid_wire_wheel_speeds m;
-  const uint8_t* p = b + SKID_WIRE_HEADER_SIZE;
+  const uint8_t* p; /* set after the checks: b may be NULL */
   int i, r = skid_wire_check_typed(b, length, SKID_WIRE_WHEEL_SPEEDS, &h);
   if (r != SKID_WIRE_OK) return r;
+  p = b + SKID_WIRE_HEADER_SIZE;
   m.sequence = h.sequence;
   m.sender_time_ns = h.sender_time_ns;
   for (i = 0; i < 4; ++i) m.wheel_rad_s[i] = skid_wire_get_f64(p + 8 * i);
@@ -291,9 +293,10 @@ static inline int skid_wire_decode_wheel_command(const uint8_t* b, size_t length
                                                  skid_wire_wheel_command* out) {
   skid_wire_header h;
   skid_wire_wheel_command m;
-  const uint8_t* p = b + SKID_WIRE_HEADER_SIZE;
+  const uint8_t* p; /* set after the checks: b may be NULL */
   int r = skid_wire_check_typed(b, length, SKID_WIRE_WHEEL_COMMAND, &h);
   if (r != SKID_WIRE_OK) return r;
+  p = b + SKID_WIRE_HEADER_SIZE;
   m.sequence = h.sequence;
   m.sender_time_ns = h.sender_time_ns;
   m.right_rad_s = skid_wire_get_f64(p + 0);
