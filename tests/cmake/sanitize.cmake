@@ -1,8 +1,9 @@
-# Under -DSKID_SANITIZE=ON (cmake/sanitize.cmake) the allocation-counting tests are not built:
-# they replace malloc and operator new, which AddressSanitizer owns. The normal build runs them;
-# ctest lists them as <name>_NOT_BUILT here (tools/run-tests excludes those).
+# Under -DSKID_SANITIZE=ON (cmake/sanitize.cmake) some tests are not built: the allocation
+# counters replace malloc and operator new, which AddressSanitizer owns, and the closed-loop laps
+# take many minutes there (tools/run-tests does not run them in that build anyway). The normal
+# build runs all of them; ctest lists these as <name>_NOT_BUILT here (run-tests excludes those).
 if(SKID_SANITIZE)
-  foreach(_t rti_alloc_test daemon_alloc_test)
+  foreach(_t rti_alloc_test daemon_alloc_test closedloop_test)
     if(TARGET ${_t})
       set_target_properties(${_t} PROPERTIES EXCLUDE_FROM_ALL ON)
     endif()
