@@ -16,6 +16,7 @@
 #include "skid/config.hpp"
 #include "skid/names.hpp"
 #include "skid/sim.hpp"
+#include "skid_version.hpp"
 #include "summary_json.hpp"
 
 namespace {
@@ -95,6 +96,7 @@ skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
 
 int main(int argc, char** argv) {
   CLI::App app{"skid-eval: NMPC against the simulated platform in simulated time"};
+  skid::add_version_flag(app, "skid-eval");
   std::string trajectories = "circle,lemniscate,multi-lemniscate";
   std::string config_path, summary_json, log_csv, hessian, solver, effort;
   double duration_s = 0.0, control_rate_hz = 0.0;

@@ -21,6 +21,7 @@
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
 #include "udp.hpp"
+#include "skid_version.hpp"
 
 namespace {
 using namespace skid;
@@ -35,6 +36,7 @@ Pose offset_pose(const Pose& start, const Pose& offset) {
 
 int main(int argc, char** argv) {
   CLI::App app{"skid-sim: simulated low-level controller and platform over UDP"};
+  skid::add_version_flag(app, "skid-sim");
   std::vector<std::string> config_files;
   double duration_s = -1.0;
   std::string summary_path, log_path;

@@ -19,10 +19,12 @@
 #include "skid/names.hpp"
 #include "status.hpp"
 #include "udp.hpp"
+#include "skid_version.hpp"
 
 int main(int argc, char** argv) {
   using namespace skid;
   CLI::App app{"skid-nmpcd: real-time NMPC for a skid-steered platform (UDP in, UDP out)"};
+  skid::add_version_flag(app, "skid-nmpcd");
   std::vector<std::string> config_files;
   bool check_only = false;
   std::string summary_path;
