@@ -4,11 +4,11 @@
 #include <cstdint>
 #include <string>
 
-#include "skid/config.hpp"
+#include "app_config.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
-  skid::SkidConfig config;
+  skid::AppConfig config;
   std::string error;
   if (skid::apply_config_yaml(text, &config, &error)) {
     error.clear();

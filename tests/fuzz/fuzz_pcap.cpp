@@ -6,11 +6,11 @@
 
 #include "memfile.hpp"
 #include "replay.hpp"
-#include "skid/config.hpp"
+#include "app_config.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const skid::SkidConfig config = [] {
-    skid::SkidConfig c;
+  static const skid::AppConfig config = [] {
+    skid::AppConfig c;
     c.daemon.allowed_senders.clear();  // any sender: reach the decoders
     return c;
   }();
