@@ -12,12 +12,19 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(SKID_BUILD_TESTS "Build the tests" ON)
 option(SKID_BUILD_APPS "Build the daemon and tools (sockets, Ipopt apps)" ON)
+# OFF: no Ipopt / MUMPS needed; the rti backend, the daemon and every non-Ipopt test still build,
+# and make_solver with backend ipopt returns an error.
+option(SKID_WITH_IPOPT "Build the Ipopt solver backend (needs coinor-libipopt-dev)" ON)
 set(SKID_PYTHON "/usr/bin/python3" CACHE FILEPATH
     "Python with Debian's python3-sympy (codegen must match CI byte for byte)")
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+if(SKID_WITH_IPOPT)
+  pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+else()
+  message(STATUS "SKID_WITH_IPOPT=OFF: no Ipopt backend; Ipopt-only tests and tools are not built")
+endif()
 find_package(yaml-cpp REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
@@ -46,12 +53,17 @@ skid_module(trajectory DEPS skid_model)
 skid_module(plant)
 skid_module(estimator DEPS skid_model)
 skid_module(ocp DEPS skid_model)
-skid_module(solver DEPS skid_ocp PkgConfig::IPOPT)
-# Both backends live in skid_solver so that make_solver reaches either of them; skid_rti
-# stays as a name for the rti tests.
-file(GLOB rti_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/rti.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/src/rti_*.cpp)
-target_sources(skid_solver PRIVATE ${rti_srcs})
+# Solver backends (src/solver/): the factory, the rti backend (src/solver/rti/) and, with
+# SKID_WITH_IPOPT, the Ipopt backend (src/solver/ipopt/). skid_rti stays as a name for the rti tests.
+add_library(skid_solver STATIC src/solver/solver.cpp src/solver/rti/rti_solver.cpp)
+target_include_directories(skid_solver PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+target_link_libraries(skid_solver PUBLIC Eigen3::Eigen skid_ocp)
+if(SKID_WITH_IPOPT)
+  target_sources(skid_solver PRIVATE src/solver/ipopt/ipopt_solver.cpp)
+  target_link_libraries(skid_solver PUBLIC PkgConfig::IPOPT)
+  target_compile_definitions(skid_solver PRIVATE SKID_WITH_IPOPT=1)
+endif()
 add_library(skid_rti INTERFACE)
 target_link_libraries(skid_rti INTERFACE skid_solver)
 skid_module(controller DEPS skid_ocp skid_solver skid_trajectory)
@@ -73,6 +85,13 @@ if(SKID_BUILD_APPS)
   add_subdirectory(tools)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/daemon/CMakeLists.txt)
     add_subdirectory(src/daemon)
+  endif()
+  # Opt-in of the daemon binary only (never of a library): Ipopt's CpuTime / SysTime read the
+  # monotonic clock instead of getrusage (src/solver/ipopt/wall_clock.cpp, tools/ipopt_profile.md).
+  if(SKID_WITH_IPOPT AND TARGET skid-nmpcd)
+    add_library(skid_ipopt_wall_clock OBJECT src/solver/ipopt/wall_clock.cpp)
+    target_link_libraries(skid_ipopt_wall_clock PRIVATE PkgConfig::IPOPT)
+    target_sources(skid-nmpcd PRIVATE $<TARGET_OBJECTS:skid_ipopt_wall_clock>)
   endif()
 endif()
 

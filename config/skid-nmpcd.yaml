@@ -38,14 +38,16 @@ ocp:
 solver:
   backend: rti                 # rti (structured SQP-RTI: ~15 us, fits the 1 ms cycle) | ipopt (the
                                # paper's solver: ~0.9-1.4 ms per iteration here, overruns at 1 kHz)
-  hessian: limited-memory      # limited-memory (paper: BFGS) | exact | gauss-newton (Ipopt only)
   tol: 1.0e-6                  # (paper)
   max_iter_init: 200           # converged start-up solve (paper: "many iterations")
   max_iter: 1                  # iterations per control cycle (paper: 1)
-  qp_max_iter: 30              # rti: interior-point iterations per QP
-  qp_tol: 1.0e-6               # rti: QP tolerance of a real-time step (bounds hold to 1e-8)
-  qp_tol_init: 1.0e-8          # rti: QP tolerance of the converged start-up solve
-  ipopt_options: {}            # extra Ipopt options on top of the tuned built-in set, e.g.
+  rti:
+    qp_max_iter: 30            # interior-point iterations per QP
+    qp_tol: 1.0e-6             # QP tolerance of a real-time step (bounds hold to 1e-8)
+    qp_tol_init: 1.0e-8        # QP tolerance of the converged start-up solve
+  ipopt:
+    hessian: limited-memory    # limited-memory (paper: BFGS) | exact | gauss-newton
+    options: {}                # extra Ipopt options on top of the tuned built-in set, e.g.
                                # {mu_init: 1e-6, linear_solver: mumps}
 
 estimator:

@@ -194,6 +194,12 @@ class Section {
     fail(name(key) + ": expected one of " + all + ", got " + describe(n));
   }
 
+  // A key that moved to new_key (relative to this section): present is an error naming new_key.
+  void moved(const char* key, const char* new_key) {
+    YAML::Node n;
+    if (take(key, &n)) fail(name(key) + ": moved to " + name(new_key));
+  }
+
   // A nested mapping (a missing one is empty: everything keeps its value).
   Section sub(const char* key) {
     known_.insert(key);
@@ -300,17 +306,28 @@ void read(Section& s, OcpParams* p) {
 void read(Section& s, SolverParams* p) {
   s.enumeration("backend", &p->backend,
                 {{"ipopt", SolverBackend::kIpopt}, {"rti", SolverBackend::kRti}});
-  s.enumeration("hessian", &p->hessian,
+  s.number("tol", &p->common.tol);
+  s.integer("max_iter_init", &p->common.max_iter_init);
+  s.integer("max_iter", &p->common.max_iter);
+  Section r = s.sub("rti");
+  r.integer("qp_max_iter", &p->rti.qp_max_iter);
+  r.number("qp_tol", &p->rti.qp_tol);
+  r.number("qp_tol_init", &p->rti.qp_tol_init);
+  r.finish();
+  s.merge(r);
+  Section i = s.sub("ipopt");
+  i.enumeration("hessian", &p->ipopt.hessian,
                 {{"limited-memory", HessianMode::kLimitedMemory},
                  {"exact", HessianMode::kExact},
                  {"gauss-newton", HessianMode::kGaussNewton}});
-  s.number("tol", &p->tol);
-  s.integer("max_iter_init", &p->max_iter_init);
-  s.integer("max_iter", &p->max_iter);
-  s.integer("qp_max_iter", &p->qp_max_iter);
-  s.number("qp_tol", &p->qp_tol);
-  s.number("qp_tol_init", &p->qp_tol_init);
-  s.text_map("ipopt_options", &p->ipopt_options);
+  i.text_map("options", &p->ipopt.options);
+  i.finish();
+  s.merge(i);
+  s.moved("hessian", "ipopt.hessian");
+  s.moved("qp_max_iter", "rti.qp_max_iter");
+  s.moved("qp_tol", "rti.qp_tol");
+  s.moved("qp_tol_init", "rti.qp_tol_init");
+  s.moved("ipopt_options", "ipopt.options");
 }
 
 void read(Section& s, EstimatorParams* p) {

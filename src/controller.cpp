@@ -14,31 +14,34 @@ WheelSpeeds clamp(const WheelSpeeds& u, const WheelSpeeds& lo, const WheelSpeeds
 }
 }  // namespace
 
-Controller::Controller(const PlatformParams& platform, const OcpParams& ocp,
-                       const SolverParams& solver, const Trajectory& trajectory)
-    : model_(platform), ocp_(ocp), solver_params_(solver), trajectory_(trajectory) {
+std::unique_ptr<Controller> Controller::make(const PlatformParams& platform, const OcpParams& ocp,
+                                             const SolverParams& solver,
+                                             const Trajectory& trajectory, std::string* error) {
   std::string e;
   if (!platform.IsValid(&e) || !ocp.IsValid(&e) || !solver.IsValid(&e)) {
-    error_ = e;
-    ocp_.horizon = std::max(ocp_.horizon, 2);  // keep the buffers below well-formed
-  } else {
-    solver_ = make_solver(model_, ocp_, solver_params_, &e);
-    if (!solver_) error_ = e.empty() ? "controller: could not make the solver" : e;
+    if (error) *error = e;
+    return nullptr;
   }
+  std::unique_ptr<Solver> backend = make_solver(Model(platform), ocp, solver, &e);
+  if (!backend) {
+    if (error) *error = e.empty() ? "controller: could not make the solver" : e;
+    return nullptr;
+  }
+  return std::unique_ptr<Controller>(
+      new Controller(platform, ocp, solver, trajectory, std::move(backend)));
+}
+
+Controller::Controller(const PlatformParams& platform, const OcpParams& ocp,
+                       const SolverParams& solver, const Trajectory& trajectory,
+                       std::unique_ptr<Solver> solver_backend)
+    : model_(platform), ocp_(ocp), solver_params_(solver), trajectory_(trajectory),
+      solver_(std::move(solver_backend)) {
   input_.ref.resize(ocp_.horizon);
   fallback_plan_.resize(ocp_.horizon);
   last_command_ = ocp_.u_min;
 }
 
 Controller::~Controller() = default;
-
-bool Controller::ok(std::string* error) const {
-  if (solver_) return true;
-  if (error) *error = error_;
-  return false;
-}
-
-const Plan& Controller::plan() const { return fallback_plan_; }
 
 WheelSpeeds Controller::feed_forward(double t_s) const {
   const ReferenceSample s = trajectory_.sample(t_s);
@@ -77,10 +80,6 @@ SolveSummary Controller::initialise(const ControllerInput& in) {
   for (int k = 0; k <= N; ++k) fallback_plan_.x[k] = input_.ref.pose[k] + d;
   for (int k = 0; k < N; ++k) fallback_plan_.u[k] = input_.ref.u_ff[k];
   if (input_.u0.allFinite()) fallback_plan_.u[0] = input_.u0;
-  if (!solver_) {
-    s.status = SolveStatus::kFailed;
-    return s;
-  }
   solver_->reset(fallback_plan_);
   s = solver_->solve(input_, true);
   if (s.usable() && solver_->plan().all_finite()) fallback_plan_ = solver_->plan();
@@ -92,17 +91,13 @@ ControllerOutput Controller::step(const ControllerInput& in) {
   if (!initialised_) initialise(in);
   const double elapsed_s = in.time_s - last_time_s_;
   if (elapsed_s > 0.0 && std::isfinite(elapsed_s)) {
-    if (solver_) solver_->shift(elapsed_s);
+    solver_->shift(elapsed_s);
     fallback_plan_.shift(elapsed_s, ocp_.stage_dt_s);
     last_time_s_ = in.time_s;
   }
   fill_input(in);
-  if (solver_) {
-    out.solve = solver_->solve(input_, false);
-  } else {
-    out.solve.status = SolveStatus::kFailed;
-  }
-  if (solver_ && out.solve.usable() && solver_->plan().all_finite()) {
+  out.solve = solver_->solve(input_, false);
+  if (out.solve.usable() && solver_->plan().all_finite()) {
     fallback_plan_ = solver_->plan();  // same sizes: copies without allocating
     consecutive_fallbacks_ = 0;
   } else {
@@ -110,7 +105,7 @@ ControllerOutput Controller::step(const ControllerInput& in) {
     ++fallbacks_total_;
     ++consecutive_fallbacks_;
     // The previous accepted plan, already shifted to now, becomes the warm start again.
-    if (solver_) solver_->reset(fallback_plan_);
+    solver_->reset(fallback_plan_);
   }
   out.fallbacks_total = fallbacks_total_;
   out.consecutive_fallbacks = consecutive_fallbacks_;

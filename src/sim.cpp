@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 
 #include "skid/controller.hpp"
 #include "skid/estimator.hpp"
@@ -43,8 +44,10 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
 
   Plant plant(config.plant, offset_pose(trajectory.sample(0.0).pose, config.sim.initial_offset));
   Estimator estimator(config.platform, config.estimator);
-  Controller controller(config.platform, config.ocp, config.solver, trajectory);
-  if (!controller.ok(&res.error)) return res;
+  const std::unique_ptr<Controller> made =
+      Controller::make(config.platform, config.ocp, config.solver, trajectory, &res.error);
+  if (!made) return res;
+  Controller& controller = *made;
 
   auto side_speeds = [](const std::array<double, 4>& w) {  // FL, FR, RR, RL
     return WheelSpeeds(0.5 * (w[1] + w[2]), 0.5 * (w[0] + w[3]));
@@ -96,6 +99,10 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
     res.cycle_time_us.add(cycle_us);
     if (!finite(out.command)) ++res.non_finite;
     if (out.fallback) ++res.fallbacks;
+    res.qp_iterations += out.solve.qp.iterations;
+    res.qp_max_res_stationarity = std::max(res.qp_max_res_stationarity, out.solve.qp.res_stationarity);
+    res.qp_max_res_primal = std::max(res.qp_max_res_primal, out.solve.qp.res_primal);
+    res.qp_max_mu = std::max(res.qp_max_mu, out.solve.qp.mu);
     for (int i = 0; i < 2; ++i) {
       if (out.command(i) < ocp.u_min(i) - 1e-9 || out.command(i) > ocp.u_max(i) + 1e-9)
         ++res.commands_out_of_bounds;

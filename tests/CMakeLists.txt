@@ -4,6 +4,16 @@ include(GoogleTest)
 # Every tests/<module>_test.cpp or tests/<module>_<what>_test.cpp becomes an executable
 # linked to skid_<module>; closedloop_*/e2e_* tests link the whole core.
 file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# Without Ipopt: the files whose tests all need the Ipopt backend are left out; the Ipopt cases
+# of mixed files are compiled out by SKID_WITH_IPOPT.
+set(SKID_IPOPT_ONLY_TESTS solver_test.cpp rti_test.cpp controller_test.cpp)
+if(NOT SKID_WITH_IPOPT)
+  foreach(f ${SKID_IPOPT_ONLY_TESTS})
+    list(REMOVE_ITEM test_srcs ${CMAKE_CURRENT_SOURCE_DIR}/${f})
+  endforeach()
+  message(STATUS "SKID_WITH_IPOPT=OFF: not registering ${SKID_IPOPT_ONLY_TESTS} and the Ipopt "
+                 "cases of closedloop_test and daemon_alloc_test")
+endif()
 foreach(src ${test_srcs})
   get_filename_component(name ${src} NAME_WE)
   string(REGEX REPLACE "_.*$" "" module ${name})
@@ -14,7 +24,8 @@ foreach(src ${test_srcs})
     target_link_libraries(${name} PRIVATE skid_core GTest::gtest_main)
   endif()
   target_compile_definitions(${name} PRIVATE
-      SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SKID_BINARY_DIR="${PROJECT_BINARY_DIR}")
+      SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SKID_BINARY_DIR="${PROJECT_BINARY_DIR}"
+      SKID_WITH_IPOPT=$<BOOL:${SKID_WITH_IPOPT}>)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endforeach()
 

@@ -61,6 +61,7 @@ constexpr double SKID_VELOCITY_RMS_MPS = 0.011;
 
 }  // namespace
 
+#if SKID_WITH_IPOPT
 // The paper's settings (Ipopt, limited-memory BFGS, one iteration per 1 ms cycle, |u|_R), one
 // whole lap of each trajectory including the start from rest and the stop.
 TEST(ClosedLoop, PaperSettingsCircleFullLap) {
@@ -79,6 +80,7 @@ TEST(ClosedLoop, PaperSettingsLemniscateFullLap) {
   EXPECT_LE(r.position_error_m.rms(), SKID_LEMNISCATE_RMS_M);
   EXPECT_EQ(r.fallbacks, 0);
 }
+#endif  // SKID_WITH_IPOPT
 
 // The structured backend on whole laps, both effort terms: same bounds, plus velocity, and the
 // deviation term |u - u_ff|_R must not track worse than the paper's |u|_R.

@@ -94,8 +94,8 @@ TEST(Config, ShippedFilesRestateTheBuiltInDefaults) {
   EXPECT_EQ(d.ocp.u_min, def.ocp.u_min);
   EXPECT_EQ(d.ocp.du_max, def.ocp.du_max);
   EXPECT_EQ(d.ocp.x_min, def.ocp.x_min);
-  EXPECT_EQ(d.solver.max_iter, def.solver.max_iter);
-  EXPECT_EQ(d.solver.tol, def.solver.tol);
+  EXPECT_EQ(d.solver.common.max_iter, def.solver.common.max_iter);
+  EXPECT_EQ(d.solver.common.tol, def.solver.common.tol);
   EXPECT_EQ(d.estimator.history_s, def.estimator.history_s);
   EXPECT_EQ(d.daemon.pose_timeout_s, def.daemon.pose_timeout_s);
   EXPECT_EQ(d.daemon.wheel_timeout_s, def.daemon.wheel_timeout_s);
@@ -137,14 +137,16 @@ ocp:
   x_max: [100, 200, .inf]
 solver:
   backend: rti
-  hessian: gauss-newton
   tol: 1e-5
   max_iter_init: 100
   max_iter: 2
-  qp_max_iter: 40
-  qp_tol: 1e-9
-  qp_tol_init: 1e-11
-  ipopt_options: {mu_init: 1e-6, linear_solver: mumps, print_level: 3}
+  rti:
+    qp_max_iter: 40
+    qp_tol: 1e-9
+    qp_tol_init: 1e-11
+  ipopt:
+    hessian: gauss-newton
+    options: {mu_init: 1e-6, linear_solver: mumps, print_level: 3}
 estimator:
   history_s: 3.0
   wheel_rate_hz: 500
@@ -248,17 +250,17 @@ simulator:
   EXPECT_TRUE(std::isinf(c.ocp.x_max[2]) && c.ocp.x_max[2] > 0);
 
   EXPECT_EQ(c.solver.backend, SolverBackend::kRti);
-  EXPECT_EQ(c.solver.hessian, HessianMode::kGaussNewton);
-  EXPECT_EQ(c.solver.tol, 1e-5);
-  EXPECT_EQ(c.solver.max_iter_init, 100);
-  EXPECT_EQ(c.solver.max_iter, 2);
-  EXPECT_EQ(c.solver.qp_max_iter, 40);
-  EXPECT_EQ(c.solver.qp_tol, 1e-9);
-  EXPECT_EQ(c.solver.qp_tol_init, 1e-11);
-  ASSERT_EQ(c.solver.ipopt_options.size(), 3u);
-  EXPECT_EQ(c.solver.ipopt_options.at("mu_init"), "1e-6");
-  EXPECT_EQ(c.solver.ipopt_options.at("linear_solver"), "mumps");
-  EXPECT_EQ(c.solver.ipopt_options.at("print_level"), "3");
+  EXPECT_EQ(c.solver.ipopt.hessian, HessianMode::kGaussNewton);
+  EXPECT_EQ(c.solver.common.tol, 1e-5);
+  EXPECT_EQ(c.solver.common.max_iter_init, 100);
+  EXPECT_EQ(c.solver.common.max_iter, 2);
+  EXPECT_EQ(c.solver.rti.qp_max_iter, 40);
+  EXPECT_EQ(c.solver.rti.qp_tol, 1e-9);
+  EXPECT_EQ(c.solver.rti.qp_tol_init, 1e-11);
+  ASSERT_EQ(c.solver.ipopt.options.size(), 3u);
+  EXPECT_EQ(c.solver.ipopt.options.at("mu_init"), "1e-6");
+  EXPECT_EQ(c.solver.ipopt.options.at("linear_solver"), "mumps");
+  EXPECT_EQ(c.solver.ipopt.options.at("print_level"), "3");
 
   EXPECT_EQ(c.estimator.history_s, 3.0);
   EXPECT_EQ(c.estimator.wheel_rate_hz, 500);
@@ -364,16 +366,16 @@ simulator:
 TEST(Config, MissingKeysKeepTheirValuesAcrossOverlays) {
   SkidConfig c;
   std::string error;
-  ASSERT_TRUE(apply_config_yaml("ocp: {horizon: 25}\nsolver: {ipopt_options: {a: '1'}}", &c,
+  ASSERT_TRUE(apply_config_yaml("ocp: {horizon: 25}\nsolver: {ipopt: {options: {a: '1'}}}", &c,
                                 &error))
       << error;
-  ASSERT_TRUE(apply_config_yaml("ocp: {stage_dt_s: 0.2}\nsolver: {ipopt_options: {b: x}}", &c,
+  ASSERT_TRUE(apply_config_yaml("ocp: {stage_dt_s: 0.2}\nsolver: {ipopt: {options: {b: x}}}", &c,
                                 &error))
       << error;
   EXPECT_EQ(c.ocp.horizon, 25);    // from the first overlay
   EXPECT_EQ(c.ocp.stage_dt_s, 0.2);
   EXPECT_EQ(c.ocp.q_pose, SkidConfig().ocp.q_pose);  // never mentioned: default
-  EXPECT_EQ(c.solver.ipopt_options.size(), 2u);      // options merge by name
+  EXPECT_EQ(c.solver.ipopt.options.size(), 2u);      // options merge by name
   EXPECT_EQ(c.daemon.pose_port, SkidConfig().daemon.pose_port);
   // A failing overlay changes nothing, not even the keys before the bad one.
   EXPECT_FALSE(apply_config_yaml("ocp: {horizon: 12, stage_dt_s: -1}", &c, &error));
@@ -393,6 +395,16 @@ TEST(Config, UnknownKeysNameTheFullKey) {
   EXPECT_EQ(apply_error("ocp:\n  horizon: 30\n  horizon: 40\n"), "duplicate key 'ocp.horizon'");
 }
 
+// Keys that moved into solver.rti / solver.ipopt name their new place.
+TEST(Config, MovedSolverKeysNameTheNewKey) {
+  EXPECT_EQ(apply_error("solver: {hessian: exact}"), "solver.hessian: moved to solver.ipopt.hessian");
+  EXPECT_EQ(apply_error("solver: {qp_max_iter: 3}"), "solver.qp_max_iter: moved to solver.rti.qp_max_iter");
+  EXPECT_EQ(apply_error("solver: {qp_tol: 1e-6}"), "solver.qp_tol: moved to solver.rti.qp_tol");
+  EXPECT_EQ(apply_error("solver: {qp_tol_init: 1e-8}"), "solver.qp_tol_init: moved to solver.rti.qp_tol_init");
+  EXPECT_EQ(apply_error("solver: {ipopt_options: {a: b}}"), "solver.ipopt_options: moved to solver.ipopt.options");
+  EXPECT_EQ(apply_error("solver: {rti: {qp_tl: 1}}"), "unknown key 'solver.rti.qp_tl' (did you mean 'solver.rti.qp_tol'?)");
+}
+
 TEST(Config, TypeErrorsNameTheKey) {
   EXPECT_EQ(apply_error("ocp: {horizon: thirty}"), "ocp.horizon: expected an integer, got 'thirty'");
   EXPECT_EQ(apply_error("ocp: {horizon: 30.5}"), "ocp.horizon: expected an integer, got '30.5'");
@@ -405,8 +417,8 @@ TEST(Config, TypeErrorsNameTheKey) {
             "ocp.u_max[1]: expected a number, got 'fast'");
   EXPECT_EQ(apply_error("ocp: {integrator: rk45}"),
             "ocp.integrator: expected one of euler | rk4, got 'rk45'");
-  EXPECT_EQ(apply_error("solver: {hessian: bfgs}"),
-            "solver.hessian: expected one of limited-memory | exact | gauss-newton, got 'bfgs'");
+  EXPECT_EQ(apply_error("solver: {ipopt: {hessian: bfgs}}"),
+            "solver.ipopt.hessian: expected one of limited-memory | exact | gauss-newton, got 'bfgs'");
   EXPECT_EQ(apply_error("solver: {backend: acados}"),
             "solver.backend: expected one of ipopt | rti, got 'acados'");
   EXPECT_EQ(apply_error("ocp: {effort: both}"),
@@ -419,8 +431,8 @@ TEST(Config, TypeErrorsNameTheKey) {
             "daemon.allowed_senders: expected a list, got '127.0.0.1'");
   EXPECT_EQ(apply_error("daemon: {bind_address: [1, 2]}"),
             "daemon.bind_address: expected text, got a list");
-  EXPECT_EQ(apply_error("solver: {ipopt_options: [a, b]}"),
-            "solver.ipopt_options: expected a mapping of name: value, got a list");
+  EXPECT_EQ(apply_error("solver: {ipopt: {options: [a, b]}}"),
+            "solver.ipopt.options: expected a mapping of name: value, got a list");
   EXPECT_EQ(apply_error("ocp: 5"), "ocp: expected a mapping of keys, got '5'");
   EXPECT_EQ(apply_error("daemon: {pose_port: 99999999999}"),
             "daemon.pose_port: expected an integer, got '99999999999'");
@@ -470,8 +482,8 @@ TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
             "trajectory.circle.diameter_m: must be finite and > 0, got -12");
   EXPECT_EQ(apply_error("daemon: {wheel_timeout_s: 0.0005}"),
             "daemon.wheel_timeout_s: must be >= one control period (0.001 s), got 0.0005");
-  EXPECT_EQ(apply_error("solver: {qp_tol_init: -1}").rfind("solver.qp_tol_init: must be finite and > 0", 0), 0u);
-  EXPECT_EQ(apply_error("solver: {qp_tol: .nan}").rfind("solver.qp_tol: must be finite and > 0", 0), 0u);
+  EXPECT_EQ(apply_error("solver: {rti: {qp_tol_init: -1}}").rfind("solver.rti.qp_tol_init: must be finite and > 0", 0), 0u);
+  EXPECT_EQ(apply_error("solver: {rti: {qp_tol: .nan}}").rfind("solver.rti.qp_tol: must be finite and > 0", 0), 0u);
 }
 
 // The owners' IsValid messages come through with the section's key.

@@ -78,11 +78,12 @@ class Tracking : public ::testing::TestWithParam<TrackingCase> {};
 // From rest at the start of a 12 m circle; after the run-in the position error is small.
 TEST_P(Tracking, NominalCircleConvergesAndCommandsStayInBounds) {
   Loop L;
-  L.sp.hessian = GetParam().hessian;
+  L.sp.ipopt.hessian = GetParam().hessian;
   L.ocp.effort = GetParam().effort;
-  Controller c(L.platform, L.ocp, L.sp, L.traj);
   std::string e;
-  ASSERT_TRUE(c.ok(&e)) << e;
+  const auto made = Controller::make(L.platform, L.ocp, L.sp, L.traj, &e);
+  ASSERT_TRUE(made) << e;
+  Controller& c = *made;
   NominalPlant plant{c.model()};
   const double h = 0.04;  // 25 Hz keeps the test fast; the daemon runs at 1 kHz
   ControllerInput in;
@@ -127,9 +128,10 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST(Controller, NanMeasurementFallsBackToTheShiftedPlanAndRecovers) {
   Loop L;
-  L.sp.hessian = HessianMode::kExact;
-  Controller c(L.platform, L.ocp, L.sp, L.traj);
-  ASSERT_TRUE(c.ok(nullptr));
+  L.sp.ipopt.hessian = HessianMode::kExact;
+  const auto made = Controller::make(L.platform, L.ocp, L.sp, L.traj, nullptr);
+  ASSERT_TRUE(made);
+  Controller& c = *made;
   NominalPlant plant{c.model()};
   ControllerInput in;
   in.pose = plant.x;
@@ -159,7 +161,7 @@ TEST(Controller, NanMeasurementFallsBackToTheShiftedPlanAndRecovers) {
       EXPECT_EQ(out.consecutive_fallbacks, 0);
       EXPECT_EQ(out.fallbacks_total, i > 31 ? 2 : 0);
     }
-    EXPECT_TRUE(c.plan().all_finite());
+    EXPECT_TRUE(c.fallback_plan().all_finite());
     prev_cmd = out.command;
     plant.advance(out.command, h, L.ocp.du_max[0]);
   }
@@ -168,8 +170,11 @@ TEST(Controller, NanMeasurementFallsBackToTheShiftedPlanAndRecovers) {
 // A heading measured wrapped (alpha - 2 pi) gives the same command as the continuous one.
 TEST(Controller, WrappedHeadingIsUnwrappedNearTheReference) {
   Loop L;
-  L.sp.hessian = HessianMode::kExact;
-  Controller a(L.platform, L.ocp, L.sp, L.traj), b(L.platform, L.ocp, L.sp, L.traj);
+  L.sp.ipopt.hessian = HessianMode::kExact;
+  const auto ma = Controller::make(L.platform, L.ocp, L.sp, L.traj, nullptr);
+  const auto mb = Controller::make(L.platform, L.ocp, L.sp, L.traj, nullptr);
+  ASSERT_TRUE(ma && mb);
+  Controller &a = *ma, &b = *mb;
   const double t0 = 0.75 * 2 * M_PI * 6.0 / 0.25;  // three quarters of a lap: alpha = 3 pi / 2
   ControllerInput in;
   in.time_s = t0;
@@ -184,21 +189,16 @@ TEST(Controller, WrappedHeadingIsUnwrappedNearTheReference) {
   const ControllerOutput oa = a.step(in), ob = b.step(wrapped);
   EXPECT_LT((oa.command - ob.command).norm(), 1e-6);
   // One interior-point step need not reach x_0 = x0 exactly (fraction to the boundary).
-  EXPECT_NEAR(b.plan().x[0][2], in.pose[2], 1e-3);
+  EXPECT_NEAR(b.fallback_plan().x[0][2], in.pose[2], 1e-3);
 }
 
-TEST(Controller, InvalidSettingsAreReportedAndStepStaysSafe) {
+// (An invalid controller cannot be made, so there is none to step.)
+TEST(Controller, InvalidSettingsAreReported) {
   Loop L;
   L.ocp.u_max[1] = 0.0;  // below u_min
-  Controller c(L.platform, L.ocp, L.sp, L.traj);
   std::string e;
-  EXPECT_FALSE(c.ok(&e));
+  EXPECT_EQ(Controller::make(L.platform, L.ocp, L.sp, L.traj, &e), nullptr);
   EXPECT_NE(e.find("ocp.u_max[1]"), std::string::npos) << e;
-  ControllerInput in;
-  in.time_s = 1.0;
-  const ControllerOutput out = c.step(in);
-  EXPECT_TRUE(out.fallback);
-  EXPECT_TRUE(out.command.allFinite());
 }
 
 // Both backends are reachable from a binary that links the controller.
@@ -206,11 +206,11 @@ TEST(Controller, MakesEitherBackend) {
   Loop L;
   for (SolverBackend b : {SolverBackend::kIpopt, SolverBackend::kRti}) {
     L.sp.backend = b;
-    Controller c(L.platform, L.ocp, L.sp, L.traj);
     std::string e;
-    EXPECT_TRUE(c.ok(&e)) << e;
+    const auto c = Controller::make(L.platform, L.ocp, L.sp, L.traj, &e);
+    EXPECT_TRUE(c) << e;
     std::string e2;
-    auto s = make_solver(c.model(), L.ocp, L.sp, &e2);
+    auto s = make_solver(Model(L.platform), L.ocp, L.sp, &e2);
     ASSERT_TRUE(s) << e2;
     EXPECT_STREQ(s->name(), b == SolverBackend::kIpopt ? "ipopt" : "rti");
   }
@@ -218,14 +218,17 @@ TEST(Controller, MakesEitherBackend) {
 
 TEST(Controller, FeedForwardIsTheClampedInverseKinematics) {
   Loop L;
-  Controller c(L.platform, L.ocp, L.sp, L.traj);
+  const auto mc = Controller::make(L.platform, L.ocp, L.sp, L.traj, nullptr);
+  ASSERT_TRUE(mc);
+  const Controller& c = *mc;
   const WheelSpeeds u = c.feed_forward(3.0);
   const Vec2 tw = c.model().twist(u);
   EXPECT_NEAR(tw[0], 0.25, 1e-12);
   EXPECT_NEAR(tw[1], 0.25 / 6.0, 1e-12);
   TestCircle fast(6.0, 2.0);  // beyond u_max: clamped
-  Controller f(L.platform, L.ocp, L.sp, fast);
-  EXPECT_EQ(f.feed_forward(0.0), L.ocp.u_max);
+  const auto f = Controller::make(L.platform, L.ocp, L.sp, fast, nullptr);
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->feed_forward(0.0), L.ocp.u_max);
 }
 
 }  // namespace

@@ -7,8 +7,8 @@
 #include <Eigen/Dense>
 #include <random>
 
-#include "../src/rti_qp.hpp"
-#include "../src/rti_rate_qp.hpp"
+#include "rti_reference_qp.hpp"
+#include "../src/solver/rti/rate_qp.hpp"
 
 namespace {
 

@@ -61,17 +61,17 @@ TEST_P(RtiVsIpopt, ConvergedSolutionMatchesIpopt) {
   OcpParams ocp;
   ocp.effort = GetParam();
   SolverParams sp;
-  sp.tol = 1e-10;
-  sp.max_iter_init = 300;
-  sp.hessian = HessianMode::kExact;
+  sp.common.tol = 1e-10;
+  sp.common.max_iter_init = 300;
+  sp.ipopt.hessian = HessianMode::kExact;
   // Ipopt relaxes bounds by 1e-8 by default, which moves an active-bound solution by as much.
-  sp.ipopt_options["bound_relax_factor"] = "0";
+  sp.ipopt.options["bound_relax_factor"] = "0";
   std::string err;
   auto ipopt = make_ipopt_solver(model, ocp, sp, &err);
   ASSERT_TRUE(ipopt) << err;
   SolverParams rp = sp;
-  rp.qp_tol_init = 1e-10;
-  rp.qp_max_iter = 50;
+  rp.rti.qp_tol_init = 1e-10;
+  rp.rti.qp_max_iter = 50;
   auto rti = make_rti_solver(model, ocp, rp, &err);
   ASSERT_TRUE(rti) << err;
   std::mt19937 rng(GetParam() == EffortTerm::kAbsolute ? 2024 : 2025);
@@ -180,8 +180,8 @@ TEST(Rti, RealTimeQpToleranceMovesThePlanLittle) {
   OcpParams ocp;
   SolverParams loose;
   SolverParams tight = loose;
-  tight.qp_tol = 1e-11;
-  tight.qp_max_iter = 60;  // (also the start-up solve's budget: both converge, to qp_tol_init)
+  tight.rti.qp_tol = 1e-11;
+  tight.rti.qp_max_iter = 60;  // (also the start-up solve's budget: both converge, to qp_tol_init)
   std::string err;
   auto a = make_rti_solver(model, ocp, loose, &err);
   auto b = make_rti_solver(model, ocp, tight, &err);
@@ -218,7 +218,7 @@ TEST(Rti, RealTimeQpToleranceMovesThePlanLittle) {
     }
   }
   std::printf("qp_tol %.0e vs %.0e: worst difference of the command u_1 %.2e rad/s, of the plan "
-              "|du| %.2e rad/s, |dx| %.2e m; worst bound excess %.2e\n", loose.qp_tol, tight.qp_tol,
+              "|du| %.2e rad/s, |dx| %.2e m; worst bound excess %.2e\n", loose.rti.qp_tol, tight.rti.qp_tol,
               worst_cmd, worst_u, worst_x, worst_over);
   EXPECT_LT(worst_over, 1e-8);  // wheel speed [rad/s] and rate [rad/s^2] bounds, both plans
   EXPECT_GT(worst_u, 0.0);      // the tolerance reaches the real-time QP (else both are equal)
@@ -233,7 +233,7 @@ TEST(Rti, BadInputAndSettings) {
   OcpParams ocp;
   SolverParams sp;
   std::string err;
-  sp.qp_max_iter = 0;
+  sp.rti.qp_max_iter = 0;
   EXPECT_FALSE(make_rti_solver(model, ocp, sp, &err));
   EXPECT_NE(err.find("qp_max_iter"), std::string::npos) << err;
   sp = SolverParams();

@@ -61,7 +61,7 @@ struct Fixture {
   SolverParams sp;
   Fixture() { sp.backend = SolverBackend::kIpopt; }  // these are the Ipopt backend's tests
   std::unique_ptr<Solver> make(HessianMode h, std::string* e = nullptr) {
-    sp.hessian = h;
+    sp.ipopt.hessian = h;
     std::string err;
     auto s = make_solver(model, ocp, sp, &err);
     if (e) *e = err;
@@ -109,7 +109,7 @@ TEST_P(IpoptModes, WarmSingleIterationsStayAtTheSolution) {
   for (int i = 0; i < 5; ++i) {
     const SolveSummary sum = s->solve(in, false);
     EXPECT_TRUE(sum.usable()) << sum.BriefReport();
-    EXPECT_LE(sum.iterations, f.sp.max_iter);
+    EXPECT_LE(sum.iterations, f.sp.common.max_iter);
   }
   double dx = 0, du = 0;
   for (int k = 0; k <= f.ocp.horizon; ++k) dx = std::max(dx, (s->plan().x[k] - ref.x[k]).norm());
@@ -201,11 +201,11 @@ TEST(Ipopt, DerivativeCheckerFindsNoErrors) {
     const std::string path = std::string(SKID_BINARY_DIR) + "/ipopt_derivative_test_" +
                              std::to_string(static_cast<int>(effort)) + ".txt";
     std::remove(path.c_str());
-    f.sp.ipopt_options = {{"derivative_test", "second-order"},
+    f.sp.ipopt.options = {{"derivative_test", "second-order"},
                           {"output_file", path},
                           {"file_print_level", "5"},
                           {"derivative_test_tol", "1e-4"}, {"derivative_test_perturbation", "1e-7"}};
-    f.sp.max_iter_init = 1;
+    f.sp.common.max_iter_init = 1;
     auto s = f.make(HessianMode::kExact);
     ASSERT_TRUE(s);
     const OcpInput in = circle_input(f.model, f.ocp, 2.0, Pose(0.2, 0.1, 0.05));
@@ -226,15 +226,15 @@ TEST(Ipopt, DerivativeCheckerFindsNoErrors) {
 TEST(Ipopt, OptionsAreParsedByTypeAndUnknownOnesRejected) {
   Fixture f;
   std::string e;
-  f.sp.ipopt_options = {{"max_cpu_time", "10"},          // numeric given as an integer literal
+  f.sp.ipopt.options = {{"max_cpu_time", "10"},          // numeric given as an integer literal
                         {"limited_memory_max_history", "4"},  // integer
                         {"linear_solver", "mumps"}};     // string
   EXPECT_TRUE(f.make(HessianMode::kLimitedMemory, &e)) << e;
-  f.sp.ipopt_options = {{"no_such_option", "1"}};
+  f.sp.ipopt.options = {{"no_such_option", "1"}};
   std::string err;
   EXPECT_FALSE(make_solver(f.model, f.ocp, f.sp, &err));
-  EXPECT_NE(err.find("solver.ipopt_options.no_such_option"), std::string::npos) << err;
-  f.sp.ipopt_options = {{"mu_strategy", "bogus"}};
+  EXPECT_NE(err.find("solver.ipopt.options.no_such_option"), std::string::npos) << err;
+  f.sp.ipopt.options = {{"mu_strategy", "bogus"}};
   EXPECT_FALSE(make_solver(f.model, f.ocp, f.sp, &err));
   EXPECT_NE(err.find("mu_strategy"), std::string::npos) << err;
 }
@@ -261,11 +261,11 @@ TEST(Solver, ParamsValidationAndFactory) {
   std::string e;
   SolverParams p;
   EXPECT_TRUE(p.IsValid(&e)) << e;
-  p.max_iter = 0;
+  p.common.max_iter = 0;
   EXPECT_FALSE(p.IsValid(&e));
   EXPECT_NE(e.find("solver.max_iter"), std::string::npos);
   p = SolverParams{};
-  p.tol = -1;
+  p.common.tol = -1;
   EXPECT_FALSE(p.IsValid(&e));
   EXPECT_NE(e.find("solver.tol"), std::string::npos);
   Model model{PlatformParams{}};

@@ -96,14 +96,15 @@ int main(int argc, char** argv) {
     ocp.effort = effort;
     SolverParams sp;
     sp.backend = SolverBackend::kIpopt;
-    sp.hessian = h;
-    sp.ipopt_options = opts;
-    Controller c(platform, ocp, sp, *traj);
-    if (!c.ok(&err)) return usage(err.c_str());
+    sp.ipopt.hessian = h;
+    sp.ipopt.options = opts;
+    const auto made = Controller::make(platform, ocp, sp, *traj, &err);
+    if (!made) return usage(err.c_str());
+    Controller& c = *made;
     SolverParams ref_params;
     ref_params.backend = SolverBackend::kIpopt;
-    ref_params.hessian = HessianMode::kExact;
-    ref_params.tol = 1e-9;
+    ref_params.ipopt.hessian = HessianMode::kExact;
+    ref_params.common.tol = 1e-9;
     auto ref = make_solver(c.model(), ocp, ref_params, &err);
     if (!ref) return usage(err.c_str());
 
@@ -140,10 +141,10 @@ int main(int argc, char** argv) {
         oi.x0 = x;
         oi.x0[2] = unwrap_near(x[2], oi.ref.pose[0][2]);
         oi.u0 = u.cwiseMax(ocp.u_min).cwiseMin(ocp.u_max);
-        ref->reset(c.plan());
+        ref->reset(c.fallback_plan());
         const SolveSummary rs = ref->solve(oi, true);
         if (rs.usable())
-          du_dev.push_back((ref->plan().u[1] - c.plan().u[1]).lpNorm<Eigen::Infinity>());
+          du_dev.push_back((ref->plan().u[1] - c.fallback_plan().u[1]).lpNorm<Eigen::Infinity>());
       }
       // Plant: wheel speeds follow the command within the acceleration bound.
       // Optional first-order lag (a hydraulic drive) before the rate limit.

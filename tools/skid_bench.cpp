@@ -78,6 +78,15 @@ void print_runs(const std::vector<Run>& runs) {
                 1000 * s.velocity_error_mps.rms(), s.max_command_rate_rad_s2, s.fallbacks,
                 s.commands_out_of_bounds, s.init_solve_time_us);
   }
+  std::printf("\nQP of the real-time steps (rti; zero for ipopt): iterations per cycle, worst final "
+              "residuals:\n");
+  std::printf("%-10s %9s %12s %12s %12s\n", "backend", "iter/cyc", "stationarity", "primal", "mu");
+  for (const Run& r : runs) {
+    const auto& s = r.res;
+    std::printf("%-10s %9.3f %12.3g %12.3g %12.3g\n", r.backend.c_str(),
+                s.cycles > 0 ? double(s.qp_iterations) / s.cycles : 0.0, s.qp_max_res_stationarity,
+                s.qp_max_res_primal, s.qp_max_mu);
+  }
 }
 
 }  // namespace
@@ -121,9 +130,9 @@ int main(int argc, char** argv) {
   }
   base.trajectory.name = trajectory;
   base.plant.seed = static_cast<uint64_t>(seed);
-  if (max_iter > 0) base.solver.max_iter = max_iter;
-  if (qp_max_iter > 0) base.solver.qp_max_iter = qp_max_iter;
-  if (qp_tol > 0) base.solver.qp_tol = qp_tol;
+  if (max_iter > 0) base.solver.common.max_iter = max_iter;
+  if (qp_max_iter > 0) base.solver.rti.qp_max_iter = qp_max_iter;
+  if (qp_tol > 0) base.solver.rti.qp_tol = qp_tol;
 
   std::vector<Run> runs;
   std::FILE* csv = nullptr;

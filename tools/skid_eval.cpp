@@ -46,11 +46,11 @@ void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid:
   std::printf("\nController cycle time (estimate + reference + warm start + solve), solver %s",
               c.solver.backend == skid::SolverBackend::kRti ? "rti" : "ipopt");
   if (c.solver.backend == skid::SolverBackend::kIpopt)
-    std::printf(" (hessian %s)", c.solver.hessian == skid::HessianMode::kExact ? "exact"
-                                 : c.solver.hessian == skid::HessianMode::kGaussNewton
+    std::printf(" (hessian %s)", c.solver.ipopt.hessian == skid::HessianMode::kExact ? "exact"
+                                 : c.solver.ipopt.hessian == skid::HessianMode::kGaussNewton
                                      ? "gauss-newton"
                                      : "limited-memory");
-  std::printf(", max_iter %d, control rate %.0f Hz:\n", c.solver.max_iter,
+  std::printf(", max_iter %d, control rate %.0f Hz:\n", c.solver.common.max_iter,
               c.sim.control_rate_hz);
   std::printf("%-18s %9s %9s %9s %9s %10s %9s\n", "trajectory", "median", "p99", "p99.9", "max",
               "<1ms", "init");
@@ -141,9 +141,9 @@ int main(int argc, char** argv) {
     return 66;
   }
   if (seed >= 0) config.plant.seed = static_cast<uint64_t>(seed);
-  if (max_iter > 0) config.solver.max_iter = max_iter;
+  if (max_iter > 0) config.solver.common.max_iter = max_iter;
   if (!hessian.empty())
-    config.solver.hessian = hessian == "exact"          ? skid::HessianMode::kExact
+    config.solver.ipopt.hessian = hessian == "exact"          ? skid::HessianMode::kExact
                             : hessian == "gauss-newton" ? skid::HessianMode::kGaussNewton
                                                         : skid::HessianMode::kLimitedMemory;
   if (!solver.empty())

@@ -125,7 +125,7 @@ bool is_ipv4_address(const std::string& text);
 // *config unchanged (all or nothing). An empty document changes nothing.
 // YAML shape: one mapping per struct, keys = field names (`ocp: {horizon: 30, q_pose: [20, 20,
 // 12]}`); vectors as lists; enums as text (integrator euler|rk4, effort absolute|deviation,
-// solver.backend ipopt|rti, solver.hessian limited-memory|exact|gauss-newton); solver.ipopt_options
+// solver.backend ipopt|rti, solver.ipopt.hessian limited-memory|exact|gauss-newton); solver.ipopt.options
 // a mapping of option name to scalar (merged by name). config/skid-nmpcd.yaml and
 // config/skid-sim.yaml document every key.
 // apply_config_yaml keeps a relative trajectory.name file path as given (relative to the working

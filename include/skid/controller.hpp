@@ -25,31 +25,37 @@ struct ControllerOutput {
 
 class Controller {
  public:
-  // `trajectory` must outlive the controller.
-  Controller(const PlatformParams& platform, const OcpParams& ocp, const SolverParams& solver,
-             const Trajectory& trajectory);
+  // nullptr and *error (may be null) when the settings are invalid or the solver cannot be
+  // made. `trajectory` must outlive the controller.
+  static std::unique_ptr<Controller> make(const PlatformParams& platform, const OcpParams& ocp,
+                                          const SolverParams& solver,
+                                          const Trajectory& trajectory, std::string* error);
   ~Controller();
-  bool ok(std::string* error) const;  // false when the solver could not be made
 
   // Converged solve from a guess that follows the reference from the measured state.
   SolveSummary initialise(const ControllerInput& in);
   // One real-time step. Never returns a non-finite or out-of-bounds command.
   ControllerOutput step(const ControllerInput& in);
 
-  const Plan& plan() const;
+  // The last accepted plan, shifted to the last step's time: what a failed solve falls back to
+  // (after a good step, the solver's plan).
+  const Plan& fallback_plan() const { return fallback_plan_; }
+  // The solver's own current plan (its warm start).
+  const Plan& solver_plan() const { return solver_->plan(); }
   const Model& model() const { return model_; }
   const OcpParams& ocp() const { return ocp_; }
   // Feed-forward wheel speeds of the reference at time t.
   WheelSpeeds feed_forward(double t_s) const;
 
  private:
+  Controller(const PlatformParams& platform, const OcpParams& ocp, const SolverParams& solver,
+             const Trajectory& trajectory, std::unique_ptr<Solver> solver_backend);
   void fill_input(const ControllerInput& in);
   Model model_;
   OcpParams ocp_;
   SolverParams solver_params_;
   const Trajectory& trajectory_;
-  std::unique_ptr<Solver> solver_;
-  std::string error_;
+  std::unique_ptr<Solver> solver_;  // never null
   OcpInput input_;
   Plan fallback_plan_;
   double last_time_s_ = 0.0;

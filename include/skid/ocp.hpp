@@ -80,6 +80,10 @@ class MultipleShootingNlp {
   int num_constraints() const { return 5 + 3 * n_ + 2 * (n_ - 1); }
   static int x_index(int k) { return 5 * k; }
   static int u_index(int k) { return 5 * k + 3; }
+  static constexpr int kStageStride = 5;  // x_index(k + 1) - x_index(k)
+  // First row of the dynamics x_{k+1} - F(x_k, u_k) and of the rate rows of stage k.
+  static int dynamics_row(int k) { return 5 + 3 * k; }
+  int rate_row(int k) const { return 5 + 3 * n_ + 2 * k; }
 
   const OcpParams& params() const { return params_; }
   const Model& model() const { return model_; }
@@ -107,7 +111,7 @@ class MultipleShootingNlp {
   void z_to_plan(const double* z, Plan* plan) const;
 
  private:
-  const Model& model_;
+  Model model_;  // by value: a temporary passed to make_solver must not dangle
   OcpParams params_;
   int n_;
   OcpInput in_;

@@ -24,6 +24,11 @@ struct ClosedLoopResult {
   long non_finite = 0;
   double init_solve_time_us = 0.0;
   int init_iterations = 0;
+  // QPs of the real-time steps (rti; zero for Ipopt): iterations summed, worst final residuals.
+  long qp_iterations = 0;
+  double qp_max_res_stationarity = 0.0;
+  double qp_max_res_primal = 0.0;
+  double qp_max_mu = 0.0;
 };
 
 // Runs one trajectory. `log` (may be null) gets CSV rows at every control cycle.

@@ -1,4 +1,5 @@
-// The NLP solver interface and its settings; backends: Ipopt (solver_ipopt.cpp), SQP-RTI (rti.hpp).
+// The NLP solver interface and its settings; backends: Ipopt (src/solver/ipopt/), SQP-RTI
+// (src/solver/rti/, skid/rti.hpp).
 #pragma once
 #include <map>
 #include <memory>
@@ -11,19 +12,34 @@ namespace skid {
 enum class SolverBackend { kIpopt, kRti };
 enum class HessianMode { kLimitedMemory, kExact, kGaussNewton };
 
-struct SolverParams {
-  SolverBackend backend = SolverBackend::kRti;  // the only one inside the 1 ms cycle here
-  HessianMode hessian = HessianMode::kLimitedMemory;  // Ipopt only; rti is always Gauss-Newton
+// Settings every backend reads.
+struct CommonSolverOptions {
   double tol = 1e-6;
-  int max_iter_init = 200;   // converged initial solve
-  int max_iter = 1;          // per control cycle (real-time iteration)
-  int qp_max_iter = 30;      // rti: interior-point iterations per QP
-  // rti: QP complementarity / residual tolerance of a real-time step and of the converged
-  // start-up solve. Bounds hold to 1e-8 whatever the tolerance (rti_qp.hpp, feas_tol).
+  int max_iter_init = 200;  // converged initial solve
+  int max_iter = 1;         // per control cycle (real-time iteration)
+};
+
+// rti only (always Gauss-Newton).
+struct RtiOptions {
+  int qp_max_iter = 30;  // interior-point iterations per QP
+  // QP complementarity / residual tolerance of a real-time step and of the converged start-up
+  // solve. Bounds hold to 1e-8 whatever the tolerance (solver/rti/ipm.hpp, feas_tol).
   double qp_tol = 1e-6;
   double qp_tol_init = 1e-8;
+};
+
+// Ipopt only.
+struct IpoptOptions {
+  HessianMode hessian = HessianMode::kLimitedMemory;
   // Extra Ipopt options (name -> value as text; numeric/integer/string detected by Ipopt's type).
-  std::map<std::string, std::string> ipopt_options;
+  std::map<std::string, std::string> options;
+};
+
+struct SolverParams {
+  SolverBackend backend = SolverBackend::kRti;  // the only one inside the 1 ms cycle here
+  CommonSolverOptions common;
+  RtiOptions rti;
+  IpoptOptions ipopt;
 
   bool IsValid(std::string* error) const;
 };
@@ -36,12 +52,22 @@ enum class SolveStatus {
 };
 const char* to_string(SolveStatus s);
 
+// The QPs of one solve (rti; all zero for Ipopt): interior-point iterations summed over the
+// SQP iterations, the final residuals (inf-norm) and mean complementarity of the last QP.
+struct QpInfo {
+  int iterations = 0;
+  double res_stationarity = 0.0;
+  double res_primal = 0.0;        // dynamics and inequality (slack) residuals
+  double mu = 0.0;                // complementarity: mean lambda * t
+};
+
 struct SolveSummary {
   SolveStatus status = SolveStatus::kFailed;
   int iterations = 0;
   double objective = 0.0;
   double constraint_violation = 0.0;  // max |g - clamp(g)| incl. bounds
   double solve_time_us = 0.0;         // wall time of the call (the only clock read in the core)
+  QpInfo qp;
   bool usable() const { return status == SolveStatus::kConverged || status == SolveStatus::kIterationLimit; }
   std::string BriefReport() const;
 };

@@ -58,7 +58,7 @@ DaemonCore::DaemonCore(const PlatformParams& platform, const OcpParams& ocp,
       ocp_(ocp),
       traj_(trajectory),
       estimator_(platform, estimator),
-      controller_(platform, ocp, solver, trajectory) {
+      controller_(Controller::make(platform, ocp, solver, trajectory, &error_)) {
   changes_.reserve(4096);
 }
 
@@ -123,11 +123,12 @@ bool DaemonCore::start_run(double now_s, CycleResult* r) {
   in.time_s = traj_t_;
   in.pose = estimator_.estimate(now_s);
   in.wheel_speeds = wheels_;
+  if (!controller_) return false;
   if (!finite3(in.pose)) {
     ++c_.non_finite_estimates;
     return false;
   }
-  const SolveSummary s = controller_.initialise(in);
+  const SolveSummary s = controller_->initialise(in);
   ++c_.init_solves;
   c_.init_solve_time_us_max = std::max(c_.init_solve_time_us_max, s.solve_time_us);
   r->initialised = true;
@@ -218,7 +219,7 @@ CycleResult DaemonCore::cycle(double now_s) {
       // A non-finite estimate still goes to the controller: the solver refuses it (kNonFinite)
       // and the controller answers from its shifted fallback plan, which counts towards K.
       if (!finite3(in.pose)) ++c_.non_finite_estimates;
-      const ControllerOutput out = controller_.step(in);
+      const ControllerOutput out = controller_->step(in);
       r.solved = true;
       r.solve = out.solve;
       r.fallback = out.fallback || !finite3(in.pose);

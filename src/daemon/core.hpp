@@ -74,7 +74,10 @@ class DaemonCore {
   DaemonCore(const PlatformParams& platform, const OcpParams& ocp, const SolverParams& solver,
              const EstimatorParams& estimator, const SafetyParams& safety,
              const Trajectory& trajectory);
-  bool ok(std::string* error) const { return controller_.ok(error); }
+  bool ok(std::string* error) const {
+    if (!controller_ && error) *error = error_;
+    return controller_ != nullptr;
+  }
 
   // Newest-sample buffers: a newer sample replaces an unused older one (counted as backlog).
   // Times on the daemon clock; capture_time_s = receive time minus the sender-reported age.
@@ -90,7 +93,7 @@ class DaemonCore {
   const CoreCounters& counters() const { return c_; }
   const std::vector<ModeChange>& mode_changes() const { return changes_; }
   long mode_changes_dropped() const { return changes_dropped_; }
-  const Controller& controller() const { return controller_; }
+  const Controller& controller() const { return *controller_; }  // when ok()
   double trajectory_time_s() const { return traj_t_; }
   bool finished() const { return state_ == State::kFinished; }
 
@@ -103,7 +106,8 @@ class DaemonCore {
   OcpParams ocp_;
   const Trajectory& traj_;
   Estimator estimator_;
-  Controller controller_;
+  std::string error_;                       // why there is no controller
+  std::unique_ptr<Controller> controller_;  // null when the settings are invalid
   State state_ = State::kWaitData;
   // Newest samples not yet moved into the estimator.
   struct PendingPose { bool valid = false; double rx = 0, t = 0; Pose pose = Pose::Zero(); uint32_t seq = 0; };

@@ -19,7 +19,7 @@ if(TARGET skid_daemon)
     target_link_libraries(${name} PRIVATE skid_daemon GTest::gtest_main)
     target_link_libraries(${name} PRIVATE pcap)  # the replay test writes a capture
     target_compile_definitions(${name} PRIVATE SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-        SKID_BINARY_DIR="${PROJECT_BINARY_DIR}")
+        SKID_BINARY_DIR="${PROJECT_BINARY_DIR}" SKID_WITH_IPOPT=$<BOOL:${SKID_WITH_IPOPT}>)
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon)
   endforeach()
 endif()

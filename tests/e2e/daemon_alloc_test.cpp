@@ -91,7 +91,7 @@ class AllocTest : public ::testing::Test {
 };
 
 TEST_F(AllocTest, PacketIntakeNeverAllocates) {
-  make(SolverBackend::kIpopt);
+  make(SKID_WITH_IPOPT ? SolverBackend::kIpopt : SolverBackend::kRti);  // (any backend)
   const long before = g_allocs.load();
   for (int i = 0; i < 500; ++i) {
     const double t = 1.0 + 0.001 * i;

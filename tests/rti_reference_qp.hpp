@@ -1,5 +1,9 @@
-// Private to the rti backend: a stage-wise convex QP solved by a primal-dual interior-point method
-// (Mehrotra predictor-corrector) whose Newton systems are solved by a Riccati recursion.
+// The tests' reference for the rti backend's QP (src/solver/rti/rate_qp.hpp): a generic stage-wise
+// convex QP with dense blocks solved by a primal-dual interior-point method (Mehrotra
+// predictor-corrector) whose Newton systems are solved by a Riccati recursion. It keeps its own
+// interior-point loop, not ipm.hpp's: the comparison with rate_qp.hpp at tol 1e-10 depends on the
+// rounding of both, and any change of this loop's arithmetic (step ratios, sigma, sums) moves one
+// of the 200 random cases past its stopping test (seen: du 1e-5 on trial 48 or 54).
 //
 //   min  sum_{k=0}^{M} 1/2 [x;u]' [Q S'; S R] [x;u] + q'x + r'u      (no u_M)
 //   s.t. x_0 = x0 (given),  x_{k+1} = A_k x_k + B_k u_k + b_k        (k = 0..M-1)
@@ -15,52 +19,9 @@
 #include <limits>
 #include <vector>
 
+#include "../src/solver/rti/ipm.hpp"  // QpSettings, QpStatus, QpInfo
+
 namespace skid::rti {
-
-struct QpSettings {
-  int max_iter = 30;
-  double tol = 1e-8;            // on residuals (inf-norm; stationarity times max(1, |lambda|))
-                                // and on the mean complementarity
-  double mu0 = 1.0;             // cold start: initial complementarity lambda * t
-  double slack_min = 1e-2;      // cold start: slacks at least this far from zero
-  double step_fraction = 0.995; // fraction to the boundary
-  double reg = 1e-10;           // added to the reduced input Hessian (keeps the LLT defined)
-  bool warm_start_primal = false;  // start from the stored x, u (else zero u, simulated x)
-  bool warm_start_duals = false;   // start from the stored pi, lambda (else pi = 0, mu0 / t)
-  double lam_min = 1e-2;           // warm start: multipliers at least this
-  double feas_tol = 1e-8;       // inequality (slack) residual: bounds hold to this even when
-                                // tol is loose (a real-time step may stop at mu ~ 1e-4)
-  double usable_merit = 1e-6;   // a factorisation failure with a best iterate this good is usable
-
-  // Complementarity target of the corrector: sigma mu, but not below a tenth of the tolerance.
-  // Driving mu far below tol only makes lambda / t extreme and the recursion inaccurate (seen as
-  // stationarity rising again at mu ~ 1e-13) and costs iterations.
-  double corrector_target(double sigma, double mu) const {
-    return std::max(std::min(sigma, 1.0) * mu, 0.1 * tol);
-  }
-};
-
-enum class QpStatus { kSolved, kIterationLimit, kInfeasible, kNonFinite, kFactorizationFailed };
-inline const char* to_string(QpStatus s) {
-  switch (s) {
-    case QpStatus::kSolved: return "solved";
-    case QpStatus::kIterationLimit: return "iteration-limit";
-    case QpStatus::kInfeasible: return "infeasible";
-    case QpStatus::kNonFinite: return "non-finite";
-    case QpStatus::kFactorizationFailed: return "factorization-failed";
-  }
-  return "?";
-}
-
-struct QpInfo {
-  QpStatus status = QpStatus::kNonFinite;
-  int iterations = 0;
-  double res_stat = 0.0;  // stationarity, inf-norm
-  double res_dyn = 0.0;   // dynamics, inf-norm
-  double res_ineq = 0.0;  // inequality (slack) residual, inf-norm
-  double mu = 0.0;        // mean complementarity
-  bool usable() const { return status == QpStatus::kSolved || status == QpStatus::kIterationLimit; }
-};
 
 template <int NX, int NU, int NG>
 class RiccatiQp {

@@ -13,24 +13,6 @@
 
 #include "skid/solver.hpp"
 
-// Ipopt 3.11 times each of its ~30 internal tasks per iteration with Ipopt::CpuTime() and
-// Ipopt::SysTime(), i.e. two getrusage() system calls per start and per end (no option turns
-// this off before 3.14's timing_statistics). Here that is ~120 system calls per real-time call,
-// 2.9 us each on this machine: about 30 % of a 1.1 ms call (tools/ipopt_profile.md). libipopt
-// calls both through its PLT, so these definitions in the executable take their place: the
-// monotonic clock (vDSO, ~50 ns) stands in for CPU time (max_cpu_time becomes wall time) and
-// system time reads as zero. Ipopt's WallclockTime() is left as it is. Define
-// SKID_IPOPT_KEEP_RUSAGE_TIMING to keep Ipopt's own timing (for A/B measurements).
-#ifndef SKID_IPOPT_KEEP_RUSAGE_TIMING
-namespace Ipopt {
-Number CpuTime() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-Number SysTime() { return 0.0; }
-}  // namespace Ipopt
-#endif
-
 namespace skid {
 namespace {
 
@@ -143,8 +125,10 @@ class SkidTnlp final : public Ipopt::TNLP {
     return true;
   }
   bool get_constraints_linearity(Index m, LinearityType* t) override {
-    const int neq_nonlin = 5 + 3 * s_->nlp.horizon();
-    for (Index i = 0; i < m; ++i) t[i] = (i < 5 || i >= neq_nonlin) ? LINEAR : NON_LINEAR;
+    const int first_nonlin = MultipleShootingNlp::dynamics_row(0);
+    const int end_nonlin = MultipleShootingNlp::dynamics_row(s_->nlp.horizon());
+    for (Index i = 0; i < m; ++i)
+      t[i] = (i < first_nonlin || i >= end_nonlin) ? LINEAR : NON_LINEAR;
     return true;
   }
   bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L,
@@ -181,12 +165,12 @@ class SkidTnlp final : public Ipopt::TNLP {
   }
   bool eval_h(Index, const Number* x, bool, Number obj_factor, Index, const Number* lambda, bool,
               Index, Index* rows, Index* cols, Number* values) override {
-    if (s_->params.hessian == HessianMode::kLimitedMemory) return false;
+    if (s_->params.ipopt.hessian == HessianMode::kLimitedMemory) return false;
     if (values == nullptr) {
       s_->nlp.hessian_structure(rows, cols);
       return true;
     }
-    const auto kind = s_->params.hessian == HessianMode::kExact
+    const auto kind = s_->params.ipopt.hessian == HessianMode::kExact
                           ? MultipleShootingNlp::HessianKind::kExact
                           : MultipleShootingNlp::HessianKind::kGaussNewton;
     s_->nlp.hessian_values(kind, x, obj_factor, lambda, values);
@@ -243,14 +227,14 @@ bool IpoptSolver::init(std::string* error) {
     auto opt = app_->Options();
     opt->SetIntegerValue("print_level", 0);
     opt->SetStringValue("sb", "yes");
-    opt->SetNumericValue("tol", params.tol);
+    opt->SetNumericValue("tol", params.common.tol);
     opt->SetStringValue("hessian_approximation",
-                        params.hessian == HessianMode::kLimitedMemory ? "limited-memory" : "exact");
+                        params.ipopt.hessian == HessianMode::kLimitedMemory ? "limited-memory" : "exact");
     // With one iteration per call L-BFGS has no curvature pairs yet (its memory restarts on
     // every call), so its Hessian is limited_memory_init_val * I. Ipopt's default 1 is far below
     // the cost's curvature (weights 0.2-20): commands sat 0.017 rad/s from the converged ones;
     // 10 brings that to 8e-5 (3 is already unstable at times; tools/ipopt_profile.md).
-    if (params.hessian == HessianMode::kLimitedMemory)
+    if (params.ipopt.hessian == HessianMode::kLimitedMemory)
       opt->SetNumericValue("limited_memory_init_val", 10.0);
     // Ipopt recomputes least-squares multipliers (an extra factorisation and solve) once the
     // iterate is feasible in limited-memory mode; the warm-started multipliers are better.
@@ -273,7 +257,7 @@ bool IpoptSolver::init(std::string* error) {
     opt->SetNumericValue("warm_start_slack_bound_frac", 1e-9);
     opt->SetNumericValue("warm_start_mult_bound_push", 1e-9);
     // User options: integer, then numeric, then string (Ipopt rejects the wrong type).
-    for (const auto& kv : params.ipopt_options) {
+    for (const auto& kv : params.ipopt.options) {
       const std::string& k = kv.first;
       const std::string& v = kv.second;
       bool ok = false;
@@ -287,7 +271,7 @@ bool IpoptSolver::init(std::string* error) {
       }
       if (!ok) ok = opt->SetStringValue(k, v);
       if (!ok) {
-        if (error) *error = "solver.ipopt_options." + k + ": unknown Ipopt option or bad value '" + v + "'";
+        if (error) *error = "solver.ipopt.options." + k + ": unknown Ipopt option or bad value '" + v + "'";
         return false;
       }
       user_keys_.insert(k);
@@ -309,7 +293,7 @@ void IpoptSolver::set_mode(Mode mode) {
   const bool warm = mode != Mode::kCold;
   set_str("warm_start_init_point", warm ? "yes" : "no");
   set_num("mu_init", warm ? kWarmMu : 0.1);
-  set_int("max_iter", mode == Mode::kRealTime ? params.max_iter : params.max_iter_init);
+  set_int("max_iter", mode == Mode::kRealTime ? params.common.max_iter : params.common.max_iter_init);
   // Every step of a real-time iteration is taken (no line search); the converged solve keeps
   // the filter line search for robustness from a rough guess.
   set_str("accept_every_trial_step", mode == Mode::kRealTime ? "yes" : "no");
@@ -404,15 +388,18 @@ void IpoptSolver::shift(double shift_s) {
   // last rate row at its value: holding u instead moves an active acceleration bound off its
   // multiplier, and the next step is then cut short by the fraction-to-the-boundary rule.
   // Duals hold at the tail.
-  shift_blocks(z.data(), 0, 5, 3, N + 1, q, true);
+  using Nlp = MultipleShootingNlp;
+  constexpr int stride = Nlp::kStageStride, nx = Pose::RowsAtCompileTime,
+                nu = WheelSpeeds::RowsAtCompileTime;
+  shift_blocks(z.data(), Nlp::x_index(0), stride, nx, N + 1, q, true);
   const OcpParams& o = nlp.params();
-  shift_blocks(z.data(), 3, 5, 2, N, q, true, o.u_min.data(), o.u_max.data());
+  shift_blocks(z.data(), Nlp::u_index(0), stride, nu, N, q, true, o.u_min.data(), o.u_max.data());
   for (auto* v : {&zl, &zu}) {
-    shift_blocks(v->data(), 0, 5, 3, N + 1, q, false);
-    shift_blocks(v->data(), 3, 5, 2, N, q, false);
+    shift_blocks(v->data(), Nlp::x_index(0), stride, nx, N + 1, q, false);
+    shift_blocks(v->data(), Nlp::u_index(0), stride, nu, N, q, false);
   }
-  shift_blocks(lambda.data(), 5, 3, 3, N, q, false);
-  shift_blocks(lambda.data(), 5 + 3 * N, 2, 2, N - 1, q, false);
+  shift_blocks(lambda.data(), Nlp::dynamics_row(0), nx, nx, N, q, false);
+  shift_blocks(lambda.data(), nlp.rate_row(0), nu, nu, N - 1, q, false);
   // Interpolation keeps u inside its bounds; the x_0 / u_0 rows keep their multipliers.
   nlp.z_to_plan(z.data(), &plan_);
 }
@@ -423,10 +410,10 @@ void IpoptSolver::reset(const Plan& guess) {
   bool same = have_duals_;
   for (int k = 0; same && k <= nlp.horizon(); ++k) {
     const int kx = std::min<int>(k, static_cast<int>(guess.x.size()) - 1);
-    same = kx >= 0 && (guess.x[kx] - Pose(&z[5 * k])).lpNorm<Eigen::Infinity>() <= 1e-9;
+    same = kx >= 0 && (guess.x[kx] - Pose(&z[MultipleShootingNlp::x_index(k)])).lpNorm<Eigen::Infinity>() <= 1e-9;
     if (same && k < nlp.horizon()) {
       const int ku = std::min<int>(k, static_cast<int>(guess.u.size()) - 1);
-      same = ku >= 0 && (guess.u[ku] - WheelSpeeds(&z[5 * k + 3])).lpNorm<Eigen::Infinity>() <= 1e-9;
+      same = ku >= 0 && (guess.u[ku] - WheelSpeeds(&z[MultipleShootingNlp::u_index(k)])).lpNorm<Eigen::Infinity>() <= 1e-9;
     }
   }
   if (same) return;

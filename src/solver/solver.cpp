@@ -15,24 +15,26 @@ bool SolverParams::IsValid(std::string* error) const {
   };
   if (backend != SolverBackend::kIpopt && backend != SolverBackend::kRti)
     return fail("solver.backend: must be ipopt or rti");
-  if (hessian != HessianMode::kLimitedMemory && hessian != HessianMode::kExact &&
-      hessian != HessianMode::kGaussNewton)
-    return fail("solver.hessian: must be limited-memory, exact or gauss-newton");
-  if (!(tol > 0.0) || !std::isfinite(tol))
-    return fail("solver.tol: must be finite and > 0, got " + std::to_string(tol));
-  if (max_iter_init < 1)
-    return fail("solver.max_iter_init: must be >= 1, got " + std::to_string(max_iter_init));
-  if (max_iter < 1) return fail("solver.max_iter: must be >= 1, got " + std::to_string(max_iter));
-  if (qp_max_iter < 1)
-    return fail("solver.qp_max_iter: must be >= 1, got " + std::to_string(qp_max_iter));
-  if (!(qp_tol > 0.0) || !std::isfinite(qp_tol))
-    return fail("solver.qp_tol: must be finite and > 0, got " + std::to_string(qp_tol));
-  if (!(qp_tol_init > 0.0) || !std::isfinite(qp_tol_init))
-    return fail("solver.qp_tol_init: must be finite and > 0, got " + std::to_string(qp_tol_init));
-  for (const auto& kv : ipopt_options) {
-    if (kv.first.empty()) return fail("solver.ipopt_options: empty option name");
+  if (ipopt.hessian != HessianMode::kLimitedMemory && ipopt.hessian != HessianMode::kExact &&
+      ipopt.hessian != HessianMode::kGaussNewton)
+    return fail("solver.ipopt.hessian: must be limited-memory, exact or gauss-newton");
+  if (!(common.tol > 0.0) || !std::isfinite(common.tol))
+    return fail("solver.tol: must be finite and > 0, got " + std::to_string(common.tol));
+  if (common.max_iter_init < 1)
+    return fail("solver.max_iter_init: must be >= 1, got " + std::to_string(common.max_iter_init));
+  if (common.max_iter < 1)
+    return fail("solver.max_iter: must be >= 1, got " + std::to_string(common.max_iter));
+  if (rti.qp_max_iter < 1)
+    return fail("solver.rti.qp_max_iter: must be >= 1, got " + std::to_string(rti.qp_max_iter));
+  if (!(rti.qp_tol > 0.0) || !std::isfinite(rti.qp_tol))
+    return fail("solver.rti.qp_tol: must be finite and > 0, got " + std::to_string(rti.qp_tol));
+  if (!(rti.qp_tol_init > 0.0) || !std::isfinite(rti.qp_tol_init))
+    return fail("solver.rti.qp_tol_init: must be finite and > 0, got " +
+                std::to_string(rti.qp_tol_init));
+  for (const auto& kv : ipopt.options) {
+    if (kv.first.empty()) return fail("solver.ipopt.options: empty option name");
     if (kv.second.empty())
-      return fail("solver.ipopt_options." + kv.first + ": empty value");
+      return fail("solver.ipopt.options." + kv.first + ": empty value");
   }
   return true;
 }
@@ -53,6 +55,14 @@ std::string SolveSummary::BriefReport() const {
                 to_string(status), iterations, objective, constraint_violation, solve_time_us);
   return buf;
 }
+
+#ifndef SKID_WITH_IPOPT
+std::unique_ptr<Solver> make_ipopt_solver(const Model&, const OcpParams&, const SolverParams&,
+                                          std::string* error) {
+  if (error) *error = "solver.backend: ipopt is not in this build (configured with SKID_WITH_IPOPT=OFF)";
+  return nullptr;
+}
+#endif
 
 std::unique_ptr<Solver> make_solver(const Model& model, const OcpParams& ocp,
                                     const SolverParams& params, std::string* error) {

@@ -1,15 +1,16 @@
 // Private to the rti backend: the SQP's QP with its structure exploited. The state of stage j
 // is s_j = [x_j (3); p_j (2)] with p_j = u_{j-1} (the previous control), so that the rate bound
 // is a stage constraint; the Riccati recursion works on the blocks (A acts on x only, p_{j+1} =
-// u_j exactly), about a third of the flops of the dense 5x5 / 5x2 recursion in rti_qp.hpp,
-// which solves the same QP generically (the test checks one against the other).
+// u_j exactly), about a third of the flops of the dense 5x5 / 5x2 recursion of the tests'
+// reference (tests/rti_reference_qp.hpp), which solves the same QP generically.
 //
 //   min  sum_{j<M} 1/2 [x;u]' [Qx S'; S R] [x;u] + qx'x + r'u  +  1/2 s_M' QM s_M + qM's_M
 //   s.t. x_0, p_0 given;  x_{j+1} = A_j x_j + B_j u_j + b_j,  p_{j+1} = u_j;
 //        u_lo <= u_j <= u_hi,  rate_lo <= (u_j - p_j) / dt <= rate_hi  (j < M),
 //        x_lo <= x_j <= x_hi  (j >= 1, optional: infinite = absent).
-// Primal-dual interior point, Mehrotra predictor-corrector; one factorisation per iteration and
-// two solves. All memory sized at construction; solve() does not allocate.
+// This file supplies the structure (set-up, residuals, factorisation, direction); the interior
+// point itself (Mehrotra predictor-corrector, one factorisation per iteration and two solves) is
+// ipm.hpp's. All memory sized at construction; solve() does not allocate.
 #pragma once
 #include <Eigen/Core>
 #include <algorithm>
@@ -17,7 +18,7 @@
 #include <limits>
 #include <vector>
 
-#include "rti_qp.hpp"  // QpSettings, QpStatus, QpInfo
+#include "ipm.hpp"  // QpSettings, QpStatus, QpInfo, ipm_solve
 
 namespace skid::rti {
 
@@ -71,64 +72,52 @@ class RateQp {
   QpInfo solve(const QpSettings& s) {
     setup();
     // Without finite state bounds only the 8 wheel-speed and rate entries take part.
-    return any_x_bounds_ ? solve_impl<NC>(s) : solve_impl<8>(s);
+    if (any_x_bounds_) {
+      Kernel<NC> k{this};
+      return ipm_solve(k, s);
+    }
+    Kernel<8> k{this};
+    return ipm_solve(k, s);
   }
 
  private:
+  // The structure as ipm_solve sees it, with the first N inequalities of a stage taking part.
   template <int N>
-  QpInfo solve_impl(const QpSettings& s) {
-    QpInfo info;
-    initialize<N>(s);
-    double best_merit = kInf;
-    for (int iter = 0;; ++iter) {
-      residuals<N>();
-      info.iterations = iter;
-      info.res_stat = res_stat_; info.res_dyn = res_dyn_; info.res_ineq = res_ineq_; info.mu = mu_;
-      const double merit = std::max(std::max(res_stat_, res_dyn_), std::max(res_ineq_, mu_));
-      if (!std::isfinite(merit)) { info.status = QpStatus::kNonFinite; break; }
-      if (merit < best_merit) {
-        best_merit = merit;
-        best_info_ = info;
-        for (int j = 0; j <= m_; ++j) best_[j] = {pt_[j].x, pt_[j].u, pt_[j].pix, pt_[j].pip};
-      }
-      const double tol_stat = s.tol * std::max(1.0, max_lam_);
-      if (res_stat_ <= tol_stat && res_dyn_ <= s.tol && res_ineq_ <= std::min(s.tol, s.feas_tol) &&
-          mu_ <= s.tol) {
-        info.status = QpStatus::kSolved;
-        return info;
-      }
-      if (iter >= s.max_iter) { info.status = QpStatus::kIterationLimit; break; }
-      if (infeasible_box_ || max_lam_ > 1e14) { info.status = QpStatus::kInfeasible; break; }
-      if (!factorize<N>(s)) { info.status = QpStatus::kFactorizationFailed; break; }
-      const double a_aff = solve_direction<N>(0.0, false, 1.0);
-      if (a_aff < 0.0) { info.status = QpStatus::kNonFinite; break; }
-      const double sigma = mu_ > 0.0 ? cube(mu_affine<N>(a_aff) / mu_) : 0.0;
-      const double a_max = solve_direction<N>(s.corrector_target(sigma, mu_), true, 1.0 / s.step_fraction);
-      if (a_max < 0.0) { info.status = QpStatus::kNonFinite; break; }
-      take_step<N>(std::min(1.0, s.step_fraction * a_max));
+  struct Kernel {
+    RateQp* q;
+    int stages() const { return q->m_ + 1; }
+    int active() const { return q->m_active_; }
+    void initialize(const QpSettings& s) { q->initialize<N>(s); }
+    void residuals(IpmResiduals* r) { q->residuals<N>(r); }
+    bool infeasible() const { return q->infeasible_box_; }
+    bool factorize(const QpSettings& s) { return q->factorize<N>(s); }
+    bool direction(double sigma_mu, bool corrector) {
+      return q->solve_direction<N>(sigma_mu, corrector);
     }
-    if (info.status == QpStatus::kFactorizationFailed && best_merit <= s.usable_merit)
-      info.status = QpStatus::kIterationLimit;
-    if (info.status == QpStatus::kIterationLimit || info.status == QpStatus::kInfeasible) {
-      for (int j = 0; j <= m_; ++j) {
-        pt_[j].x = best_[j].x;
-        pt_[j].u = best_[j].u;
-        pt_[j].pix = best_[j].pix;
-        pt_[j].pip = best_[j].pip;
-        pt_[j].p = j == 0 ? p0_ : pt_[j - 1].u;
-      }
-      const QpStatus st = info.status;
-      const int it = info.iterations;
-      info = best_info_;
-      info.status = st;
-      info.iterations = it;
+    template <class F>
+    void for_each_ineq(int j, F&& f) {
+      Point& p = q->pt_[j];
+      Point& d = q->dir_[j];
+      Work& w = q->work_[j];
+      f(p.lam.template head<N>(), p.t.template head<N>(), d.lam.template head<N>(),
+        d.t.template head<N>(), w.m.template head<N>(), w.it.template head<N>(),
+        w.il.template head<N>());
     }
-    return info;
-  }
+    template <class F>
+    void for_each_primal(int j, F&& f) {
+      Point& p = q->pt_[j];
+      Point& d = q->dir_[j];
+      Primal& b = q->best_[j];
+      f(p.x, d.x, b.x);
+      f(p.u, d.u, b.u);
+      f(p.p, d.p, b.p);
+      f(p.pix, d.pix, b.pix);
+      f(p.pip, d.pip, b.pip);
+    }
+  };
 
-  static double cube(double x) { return x * x * x; }
-  struct Primal {
-    V3 x; V2 u; V3 pix; V2 pip;
+  struct Primal {  // the best iterate's copy of the primal and the dynamics multipliers
+    V3 x; V2 u; V2 p; V3 pix; V2 pip;
   };
   struct Work {
     VC m, bnd;             // mask (1 = present), bound value (0 where absent)
@@ -240,11 +229,9 @@ class RateQp {
   }
 
   template <int N>
-  void residuals() {
+  void residuals(IpmResiduals* res) {
     using VN = Eigen::Matrix<double, N, 1>;
-    res_stat_ = res_dyn_ = res_ineq_ = 0.0;
-    double comp = 0.0;
-    max_lam_ = 0.0;
+    double res_stat = 0.0, res_dyn = 0.0, res_ineq = 0.0;
     for (int j = 0; j <= m_; ++j) {
       const Stage& d = data_[j];
       const Point& q = pt_[j];
@@ -274,8 +261,8 @@ class RateQp {
         } else {
           w.rb = d.A * q.x + d.B * q.u + d.b - qn.x;
         }
-        res_stat_ = std::max(res_stat_, w.ru.cwiseAbs().maxCoeff());
-        res_dyn_ = std::max(res_dyn_, w.rb.cwiseAbs().maxCoeff());
+        res_stat = std::max(res_stat, w.ru.cwiseAbs().maxCoeff());
+        res_dyn = std::max(res_dyn, w.rb.cwiseAbs().maxCoeff());
       } else {
         V5 s5;
         s5 << q.x, q.p;
@@ -288,16 +275,14 @@ class RateQp {
       if (j > 0) {
         w.rx -= q.pix;
         w.rp -= q.pip;
-        res_stat_ = std::max({res_stat_, w.rx.cwiseAbs().maxCoeff(), w.rp.cwiseAbs().maxCoeff()});
+        res_stat = std::max({res_stat, w.rx.cwiseAbs().maxCoeff(), w.rp.cwiseAbs().maxCoeff()});
       } else {
         w.rx.setZero();
         w.rp.setZero();
       }
-      res_ineq_ = std::max(res_ineq_, w.rg.template head<N>().cwiseAbs().maxCoeff());
-      comp += lam.dot(t.cwiseProduct(m));
-      max_lam_ = std::max(max_lam_, lam.maxCoeff());
+      res_ineq = std::max(res_ineq, w.rg.template head<N>().cwiseAbs().maxCoeff());
     }
-    mu_ = m_active_ > 0 ? comp / m_active_ : 0.0;
+    *res = {res_stat, res_dyn, res_ineq};
   }
 
   static bool chol2(const M2& A, M2* L) {
@@ -445,8 +430,10 @@ class RateQp {
     return true;
   }
 
+  // Newton direction for the complementarity target sigma_mu (corrector: with the predictor's
+  // second-order term), with the stored factorisation. False when it is not finite.
   template <int N>
-  double solve_direction(double sigma_mu, bool corrector, double a_max) {
+  bool solve_direction(double sigma_mu, bool corrector) {
     using VN = Eigen::Matrix<double, N, 1>;
     for (int j = m_; j >= 0; --j) {
       const Point& q = pt_[j];
@@ -487,7 +474,6 @@ class RateQp {
         w.pp = gp - w.Yp.transpose() * w.y;
       }
     }
-    double shrink = 0.0;  // max over entries of -d / value (the step a may not exceed 1 / it)
     dir_[0].x.setZero();
     dir_[0].p.setZero();
     for (int j = 0; j <= m_; ++j) {
@@ -526,45 +512,8 @@ class RateQp {
                          .cwiseProduct(w.it.template head<N>());
       dq.t.template head<N>() = dt;
       dq.lam.template head<N>() = dl;
-      // Fraction to the boundary: the largest shrink rate -dt / t, -dl / lam, from the
-      // reciprocals of t and lam (masked: 0 where absent) instead of 16 divisions a stage.
-      shrink = std::max(shrink, (-dt.cwiseProduct(w.it.template head<N>()))
-                                    .cwiseMax(-dl.cwiseProduct(w.il.template head<N>()))
-                                    .maxCoeff());
     }
-    const double a = shrink * a_max > 1.0 ? 1.0 / shrink : a_max;
-    return std::isfinite(dir_[m_].x.sum() + dir_[m_].pix.sum() + dir_[m_].pip.sum()) ? a : -1.0;
-  }
-
-  template <int N>
-  double mu_affine(double a) const {
-    if (m_active_ == 0) return 0.0;
-    double comp = 0.0;
-    for (int j = 0; j <= m_; ++j) {
-      const Point& q = pt_[j];
-      const Point& dq = dir_[j];
-      comp += (q.lam.template head<N>() + a * dq.lam.template head<N>())
-                  .dot((q.t.template head<N>() + a * dq.t.template head<N>())
-                           .cwiseProduct(work_[j].m.template head<N>()));
-    }
-    return comp / m_active_;
-  }
-
-  template <int N>
-  void take_step(double a) {
-    for (int j = 0; j <= m_; ++j) {
-      Point& q = pt_[j];
-      const Point& dq = dir_[j];
-      if (j > 0) {
-        q.x += a * dq.x;
-        q.p += a * dq.p;
-        q.pix += a * dq.pix;
-        q.pip += a * dq.pip;
-      }
-      if (j < m_) q.u += a * dq.u;
-      q.t.template head<N>() += a * dq.t.template head<N>();
-      q.lam.template head<N>() += a * dq.lam.template head<N>();
-    }
+    return std::isfinite(dir_[m_].x.sum() + dir_[m_].pix.sum() + dir_[m_].pip.sum());
   }
 
   int m_;
@@ -577,11 +526,9 @@ class RateQp {
   std::vector<Point> pt_, dir_;
   std::vector<Primal> best_;
   std::vector<Work> work_;
-  QpInfo best_info_;
   int m_active_ = 0;
   bool infeasible_box_ = false;
   bool any_x_bounds_ = false;
-  double res_stat_ = 0, res_dyn_ = 0, res_ineq_ = 0, mu_ = 0, max_lam_ = 0;
 };
 
 }  // namespace skid::rti

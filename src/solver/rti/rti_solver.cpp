@@ -1,6 +1,7 @@
 // SQP real-time iteration for the multiple-shooting NLP of ocp.hpp: Gauss-Newton Hessian from
 // the residual Jacobians, exact A, B from Model::step, and a Riccati interior-point QP
-// (rti_rate_qp.hpp; rti_qp.hpp holds the generic dense-block version it is tested against).
+// (rate_qp.hpp on the interior point of ipm.hpp; the tests check it against a generic dense-block
+// version, tests/rti_reference_qp.hpp).
 //
 // QP stages j = 0..N-1 carry the NLP stage j+1 with the previous control in the state:
 //   s_j = [dx_{j+1}; du_j] (5),  v_j = du_{j+1} (2, j < N-1),
@@ -18,7 +19,7 @@
 #include <chrono>
 #include <cmath>
 
-#include "rti_rate_qp.hpp"
+#include "rate_qp.hpp"
 
 namespace skid {
 namespace {
@@ -50,8 +51,8 @@ class RtiSolver final : public Solver {
     w_stage_ = sqrt_weights(ocp.q_pose, ocp.q_rate, ocp.r_effort, 1.0);
     // Terminal cost |r_N|^2 = 1/2 |sqrt(2) r_N|^2, no effort term (as the NLP).
     w_terminal_ = sqrt_weights(ocp.q_pose_terminal, ocp.q_rate_terminal, Vec2::Zero(), 2.0);
-    qp_settings_.max_iter = params.qp_max_iter;
-    qp_settings_.tol = params.qp_tol;
+    qp_settings_.max_iter = params.rti.qp_max_iter;
+    qp_settings_.tol = params.rti.qp_tol;
     // Warm start of the real-time step: multipliers floored at 1e-5, slacks at 1e-4 (closed
     // loop on the lemniscate, 200k cycles, then at qp_tol 1e-8: median 31 us against 37-40 us
     // with 1e-3 / 1e-2, p99 about the same). The converged solve keeps the safer 1e-3 / 1e-2: with the small floors a
@@ -61,7 +62,7 @@ class RtiSolver final : public Solver {
     qp_settings_converge_ = qp_settings_;
     qp_settings_converge_.lam_min = 1e-3;
     qp_settings_converge_.slack_min = 1e-2;
-    qp_settings_converge_.tol = params.qp_tol_init;
+    qp_settings_converge_.tol = params.rti.qp_tol_init;
     // Default guess as the Ipopt backend: mid-range wheel speeds at the origin.
     for (auto& u : plan_.u) u = 0.5 * (ocp.u_min + ocp.u_max);
     qp_.x0().setZero();  // dx_1 = 0 (x_1 pinned), du_0 = 0 (u_0 measured)
@@ -103,7 +104,7 @@ class RtiSolver final : public Solver {
       return finish(sum, t0);
     }
     if (!plan_.all_finite()) reset_to_measurement();
-    const int budget = std::max(1, converge ? params_.max_iter_init : params_.max_iter);
+    const int budget = std::max(1, converge ? params_.common.max_iter_init : params_.common.max_iter);
     SolveStatus status = SolveStatus::kIterationLimit;
     int it = 0;
     for (; it < budget; ++it) {
@@ -113,6 +114,7 @@ class RtiSolver final : public Solver {
       rti::QpSettings& qs = converge ? qp_settings_converge_ : qp_settings_;
       qs.warm_start_duals = warm_duals_ && have_duals_;
       last_qp_ = qp_.solve(qs);
+      sum.qp.iterations += last_qp_.iterations;
       have_duals_ = last_qp_.usable();
       if (!last_qp_.usable()) {
         status = last_qp_.status == rti::QpStatus::kNonFinite ? SolveStatus::kNonFinite
@@ -128,13 +130,16 @@ class RtiSolver final : public Solver {
         break;
       }
       // Converged: the step is negligible and the QP was solved (not only budget-limited).
-      if (dz <= params_.tol && last_qp_.status == rti::QpStatus::kSolved) {
+      if (dz <= params_.common.tol && last_qp_.status == rti::QpStatus::kSolved) {
         status = SolveStatus::kConverged;
         ++it;
         break;
       }
     }
     sum.iterations = it;
+    sum.qp.res_stationarity = last_qp_.res_stat;
+    sum.qp.res_primal = std::max(last_qp_.res_dyn, last_qp_.res_ineq);
+    sum.qp.mu = last_qp_.mu;
     pin_initial_stage();
     // Converged solves report the exact objective; a real-time step reports the Gauss-Newton
     // model's prediction at the new plan (exact for the linear residual rows; saves the 30
@@ -345,7 +350,7 @@ class RtiSolver final : public Solver {
     *violation = std::max(v, 0.0);
   }
 
-  const Model& model_;
+  Model model_;  // by value: a temporary passed to make_solver must not dangle
   OcpParams ocp_;
   SolverParams params_;
   int n_;
