@@ -64,6 +64,14 @@ if(SKID_WITH_IPOPT)
   target_link_libraries(skid_solver PUBLIC PkgConfig::IPOPT)
   target_compile_definitions(skid_solver PRIVATE SKID_WITH_IPOPT=1)
 endif()
+# Opt-in for executables only, never part of a library (an object library is not installed):
+# Ipopt's CpuTime / SysTime read the monotonic clock instead of getrusage
+# (src/solver/ipopt/wall_clock.cpp, tools/ipopt_profile.md). Linked into skid-nmpcd and the
+# Ipopt-heavy test executables (tests/CMakeLists.txt).
+if(SKID_WITH_IPOPT)
+  add_library(skid_ipopt_wall_clock OBJECT src/solver/ipopt/wall_clock.cpp)
+  target_link_libraries(skid_ipopt_wall_clock PRIVATE PkgConfig::IPOPT)
+endif()
 add_library(skid_rti INTERFACE)
 target_link_libraries(skid_rti INTERFACE skid_solver)
 skid_module(controller DEPS skid_ocp skid_solver skid_trajectory)
@@ -86,11 +94,8 @@ if(SKID_BUILD_APPS)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/daemon/CMakeLists.txt)
     add_subdirectory(src/daemon)
   endif()
-  # Opt-in of the daemon binary only (never of a library): Ipopt's CpuTime / SysTime read the
-  # monotonic clock instead of getrusage (src/solver/ipopt/wall_clock.cpp, tools/ipopt_profile.md).
+  # The daemon binary opts in to the Ipopt wall clock (see skid_ipopt_wall_clock above).
   if(SKID_WITH_IPOPT AND TARGET skid-nmpcd)
-    add_library(skid_ipopt_wall_clock OBJECT src/solver/ipopt/wall_clock.cpp)
-    target_link_libraries(skid_ipopt_wall_clock PRIVATE PkgConfig::IPOPT)
     target_sources(skid-nmpcd PRIVATE $<TARGET_OBJECTS:skid_ipopt_wall_clock>)
   endif()
 endif()

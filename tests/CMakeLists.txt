@@ -7,6 +7,7 @@ file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 # Without Ipopt: the files whose tests all need the Ipopt backend are left out; the Ipopt cases
 # of mixed files are compiled out by SKID_WITH_IPOPT.
 set(SKID_IPOPT_ONLY_TESTS solver_test.cpp rti_test.cpp controller_test.cpp)
+set(SKID_IPOPT_ONLY_TEST_NAMES solver_test rti_test controller_test)
 if(NOT SKID_WITH_IPOPT)
   foreach(f ${SKID_IPOPT_ONLY_TESTS})
     list(REMOVE_ITEM test_srcs ${CMAKE_CURRENT_SOURCE_DIR}/${f})
@@ -26,6 +27,11 @@ foreach(src ${test_srcs})
   target_compile_definitions(${name} PRIVATE
       SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SKID_BINARY_DIR="${PROJECT_BINARY_DIR}"
       SKID_WITH_IPOPT=$<BOOL:${SKID_WITH_IPOPT}>)
+  # Ipopt's own timing costs ~20 % of a call (far more on a loaded machine): the Ipopt test
+  # executables opt in to the wall clock like the daemon, so their run times stay as they were.
+  if(SKID_WITH_IPOPT AND (name IN_LIST SKID_IPOPT_ONLY_TEST_NAMES OR name STREQUAL closedloop_test))
+    target_sources(${name} PRIVATE $<TARGET_OBJECTS:skid_ipopt_wall_clock>)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endforeach()
 
