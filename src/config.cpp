@@ -47,14 +47,25 @@ void read(Section& s, OcpParams* p) {
 
 void read(Section& s, SolverParams* p) {
   s.enumeration("backend", &p->backend);
-  s.enumeration("hessian", &p->hessian);
-  s.number("tol", &p->tol);
-  s.integer("max_iter_init", &p->max_iter_init);
-  s.integer("max_iter", &p->max_iter);
-  s.integer("qp_max_iter", &p->qp_max_iter);
-  s.number("qp_tol", &p->qp_tol);
-  s.number("qp_tol_init", &p->qp_tol_init);
-  s.text_map("ipopt_options", &p->ipopt_options);
+  s.number("tol", &p->common.tol);
+  s.integer("max_iter_init", &p->common.max_iter_init);
+  s.integer("max_iter", &p->common.max_iter);
+  Section r = s.sub("rti");
+  r.integer("qp_max_iter", &p->rti.qp_max_iter);
+  r.number("qp_tol", &p->rti.qp_tol);
+  r.number("qp_tol_init", &p->rti.qp_tol_init);
+  r.finish();
+  s.merge(r);
+  Section i = s.sub("ipopt");
+  i.enumeration("hessian", &p->ipopt.hessian);
+  i.text_map("options", &p->ipopt.options);
+  i.finish();
+  s.merge(i);
+  s.renamed("hessian", "ipopt.hessian", "moved");
+  s.renamed("qp_max_iter", "rti.qp_max_iter", "moved");
+  s.renamed("qp_tol", "rti.qp_tol", "moved");
+  s.renamed("qp_tol_init", "rti.qp_tol_init", "moved");
+  s.renamed("ipopt_options", "ipopt.options", "moved");
 }
 
 void read(Section& s, EstimatorParams* p) {

@@ -183,11 +183,12 @@ class Section {
     fail(name(key) + ": expected one of " + enum_names_list<E>() + ", got " + describe(n));
   }
 
-  // A key that was renamed: present, it is an error naming the new key.
-  void renamed(const char* old_key, const char* new_key) {
+  // A key that was renamed (or moved into a subsection: verb "moved"): present, it is an error
+  // naming the new key (relative to this section).
+  void renamed(const char* old_key, const char* new_key, const char* verb = "renamed") {
     YAML::Node n;
     if (!take(old_key, &n)) return;
-    fail(name(old_key) + ": renamed to " + name(new_key));
+    fail(name(old_key) + ": " + verb + " to " + name(new_key));
   }
 
   // A nested mapping (a missing one is empty: everything keeps its value).

@@ -14,6 +14,17 @@ gtest_discover_tests(alloc_counter_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS s
 # Every tests/<module>_test.cpp or tests/<module>_<what>_test.cpp becomes an executable
 # linked to skid_<module>; closedloop_*/e2e_* tests link the whole core.
 file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# Without Ipopt: the files whose tests all need the Ipopt backend are left out; the Ipopt cases
+# of mixed files are compiled out by SKID_WITH_IPOPT.
+set(SKID_IPOPT_ONLY_TESTS solver_test.cpp rti_test.cpp controller_test.cpp)
+set(SKID_IPOPT_ONLY_TEST_NAMES solver_test rti_test controller_test)
+if(NOT SKID_WITH_IPOPT)
+  foreach(f ${SKID_IPOPT_ONLY_TESTS})
+    list(REMOVE_ITEM test_srcs ${CMAKE_CURRENT_SOURCE_DIR}/${f})
+  endforeach()
+  message(STATUS "SKID_WITH_IPOPT=OFF: not registering ${SKID_IPOPT_ONLY_TESTS} and the Ipopt "
+                 "cases of closedloop_test and daemon_alloc_test")
+endif()
 foreach(src ${test_srcs})
   get_filename_component(name ${src} NAME_WE)
   string(REGEX REPLACE "_.*$" "" module ${name})
@@ -28,7 +39,13 @@ foreach(src ${test_srcs})
     target_link_libraries(${name} PRIVATE skid_alloc_counter)
   endif()
   target_compile_definitions(${name} PRIVATE
-      SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SKID_BINARY_DIR="${PROJECT_BINARY_DIR}")
+      SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SKID_BINARY_DIR="${PROJECT_BINARY_DIR}"
+      SKID_WITH_IPOPT=$<BOOL:${SKID_WITH_IPOPT}>)
+  # Ipopt's own timing costs ~20 % of a call (far more on a loaded machine): the Ipopt test
+  # executables opt in to the wall clock like the daemon, so their run times stay as they were.
+  if(SKID_WITH_IPOPT AND (name IN_LIST SKID_IPOPT_ONLY_TEST_NAMES OR name STREQUAL closedloop_test))
+    target_sources(${name} PRIVATE $<TARGET_OBJECTS:skid_ipopt_wall_clock>)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endforeach()
 
@@ -44,7 +61,7 @@ function(skid_daemon_gtest src)
     target_link_libraries(${name} PRIVATE pcap)  # writes a capture
   endif()
   target_compile_definitions(${name} PRIVATE SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-      SKID_BINARY_DIR="${PROJECT_BINARY_DIR}")
+      SKID_BINARY_DIR="${PROJECT_BINARY_DIR}" SKID_WITH_IPOPT=$<BOOL:${SKID_WITH_IPOPT}>)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon)
 endfunction()
 

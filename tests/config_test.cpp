@@ -85,14 +85,14 @@ FieldText fields(const AppConfig& c) {
   put("ocp.x_min", c.ocp.x_min);
   put("ocp.x_max", c.ocp.x_max);
   put("solver.backend", c.solver.backend);
-  put("solver.hessian", c.solver.hessian);
-  put("solver.tol", c.solver.tol);
-  put("solver.max_iter_init", c.solver.max_iter_init);
-  put("solver.max_iter", c.solver.max_iter);
-  put("solver.qp_max_iter", c.solver.qp_max_iter);
-  put("solver.qp_tol", c.solver.qp_tol);
-  put("solver.qp_tol_init", c.solver.qp_tol_init);
-  put("solver.ipopt_options", c.solver.ipopt_options);
+  put("solver.tol", c.solver.common.tol);
+  put("solver.max_iter_init", c.solver.common.max_iter_init);
+  put("solver.max_iter", c.solver.common.max_iter);
+  put("solver.rti.qp_max_iter", c.solver.rti.qp_max_iter);
+  put("solver.rti.qp_tol", c.solver.rti.qp_tol);
+  put("solver.rti.qp_tol_init", c.solver.rti.qp_tol_init);
+  put("solver.ipopt.hessian", c.solver.ipopt.hessian);
+  put("solver.ipopt.options", c.solver.ipopt.options);
   put("estimator.history_s", c.estimator.history_s);
   put("estimator.wheel_rate_hz", c.estimator.wheel_rate_hz);
   put("estimator.max_odometry_gap_s", c.estimator.max_odometry_gap_s);
@@ -192,7 +192,7 @@ FieldText fields(const AppConfig& c) {
 void yaml_keys(const YAML::Node& n, const std::string& prefix, std::set<std::string>* out) {
   for (const auto& kv : n) {
     const std::string key = prefix + kv.first.as<std::string>();
-    if (kv.second.IsMap() && key != "solver.ipopt_options")
+    if (kv.second.IsMap() && key != "solver.ipopt.options")
       yaml_keys(kv.second, key + ".", out);
     else
       out->insert(key);
@@ -292,8 +292,8 @@ TEST(Config, ShippedFilesRestateTheBuiltInDefaults) {
   EXPECT_EQ(d.ocp.u_min, def.ocp.u_min);
   EXPECT_EQ(d.ocp.du_max, def.ocp.du_max);
   EXPECT_EQ(d.ocp.x_min, def.ocp.x_min);
-  EXPECT_EQ(d.solver.max_iter, def.solver.max_iter);
-  EXPECT_EQ(d.solver.tol, def.solver.tol);
+  EXPECT_EQ(d.solver.common.max_iter, def.solver.common.max_iter);
+  EXPECT_EQ(d.solver.common.tol, def.solver.common.tol);
   EXPECT_EQ(d.estimator.history_s, def.estimator.history_s);
   EXPECT_EQ(d.daemon.pose_timeout_s, def.daemon.pose_timeout_s);
   EXPECT_EQ(d.daemon.wheel_timeout_s, def.daemon.wheel_timeout_s);
@@ -353,14 +353,16 @@ ocp:
   x_max: [100, 200, .inf]
 solver:
   backend: ipopt
-  hessian: gauss-newton
   tol: 1e-5
   max_iter_init: 100
   max_iter: 2
-  qp_max_iter: 40
-  qp_tol: 1e-9
-  qp_tol_init: 1e-11
-  ipopt_options: {mu_init: 1e-6, linear_solver: mumps, print_level: 3}
+  rti:
+    qp_max_iter: 40
+    qp_tol: 1e-9
+    qp_tol_init: 1e-11
+  ipopt:
+    hessian: gauss-newton
+    options: {mu_init: 1e-6, linear_solver: mumps, print_level: 3}
 estimator:
   history_s: 3.0
   wheel_rate_hz: 500
@@ -465,17 +467,17 @@ simulator:
   EXPECT_TRUE(std::isinf(c.ocp.x_max[2]) && c.ocp.x_max[2] > 0);
 
   EXPECT_EQ(c.solver.backend, SolverBackend::kIpopt);
-  EXPECT_EQ(c.solver.hessian, HessianMode::kGaussNewton);
-  EXPECT_EQ(c.solver.tol, 1e-5);
-  EXPECT_EQ(c.solver.max_iter_init, 100);
-  EXPECT_EQ(c.solver.max_iter, 2);
-  EXPECT_EQ(c.solver.qp_max_iter, 40);
-  EXPECT_EQ(c.solver.qp_tol, 1e-9);
-  EXPECT_EQ(c.solver.qp_tol_init, 1e-11);
-  ASSERT_EQ(c.solver.ipopt_options.size(), 3u);
-  EXPECT_EQ(c.solver.ipopt_options.at("mu_init"), "1e-6");
-  EXPECT_EQ(c.solver.ipopt_options.at("linear_solver"), "mumps");
-  EXPECT_EQ(c.solver.ipopt_options.at("print_level"), "3");
+  EXPECT_EQ(c.solver.ipopt.hessian, HessianMode::kGaussNewton);
+  EXPECT_EQ(c.solver.common.tol, 1e-5);
+  EXPECT_EQ(c.solver.common.max_iter_init, 100);
+  EXPECT_EQ(c.solver.common.max_iter, 2);
+  EXPECT_EQ(c.solver.rti.qp_max_iter, 40);
+  EXPECT_EQ(c.solver.rti.qp_tol, 1e-9);
+  EXPECT_EQ(c.solver.rti.qp_tol_init, 1e-11);
+  ASSERT_EQ(c.solver.ipopt.options.size(), 3u);
+  EXPECT_EQ(c.solver.ipopt.options.at("mu_init"), "1e-6");
+  EXPECT_EQ(c.solver.ipopt.options.at("linear_solver"), "mumps");
+  EXPECT_EQ(c.solver.ipopt.options.at("print_level"), "3");
 
   EXPECT_EQ(c.estimator.history_s, 3.0);
   EXPECT_EQ(c.estimator.wheel_rate_hz, 500);
@@ -588,16 +590,16 @@ simulator:
 TEST(Config, MissingKeysKeepTheirValuesAcrossOverlays) {
   AppConfig c;
   std::string error;
-  ASSERT_TRUE(apply_config_yaml("ocp: {horizon: 25}\nsolver: {ipopt_options: {a: '1'}}", &c,
+  ASSERT_TRUE(apply_config_yaml("ocp: {horizon: 25}\nsolver: {ipopt: {options: {a: '1'}}}", &c,
                                 &error))
       << error;
-  ASSERT_TRUE(apply_config_yaml("ocp: {stage_dt_s: 0.2}\nsolver: {ipopt_options: {b: x}}", &c,
+  ASSERT_TRUE(apply_config_yaml("ocp: {stage_dt_s: 0.2}\nsolver: {ipopt: {options: {b: x}}}", &c,
                                 &error))
       << error;
   EXPECT_EQ(c.ocp.horizon, 25);    // from the first overlay
   EXPECT_EQ(c.ocp.stage_dt_s, 0.2);
   EXPECT_EQ(c.ocp.q_pose, AppConfig().ocp.q_pose);  // never mentioned: default
-  EXPECT_EQ(c.solver.ipopt_options.size(), 2u);      // options merge by name
+  EXPECT_EQ(c.solver.ipopt.options.size(), 2u);      // options merge by name
   EXPECT_EQ(c.daemon.pose_port, AppConfig().daemon.pose_port);
   // A failing overlay changes nothing, not even the keys before the bad one.
   EXPECT_FALSE(apply_config_yaml("ocp: {horizon: 12, stage_dt_s: -1}", &c, &error));
@@ -617,6 +619,16 @@ TEST(Config, UnknownKeysNameTheFullKey) {
   EXPECT_EQ(apply_error("ocp:\n  horizon: 30\n  horizon: 40\n"), "duplicate key 'ocp.horizon'");
 }
 
+// Keys that moved into solver.rti / solver.ipopt name their new place.
+TEST(Config, MovedSolverKeysNameTheNewKey) {
+  EXPECT_EQ(apply_error("solver: {hessian: exact}"), "solver.hessian: moved to solver.ipopt.hessian");
+  EXPECT_EQ(apply_error("solver: {qp_max_iter: 3}"), "solver.qp_max_iter: moved to solver.rti.qp_max_iter");
+  EXPECT_EQ(apply_error("solver: {qp_tol: 1e-6}"), "solver.qp_tol: moved to solver.rti.qp_tol");
+  EXPECT_EQ(apply_error("solver: {qp_tol_init: 1e-8}"), "solver.qp_tol_init: moved to solver.rti.qp_tol_init");
+  EXPECT_EQ(apply_error("solver: {ipopt_options: {a: b}}"), "solver.ipopt_options: moved to solver.ipopt.options");
+  EXPECT_EQ(apply_error("solver: {rti: {qp_tl: 1}}"), "unknown key 'solver.rti.qp_tl' (did you mean 'solver.rti.qp_tol'?)");
+}
+
 TEST(Config, TypeErrorsNameTheKey) {
   EXPECT_EQ(apply_error("ocp: {horizon: thirty}"), "ocp.horizon: expected an integer, got 'thirty'");
   EXPECT_EQ(apply_error("ocp: {horizon: 30.5}"), "ocp.horizon: expected an integer, got '30.5'");
@@ -629,8 +641,8 @@ TEST(Config, TypeErrorsNameTheKey) {
             "ocp.u_max[1]: expected a number, got 'fast'");
   EXPECT_EQ(apply_error("ocp: {integrator: rk45}"),
             "ocp.integrator: expected one of euler | rk4, got 'rk45'");
-  EXPECT_EQ(apply_error("solver: {hessian: bfgs}"),
-            "solver.hessian: expected one of limited-memory | exact | gauss-newton, got 'bfgs'");
+  EXPECT_EQ(apply_error("solver: {ipopt: {hessian: bfgs}}"),
+            "solver.ipopt.hessian: expected one of limited-memory | exact | gauss-newton, got 'bfgs'");
   EXPECT_EQ(apply_error("solver: {backend: acados}"),
             "solver.backend: expected one of ipopt | rti, got 'acados'");
   EXPECT_EQ(apply_error("ocp: {effort: both}"),
@@ -643,8 +655,8 @@ TEST(Config, TypeErrorsNameTheKey) {
             "daemon.allowed_senders: expected a list, got '127.0.0.1'");
   EXPECT_EQ(apply_error("daemon: {bind_address: [1, 2]}"),
             "daemon.bind_address: expected text, got a list");
-  EXPECT_EQ(apply_error("solver: {ipopt_options: [a, b]}"),
-            "solver.ipopt_options: expected a mapping of name: value, got a list");
+  EXPECT_EQ(apply_error("solver: {ipopt: {options: [a, b]}}"),
+            "solver.ipopt.options: expected a mapping of name: value, got a list");
   EXPECT_EQ(apply_error("ocp: 5"), "ocp: expected a mapping of keys, got '5'");
   EXPECT_EQ(apply_error("daemon: {pose_port: 99999999999}"),
             "daemon.pose_port: expected an integer, got '99999999999'");
@@ -688,15 +700,19 @@ void expect_round_trip(const char* yaml_key, E AppConfig::*unused = nullptr) {
   }
   E v{};
   EXPECT_FALSE(parse_enum("no-such-name", &v));
-  std::string section(yaml_key), key(yaml_key);
-  section = section.substr(0, section.find('.'));
-  key = key.substr(key.find('.') + 1);
-  for (const std::string& n : names) {
-    EXPECT_EQ(apply_error(section + ": {" + key + ": " + n + "}"), "") << n;
-  }
+  // "a.b.c" and a value -> "a: {b: {c: value}}".
+  const auto doc = [&](const std::string& value) {
+    std::string path(yaml_key), open, close;
+    for (std::size_t dot; (dot = path.find('.')) != std::string::npos; path = path.substr(dot + 1)) {
+      open += path.substr(0, dot) + ": {";
+      close += "}";
+    }
+    return open + path + ": " + value + close;
+  };
+  for (const std::string& n : names) EXPECT_EQ(apply_error(doc(n)), "") << n;
   std::string all;
   for (const std::string& n : names) all += (all.empty() ? "" : " | ") + n;
-  EXPECT_EQ(apply_error(section + ": {" + key + ": no-such-name}"),
+  EXPECT_EQ(apply_error(doc("no-such-name")),
             std::string(yaml_key) + ": expected one of " + all + ", got 'no-such-name'");
 }
 
@@ -704,7 +720,7 @@ TEST(Config, EnumNamesRoundTrip) {
   expect_round_trip<Integrator>("ocp.integrator");
   expect_round_trip<EffortTerm>("ocp.effort");
   expect_round_trip<SolverBackend>("solver.backend");
-  expect_round_trip<HessianMode>("solver.hessian");
+  expect_round_trip<HessianMode>("solver.ipopt.hessian");
   EXPECT_STREQ(enum_name(SolverBackend::kRti), "rti");
   EXPECT_STREQ(enum_name(HessianMode::kGaussNewton), "gauss-newton");
   EXPECT_EQ(enum_names_list<Integrator>(), "euler | rk4");
@@ -777,8 +793,8 @@ TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
             "trajectory.circle.diameter_m: must be finite and > 0, got -12");
   EXPECT_EQ(apply_error("daemon: {wheel_timeout_s: 0.0005}"),
             "daemon.wheel_timeout_s: must be >= one control period (0.001 s), got 0.0005");
-  EXPECT_EQ(apply_error("solver: {qp_tol_init: -1}").rfind("solver.qp_tol_init: must be finite and > 0", 0), 0u);
-  EXPECT_EQ(apply_error("solver: {qp_tol: .nan}").rfind("solver.qp_tol: must be finite and > 0", 0), 0u);
+  EXPECT_EQ(apply_error("solver: {rti: {qp_tol_init: -1}}").rfind("solver.rti.qp_tol_init: must be finite and > 0", 0), 0u);
+  EXPECT_EQ(apply_error("solver: {rti: {qp_tol: .nan}}").rfind("solver.rti.qp_tol: must be finite and > 0", 0), 0u);
 }
 
 // The owners' IsValid messages come through with the section's key.

@@ -50,8 +50,8 @@ void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid:
   std::printf("\nController cycle time (estimate + reference + warm start + solve), solver %s",
               skid::enum_name(c.solver.backend));
   if (c.solver.backend == skid::SolverBackend::kIpopt)
-    std::printf(" (hessian %s)", skid::enum_name(c.solver.hessian));
-  std::printf(", max_iter %d, control rate %.0f Hz:\n", c.solver.max_iter,
+    std::printf(" (hessian %s)", skid::enum_name(c.solver.ipopt.hessian));
+  std::printf(", max_iter %d, control rate %.0f Hz:\n", c.solver.common.max_iter,
               c.sim.control_rate_hz);
   std::printf("%-18s %9s %9s %9s %9s %10s %9s\n", "trajectory", "median", "p99", "p99.9", "max",
               "<1ms", "init");
@@ -134,9 +134,9 @@ int main(int argc, char** argv) {
     return 66;
   }
   if (seed >= 0) config.plant.seed = static_cast<uint64_t>(seed);
-  if (max_iter > 0) config.solver.max_iter = max_iter;
+  if (max_iter > 0) config.solver.common.max_iter = max_iter;
   if (!hessian.empty())
-    skid::parse_enum(hessian, &config.solver.hessian);  // checked by IsMember
+    skid::parse_enum(hessian, &config.solver.ipopt.hessian);  // checked by IsMember
   if (!solver.empty())
     skid::parse_enum(solver, &config.solver.backend);
   if (!effort.empty())

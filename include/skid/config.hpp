@@ -53,9 +53,9 @@ class ConfigExtension {
 // *config unchanged (all or nothing). An empty document changes nothing.
 // YAML shape: one mapping per struct, keys = field names (`ocp: {horizon: 30, q_pose: [20, 20,
 // 12]}`); vectors as lists; enums as text, by the names of skid/names.hpp (integrator euler|rk4,
-// effort absolute|deviation, solver.backend ipopt|rti, solver.hessian
-// limited-memory|exact|gauss-newton); a renamed key is an error naming the new key
-// (config_yaml::Section::renamed); solver.ipopt_options
+// effort absolute|deviation, solver.backend ipopt|rti, solver.ipopt.hessian
+// limited-memory|exact|gauss-newton); a renamed or moved key is an error naming the new key
+// (config_yaml::Section::renamed, moved); solver.ipopt.options
 // a mapping of option name to scalar (merged by name). config/skid-nmpcd.yaml and
 // config/skid-sim.yaml document every key.
 // apply_config_yaml keeps a relative trajectory.name file path as given (relative to the working
