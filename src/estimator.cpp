@@ -1,5 +1,6 @@
 // Pose estimator: latest VSLAM fix + wheel odometry replayed from the fix's capture time.
 #include "skid/estimator.hpp"
+#include "skid/se2.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -55,19 +56,7 @@ const Estimator::Sample& Estimator::at(int k) const {
 Pose Estimator::advance(const Pose& x, const WheelSpeeds& w, double dt_s) const {
   // Exact SE(2) motion for the constant twist J w over dt_s.
   const Vec2 tw = model_.twist(w);
-  const double th = tw[1] * dt_s;
-  double s_over, c_over;  // sin(th)/th, (1 - cos(th))/th
-  if (std::abs(th) < 1e-6) {
-    s_over = 1.0 - th * th / 6.0;
-    c_over = th / 2.0 - th * th * th / 24.0;
-  } else {
-    s_over = std::sin(th) / th;
-    c_over = (1.0 - std::cos(th)) / th;
-  }
-  const double d = tw[0] * dt_s;
-  const double ca = std::cos(x.z()), sa = std::sin(x.z());
-  const double dx = d * s_over, dy = d * c_over;
-  return Pose(x.x() + ca * dx - sa * dy, x.y() + sa * dx + ca * dy, x.z() + th);
+  return se2_step(x, tw[0], 0.0, tw[1], dt_s);
 }
 
 Pose Estimator::propagate(Pose x, double from_s, double to_s) const {

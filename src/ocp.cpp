@@ -9,7 +9,9 @@ namespace skid {
 
 namespace {
 
-// Stage residual weights: sqrt of the diagonal cost weights (cost = 1/2 |r|^2).
+// Lower-triangle position (i >= j) inside a packed 5x5 block: 15 entries, row-major.
+inline int tri(int i, int j) { return i * (i + 1) / 2 + j; }
+
 ResidualWeights sqrt_weights(const Vec3& qp, const Vec3& qr, const Vec2& re, double scale) {
   ResidualWeights w;
   w.pose = (scale * qp).cwiseSqrt();
@@ -17,11 +19,14 @@ ResidualWeights sqrt_weights(const Vec3& qp, const Vec3& qr, const Vec2& re, dou
   w.effort = (scale * re).cwiseSqrt();
   return w;
 }
-
-// Lower-triangle position (i >= j) inside a packed 5x5 block: 15 entries, row-major.
-inline int tri(int i, int j) { return i * (i + 1) / 2 + j; }
-
 }  // namespace
+
+ResidualWeights OcpParams::stage_weights() const {
+  return sqrt_weights(q_pose, q_rate, r_effort, 1.0);
+}
+ResidualWeights OcpParams::terminal_weights() const {
+  return sqrt_weights(q_pose_terminal, q_rate_terminal, Vec2::Zero(), 2.0);
+}
 
 bool OcpParams::IsValid(std::string* error) const {
   Check c("ocp", error);
@@ -104,9 +109,8 @@ MultipleShootingNlp::MultipleShootingNlp(const Model& model, const OcpParams& pa
     : model_(model), params_(params), n_(std::max(params.horizon, 2)) {
   params_.horizon = n_;
   in_.ref.resize(n_);
-  w_stage_ = sqrt_weights(params_.q_pose, params_.q_rate, params_.r_effort, 1.0);
-  // Terminal cost |r_N|^2 (no 1/2, J = 1/2 sum L_k + L_N) = 1/2 |sqrt(2) r_N|^2; no effort.
-  w_terminal_ = sqrt_weights(params_.q_pose_terminal, params_.q_rate_terminal, Vec2::Zero(), 2.0);
+  w_stage_ = params_.stage_weights();
+  w_terminal_ = params_.terminal_weights();  // J = 1/2 sum L_k + L_N
 }
 
 void MultipleShootingNlp::set_input(const OcpInput& in) {

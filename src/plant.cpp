@@ -1,5 +1,6 @@
 // The simulated platform. Deliberately independent of skid::Model: it is the "real machine".
 #include "skid/plant.hpp"
+#include "skid/se2.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -16,23 +17,6 @@ double Sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
 double DeadZone(double valve, double dz) {
   const double m = std::abs(valve) - dz;
   return m > 0.0 ? Sign(valve) * m : 0.0;
-}
-
-// Exact pose after moving for dt_s with the constant body twist (vx, vy, wz) from pose p.
-Pose ExactStep(const Pose& p, double vx, double vy, double wz, double dt_s) {
-  const double th = wz * dt_s;
-  double s_over, c_over;  // sin(th)/th and (1 - cos(th))/th, series near 0
-  if (std::abs(th) < 1e-6) {
-    s_over = 1.0 - th * th / 6.0;
-    c_over = th / 2.0 - th * th * th / 24.0;
-  } else {
-    s_over = std::sin(th) / th;
-    c_over = (1.0 - std::cos(th)) / th;
-  }
-  const double dx = (vx * s_over - vy * c_over) * dt_s;  // body-frame displacement
-  const double dy = (vx * c_over + vy * s_over) * dt_s;
-  const double ca = std::cos(p.z()), sa = std::sin(p.z());
-  return Pose(p.x() + ca * dx - sa * dy, p.y() + sa * dx + ca * dy, p.z() + th);
 }
 
 }  // namespace
@@ -126,7 +110,7 @@ void Plant::step() {
   };
   double vx, vy, wz;
   twist((w_old + wheel_) / 2.0, &vx, &vy, &wz);
-  pose_ = ExactStep(pose_, vx, vy, wz, dt);
+  pose_ = se2_step(pose_, vx, vy, wz, dt);
 
   twist(wheel_, &vx, &vy, &wz);
   const double ca = std::cos(pose_.z()), sa = std::sin(pose_.z());

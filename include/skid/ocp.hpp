@@ -32,6 +32,10 @@ struct OcpParams {
   Vec3 x_max = Vec3::Constant(std::numeric_limits<double>::infinity());
 
   bool IsValid(std::string* error) const;
+  // Residual weights of the cost (cost = 1/2 |r|^2, so sqrt of the diagonal weights), the same
+  // for every backend: stage k < N; terminal |r_N|^2 = 1/2 |sqrt(2) r_N|^2 with no effort term.
+  ResidualWeights stage_weights() const;
+  ResidualWeights terminal_weights() const;
 };
 
 // The reference over the horizon, stage k = 0..N at t + k dt.

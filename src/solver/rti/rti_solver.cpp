@@ -27,14 +27,6 @@ namespace {
 using Qp = rti::RateQp;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-ResidualWeights sqrt_weights(const Vec3& qp, const Vec3& qr, const Vec2& re, double scale) {
-  ResidualWeights w;
-  w.pose = (scale * qp).cwiseSqrt();
-  w.rate = (scale * qr).cwiseSqrt();
-  w.effort = (scale * re).cwiseSqrt();
-  return w;
-}
-
 class RtiSolver final : public Solver {
  public:
   RtiSolver(const Model& model, const OcpParams& ocp, const SolverParams& params)
@@ -48,9 +40,8 @@ class RtiSolver final : public Solver {
     B_.resize(n_);
     r_.resize(n_ + 1);
     J_.resize(n_ + 1);
-    w_stage_ = sqrt_weights(ocp.q_pose, ocp.q_rate, ocp.r_effort, 1.0);
-    // Terminal cost |r_N|^2 = 1/2 |sqrt(2) r_N|^2, no effort term (as the NLP).
-    w_terminal_ = sqrt_weights(ocp.q_pose_terminal, ocp.q_rate_terminal, Vec2::Zero(), 2.0);
+    w_stage_ = ocp.stage_weights();
+    w_terminal_ = ocp.terminal_weights();
     qp_settings_.max_iter = params.rti.qp_max_iter;
     qp_settings_.tol = params.rti.qp_tol;
     // Warm start of the real-time step: multipliers floored at 1e-5, slacks at 1e-4 (closed
