@@ -65,6 +65,7 @@ double near_mod_pi(double a, double near) {
 
 struct Rows {
   std::vector<double> t, x, y, alpha;  // alpha empty when the file has none
+  bool oriented = false;  // TUM: some quaternion is not the identity
 };
 
 class SplineTrajectory final : public Trajectory {
@@ -72,6 +73,8 @@ class SplineTrajectory final : public Trajectory {
   SplineTrajectory(const Rows& rows, std::string name) : name_(std::move(name)) {
     const double t0 = rows.t.front();
     for (double t : rows.t) t_.push_back(t - t0);  // the file starts at t = 0
+    px_ = rows.x;
+    py_ = rows.y;
     x_ = NaturalSpline(t_, rows.x);
     y_ = NaturalSpline(t_, rows.y);
     has_alpha_ = !rows.alpha.empty();
@@ -130,11 +133,34 @@ class SplineTrajectory final : public Trajectory {
   // Heading = direction of motion of the spline, taken modulo pi: where the motion reverses (a
   // file that backs up, or the spline overshooting around a stop) the heading stays continuous
   // and the signed speed goes negative instead of the heading flipping by pi. A coarse table of
-  // the heading (kSub points per interval) picks the branch at query time; where the spline is
-  // (nearly) at rest it holds the nearest moving heading, so the heading stays defined at rest.
-  // The first moving direction counts as forward.
+  // the heading (kSub points per interval) picks the branch at query time.
+  // Where the path is not moving (a standstill in the data, or the spline nearly at rest) the
+  // derivative says nothing: a natural spline rings around repeated rows and may even move
+  // backwards, so its direction there can be anything. The heading at rest is the direction of
+  // the next motion (the chord to the first row that has moved away), or of the last motion at
+  // the end. The chord at the start fixes which way is forward: the platform starts facing the
+  // way the path leaves, whatever the spline does at zero speed.
   void build_heading_table() {
-    const size_t n_int = t_.size() - 1;
+    const size_t n = t_.size(), n_int = n - 1;
+    double extent = 0.0;
+    for (size_t k = 1; k < n; ++k)
+      extent = std::max(extent, std::hypot(px_[k] - px_[0], py_[k] - py_[0]));
+    // Rows closer than this count as one standstill; the chord that gives the direction of
+    // motion is at least move_m long (short chords point wherever the logged noise does).
+    const double rest_m = 1e-6 * extent, move_m = 1e-3 * extent;
+    rest_.assign(n_int, false);
+    for (size_t i = 0; i < n_int; ++i)
+      rest_[i] = std::hypot(px_[i + 1] - px_[i], py_[i + 1] - py_[i]) <= rest_m;
+    // Direction of the motion next after row k (or the last one before it, at the end).
+    auto motion_dir = [&](size_t k) {
+      for (size_t j = k + 1; j < n; ++j)
+        if (std::hypot(px_[j] - px_[k], py_[j] - py_[k]) > move_m)
+          return std::atan2(py_[j] - py_[k], px_[j] - px_[k]);
+      for (size_t j = k; j-- > 0;)
+        if (std::hypot(px_[k] - px_[j], py_[k] - py_[j]) > move_m)
+          return std::atan2(py_[k] - py_[j], px_[k] - px_[j]);
+      return 0.0;  // the path never moves
+    };
     std::vector<double> raw(n_int * kSub + 1), speed(raw.size());
     for (size_t g = 0; g < raw.size(); ++g) {
       const size_t i = std::min(g / kSub, n_int - 1);
@@ -148,25 +174,23 @@ class SplineTrajectory final : public Trajectory {
     const double vmax = *std::max_element(speed.begin(), speed.end());
     rest_speed_mps_ = 1e-3 * vmax;
     table_.assign(raw.size(), 0.0);
-    bool seen = false;
-    double last = 0.0;
-    size_t first_moving = raw.size();
+    double last = motion_dir(0);  // forward = the way the path leaves its start
     for (size_t g = 0; g < raw.size(); ++g) {
-      if (speed[g] > rest_speed_mps_) {
-        last = seen ? near_mod_pi(raw[g], last) : raw[g];
-        if (!seen) first_moving = g;
-        seen = true;
+      const size_t i = std::min(g / kSub, n_int - 1);
+      if (rest_[i]) {
+        last = g == 0 ? last : near_mod_pi(motion_dir(i), last);
+      } else if (speed[g] > rest_speed_mps_) {
+        last = near_mod_pi(raw[g], last);
       }
       table_[g] = last;
     }
-    for (size_t g = 0; g < first_moving && g < raw.size(); ++g) table_[g] = table_[first_moving];
   }
 
   void heading_from_motion(size_t i, double b, double xd, double yd, double xdd, double ydd,
                            double* alpha, double* alphad) const {
     const size_t g = std::min(i * kSub + static_cast<size_t>(b * kSub), table_.size() - 1);
     const double v2 = xd * xd + yd * yd;
-    if (v2 > rest_speed_mps_ * rest_speed_mps_ && v2 > 0.0) {
+    if (!rest_[i] && v2 > rest_speed_mps_ * rest_speed_mps_ && v2 > 0.0) {
       *alpha = near_mod_pi(std::atan2(yd, xd), table_[g]);
       *alphad = (xd * ydd - yd * xdd) / v2;
     } else {
@@ -179,6 +203,8 @@ class SplineTrajectory final : public Trajectory {
   std::vector<double> t_;
   NaturalSpline x_, y_, alpha_;
   bool has_alpha_ = false;
+  std::vector<double> px_, py_;  // the rows' positions
+  std::vector<bool> rest_;       // per knot interval: the rows do not move
   std::vector<double> table_;
   double rest_speed_mps_ = 0.0;
 };
@@ -293,6 +319,7 @@ class Parser {
         const double qx = v[4], qy = v[5], qz = v[6], qw = v[7];
         const double n2 = qx * qx + qy * qy + qz * qz + qw * qw;
         if (!(n2 > 1e-12)) return fail(line, "quaternion has zero norm", error);
+        rows->oriented = rows->oriented || qx != 0.0 || qy != 0.0 || qz != 0.0;
         // Yaw about world z; this form does not need a unit quaternion.
         a = std::atan2(2.0 * (qw * qz + qx * qy), qw * qw + qx * qx - qy * qy - qz * qz);
       } else {
@@ -321,6 +348,9 @@ class Parser {
       if (error) *error = path_ + ": no header and no data (empty trajectory file)";
       return false;
     }
+    // A TUM file whose every quaternion is the identity is a position-only log (no orientation
+    // was measured): its heading comes from the motion, as for CSV `t,x,y`.
+    if (fmt == Format::kTum && !rows->oriented) rows->alpha.clear();
     if (rows->t.size() < 4) {
       if (error)
         *error = path_ + ": need at least 4 data rows, got " + std::to_string(rows->t.size());

@@ -435,6 +435,104 @@ TEST(TrajectoryFile, HeadingFromMotionHeldAtRestAndReversing) {
   std::remove(back.c_str());
 }
 
+// ---- heading at rest -----------------------------------------------------------------------
+
+// A logged path as a real vehicle writes it: `rest_s` at standstill (repeated rows), then each
+// segment is a straight move of length_m along heading_rad with a smoothstep speed profile (from
+// rest to rest, as a ramped start does), with rest_s of standstill after it. Rows every dt_s.
+struct Segment {
+  double heading_rad, length_m, duration_s;
+};
+std::string write_ramped(const std::vector<Segment>& segs, double rest_s, Fmt fmt,
+                         const std::string& name, double dt_s = 0.1) {
+  std::ostringstream o;
+  o << std::setprecision(17);
+  if (fmt == Fmt::kCsv) o << "t,x,y\n";
+  double t = 0.0;
+  Vec2 p(3.0, -2.0);
+  auto row = [&](const Vec2& q) {
+    // TUM with an identity quaternion: a position-only log (no orientation measured).
+    if (fmt == Fmt::kTum)
+      o << t + 1.7e9 << " " << q(0) << " " << q(1) << " 0 0 0 0 1\n";
+    else
+      o << t << "," << q(0) << "," << q(1) << "\n";
+    t += dt_s;
+  };
+  auto rest = [&] {
+    for (int i = 0; i < static_cast<int>(std::round(rest_s / dt_s)); ++i) row(p);
+  };
+  rest();
+  for (const Segment& s : segs) {
+    const Vec2 dir(std::cos(s.heading_rad), std::sin(s.heading_rad));
+    const int n = static_cast<int>(std::round(s.duration_s / dt_s));
+    for (int i = 0; i < n; ++i) {
+      const double u = static_cast<double>(i) / n;
+      row(p + dir * s.length_m * u * u * (3.0 - 2.0 * u));
+    }
+    p += dir * s.length_m;
+    rest();
+  }
+  row(p);
+  return write_file(name, o.str());
+}
+
+double angle_error(double a, double b) { return std::abs(wrap_angle(a - b)); }
+
+TEST(TrajectoryHeadingAtRest, RampedStartInEightDirectionsCsvAndTum) {
+  for (Fmt fmt : {Fmt::kCsv, Fmt::kTum}) {
+    for (int k = 0; k < 8; ++k) {
+      const double dir = -M_PI + k * M_PI / 4.0 + 0.1;  // off the axes, covers all octants
+      const std::string name = std::string(fmt == Fmt::kCsv ? "ramp" : "ramp_tum") +
+                               std::to_string(k) + (fmt == Fmt::kCsv ? ".csv" : ".tum");
+      const std::string path = write_ramped({{dir, 10.0, 40.0}}, 2.0, fmt, name);
+      std::string err;
+      auto tr = load_trajectory_file(path, &err);
+      ASSERT_TRUE(tr) << err;
+      // The start pose the simulator and the daemon use (sample(0), before any offset), the
+      // standstill, the ramp and the stop at the end all head the way the path moves.
+      for (double t : {-1.0, 0.0, 1.0, 2.0, 2.05, 3.0, 20.0, 41.0, 41.9, 42.0, 50.0}) {
+        EXPECT_LT(angle_error(tr->sample(t).pose(2), dir), 1e-6)
+            << name << " t=" << t << " heading " << tr->sample(t).pose(2) << " dir " << dir;
+      }
+      EXPECT_GT(tr->sample(20.0).speed_mps, 0.0) << name;  // forward, not backing up
+      std::remove(path.c_str());
+    }
+  }
+}
+
+TEST(TrajectoryHeadingAtRest, PauseHeadsTheNextMotionAndTheEndTheLast) {
+  // Moves at 0.3 rad, stops for 4 s, goes on at 0.3 + 1.0 rad and stops: during the pause the
+  // heading is the next motion's, at the end the last motion's.
+  const double d1 = 0.3, d2 = 1.3;
+  const std::string path =
+      write_ramped({{d1, 5.0, 20.0}, {d2, 5.0, 20.0}}, 4.0, Fmt::kCsv, "pause.csv");
+  std::string err;
+  auto tr = load_trajectory_file(path, &err);
+  ASSERT_TRUE(tr) << err;
+  EXPECT_LT(angle_error(tr->sample(0.0).pose(2), d1), 1e-6);
+  EXPECT_LT(angle_error(tr->sample(14.0).pose(2), d1), 1e-3);  // moving, mid first segment
+  for (double t = 24.1; t < 27.9; t += 0.1)                   // the pause [24, 28]
+    EXPECT_LT(angle_error(tr->sample(t).pose(2), d2), 1e-6) << "t=" << t;
+  EXPECT_LT(angle_error(tr->sample(38.0).pose(2), d2), 1e-3);
+  for (double t = 48.1; t <= tr->duration_s() + 1.0; t += 0.1)
+    EXPECT_LT(angle_error(tr->sample(t).pose(2), d2), 1e-6) << "t=" << t;
+  std::remove(path.c_str());
+}
+
+TEST(TrajectoryHeadingAtRest, TumOrientationIsKeptWhenTheFileHasOne) {
+  // A TUM file whose quaternions are not all identity carries a measured heading: used as is.
+  const std::string path = write_file(
+      "oriented.tum",
+      "0 0 0 0 0 0 0.7071067811865476 0.7071067811865476\n1 1 0 0 0 0 0.7071067811865476 "
+      "0.7071067811865476\n2 2 0 0 0 0 0.7071067811865476 0.7071067811865476\n3 3 0 0 0 0 "
+      "0.7071067811865476 0.7071067811865476\n");
+  std::string err;
+  auto tr = load_trajectory_file(path, &err);
+  ASSERT_TRUE(tr) << err;
+  EXPECT_NEAR(tr->sample(0.0).pose(2), M_PI / 2, 1e-9);  // crab-walking as logged
+  std::remove(path.c_str());
+}
+
 struct BadCase {
   std::string name;
   std::string text;

@@ -84,7 +84,10 @@ struct TrajectoryConfig {
 std::unique_ptr<Trajectory> make_circle(const CircleParams& p);
 std::unique_ptr<Trajectory> make_lemniscate(const LemniscateParams& p);
 // Loads CSV (`t,x,y` or `t,x,y,alpha`) or TUM (`t tx ty tz qx qy qz qw`, `#` comments) and
-// interpolates it smoothly (C2). On failure returns nullptr and sets *error (naming the line).
+// interpolates it smoothly (C2). Without a heading (CSV `t,x,y`, or TUM with only identity
+// quaternions) the heading is the direction of motion, and where the path is at rest (start,
+// pauses, end) the direction of the next motion (the last one at the end).
+// On failure returns nullptr and sets *error (naming the line).
 std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error);
 
 // A built-in trajectory type: its name in config files and on command lines, how to build it
