@@ -8,6 +8,7 @@
 #include <map>
 #include <set>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -271,6 +272,10 @@ class FieldReader {
   void operator()(const char* key, double* p) { s_->number(key, p); }
   void operator()(const char* key, int* p) { s_->integer(key, p); }
   void operator()(const char* key, std::string* p) { s_->text(key, p); }
+  template <typename E, typename = std::enable_if_t<std::is_enum_v<E>>>
+  void operator()(const char* key, E* p) {
+    s_->enumeration(key, p);
+  }
   template <int N>
   void operator()(const char* key, Eigen::Matrix<double, N, 1>* p) {
     s_->vector(key, p);

@@ -134,6 +134,7 @@ FieldText fields(const AppConfig& c) {
   put("trajectory.lemniscate.laps", c.trajectory.lemniscate.laps);
   put("trajectory.lemniscate.ramp_s", c.trajectory.lemniscate.ramp_s);
   put("trajectory.multi_laps", c.trajectory.multi_laps);
+  put("trajectory.feasibility", c.trajectory.feasibility);
   put("daemon.bind_address", c.daemon.bind_address);
   put("daemon.pose_port", c.daemon.pose_port);
   put("daemon.wheel_port", c.daemon.wheel_port);
@@ -400,6 +401,7 @@ trajectory:
   circle: {diameter_m: 10, speed_mps: 0.2, laps: 2.5, center_m: [1, 5], ramp_s: 6}
   lemniscate: {half_length_m: 8, half_width_m: 4, period_s: 200, laps: 2, ramp_s: 5}
   multi_laps: 4
+  feasibility: reject
 daemon:
   bind_address: 0.0.0.0
   pose_port: 5001
@@ -524,6 +526,7 @@ simulator:
   EXPECT_EQ(t.lemniscate.laps, 2);
   EXPECT_EQ(t.lemniscate.ramp_s, 5.0);
   EXPECT_EQ(t.multi_laps, 4);
+  EXPECT_EQ(t.feasibility, FeasibilityPolicy::kReject);
 
   const DaemonParams& d = c.daemon;
   EXPECT_EQ(d.bind_address, "0.0.0.0");
@@ -719,6 +722,7 @@ void expect_round_trip(const char* yaml_key, E AppConfig::*unused = nullptr) {
 TEST(Config, EnumNamesRoundTrip) {
   expect_round_trip<Integrator>("ocp.integrator");
   expect_round_trip<EffortTerm>("ocp.effort");
+  expect_round_trip<FeasibilityPolicy>("trajectory.feasibility");
   expect_round_trip<SolverBackend>("solver.backend");
   expect_round_trip<HessianMode>("solver.ipopt.hessian");
   EXPECT_STREQ(enum_name(SolverBackend::kRti), "rti");

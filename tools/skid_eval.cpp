@@ -14,6 +14,7 @@
 
 #include "app_config.hpp"
 #include "skid/config.hpp"
+#include "skid/feasibility.hpp"
 #include "skid/names.hpp"
 #include "skid/sim.hpp"
 #include "skid_version.hpp"
@@ -161,6 +162,19 @@ int main(int argc, char** argv) {
     if (!t) {
       std::fprintf(stderr, "skid-eval: --trajectory %s: %s\n", name.c_str(), error.c_str());
       return 66;
+    }
+    // Where the reference leaves the wheel bounds, and by how much (before the run: its
+    // tracking error there is the reference's, not the controller's).
+    skid::FeasibilityReport feasibility;
+    const bool go_on = skid::check_reference(*t, config.platform, config.ocp,
+                                             config.trajectory.feasibility, &feasibility, &error);
+    if (!feasibility.feasible()) {
+      std::fprintf(stderr, "skid-eval: %s: reference outside the wheel bounds:\n%s",
+                   t->name().c_str(), skid::feasibility_text(feasibility).c_str());
+    }
+    if (!go_on) {
+      std::fprintf(stderr, "skid-eval: %s\n", error.c_str());
+      return 65;  // EX_DATAERR: the trajectory is not drivable
     }
     trajs.push_back(std::move(t));
   }

@@ -5,6 +5,7 @@
 #include "skid/model.hpp"
 #include "skid/ocp.hpp"
 #include "skid/solver.hpp"
+#include "skid/trajectory.hpp"
 
 namespace skid {
 
@@ -32,6 +33,12 @@ struct EnumNames<HessianMode> {
       {HessianMode::kLimitedMemory, "limited-memory"},
       {HessianMode::kExact, "exact"},
       {HessianMode::kGaussNewton, "gauss-newton"}};
+};
+
+template <>
+struct EnumNames<FeasibilityPolicy> {
+  static constexpr EnumName<FeasibilityPolicy> kTable[] = {{FeasibilityPolicy::kWarn, "warn"},
+                                                           {FeasibilityPolicy::kReject, "reject"}};
 };
 
 template <>

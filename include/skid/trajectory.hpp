@@ -60,6 +60,11 @@ struct LemniscateParams {
   }
 };
 
+// What to do with a reference whose wheel speeds or accelerations leave the OCP's bounds
+// (skid/feasibility.hpp): warn (report where and by how much, run anyway) or reject (refuse to
+// start).
+enum class FeasibilityPolicy { kWarn, kReject };
+
 // YAML section "trajectory": a built-in type by name (see trajectory_types()) or a file path.
 struct TrajectoryConfig {
   std::string name = "lemniscate";   // circle | lemniscate | multi-lemniscate | file path
@@ -67,6 +72,7 @@ struct TrajectoryConfig {
   CircleParams circle;
   LemniscateParams lemniscate;
   int multi_laps = 3;                // laps of "multi-lemniscate"
+  FeasibilityPolicy feasibility = FeasibilityPolicy::kWarn;
   // Every built-in type's parameters (also those of types not named, as the config file sets
   // them all); keys "trajectory.*".
   bool IsValid(std::string* error) const;
@@ -77,6 +83,7 @@ struct TrajectoryConfig {
     f("circle", &circle);
     f("lemniscate", &lemniscate);
     f("multi_laps", &multi_laps);
+    f("feasibility", &feasibility);
   }
 };
 

@@ -5,6 +5,7 @@
 // (daemon_summary.hpp).
 #include <boost/asio/io_context.hpp>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -16,6 +17,7 @@
 #include "log.hpp"
 #include "signals.hpp"
 #include "skid/config.hpp"
+#include "skid/feasibility.hpp"
 #include "skid/names.hpp"
 #include "status.hpp"
 #include "udp.hpp"
@@ -52,6 +54,12 @@ int main(int argc, char** argv) {
   }
   std::unique_ptr<Trajectory> trajectory;
   if (const int rc = make_trajectory_or_report("skid-nmpcd", config, &trajectory)) return rc;
+  FeasibilityReport feasibility;
+  if (!check_reference(*trajectory, config.platform, config.ocp, config.trajectory.feasibility,
+                       &feasibility, &error)) {
+    report("skid-nmpcd", "invalid configuration: %s", error.c_str());
+    return kExitConfig;
+  }
   if (check_only) {
     std::printf("skid-nmpcd: configuration OK (%s)\n",
                 config_files.empty() ? def.c_str() : config_files.back().c_str());
@@ -83,6 +91,13 @@ int main(int argc, char** argv) {
       "trajectory %s (%.1f s)",
       d.bind_address.c_str(), d.pose_port, d.wheel_port, d.command_address.c_str(), d.command_port,
       d.control_rate_hz, backend, trajectory->name().c_str(), trajectory->duration_s());
+  // Before the loop starts (it never logs): where the reference leaves the wheel bounds.
+  if (!feasibility.feasible()) {
+    log(LogLevel::kWarn, "trajectory %s leaves the wheel bounds (trajectory.feasibility: warn):",
+        trajectory->name().c_str());
+    std::istringstream lines(feasibility_text(feasibility));
+    for (std::string line; std::getline(lines, line);) log(LogLevel::kWarn, "  %s", line.c_str());
+  }
 
   PacketIntake intake(d, &core);
   // On the heap: the event queue and the histograms are too large for the stack.

@@ -566,6 +566,16 @@ def scenario_config(args):
                 name = os.path.basename(cmd[0])  # both validate the whole file
                 check(r.returncode == 78 and key in r.stderr,
                       f"{name}: {text.strip()} -> exit {r.returncode}, '{r.stderr.strip()[:100]}'")
+        # A 2 m circle at 0.25 m/s needs 0.025 rad/s on the inner wheel (u_min 0.1): warned by
+        # default, refused with trajectory.feasibility: reject.
+        tight = "trajectory: {name: circle, circle: {diameter_m: 2.0}%s}\n"
+        for policy, want in [("", 0), (", feasibility: reject", 78)]:
+            with open(bad, "w") as f:
+                f.write(tight % policy)
+            r = subprocess.run(run.daemon_cmd() + ["--config", bad, "--check-config"], capture_output=True,
+                               text=True, timeout=30)
+            check(r.returncode == want and (want == 0 or "trajectory.feasibility: reject" in r.stderr),
+                  f"tight circle{policy}: exit {r.returncode} ({want}), '{r.stderr.strip()[:120]}'")
         taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         taken.bind(("127.0.0.1", run.pose_port))
         try:
