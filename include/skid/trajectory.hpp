@@ -60,6 +60,11 @@ struct LemniscateParams {
   }
 };
 
+// What to do with a reference whose wheel speeds or accelerations leave the OCP's bounds
+// (skid/feasibility.hpp): warn (report where and by how much, run anyway) or reject (refuse to
+// start).
+enum class FeasibilityPolicy { kWarn, kReject };
+
 // YAML section "trajectory": a built-in type by name (see trajectory_types()) or a file path.
 struct TrajectoryConfig {
   std::string name = "lemniscate";   // circle | lemniscate | multi-lemniscate | file path
@@ -67,6 +72,7 @@ struct TrajectoryConfig {
   CircleParams circle;
   LemniscateParams lemniscate;
   int multi_laps = 3;                // laps of "multi-lemniscate"
+  FeasibilityPolicy feasibility = FeasibilityPolicy::kWarn;
   // Every built-in type's parameters (also those of types not named, as the config file sets
   // them all); keys "trajectory.*".
   bool IsValid(std::string* error) const;
@@ -77,6 +83,7 @@ struct TrajectoryConfig {
     f("circle", &circle);
     f("lemniscate", &lemniscate);
     f("multi_laps", &multi_laps);
+    f("feasibility", &feasibility);
   }
 };
 
@@ -84,7 +91,10 @@ struct TrajectoryConfig {
 std::unique_ptr<Trajectory> make_circle(const CircleParams& p);
 std::unique_ptr<Trajectory> make_lemniscate(const LemniscateParams& p);
 // Loads CSV (`t,x,y` or `t,x,y,alpha`) or TUM (`t tx ty tz qx qy qz qw`, `#` comments) and
-// interpolates it smoothly (C2). On failure returns nullptr and sets *error (naming the line).
+// interpolates it smoothly (C2). Without a heading (CSV `t,x,y`, or TUM with only identity
+// quaternions) the heading is the direction of motion, and where the path is at rest (start,
+// pauses, end) the direction of the next motion (the last one at the end).
+// On failure returns nullptr and sets *error (naming the line).
 std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error);
 
 // A built-in trajectory type: its name in config files and on command lines, how to build it
