@@ -107,3 +107,7 @@ daemon:
     log_file: ""               # "" = stderr (journald under systemd)
     warn_throttle_s: 1.0       # at most one warning of a kind per this
   histogram_max_us: 100000     # cycle-time histogram range (1 us bins)
+  max_send_failures: 20        # K failed command sends in a row (20 ms): send fault, STOP attempted,
+                               # watchdog pings stop (systemd restarts the daemon)
+  receive_buffer_bytes: 0      # SO_RCVBUF of each input socket; 0 = kernel default (the granted
+                               # size is logged at start)

@@ -161,6 +161,8 @@ FieldText fields(const AppConfig& c) {
   put("daemon.status.log_file", c.daemon.status.log_file);
   put("daemon.status.warn_throttle_s", c.daemon.status.warn_throttle_s);
   put("daemon.histogram_max_us", c.daemon.histogram_max_us);
+  put("daemon.max_send_failures", c.daemon.max_send_failures);
+  put("daemon.receive_buffer_bytes", c.daemon.receive_buffer_bytes);
   put("simulator.bind_address", c.simulator.bind_address);
   put("simulator.command_port", c.simulator.command_port);
   put("simulator.pose_address", c.simulator.pose_address);
@@ -421,6 +423,8 @@ daemon:
   realtime: {fifo_priority: 80, cpu_affinity: 1, lock_memory: true}
   status: {interval_s: 2.0, log_level: debug, log_file: /tmp/skid.log, warn_throttle_s: 5}
   histogram_max_us: 20000
+  max_send_failures: 7
+  receive_buffer_bytes: 65536
 simulator:
   bind_address: 10.0.0.5
   command_port: 6003
@@ -553,6 +557,8 @@ simulator:
   EXPECT_EQ(d.status.log_file, "/tmp/skid.log");
   EXPECT_EQ(d.status.warn_throttle_s, 5.0);
   EXPECT_EQ(d.histogram_max_us, 20000);
+  EXPECT_EQ(d.max_send_failures, 7);
+  EXPECT_EQ(d.receive_buffer_bytes, 65536);
 
   const SimProcessParams& s = c.simulator;
   EXPECT_EQ(s.bind_address, "10.0.0.5");
@@ -768,6 +774,11 @@ TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
             "daemon.control_rate_hz: must be in (0, 10000], got 0");
   EXPECT_EQ(apply_error("daemon: {pose_timeout_s: -1}"),
             "daemon.pose_timeout_s: must be in (0, 60], got -1");
+  EXPECT_EQ(apply_error("daemon: {max_send_failures: 0}"),
+            "daemon.max_send_failures: must be in [1, 1000000], got 0");
+  EXPECT_EQ(apply_error("daemon: {receive_buffer_bytes: 100}"),
+            "daemon.receive_buffer_bytes: must be in [4096, 268435456], got 100");
+  EXPECT_EQ(apply_error("daemon: {receive_buffer_bytes: 0}"), "");
   EXPECT_EQ(apply_error("daemon: {max_consecutive_failures: 0}"),
             "daemon.max_consecutive_failures: must be in [1, 1000000], got 0");
   EXPECT_EQ(apply_error("daemon: {realtime: {fifo_priority: 100}}"),

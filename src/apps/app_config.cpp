@@ -53,6 +53,8 @@ void read(Section& s, DaemonParams* p) {
   read_sub(s, "realtime", &p->realtime);
   read_sub(s, "status", &p->status);
   s.integer("histogram_max_us", &p->histogram_max_us);
+  s.integer("max_send_failures", &p->max_send_failures);
+  s.integer("receive_buffer_bytes", &p->receive_buffer_bytes);
 }
 
 void read(Section& s, SimProcessParams* p) {
@@ -188,6 +190,9 @@ bool validate(const DaemonParams& d, std::string* error, const std::string& pref
   check(c, d.realtime);
   check(c, d.status);
   c.int_range("histogram_max_us", d.histogram_max_us, 1000, 10000000);
+  c.int_range("max_send_failures", d.max_send_failures, 1, 1000000);
+  if (d.receive_buffer_bytes != 0)  // 0: keep the kernel's default
+    c.int_range("receive_buffer_bytes", d.receive_buffer_bytes, 4096, 1 << 28);
   if (c.ok() && d.control_rate_hz > 0) {
     const double period_s = 1.0 / d.control_rate_hz;
     c.require("wheel_timeout_s", d.wheel_timeout_s >= period_s,

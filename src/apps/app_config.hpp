@@ -61,6 +61,10 @@ struct DaemonParams : SafetyParams {
   RealtimeParams realtime;
   StatusParams status;
   int histogram_max_us = 100000;      // cycle-time histogram range (1 us bins)
+  // I/O health (docs/daemon.md, "Sockets and clocks" and "Health").
+  int max_send_failures = 20;         // K failed command sends in a row: send fault (STOP attempted,
+                                      // watchdog pings stop)
+  int receive_buffer_bytes = 0;       // SO_RCVBUF of each input socket; 0 = the kernel's default
 };
 
 // skid-sim (tools/): the low-level controller and the platform as a process. Its ports

@@ -19,6 +19,10 @@ void install_stop_signals() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGTERM, &sa, nullptr);
   sigaction(SIGINT, &sa, nullptr);
+  // SIGHUP (terminal or session gone) and SIGQUIT would otherwise end the process without STOP
+  // (SIGQUIT with a core dump); a daemon has no configuration reload, so both mean "stop".
+  sigaction(SIGHUP, &sa, nullptr);
+  sigaction(SIGQUIT, &sa, nullptr);
 }
 
 int stop_signal() { return g_signal.load(std::memory_order_relaxed); }

@@ -373,15 +373,15 @@ def scenario_inject(args):
 
 
 def scenario_sigterm(args):
-    """SIGTERM (and SIGINT): STOP is sent, the summary is written, exit 0. Under systemd
-    (NOTIFY_SOCKET, WATCHDOG_USEC set as systemd sets them): READY=1, STATUS=, WATCHDOG=1,
-    STOPPING=1."""
-    for sig in (signal.SIGTERM, signal.SIGINT):
+    """SIGTERM, SIGINT, SIGHUP and SIGQUIT: STOP is sent three times, the summary is written, exit
+    0. Under systemd (NOTIFY_SOCKET, WATCHDOG_USEC set as systemd sets them; all but SIGINT):
+    READY=1, STATUS=, WATCHDOG=1, STOPPING=1."""
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGQUIT):
         run = Run(args, "sigterm")
         notify = None
         try:
             env = None
-            if sig == signal.SIGTERM:
+            if sig != signal.SIGINT:
                 notify_path = os.path.join(run.dir, "notify.sock")
                 notify = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
                 notify.bind(notify_path)
@@ -410,9 +410,12 @@ def scenario_sigterm(args):
             check(run.stop(run.sims[0]) == 0, "simulator exits 0")
             s, sm = load(run.daemon_json), load(run.sims[0].json)["simulator"]
             check(s["stop_sent"], "daemon summary: STOP sent")
+            # (SIGQUIT's default action would dump core without STOP, SIGHUP's end it without)
+            check(s["exit_reason"] == "signal", f"daemon summary: exit reason {s['exit_reason']} (signal)")
             check(s["mode_changes"][-1]["to"] == "STOP" and s["mode_changes"][-1]["reason"] == "signal",
                   "last mode change: STOP (signal)")
-            check(sm["last_command_mode"] == "stop" and sm["commands_by_mode"]["stop"] >= 1,
+            # three STOPs on the way out (loopback does not drop them; the run had none before)
+            check(sm["last_command_mode"] == "stop" and sm["commands_by_mode"]["stop"] >= 3,
                   f"simulator received STOP ({sm['commands_by_mode']['stop']} STOP commands) last")
             for k in ["cycles", "overruns", "cycle_time_us", "share_under_1ms", "packets", "backlog_dropped",
                       "mode_changes", "fallbacks"]:
