@@ -7,21 +7,56 @@
 namespace skid {
 
 ControlLoop::ControlLoop(const DaemonParams& d, DaemonCore* core, PacketIntake* intake,
-                         const LoopSockets& io)
+                         const LoopSockets& io, const Trajectory* trajectory)
     : d_(d),
       core_(core),
       intake_(intake),
       io_(io),
+      trajectory_(trajectory),
       start_ns_(rt::now_ns()),
       timer_(static_cast<int64_t>(1e9 / d.control_rate_hz + 0.5)),
       stats_(d.histogram_max_us) {}
 
-void ControlLoop::send(const CycleResult& r) {
+void ControlLoop::send(const CycleResult& r, int64_t now_ns) {
   const protocol::WheelCommandMessage cmd =
-      make_command(r, command_seq_++, static_cast<uint64_t>(rt::now_ns()));
+      make_command(r, command_seq_++, static_cast<uint64_t>(now_ns));
   const std::size_t n = protocol::encode(cmd, out_, sizeof out_);
-  if (io_.wheel->send_to(out_, n, io_.command)) ++stats_.commands_sent;
-  else ++stats_.send_errors;
+  if (io_.wheel->send_to(out_, n, io_.command)) {
+    ++stats_.commands_sent;
+    stats_.send_failures_in_row = 0;
+    return;
+  }
+  ++stats_.send_errors;
+  stats_.max_send_failures_in_row = std::max(stats_.max_send_failures_in_row, ++stats_.send_failures_in_row);
+  if (stats_.send_failures_in_row < d_.max_send_failures || stats_.send_fault) return;
+  // The platform no longer hears us (docs/daemon.md, "Health"): latch STOP in the core (the next
+  // sends are STOP attempts), stop the watchdog pings and tell the status side once.
+  stats_.send_fault = true;
+  send_fault_.store(true, std::memory_order_relaxed);
+  core_->request_stop(daemon_s(now_ns), "send_fault");
+  Event e;
+  e.kind = EventKind::kSendFault;
+  e.time_s = daemon_s(now_ns);
+  e.send_errors = stats_.send_errors;
+  e.send_errno = io_.wheel->last_send_errno();
+  e.send_fault = true;
+  events_.push(e);
+}
+
+void ControlLoop::note_stall(int64_t t0) {
+  const int64_t gap = t0 - last_cycle_start_ns_;
+  const bool stall = last_cycle_start_ns_ != 0 && rt::ns_to_s(gap) > d_.wheel_timeout_s;
+  last_cycle_start_ns_ = t0;
+  if (!stall) return;
+  // Nothing else to do here: the samples read next carry their kernel receive times, so the
+  // core sees them as old as they are (docs/daemon.md, "Sockets and clocks").
+  ++stats_.stalls;
+  stats_.stall_max_s = std::max(stats_.stall_max_s, rt::ns_to_s(gap));
+  Event e;
+  e.kind = EventKind::kStall;
+  e.time_s = daemon_s(t0);
+  e.stall_s = rt::ns_to_s(gap);
+  events_.push(e);
 }
 
 void ControlLoop::record_times(const CycleResult& r, int64_t deadline, int64_t t0, int64_t t1,
@@ -73,6 +108,14 @@ void ControlLoop::push_events(const CycleResult& r, int64_t t2, int64_t t3) {
     e.foreign = io_.pose->foreign_dropped() + io_.wheel->foreign_dropped();
     e.cycle_p99_us = stats_.cycle.percentile(0.99);
     e.traj_t_s = r.trajectory_time_s;
+    e.send_errors = stats_.send_errors;
+    e.send_errno = io_.wheel->last_send_errno();
+    e.send_fault = stats_.send_fault;
+    if (trajectory_ && core_->estimator().has_pose() && r.state != State::kWaitData) {
+      // Once per status interval: the estimated position against the reference of this command.
+      const Pose est = core_->estimator().estimate(daemon_s(t3));
+      e.error_m = (est.head<2>() - trajectory_->sample(r.trajectory_time_s).pose.head<2>()).norm();
+    }
     events_.push(e);
   }
 }
@@ -93,6 +136,7 @@ void ControlLoop::run(double duration_s) {
     const int64_t deadline = timer_.wait();
     const int64_t t0 = rt::now_ns();
     if (end_ns && t0 >= end_ns) break;
+    note_stall(t0);
     io_.pose->drain([&](const uint8_t* p, std::size_t n, int64_t rx, const auto&) {
       intake_->pose_packet(p, n, rx, daemon_s(rx));
     }, 1024);
@@ -102,7 +146,7 @@ void ControlLoop::run(double duration_s) {
     const int64_t t1 = rt::now_ns();
     const CycleResult r = core_->cycle(daemon_s(t1));
     const int64_t t2 = rt::now_ns();
-    send(r);
+    send(r, t2);
     const int64_t t3 = rt::now_ns();
     if (r.initialised) {
       // The converged start-up solve is not a real-time cycle: report it apart and re-anchor.
@@ -120,7 +164,7 @@ void ControlLoop::run(double duration_s) {
   core_->request_stop(daemon_s(rt::now_ns()), stop_signal() ? "signal" : "duration_elapsed");
   CycleResult stop;  // zero speeds, input pair (0, 0): "no inputs"
   stop.state = State::kStop;
-  for (int i = 0; i < 3; ++i) send(stop);
+  for (int i = 0; i < 3; ++i) send(stop, rt::now_ns());
   stats_.stop_sent = true;
   done_.store(true);
 }

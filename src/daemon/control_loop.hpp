@@ -14,12 +14,13 @@
 #include "rt.hpp"
 #include "skid/config.hpp"
 #include "skid/metrics.hpp"
+#include "skid/trajectory.hpp"
 #include "spsc_queue.hpp"
 #include "udp.hpp"
 
 namespace skid {
 
-enum class EventKind { kModeChange, kStatus, kInitSolve };
+enum class EventKind { kModeChange, kStatus, kInitSolve, kSendFault, kStall };
 // Plain data only: pushed by the real-time loop, so no strings.
 struct Event {
   EventKind kind = EventKind::kStatus;
@@ -33,6 +34,11 @@ struct Event {
   int iterations = 0;
   bool usable = false;
   double traj_t_s = 0.0;
+  long send_errors = 0;      // failed command sends so far
+  int send_errno = 0;        // errno of the newest failed send
+  bool send_fault = false;   // max_send_failures in a row happened (latched)
+  double error_m = 0.0;      // tracking error (position) of the newest cycle
+  double stall_s = 0.0;      // kStall: time between the two cycle starts
 };
 using EventQueue = SpscQueue<Event, 1024>;
 
@@ -45,6 +51,12 @@ struct LoopStats {
   long init_cycles = 0;
   double init_solve_us_max = 0.0;
   long commands_sent = 0, send_errors = 0;
+  long send_failures_in_row = 0, max_send_failures_in_row = 0;
+  bool send_fault = false;  // daemon.max_send_failures in a row: latched until restart
+  // Cycles that started more than wheel_timeout_s after the previous one (the process was not
+  // scheduled: SIGSTOP, a VM pause, a higher-priority hog) and the longest gap.
+  long stalls = 0;
+  double stall_max_s = 0.0;
   long cycles_over_1ms = 0;
   bool stop_sent = false;
 };
@@ -59,7 +71,9 @@ struct LoopSockets {
 class ControlLoop {
  public:
   // The daemon clock starts now (mode-change times are seconds after start_ns()).
-  ControlLoop(const DaemonParams& d, DaemonCore* core, PacketIntake* intake, const LoopSockets& io);
+  // `trajectory` (optional) gives the tracking error of the status records.
+  ControlLoop(const DaemonParams& d, DaemonCore* core, PacketIntake* intake, const LoopSockets& io,
+              const Trajectory* trajectory = nullptr);
   ControlLoop(const ControlLoop&) = delete;
   ControlLoop& operator=(const ControlLoop&) = delete;
 
@@ -71,6 +85,8 @@ class ControlLoop {
   EventQueue& events() { return events_; }
   const EventQueue& events() const { return events_; }
   long heartbeat() const { return heartbeat_.load(std::memory_order_relaxed); }
+  // daemon.max_send_failures commands in a row could not be sent: the watchdog must not be pinged.
+  bool send_fault() const { return send_fault_.load(std::memory_order_relaxed); }
   bool done() const { return done_.load(); }
   // The real-time settings' failures (empty: all applied); nullptr until they were applied.
   const std::string* rt_messages() const {
@@ -84,7 +100,8 @@ class ControlLoop {
   double daemon_s(int64_t ns) const { return rt::ns_to_s(ns - start_ns_); }
 
  private:
-  void send(const CycleResult& r);
+  void send(const CycleResult& r, int64_t now_ns);
+  void note_stall(int64_t t0);
   void record_times(const CycleResult& r, int64_t deadline, int64_t t0, int64_t t1, int64_t t2,
                     int64_t t3);
   void push_events(const CycleResult& r, int64_t t2, int64_t t3);
@@ -93,16 +110,19 @@ class ControlLoop {
   DaemonCore* core_;
   PacketIntake* intake_;
   LoopSockets io_;
+  const Trajectory* trajectory_;
   const int64_t start_ns_;
   rt::PeriodicTimer timer_;
   LoopStats stats_;
   EventQueue events_;
   std::atomic<bool> done_{false};
   std::atomic<long> heartbeat_{0};
+  std::atomic<bool> send_fault_{false};
   std::string rt_messages_;
   std::atomic<bool> rt_applied_{false};
   uint8_t out_[protocol::kMaxMessageSize] = {};
   uint32_t command_seq_ = 0;
+  int64_t last_cycle_start_ns_ = 0;
   int64_t status_every_ns_ = 0, next_status_ns_ = 0;
 };
 

@@ -40,6 +40,16 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.slip_avg_rad_s = cc.slip_count ? cc.slip_sum_rad_s / cc.slip_count : 0.0;
   s.commands_sent = st.commands_sent;
   s.send_errors = st.send_errors;
+  s.max_send_failures_in_row = st.max_send_failures_in_row;
+  s.send_fault = st.send_fault;
+  s.stalls = st.stalls;
+  s.stall_max_s = st.stall_max_s;
+  s.pose_kernel_dropped = io.pose->kernel_dropped();
+  s.wheel_kernel_dropped = io.wheel->kernel_dropped();
+  s.pose_untimestamped = io.pose->untimestamped();
+  s.wheel_untimestamped = io.wheel->untimestamped();
+  s.pose_receive_buffer_bytes = io.pose->receive_buffer_granted();
+  s.wheel_receive_buffer_bytes = io.wheel->receive_buffer_granted();
   s.stop_sent = st.stop_sent;
   s.trajectory_time_s = core.trajectory_time_s();
   s.final_state = to_string(core.state());
@@ -84,6 +94,14 @@ Json to_json(const DaemonSummary& s) {
   j["slip_rad_s"] = Json{{"max", s.slip_max_rad_s}, {"avg", s.slip_avg_rad_s}};
   j["commands_sent"] = s.commands_sent;
   j["send_errors"] = s.send_errors;
+  j["max_send_failures_in_row"] = s.max_send_failures_in_row;
+  j["send_fault"] = s.send_fault;
+  j["stalls"] = s.stalls;
+  j["stall_max_s"] = s.stall_max_s;
+  j["kernel_dropped"] = Json{{"pose", s.pose_kernel_dropped}, {"wheel_speeds", s.wheel_kernel_dropped}};
+  j["untimestamped"] = Json{{"pose", s.pose_untimestamped}, {"wheel_speeds", s.wheel_untimestamped}};
+  j["receive_buffer_bytes"] =
+      Json{{"pose", s.pose_receive_buffer_bytes}, {"wheel_speeds", s.wheel_receive_buffer_bytes}};
   j["stop_sent"] = s.stop_sent;
   j["trajectory_time_s"] = s.trajectory_time_s;
   j["final_state"] = s.final_state;

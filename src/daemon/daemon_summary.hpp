@@ -31,6 +31,13 @@ struct DaemonSummary {
   long run_cycles = 0, odometry_cycles = 0, fallbacks = 0, non_finite_estimates = 0;
   double slip_max_rad_s = 0.0, slip_avg_rad_s = 0.0;
   long commands_sent = 0, send_errors = 0;
+  long max_send_failures_in_row = 0;
+  bool send_fault = false;  // daemon.max_send_failures in a row (docs/daemon.md, "Health")
+  long stalls = 0;
+  double stall_max_s = 0.0;
+  long pose_kernel_dropped = 0, wheel_kernel_dropped = 0;  // SO_RXQ_OVFL
+  long pose_untimestamped = 0, wheel_untimestamped = 0;    // no kernel receive time
+  int pose_receive_buffer_bytes = 0, wheel_receive_buffer_bytes = 0;  // SO_RCVBUF granted
   bool stop_sent = false;
   double trajectory_time_s = 0.0;
   std::string final_state;

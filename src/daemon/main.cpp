@@ -71,8 +71,10 @@ int main(int argc, char** argv) {
   boost::asio::io_context io;
   UdpEndpoint pose_sock(io), wheel_sock(io);
   LoopSockets sockets{&pose_sock, &wheel_sock, {}};
-  if (!pose_sock.open(d.bind_address, static_cast<uint16_t>(d.pose_port), d.allowed_senders, &error) ||
-      !wheel_sock.open(d.bind_address, static_cast<uint16_t>(d.wheel_port), d.allowed_senders, &error) ||
+  if (!pose_sock.open(d.bind_address, static_cast<uint16_t>(d.pose_port), d.allowed_senders, &error,
+                      d.receive_buffer_bytes) ||
+      !wheel_sock.open(d.bind_address, static_cast<uint16_t>(d.wheel_port), d.allowed_senders,
+                       &error, d.receive_buffer_bytes) ||
       !UdpEndpoint::make_endpoint(d.command_address, static_cast<uint16_t>(d.command_port),
                                   &sockets.command, &error)) {
     log(LogLevel::kError, "%s", error.c_str());
@@ -83,10 +85,12 @@ int main(int argc, char** argv) {
       "trajectory %s (%.1f s)",
       d.bind_address.c_str(), d.pose_port, d.wheel_port, d.command_address.c_str(), d.command_port,
       d.control_rate_hz, backend, trajectory->name().c_str(), trajectory->duration_s());
+  log(LogLevel::kInfo, "receive buffers: pose %d bytes, wheel speeds %d bytes (asked %d, 0 = default)",
+      pose_sock.receive_buffer_granted(), wheel_sock.receive_buffer_granted(), d.receive_buffer_bytes);
 
   PacketIntake intake(d, &core);
   // On the heap: the event queue and the histograms are too large for the stack.
-  const auto loop = std::make_unique<ControlLoop>(d, &core, &intake, sockets);
+  const auto loop = std::make_unique<ControlLoop>(d, &core, &intake, sockets, trajectory.get());
   std::thread loop_thread([&]() { loop->run(duration_s); });
   run_status(*loop, d.status, log);
   loop_thread.join();
@@ -97,9 +101,12 @@ int main(int argc, char** argv) {
   s.control_rate_hz = d.control_rate_hz;
   log(LogLevel::kInfo,
       "stopped (%s): %ld cycles, %ld overruns, cycle median %.0f us p99 %.0f us max %.0f us, "
-      "pose %s, wheel speeds %s",
+      "pose %s, wheel speeds %s, %ld send errors%s, %ld stalls (longest %.3f s), kernel drops "
+      "pose %ld wheel speeds %ld",
       s.exit_reason.c_str(), s.cycles, s.overruns, s.cycle_time_us.median, s.cycle_time_us.p99,
-      s.cycle_time_us.max, s.pose_packets.to_string().c_str(), s.wheel_packets.to_string().c_str());
+      s.cycle_time_us.max, s.pose_packets.to_string().c_str(), s.wheel_packets.to_string().c_str(),
+      s.send_errors, s.send_fault ? " (send fault)" : "", s.stalls, s.stall_max_s,
+      s.pose_kernel_dropped, s.wheel_kernel_dropped);
   if (!summary_path.empty() && !write_json_file(summary_path, to_json(s), &error))
     log(LogLevel::kError, "%s", error.c_str());
   return 0;

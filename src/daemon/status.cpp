@@ -2,14 +2,16 @@
 
 #include <systemd/sd-daemon.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <thread>
 
 namespace skid {
 
 namespace {
 
-// Logs one event; overrun warnings at most once per warn_throttle_s.
+// Logs one event and reports it to systemd; warnings of a kind at most once per warn_throttle_s.
 class EventLog {
  public:
   EventLog(const StatusParams& p, Log& log) : p_(p), log_(log) {}
@@ -18,67 +20,104 @@ class EventLog {
       case EventKind::kModeChange:
         log_(LogLevel::kInfo, "mode %s -> %s at %.3f s (%s), trajectory time %.3f s",
              to_string(e.from), to_string(e.to), e.time_s, e.reason, e.traj_t_s);
-        sd_notifyf(0, "STATUS=%s (%s)", to_string(e.to), e.reason);
+        if (!fault_) sd_notifyf(0, "STATUS=%s (%s)", to_string(e.to), e.reason);
         break;
       case EventKind::kInitSolve:
         log_(e.usable ? LogLevel::kInfo : LogLevel::kWarn, "start-up solve: %d iterations, %.1f ms%s",
              e.iterations, e.solve_us * 1e-3, e.usable ? "" : " (not usable, retrying)");
+        // READY=1 once the controller has converged on real data (docs/daemon.md, "systemd").
+        if (e.usable && !ready_) {
+          ready_ = true;
+          sd_notify(0, "READY=1");
+        }
+        break;
+      case EventKind::kSendFault:
+        fault_ = true;
+        log_(LogLevel::kError,
+             "send fault at %.3f s: daemon.max_send_failures commands failed in a row (%s, %ld "
+             "send errors in total); STOP attempted, watchdog pings stopped",
+             e.time_s, std::strerror(e.send_errno), e.send_errors);
+        sd_notifyf(0, "STATUS=FAULT: commands cannot be sent (%s), %ld send errors",
+                   std::strerror(e.send_errno), e.send_errors);
         break;
       case EventKind::kStatus:
-        log_(LogLevel::kDebug,
-             "%s t=%.1f s cycles %ld overruns %ld p99 %.0f us fallbacks %ld rejected pose %llu "
-             "wheel %llu foreign %ld",
-             to_string(e.to), e.traj_t_s, e.cycles, e.overruns, e.cycle_p99_us, e.fallbacks,
-             static_cast<unsigned long long>(e.pose_rejected),
-             static_cast<unsigned long long>(e.wheel_rejected), e.foreign);
-        if (e.overruns > last_overruns_ && e.time_s - last_warn_s_ >= p_.warn_throttle_s) {
-          log_(LogLevel::kWarn, "%ld overruns in the last %.1f s (%ld in total, cycle p99 %.0f us)",
-               e.overruns - last_overruns_, e.time_s - last_warn_s_, e.overruns, e.cycle_p99_us);
-          last_overruns_ = e.overruns;
-          last_warn_s_ = e.time_s;
-        }
+        status(e);
+        break;
+      case EventKind::kStall:
+        log_(LogLevel::kWarn, "stall at %.3f s: the loop did not run for %.3f s", e.time_s, e.stall_s);
         break;
     }
   }
+  bool ready() const { return ready_; }
 
  private:
+  void status(const Event& e) {
+    const unsigned long long rejected = e.pose_rejected + e.wheel_rejected;
+    log_(LogLevel::kDebug,
+         "%s t=%.1f s error %.3f m cycles %ld overruns %ld p99 %.0f us fallbacks %ld rejected pose "
+         "%llu wheel %llu foreign %ld send errors %ld",
+         to_string(e.to), e.traj_t_s, e.error_m, e.cycles, e.overruns, e.cycle_p99_us, e.fallbacks,
+         static_cast<unsigned long long>(e.pose_rejected),
+         static_cast<unsigned long long>(e.wheel_rejected), e.foreign, e.send_errors);
+    sd_notifyf(0, "STATUS=%s%s t=%.1f s error %.3f m overruns %ld rejected %llu send errors %ld",
+               e.send_fault ? "FAULT (send) " : "", to_string(e.to), e.traj_t_s, e.error_m,
+               e.overruns, rejected, e.send_errors);
+    if (e.overruns > last_overruns_ && throttle_ok(e.time_s, &last_overrun_warn_s_)) {
+      log_(LogLevel::kWarn, "%ld overruns since the last warning (%ld in total, cycle p99 %.0f us)",
+           e.overruns - last_overruns_, e.overruns, e.cycle_p99_us);
+      last_overruns_ = e.overruns;
+    }
+    if (e.send_errors > last_send_errors_ && throttle_ok(e.time_s, &last_send_warn_s_)) {
+      log_(LogLevel::kWarn, "%ld command sends failed since the last warning (%ld in total): %s",
+           e.send_errors - last_send_errors_, e.send_errors, std::strerror(e.send_errno));
+      last_send_errors_ = e.send_errors;
+    }
+  }
+  bool throttle_ok(double now_s, double* last_s) const {
+    if (now_s - *last_s < p_.warn_throttle_s) return false;
+    *last_s = now_s;
+    return true;
+  }
+
   const StatusParams& p_;
   Log& log_;
-  long last_overruns_ = 0;
-  double last_warn_s_ = 0.0;
+  bool ready_ = false, fault_ = false;
+  long last_overruns_ = 0, last_send_errors_ = 0;
+  double last_overrun_warn_s_ = -1e300, last_send_warn_s_ = -1e300;
 };
 
 }  // namespace
 
 void run_status(ControlLoop& loop, const StatusParams& p, Log& log) {
-  sd_notify(0, "READY=1\nSTATUS=waiting for pose and wheel speeds");
+  sd_notify(0, "STATUS=waiting for pose and wheel speeds");
   uint64_t watchdog_us = 0;
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_us) > 0;
+  // Pings a quarter interval apart; the thread wakes at least that often (WatchdogSec down to
+  // 10 ms: every 2.5 ms) and every 20 ms otherwise, for the loop's events.
+  const int64_t ping_every_ns = static_cast<int64_t>(watchdog_us) * 250;
+  const int64_t wait_ns = watchdog ? std::clamp<int64_t>(ping_every_ns, 100'000, 20'000'000)
+                                   : 20'000'000;
+  int64_t next_ping_ns = 0;
   EventLog log_event(p, log);
   long last_beat = -1;
-  int64_t next_ping_ns = 0;
   bool printed_rt = false;
   while (!loop.done()) {
     Event e;
-    bool any = false;
-    while (loop.events().pop(&e)) {
-      any = true;
-      log_event(e);
-    }
+    while (loop.events().pop(&e)) log_event(e);
     if (!printed_rt && loop.rt_messages()) {
       printed_rt = true;
       if (!loop.rt_messages()->empty())
         log(LogLevel::kWarn, "real-time settings degraded:\n%s", loop.rt_messages()->c_str());
     }
-    // Watchdog pings at a quarter of the interval, and only while the loop is cycling.
+    // Watchdog pings only while the loop is healthy: its cycles advance and its commands go out.
     const long beat = loop.heartbeat();
     const int64_t now = rt::now_ns();
-    if (watchdog && beat != last_beat && now >= next_ping_ns) {
+    if (watchdog && beat != last_beat && !loop.send_fault() && now >= next_ping_ns) {
       sd_notify(0, "WATCHDOG=1");
-      next_ping_ns = now + static_cast<int64_t>(watchdog_us) * 250;
+      next_ping_ns = now + ping_every_ns;
       last_beat = beat;
     }
-    if (!any) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(std::chrono::nanoseconds(wait_ns));
   }
   sd_notify(0, "STOPPING=1");
   Event e;

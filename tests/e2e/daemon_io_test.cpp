@@ -7,6 +7,8 @@
 #include <cmath>
 #include <fstream>
 #include <thread>
+#include <time.h>
+#include <chrono>
 
 #include "daemon_io.hpp"
 #include "rt.hpp"
@@ -96,6 +98,69 @@ TEST_F(UdpTest, DrainIsBoundedPerCall) {
   auto nop = [](const uint8_t*, std::size_t, int64_t, const auto&) {};
   EXPECT_EQ(rx.drain(nop, 20), 20);
   EXPECT_EQ(rx.drain(nop, 20), 10);
+}
+
+TEST(ClockConversion, RealtimeStampLandsOnTheMonotonicClock) {
+  // Synthetic clocks: realtime = monotonic + 1000 s; the offset was sampled in a 400 ns window.
+  const int64_t k = 1000'000'000'000;
+  const ClockOffset o = clock_offset_from(5'000'000'000, 5'000'000'200 + k, 5'000'000'400);
+  EXPECT_EQ(o.offset_ns, k);
+  EXPECT_EQ(o.error_ns, 200);
+  // A datagram stamped 50 ms before "now" (realtime) is 50 ms old on the monotonic clock.
+  EXPECT_EQ(realtime_to_monotonic_ns(4'950'000'000 + k, o, 5'000'001'000), 4'950'000'000);
+  // An NTP step backward after the stamp would put it in the future: clamped to now.
+  EXPECT_EQ(realtime_to_monotonic_ns(6'000'000'000 + k, o, 5'000'001'000), 5'000'001'000);
+  // The real clocks: a realtime read converted agrees with a monotonic read taken around it,
+  // within the sampled error plus the reads' own spread.
+  const ClockOffset live = sample_clock_offset();
+  EXPECT_GE(live.error_ns, 0);
+  const int64_t m0 = rt::now_ns();
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  const int64_t m1 = rt::now_ns();
+  const int64_t mono = realtime_to_monotonic_ns(ts.tv_sec * 1000000000LL + ts.tv_nsec, live, m1);
+  EXPECT_GE(mono, m0 - live.error_ns - 1000000) << "1 ms margin: no NTP step expected in a test";
+  EXPECT_LE(mono, m1);
+}
+
+TEST_F(UdpTest, ReceiveTimeIsTheKernelsNotTheReaders) {
+  UdpEndpoint rx(io_), tx(io_);
+  std::string err;
+  ASSERT_TRUE(rx.open("127.0.0.1", 0, {}, &err)) << err;
+  ASSERT_TRUE(tx.open("127.0.0.1", 0, {}, &err)) << err;
+  boost::asio::ip::udp::endpoint to;
+  ASSERT_TRUE(UdpEndpoint::make_endpoint("127.0.0.1", rx.local_port(), &to, &err));
+  const uint8_t b = 7;
+  const int64_t sent = rt::now_ns();
+  ASSERT_TRUE(tx.send_to(&b, 1, to));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the reader is late
+  int64_t rx_ns = 0;
+  ASSERT_EQ(rx.drain([&](const uint8_t*, std::size_t, int64_t t, const auto&) { rx_ns = t; }), 1);
+  const int64_t read = rt::now_ns();
+  EXPECT_EQ(rx.untimestamped(), 0);
+  EXPECT_GE(read - rx_ns, 50'000'000) << "age at the read >= the 50 ms the datagram waited";
+  EXPECT_GE(rx_ns, sent - 1'000'000) << "not before it was sent (1 ms: the clock offset's error)";
+}
+
+TEST_F(UdpTest, ReceiveBufferIsSetAndKernelDropsAreCounted) {
+  UdpEndpoint rx(io_), tx(io_);
+  std::string err;
+  ASSERT_TRUE(rx.open("127.0.0.1", 0, {}, &err, 8192)) << err;
+  ASSERT_TRUE(tx.open("127.0.0.1", 0, {}, &err)) << err;
+  // Linux doubles the request (bookkeeping overhead); the minimum is 2304 (SOCK_MIN_RCVBUF).
+  EXPECT_EQ(rx.receive_buffer_granted(), 16384);
+  boost::asio::ip::udp::endpoint to;
+  ASSERT_TRUE(UdpEndpoint::make_endpoint("127.0.0.1", rx.local_port(), &to, &err));
+  const uint8_t b[100] = {};
+  for (int i = 0; i < 500; ++i) tx.send_to(b, sizeof b, to);  // far more than 16 kB of skbs
+  auto nop = [](const uint8_t*, std::size_t, int64_t, const auto&) {};
+  const int read = rx.drain(nop, 1000);
+  EXPECT_GT(read, 0);
+  EXPECT_LT(read, 500);
+  // The kernel stamps its drop count on each datagram it queues: the drops show with the next one.
+  ASSERT_TRUE(tx.send_to(b, sizeof b, to));
+  EXPECT_EQ(rx.drain(nop, 1000), 1);
+  EXPECT_EQ(rx.kernel_dropped(), 500 - read) << "every datagram is read or counted as dropped";
 }
 
 TEST_F(UdpTest, BadAddressesAreErrorsNotCrashes) {

@@ -147,6 +147,37 @@ class Run:
             print(self.log(p)[-3000:])
 
 
+class Notify:
+    """A stand-in for systemd's notify socket: collects the sd_notify messages of one process."""
+
+    def __init__(self, run, watchdog_usec=400000):
+        self.path = os.path.join(run.dir, "notify.sock")
+        self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        self.sock.bind(self.path)
+        self.sock.settimeout(0.2)
+        self.msgs, self._stop = [], threading.Event()
+        self.env = dict(os.environ, NOTIFY_SOCKET=self.path, WATCHDOG_USEC=str(watchdog_usec))
+        self._th = threading.Thread(target=self._read, daemon=True)
+        self._th.start()
+
+    def _read(self):  # systemd reads at once; a full queue would block the sender
+        while not self._stop.is_set():
+            try:
+                self.msgs.append((time.monotonic(), self.sock.recv(4096).decode()))
+            except socket.timeout:
+                pass
+            except OSError:
+                break
+
+    def texts(self):
+        return [m for _, m in self.msgs]
+
+    def close(self):
+        self._stop.set()
+        self._th.join()
+        self.sock.close()
+
+
 def load(path):
     with open(path) as f:
         return json.load(f)
@@ -382,23 +413,8 @@ def scenario_sigterm(args):
         try:
             env = None
             if sig != signal.SIGINT:
-                notify_path = os.path.join(run.dir, "notify.sock")
-                notify = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-                notify.bind(notify_path)
-                notify.settimeout(0.2)
-                msgs, stop_reader = [], threading.Event()
-
-                def reader():  # systemd reads at once; a full queue would block the sender
-                    while not stop_reader.is_set():
-                        try:
-                            msgs.append(notify.recv(4096).decode())
-                        except socket.timeout:
-                            pass
-                        except OSError:
-                            break
-                th = threading.Thread(target=reader, daemon=True)
-                th.start()
-                env = dict(os.environ, NOTIFY_SOCKET=notify_path, WATCHDOG_USEC="400000")
+                notify = Notify(run)
+                env = notify.env
             run.start_sim()
             d = run.start_daemon(env)
             check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
@@ -422,10 +438,14 @@ def scenario_sigterm(args):
                 check(k in s, f"summary has {k}")
             if notify is not None:
                 time.sleep(0.3)
-                stop_reader.set()
-                th.join()
+                notify.close()
+                msgs = notify.texts()
                 text = "\n".join(msgs)
-                check(msgs and msgs[0].startswith("READY=1"), "sd_notify: READY=1 first")
+                ready = [i for i, m in enumerate(msgs) if m.startswith("READY=1")]
+                running = [i for i, m in enumerate(msgs) if "STATUS=RUN (started)" in m]
+                # READY=1 once, after the start-up solve (docs/daemon.md, "systemd"): before RUN
+                check(len(ready) == 1 and running and ready[0] < running[0],
+                      "sd_notify: READY=1 once, before the mode change to RUN")
                 check("STATUS=RUN (started)" in text, "sd_notify: STATUS on the mode change to RUN")
                 # 0.4 s watchdog, pinged every 0.1 s while the loop runs (> 1.5 s).
                 check(10 <= text.count("WATCHDOG=1") <= 60, f"sd_notify: {text.count('WATCHDOG=1')} watchdog pings")
@@ -434,9 +454,58 @@ def scenario_sigterm(args):
             run.dump()
             raise
         finally:
-            if notify is not None:
+            if notify is not None and not notify._stop.is_set():
                 notify.close()
             run.cleanup()
+
+
+def scenario_send_fault(args):
+    """Every command send fails (255.255.255.255 without SO_BROADCAST: EACCES): after
+    daemon.max_send_failures in a row the fault is visible (STATUS, log, summary), the core is
+    latched in STOP (never RUN) and the watchdog pings stop; SIGTERM still exits 0."""
+    k = 10
+    run = Run(args, "send-fault")
+    fault_yaml = os.path.join(run.dir, "fault.yaml")  # over test.yaml (a second "daemon:" there)
+    with open(fault_yaml, "w") as f:
+        f.write(f"daemon: {{command_address: 255.255.255.255, max_send_failures: {k}, "
+                f"status: {{interval_s: 0.2}}}}\n")
+    base_cmd = run.daemon_cmd
+    run.daemon_cmd = lambda: base_cmd() + ["--config", fault_yaml]
+    notify = Notify(run)
+    try:
+        run.start_sim()
+        d = run.start_daemon(notify.env)
+        check(run.wait_log(d, "send fault", 30), "daemon logs the send fault")
+        time.sleep(1.5)  # 0.4 s watchdog: systemd would have restarted the daemon by now
+        rc = run.stop(d, timeout_s=5.0)
+        check(rc == 0, f"daemon exits 0 on SIGTERM after the fault ({rc})")
+        time.sleep(0.3)
+        notify.close()
+        s = load(run.daemon_json)
+        check(s["send_fault"] and s["send_errors"] >= k and s["commands_sent"] == 0,
+              f"summary: send fault, {s['send_errors']} send errors, {s['commands_sent']} sent")
+        check(s["max_send_failures_in_row"] >= k, f"summary: {s['max_send_failures_in_row']} failures in a row")
+        reasons = [(m["to"], m["reason"]) for m in s["mode_changes"]]
+        # (the simulator's data may start RUN before the K-th failed send)
+        check(("STOP", "send_fault") in reasons and reasons[-1] == ("STOP", "send_fault"),
+              f"core latched in STOP by the fault, no RUN after it ({reasons})")
+        log = run.log(d)
+        check(log.count("command sends failed since the last warning") <= 3,
+              "send-failure warnings throttled (warn_throttle_s 1 s)")
+        fault_t = [t for t, m in notify.msgs if m.startswith("STATUS=FAULT")]
+        check(fault_t, "sd_notify: STATUS=FAULT")
+        late_pings = [t for t, m in notify.msgs if "WATCHDOG=1" in m and t > fault_t[0]]
+        check(not late_pings, f"no watchdog ping after the fault ({len(late_pings)})")
+        status = [m for _, m in notify.msgs if m.startswith("STATUS=FAULT (send)")]
+        check(len(status) >= 3, f"periodic STATUS says FAULT ({len(status)} of them)")
+        check(run.stop(run.sims[0]) == 0, "simulator exits 0")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        if not notify._stop.is_set():
+            notify.close()
+        run.cleanup()
 
 
 def scenario_stall(args):
@@ -589,7 +658,7 @@ def scenario_config(args):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario", choices=["tracking", "restart", "inject", "sigterm", "stall", "config",
-                                         "pose_outage"])
+                                         "pose_outage", "send_fault"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking: run length")
