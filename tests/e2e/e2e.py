@@ -546,6 +546,67 @@ def scenario_stall(args):
         run.cleanup()
 
 
+def scenario_freeze(args):
+    """The daemon is frozen (SIGSTOP) for 0.3 s, then for 3 s, while the simulator keeps sending:
+    the stall is counted with its length, and the datagrams queued meanwhile are as old as their
+    kernel receive times say, so the daemon goes to STOP at once after SIGCONT and returns to RUN
+    only through recovery (recovery_hold_s 0.3 s of fresh data), never from the backlog.
+    The receive buffers are small (daemon.receive_buffer_bytes 4096: ~10 datagrams): the kernel
+    keeps the oldest datagrams of a freeze, so the newest one queued is ~10 ms into it and
+    freeze - 10 ms old at SIGCONT. (With the default ~280 it would be ~20 ms old at the end of a
+    0.3 s freeze: younger than wheel_timeout_s, correctly not stale.) A daemon that timed
+    datagrams when it read them would take that backlog as fresh and stay in RUN."""
+    run = Run(args, "freeze")
+    small = os.path.join(run.dir, "small.yaml")  # over test.yaml (a second "daemon:" there)
+    with open(small, "w") as f:
+        f.write("daemon: {receive_buffer_bytes: 4096}\n")
+    base_cmd = run.daemon_cmd
+    run.daemon_cmd = lambda: base_cmd() + ["--config", small]
+    try:
+        run.start_sim()
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        freezes = []
+        for freeze_s in (0.3, 3.0):
+            time.sleep(1.5)
+            t_stop = time.monotonic_ns()
+            d.send_signal(signal.SIGSTOP)
+            time.sleep(freeze_s)
+            t_cont = time.monotonic_ns()
+            d.send_signal(signal.SIGCONT)
+            freezes.append((freeze_s, t_stop, t_cont))
+        time.sleep(1.5)
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(run.sims[0]) == 0, "simulator exits 0")
+        s = load(run.daemon_json)
+        base = s["start_monotonic_ns"]
+        changes = s["mode_changes"]
+        check(s["stalls"] >= 2, f"both freezes counted as stalls ({s['stalls']})")
+        check(s["stall_max_s"] >= 3.0, f"longest stall {s['stall_max_s']:.3f} s (>= the 3 s freeze)")
+        check(run.log(d).count("stall at") >= 2, "stalls logged with their length")
+        hold = 0.3  # recovery_hold_s of Run's test.yaml
+        for freeze_s, t_stop, t_cont in freezes:
+            a, b = (t_stop - base) * 1e-9, (t_cont - base) * 1e-9
+            # The first cycle after SIGCONT reads wheel speeds received >= freeze_s ago: STOP
+            # then. 0.2 s margin for SIGCONT delivery and scheduling on a loaded 2-core machine.
+            stops = [m for m in changes if m["to"] == "STOP" and a <= m["time_s"] <= b + 0.2]
+            check(stops and stops[0]["reason"] == "wheel_speeds_timeout",
+                  f"{freeze_s} s freeze: STOP (wheel_speeds_timeout) right after SIGCONT "
+                  f"({[(m['time_s'] - b, m['reason']) for m in stops]}; longest cycle "
+                  f"{s['cycle_time_us']['max']:.0f} us: > the freeze when it landed inside a cycle)")
+            runs = [m for m in changes if m["to"] == "RUN" and m["time_s"] >= stops[0]["time_s"]]
+            check(runs and runs[0]["reason"] == "recovered"
+                  and runs[0]["time_s"] - stops[0]["time_s"] >= hold - 1e-3,
+                  f"{freeze_s} s freeze: RUN again only after {hold} s of fresh data "
+                  f"({runs[0]['time_s'] - stops[0]['time_s']:.3f} s after STOP)" if runs else
+                  f"{freeze_s} s freeze: recovered ({runs})")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
 def scenario_pose_outage(args):
     """VSLAM silent for 4 s: the daemon continues on odometry for odometry_limit_s after the pose
     timeout, decelerates within the bound to STOP, and recovers when poses return."""
@@ -658,7 +719,7 @@ def scenario_config(args):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario", choices=["tracking", "restart", "inject", "sigterm", "stall", "config",
-                                         "pose_outage", "send_fault"])
+                                         "pose_outage", "send_fault", "freeze"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking: run length")
