@@ -59,6 +59,14 @@ TEST(SpscQueue, TwoThreadsSeeEveryValueOnce) {
 
 class UdpTest : public ::testing::Test {
  protected:
+  // rx and tx on loopback (free ports), `to` = rx's address.
+  void open_pair(UdpEndpoint* rx, UdpEndpoint* tx, boost::asio::ip::udp::endpoint* to,
+                 int rx_buffer_bytes = 0) {
+    std::string err;
+    ASSERT_TRUE(rx->open("127.0.0.1", 0, {}, &err, rx_buffer_bytes)) << err;
+    ASSERT_TRUE(tx->open("127.0.0.1", 0, {}, &err)) << err;
+    ASSERT_TRUE(UdpEndpoint::make_endpoint("127.0.0.1", rx->local_port(), to, &err)) << err;
+  }
   boost::asio::io_context io_;
 };
 
@@ -88,11 +96,8 @@ TEST_F(UdpTest, DrainReadsEverythingAndDropsForeignSenders) {
 
 TEST_F(UdpTest, DrainIsBoundedPerCall) {
   UdpEndpoint rx(io_), tx(io_);
-  std::string err;
-  ASSERT_TRUE(rx.open("127.0.0.1", 0, {}, &err)) << err;
-  ASSERT_TRUE(tx.open("127.0.0.1", 0, {}, &err)) << err;
   boost::asio::ip::udp::endpoint to;
-  ASSERT_TRUE(UdpEndpoint::make_endpoint("127.0.0.1", rx.local_port(), &to, &err));
+  ASSERT_NO_FATAL_FAILURE(open_pair(&rx, &tx, &to));
   const uint8_t b = 1;
   for (int i = 0; i < 30; ++i) tx.send_to(&b, 1, to);
   auto nop = [](const uint8_t*, std::size_t, int64_t, const auto&) {};
@@ -125,12 +130,21 @@ TEST(ClockConversion, RealtimeStampLandsOnTheMonotonicClock) {
 
 TEST_F(UdpTest, ReceiveTimeIsTheKernelsNotTheReaders) {
   UdpEndpoint rx(io_), tx(io_);
-  std::string err;
-  ASSERT_TRUE(rx.open("127.0.0.1", 0, {}, &err)) << err;
-  ASSERT_TRUE(tx.open("127.0.0.1", 0, {}, &err)) << err;
   boost::asio::ip::udp::endpoint to;
-  ASSERT_TRUE(UdpEndpoint::make_endpoint("127.0.0.1", rx.local_port(), &to, &err));
+  ASSERT_NO_FATAL_FAILURE(open_pair(&rx, &tx, &to));
   const uint8_t b = 7;
+  // Linux turns receive stamping on for the whole system through deferred work after the first
+  // socket asks for it; until then a datagram is stamped when it is read. Wait for that (a probe
+  // held 5 ms shows its age), at most 2 s.
+  int64_t probe_age = 0;
+  for (int i = 0; i < 400 && probe_age < 5'000'000; ++i) {
+    ASSERT_TRUE(tx.send_to(&b, 1, to));
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    int64_t t = 0;
+    rx.drain([&](const uint8_t*, std::size_t, int64_t rx_t, const auto&) { t = rx_t; });
+    probe_age = rt::now_ns() - t;
+  }
+  ASSERT_GE(probe_age, 5'000'000) << "kernel receive stamping never took effect";
   const int64_t sent = rt::now_ns();
   ASSERT_TRUE(tx.send_to(&b, 1, to));
   std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the reader is late
@@ -144,13 +158,10 @@ TEST_F(UdpTest, ReceiveTimeIsTheKernelsNotTheReaders) {
 
 TEST_F(UdpTest, ReceiveBufferIsSetAndKernelDropsAreCounted) {
   UdpEndpoint rx(io_), tx(io_);
-  std::string err;
-  ASSERT_TRUE(rx.open("127.0.0.1", 0, {}, &err, 8192)) << err;
-  ASSERT_TRUE(tx.open("127.0.0.1", 0, {}, &err)) << err;
+  boost::asio::ip::udp::endpoint to;
+  ASSERT_NO_FATAL_FAILURE(open_pair(&rx, &tx, &to, 8192));
   // Linux doubles the request (bookkeeping overhead); the minimum is 2304 (SOCK_MIN_RCVBUF).
   EXPECT_EQ(rx.receive_buffer_granted(), 16384);
-  boost::asio::ip::udp::endpoint to;
-  ASSERT_TRUE(UdpEndpoint::make_endpoint("127.0.0.1", rx.local_port(), &to, &err));
   const uint8_t b[100] = {};
   for (int i = 0; i < 500; ++i) tx.send_to(b, sizeof b, to);  // far more than 16 kB of skbs
   auto nop = [](const uint8_t*, std::size_t, int64_t, const auto&) {};
