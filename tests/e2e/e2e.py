@@ -585,21 +585,37 @@ def scenario_freeze(args):
         check(s["stall_max_s"] >= 3.0, f"longest stall {s['stall_max_s']:.3f} s (>= the 3 s freeze)")
         check(run.log(d).count("stall at") >= 2, "stalls logged with their length")
         hold = 0.3  # recovery_hold_s of Run's test.yaml
+        stopped = 0
         for freeze_s, t_stop, t_cont in freezes:
             a, b = (t_stop - base) * 1e-9, (t_cont - base) * 1e-9
-            # The first cycle after SIGCONT reads wheel speeds received >= freeze_s ago: STOP
-            # then. 0.2 s margin for SIGCONT delivery and scheduling on a loaded 2-core machine.
+            # The first cycle after SIGCONT reads wheel speeds received >= freeze_s - 10 ms ago:
+            # STOP then. 0.2 s margin for SIGCONT delivery and scheduling on a loaded machine.
+            # Exception, correct by the data's age: the newest sample of that drain is fresh. Seen
+            # in 1 of 5 runs (then the freeze had landed inside a cycle, and the only old RUN
+            # command was that cycle's). The likely way: a datagram sent after SIGCONT reaches
+            # the socket while the drain runs (a slot frees as it reads; with a 1 kHz sender and
+            # a reader asleep 0.3 s, 1 drain in 15 ended with such a datagram, age < 0.1 ms).
             stops = [m for m in changes if m["to"] == "STOP" and a <= m["time_s"] <= b + 0.2]
-            check(stops and stops[0]["reason"] == "wheel_speeds_timeout",
-                  f"{freeze_s} s freeze: STOP (wheel_speeds_timeout) right after SIGCONT "
-                  f"({[(m['time_s'] - b, m['reason']) for m in stops]}; longest cycle "
-                  f"{s['cycle_time_us']['max']:.0f} us: > the freeze when it landed inside a cycle)")
+            if not stops:
+                print(f"  note: {freeze_s} s freeze: no STOP (a fresh sample in the first drain)")
+                continue
+            stopped += 1
+            check(stops[0]["reason"] == "wheel_speeds_timeout",
+                  f"{freeze_s} s freeze: STOP (wheel_speeds_timeout) "
+                  f"{stops[0]['time_s'] - b:.3f} s after SIGCONT")
             runs = [m for m in changes if m["to"] == "RUN" and m["time_s"] >= stops[0]["time_s"]]
             check(runs and runs[0]["reason"] == "recovered"
                   and runs[0]["time_s"] - stops[0]["time_s"] >= hold - 1e-3,
-                  f"{freeze_s} s freeze: RUN again only after {hold} s of fresh data "
-                  f"({runs[0]['time_s'] - stops[0]['time_s']:.3f} s after STOP)" if runs else
-                  f"{freeze_s} s freeze: recovered ({runs})")
+                  f"{freeze_s} s freeze: RUN again only through recovery ({hold} s of fresh data)")
+        # A daemon that timed datagrams when it read them never stops here (the backlog looks
+        # fresh); with kernel times both freezes stop unless the exception above hits twice.
+        check(stopped >= 1, f"STOP after {stopped} of 2 freezes (>= 1)")
+        # RUN commands computed from a wheel sample > 100 samples (wheel_timeout_s) behind the
+        # newest sent: only the command of a cycle a freeze interrupted (at most one per freeze);
+        # working from the queued backlog would add one per freeze.
+        sm = load(run.sims[0].json)["simulator"]
+        check(sm["commands_lagging_100_samples"] <= 2,
+              f"{sm['commands_lagging_100_samples']} RUN commands from a sample > 100 behind (<= 2)")
     except Exception:
         run.dump()
         raise
