@@ -147,6 +147,37 @@ class Run:
             print(self.log(p)[-3000:])
 
 
+class Notify:
+    """A stand-in for systemd's notify socket: collects the sd_notify messages of one process."""
+
+    def __init__(self, run, watchdog_usec=400000):
+        self.path = os.path.join(run.dir, "notify.sock")
+        self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        self.sock.bind(self.path)
+        self.sock.settimeout(0.2)
+        self.msgs, self._stop = [], threading.Event()
+        self.env = dict(os.environ, NOTIFY_SOCKET=self.path, WATCHDOG_USEC=str(watchdog_usec))
+        self._th = threading.Thread(target=self._read, daemon=True)
+        self._th.start()
+
+    def _read(self):  # systemd reads at once; a full queue would block the sender
+        while not self._stop.is_set():
+            try:
+                self.msgs.append((time.monotonic(), self.sock.recv(4096).decode()))
+            except socket.timeout:
+                pass
+            except OSError:
+                break
+
+    def texts(self):
+        return [m for _, m in self.msgs]
+
+    def close(self):
+        self._stop.set()
+        self._th.join()
+        self.sock.close()
+
+
 def load(path):
     with open(path) as f:
         return json.load(f)
@@ -373,32 +404,17 @@ def scenario_inject(args):
 
 
 def scenario_sigterm(args):
-    """SIGTERM (and SIGINT): STOP is sent, the summary is written, exit 0. Under systemd
-    (NOTIFY_SOCKET, WATCHDOG_USEC set as systemd sets them): READY=1, STATUS=, WATCHDOG=1,
-    STOPPING=1."""
-    for sig in (signal.SIGTERM, signal.SIGINT):
+    """SIGTERM, SIGINT, SIGHUP and SIGQUIT: STOP is sent three times, the summary is written, exit
+    0. Under systemd (NOTIFY_SOCKET, WATCHDOG_USEC set as systemd sets them; all but SIGINT):
+    READY=1, STATUS=, WATCHDOG=1, STOPPING=1."""
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGQUIT):
         run = Run(args, "sigterm")
         notify = None
         try:
             env = None
-            if sig == signal.SIGTERM:
-                notify_path = os.path.join(run.dir, "notify.sock")
-                notify = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-                notify.bind(notify_path)
-                notify.settimeout(0.2)
-                msgs, stop_reader = [], threading.Event()
-
-                def reader():  # systemd reads at once; a full queue would block the sender
-                    while not stop_reader.is_set():
-                        try:
-                            msgs.append(notify.recv(4096).decode())
-                        except socket.timeout:
-                            pass
-                        except OSError:
-                            break
-                th = threading.Thread(target=reader, daemon=True)
-                th.start()
-                env = dict(os.environ, NOTIFY_SOCKET=notify_path, WATCHDOG_USEC="400000")
+            if sig != signal.SIGINT:
+                notify = Notify(run)
+                env = notify.env
             run.start_sim()
             d = run.start_daemon(env)
             check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
@@ -410,19 +426,26 @@ def scenario_sigterm(args):
             check(run.stop(run.sims[0]) == 0, "simulator exits 0")
             s, sm = load(run.daemon_json), load(run.sims[0].json)["simulator"]
             check(s["stop_sent"], "daemon summary: STOP sent")
+            # (SIGQUIT's default action would dump core without STOP, SIGHUP's end it without)
+            check(s["exit_reason"] == "signal", f"daemon summary: exit reason {s['exit_reason']} (signal)")
             check(s["mode_changes"][-1]["to"] == "STOP" and s["mode_changes"][-1]["reason"] == "signal",
                   "last mode change: STOP (signal)")
-            check(sm["last_command_mode"] == "stop" and sm["commands_by_mode"]["stop"] >= 1,
+            # three STOPs on the way out (loopback does not drop them; the run had none before)
+            check(sm["last_command_mode"] == "stop" and sm["commands_by_mode"]["stop"] >= 3,
                   f"simulator received STOP ({sm['commands_by_mode']['stop']} STOP commands) last")
             for k in ["cycles", "overruns", "cycle_time_us", "share_under_1ms", "packets", "backlog_dropped",
                       "mode_changes", "fallbacks"]:
                 check(k in s, f"summary has {k}")
             if notify is not None:
                 time.sleep(0.3)
-                stop_reader.set()
-                th.join()
+                notify.close()
+                msgs = notify.texts()
                 text = "\n".join(msgs)
-                check(msgs and msgs[0].startswith("READY=1"), "sd_notify: READY=1 first")
+                ready = [i for i, m in enumerate(msgs) if m.startswith("READY=1")]
+                running = [i for i, m in enumerate(msgs) if "STATUS=RUN (started)" in m]
+                # READY=1 once, after the start-up solve (docs/daemon.md, "systemd"): before RUN
+                check(len(ready) == 1 and running and ready[0] < running[0],
+                      "sd_notify: READY=1 once, before the mode change to RUN")
                 check("STATUS=RUN (started)" in text, "sd_notify: STATUS on the mode change to RUN")
                 # 0.4 s watchdog, pinged every 0.1 s while the loop runs (> 1.5 s).
                 check(10 <= text.count("WATCHDOG=1") <= 60, f"sd_notify: {text.count('WATCHDOG=1')} watchdog pings")
@@ -431,9 +454,58 @@ def scenario_sigterm(args):
             run.dump()
             raise
         finally:
-            if notify is not None:
+            if notify is not None and not notify._stop.is_set():
                 notify.close()
             run.cleanup()
+
+
+def scenario_send_fault(args):
+    """Every command send fails (255.255.255.255 without SO_BROADCAST: EACCES): after
+    daemon.max_send_failures in a row the fault is visible (STATUS, log, summary), the core is
+    latched in STOP (never RUN) and the watchdog pings stop; SIGTERM still exits 0."""
+    k = 10
+    run = Run(args, "send-fault")
+    fault_yaml = os.path.join(run.dir, "fault.yaml")  # over test.yaml (a second "daemon:" there)
+    with open(fault_yaml, "w") as f:
+        f.write(f"daemon: {{command_address: 255.255.255.255, max_send_failures: {k}, "
+                f"status: {{interval_s: 0.2}}}}\n")
+    base_cmd = run.daemon_cmd
+    run.daemon_cmd = lambda: base_cmd() + ["--config", fault_yaml]
+    notify = Notify(run)
+    try:
+        run.start_sim()
+        d = run.start_daemon(notify.env)
+        check(run.wait_log(d, "send fault", 30), "daemon logs the send fault")
+        time.sleep(1.5)  # 0.4 s watchdog: systemd would have restarted the daemon by now
+        rc = run.stop(d, timeout_s=5.0)
+        check(rc == 0, f"daemon exits 0 on SIGTERM after the fault ({rc})")
+        time.sleep(0.3)
+        notify.close()
+        s = load(run.daemon_json)
+        check(s["send_fault"] and s["send_errors"] >= k and s["commands_sent"] == 0,
+              f"summary: send fault, {s['send_errors']} send errors, {s['commands_sent']} sent")
+        check(s["max_send_failures_in_row"] >= k, f"summary: {s['max_send_failures_in_row']} failures in a row")
+        reasons = [(m["to"], m["reason"]) for m in s["mode_changes"]]
+        # (the simulator's data may start RUN before the K-th failed send)
+        check(("STOP", "send_fault") in reasons and reasons[-1] == ("STOP", "send_fault"),
+              f"core latched in STOP by the fault, no RUN after it ({reasons})")
+        log = run.log(d)
+        check(log.count("command sends failed since the last warning") <= 3,
+              "send-failure warnings throttled (warn_throttle_s 1 s)")
+        fault_t = [t for t, m in notify.msgs if m.startswith("STATUS=FAULT")]
+        check(fault_t, "sd_notify: STATUS=FAULT")
+        late_pings = [t for t, m in notify.msgs if "WATCHDOG=1" in m and t > fault_t[0]]
+        check(not late_pings, f"no watchdog ping after the fault ({len(late_pings)})")
+        status = [m for _, m in notify.msgs if m.startswith("STATUS=FAULT (send)")]
+        check(len(status) >= 3, f"periodic STATUS says FAULT ({len(status)} of them)")
+        check(run.stop(run.sims[0]) == 0, "simulator exits 0")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        if not notify._stop.is_set():
+            notify.close()
+        run.cleanup()
 
 
 def scenario_stall(args):
@@ -467,6 +539,83 @@ def scenario_stall(args):
               f"(max lag {sm['max_wheel_seq_lag']})")
         check(s["overruns"] >= 1 and s["skipped_deadlines"] >= 300,
               f"the stall is counted: {s['overruns']} overruns, {s['skipped_deadlines']} deadlines skipped")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+def scenario_freeze(args):
+    """The daemon is frozen (SIGSTOP) for 0.3 s, then for 3 s, while the simulator keeps sending:
+    the stall is counted with its length, and the datagrams queued meanwhile are as old as their
+    kernel receive times say, so the daemon goes to STOP at once after SIGCONT and returns to RUN
+    only through recovery (recovery_hold_s 0.3 s of fresh data), never from the backlog.
+    The receive buffers are small (daemon.receive_buffer_bytes 4096: ~10 datagrams): the kernel
+    keeps the oldest datagrams of a freeze, so the newest one queued is ~10 ms into it and
+    freeze - 10 ms old at SIGCONT. (With the default ~280 it would be ~20 ms old at the end of a
+    0.3 s freeze: younger than wheel_timeout_s, correctly not stale.) A daemon that timed
+    datagrams when it read them would take that backlog as fresh and stay in RUN."""
+    run = Run(args, "freeze")
+    small = os.path.join(run.dir, "small.yaml")  # over test.yaml (a second "daemon:" there)
+    with open(small, "w") as f:
+        f.write("daemon: {receive_buffer_bytes: 4096}\n")
+    base_cmd = run.daemon_cmd
+    run.daemon_cmd = lambda: base_cmd() + ["--config", small]
+    try:
+        run.start_sim()
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        freezes = []
+        for freeze_s in (0.3, 3.0):
+            time.sleep(1.5)
+            t_stop = time.monotonic_ns()
+            d.send_signal(signal.SIGSTOP)
+            time.sleep(freeze_s)
+            t_cont = time.monotonic_ns()
+            d.send_signal(signal.SIGCONT)
+            freezes.append((freeze_s, t_stop, t_cont))
+        time.sleep(1.5)
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(run.sims[0]) == 0, "simulator exits 0")
+        s = load(run.daemon_json)
+        base = s["start_monotonic_ns"]
+        changes = s["mode_changes"]
+        check(s["stalls"] >= 2, f"both freezes counted as stalls ({s['stalls']})")
+        check(s["stall_max_s"] >= 3.0, f"longest stall {s['stall_max_s']:.3f} s (>= the 3 s freeze)")
+        check(run.log(d).count("stall at") >= 2, "stalls logged with their length")
+        hold = 0.3  # recovery_hold_s of Run's test.yaml
+        stopped = 0
+        for freeze_s, t_stop, t_cont in freezes:
+            a, b = (t_stop - base) * 1e-9, (t_cont - base) * 1e-9
+            # The first cycle after SIGCONT reads wheel speeds received >= freeze_s - 10 ms ago:
+            # STOP then. 0.2 s margin for SIGCONT delivery and scheduling on a loaded machine.
+            # Exception, correct by the data's age: the newest sample of that drain is fresh. Seen
+            # in 1 of 5 runs (then the freeze had landed inside a cycle, and the only old RUN
+            # command was that cycle's). The likely way: a datagram sent after SIGCONT reaches
+            # the socket while the drain runs (a slot frees as it reads; with a 1 kHz sender and
+            # a reader asleep 0.3 s, 1 drain in 15 ended with such a datagram, age < 0.1 ms).
+            stops = [m for m in changes if m["to"] == "STOP" and a <= m["time_s"] <= b + 0.2]
+            if not stops:
+                print(f"  note: {freeze_s} s freeze: no STOP (a fresh sample in the first drain)")
+                continue
+            stopped += 1
+            check(stops[0]["reason"] == "wheel_speeds_timeout",
+                  f"{freeze_s} s freeze: STOP (wheel_speeds_timeout) "
+                  f"{stops[0]['time_s'] - b:.3f} s after SIGCONT")
+            runs = [m for m in changes if m["to"] == "RUN" and m["time_s"] >= stops[0]["time_s"]]
+            check(runs and runs[0]["reason"] == "recovered"
+                  and runs[0]["time_s"] - stops[0]["time_s"] >= hold - 1e-3,
+                  f"{freeze_s} s freeze: RUN again only through recovery ({hold} s of fresh data)")
+        # A daemon that timed datagrams when it read them never stops here (the backlog looks
+        # fresh); with kernel times both freezes stop unless the exception above hits twice.
+        check(stopped >= 1, f"STOP after {stopped} of 2 freezes (>= 1)")
+        # RUN commands computed from a wheel sample > 100 samples (wheel_timeout_s) behind the
+        # newest sent: only the command of a cycle a freeze interrupted (at most one per freeze);
+        # working from the queued backlog would add one per freeze.
+        sm = load(run.sims[0].json)["simulator"]
+        check(sm["commands_lagging_100_samples"] <= 2,
+              f"{sm['commands_lagging_100_samples']} RUN commands from a sample > 100 behind (<= 2)")
     except Exception:
         run.dump()
         raise
@@ -596,7 +745,7 @@ def scenario_config(args):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario", choices=["tracking", "restart", "inject", "sigterm", "stall", "config",
-                                         "pose_outage"])
+                                         "pose_outage", "send_fault", "freeze"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking: run length")
