@@ -86,10 +86,19 @@ daemon:
   control_rate_hz: 1000        # one command per cycle (paper: 1 ms)
   pose_timeout_s: 0.25         # pose older than 5 VSLAM periods: continue on odometry (assumption)
   odometry_limit_s: 1.0        # ... for at most this long, then decelerate to STOP (assumption)
-  wheel_timeout_s: 0.02        # wheel speeds older than 20 samples: STOP (assumption)
+  wheel_timeout_s: 0.1         # wheel speeds older than this: STOP (docs/safety.md, "Late wheel speeds")
   max_consecutive_failures: 50  # K failed / non-finite solves in a row (50 ms): STOP
   recovery_hold_s: 0.5         # after a fault, data fresh this long: re-initialise, then RUN
   decel_rad_s2: 0.2            # stopping ramp; <= the smallest ocp.du bound magnitude
+  # Start gate and graded reaction to late wheel speeds (docs/safety.md).
+  wheel_predict_s: 0.05        # wheel speeds late up to this: RUN on the plan's prediction; then
+                               # DECEL until wheel_timeout_s, then STOP; >= wheel_timeout_s: no DECEL
+  start:                       # RUN only near the reference it joins (first start, recovery, restart)
+    max_position_error_m: 0.5  # else HOLD with reason start_position_error and the distance
+    max_heading_error_rad: 0.35  # (20 deg) else HOLD with reason start_heading_error
+    join: beginning            # beginning: the trajectory time it starts from (0, or the paused
+                               # time after a recovery); nearest: the reference time closest to the
+                               # platform (whole trajectory first, then only forward)
   sequence_restart_timeout_s: 0.5  # silence after which a lower sequence number is a sender restart
   min_pose_quality: 0.0        # POSE below this quality is ignored
   limits:                      # plausibility limits of the decoder (docs/protocol.md)

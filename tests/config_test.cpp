@@ -147,6 +147,10 @@ FieldText fields(const AppConfig& c) {
   put("daemon.max_consecutive_failures", c.daemon.max_consecutive_failures);
   put("daemon.recovery_hold_s", c.daemon.recovery_hold_s);
   put("daemon.decel_rad_s2", c.daemon.decel_rad_s2);
+  put("daemon.wheel_predict_s", c.daemon.wheel_predict_s);
+  put("daemon.start.max_position_error_m", c.daemon.start.max_position_error_m);
+  put("daemon.start.max_heading_error_rad", c.daemon.start.max_heading_error_rad);
+  put("daemon.start.join", c.daemon.start.join);
   put("daemon.sequence_restart_timeout_s", c.daemon.sequence_restart_timeout_s);
   put("daemon.min_pose_quality", c.daemon.min_pose_quality);
   put("daemon.limits.max_abs_position_m", c.daemon.limits.max_abs_position_m);

@@ -32,6 +32,12 @@ void read(Section& s, StatusParams* p) {
   s.number("warn_throttle_s", &p->warn_throttle_s);
 }
 
+void read(Section& s, StartParams* p) {
+  s.number("max_position_error_m", &p->max_position_error_m);
+  s.number("max_heading_error_rad", &p->max_heading_error_rad);
+  s.enumeration("join", &p->join);
+}
+
 void read(Section& s, DaemonParams* p) {
   s.text("bind_address", &p->bind_address);
   s.integer("pose_port", &p->pose_port);
@@ -47,6 +53,8 @@ void read(Section& s, DaemonParams* p) {
   s.renamed("max_consecutive_fallbacks", "max_consecutive_failures");
   s.number("recovery_hold_s", &p->recovery_hold_s);
   s.number("decel_rad_s2", &p->decel_rad_s2);
+  s.number("wheel_predict_s", &p->wheel_predict_s);
+  read_sub(s, "start", &p->start);
   s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
   s.number("min_pose_quality", &p->min_pose_quality);
   read_sub(s, "limits", &p->limits);
@@ -164,6 +172,11 @@ bool SafetyParams::IsValid(std::string* error) const {
   c.int_range("max_consecutive_failures", max_consecutive_failures, 1, 1000000);
   c.range("recovery_hold_s", recovery_hold_s, 0.0, 600.0);
   c.positive("decel_rad_s2", decel_rad_s2);
+  // Start gate and graded wheel-speed reaction (docs/safety.md).
+  // Above wheel_timeout_s it acts as wheel_timeout_s (no DECEL window).
+  c.range("wheel_predict_s", wheel_predict_s, 0.0, 60.0);
+  c.range("start.max_position_error_m", start.max_position_error_m, 0.0, 100.0, /*lo_open=*/true);
+  c.range("start.max_heading_error_rad", start.max_heading_error_rad, 0.0, 3.14159265358979, true);
   return c.ok();
 }
 

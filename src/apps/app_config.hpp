@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "skid/config.hpp"
+#include "skid/enum_names.hpp"
 #include "skid/protocol.hpp"
 
 namespace skid {
@@ -27,6 +28,23 @@ struct StatusParams {
   double warn_throttle_s = 1.0;   // at most one warning of a kind (overrun, reject, ...) per this
 };
 
+// --- start gate (daemon.start; docs/safety.md, "Start gate") -----------------------------------
+// Where RUN joins the trajectory: at the trajectory time it starts from (0 on a first start, the
+// paused time after a recovery), or at the reference time nearest to the measured position,
+// searched along the whole trajectory on a first start and forward from the current time after
+// a recovery (the trajectory time never goes back).
+enum class StartJoin { kBeginning, kNearest };
+template <>
+struct EnumNames<StartJoin> {
+  static constexpr EnumName<StartJoin> kTable[] = {{StartJoin::kBeginning, "beginning"},
+                                                   {StartJoin::kNearest, "nearest"}};
+};
+struct StartParams {
+  double max_position_error_m = 0.5;    // RUN only this close to the reference it joins
+  double max_heading_error_rad = 0.35;  // ... and with this heading error at most (20 deg)
+  StartJoin join = StartJoin::kBeginning;
+};
+
 // The daemon core's safety behaviour (src/daemon/core.hpp). Ages are measured from the receive
 // time of the newest accepted packet of each stream (daemon's monotonic clock). In YAML these
 // keys sit directly in the "daemon" section.
@@ -35,12 +53,18 @@ struct SafetyParams {
   double pose_timeout_s = 0.25;       // newest pose older than this: continue on odometry
   double odometry_limit_s = 1.0;      // how long after pose_timeout_s to continue on odometry;
                                       // then decelerate within ocp.du bounds to STOP
-  double wheel_timeout_s = 0.02;      // newest wheel speeds older than this: STOP
+  double wheel_timeout_s = 0.1;       // newest wheel speeds older than this: STOP (docs/safety.md)
   int max_consecutive_failures = 50;  // K failed / non-finite solves in a row: decelerate to STOP
   double recovery_hold_s = 0.5;       // after a fault, both streams fresh this long: re-initialise,
                                       // then RUN
   double decel_rad_s2 = 0.2;          // wheel-speed ramp to zero when stopping; at most the
                                       // smallest ocp.du bound magnitude
+  // Graded reaction to late wheel speeds (docs/safety.md): up to this age RUN continues on the
+  // plan's predicted speeds (the low-level loop keeps controlling the wheels), then DECEL until
+  // wheel_timeout_s, then STOP. wheel_predict_s >= wheel_timeout_s: no DECEL window (STOP at
+  // wheel_timeout_s, as before the graded reaction).
+  double wheel_predict_s = 0.05;
+  StartParams start;                  // YAML subsection daemon.start
   // Keys without a section prefix ("wheel_timeout_s: must be ...").
   bool IsValid(std::string* error) const;
 };

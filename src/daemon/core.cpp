@@ -13,6 +13,9 @@ bool finite4(const std::array<double, 4>& w) {
   return true;
 }
 constexpr double kNever = -1e300;
+constexpr double kJoinStep_s = 0.01;  // join nearest: resolution of the search along the path
+constexpr double kPi = 3.14159265358979323846;
+double wrapped(double a) { return std::remainder(a, 2.0 * kPi); }
 }  // namespace
 
 const char* to_string(State s) { return enum_name(s); }
@@ -48,6 +51,51 @@ DaemonCore::DaemonCore(const PlatformParams& platform, const OcpParams& ocp,
       estimator_(platform, estimator),
       controller_(Controller::make(platform, ocp, solver, trajectory, &error_)) {
   changes_.reserve(4096);
+  if (p_.start.join == StartJoin::kNearest) {
+    const long n = static_cast<long>(std::floor(traj_.duration_s() / kJoinStep_s)) + 1;
+    join_table_.reserve(static_cast<size_t>(std::max(1L, n)));
+    for (long i = 0; i < n; ++i) {
+      const Pose q = traj_.sample(i * kJoinStep_s).pose;
+      join_table_.emplace_back(q(0), q(1));
+    }
+  }
+}
+
+bool DaemonCore::gate_passes(double now_s, CycleResult* r) {
+  const Pose pose = estimator_.estimate(now_s);
+  if (!finite3(pose)) return true;  // start_run refuses it and counts it
+  double t_join = traj_t_;
+  if (p_.start.join == StartJoin::kNearest && !join_table_.empty()) {
+    // Along the whole trajectory on a first start; after a recovery only forward (monotone).
+    const size_t first = ever_ran_ ? static_cast<size_t>(std::ceil(traj_t_ / kJoinStep_s)) : 0;
+    double best = 1e300;
+    size_t best_i = first;
+    const Eigen::Vector2d p(pose(0), pose(1));
+    for (size_t i = first; i < join_table_.size(); ++i) {
+      const double d = (join_table_[i] - p).squaredNorm();
+      if (d < best) { best = d; best_i = i; }
+    }
+    if (first < join_table_.size()) t_join = std::max(traj_t_, best_i * kJoinStep_s);
+  }
+  const Pose ref = traj_.sample(t_join).pose;
+  const double pos_err = std::hypot(pose(0) - ref(0), pose(1) - ref(1));
+  const double head_err = std::abs(wrapped(pose(2) - ref(2)));
+  const char* reason = nullptr;
+  if (!(pos_err <= p_.start.max_position_error_m)) reason = "start_position_error";
+  else if (!(head_err <= p_.start.max_heading_error_rad)) reason = "start_heading_error";
+  r->gate_position_error_m = pos_err;
+  r->gate_heading_error_rad = head_err;
+  r->gate_join_time_s = t_join;
+  if (reason) {
+    r->gate_reason = reason;
+    ++c_.gate_blocked_cycles;
+    c_.gate_last_reason = reason;
+    c_.gate_last_position_error_m = pos_err;
+    c_.gate_last_heading_error_rad = head_err;
+    return false;
+  }
+  traj_t_ = t_join;
+  return true;
 }
 
 void DaemonCore::on_pose(double rx_time_s, double capture_time_s, const Pose& pose, uint32_t seq) {
@@ -106,7 +154,15 @@ WheelSpeeds DaemonCore::ramp_down(double dt_s) const {
   return u;
 }
 
-bool DaemonCore::start_run(double now_s, CycleResult* r) {
+// Sent commands change by at most du * T per control period T (docs/safety.md, "Rate limit"):
+// the NLP bounds u*_1 against the measured u_0 over one stage, which alone allows du * stage_dt
+// between two commands one period apart.
+WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& from) const {
+  const double T = 1.0 / p_.control_rate_hz;
+  return u.cwiseMax(from + T * ocp_.du_min).cwiseMin(from + T * ocp_.du_max);
+}
+
+bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd) {
   ControllerInput in;
   in.time_s = traj_t_;
   in.pose = estimator_.estimate(now_s);
@@ -128,6 +184,14 @@ bool DaemonCore::start_run(double now_s, CycleResult* r) {
     return false;
   }
   set_state(now_s, State::kRun, ever_ran_ ? "recovered" : "started", r);
+  // The first command moves from the measured wheel speeds towards the converged plan's u_1
+  // within one period's rate bound, and never below u_min (docs/safety.md, "Rate limit").
+  const Plan& plan = controller_->fallback_plan();
+  WheelSpeeds target = plan.u.size() > 1 ? plan.u[1] : plan.u[0];
+  WheelSpeeds from = wheels_.allFinite() ? wheels_ : ocp_.u_min;
+  from = from.cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+  if (!target.allFinite()) target = from;
+  *first_cmd = rate_limited(target, from).cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
   ever_ran_ = true;
   consecutive_failures_ = 0;
   skip_dt_ = true;  // the slow start-up solve does not eat trajectory time
@@ -163,7 +227,14 @@ CycleResult DaemonCore::cycle(double now_s) {
     }
     pending_pose_.valid = false;
   }
-  const bool wheels_fresh = have_wheels_ && now_s - wheel_rx_s_ <= p_.wheel_timeout_s;
+  const double wheel_age_s = have_wheels_ ? now_s - wheel_rx_s_ : 1e300;
+  const bool wheels_fresh = wheel_age_s <= p_.wheel_timeout_s;
+  // Graded reaction (docs/safety.md, "Late wheel speeds"): a sample older than two periods is
+  // replaced by the plan's prediction (the low-level loop tracks the last command) up to
+  // wheel_predict_s; DECEL after that; STOP after wheel_timeout_s.
+  const double period_s = 1.0 / p_.control_rate_hz;
+  const bool wheels_late = wheel_age_s > 2.0 * period_s;
+  const bool wheels_predictable = wheel_age_s <= std::min(p_.wheel_predict_s, p_.wheel_timeout_s);
   const double pose_age_s = have_pose_ ? now_s - pose_rx_s_ : 1e300;
 
   WheelSpeeds cmd = WheelSpeeds::Zero();
@@ -174,7 +245,7 @@ CycleResult DaemonCore::cycle(double now_s) {
       if (wheels_fresh && pose_age_s <= p_.pose_timeout_s && estimator_.has_pose()) {
         if (fresh_since_s_ < 0.0) fresh_since_s_ = now_s;
         const double hold = ever_ran_ ? p_.recovery_hold_s : 0.0;
-        if (now_s - fresh_since_s_ >= hold) start_run(now_s, &r);
+        if (now_s - fresh_since_s_ >= hold && gate_passes(now_s, &r)) start_run(now_s, &r, &cmd);
       } else {
         fresh_since_s_ = -1.0;
       }
@@ -183,6 +254,11 @@ CycleResult DaemonCore::cycle(double now_s) {
     case State::kRun: {
       if (!wheels_fresh) {
         set_state(now_s, State::kStop, "wheel_speeds_timeout", &r);
+        break;
+      }
+      if (!wheels_predictable && wheels_late) {
+        set_state(now_s, State::kDecel, "wheel_speeds_late", &r);
+        cmd = ramp_down(dt);
         break;
       }
       traj_t_ += dt;
@@ -204,6 +280,11 @@ CycleResult DaemonCore::cycle(double now_s) {
       in.time_s = traj_t_;
       in.pose = estimator_.estimate(now_s);
       in.wheel_speeds = wheels_;
+      if (wheels_late) {
+        in.wheel_speeds = last_cmd_;
+        r.wheels_predicted = true;
+        ++c_.wheel_predicted_cycles;
+      }
       // A non-finite estimate still goes to the controller: the solver refuses it (kNonFinite)
       // and the controller answers from its shifted fallback plan, which counts towards K.
       if (!finite3(in.pose)) ++c_.non_finite_estimates;
@@ -239,7 +320,15 @@ CycleResult DaemonCore::cycle(double now_s) {
     case State::kFinished:
       break;
   }
-  if (wire_mode(state_) != protocol::CommandMode::kRun) cmd.setZero();
+  const bool sends_run = wire_mode(state_) == protocol::CommandMode::kRun;
+  if (!sends_run) {
+    cmd.setZero();
+  } else if (last_sent_run_ && !r.initialised) {
+    cmd = rate_limited(cmd, last_cmd_);
+    // Both last_cmd_ and the bounds box hold a point in common, so this keeps the rate bound.
+    if (state_ == State::kRun) cmd = cmd.cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+  }
+  last_sent_run_ = sends_run;
   last_cmd_ = cmd;
   r.command = cmd;
   r.state = state_;

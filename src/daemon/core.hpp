@@ -52,6 +52,12 @@ struct CycleResult {
   uint32_t pose_seq = 0, wheel_seq = 0;  // inputs used
   bool mode_changed = false;
   ModeChange change;
+  bool wheels_predicted = false;   // RUN on the predicted wheel speeds (newest sample late)
+  // Start gate (docs/safety.md, "Start gate"): set on a cycle where data was ready to start but
+  // the measured pose was too far from the reference it would join; the core stays in HOLD/STOP.
+  const char* gate_reason = nullptr;  // "start_position_error" | "start_heading_error" | null
+  double gate_position_error_m = 0.0, gate_heading_error_rad = 0.0;
+  double gate_join_time_s = 0.0;      // the trajectory time the gate compared against
 };
 
 // The WHEEL_COMMAND of a cycle, as skid-nmpcd sends it and skid-replay compares it: the state's
@@ -72,6 +78,10 @@ struct CoreCounters {
   double slip_sum_rad_s = 0.0;
   long slip_count = 0;
   double init_solve_time_us_max = 0.0;
+  long wheel_predicted_cycles = 0;     // RUN cycles on predicted wheel speeds
+  long gate_blocked_cycles = 0;        // cycles held by the start gate
+  const char* gate_last_reason = nullptr;  // the latest gate refusal (static string)
+  double gate_last_position_error_m = 0.0, gate_last_heading_error_rad = 0.0;
 };
 
 class DaemonCore {
@@ -105,7 +115,11 @@ class DaemonCore {
 
  private:
   void set_state(double now_s, State s, const char* reason, CycleResult* r);
-  bool start_run(double now_s, CycleResult* r);
+  bool start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd);
+  // The start gate: true when the measured pose is close enough to the reference at the join
+  // time (then traj_t_ is set to it); otherwise fills r's gate fields.
+  bool gate_passes(double now_s, CycleResult* r);
+  WheelSpeeds rate_limited(const WheelSpeeds& u, const WheelSpeeds& from) const;
   WheelSpeeds ramp_down(double dt_s) const;
 
   SafetyParams p_;
@@ -125,6 +139,9 @@ class DaemonCore {
   uint32_t pose_seq_ = 0, wheel_seq_ = 0;
   WheelSpeeds wheels_ = WheelSpeeds::Zero();
   WheelSpeeds last_cmd_ = WheelSpeeds::Zero();
+  bool last_sent_run_ = false;
+  // join nearest: reference positions every kJoinStep_s along the trajectory (built once).
+  std::vector<Eigen::Vector2d> join_table_;  // last_cmd_ was a RUN command: the next one is rate-limited
   double last_cycle_s_ = 0.0;
   bool first_cycle_ = true;
   double traj_t_ = 0.0;

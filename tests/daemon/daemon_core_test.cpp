@@ -119,7 +119,11 @@ TEST_F(CoreTest, AfterAStallTheNextCycleUsesTheNewestSampleNotTheBacklog) {
   EXPECT_EQ(r.state, State::kRun);
 }
 
+// wheel_predict_s = wheel_timeout_s: no DECEL window, STOP at wheel_timeout_s (docs/safety.md).
 TEST_F(CoreTest, StaleWheelSpeedsStopAtOnce) {
+  safety_.wheel_predict_s = safety_.wheel_timeout_s;
+  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
+                                       safety_, *traj_);
   start();
   step();
   const double last_wheels = now_ - kDt;
@@ -343,16 +347,15 @@ TEST_F(CoreTest, RunCommandsStayWithinTheWheelSpeedBounds) {
   EXPECT_GT(run, 100);
 }
 
-// Known defect (safety work pending): the cycle that enters RUN sends (0, 0), below u_min.
-TEST_F(CoreTest, DISABLED_FirstRunCommandAfterStartIsWithinTheWheelSpeedBounds) {
+// The cycle that enters RUN sends a command from the measured speeds, never below u_min.
+TEST_F(CoreTest, FirstRunCommandAfterStartIsWithinTheWheelSpeedBounds) {
   const CycleResult r = run_until(State::kRun, 20, true, true);
   ASSERT_EQ(r.state, State::kRun);
   for (int s = 0; s < 2; ++s) EXPECT_GE(r.command(s), cfg_.ocp.u_min(s) - 1e-9);
 }
 
-// Known defect (safety work pending): the rate clamp is applied against the measured speed with
-// one stage of slack, so sent commands 1 ms apart may change by more than du_max * 1 ms.
-TEST_F(CoreTest, DISABLED_SentCommandRateWithinTheBoundAtOneKilohertz) {
+// Consecutive RUN commands 1 ms apart change by at most du * 1 ms (docs/safety.md, "Rate limit").
+TEST_F(CoreTest, SentCommandRateWithinTheBoundAtOneKilohertz) {
   safety_.control_rate_hz = 1000.0;
   core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
                                        safety_, *traj_);
@@ -407,6 +410,177 @@ TEST_F(CoreTest, InfeasibleQpsInARowDecelerate) {
   EXPECT_STREQ(r.change.reason, "consecutive_failures");
   EXPECT_EQ(r.solve.status, SolveStatus::kFailed) << r.solve.BriefReport();
   EXPECT_GE(failed + 1, safety_.max_consecutive_failures) << "real failures, not non-finite input";
+}
+
+// --- start gate, late wheel speeds, rate bound (docs/safety.md) -------------------------------
+
+// Every pair of consecutive RUN/DECEL commands: |du| <= du * period (tolerance 1e-9: rounding).
+struct RateChecker {
+  const OcpParams& ocp;
+  double period_s;
+  bool have = false;
+  WheelSpeeds prev = WheelSpeeds::Zero();
+  int checked = 0;
+  void add(const CycleResult& r) {
+    if (wire_mode(r.state) != protocol::CommandMode::kRun) { have = false; return; }
+    if (have && !r.initialised) {
+      ++checked;
+      for (int s = 0; s < 2; ++s) {
+        EXPECT_LE(r.command(s) - prev(s), ocp.du_max(s) * period_s + 1e-9) << to_string(r.state);
+        EXPECT_GE(r.command(s) - prev(s), ocp.du_min(s) * period_s - 1e-9) << to_string(r.state);
+      }
+    }
+    prev = r.command;
+    have = true;
+  }
+};
+
+class GateTest : public CoreTest {
+ protected:
+  // A longer arc (0.1 laps of the 12 m circle: 3.8 m) so that mid-trajectory is metres away.
+  void remake(double rate_hz, double laps = 0.1) {
+    CircleParams cp;
+    cp.laps = laps;
+    cp.ramp_s = 1.5;
+    traj_ = make_circle(cp);
+    safety_.control_rate_hz = rate_hz;
+    core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
+                                         safety_, *traj_);
+    std::string err;
+    ASSERT_TRUE(core_->ok(&err)) << err;
+  }
+  // Sensors of a platform standing (or driving) at the reference time t, offset in x.
+  CycleResult step_at(double t_ref, double dx_m, double period_s, bool wheels = true,
+                      double dheading_rad = 0.0) {
+    const ReferenceSample ref = traj_->sample(t_ref);
+    const WheelSpeeds u = Model(cfg_.platform).wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
+    if (wheels) core_->on_wheels(now_, {u(1), u(0), u(0), u(1)}, wheel_seq_++);
+    if (pose_phase_++ % 5 == 0)
+      core_->on_pose(now_, now_, ref.pose + Pose(dx_m, 0.0, dheading_rad), pose_seq_++);
+    const CycleResult r = core_->cycle(now_);
+    now_ += period_s;
+    return r;
+  }
+};
+
+TEST_F(GateTest, PlatformSixAndAHalfMetresAwayHoldsAndReportsTheDistance) {
+  remake(kRate);
+  CycleResult r;
+  for (int i = 0; i < 300; ++i) {
+    r = step_at(0.0, 6.5, kDt);
+    ASSERT_EQ(r.state, State::kWaitData) << "cycle " << i;
+    EXPECT_EQ(r.command.norm(), 0.0);
+  }
+  ASSERT_NE(r.gate_reason, nullptr);
+  EXPECT_STREQ(r.gate_reason, "start_position_error");
+  EXPECT_NEAR(r.gate_position_error_m, 6.5, 0.01);  // perfect pose: only the estimator's rounding
+  EXPECT_STREQ(core_->counters().gate_last_reason, "start_position_error");
+  EXPECT_GT(core_->counters().gate_blocked_cycles, 250);
+  // Brought to the start, it starts (once the estimator has moved to the new fixes: 3 s at most).
+  for (int i = 0; i < 300 && r.state != State::kRun; ++i) r = step_at(0.0, 0.0, kDt);
+  EXPECT_EQ(r.state, State::kRun);
+  EXPECT_EQ(r.gate_reason, nullptr);
+}
+
+TEST_F(GateTest, HeadingErrorAboveTheLimitHolds) {
+  remake(kRate);
+  CycleResult r;
+  for (int i = 0; i < 100; ++i) {
+    r = step_at(0.0, 0.0, kDt, true, safety_.start.max_heading_error_rad + 0.05);
+    ASSERT_EQ(r.state, State::kWaitData);
+  }
+  EXPECT_STREQ(r.gate_reason, "start_heading_error");
+  EXPECT_NEAR(r.gate_heading_error_rad, safety_.start.max_heading_error_rad + 0.05, 1e-6);
+}
+
+TEST_F(GateTest, RestartedCoreMidTrajectoryHoldsAwayFromTheStart) {
+  remake(kRate);
+  const double t_mid = 0.7 * traj_->duration_s();
+  const Pose a = traj_->sample(0.0).pose, b = traj_->sample(t_mid).pose;
+  ASSERT_GT(std::hypot(a(0) - b(0), a(1) - b(1)), 4 * safety_.start.max_position_error_m);
+  // A new process: a new core, the platform where the old one left it.
+  for (int i = 0; i < 300; ++i) {
+    const CycleResult r = step_at(t_mid, 0.0, kDt);
+    ASSERT_NE(wire_mode(r.state), protocol::CommandMode::kRun) << "cycle " << i;
+  }
+  EXPECT_STREQ(core_->counters().gate_last_reason, "start_position_error");
+}
+
+TEST_F(GateTest, JoinNearestRejoinsMidTrajectoryThenTimeIsMonotone) {
+  safety_.start.join = StartJoin::kNearest;
+  remake(kRate);
+  const double t_mid = 0.6 * traj_->duration_s();
+  CycleResult r;
+  for (int i = 0; i < 20 && r.state != State::kRun; ++i) r = step_at(t_mid, 0.0, kDt);
+  ASSERT_EQ(r.state, State::kRun);
+  // The join table's resolution is 0.01 s; the platform is on the reference at t_mid.
+  EXPECT_NEAR(r.trajectory_time_s, t_mid, 0.011);
+  double t_prev = r.trajectory_time_s;
+  for (int i = 0; i < 100; ++i) {
+    r = step_at(core_->trajectory_time_s(), 0.0, kDt);
+    ASSERT_EQ(r.state, State::kRun);
+    EXPECT_GE(r.trajectory_time_s, t_prev);
+    t_prev = r.trajectory_time_s;
+  }
+}
+
+// Wheel speeds lost in RUN at 1 kHz for 5, 15 and 50 ms with wheel_predict_s = 10 ms and
+// wheel_timeout_s = 40 ms: predict (RUN), DECEL after 10 ms, STOP after 40 ms.
+TEST_F(GateTest, WheelSpeedLossPredictsThenDeceleratesThenStops) {
+  const double period = 1e-3;
+  safety_.wheel_predict_s = 0.01;
+  safety_.wheel_timeout_s = 0.04;
+  for (double loss_s : {0.005, 0.015, 0.05}) {
+    remake(1000.0);
+    RateChecker rate{cfg_.ocp, period};
+    for (int i = 0; i < 300; ++i) rate.add(step_at(core_->trajectory_time_s(), 0.0, period));
+    ASSERT_EQ(core_->state(), State::kRun);
+    const double last_wheels = now_ - period;
+    const long predicted0 = core_->counters().wheel_predicted_cycles;
+    double decel_at = -1.0, stop_at = -1.0;
+    const int n = static_cast<int>(std::lround(loss_s / period));
+    for (int i = 0; i < n; ++i) {
+      const CycleResult r = step_at(core_->trajectory_time_s(), 0.0, period, /*wheels=*/false);
+      rate.add(r);
+      if (r.mode_changed && r.state == State::kDecel) decel_at = r.change.time_s;
+      if (r.mode_changed && r.state == State::kStop) stop_at = r.change.time_s;
+    }
+    if (loss_s < safety_.wheel_predict_s) {
+      EXPECT_EQ(core_->state(), State::kRun) << loss_s;
+      EXPECT_GT(core_->counters().wheel_predicted_cycles - predicted0, 0) << loss_s;
+    } else if (loss_s < safety_.wheel_timeout_s) {
+      EXPECT_EQ(core_->state(), State::kDecel) << loss_s;
+      EXPECT_NEAR(decel_at - last_wheels, safety_.wheel_predict_s, period + 1e-9) << loss_s;
+    } else {
+      EXPECT_EQ(core_->state(), State::kStop) << loss_s;
+      EXPECT_NEAR(decel_at - last_wheels, safety_.wheel_predict_s, period + 1e-9) << loss_s;
+      EXPECT_NEAR(stop_at - last_wheels, safety_.wheel_timeout_s, period + 1e-9) << loss_s;
+    }
+    EXPECT_GT(rate.checked, 250);
+  }
+}
+
+TEST(StartParams, ConfigKeysAreReadAndValidated) {
+  AppConfig c;
+  std::string err;
+  ASSERT_TRUE(apply_config_yaml("daemon: {wheel_predict_s: 0.015, start: {join: nearest, "
+                                "max_position_error_m: 0.3, max_heading_error_rad: 0.2}}",
+                                &c, &err)) << err;
+  EXPECT_EQ(c.daemon.start.join, StartJoin::kNearest);
+  EXPECT_EQ(c.daemon.start.max_position_error_m, 0.3);
+  EXPECT_EQ(c.daemon.start.max_heading_error_rad, 0.2);
+  EXPECT_EQ(c.daemon.wheel_predict_s, 0.015);
+  AppConfig bad;
+  EXPECT_FALSE(apply_config_yaml("daemon: {start: {join: middle}}", &bad, &err));
+  EXPECT_NE(err.find("daemon.start.join"), std::string::npos) << err;
+  SafetyParams p;
+  p.wheel_predict_s = -0.001;
+  EXPECT_FALSE(p.IsValid(&err));
+  EXPECT_NE(err.find("wheel_predict_s: must be"), std::string::npos) << err;
+  p = SafetyParams();
+  p.start.max_position_error_m = 0.0;
+  EXPECT_FALSE(p.IsValid(&err));
+  EXPECT_NE(err.find("start.max_position_error_m: must be"), std::string::npos) << err;
 }
 
 TEST(SafetyParams, ValidatesEachField) {

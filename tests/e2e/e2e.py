@@ -174,15 +174,6 @@ def sim_rows(path):
     return rows
 
 
-def known_defect(args, ok, msg):
-    """A check that fails on today's daemon because of a defect whose fix is pending (the
-    rate-limited command stream of docs/safety work): printed, fatal only with SKID_E2E_STRICT=1."""
-    if ok or os.environ.get("SKID_E2E_STRICT") == "1":
-        check(ok, msg)
-    else:
-        print(f"  KNOWN DEFECT (not fatal; SKID_E2E_STRICT=1 makes it fatal): {msg}")
-
-
 def check_run_commands(args, rows):
     """Wire commands in RUN within [u_min, u_max], and their rate of change within du."""
     u_min, u_max = shipped_value(args, "ocp.u_min"), shipped_value(args, "ocp.u_max")
@@ -201,7 +192,7 @@ def check_run_commands(args, rows):
         for i, c in enumerate(("cmd_right", "cmd_left")):
             rate = (b[c] - a[c]) / dt
             worst = max(worst, rate / du_max[i], rate / du_min[i])
-    known_defect(args, worst <= 1.0 + 1e-6,
+    check(worst <= 1.0 + 1e-6,
                  f"RUN command rate of change within du (worst {worst:.2f}x the bound over logged rows)")
 
 
