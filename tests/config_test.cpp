@@ -418,6 +418,8 @@ daemon:
   max_consecutive_failures: 20
   recovery_hold_s: 0.7
   decel_rad_s2: 0.1
+  wheel_predict_s: 0.02
+  start: {max_position_error_m: 0.4, max_heading_error_rad: 0.3, join: nearest}
   sequence_restart_timeout_s: 0.8
   min_pose_quality: 0.3
   limits: {max_abs_position_m: 500, max_abs_heading_rad: 100, max_abs_wheel_speed_rad_s: 10,
