@@ -135,6 +135,7 @@ void DaemonCore::set_state(double now_s, State s, const char* reason, CycleResul
   r->mode_changed = true;
   r->change = m;
   state_ = s;
+  decel_for_late_wheels_ = false;  // set again by the caller that enters DECEL for late wheels
   if (s == State::kStop) {
     // Whatever comes back (maybe a restarted simulator) starts from a fresh fix.
     estimator_.reset();
@@ -157,8 +158,13 @@ WheelSpeeds DaemonCore::ramp_down(double dt_s) const {
 // Sent commands change by at most du * T per control period T (docs/safety.md, "Rate limit"):
 // the NLP bounds u*_1 against the measured u_0 over one stage, which alone allows du * stage_dt
 // between two commands one period apart.
-WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& from) const {
-  const double T = 1.0 / p_.control_rate_hz;
+WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& from,
+                                     double dt_s) const {
+  // The bound over the time since the last command (so a burst of late cycles after a stall
+  // cannot add up to a step on the wire, and a skipped deadline does not slow the DECEL ramp),
+  // at most 10 periods' worth: after a longer stall the stream resumes as a ramp, not a step.
+  const double period_s = 1.0 / p_.control_rate_hz;
+  const double T = std::clamp(dt_s, 0.0, 10.0 * period_s);
   return u.cwiseMax(from + T * ocp_.du_min).cwiseMin(from + T * ocp_.du_max);
 }
 
@@ -191,7 +197,7 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   WheelSpeeds from = wheels_.allFinite() ? wheels_ : ocp_.u_min;
   from = from.cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
   if (!target.allFinite()) target = from;
-  *first_cmd = rate_limited(target, from).cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+  *first_cmd = rate_limited(target, from, 1.0 / p_.control_rate_hz).cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
   ever_ran_ = true;
   consecutive_failures_ = 0;
   skip_dt_ = true;  // the slow start-up solve does not eat trajectory time
@@ -202,6 +208,7 @@ CycleResult DaemonCore::cycle(double now_s) {
   CycleResult r;
   double dt = first_cycle_ ? 1.0 / p_.control_rate_hz : now_s - last_cycle_s_;
   dt = std::clamp(dt, 0.0, 1.0);  // a stalled process catches up with real time
+  const double dt_since_cmd = dt;  // the rate limit's time step (before the start-up skip)
   if (skip_dt_) {
     dt = 0.0;
     skip_dt_ = false;
@@ -258,6 +265,7 @@ CycleResult DaemonCore::cycle(double now_s) {
       }
       if (!wheels_predictable && wheels_late) {
         set_state(now_s, State::kDecel, "wheel_speeds_late", &r);
+        decel_for_late_wheels_ = true;
         cmd = ramp_down(dt);
         break;
       }
@@ -312,6 +320,12 @@ CycleResult DaemonCore::cycle(double now_s) {
         break;
       }
       cmd = ramp_down(dt);
+      // Decelerating only because the wheel speeds were late, and they are current again: back
+      // to RUN from the ramp's speed (rate-limited; the plan and the pose never stopped).
+      if (decel_for_late_wheels_ && !wheels_late) {
+        set_state(now_s, State::kRun, "wheel_speeds_resumed", &r);
+        break;
+      }
       if (cmd(0) == 0.0 && cmd(1) == 0.0)
         set_state(now_s, finish_after_decel_ ? State::kFinished : State::kStop,
                   finish_after_decel_ ? "trajectory_complete" : "decelerated", &r);
@@ -324,7 +338,7 @@ CycleResult DaemonCore::cycle(double now_s) {
   if (!sends_run) {
     cmd.setZero();
   } else if (last_sent_run_ && !r.initialised) {
-    cmd = rate_limited(cmd, last_cmd_);
+    cmd = rate_limited(cmd, last_cmd_, dt_since_cmd);
     // Both last_cmd_ and the bounds box hold a point in common, so this keeps the rate bound.
     if (state_ == State::kRun) cmd = cmd.cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
   }

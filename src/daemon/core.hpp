@@ -119,7 +119,7 @@ class DaemonCore {
   // The start gate: true when the measured pose is close enough to the reference at the join
   // time (then traj_t_ is set to it); otherwise fills r's gate fields.
   bool gate_passes(double now_s, CycleResult* r);
-  WheelSpeeds rate_limited(const WheelSpeeds& u, const WheelSpeeds& from) const;
+  WheelSpeeds rate_limited(const WheelSpeeds& u, const WheelSpeeds& from, double dt_s) const;
   WheelSpeeds ramp_down(double dt_s) const;
 
   SafetyParams p_;
@@ -148,6 +148,7 @@ class DaemonCore {
   double fresh_since_s_ = -1.0;
   bool ever_ran_ = false;
   bool finish_after_decel_ = false;
+  bool decel_for_late_wheels_ = false;  // this DECEL ends in RUN when the wheel speeds return
   bool skip_dt_ = false;
   bool stop_requested_ = false;
   long consecutive_failures_ = 0;

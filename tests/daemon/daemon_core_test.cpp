@@ -551,6 +551,13 @@ TEST_F(GateTest, WheelSpeedLossPredictsThenDeceleratesThenStops) {
     } else if (loss_s < safety_.wheel_timeout_s) {
       EXPECT_EQ(core_->state(), State::kDecel) << loss_s;
       EXPECT_NEAR(decel_at - last_wheels, safety_.wheel_predict_s, period + 1e-9) << loss_s;
+      // The wheel speeds return before the timeout: back to RUN, rate-limited from the ramp.
+      const CycleResult back = step_at(core_->trajectory_time_s(), 0.0, period);
+      rate.add(back);
+      EXPECT_EQ(back.state, State::kRun);
+      EXPECT_STREQ(back.change.reason, "wheel_speeds_resumed");
+      for (int i = 0; i < 50; ++i) rate.add(step_at(core_->trajectory_time_s(), 0.0, period));
+      EXPECT_EQ(core_->state(), State::kRun);
     } else {
       EXPECT_EQ(core_->state(), State::kStop) << loss_s;
       EXPECT_NEAR(decel_at - last_wheels, safety_.wheel_predict_s, period + 1e-9) << loss_s;

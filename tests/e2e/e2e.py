@@ -184,16 +184,23 @@ def check_run_commands(args, rows):
                                      for i, c in enumerate(("cmd_right", "cmd_left")))]
     check(not out, f"every RUN command within [u_min, u_max] = [{u_min}, {u_max}] "
                    f"({len(out)} outside{', first at t=%.3f s' % out[0]['time_s'] if out else ''})")
+    # The rows carry the simulator's time of logging, not the daemon's time of sending: delivery
+    # and scheduling jitter between the two processes (measured up to 8 ms on the loaded 2-core CI
+    # machine; allowance 20 ms) and the log's 5 decimals (1e-5 rad/s) are allowed for. The
+    # defect this catches moved 0.02 rad/s per 1 ms cycle (100x the bound).
+    jitter_s, rounding = 0.02, 1e-5
     worst = 0.0
     for a, b in zip(run, run[1:]):
         dt = b["time_s"] - a["time_s"]
         if dt <= 0 or dt > 0.05:
             continue  # not consecutive in RUN
         for i, c in enumerate(("cmd_right", "cmd_left")):
-            rate = (b[c] - a[c]) / dt
-            worst = max(worst, rate / du_max[i], rate / du_min[i])
-    check(worst <= 1.0 + 1e-6,
-                 f"RUN command rate of change within du (worst {worst:.2f}x the bound over logged rows)")
+            du = b[c] - a[c]
+            bound = (du_max[i] if du > 0 else -du_min[i]) * (dt + jitter_s) + rounding
+            worst = max(worst, abs(du) / bound)
+    check(worst <= 1.0,
+          f"RUN command changes within du x (row interval + {jitter_s} s jitter) "
+          f"(worst {worst:.2f}x the bound over logged rows)")
 
 
 # --- scenarios ------------------------------------------------------------------------------
