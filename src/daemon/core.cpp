@@ -160,11 +160,12 @@ WheelSpeeds DaemonCore::ramp_down(double dt_s) const {
 // between two commands one period apart.
 WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& from,
                                      double dt_s) const {
-  // The bound over the time since the last command (so a burst of late cycles after a stall
-  // cannot add up to a step on the wire, and a skipped deadline does not slow the DECEL ramp),
-  // at most 10 periods' worth: after a longer stall the stream resumes as a ramp, not a step.
+  // The bound over the time since the last command, so a burst of late cycles after a stall
+  // cannot add up to a step on the wire. In RUN at most 10 periods' worth: after a longer stall
+  // the stream resumes as a ramp, not a step. In DECEL the whole time (the ramp's own step,
+  // decel_rad_s2 <= du): a stall must not delay the STOP.
   const double period_s = 1.0 / p_.control_rate_hz;
-  const double T = std::clamp(dt_s, 0.0, 10.0 * period_s);
+  const double T = std::clamp(dt_s, 0.0, state_ == State::kDecel ? 1.0 : 10.0 * period_s);
   return u.cwiseMax(from + T * ocp_.du_min).cwiseMin(from + T * ocp_.du_max);
 }
 
