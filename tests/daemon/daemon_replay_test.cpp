@@ -158,6 +158,9 @@ AppConfig replay_config() {
   c.daemon.pose_port = kPosePort;
   c.daemon.wheel_port = kWheelPort;
   c.daemon.command_port = kCmdPort;
+  // The captured platform stands at the origin heading 0; the default trajectory starts there
+  // with another heading: the start gate (tested in daemon_core_test) is opened for the replay.
+  c.daemon.start.max_heading_error_rad = 3.14159;
   return c;
 }
 
