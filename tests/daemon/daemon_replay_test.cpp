@@ -220,7 +220,7 @@ TEST(Replay, TheToolPrintsCountsAndExitsZero) {
   const std::string path = tmp_path("replay_tool.pcap");
   const Written w = write_capture(path, 1.0);
   const std::string cfg = tmp_path("replay_tool.yaml");
-  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603}\n";
+  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, start: {max_heading_error_rad: 3.14159}}\n";
   const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + path + " --config " + cfg +
                           " --print-every-s 0.5 2>&1";
   std::FILE* p = popen(cmd.c_str(), "r");
@@ -311,7 +311,7 @@ TEST(Replay, RecordedCommandsAreMatchedByTheirInputs) {
 
   // The tool as a regression check.
   const std::string cfg = tmp_path("replay_match.yaml");
-  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603}\n";
+  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, start: {max_heading_error_rad: 3.14159}}\n";
   const std::string json = tmp_path("replay_match.json");
   auto tool = [&](const std::string& pcap, const std::string& flags, std::string* out) {
     const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + pcap + " --config " + cfg +
