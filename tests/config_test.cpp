@@ -148,6 +148,10 @@ FieldText fields(const AppConfig& c) {
   put("daemon.max_consecutive_failures", c.daemon.max_consecutive_failures);
   put("daemon.recovery_hold_s", c.daemon.recovery_hold_s);
   put("daemon.decel_rad_s2", c.daemon.decel_rad_s2);
+  put("daemon.wheel_predict_s", c.daemon.wheel_predict_s);
+  put("daemon.start.max_position_error_m", c.daemon.start.max_position_error_m);
+  put("daemon.start.max_heading_error_rad", c.daemon.start.max_heading_error_rad);
+  put("daemon.start.join", c.daemon.start.join);
   put("daemon.sequence_restart_timeout_s", c.daemon.sequence_restart_timeout_s);
   put("daemon.min_pose_quality", c.daemon.min_pose_quality);
   put("daemon.limits.max_abs_position_m", c.daemon.limits.max_abs_position_m);
@@ -418,6 +422,8 @@ daemon:
   max_consecutive_failures: 20
   recovery_hold_s: 0.7
   decel_rad_s2: 0.1
+  wheel_predict_s: 0.02
+  start: {max_position_error_m: 0.4, max_heading_error_rad: 0.3, join: nearest}
   sequence_restart_timeout_s: 0.8
   min_pose_quality: 0.3
   limits: {max_abs_position_m: 500, max_abs_heading_rad: 100, max_abs_wheel_speed_rad_s: 10,
