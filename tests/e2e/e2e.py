@@ -297,9 +297,12 @@ def scenario_restart(args):
         s = load(run.daemon_json)
         changes = [(m["to"], m["reason"]) for m in s["mode_changes"]]
         print("  mode changes:", changes)
-        check(changes[:3] == [("RUN", "started"), ("STOP", "wheel_speeds_timeout"), ("RUN", "recovered")],
-              "RUN, STOP (wheel speeds timeout), RUN (recovered)")
-        stop_ns = s["start_monotonic_ns"] + s["mode_changes"][1]["time_s"] * 1e9
+        # Late wheel speeds first decelerate (wheel_predict_s), then STOP at wheel_timeout_s
+        # (docs/safety.md); the recovery passes the start gate again.
+        check(changes[:4] == [("RUN", "started"), ("DECEL", "wheel_speeds_late"),
+                              ("STOP", "wheel_speeds_timeout"), ("RUN", "recovered")],
+              "RUN, DECEL (wheel speeds late), STOP (wheel speeds timeout), RUN (recovered)")
+        stop_ns = s["start_monotonic_ns"] + s["mode_changes"][2]["time_s"] * 1e9
         delay = (stop_ns - kill_ns) * 1e-9
         # wheel_timeout_s = 0.1 here; detection happens at the next cycle, so the bound adds the
         # longest cycle (Ipopt on a shared machine) and 50 ms of scheduling slack.
