@@ -19,7 +19,7 @@ platform:                      # the controller's model of the platform (all ass
   dead_zone_width_rad_s: 0.01  # smoothness of the model's dead-zone step (assumption)
 
 ocp:
-  horizon: 30                  # N (paper)
+  horizon: 30                  # N (paper); <= 200: the daemon's 1 ms cycle budget
   stage_dt_s: 0.1              # dt (paper)
   integrator: euler            # euler | rk4 (paper: Euler)
   q_pose: [20, 20, 12]         # Qx diagonal (paper)
@@ -38,7 +38,7 @@ ocp:
 solver:
   backend: rti                 # rti (structured SQP-RTI: ~15 us, fits the 1 ms cycle) | ipopt (the
                                # paper's solver: ~0.9-1.4 ms per iteration here, overruns at 1 kHz)
-  tol: 1.0e-6                  # (paper)
+  tol: 1.0e-6                  # (paper); solver tolerances in (0, 1]
   max_iter_init: 200           # converged start-up solve (paper: "many iterations")
   max_iter: 1                  # iterations per control cycle (paper: 1)
   rti:
@@ -84,26 +84,29 @@ daemon:
   command_port: 47603
   allowed_senders: [127.0.0.1] # source addresses accepted; [] = any; others are counted and dropped
   control_rate_hz: 1000        # one command per cycle (paper: 1 ms)
-  pose_timeout_s: 0.25         # pose older than 5 VSLAM periods: continue on odometry (assumption)
-  odometry_limit_s: 1.0        # ... for at most this long, then decelerate to STOP (assumption)
-  wheel_timeout_s: 0.02        # wheel speeds older than 20 samples: STOP (assumption)
+  pose_timeout_s: 0.25         # pose older than 5 VSLAM periods: continue on odometry (assumption; <= 1 s)
+  odometry_limit_s: 1.0        # ... for at most this long, then decelerate to STOP (assumption; <= 5 s: drift)
+  wheel_timeout_s: 0.02        # wheel speeds older than 20 samples: STOP (assumption; <= 0.1 s)
   max_consecutive_failures: 50  # K failed / non-finite solves in a row (50 ms): STOP
   recovery_hold_s: 0.5         # after a fault, data fresh this long: re-initialise, then RUN
-  decel_rad_s2: 0.2            # stopping ramp; <= the smallest ocp.du bound magnitude
+  decel_rad_s2: 0.2            # stopping ramp; <= the smallest ocp.du bound magnitude and
+                               # >= ocp.u_max / 10 s, so that DECEL ends within 10 s
   sequence_restart_timeout_s: 0.5  # silence after which a lower sequence number is a sender restart
   min_pose_quality: 0.0        # POSE below this quality is ignored
   limits:                      # plausibility limits of the decoder (docs/protocol.md)
     max_abs_position_m: 1.0e4
     max_abs_heading_rad: 1.0e4
-    max_abs_wheel_speed_rad_s: 50
-    max_abs_command_rad_s: 50
+    max_abs_wheel_speed_rad_s: 50  # > ocp.u_max (ordinary speeds must pass)
+    max_abs_command_rad_s: 50      # > ocp.u_max
   realtime:                    # each best effort: a failure is reported, never fatal
-    fifo_priority: 0           # SCHED_FIFO 1..99; 0 = off (needs CAP_SYS_NICE / rtprio limits)
+    fifo_priority: 80          # SCHED_FIFO 1..99; 0 = off. Needs CAP_SYS_NICE or LimitRTPRIO
+                               # (the systemd unit grants both); elsewhere a warning, normal scheduling
     cpu_affinity: -1           # pin the loop thread to this CPU; -1 = off
-    lock_memory: false         # mlockall
+    lock_memory: true          # mlockall: no page faults in the loop; needs CAP_IPC_LOCK or
+                               # LimitMEMLOCK (the unit), else a warning and the loop runs unlocked
   status:
     interval_s: 1.0            # status line and sd_notify STATUS period
     log_level: info            # trace | debug | info | warn | error | off
     log_file: ""               # "" = stderr (journald under systemd)
     warn_throttle_s: 1.0       # at most one warning of a kind per this
-  histogram_max_us: 100000     # cycle-time histogram range (1 us bins)
+  histogram_max_us: 100000     # cycle-time histogram range (1 us bins); <= 1e6 (memory)

@@ -418,7 +418,7 @@ daemon:
   min_pose_quality: 0.3
   limits: {max_abs_position_m: 500, max_abs_heading_rad: 100, max_abs_wheel_speed_rad_s: 10,
            max_abs_command_rad_s: 2}
-  realtime: {fifo_priority: 80, cpu_affinity: 1, lock_memory: true}
+  realtime: {fifo_priority: 60, cpu_affinity: 1, lock_memory: false}
   status: {interval_s: 2.0, log_level: debug, log_file: /tmp/skid.log, warn_throttle_s: 5}
   histogram_max_us: 20000
 simulator:
@@ -545,9 +545,9 @@ simulator:
   EXPECT_EQ(d.limits.max_abs_heading_rad, 100.0);
   EXPECT_EQ(d.limits.max_abs_wheel_speed_rad_s, 10.0);
   EXPECT_EQ(d.limits.max_abs_command_rad_s, 2.0);
-  EXPECT_EQ(d.realtime.fifo_priority, 80);
+  EXPECT_EQ(d.realtime.fifo_priority, 60);
   EXPECT_EQ(d.realtime.cpu_affinity, 1);
-  EXPECT_TRUE(d.realtime.lock_memory);
+  EXPECT_FALSE(d.realtime.lock_memory);
   EXPECT_EQ(d.status.interval_s, 2.0);
   EXPECT_EQ(d.status.log_level, "debug");
   EXPECT_EQ(d.status.log_file, "/tmp/skid.log");
@@ -767,7 +767,7 @@ TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
   EXPECT_EQ(apply_error("daemon: {control_rate_hz: 0}"),
             "daemon.control_rate_hz: must be in (0, 10000], got 0");
   EXPECT_EQ(apply_error("daemon: {pose_timeout_s: -1}"),
-            "daemon.pose_timeout_s: must be in (0, 60], got -1");
+            "daemon.pose_timeout_s: must be in (0, 1], got -1");
   EXPECT_EQ(apply_error("daemon: {max_consecutive_failures: 0}"),
             "daemon.max_consecutive_failures: must be in [1, 1000000], got 0");
   EXPECT_EQ(apply_error("daemon: {realtime: {fifo_priority: 100}}"),
@@ -818,15 +818,31 @@ TEST(Config, CrossChecksBetweenSections) {
             "latency, got 0.05");
   // Same check from the other side: the latency grows past the history.
   EXPECT_TRUE(contains(apply_error("plant: {vslam_latency_s: 2.5}"), "estimator.history_s"));
-  EXPECT_EQ(apply_error("daemon: {control_rate_hz: 5, wheel_timeout_s: 0.5}"),
-            "daemon.control_rate_hz: must be > 1 / ocp.stage_dt_s (10 Hz), got 5");
+  // (wheel_timeout_s <= 0.1 and >= one period and 1 s of failures: the slowest rate left.)
+  EXPECT_EQ(apply_error("daemon: {control_rate_hz: 10, wheel_timeout_s: 0.1, "
+                        "max_consecutive_failures: 10}"),
+            "daemon.control_rate_hz: must be > 1 / ocp.stage_dt_s (10 Hz), got 10");
   EXPECT_EQ(apply_error("sim: {control_rate_hz: 2000}"),
             "sim.control_rate_hz: must be <= plant.loop_rate_hz (1000 Hz), got 2000");
   EXPECT_EQ(apply_error("daemon: {pose_timeout_s: 0.04}"),
             "daemon.pose_timeout_s: must be > one VSLAM period 1 / plant.vslam_rate_hz (0.05 s), "
             "got 0.04");
   EXPECT_EQ(apply_error("daemon: {decel_rad_s2: 0.5}"),
-            "daemon.decel_rad_s2: must be <= the smallest ocp.du bound magnitude (0.2), got 0.5");
+            "daemon.decel_rad_s2: must be <= the smallest ocp.du_min / ocp.du_max magnitude (0.2), "
+            "got 0.5");
+  // DECEL from ocp.u_max ends within 10 s; 1e-300 never ended.
+  EXPECT_EQ(apply_error("daemon: {decel_rad_s2: 1.0e-300}"),
+            "daemon.decel_rad_s2: must be >= ocp.u_max / 10 s (0.08), so that DECEL ends within "
+            "10 s, got 1e-300");
+  EXPECT_EQ(apply_error("daemon: {limits: {max_abs_wheel_speed_rad_s: 0.8}}"),
+            "daemon.limits.max_abs_wheel_speed_rad_s: must be > ocp.u_max (0.8), got 0.8");
+  EXPECT_EQ(apply_error("ocp: {u_max: [1.5, 1.5]}\nsimulator: {limits: {max_abs_command_rad_s: 1}}"),
+            "simulator.limits.max_abs_command_rad_s: must be > ocp.u_max (1.5), got 1");
+  EXPECT_EQ(apply_error("solver: {tol: 1.5}"), "solver.tol: must be in (0, 1], got 1.5");
+  EXPECT_EQ(apply_error("ocp: {horizon: 201}"), "ocp.horizon: must be in [2, 200], got 201");
+  EXPECT_EQ(apply_error("daemon: {max_consecutive_failures: 1001}"),
+            "daemon.max_consecutive_failures: must be <= 1 s of cycles at control_rate_hz (1000), "
+            "got 1001");
   EXPECT_EQ(apply_error("daemon: {decel_rad_s2: 0.5}\nocp: {du_min: [-0.6, -0.6], "
                         "du_max: [0.6, 0.6]}"),
             "");
@@ -837,7 +853,7 @@ TEST(Config, FilesNameThePath) {
   std::string error;
   const std::string missing = "/nonexistent/dir/skid.yaml";
   EXPECT_FALSE(apply_config_file(missing, &c, &error));
-  EXPECT_EQ(error, missing + ": cannot open the config file");
+  EXPECT_EQ(error, missing + ": cannot open: No such file or directory");
 
   const std::string bad = std::string(SKID_BINARY_DIR) + "/config_test_bad.yaml";
   {
@@ -856,6 +872,20 @@ TEST(Config, SyntaxErrorsGiveTheLine) {
   EXPECT_TRUE(contains(e, "YAML syntax error at line")) << e;
   EXPECT_EQ(apply_error("- a\n- b\n"),
             "config: expected a mapping of sections (platform, ocp, ...) at the top");
+}
+
+// yaml-cpp's Load reads the first document only: the settings after a "---" would be ignored
+// without a word (a second document with a safety value meant to override the first).
+TEST(Config, MultipleDocumentsAreRejected) {
+  AppConfig c;
+  std::string error;
+  EXPECT_FALSE(apply_config_yaml("ocp: {horizon: 20}\n---\ndaemon: {wheel_timeout_s: 0.05}\n",
+                                 &c, &error));
+  EXPECT_TRUE(contains(error, "one YAML document, got 2")) << error;
+  EXPECT_EQ(c.ocp.horizon, AppConfig().ocp.horizon);  // all or nothing
+  // One document with its optional start and end markers is fine.
+  EXPECT_TRUE(apply_config_yaml("---\nocp: {horizon: 20}\n...\n", &c, &error)) << error;
+  EXPECT_EQ(c.ocp.horizon, 20);
 }
 
 // Mutated copies of the shipped file: each either loads or fails with a message; never throws.

@@ -2,6 +2,8 @@
 // sections are read by src/config.cpp in the same pass, see ConfigExtension).
 #include "app_config.hpp"
 
+#include <arpa/inet.h>
+
 #include <algorithm>
 #include <cmath>
 #include <iterator>
@@ -135,35 +137,37 @@ class ProcessSections final : public ConfigExtension {
 
 }  // namespace
 
+// As the sockets read it (inet_pton, which Boost.Asio's make_address uses): dotted quad only,
+// no leading zeros ("010.0.0.1" is octal to inet_aton and rejected by inet_pton).
 bool is_ipv4_address(const std::string& text) {
-  int parts = 0;
-  std::size_t i = 0;
-  while (true) {
-    std::size_t digits = 0;
-    int value = 0;
-    while (i < text.size() && text[i] >= '0' && text[i] <= '9') {
-      value = value * 10 + (text[i] - '0');
-      ++digits;
-      ++i;
-      if (digits > 3) return false;
-    }
-    if (digits == 0 || value > 255) return false;
-    ++parts;
-    if (i == text.size()) return parts == 4;
-    if (text[i] != '.' || parts == 4) return false;
-    ++i;
-  }
+  in_addr a;
+  return ::inet_pton(AF_INET, text.c_str(), &a) == 1;
 }
 
 bool SafetyParams::IsValid(std::string* error) const {
   Check c("", error);
   c.range("control_rate_hz", control_rate_hz, 0.0, 10000.0, /*lo_open=*/true);
-  c.range("pose_timeout_s", pose_timeout_s, 0.0, 60.0, /*lo_open=*/true);
-  c.range("odometry_limit_s", odometry_limit_s, 0.0, 600.0);
-  c.range("wheel_timeout_s", wheel_timeout_s, 0.0, 60.0, /*lo_open=*/true);
+  // A pose is the only absolute position: older than 1 s (10 VSLAM periods at 10 Hz) it no
+  // longer describes where the platform is; odometry_limit_s covers the gap after it.
+  c.range("pose_timeout_s", pose_timeout_s, 0.0, 1.0, /*lo_open=*/true);
+  // Skid-steer odometry drifts with slip; 5 s at the top speed is metres of dead reckoning
+  // next to a 6 t machine.
+  c.range("odometry_limit_s", odometry_limit_s, 0.0, 5.0);
+  // The low-level loop sends at 1 kHz: 0.1 s is 100 lost samples, and the daemon commands blind
+  // meanwhile (at 0.8 rad/s a wheel turns 0.08 rad unobserved).
+  c.range("wheel_timeout_s", wheel_timeout_s, 0.0, 0.1, /*lo_open=*/true);
   c.int_range("max_consecutive_failures", max_consecutive_failures, 1, 1000000);
-  c.range("recovery_hold_s", recovery_hold_s, 0.0, 600.0);
+  // A fault must have held for a while before RUN again, but not so long that an operator
+  // cannot tell recovery from a hang.
+  c.range("recovery_hold_s", recovery_hold_s, 0.0, 60.0);
   c.positive("decel_rad_s2", decel_rad_s2);
+  if (c.ok()) {
+    // K failed solves in a row are commanded from a stale plan: at most 1 s of them.
+    const double fail_s = max_consecutive_failures / control_rate_hz;
+    c.require_int("max_consecutive_failures", fail_s <= 1.0,
+                  "<= 1 s of cycles at control_rate_hz (" + number_text(control_rate_hz) + ")",
+                  max_consecutive_failures);
+  }
   return c.ok();
 }
 
@@ -187,7 +191,9 @@ bool validate(const DaemonParams& d, std::string* error, const std::string& pref
   check(c, d.limits);
   check(c, d.realtime);
   check(c, d.status);
-  c.int_range("histogram_max_us", d.histogram_max_us, 1000, 10000000);
+  // 1 us bins of 8 bytes in each of the daemon's cycle histograms: 1e6 bins is 8 MB each,
+  // tens of MB in all, allocated and locked at start (1e7 was 543 MiB).
+  c.int_range("histogram_max_us", d.histogram_max_us, 1000, 1000000);
   if (c.ok() && d.control_rate_hz > 0) {
     const double period_s = 1.0 / d.control_rate_hz;
     c.require("wheel_timeout_s", d.wheel_timeout_s >= period_s,
@@ -227,6 +233,11 @@ bool validate(const SimProcessParams& s, std::string* error, const std::string& 
 
 namespace {
 
+// DECEL ramps the wheel speeds to zero at decel_rad_s2: from ocp.u_max it ends within this.
+constexpr double kMaxDecelTime_s = 10.0;
+// The largest ocp.horizon the daemon's cycle budget admits (see validate_processes).
+constexpr int kMaxHorizon = 200;
+
 // The process sections and their cross-checks with the core's (already valid) sections.
 bool validate_processes(const SkidConfig& config, const DaemonParams& daemon,
                         const SimProcessParams& simulator, std::string* error) {
@@ -243,8 +254,37 @@ bool validate_processes(const SkidConfig& config, const DaemonParams& daemon,
             daemon.pose_timeout_s);
   const double du_bound = std::min(-config.ocp.du_min.maxCoeff(), config.ocp.du_max.minCoeff());
   c.require("daemon.decel_rad_s2", daemon.decel_rad_s2 <= du_bound,
-            "<= the smallest ocp.du bound magnitude (" + number_text(du_bound) + ")",
+            "<= the smallest ocp.du_min / ocp.du_max magnitude (" + number_text(du_bound) + ")",
             daemon.decel_rad_s2);
+  const double u_top = config.ocp.u_max.cwiseAbs().maxCoeff();
+  c.require("daemon.decel_rad_s2", daemon.decel_rad_s2 * kMaxDecelTime_s >= u_top,
+            ">= ocp.u_max / " + number_text(kMaxDecelTime_s) + " s (" +
+                number_text(u_top / kMaxDecelTime_s) + "), so that DECEL ends within " +
+                number_text(kMaxDecelTime_s) + " s",
+            daemon.decel_rad_s2);
+  // decode() accepts |value| < limit: a limit at or below what the OCP commands would reject
+  // the daemon's own commands (simulator) or ordinary wheel speeds (RUN/STOP every 0.5 s).
+  const struct {
+    const char* key;
+    double limit;
+  } limits[] = {
+      {"daemon.limits.max_abs_wheel_speed_rad_s", daemon.limits.max_abs_wheel_speed_rad_s},
+      {"daemon.limits.max_abs_command_rad_s", daemon.limits.max_abs_command_rad_s},
+      {"simulator.limits.max_abs_wheel_speed_rad_s", simulator.limits.max_abs_wheel_speed_rad_s},
+      {"simulator.limits.max_abs_command_rad_s", simulator.limits.max_abs_command_rad_s},
+  };
+  for (const auto& l : limits) {
+    c.require(l.key, l.limit > u_top, "> ocp.u_max (" + number_text(u_top) + ")", l.limit);
+  }
+  // Solver tolerances are relative measures of optimality: above 1 the start-up solve
+  // "converges" to anything (1e308 retried every cycle).
+  c.range("solver.tol", config.solver.common.tol, 0.0, 1.0, /*lo_open=*/true);
+  c.range("solver.rti.qp_tol", config.solver.rti.qp_tol, 0.0, 1.0, /*lo_open=*/true);
+  c.range("solver.rti.qp_tol_init", config.solver.rti.qp_tol_init, 0.0, 1.0, /*lo_open=*/true);
+  // The cycle budget: the RTI step is linear in N, about 15 us at N = 30 (README); N = 200 keeps
+  // it near 0.1 ms of a 1 ms cycle and the start-up solve and shutdown within seconds
+  // (N = 10000 took 19 s to start).
+  c.int_range("ocp.horizon", config.ocp.horizon, 2, kMaxHorizon);
   return c.ok();
 }
 

@@ -58,7 +58,9 @@ struct DaemonParams : SafetyParams {
   double sequence_restart_timeout_s = 0.5;  // SequenceFilter::Params::restart_timeout_ns
   double min_pose_quality = 0.0;      // POSE with a lower quality is ignored (counted)
   protocol::Limits limits;            // plausibility limits for decoding
-  RealtimeParams realtime;
+  // SCHED_FIFO 80 and mlockall asked for: the daemon's loop must not wait behind ordinary work
+  // (docs/daemon.md); each degrades to a warning where not permitted.
+  RealtimeParams realtime{80, -1, true};
   StatusParams status;
   int histogram_max_us = 100000;      // cycle-time histogram range (1 us bins)
 };

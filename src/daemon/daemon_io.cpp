@@ -4,7 +4,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <boost/asio/io_context.hpp>
 #include <fstream>
+
+#include "skid/text_file.hpp"
+#include "udp.hpp"
 
 namespace skid {
 
@@ -40,8 +44,10 @@ int load_config(const std::vector<std::string>& files, const std::string& defaul
   std::vector<std::string> use = files;
   if (use.empty() && !default_file.empty()) use.push_back(default_file);
   for (const auto& f : use) {
-    if (!file_exists(f)) {
-      *error = f + ": cannot read the file";
+    // Missing, unreadable, not a regular file (FIFO, /dev/zero) or too large: 66, unread.
+    std::string e_open;
+    if (read_text_file(f, kMaxConfigFileBytes, nullptr, &e_open) != TextFileError::kNone) {
+      *error = e_open;
       if (files.empty()) *error += " (the default without --config)";
       return kExitNoInput;
     }
@@ -57,6 +63,46 @@ int load_config(const std::vector<std::string>& files, const std::string& defaul
     return kExitConfig;
   }
   return 0;
+}
+
+bool resolve_addresses(const DaemonParams& d, std::string* error) {
+  boost::asio::ip::udp::endpoint ep;
+  const struct {
+    const char* key;
+    const std::string& address;
+    int port;
+  } addresses[] = {{"daemon.bind_address", d.bind_address, d.pose_port},
+                   {"daemon.command_address", d.command_address, d.command_port}};
+  for (const auto& a : addresses) {
+    std::string e;
+    if (!UdpEndpoint::make_endpoint(a.address, static_cast<uint16_t>(a.port), &ep, &e)) {
+      *error = std::string(a.key) + ": " + e;
+      return false;
+    }
+  }
+  for (std::size_t i = 0; i < d.allowed_senders.size(); ++i) {
+    std::string e;
+    if (!UdpEndpoint::make_endpoint(d.allowed_senders[i], 0, &ep, &e)) {
+      *error = "daemon.allowed_senders[" + std::to_string(i) + "]: " + e;
+      return false;
+    }
+  }
+  return true;
+}
+
+bool check_binds(const DaemonParams& d, std::string* error) {
+  boost::asio::io_context io;
+  UdpEndpoint pose(io), wheel(io);
+  std::string e;
+  if (!pose.open(d.bind_address, static_cast<uint16_t>(d.pose_port), d.allowed_senders, &e)) {
+    *error = "daemon.pose_port: " + e;
+    return false;
+  }
+  if (!wheel.open(d.bind_address, static_cast<uint16_t>(d.wheel_port), d.allowed_senders, &e)) {
+    *error = "daemon.wheel_port: " + e;
+    return false;
+  }
+  return true;
 }
 
 SafetyParams safety_params(const AppConfig& c) {

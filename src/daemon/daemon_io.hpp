@@ -32,6 +32,13 @@ constexpr const char* kSystemConfigDir = "/etc/skid-nmpc";
 constexpr const char* kBuildTreeConfigFile = "skid-build-config-dir";
 std::string default_config_path(const std::string& name);
 
+// Every address of the daemon section resolved as its sockets resolve them (UdpEndpoint); false
+// and *error naming the key otherwise.
+bool resolve_addresses(const DaemonParams& d, std::string* error);
+// Binds (and closes again) the two input sockets as start-up does; false and *error naming the
+// key and the reason (address in use, permission denied for a port below 1024).
+bool check_binds(const DaemonParams& d, std::string* error);
+
 // The daemon section's safety part, the deceleration never above the tighter ocp.du bound.
 SafetyParams safety_params(const AppConfig& c);
 

@@ -32,7 +32,14 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_files,
                  "YAML config (repeatable: applied in order over the defaults; default "
                  "/etc/skid-nmpc/skid-nmpcd.yaml)");
-  app.add_flag("--check-config", check_only, "validate the configuration and exit (0 or 78)");
+  bool check_bind = false;
+  app.add_flag("--check-config", check_only,
+               "run every start-up check (config, trajectory, solver with its options, addresses) "
+               "and exit: 0, or 78 on any failure");
+  app.add_flag("--check-bind", check_bind,
+               "with --check-config, also bind the input sockets (a port below 1024 for a "
+               "non-root user fails)")
+      ->needs("--check-config");
   app.add_option("--summary-json", summary_path, "write the run summary here on exit");
   app.add_option("--duration-s", duration_s, "stop after this many seconds (0: until SIGTERM)")
       ->check(CLI::NonNegativeNumber);
@@ -52,21 +59,32 @@ int main(int argc, char** argv) {
   }
   std::unique_ptr<Trajectory> trajectory;
   if (const int rc = make_trajectory_or_report("skid-nmpcd", config, &trajectory)) return rc;
+  const DaemonParams& d = config.daemon;
+  // Everything start-up runs, in the same order, so --check-config fails where start-up would.
+  // A solver that rejects its options (an unknown Ipopt option) is a configuration error: 78,
+  // which systemd's RestartPreventExitStatus does not retry.
+  DaemonCore core(config.platform, config.ocp, config.solver, config.estimator, safety,
+                  *trajectory);
+  if (!core.ok(&error)) {
+    report("skid-nmpcd", "invalid configuration: controller could not be made: %s",
+           error.c_str());
+    return kExitConfig;
+  }
+  if (!resolve_addresses(d, &error)) {
+    report("skid-nmpcd", "invalid configuration: %s", error.c_str());
+    return kExitConfig;
+  }
   if (check_only) {
+    if (check_bind && !check_binds(d, &error)) {
+      report("skid-nmpcd", "invalid configuration: %s", error.c_str());
+      return kExitConfig;
+    }
     std::printf("skid-nmpcd: configuration OK (%s)\n",
                 config_files.empty() ? def.c_str() : config_files.back().c_str());
     return 0;
   }
-  const DaemonParams& d = config.daemon;
   Log log("skid-nmpcd", parse_log_level(d.status.log_level), d.status.log_file);
   const char* backend = enum_name(config.solver.backend);
-
-  DaemonCore core(config.platform, config.ocp, config.solver, config.estimator, safety,
-                  *trajectory);
-  if (!core.ok(&error)) {
-    log(LogLevel::kError, "controller could not be made: %s", error.c_str());
-    return kExitSoftware;
-  }
 
   boost::asio::io_context io;
   UdpEndpoint pose_sock(io), wheel_sock(io);
