@@ -52,7 +52,8 @@ skid_module(check)
 skid_module(metrics)
 skid_module(protocol DEPS skid_check)
 skid_module(model DEPS skid_gen skid_check)
-skid_module(trajectory DEPS skid_model)
+skid_module(text_file)
+skid_module(trajectory DEPS skid_model skid_text_file)
 skid_module(plant DEPS skid_check)
 skid_module(estimator DEPS skid_model)
 skid_module(ocp DEPS skid_model)
@@ -82,7 +83,7 @@ skid_module(config DEPS skid_controller skid_plant skid_estimator skid_protocol 
 skid_module(sim DEPS skid_controller skid_plant skid_estimator skid_metrics skid_config)
 
 add_library(skid_core INTERFACE)
-target_link_libraries(skid_core INTERFACE skid_check skid_metrics skid_protocol skid_model skid_trajectory
+target_link_libraries(skid_core INTERFACE skid_check skid_text_file skid_metrics skid_protocol skid_model skid_trajectory
     skid_plant skid_estimator skid_ocp skid_solver skid_controller skid_config skid_sim)
 add_library(skid::core ALIAS skid_core)
 add_subdirectory(src/apps)  # the applications' config sections (also used by the config tests)

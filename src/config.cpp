@@ -9,10 +9,12 @@
 #include <fstream>
 #include <sstream>
 #include <utility>
+#include <vector>
 
 #include "config_section.hpp"
 #include "skid/check.hpp"
 #include "skid/names.hpp"
+#include "skid/text_file.hpp"
 
 namespace skid {
 namespace config_yaml {
@@ -204,7 +206,16 @@ namespace {
 // YAML text -> document; false and *error (with line and column) on a syntax error.
 bool parse_yaml(const std::string& yaml_text, YAML::Node* root, std::string* error) {
   try {
-    *root = YAML::Load(yaml_text);
+    // One document: a second one ("---") would be silently ignored by YAML::Load.
+    const std::vector<YAML::Node> docs = YAML::LoadAll(yaml_text);
+    if (docs.size() > 1) {
+      if (error) {
+        *error = "config: must be one YAML document, got " + std::to_string(docs.size()) +
+                 " (separated by ---)";
+      }
+      return false;
+    }
+    *root = docs.empty() ? YAML::Node() : docs.front();
     return true;
   } catch (const YAML::Exception& e) {
     if (error) {
@@ -257,21 +268,15 @@ bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::st
 
 bool apply_config_file(const std::string& path, SkidConfig* config, std::string* error,
                        ConfigExtension* extension) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    if (error) *error = path + ": cannot open the config file";
-    return false;
-  }
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) {
-    if (error) *error = path + ": cannot read the config file";
+  // Only a regular file of bounded size (a FIFO or /dev/zero is refused unread).
+  std::string text;
+  if (read_text_file(path, kMaxConfigFileBytes, &text, error) != TextFileError::kNone) {
     return false;
   }
   std::string e;
   YAML::Node root;
   const std::filesystem::path base_dir = std::filesystem::path(path).parent_path();
-  if (parse_yaml(text.str(), &root, &e) && apply_document(root, config, extension, &e, &base_dir)) {
+  if (parse_yaml(text, &root, &e) && apply_document(root, config, extension, &e, &base_dir)) {
     return true;
   }
   if (error) *error = path + ": " + e;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "skid/trajectory.hpp"
+#include "skid/text_file.hpp"
 
 namespace skid {
 namespace {
@@ -336,11 +337,13 @@ class Parser {
 }  // namespace
 
 std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error) {
-  std::ifstream in(path);
-  if (!in) {
-    if (error) *error = "cannot open trajectory file '" + path + "': " + std::strerror(errno);
+  // Only a regular file of bounded size: a FIFO or /dev/zero is refused unread.
+  std::string text, e;
+  if (read_text_file(path, kMaxTrajectoryFileBytes, &text, &e) != TextFileError::kNone) {
+    if (error) *error = "trajectory file " + e;
     return nullptr;
   }
+  std::istringstream in(text);
   Rows rows;
   if (!Parser(path).parse(in, &rows, error)) return nullptr;
   return std::make_unique<SplineTrajectory>(rows, path);
