@@ -203,19 +203,45 @@ bool validate(const SkidConfig& config, std::string* error) {
 
 namespace {
 
+// Documents in the text: a "---" line after content starts another one (one linear pass;
+// yaml-cpp's LoadAll grew without bound on some mutated inputs).
+int count_documents(const std::string& text) {
+  int docs = 0;
+  bool content = false;  // the current document has content
+  std::size_t i = 0;
+  while (i < text.size()) {
+    std::size_t end = text.find('\n', i);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(i, end - i);
+    const bool marker = line.rfind("---", 0) == 0 &&
+                        (line.size() == 3 || line[3] == ' ' || line[3] == '\t' || line[3] == '\r');
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    const bool blank = first == std::string::npos || line[first] == '#';
+    if (marker) {
+      if (content || docs == 0) ++docs;
+      content = line.find_first_not_of(" \t\r", 3) != std::string::npos;
+    } else if (!blank && line.rfind("...", 0) != 0) {
+      if (docs == 0) docs = 1;
+      content = true;
+    }
+    i = end + 1;
+  }
+  return docs;
+}
+
 // YAML text -> document; false and *error (with line and column) on a syntax error.
 bool parse_yaml(const std::string& yaml_text, YAML::Node* root, std::string* error) {
   try {
     // One document: a second one ("---") would be silently ignored by YAML::Load.
-    const std::vector<YAML::Node> docs = YAML::LoadAll(yaml_text);
-    if (docs.size() > 1) {
+    const int docs = count_documents(yaml_text);
+    if (docs > 1) {
       if (error) {
-        *error = "config: must be one YAML document, got " + std::to_string(docs.size()) +
+        *error = "config: must be one YAML document, got " + std::to_string(docs) +
                  " (separated by ---)";
       }
       return false;
     }
-    *root = docs.empty() ? YAML::Node() : docs.front();
+    *root = YAML::Load(yaml_text);
     return true;
   } catch (const YAML::Exception& e) {
     if (error) {
