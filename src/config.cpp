@@ -9,10 +9,12 @@
 #include <fstream>
 #include <sstream>
 #include <utility>
+#include <vector>
 
 #include "config_section.hpp"
 #include "skid/check.hpp"
 #include "skid/names.hpp"
+#include "skid/text_file.hpp"
 
 namespace skid {
 namespace config_yaml {
@@ -201,9 +203,44 @@ bool validate(const SkidConfig& config, std::string* error) {
 
 namespace {
 
+// Documents in the text: a "---" line after content starts another one (one linear pass;
+// yaml-cpp's LoadAll grew without bound on some mutated inputs).
+int count_documents(const std::string& text) {
+  int docs = 0;
+  bool content = false;  // the current document has content
+  std::size_t i = 0;
+  while (i < text.size()) {
+    std::size_t end = text.find('\n', i);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(i, end - i);
+    const bool marker = line.rfind("---", 0) == 0 &&
+                        (line.size() == 3 || line[3] == ' ' || line[3] == '\t' || line[3] == '\r');
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    const bool blank = first == std::string::npos || line[first] == '#';
+    if (marker) {
+      if (content || docs == 0) ++docs;
+      content = line.find_first_not_of(" \t\r", 3) != std::string::npos;
+    } else if (!blank && line.rfind("...", 0) != 0) {
+      if (docs == 0) docs = 1;
+      content = true;
+    }
+    i = end + 1;
+  }
+  return docs;
+}
+
 // YAML text -> document; false and *error (with line and column) on a syntax error.
 bool parse_yaml(const std::string& yaml_text, YAML::Node* root, std::string* error) {
   try {
+    // One document: a second one ("---") would be silently ignored by YAML::Load.
+    const int docs = count_documents(yaml_text);
+    if (docs > 1) {
+      if (error) {
+        *error = "config: must be one YAML document, got " + std::to_string(docs) +
+                 " (separated by ---)";
+      }
+      return false;
+    }
     *root = YAML::Load(yaml_text);
     return true;
   } catch (const YAML::Exception& e) {
@@ -257,21 +294,15 @@ bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::st
 
 bool apply_config_file(const std::string& path, SkidConfig* config, std::string* error,
                        ConfigExtension* extension) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    if (error) *error = path + ": cannot open the config file";
-    return false;
-  }
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) {
-    if (error) *error = path + ": cannot read the config file";
+  // Only a regular file of bounded size (a FIFO or /dev/zero is refused unread).
+  std::string text;
+  if (read_text_file(path, kMaxConfigFileBytes, &text, error) != TextFileError::kNone) {
     return false;
   }
   std::string e;
   YAML::Node root;
   const std::filesystem::path base_dir = std::filesystem::path(path).parent_path();
-  if (parse_yaml(text.str(), &root, &e) && apply_document(root, config, extension, &e, &base_dir)) {
+  if (parse_yaml(text, &root, &e) && apply_document(root, config, extension, &e, &base_dir)) {
     return true;
   }
   if (error) *error = path + ": " + e;
