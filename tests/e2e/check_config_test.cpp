@@ -3,6 +3,8 @@
 // and names its key, before any socket or loop exists. The config files are the shipped one
 // with one overlay each (--config applied in order).
 #include <gtest/gtest.h>
+
+#include <cstdlib>
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -155,6 +157,10 @@ TEST(CheckConfig, CheckBindFailsOnAPortInUse) {
 
 // A port below 1024 needs CAP_NET_BIND_SERVICE, which the service user does not have.
 TEST(CheckConfig, CheckBindFailsOnAPrivilegedPortForTheServiceUser) {
+  // The service user must be able to read the checkout (a clone inside a 0700 folder is not).
+  if (::geteuid() == 0 &&
+      std::system(("setpriv --reuid=65534 --regid=65534 --clear-groups test -r " + kShipped).c_str()) != 0)
+    GTEST_SKIP() << "the service user cannot read " << kShipped;
   const Outcome o = check_overlay("bind_low", "daemon: {pose_port: 600}\n", "--check-bind", true);
   EXPECT_EQ(o.exit_code, 78) << o.output;
   EXPECT_NE(o.output.find("daemon.pose_port"), std::string::npos) << o.output;
