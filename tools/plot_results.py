@@ -11,7 +11,11 @@
       skid-bench --csv file (`backend,t_us,share_faster`) gives one line per backend;
       --cycle-cdf adds the cycle_us column of each --log-csv trajectory.
 
-Both kinds can be given in one call. Exit codes: 0 ok, 64 bad usage, 65 bad data, 66 missing file.
+  tools/plot_results.py --residuals res.csv --out plots/
+      identify_residuals.png  skid-identify's residuals over time (kinematic windows: x, y,
+      heading; drive: speed error per side), from its --residuals-csv (`time_s,fit,r0,r1,r2`)
+
+All kinds can be given in one call. Exit codes: 0 ok, 64 bad usage, 65 bad data, 66 missing file.
 """
 import argparse
 import csv
@@ -202,6 +206,44 @@ def plot_cdf(curves, out_dir, log_x):
     return path
 
 
+def plot_residuals(path, out_dir):
+    rows = {}
+    with open_input(path) as f:
+        r = csv.DictReader(f)
+        if r.fieldnames is None or not {"time_s", "fit", "r0", "r1", "r2"} <= set(r.fieldnames):
+            raise DataError(f"{path}: not a skid-identify --residuals-csv (time_s,fit,r0,r1,r2)")
+        for row in r:
+            try:
+                rows.setdefault(row["fit"], []).append(
+                    [float(row["time_s"]), float(row["r0"]), float(row["r1"]), float(row["r2"])])
+            except (TypeError, ValueError):
+                raise DataError(f"{path}:{r.line_num}: not a number") from None
+    if not rows:
+        raise DataError(f"{path}: no residuals")
+    fig, (ax_k, ax_d) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    k = np.array(rows.get("kinematics", [[0, 0, 0, 0]]))
+    ax_k.plot(k[:, 0], 100 * k[:, 1], ".", ms=3, label="x [cm]")
+    ax_k.plot(k[:, 0], 100 * k[:, 2], ".", ms=3, label="y [cm]")
+    ax_k.plot(k[:, 0], np.degrees(k[:, 3]), ".", ms=3, label="heading [deg]")
+    ax_k.set_ylabel("window end error")
+    ax_k.legend(fontsize=8)
+    for name, d in sorted(rows.items()):
+        if name.startswith("drive"):
+            d = np.array(d)
+            ax_d.plot(d[:, 0], d[:, 1], lw=0.6, label=name)
+    ax_d.set_ylabel("wheel speed error [rad/s]")
+    ax_d.set_xlabel("capture time [s]")
+    ax_d.legend(fontsize=8)
+    for ax in (ax_k, ax_d):
+        ax.grid(True, alpha=0.3)
+    fig.suptitle("skid-identify residuals")
+    out = os.path.join(out_dir, "identify_residuals.png")
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -212,6 +254,8 @@ def main(argv):
                     help="cycle-time CDF (t_us,share_faster); repeatable, overlaid")
     ap.add_argument("--cycle-cdf", action="store_true",
                     help="also draw each --log-csv trajectory's cycle_us on the CDF plot")
+    ap.add_argument("--residuals", action="append", default=[], metavar="PATH",
+                    help="skid-identify --residuals-csv; repeatable")
     ap.add_argument("--out", required=True, metavar="DIR", help="folder for the PNGs")
     ap.add_argument("--linear-x", action="store_true",
                     help="linear time axis on the CDF plot (default: logarithmic)")
@@ -219,14 +263,16 @@ def main(argv):
         args = ap.parse_args(argv)
     except SystemExit as e:
         return EX_USAGE if e.code else 0
-    if not args.log_csv and not args.cdf:
-        print("plot_results: give --log-csv and/or --cdf", file=sys.stderr)
+    if not args.log_csv and not args.cdf and not args.residuals:
+        print("plot_results: give --log-csv, --cdf and/or --residuals", file=sys.stderr)
         return EX_USAGE
     os.makedirs(args.out, exist_ok=True)
 
     written = []
     curves = []
     try:
+        for res in args.residuals:
+            written.append(plot_residuals(res, args.out))
         for log in args.log_csv:
             for name, d in read_log(log).items():
                 written.append(plot_path(name, d, args.out))
