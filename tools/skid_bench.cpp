@@ -4,9 +4,12 @@
 // the ratio of the medians and the tracking table; optionally the cycle-time CDF as CSV.
 // Not a test: absolute times depend on the machine and its load; compare within one run.
 //
-// Exit codes: 0 ok, 1 a run failed, 64 bad flags, 66 unreadable config.
+// Exit codes (tool_cli.hpp, listed by --help): 0 ok, 64 bad flags, 65 a trajectory file's data,
+// 66 a missing or unreadable file, 70 a run failed, 73 an output that cannot be written, 78 an
+// invalid --config.
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -18,6 +21,7 @@
 #include "skid/rti.hpp"
 #include "skid/sim.hpp"
 #include "skid_version.hpp"
+#include "tool_cli.hpp"
 
 namespace {
 
@@ -91,67 +95,102 @@ int main(int argc, char** argv) {
   // A direct reference keeps the rti backend linked whatever the order of the static archives.
   volatile auto keep_rti = &skid::make_rti_solver;
   (void)keep_rti;
+  using skid::bounded;
+  const char* tool = "skid-bench";
   CLI::App app{"skid-bench: rti vs ipopt cycle time and tracking in the simulated closed loop"};
-  skid::add_version_flag(app, "skid-bench");
+  skid::add_version_flag(app, tool);
   long cycles = 1000000, ipopt_cycles = 20000;
   long seed = 1;
-  std::string trajectory = "lemniscate", config_path, csv_path, backends = "rti,ipopt";
+  std::string trajectory = "lemniscate", csv_path, backends = "rti,ipopt";
+  std::vector<std::string> config_files;
   int max_iter = -1, qp_max_iter = -1;
   double qp_tol = -1.0;
-  app.add_option("--cycles", cycles, "control cycles of the rti run")->check(CLI::PositiveNumber);
+  app.add_option("--cycles", cycles, "control cycles of the rti run")
+      ->check(bounded(1, 1e9))
+      ->capture_default_str();
   app.add_option("--ipopt-cycles", ipopt_cycles, "control cycles of the ipopt run (~1.2 ms each)")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--trajectory", trajectory, "circle | lemniscate | multi-lemniscate");
-  app.add_option("--seed", seed, "plant random seed")->check(CLI::NonNegativeNumber);
-  app.add_option("--config", config_path, "YAML overrides on top of the defaults");
+      ->check(bounded(0, 1e9))
+      ->capture_default_str();
+  app.add_option("--trajectory", trajectory, "circle | lemniscate | multi-lemniscate | FILE")
+      ->capture_default_str();
+  app.add_option("--seed", seed, "plant random seed")
+      ->check(bounded(0.0, 9007199254740992.0))
+      ->capture_default_str();
+  app.add_option("--config", config_files,
+                 "YAML config file (repeatable: applied in order over the built-in defaults)");
   app.add_option("--csv", csv_path, "write the cycle-time CDF (backend,t_us,share_faster)");
-  app.add_option("--backends", backends, "comma list of rti, ipopt (order = table order)");
-  app.add_option("--max-iter", max_iter, "SQP / Ipopt iterations per cycle");
-  app.add_option("--qp-max-iter", qp_max_iter, "rti: interior-point iterations per QP");
-  app.add_option("--qp-tol", qp_tol, "rti: QP tolerance");
+  app.add_option("--backends", backends, "comma list of rti, ipopt (order = table order)")
+      ->capture_default_str();
+  app.add_option("--max-iter", max_iter, "SQP / Ipopt iterations per cycle (default solver.max_iter)")
+      ->check(bounded(1, 1000));
+  app.add_option("--qp-max-iter", qp_max_iter,
+                 "rti: interior-point iterations per QP (default solver.rti.qp_max_iter)")
+      ->check(bounded(1, 1000));
+  app.add_option("--qp-tol", qp_tol, "rti: QP tolerance (default solver.rti.qp_tol)")
+      ->check(bounded(1e-14, 0.1));
   bool digest = false;
   app.add_flag("--digest", digest,
                "print the tracking sums to 17 digits (to check a speed-up changes no result)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 64;
+  app.footer(skid::help_footer(
+      {{0, "every run finished"},
+       {skid::kExitUsage, "usage: unknown flag, missing value, number not finite or out of range, "
+                          "an empty or unknown --backends entry, flags that make the configuration "
+                          "invalid"},
+       {skid::kExitDataErr, "the --trajectory file's data is bad"},
+       {skid::kExitNoInput, "a --config or trajectory file is missing, a directory or unreadable"},
+       {skid::kExitSoftware, "a run failed (its message says why)"},
+       {skid::kExitCantCreate, "--csv cannot be written"},
+       {skid::kExitConfig, "invalid --config (the message names the key)"}},
+      "no file is read without --config: the built-in defaults (config/skid-nmpcd.yaml lists them "
+      "with their comments); each --config is applied in order over them"));
+  if (const int rc = skid::parse_flags(app, tool, argc, argv); rc >= 0) return rc;
+
+  // Every entry checked before any run starts.
+  std::vector<std::string> backend_list;
+  for (size_t pos = 0; pos <= backends.size();) {
+    const size_t comma = std::min(backends.find(',', pos), backends.size());
+    const std::string b = backends.substr(pos, comma - pos);
+    if (b != "rti" && b != "ipopt") {
+      skid::report(tool, "--backends: each entry must be rti or ipopt, got '%s' in '%s'", b.c_str(),
+                   backends.c_str());
+      return skid::kExitUsage;
+    }
+    backend_list.push_back(b);
+    pos = comma + 1;
   }
 
   skid::AppConfig base;
   std::string error;
-  if (!config_path.empty() && !skid::apply_config_file(config_path, &base, &error)) {
-    std::fprintf(stderr, "skid-bench: --config %s\n", error.c_str());
-    return 66;
-  }
+  if (const int rc = skid::load_config_or_report(tool, config_files, "", &base)) return rc;
   base.trajectory.name = trajectory;
   base.plant.seed = static_cast<uint64_t>(seed);
   if (max_iter > 0) base.solver.common.max_iter = max_iter;
   if (qp_max_iter > 0) base.solver.rti.qp_max_iter = qp_max_iter;
   if (qp_tol > 0) base.solver.rti.qp_tol = qp_tol;
+  if (const int rc = skid::check_outputs(tool, {{"--csv", csv_path}})) return rc;
+  {  // the trajectory named before the long runs: a missing file is 66, not a failed run
+    std::unique_ptr<skid::Trajectory> t;
+    if (const int rc = skid::make_trajectory_arg(tool, base.trajectory, &t)) return rc;
+  }
 
   std::vector<Run> runs;
   std::FILE* csv = nullptr;
   if (!csv_path.empty()) {
     csv = std::fopen(csv_path.c_str(), "w");
     if (!csv) {
-      std::fprintf(stderr, "skid-bench: --csv %s: cannot open\n", csv_path.c_str());
-      return 66;
+      skid::report(tool, "--csv %s: cannot write", csv_path.c_str());
+      return skid::kExitCantCreate;
     }
     std::fprintf(csv, "backend,t_us,share_faster\n");
   }
   // With both backends, rti also runs over the ipopt window (same trajectory, seed and cycles)
   // so that the tracking rows compare like with like.
-  std::string rest = backends;
-  if (backends.find("rti") != std::string::npos && backends.find("ipopt") != std::string::npos &&
-      ipopt_cycles > 0 && ipopt_cycles < cycles)
-    rest += ",rti-window";
-  while (!rest.empty()) {
-    const size_t comma = rest.find(',');
-    const std::string b = rest.substr(0, comma);
-    rest = comma == std::string::npos ? "" : rest.substr(comma + 1);
-    if (b.empty()) continue;
+  const auto listed = [&](const char* b) {
+    return std::find(backend_list.begin(), backend_list.end(), b) != backend_list.end();
+  };
+  if (listed("rti") && listed("ipopt") && ipopt_cycles > 0 && ipopt_cycles < cycles)
+    backend_list.push_back("rti-window");
+  for (const std::string& b : backend_list) {
     skid::AppConfig c = base;
     long n = 0;
     if (b == "rti") {
@@ -163,20 +202,17 @@ int main(int argc, char** argv) {
     } else if (b == "ipopt") {
       c.solver.backend = skid::SolverBackend::kIpopt;
       n = ipopt_cycles;
-    } else {
-      std::fprintf(stderr, "skid-bench: --backends: unknown backend '%s'\n", b.c_str());
-      return 64;
     }
     if (n == 0) continue;
     c.sim.duration_s = (n - 1) / c.sim.control_rate_hz;
     if (!skid::validate(c, &error)) {
-      std::fprintf(stderr, "skid-bench: %s\n", error.c_str());
-      return 64;
+      skid::report(tool, "the flags make the configuration invalid: %s", error.c_str());
+      return skid::kExitUsage;
     }
     auto traj = long_trajectory(c, c.sim.duration_s, &error);
     if (!traj) {
-      std::fprintf(stderr, "skid-bench: --trajectory %s\n", error.c_str());
-      return 66;
+      skid::report(tool, "--trajectory %s", error.c_str());
+      return skid::kExitDataErr;
     }
     std::fprintf(stderr, "skid-bench: %s, %ld cycles on %s (seed %ld) ...\n", b.c_str(), n,
                  traj->name().c_str(), seed);
@@ -184,8 +220,8 @@ int main(int argc, char** argv) {
     r.backend = b;
     r.res = skid::run_closed_loop(c, *traj, nullptr);
     if (!r.res.error.empty()) {
-      std::fprintf(stderr, "skid-bench: %s: %s\n", b.c_str(), r.res.error.c_str());
-      return 1;
+      skid::report(tool, "%s: %s", b.c_str(), r.res.error.c_str());
+      return skid::kExitSoftware;
     }
     if (csv) {
       const std::string cdf = r.res.cycle_time_us.cdf_csv();

@@ -1,7 +1,9 @@
 // skid-eval: controller and simulated plant in simulated time, over one or more trajectories.
 // Prints the paper's tracking table and the cycle-time distribution; optional JSON and CSV.
 //
-// Exit codes: 0 ok, 1 a run could not start, 64 bad flags, 66 missing / unreadable / invalid file.
+// Exit codes (tool_cli.hpp, listed by --help): 0 ok, 64 bad flags, 65 a trajectory file's data
+// or a reference outside the wheel bounds, 66 a missing or unreadable file, 70 a run that could
+// not start, 73 an output that cannot be written, 78 an invalid --config.
 #include <CLI/CLI.hpp>
 
 #include <cerrno>
@@ -17,8 +19,10 @@
 #include "skid/feasibility.hpp"
 #include "skid/names.hpp"
 #include "skid/sim.hpp"
+#include "skid/text_file.hpp"
 #include "skid_version.hpp"
 #include "summary_json.hpp"
+#include "tool_cli.hpp"
 
 namespace {
 
@@ -96,44 +100,56 @@ skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  using skid::bounded;
+  const char* tool = "skid-eval";
   CLI::App app{"skid-eval: NMPC against the simulated platform in simulated time"};
-  skid::add_version_flag(app, "skid-eval");
+  skid::add_version_flag(app, tool);
   std::string trajectories = "circle,lemniscate,multi-lemniscate";
-  std::string config_path, summary_json, log_csv, hessian, solver, effort;
+  std::vector<std::string> config_files;
+  std::string summary_json, log_csv, hessian, solver, effort;
   double duration_s = 0.0, control_rate_hz = 0.0;
   long seed = -1;
   int max_iter = -1;
   app.add_option("--trajectory", trajectories,
-                 "circle|lemniscate|multi-lemniscate|FILE, comma-separated list");
-  app.add_option("--config", config_path, "YAML overrides on top of the defaults");
+                 "circle|lemniscate|multi-lemniscate|FILE, comma-separated list")
+      ->capture_default_str();
+  app.add_option("--config", config_files,
+                 "YAML config file (repeatable: applied in order over the built-in defaults)");
   app.add_option("--duration-s", duration_s, "simulated seconds per trajectory (0: whole)")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--seed", seed, "plant random seed")->check(CLI::NonNegativeNumber);
-  app.add_option("--max-iter", max_iter, "solver iterations per control cycle")
-      ->check(CLI::Range(1, 1000));
-  app.add_option("--hessian", hessian, "limited-memory|exact|gauss-newton (Ipopt)")
+      ->check(bounded(0.0, 1e6))
+      ->capture_default_str();
+  app.add_option("--seed", seed, "plant random seed (default plant.seed)")
+      ->check(bounded(0.0, 9007199254740992.0));
+  app.add_option("--max-iter", max_iter, "solver iterations per control cycle (default solver.max_iter)")
+      ->check(bounded(1, 1000));
+  app.add_option("--hessian", hessian, "limited-memory|exact|gauss-newton (Ipopt; default solver.ipopt.hessian)")
       ->check(CLI::IsMember(skid::enum_names<skid::HessianMode>()));
-  app.add_option("--solver", solver, "ipopt|rti")
+  app.add_option("--solver", solver, "ipopt|rti (default solver.backend)")
       ->check(CLI::IsMember(skid::enum_names<skid::SolverBackend>()));
-  app.add_option("--effort", effort, "absolute (|u|_R, the paper) | deviation (|u - u_ff|_R)")
+  app.add_option("--effort", effort,
+                 "absolute (|u|_R, the paper) | deviation (|u - u_ff|_R) (default ocp.effort)")
       ->check(CLI::IsMember(skid::enum_names<skid::EffortTerm>()));
-  app.add_option("--control-rate-hz", control_rate_hz, "controller rate (default 1000)")
-      ->check(CLI::Range(1.0, 10000.0));
+  app.add_option("--control-rate-hz", control_rate_hz, "controller rate (default sim.control_rate_hz)")
+      ->check(bounded(1.0, 10000.0));
   app.add_option("--summary-json", summary_json, "write the results as JSON");
   app.add_option("--log-csv", log_csv, "write every control cycle as CSV");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 64;
-  }
+  app.footer(skid::help_footer(
+      {{0, "every run finished"},
+       {skid::kExitUsage, "usage: unknown flag, missing value, number not finite or out of range, "
+                          "flags that make the configuration invalid"},
+       {skid::kExitDataErr, "a trajectory file's data is bad, or a reference leaves the wheel bounds "
+                            "(trajectory.feasibility: reject)"},
+       {skid::kExitNoInput, "a --config or trajectory file is missing, a directory or unreadable"},
+       {skid::kExitSoftware, "a run could not start (its message says why)"},
+       {skid::kExitCantCreate, "--summary-json or --log-csv cannot be written"},
+       {skid::kExitConfig, "invalid --config (the message names the key)"}},
+      "no file is read without --config: the built-in defaults (config/skid-nmpcd.yaml lists them "
+      "with their comments); each --config is applied in order over them"));
+  if (const int rc = skid::parse_flags(app, tool, argc, argv); rc >= 0) return rc;
 
   skid::AppConfig config;
   std::string error;
-  if (!config_path.empty() && !skid::apply_config_file(config_path, &config, &error)) {
-    std::fprintf(stderr, "skid-eval: %s\n", error.c_str());
-    return 66;
-  }
+  if (const int rc = skid::load_config_or_report(tool, config_files, "", &config)) return rc;
   if (seed >= 0) config.plant.seed = static_cast<uint64_t>(seed);
   if (max_iter > 0) config.solver.common.max_iter = max_iter;
   if (!hessian.empty())
@@ -145,24 +161,23 @@ int main(int argc, char** argv) {
   if (duration_s > 0.0) config.sim.duration_s = duration_s;
   if (control_rate_hz > 0.0) config.sim.control_rate_hz = control_rate_hz;
   if (!skid::validate(config, &error)) {
-    std::fprintf(stderr, "skid-eval: %s\n", error.c_str());
-    return 64;
+    skid::report(tool, "the flags make the configuration invalid: %s", error.c_str());
+    return skid::kExitUsage;
   }
 
   const std::vector<std::string> names = split_list(trajectories);
   if (names.empty()) {
-    std::fprintf(stderr, "skid-eval: --trajectory: empty list\n");
-    return 64;
+    skid::report(tool, "--trajectory: must name at least one trajectory, got '%s'", trajectories.c_str());
+    return skid::kExitUsage;
   }
+  if (const int rc = skid::check_outputs(tool, {{"--summary-json", summary_json}, {"--log-csv", log_csv}}))
+    return rc;
   std::vector<std::unique_ptr<skid::Trajectory>> trajs;
   for (const auto& name : names) {
     skid::TrajectoryConfig tc = config.trajectory;
     tc.name = name;
-    auto t = skid::make_trajectory(tc, &error);
-    if (!t) {
-      std::fprintf(stderr, "skid-eval: --trajectory %s: %s\n", name.c_str(), error.c_str());
-      return 66;
-    }
+    std::unique_ptr<skid::Trajectory> t;
+    if (const int rc = skid::make_trajectory_arg(tool, tc, &t)) return rc;
     // Where the reference leaves the wheel bounds, and by how much (before the run: its
     // tracking error there is the reference's, not the controller's).
     skid::FeasibilityReport feasibility;
@@ -170,11 +185,11 @@ int main(int argc, char** argv) {
                                              config.trajectory.feasibility, &feasibility, &error);
     if (!feasibility.feasible()) {
       std::fprintf(stderr, "skid-eval: %s: reference outside the wheel bounds:\n%s",
-                   t->name().c_str(), skid::feasibility_text(feasibility).c_str());
+                   skid::printable_text(t->name()).c_str(), skid::feasibility_text(feasibility).c_str());
     }
     if (!go_on) {
-      std::fprintf(stderr, "skid-eval: %s\n", error.c_str());
-      return 65;  // EX_DATAERR: the trajectory is not drivable
+      skid::report(tool, "%s", error.c_str());
+      return skid::kExitDataErr;  // the trajectory is not drivable
     }
     trajs.push_back(std::move(t));
   }
@@ -183,8 +198,8 @@ int main(int argc, char** argv) {
   if (!log_csv.empty()) {
     log = std::fopen(log_csv.c_str(), "w");
     if (!log) {
-      std::fprintf(stderr, "skid-eval: --log-csv %s: %s\n", log_csv.c_str(), std::strerror(errno));
-      return 66;
+      skid::report(tool, "--log-csv %s: cannot write: %s", log_csv.c_str(), std::strerror(errno));
+      return skid::kExitCantCreate;
     }
     std::fputs(skid::closed_loop_csv_header(), log);
   }
@@ -192,19 +207,19 @@ int main(int argc, char** argv) {
   std::vector<skid::ClosedLoopResult> results;
   int rc = 0;
   for (const auto& t : trajs) {
-    std::fprintf(stderr, "skid-eval: running %s (%.0f s simulated)...\n", t->name().c_str(),
+    skid::report(tool, "running %s (%.0f s simulated)...", t->name().c_str(),
                  config.sim.duration_s > 0 ? config.sim.duration_s : t->duration_s());
     results.push_back(skid::run_closed_loop(config, *t, log));
     if (!results.back().error.empty()) {
-      std::fprintf(stderr, "skid-eval: %s: %s\n", t->name().c_str(), results.back().error.c_str());
-      rc = 1;
+      skid::report(tool, "%s: %s", t->name().c_str(), results.back().error.c_str());
+      rc = skid::kExitSoftware;
     }
   }
   if (log) std::fclose(log);
   print_table(results, config);
   if (!summary_json.empty() && !skid::write_json_file(summary_json, to_json(results), &error)) {
-    std::fprintf(stderr, "skid-eval: --summary-json %s\n", error.c_str());
-    return 66;
+    skid::report(tool, "--summary-json %s", error.c_str());
+    return skid::kExitCantCreate;
   }
   return rc;
 }

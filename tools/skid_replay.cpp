@@ -6,8 +6,11 @@
 //   tcpdump -i lo -w run.pcap udp and port '(47601 or 47602 or 47603)'
 //   skid-replay run.pcap [--config FILE]... [--print-every-s 0.5] [--commands-csv out.csv]
 //               [--max-command-diff-rad-s 0.05]   (exit 70 beyond it, or when nothing matched)
+//               [--max-gap-s 5]   (longer jumps of the capture clock are re-anchored)
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 
 #include "cli.hpp"
@@ -25,30 +28,54 @@ int main(int argc, char** argv) {
   ReplayOptions opt;
   opt.print_every_s = 1.0;
   app.add_option("pcap", pcap_path, "capture file (tcpdump -w)")->required();
-  app.add_option("--config", config_files, "YAML config (repeatable; default /etc/skid-nmpc/skid-nmpcd.yaml)");
+  app.add_option("--config", config_files,
+                 "YAML config file (repeatable: applied in order over the built-in defaults)");
   app.add_option("--print-every-s", opt.print_every_s, "print a command every this many seconds (0: none)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(bounded(0.0, 1e6))
+      ->capture_default_str();
   app.add_option("--commands-csv", csv_path, "write every replayed command");
-  app.add_option("--max-duration-s", opt.max_duration_s, "stop after this much packet time")
-      ->check(CLI::NonNegativeNumber);
+  app.add_option("--max-duration-s", opt.max_duration_s, "stop after this much packet time (0: all)")
+      ->check(bounded(0.0, 1e9))
+      ->capture_default_str();
+  app.add_option("--max-gap-s", opt.max_gap_s,
+                 "a jump of the capture clock longer than this is re-anchored (taken as a clock "
+                 "step, counted and reported) instead of stepped through")
+      ->check(bounded(0.001, 86400.0))
+      ->capture_default_str();
   app.add_option("--summary-json", summary_path, "counts as JSON");
   double max_diff_rad_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no check
   app.add_option("--max-command-diff-rad-s", max_diff_rad_s,
                  "fail (exit 70) when a replayed RUN command differs from the recorded one of the same "
-                 "inputs by more than this, or when no recorded command matched")
-      ->check(CLI::NonNegativeNumber);
-  if (const int rc = parse_flags(app, argc, argv); rc >= 0) return rc;
+                 "inputs by more than this, or when no recorded command matched (default: no check)")
+      ->check(bounded(0.0, 1e3));
+  app.footer(help_footer(
+      {{0, "replayed (and within --max-command-diff-rad-s when given)"},
+       {kExitUsage, "usage: unknown flag, missing value, number not finite or out of range"},
+       {kExitDataErr, "the capture is no pcap, is cut short (results printed up to the cut), has an "
+                      "unsupported link type or no datagram of the pose and wheel-speed streams"},
+       {kExitNoInput, "the capture or a --config file is missing, a directory or unreadable"},
+       {kExitSoftware, "regression check failed: a command difference beyond "
+                       "--max-command-diff-rad-s, or no recorded command matched"},
+       {kExitCantCreate, "--commands-csv or --summary-json cannot be written"},
+       {kExitConfig, "invalid configuration (the message names the key)"}},
+      "without --config: " + std::string(kSystemConfigDir) +
+          "/skid-nmpcd.yaml (run from the build tree: <source>/config/skid-nmpcd.yaml), the "
+          "daemon's own; each --config is applied in order over the built-in defaults"));
+  if (const int rc = parse_flags(app, "skid-replay", argc, argv); rc >= 0) return rc;
   AppConfig config;
   std::string error;
   if (const int rc = load_config_or_report("skid-replay", config_files,
                                            default_config_path("skid-nmpcd.yaml"), &config))
     return rc;
+  if (const int rc = check_outputs("skid-replay", {{"--commands-csv", csv_path},
+                                                   {"--summary-json", summary_path}}))
+    return rc;
   UniqueFile csv;
   if (!csv_path.empty()) {
     csv.reset(std::fopen(csv_path.c_str(), "w"));
     if (!csv) {
-      report("skid-replay", "cannot write %s", csv_path.c_str());
-      return kExitNoInput;
+      report("skid-replay", "--commands-csv %s: cannot write: %s", csv_path.c_str(), std::strerror(errno));
+      return kExitCantCreate;
     }
     std::fprintf(csv.get(), "time_s,trajectory_time_s,state,right_rad_s,left_rad_s,pose_seq,wheel_seq,fallback\n");
   }
@@ -58,10 +85,13 @@ int main(int argc, char** argv) {
   csv.reset();
   if (!r.error.empty()) {
     report("skid-replay", "%s", r.error.c_str());
-    return r.frames == 0 ? kExitNoInput : kExitSoftware;
+    return r.exit_code;
   }
-  std::printf("frames %ld, UDP/IPv4 %ld, other frames %ld, other ports %ld, packet time %.3f s\n",
-              r.frames, r.udp_packets, r.not_udp, r.other_ports, r.duration_s);
+  std::printf("frames %ld, UDP/IPv4 %ld, other frames %ld, snaplen-cut %ld, other ports %ld, packet time %.3f s\n",
+              r.frames, r.udp_packets, r.not_udp, r.snaplen_truncated, r.other_ports, r.duration_s);
+  std::printf("capture clock: %ld backwards timestamps (largest %.6g s), %ld gaps re-anchored (%.6g s skipped)%s\n",
+              r.backwards_timestamps, r.max_backwards_s, r.reanchored_gaps, r.skipped_gap_s,
+              r.truncated ? ", cut short" : "");
   std::printf("pose:          %s\n", r.pose.to_string().c_str());
   std::printf("wheel speeds:  %s\n", r.wheel.to_string().c_str());
   std::printf("recorded commands: %s (run %ld, hold %ld, stop %ld)\n", r.recorded_commands.to_string().c_str(),
@@ -76,10 +106,13 @@ int main(int argc, char** argv) {
               c.rms_right_rad_s, c.max_left_rad_s, c.rms_left_rad_s);
   for (const ModeChange& m : r.mode_changes)
     std::printf("mode %s -> %s at %.3f s (%s)\n", to_string(m.from), to_string(m.to), m.time_s, m.reason);
+  std::fflush(stdout);
+  for (const std::string& w : replay_warnings(r, config, opt)) report("skid-replay", "warning: %s", w.c_str());
   if (!summary_path.empty() && !write_json_file(summary_path, to_json(r), &error)) {
-    report("skid-replay", "%s", error.c_str());
-    return kExitNoInput;
+    report("skid-replay", "--summary-json %s", error.c_str());
+    return kExitCantCreate;
   }
+  if (replay_data_error(r)) return kExitDataErr;
   if (!std::isnan(max_diff_rad_s)) {
     if (c.matched == 0) {
       report("skid-replay", "no recorded command matched a replayed one");

@@ -7,7 +7,9 @@
 // This file is the start-up: flags, configuration, sockets, plant; the loop is tools/sim/sim_loop.hpp,
 // the summary tools/sim/sim_summary.hpp.
 #include <boost/asio/io_context.hpp>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <cstdio>
 #include <memory>
 
@@ -44,18 +46,34 @@ int main(int argc, char** argv) {
   bool check_only = false;
   double pose_gap_at_s = -1.0, pose_gap_s = 0.0;
   app.add_option("--config", config_files,
-                 "YAML config (repeatable, applied in order; default /etc/skid-nmpc/skid-sim.yaml)");
-  app.add_option("--duration-s", duration_s, "run this long, then exit (0: until SIGTERM)")
-      ->check(CLI::NonNegativeNumber);
+                 "YAML config file (repeatable: applied in order over the built-in defaults)");
+  app.add_option("--duration-s", duration_s,
+                 "run this long, then exit (0: until SIGTERM; default simulator.duration_s)")
+      ->check(bounded(0.0, 1e7));
   app.add_option("--summary-json", summary_path, "tracking table and counters on exit");
   app.add_option("--log-csv", log_path, "CSV log of the run");
-  app.add_option("--log-rate-hz", log_rate_hz, "CSV rows per second (default 100)")
-      ->check(CLI::PositiveNumber);
-  app.add_flag("--check-config", check_only, "validate the configuration and exit");
-  app.add_option("--pose-gap-at-s", pose_gap_at_s, "test: stop sending POSE at this time [s]");
+  app.add_option("--log-rate-hz", log_rate_hz, "CSV rows per second")
+      ->check(bounded(0.01, 100000.0))
+      ->capture_default_str();
+  app.add_flag("--check-config", check_only,
+               "validate the configuration and the outputs, then exit: 0, 78 or 73");
+  app.add_option("--pose-gap-at-s", pose_gap_at_s,
+                 "test: stop sending POSE at this time [s] (default: never)")
+      ->check(bounded(0.0, 1e7));
   app.add_option("--pose-gap-s", pose_gap_s, "test: ... for this long [s] (VSLAM outage)")
-      ->check(CLI::NonNegativeNumber);
-  if (const int rc = parse_flags(app, argc, argv); rc >= 0) return rc;
+      ->check(bounded(0.0, 1e7))
+      ->capture_default_str();
+  app.footer(help_footer(
+      {{0, "success (after SIGTERM / SIGINT or the duration; --check-config: all checks passed)"},
+       {kExitUsage, "usage: unknown flag, missing value, number not finite or out of range"},
+       {kExitNoInput, "a --config file (or the default) is missing, a directory or unreadable"},
+       {kExitOsErr, "the sockets cannot be opened"},
+       {kExitCantCreate, "--log-csv or --summary-json cannot be written"},
+       {kExitConfig, "invalid configuration (the message names the key)"}},
+      "without --config: " + std::string(kSystemConfigDir) +
+          "/skid-sim.yaml (run from the build tree: <source>/config/skid-sim.yaml); each --config "
+          "is applied in order over the built-in defaults, which config/skid-sim.yaml lists"));
+  if (const int rc = parse_flags(app, "skid-sim", argc, argv); rc >= 0) return rc;
 
   AppConfig config;
   std::string error;
@@ -64,6 +82,8 @@ int main(int argc, char** argv) {
     return rc;
   std::unique_ptr<Trajectory> traj;
   if (const int rc = make_trajectory_or_report("skid-sim", config, &traj)) return rc;
+  if (const int rc = check_outputs("skid-sim", {{"--log-csv", log_path}, {"--summary-json", summary_path}}))
+    return rc;
   if (check_only) {
     std::printf("skid-sim: configuration OK\n");
     return 0;
@@ -80,8 +100,8 @@ int main(int argc, char** argv) {
   if (!log_path.empty()) {
     log.reset(std::fopen(log_path.c_str(), "w"));
     if (!log) {
-      report("skid-sim", "cannot write %s", log_path.c_str());
-      return kExitNoInput;
+      report("skid-sim", "--log-csv %s: cannot write: %s", log_path.c_str(), std::strerror(errno));
+      return kExitCantCreate;
     }
     std::setvbuf(log.get(), logbuf, _IOFBF, sizeof logbuf);
     std::fprintf(log.get(),
@@ -134,8 +154,8 @@ int main(int argc, char** argv) {
          st.steps, plant->time_s(), st.cmd_counts.to_string().c_str(), st.mode_count[1],
          st.mode_count[2], st.mode_count[3], st.braking_cycles, st.pos_err.rms(), st.pos_err.max());
   if (!summary_path.empty() && !write_json_file(summary_path, sim_summary(*loop, *plant, *traj), &error)) {
-    report("skid-sim", "%s", error.c_str());
-    return kExitNoInput;
+    report("skid-sim", "--summary-json %s", error.c_str());
+    return kExitCantCreate;
   }
   return 0;
 }

@@ -21,6 +21,11 @@ enum class TextFileError {
 TextFileError read_text_file(const std::string& path, std::size_t max_bytes, std::string* text,
                              std::string* error);
 
+// `text` safe to echo in a message: bytes that are not printable (control characters, DEL,
+// invalid or overlong UTF-8, C1 controls) become \xNN; printable ASCII and well-formed UTF-8 of
+// printable characters stay. Idempotent (the escape is printable), so layers may apply it twice.
+std::string printable_text(const std::string& text);
+
 constexpr std::size_t kMaxConfigFileBytes = 1u << 20;       // config files are a few KiB
 constexpr std::size_t kMaxTrajectoryFileBytes = 64u << 20;  // ~1e6 rows of a few columns
 

@@ -1,5 +1,6 @@
-// The common start of skid-nmpcd, skid-sim and skid-replay: flags, configuration, trajectory,
-// each failure reported on stderr as "<tool>: ..." with the sysexits code of daemon_io.hpp.
+// The common start of skid-nmpcd, skid-sim and skid-replay: flags and configuration (the
+// tools' convention, src/apps/tool_cli.hpp) and the configured trajectory, each failure reported
+// on stderr as "<tool>: ..." with its sysexits code.
 #pragma once
 #include <CLI/CLI.hpp>
 #include <memory>
@@ -10,28 +11,9 @@
 #include "log.hpp"
 #include "skid/config.hpp"
 #include "skid/trajectory.hpp"
+#include "tool_cli.hpp"
 
 namespace skid {
-
-// -1: go on; otherwise the exit code (0 after --help, kExitUsage for bad flags).
-inline int parse_flags(CLI::App& app, int argc, char** argv) {
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : kExitUsage;
-  }
-  return -1;
-}
-
-// load_config(); 0 or its exit code.
-inline int load_config_or_report(const char* tool, const std::vector<std::string>& files,
-                                 const std::string& default_file, AppConfig* config) {
-  std::string error;
-  const int rc = load_config(files, default_file, config, &error);
-  if (rc != 0) report(tool, "invalid configuration: %s", error.c_str());
-  return rc;
-}
 
 // The configured trajectory; 0 or kExitConfig.
 inline int make_trajectory_or_report(const char* tool, const SkidConfig& config,

@@ -39,32 +39,6 @@ std::string default_config_path(const std::string& name) {
   return std::string(kSystemConfigDir) + "/" + name;
 }
 
-int load_config(const std::vector<std::string>& files, const std::string& default_file,
-                AppConfig* config, std::string* error) {
-  std::vector<std::string> use = files;
-  if (use.empty() && !default_file.empty()) use.push_back(default_file);
-  for (const auto& f : use) {
-    // Missing, unreadable, not a regular file (FIFO, /dev/zero) or too large: 66, unread.
-    std::string e_open;
-    if (read_text_file(f, kMaxConfigFileBytes, nullptr, &e_open) != TextFileError::kNone) {
-      *error = e_open;
-      if (files.empty()) *error += " (the default without --config)";
-      return kExitNoInput;
-    }
-    std::string e;
-    if (!apply_config_file(f, config, &e)) {
-      *error = e.find(f) == std::string::npos ? f + ": " + e : e;
-      return kExitConfig;
-    }
-  }
-  std::string e;
-  if (!validate(*config, &e)) {
-    *error = "config: " + e;
-    return kExitConfig;
-  }
-  return 0;
-}
-
 bool resolve_addresses(const DaemonParams& d, std::string* error) {
   boost::asio::ip::udp::endpoint ep;
   const struct {

@@ -1,5 +1,5 @@
-// Glue shared by skid-nmpcd, skid-sim and skid-replay: config loading with the exit codes of
-// sysexits.h and the daemon's packet intake (decode, sequence filter, newest sample into the core).
+// Glue shared by skid-nmpcd, skid-sim and skid-replay: the default config path, address checks
+// and the daemon's packet intake (decode, sequence filter, newest sample into the core).
 #pragma once
 #include <cstdio>
 #include <string>
@@ -7,22 +7,13 @@
 
 #include "core.hpp"
 #include "app_config.hpp"
+#include "tool_cli.hpp"
 #include "skid/metrics.hpp"
 #include "skid/protocol.hpp"
 
 namespace skid {
 
-constexpr int kExitUsage = 64;     // EX_USAGE: bad flags
-constexpr int kExitNoInput = 66;   // EX_NOINPUT: a file cannot be read
-constexpr int kExitSoftware = 70;  // EX_SOFTWARE: internal error (solver could not be made)
-constexpr int kExitOsErr = 71;     // EX_OSERR: sockets
-constexpr int kExitConfig = 78;    // EX_CONFIG: invalid configuration
-
-// Applies the files in order on top of the built-in defaults; with no file, `default_file`
-// (empty: none). Validates everything. Returns 0, kExitNoInput (a file cannot be read, named) or
-// kExitConfig with *error naming the key.
-int load_config(const std::vector<std::string>& files, const std::string& default_file,
-                AppConfig* config, std::string* error);
+// Exit codes and load_config(): the tools' shared convention (src/apps/tool_cli.hpp).
 
 // The config file read when no --config is given: /etc/skid-nmpc/<name>, or, for a binary run
 // from the build folder, <source>/config/<name>. The build writes the source's config folder into

@@ -1,10 +1,13 @@
 // Log output of skid-nmpcd, skid-sim and skid-replay. Log: levelled lines "<tool> [<level>] ..."
 // to a file or stderr, flushed per line (the daemon's slow thread; never the real-time loop).
-// report(): one line "<tool>: ..." on stderr, for start-up errors and the tools' own reports.
+// report() (tool_cli.hpp): one line "<tool>: ..." on stderr, for start-up errors and the tools'
+// own reports. Both escape non-printable bytes (printable_text).
 #pragma once
 #include <cstdio>
 #include <memory>
 #include <string>
+
+#include "tool_cli.hpp"
 
 namespace skid {
 
@@ -15,8 +18,11 @@ const char* to_string(LogLevel level);
 
 class Log {
  public:
-  // `file` empty or not writable: stderr.
+  // `file` empty: stderr. A file that cannot be opened for appending is an error, not a silent
+  // fall-back to stderr: ok() is false and error() says why (the daemon exits 73 at start).
   Log(const char* tool, LogLevel level, const std::string& file);
+  bool ok() const { return error_.empty(); }
+  const std::string& error() const { return error_; }
   void operator()(LogLevel level, const char* fmt, ...) __attribute__((format(printf, 3, 4)));
 
  private:
@@ -28,9 +34,8 @@ class Log {
   const char* tool_;
   LogLevel level_;
   std::unique_ptr<std::FILE, Close> file_;
+  std::string error_;
 };
-
-void report(const char* tool, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
 
 // A file from std::fopen, closed when it goes out of scope (the tools' CSV logs).
 struct FileCloser {

@@ -19,6 +19,7 @@
 #include "skid/config.hpp"
 #include "skid/feasibility.hpp"
 #include "skid/names.hpp"
+#include "skid/text_file.hpp"
 #include "status.hpp"
 #include "udp.hpp"
 #include "skid_version.hpp"
@@ -32,20 +33,31 @@ int main(int argc, char** argv) {
   std::string summary_path;
   double duration_s = 0.0;
   app.add_option("--config", config_files,
-                 "YAML config (repeatable: applied in order over the defaults; default "
-                 "/etc/skid-nmpc/skid-nmpcd.yaml)");
+                 "YAML config file (repeatable: applied in order over the built-in defaults)");
   bool check_bind = false;
   app.add_flag("--check-config", check_only,
-               "run every start-up check (config, trajectory, solver with its options, addresses) "
-               "and exit: 0, or 78 on any failure");
+               "run every start-up check (config, trajectory, solver with its options, addresses, "
+               "log file and --summary-json writable) and exit: 0, 78 or 73");
   app.add_flag("--check-bind", check_bind,
                "with --check-config, also bind the input sockets (a port below 1024 for a "
                "non-root user fails)")
       ->needs("--check-config");
   app.add_option("--summary-json", summary_path, "write the run summary here on exit");
   app.add_option("--duration-s", duration_s, "stop after this many seconds (0: until SIGTERM)")
-      ->check(CLI::NonNegativeNumber);
-  if (const int rc = parse_flags(app, argc, argv); rc >= 0) return rc;
+      ->check(bounded(0.0, 1e7))
+      ->capture_default_str();
+  app.footer(help_footer(
+      {{0, "success (after SIGTERM / SIGINT or --duration-s; --check-config: all checks passed)"},
+       {kExitUsage, "usage: unknown flag, missing value, number not finite or out of range"},
+       {kExitNoInput, "a --config file (or the default) is missing, a directory or unreadable"},
+       {kExitOsErr, "the sockets cannot be opened"},
+       {kExitCantCreate, "daemon.status.log_file or --summary-json cannot be written"},
+       {kExitConfig, "invalid configuration (the message names the key); systemd does not restart"}},
+      "without --config: " + std::string(kSystemConfigDir) +
+          "/skid-nmpcd.yaml (run from the build tree: <source>/config/skid-nmpcd.yaml); each "
+          "--config is applied in order over the built-in defaults, which config/skid-nmpcd.yaml "
+          "lists with their comments"));
+  if (const int rc = parse_flags(app, "skid-nmpcd", argc, argv); rc >= 0) return rc;
 
   // From here on SIGTERM / SIGINT end the process through the STOP path (even during start-up).
   install_stop_signals();
@@ -82,16 +94,24 @@ int main(int argc, char** argv) {
     report("skid-nmpcd", "invalid configuration: %s", error.c_str());
     return kExitConfig;
   }
+  if (check_bind && !check_binds(d, &error)) {
+    report("skid-nmpcd", "invalid configuration: %s", error.c_str());
+    return kExitConfig;
+  }
+  // Outputs before the run: a summary or log lost at the end of a long run is found too late.
+  if (const int rc = check_outputs("skid-nmpcd", {{"daemon.status.log_file", d.status.log_file},
+                                                  {"--summary-json", summary_path}}))
+    return rc;
   if (check_only) {
-    if (check_bind && !check_binds(d, &error)) {
-      report("skid-nmpcd", "invalid configuration: %s", error.c_str());
-      return kExitConfig;
-    }
     std::printf("skid-nmpcd: configuration OK (%s)\n",
-                config_files.empty() ? def.c_str() : config_files.back().c_str());
+                printable_text(config_files.empty() ? def : config_files.back()).c_str());
     return 0;
   }
   Log log("skid-nmpcd", parse_log_level(d.status.log_level), d.status.log_file);
+  if (!log.ok()) {
+    report("skid-nmpcd", "daemon.status.log_file %s", log.error().c_str());
+    return kExitCantCreate;
+  }
   const char* backend = enum_name(config.solver.backend);
 
   boost::asio::io_context io;
@@ -140,7 +160,9 @@ int main(int argc, char** argv) {
       s.cycle_time_us.max, s.pose_packets.to_string().c_str(), s.wheel_packets.to_string().c_str(),
       s.send_errors, s.send_fault ? " (send fault)" : "", s.stalls, s.stall_max_s,
       s.pose_kernel_dropped, s.wheel_kernel_dropped);
-  if (!summary_path.empty() && !write_json_file(summary_path, to_json(s), &error))
-    log(LogLevel::kError, "%s", error.c_str());
+  if (!summary_path.empty() && !write_json_file(summary_path, to_json(s), &error)) {
+    log(LogLevel::kError, "--summary-json %s", error.c_str());
+    return kExitCantCreate;
+  }
   return 0;
 }

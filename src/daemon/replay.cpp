@@ -1,13 +1,20 @@
 #include "replay.hpp"
 
+#include <fcntl.h>
 #include <pcap/pcap.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <unordered_map>
 
 #include "daemon_io.hpp"
+#include "skid/check.hpp"
+#include "skid/text_file.hpp"
 
 namespace skid {
 
@@ -31,6 +38,25 @@ struct Udp {
   const uint8_t* data = nullptr;
   std::size_t size = 0;
 };
+
+// The link types extract_udp() reads.
+bool supported_link_type(int linktype) {
+  switch (linktype) {
+    case DLT_EN10MB:
+    case DLT_NULL:
+    case DLT_LOOP:
+    case DLT_RAW:
+    case 228:  // LINKTYPE_IPV4
+#if DLT_RAW != 12
+    case 12:
+#endif
+    case 113:  // DLT_LINUX_SLL
+    case 276:  // DLT_LINUX_SLL2
+      return true;
+    default:
+      return false;
+  }
+}
 
 // Finds the IPv4 packet inside a frame of the capture's link type, then the UDP payload.
 bool extract_udp(int linktype, const uint8_t* f, std::size_t n, Udp* u) {
@@ -108,21 +134,38 @@ uint64_t pair_key(uint32_t pose_seq, uint32_t wheel_seq) {
 ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
                          const ReplayOptions& opt) {
   ReplayResult res;
-  char errbuf[PCAP_ERRBUF_SIZE] = {0};
-  pcap_t* pc = pcap_open_offline_with_tstamp_precision(path.c_str(), PCAP_TSTAMP_PRECISION_NANO, errbuf);
-  if (!pc) {
-    // libpcap names the file in some messages ("x.pcap: No such file ...") but not in others.
-    const std::string e = errbuf;
-    res.error = e.rfind(path, 0) == 0 ? e : path + ": " + e;
+  // Opened here, not by libpcap, to tell a file that cannot be read (66) from one that is no
+  // capture (65).
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOCTTY);
+  struct stat st;
+  if (fd < 0 || ::fstat(fd, &st) != 0 || S_ISDIR(st.st_mode)) {
+    res.error = printable_text(path) + ": " +
+                (fd >= 0 ? std::string("is a directory") : std::strerror(errno));
+    res.exit_code = kExitNoInput;
+    if (fd >= 0) ::close(fd);
     return res;
   }
-  std::unique_ptr<pcap_t, void (*)(pcap_t*)> guard(pc, pcap_close);
+  std::FILE* file = ::fdopen(fd, "rb");
+  char errbuf[PCAP_ERRBUF_SIZE] = {0};
+  pcap_t* pc = file ? pcap_fopen_offline_with_tstamp_precision(file, PCAP_TSTAMP_PRECISION_NANO, errbuf)
+                    : nullptr;
+  if (!pc) {
+    res.error = printable_text(path) + ": " + (file ? errbuf : std::strerror(errno));
+    res.exit_code = file ? kExitDataErr : kExitNoInput;
+    if (file) std::fclose(file);
+    else ::close(fd);
+    return res;
+  }
+  std::unique_ptr<pcap_t, void (*)(pcap_t*)> guard(pc, pcap_close);  // closes the file
   const int linktype = pcap_datalink(pc);
+  res.link_type = linktype;
+  res.link_type_supported = supported_link_type(linktype);
 
   std::string error;
   std::unique_ptr<Trajectory> traj = make_trajectory(config.trajectory, &error);
   if (!traj) {
     res.error = "trajectory.name: " + error;
+    res.exit_code = kExitConfig;
     return res;
   }
   const DaemonParams& d = config.daemon;
@@ -130,6 +173,7 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
                   *traj);
   if (!core.ok(&error)) {
     res.error = "controller: " + error;
+    res.exit_code = kExitConfig;
     return res;
   }
   PacketIntake intake(d, &core);
@@ -190,22 +234,43 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
   const u_char* frame = nullptr;
   bool first = true;
   double t = 0.0;
+  // Packet time: ns since the first frame on a clock that never goes back and never jumps by
+  // more than max_gap_s (ReplayOptions::max_gap_s).
+  int64_t at_ns = 0, last_raw_ns = 0;
+  const int64_t period_ns = std::llround(period_s * 1e9);
+  const int64_t max_gap_ns = std::llround(std::min(opt.max_gap_s, 1e9) * 1e9);
   int rc;
   while ((rc = pcap_next_ex(pc, &h, &frame)) == 1) {
     ++res.frames;
+    if (!res.link_type_supported) continue;  // counted only (replay_warnings)
     const int64_t ts_ns = static_cast<int64_t>(h->ts.tv_sec) * 1000000000LL + h->ts.tv_usec;  // ns precision
     if (first) {
       t0_ns = ts_ns;
       first = false;
+    } else {
+      const int64_t step_ns = ts_ns - last_raw_ns;
+      if (step_ns < 0) {
+        ++res.backwards_timestamps;
+        res.max_backwards_s = std::max(res.max_backwards_s, -1e-9 * static_cast<double>(step_ns));
+      } else if (step_ns > max_gap_ns) {
+        ++res.reanchored_gaps;
+        res.skipped_gap_s += 1e-9 * static_cast<double>(step_ns - period_ns);
+        at_ns += period_ns;
+      } else {
+        at_ns += step_ns;
+      }
     }
-    t = 1e-9 * static_cast<double>(ts_ns - t0_ns);
+    last_raw_ns = ts_ns;
+    t = 1e-9 * static_cast<double>(at_ns);
+    const int64_t rx_ns = t0_ns + at_ns;
     if (opt.max_duration_s > 0.0 && t > opt.max_duration_s) break;
     // The control cycles that happened before this packet arrived.
     while (static_cast<double>(k) * period_s < t) run_cycle(static_cast<double>(k++) * period_s);
 
     Udp u;
     if (!extract_udp(linktype, frame, h->caplen, &u)) {
-      ++res.not_udp;
+      if (h->caplen < h->len) ++res.snaplen_truncated;  // the datagram's end was not captured
+      else ++res.not_udp;
       continue;
     }
     ++res.udp_packets;
@@ -216,8 +281,8 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
         (to_pose ? intake.pose_counts() : intake.wheel_counts()).add(protocol::RejectReason::kForeignSender);
         continue;
       }
-      if (to_pose) intake.pose_packet(u.data, u.size, ts_ns, t);
-      else intake.wheel_packet(u.data, u.size, ts_ns, t);
+      if (to_pose) intake.pose_packet(u.data, u.size, rx_ns, t);
+      else intake.wheel_packet(u.data, u.size, rx_ns, t);
     } else if (u.dst_port == d.command_port) {
       protocol::WheelCommandMessage m;
       const protocol::RejectReason r = protocol::decode(u.data, u.size, &m, d.limits);
@@ -236,7 +301,12 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
       ++res.other_ports;
     }
   }
-  if (rc == -1) res.error = path + ": " + pcap_geterr(pc);
+  // A read error ends the capture where it is (libpcap: "truncated dump file; tried to read ...
+  // captured bytes, only got ..."): what was read is kept and reported.
+  if (rc == -1) {
+    res.truncated = true;
+    res.truncation = printable_text(pcap_geterr(pc));
+  }
   res.duration_s = t;
 
   CommandComparison& c = res.command_match;
@@ -281,6 +351,18 @@ Json to_json(const ReplayResult& r) {
   Json j;
   j["frames"] = r.frames;
   j["udp_packets"] = r.udp_packets;
+  j["not_udp"] = r.not_udp;
+  j["other_ports"] = r.other_ports;
+  j["link_type"] = r.link_type;
+  j["link_type_supported"] = r.link_type_supported;
+  j["truncated"] = r.truncated;
+  j["truncation"] = r.truncation;
+  j["snaplen_truncated"] = r.snaplen_truncated;
+  j["backwards_timestamps"] = r.backwards_timestamps;
+  j["max_backwards_s"] = r.max_backwards_s;
+  j["reanchored_gaps"] = r.reanchored_gaps;
+  j["skipped_gap_s"] = r.skipped_gap_s;
+  j["data_error"] = replay_data_error(r);
   j["duration_s"] = r.duration_s;
   j["packets"] = Json{{"pose", json_counts(r.pose)}, {"wheel_speeds", json_counts(r.wheel)},
                       {"recorded_commands", json_counts(r.recorded_commands)}};
@@ -293,6 +375,47 @@ Json to_json(const ReplayResult& r) {
                             {"right_diff_rad_s", {{"max", c.max_right_rad_s}, {"rms", c.rms_right_rad_s}}},
                             {"left_diff_rad_s", {{"max", c.max_left_rad_s}, {"rms", c.rms_left_rad_s}}}};
   return j;
+}
+
+bool replay_data_error(const ReplayResult& r) {
+  return r.truncated || !r.link_type_supported || r.pose.received() + r.wheel.received() == 0;
+}
+
+std::vector<std::string> replay_warnings(const ReplayResult& r, const AppConfig& config,
+                                         const ReplayOptions& options) {
+  std::vector<std::string> w;
+  const auto n = [](double v) { return number_text(v); };
+  if (r.truncated) {
+    w.push_back("capture cut short (" + r.truncation + "): results cover the " +
+                std::to_string(r.frames) + " frames before, " + n(r.duration_s) + " s");
+  }
+  if (!r.link_type_supported) {
+    const char* name = pcap_datalink_val_to_name(r.link_type);
+    w.push_back("link type " + std::to_string(r.link_type) + " (" + (name ? name : "unknown") +
+                ") is not read (Ethernet, BSD loopback, raw IPv4, Linux cooked v1 and v2 are): " +
+                std::to_string(r.frames) + " frames skipped");
+  } else if (r.udp_packets == 0) {
+    w.push_back("no UDP/IPv4 datagram in " + std::to_string(r.frames) + " frames");
+  } else if (r.pose.received() + r.wheel.received() == 0) {
+    w.push_back("no datagram to daemon.pose_port " + std::to_string(config.daemon.pose_port) +
+                " or daemon.wheel_port " + std::to_string(config.daemon.wheel_port) + " in " +
+                std::to_string(r.udp_packets) + " UDP datagrams (a capture of another configuration?)");
+  }
+  if (r.snaplen_truncated > 0) {
+    w.push_back(std::to_string(r.snaplen_truncated) +
+                " frames cut by the capture's snaplen before the datagram's end: not replayed "
+                "(capture with tcpdump -s 0)");
+  }
+  if (r.backwards_timestamps > 0) {
+    w.push_back(std::to_string(r.backwards_timestamps) + " frames stamped before the previous one "
+                "(largest step back " + n(r.max_backwards_s) + " s): replayed at the previous time");
+  }
+  if (r.reanchored_gaps > 0) {
+    w.push_back(std::to_string(r.reanchored_gaps) + " gaps in capture time longer than " +
+                n(options.max_gap_s) + " s re-anchored (" + n(r.skipped_gap_s) +
+                " s not stepped through): replayed as clock steps, one control period long");
+  }
+  return w;
 }
 
 }  // namespace skid

@@ -21,6 +21,12 @@ struct ReplayOptions {
   std::FILE* out = nullptr;
   std::FILE* commands_csv = nullptr;  // every replayed command
   double max_duration_s = 0.0;        // 0: the whole capture
+  // A forward jump of the capture clock longer than this (an NTP step on the capturing host, a
+  // capture paused and resumed) is re-anchored: the next frame is taken one control period after
+  // the previous one instead of stepping every cycle through the gap. The daemon's clock is
+  // monotonic, so a step of the capture clock is no time it lived through; a real silence that
+  // long is reported (ReplayResult::reanchored_gaps) rather than re-run.
+  double max_gap_s = 5.0;
   // Every replayed command as skid-nmpcd would send it (sequence: cycle index, sender_time_ns:
   // packet time), exact; for tests that write them into a capture.
   std::vector<protocol::WheelCommandMessage>* commands = nullptr;
@@ -44,10 +50,24 @@ struct CommandComparison {
 };
 
 struct ReplayResult {
-  std::string error;  // non-empty: the file could not be read
+  // Non-empty: nothing was replayed; exit_code says why: kExitNoInput (missing, a directory,
+  // unreadable), kExitDataErr (not a capture libpcap reads) or kExitConfig (trajectory,
+  // controller).
+  std::string error;
+  int exit_code = 0;
+  int link_type = -1;                // the capture's DLT_* value
+  bool link_type_supported = true;   // false: no frame was decoded (warnings())
+  // The file ends inside a record (a capture cut short): the results cover the records before.
+  bool truncated = false;
+  std::string truncation;            // libpcap's message
   long frames = 0;            // pcap records
   long udp_packets = 0;       // UDP/IPv4 datagrams decoded from them
-  long not_udp = 0;           // other frames (ARP, TCP, IPv6, fragments, truncated)
+  long not_udp = 0;           // other frames (ARP, TCP, IPv6, fragments)
+  long snaplen_truncated = 0; // frames cut by the capture's snaplen before the end of the datagram
+  long backwards_timestamps = 0;  // frames stamped before the previous one: held at its time
+  double max_backwards_s = 0.0;   // the largest such step back
+  long reanchored_gaps = 0;       // forward gaps longer than ReplayOptions::max_gap_s
+  double skipped_gap_s = 0.0;     // capture time they covered beyond one control period each
   long other_ports = 0;       // UDP to ports that are none of the three streams
   long foreign = 0;           // from senders not in daemon.allowed_senders (input streams)
   protocol::RejectCounters pose, wheel, recorded_commands;
@@ -64,6 +84,14 @@ struct ReplayResult {
 
 ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
                          const ReplayOptions& options);
+// What a reader of the results must know, one line each: a capture cut short, an unsupported link
+// type, no UDP or no input-stream datagram, snaplen-cut frames, backwards timestamps,
+// re-anchored gaps. Empty for a clean capture.
+std::vector<std::string> replay_warnings(const ReplayResult& r, const AppConfig& config,
+                                         const ReplayOptions& options);
+// True when the results cannot stand for the capture (skid-replay exits 65): cut short, link type
+// unsupported, or no datagram of the pose and wheel-speed streams.
+bool replay_data_error(const ReplayResult& r);
 // skid-replay's --summary-json.
 Json to_json(const ReplayResult& r);
 
