@@ -4,7 +4,10 @@
 #include <unistd.h>
 #include <pcap/pcap.h>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
+#include <sys/stat.h>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -53,8 +56,8 @@ std::vector<uint8_t> frame(uint32_t src_ip, uint16_t dst_port, const uint8_t* da
 
 class Capture {
  public:
-  explicit Capture(const std::string& path) {
-    dead_ = pcap_open_dead_with_tstamp_precision(DLT_EN10MB, 65535, PCAP_TSTAMP_PRECISION_NANO);
+  explicit Capture(const std::string& path, int linktype = DLT_EN10MB) {
+    dead_ = pcap_open_dead_with_tstamp_precision(linktype, 65535, PCAP_TSTAMP_PRECISION_NANO);
     dump_ = pcap_dump_open(dead_, path.c_str());
   }
   ~Capture() { close(); }
@@ -63,11 +66,16 @@ class Capture {
     add_raw(t_s, frame(src_ip, port, data, n));
   }
   void add_raw(double t_s, const std::vector<uint8_t>& f) {
+    add_raw_ns(static_cast<int64_t>(t_s * 1e9), f, f.size());
+  }
+  // At `ns` after the capture's base time; only the first `caplen` bytes stored (snaplen).
+  void add_raw_ns(int64_t ns_after_base, const std::vector<uint8_t>& f, std::size_t caplen) {
     pcap_pkthdr h{};
-    const int64_t ns = 1700000000LL * 1000000000LL + static_cast<int64_t>(t_s * 1e9);
+    const int64_t ns = 1700000000LL * 1000000000LL + ns_after_base;
     h.ts.tv_sec = ns / 1000000000LL;
     h.ts.tv_usec = ns % 1000000000LL;  // nanoseconds with this precision
-    h.caplen = h.len = static_cast<bpf_u_int32>(f.size());
+    h.len = static_cast<bpf_u_int32>(f.size());
+    h.caplen = static_cast<bpf_u_int32>(std::min(caplen, f.size()));
     pcap_dump(reinterpret_cast<u_char*>(dump_), &h, f.data());
   }
   void close() {
@@ -91,10 +99,18 @@ struct Written {
 // With `commands`: those instead of the HOLD commands, command i sent 0.4 ms after its cycle at
 // sequence * period_s (where the daemon would send it; the input packets are the same, so the
 // replay's cycles see the same inputs).
+// The capture clock: nominal time -> ns after the capture's base time (a step or a gap in it).
+using ClockMap = std::function<int64_t(double t_s)>;
+
 Written write_capture(const std::string& path, double duration_s,
                       const std::vector<protocol::WheelCommandMessage>* commands = nullptr,
-                      double period_s = 0.005) {
+                      double period_s = 0.005, const ClockMap& clock = nullptr) {
   Capture cap(path);
+  const auto add = [&](double t_s, uint32_t src, uint16_t port, const uint8_t* data, std::size_t n) {
+    if (!clock) return cap.add(t_s, src, port, data, n);
+    const std::vector<uint8_t> f = frame(src, port, data, n);
+    cap.add_raw_ns(clock(t_s), f, f.size());
+  };
   EXPECT_TRUE(cap.ok());
   Written w;
   uint8_t buf[protocol::kMaxMessageSize];
@@ -110,7 +126,7 @@ Written write_capture(const std::string& path, double duration_s,
     wm.sample_time_ns = now_ns;
     wm.wheel_rad_s = {0.0, 0.0, 0.0, 0.0};
     std::size_t n = protocol::encode(wm, buf, sizeof buf);
-    cap.add(t, local, kWheelPort, buf, n);
+    add(t, local, kWheelPort, buf, n);
     ++w.wheels;
     if (k % 50 == 0 && k >= 60) {
       protocol::PoseMessage pm;
@@ -118,13 +134,13 @@ Written write_capture(const std::string& path, double duration_s,
       pm.sender_time_ns = now_ns;
       pm.capture_time_ns = now_ns - 60000000ULL;
       n = protocol::encode(pm, buf, sizeof buf);
-      cap.add(t + 0.0001, local, kPosePort, buf, n);
+      add(t + 0.0001, local, kPosePort, buf, n);
       ++w.poses;
       buf[30] ^= 0xFF;  // corrupted copy
-      cap.add(t + 0.0002, local, kPosePort, buf, n);
+      add(t + 0.0002, local, kPosePort, buf, n);
       ++w.bad_crc;
       buf[30] ^= 0xFF;
-      cap.add(t + 0.0003, other, kPosePort, buf, n);  // valid bytes, wrong sender
+      add(t + 0.0003, other, kPosePort, buf, n);  // valid bytes, wrong sender
       ++w.foreign;
     }
     if (commands) {
@@ -132,7 +148,7 @@ Written write_capture(const std::string& path, double duration_s,
         const double cycle_s = (*commands)[next_cmd].sequence * period_s;
         if (cycle_s >= t + 0.0005) break;  // a later millisecond's
         n = protocol::encode((*commands)[next_cmd], buf, sizeof buf);
-        cap.add(cycle_s + 0.0004, local, kCmdPort, buf, n);
+        add(cycle_s + 0.0004, local, kCmdPort, buf, n);
         ++w.commands;
       }
     } else if (k % 100 == 0) {
@@ -140,7 +156,7 @@ Written write_capture(const std::string& path, double duration_s,
       cm.sequence = static_cast<uint32_t>(k / 100);
       cm.mode = protocol::CommandMode::kHold;
       n = protocol::encode(cm, buf, sizeof buf);
-      cap.add(t + 0.0004, local, kCmdPort, buf, n);
+      add(t + 0.0004, local, kCmdPort, buf, n);
       ++w.commands;
     }
   }
@@ -148,7 +164,8 @@ Written write_capture(const std::string& path, double duration_s,
   std::vector<uint8_t> arp(42, 0);
   arp[12] = 0x08;
   arp[13] = 0x06;
-  cap.add_raw(duration_s - 0.0005, arp);
+  if (clock) cap.add_raw_ns(clock(duration_s - 0.0005), arp, arp.size());
+  else cap.add_raw(duration_s - 0.0005, arp);
   return w;
 }
 
@@ -210,10 +227,17 @@ TEST(Replay, IsDeterministic) {
 }
 
 TEST(Replay, MissingOrBrokenFilesAreErrors) {
-  EXPECT_FALSE(replay_pcap("/nonexistent.pcap", replay_config(), ReplayOptions()).error.empty());
+  const ReplayResult missing = replay_pcap("/nonexistent.pcap", replay_config(), ReplayOptions());
+  EXPECT_FALSE(missing.error.empty());
+  EXPECT_EQ(missing.exit_code, kExitNoInput);
+  const ReplayResult dir = replay_pcap(::testing::TempDir(), replay_config(), ReplayOptions());
+  EXPECT_NE(dir.error.find("directory"), std::string::npos) << dir.error;
+  EXPECT_EQ(dir.exit_code, kExitNoInput);
   const std::string junk = tmp_path("junk.pcap");
   std::ofstream(junk) << "this is not a capture";
-  EXPECT_FALSE(replay_pcap(junk, replay_config(), ReplayOptions()).error.empty());
+  const ReplayResult bad = replay_pcap(junk, replay_config(), ReplayOptions());
+  EXPECT_FALSE(bad.error.empty());
+  EXPECT_EQ(bad.exit_code, kExitDataErr);  // readable, but no capture
 }
 
 TEST(Replay, TheToolPrintsCountsAndExitsZero) {
@@ -340,6 +364,168 @@ TEST(Replay, RecordedCommandsAreMatchedByTheirInputs) {
   out.clear();
   EXPECT_EQ(tool(plain, "--max-command-diff-rad-s 1", &out), kExitSoftware) << out;  // nothing to compare
   EXPECT_NE(out.find("no recorded command matched"), std::string::npos) << out;
+}
+
+// skid-replay as a process: exit code and stdout + stderr.
+int run_replay_tool(const std::string& pcap, const std::string& flags, std::string* out) {
+  const std::string cfg = tmp_path("replay_tool_cfg.yaml");
+  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, start: {max_heading_error_rad: 3.14159}}\n";
+  const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + pcap + " --config " + cfg +
+                          " --print-every-s 0 " + flags + " 2>&1";
+  std::FILE* f = popen(cmd.c_str(), "r");
+  if (!f) return -1;
+  char line[1024];
+  while (std::fgets(line, sizeof line, f)) *out += line;
+  return WEXITSTATUS(pclose(f));
+}
+
+// A capture clock that jumps a year forward after 1 s (an NTP step on the capturing host): the
+// replay must not step 3e10 cycles through it (hours at 100 % CPU), and, the daemon's clock
+// being monotonic, the streams continue as one run. A jump under the bound is stepped through.
+TEST(Replay, GapsLongerThanTheBoundAreReanchoredNotSteppedThrough) {
+  const double year_s = 365.0 * 86400.0;
+  const std::string path = tmp_path("replay_gap.pcap");
+  write_capture(path, 2.0, nullptr, 0.005, [&](double t) {
+    return static_cast<int64_t>(std::llround(t * 1e9)) + (t >= 1.0 ? static_cast<int64_t>(year_s * 1e9) : 0);
+  });
+  std::vector<protocol::WheelCommandMessage> cmds;
+  ReplayOptions o;
+  o.commands = &cmds;
+  const ReplayResult r = replay_pcap(path, replay_config(), o);
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_EQ(r.reanchored_gaps, 1);
+  EXPECT_NEAR(r.skipped_gap_s, year_s, 1.0);
+  EXPECT_NEAR(r.duration_s, 2.0, 0.01);
+  EXPECT_NEAR(static_cast<double>(r.cycles), 2.0 * 200.0, 3.0);  // not a year of cycles
+  EXPECT_FALSE(replay_data_error(r));
+  // One run: no STOP at the re-anchored step.
+  for (const ModeChange& m : r.mode_changes) EXPECT_NE(m.to, State::kStop) << m.reason << " at " << m.time_s;
+  const auto warnings = replay_warnings(r, replay_config(), o);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("1 gaps in capture time longer than 5 s re-anchored"), std::string::npos) << warnings[0];
+  std::string out;
+  const std::string json = tmp_path("replay_gap.json");
+  EXPECT_EQ(run_replay_tool(path, "--summary-json " + json, &out), 0) << out;
+  EXPECT_NE(out.find("1 gaps re-anchored"), std::string::npos) << out;
+  std::ifstream fj(json);
+  const Json j = Json::parse(std::string((std::istreambuf_iterator<char>(fj)), {}));
+  EXPECT_EQ(j["reanchored_gaps"], 1);
+  EXPECT_NEAR(j["skipped_gap_s"].get<double>(), year_s, 1.0);
+
+  // A 3 s silence under the 5 s bound is real time: stepped through, cycle by cycle.
+  const std::string short_gap = tmp_path("replay_short_gap.pcap");
+  write_capture(short_gap, 2.0, nullptr, 0.005, [](double t) {
+    return static_cast<int64_t>(std::llround((t >= 1.0 ? t + 3.0 : t) * 1e9));
+  });
+  const ReplayResult s = replay_pcap(short_gap, replay_config(), ReplayOptions());
+  EXPECT_EQ(s.reanchored_gaps, 0);
+  EXPECT_NEAR(static_cast<double>(s.cycles), 5.0 * 200.0, 3.0);
+}
+
+// The capture clock steps 0.5 s back after 1 s: counted, reported, and the replay's time (the
+// core's clock and the commands' sender times) never goes back.
+TEST(Replay, BackwardsTimestampsAreCountedAndHeld) {
+  const std::string path = tmp_path("replay_back.pcap");
+  write_capture(path, 2.0, nullptr, 0.005, [](double t) {
+    return static_cast<int64_t>(std::llround((t >= 1.0 ? t - 0.5 : t) * 1e9));
+  });
+  std::vector<protocol::WheelCommandMessage> cmds;
+  ReplayOptions o;
+  o.commands = &cmds;
+  const ReplayResult r = replay_pcap(path, replay_config(), o);
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_EQ(r.backwards_timestamps, 1);
+  EXPECT_NEAR(r.max_backwards_s, 0.499, 1e-6);  // from the last frame before, wheels at 0.999 s
+  EXPECT_NEAR(r.duration_s, 2.0, 0.01);
+  ASSERT_GT(cmds.size(), 300u);
+  for (std::size_t i = 1; i < cmds.size(); ++i) ASSERT_GE(cmds[i].sender_time_ns, cmds[i - 1].sender_time_ns) << i;
+  EXPECT_FALSE(replay_data_error(r));
+  std::string out;
+  EXPECT_EQ(run_replay_tool(path, "", &out), 0) << out;
+  EXPECT_NE(out.find("1 backwards timestamps"), std::string::npos) << out;
+  EXPECT_NE(out.find("warning: 1 frames stamped before the previous one"), std::string::npos) << out;
+}
+
+// A capture cut mid-record (a full disk, a killed tcpdump): the records before the cut are
+// replayed and reported, with a warning, and the tool exits 65 (not 70, the regression code).
+TEST(Replay, ACaptureCutShortKeepsItsResultsAndExits65) {
+  const std::string path = tmp_path("replay_cut.pcap");
+  write_capture(path, 1.0);
+  struct stat st;
+  ASSERT_EQ(::stat(path.c_str(), &st), 0);
+  ASSERT_EQ(::truncate(path.c_str(), st.st_size - 20), 0);  // inside the last record
+  const ReplayResult r = replay_pcap(path, replay_config(), ReplayOptions());
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_TRUE(r.truncated);
+  EXPECT_NE(r.truncation.find("truncated"), std::string::npos) << r.truncation;
+  EXPECT_GT(r.wheel.accepted(), 900u);
+  EXPECT_GT(r.cycles, 150);
+  EXPECT_TRUE(replay_data_error(r));
+  std::string out;
+  EXPECT_EQ(run_replay_tool(path, "", &out), kExitDataErr) << out;
+  EXPECT_NE(out.find("warning: capture cut short"), std::string::npos) << out;
+  EXPECT_NE(out.find("wheel speeds:  accepted"), std::string::npos) << out;  // results printed
+}
+
+// Frames cut by the capture's snaplen (tcpdump -s 64 on larger frames): their datagrams are
+// lost; they are counted as such, not as "other frames", and reported.
+TEST(Replay, SnaplenCutFramesAreCountedAndReported) {
+  const std::string path = tmp_path("replay_snap.pcap");
+  {
+    Capture cap(path);
+    uint8_t buf[protocol::kMaxMessageSize];
+    for (int k = 0; k < 200; ++k) {
+      protocol::WheelSpeedsMessage wm;
+      wm.sequence = static_cast<uint32_t>(k);
+      wm.sender_time_ns = wm.sample_time_ns = 5000000000ULL + static_cast<uint64_t>(k) * 1000000ULL;
+      const std::size_t n = protocol::encode(wm, buf, sizeof buf);
+      const std::vector<uint8_t> f = frame(0x7F000001, kWheelPort, buf, n);
+      cap.add_raw_ns(k * 1000000LL, f, k % 4 == 0 ? 50 : f.size());  // every 4th cut after 50 bytes
+    }
+  }
+  const ReplayResult r = replay_pcap(path, replay_config(), ReplayOptions());
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_EQ(r.snaplen_truncated, 50);
+  EXPECT_EQ(r.not_udp, 0);
+  EXPECT_EQ(static_cast<long>(r.wheel.accepted()), 150);
+  std::string out;
+  EXPECT_EQ(run_replay_tool(path, "", &out), 0) << out;
+  EXPECT_NE(out.find("warning: 50 frames cut by the capture's snaplen"), std::string::npos) << out;
+}
+
+// A capture of another link type (802.11 here) or without a single UDP datagram replays nothing:
+// a warning and 65, never a silent 0 with zero frames counted.
+TEST(Replay, UnknownLinkTypeOrNoUdpIsADataError) {
+  std::vector<uint8_t> arp(42, 0);
+  arp[12] = 0x08;
+  arp[13] = 0x06;
+  const std::string wifi = tmp_path("replay_wifi.pcap");
+  {
+    Capture cap(wifi, DLT_IEEE802_11);
+    for (int k = 0; k < 10; ++k) cap.add_raw_ns(k * 1000000LL, arp, arp.size());
+  }
+  const ReplayResult r = replay_pcap(wifi, replay_config(), ReplayOptions());
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_FALSE(r.link_type_supported);
+  EXPECT_EQ(r.link_type, DLT_IEEE802_11);
+  EXPECT_EQ(r.frames, 10);
+  EXPECT_TRUE(replay_data_error(r));
+  std::string out;
+  EXPECT_EQ(run_replay_tool(wifi, "", &out), kExitDataErr) << out;
+  EXPECT_NE(out.find("warning: link type 105"), std::string::npos) << out;
+
+  const std::string arp_only = tmp_path("replay_arp.pcap");
+  {
+    Capture cap(arp_only);
+    for (int k = 0; k < 10; ++k) cap.add_raw_ns(k * 1000000LL, arp, arp.size());
+  }
+  const ReplayResult a = replay_pcap(arp_only, replay_config(), ReplayOptions());
+  EXPECT_TRUE(a.link_type_supported);
+  EXPECT_EQ(a.not_udp, 10);
+  EXPECT_TRUE(replay_data_error(a));
+  out.clear();
+  EXPECT_EQ(run_replay_tool(arp_only, "", &out), kExitDataErr) << out;
+  EXPECT_NE(out.find("warning: no UDP/IPv4 datagram in 10 frames"), std::string::npos) << out;
 }
 
 }  // namespace
