@@ -71,6 +71,10 @@ int main(int argc, char** argv) {
     report("skid-nmpcd", "invalid configuration: daemon.%s", error.c_str());
     return kExitConfig;
   }
+  // Outputs before the run: a summary or log lost at the end of a long run is found too late.
+  if (const int rc = check_outputs("skid-nmpcd", {{"daemon.status.log_file", config.daemon.status.log_file},
+                                                  {"--summary-json", summary_path}}))
+    return rc;
   std::unique_ptr<Trajectory> trajectory;
   if (const int rc = make_trajectory_or_report("skid-nmpcd", config, &trajectory)) return rc;
   FeasibilityReport feasibility;
@@ -98,10 +102,6 @@ int main(int argc, char** argv) {
     report("skid-nmpcd", "invalid configuration: %s", error.c_str());
     return kExitConfig;
   }
-  // Outputs before the run: a summary or log lost at the end of a long run is found too late.
-  if (const int rc = check_outputs("skid-nmpcd", {{"daemon.status.log_file", d.status.log_file},
-                                                  {"--summary-json", summary_path}}))
-    return rc;
   if (check_only) {
     std::printf("skid-nmpcd: configuration OK (%s)\n",
                 printable_text(config_files.empty() ? def : config_files.back()).c_str());
