@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 
 #include "skid/enum_names.hpp"
+#include "skid/text_file.hpp"
 
 namespace skid {
 namespace config_yaml {
@@ -33,12 +34,13 @@ inline std::size_t edit_distance(const std::string& a, const std::string& b) {
   return prev[b.size()];
 }
 
-// Text of a scalar for error messages.
+// Text of a scalar for error messages, non-printable bytes escaped (a config of binary garbage
+// must not write raw bytes to a terminal or the journal).
 inline std::string describe(const YAML::Node& n) {
   if (!n.IsDefined() || n.IsNull()) return "an empty value";
   if (n.IsSequence()) return "a list";
   if (n.IsMap()) return "a mapping";
-  return "'" + n.Scalar() + "'";
+  return "'" + printable_text(n.Scalar()) + "'";
 }
 
 // One YAML mapping bound to one struct. Each field reader records the key as known; finish()
@@ -212,7 +214,12 @@ class Section {
     if (!ok_ || !node_.IsMap()) return;
     std::set<std::string> seen;
     for (const auto& kv : node_) {
-      const std::string k = kv.first.Scalar();
+      if (!scalar(kv.first)) {  // "? [a, b]: 1": no name to match or to print
+        fail((path_.empty() ? std::string("config") : path_) + ": keys must be text, got " +
+             describe(kv.first) + " as a key");
+        return;
+      }
+      const std::string k = printable_text(kv.first.Scalar());
       if (!seen.insert(k).second) {  // yaml-cpp would silently use the first of the two
         fail("duplicate key '" + name(k.c_str()) + "'");
         return;

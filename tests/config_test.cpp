@@ -909,6 +909,26 @@ TEST(Config, MultipleDocumentsAreRejected) {
   EXPECT_EQ(c.ocp.horizon, 20);
 }
 
+// Binary garbage in a value or a key is echoed escaped (\xNN), never as raw bytes that move a
+// terminal's cursor or forge a journal line; a key that is no text is named by its place.
+TEST(Config, RejectionsEchoNoRawBytes) {
+  const auto raw_free = [](const std::string& e) {
+    for (char ch : e)
+      if (static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f) return false;
+    return true;
+  };
+  AppConfig c;
+  std::string error;
+  EXPECT_FALSE(apply_config_yaml("ocp: {horizon: \"1\\e[2J\\x07\"}\n", &c, &error));
+  EXPECT_TRUE(contains(error, "ocp.horizon: expected an integer, got '1\\x1b[2J\\x07'")) << error;
+  EXPECT_TRUE(raw_free(error)) << error;
+  EXPECT_FALSE(apply_config_yaml("daemon: {\"\\e]0;title\\x07\": 1}\n", &c, &error));
+  EXPECT_TRUE(contains(error, "unknown key 'daemon.\\x1b]0;title\\x07'")) << error;
+  EXPECT_TRUE(raw_free(error)) << error;
+  EXPECT_FALSE(apply_config_yaml("sim:\n  ? [a, b]\n  : 1\n", &c, &error));
+  EXPECT_TRUE(contains(error, "sim: keys must be text, got a list as a key")) << error;
+}
+
 // Mutated copies of the shipped file: each either loads or fails with a message; never throws.
 TEST(Config, MutatedFilesNeverCrash) {
   std::ifstream in(kSource + "/config/skid-nmpcd.yaml");
