@@ -114,7 +114,7 @@ int main(int argc, char** argv) {
   app.add_option("--trajectory", trajectory, "circle | lemniscate | multi-lemniscate | FILE")
       ->capture_default_str();
   app.add_option("--seed", seed, "plant random seed")
-      ->check(bounded(0.0, 9007199254740992.0))
+      ->check(bounded(0.0, 1e15))
       ->capture_default_str();
   app.add_option("--config", config_files,
                  "YAML config file (repeatable: applied in order over the built-in defaults)");

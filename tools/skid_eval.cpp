@@ -119,7 +119,7 @@ int main(int argc, char** argv) {
       ->check(bounded(0.0, 1e6))
       ->capture_default_str();
   app.add_option("--seed", seed, "plant random seed (default plant.seed)")
-      ->check(bounded(0.0, 9007199254740992.0));
+      ->check(bounded(0.0, 1e15));
   app.add_option("--max-iter", max_iter, "solver iterations per control cycle (default solver.max_iter)")
       ->check(bounded(1, 1000));
   app.add_option("--hessian", hessian, "limited-memory|exact|gauss-newton (Ipopt; default solver.ipopt.hessian)")

@@ -261,6 +261,19 @@ TEST(Replay, TheToolPrintsCountsAndExitsZero) {
   EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), kExitNoInput);
 }
 
+// skid-replay as a process: exit code and stdout + stderr.
+int run_replay_tool(const std::string& pcap, const std::string& flags, std::string* out) {
+  const std::string cfg = tmp_path("replay_tool_cfg.yaml");
+  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, start: {max_heading_error_rad: 3.14159}}\n";
+  const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + pcap + " --config " + cfg +
+                          " --print-every-s 0 " + flags + " 2>&1";
+  std::FILE* f = popen(cmd.c_str(), "r");
+  if (!f) return -1;
+  char line[1024];
+  while (std::fgets(line, sizeof line, f)) *out += line;
+  return WEXITSTATUS(pclose(f));
+}
+
 // The replayed commands of a capture written back into it as recorded commands: every one is
 // matched by its input pair and agrees exactly (same code, same inputs); a perturbed one shows
 // up as the max difference, a second command of a pair is not compared, an unknown pair is
@@ -334,18 +347,8 @@ TEST(Replay, RecordedCommandsAreMatchedByTheirInputs) {
   EXPECT_LE(rh.command_match.max_abs_rad_s(), 1e-12);
 
   // The tool as a regression check.
-  const std::string cfg = tmp_path("replay_match.yaml");
-  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, start: {max_heading_error_rad: 3.14159}}\n";
   const std::string json = tmp_path("replay_match.json");
-  auto tool = [&](const std::string& pcap, const std::string& flags, std::string* out) {
-    const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + pcap + " --config " + cfg +
-                            " --print-every-s 0 " + flags + " 2>&1";
-    std::FILE* f = popen(cmd.c_str(), "r");
-    if (!f) return -1;
-    char line[512];
-    while (std::fgets(line, sizeof line, f)) *out += line;
-    return WEXITSTATUS(pclose(f));
-  };
+  const auto tool = run_replay_tool;
   std::string out;
   EXPECT_EQ(tool(same, "--max-command-diff-rad-s 1e-9 --summary-json " + json, &out), 0) << out;
   EXPECT_NE(out.find("recorded vs replayed: " + std::to_string(w.commands) + " matched"), std::string::npos) << out;
@@ -364,19 +367,6 @@ TEST(Replay, RecordedCommandsAreMatchedByTheirInputs) {
   out.clear();
   EXPECT_EQ(tool(plain, "--max-command-diff-rad-s 1", &out), kExitSoftware) << out;  // nothing to compare
   EXPECT_NE(out.find("no recorded command matched"), std::string::npos) << out;
-}
-
-// skid-replay as a process: exit code and stdout + stderr.
-int run_replay_tool(const std::string& pcap, const std::string& flags, std::string* out) {
-  const std::string cfg = tmp_path("replay_tool_cfg.yaml");
-  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, start: {max_heading_error_rad: 3.14159}}\n";
-  const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + pcap + " --config " + cfg +
-                          " --print-every-s 0 " + flags + " 2>&1";
-  std::FILE* f = popen(cmd.c_str(), "r");
-  if (!f) return -1;
-  char line[1024];
-  while (std::fgets(line, sizeof line, f)) *out += line;
-  return WEXITSTATUS(pclose(f));
 }
 
 // A capture clock that jumps a year forward after 1 s (an NTP step on the capturing host): the
