@@ -10,7 +10,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
+#include <ostream>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -34,6 +36,22 @@ struct Row {
   std::string substring;  // must occur in stdout + stderr
   bool needs_non_root = false;  // a permission case (root reads everything)
 };
+
+// The row in test names (ctest lists it): the tool and its arguments, paths cut to their file
+// name and anything but [A-Za-z0-9.=-] as '_', so that names stay plain text.
+void PrintTo(const Row& row, std::ostream* os) {
+  std::string text = row.tool;
+  for (const std::string& a : row.args) {
+    text += ' ';
+    const std::size_t slash = a.rfind('/');
+    text += slash == std::string::npos || slash + 1 == a.size() ? a : a.substr(slash + 1);
+  }
+  for (char& c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (!std::isalnum(u) && c != '.' && c != '=' && c != '-' && c != ' ') c = '_';
+  }
+  *os << text;
+}
 
 std::string exe(const std::string& tool) {
   return std::string(SKID_BINARY_DIR) + (tool == "skid-nmpcd" ? "/src/daemon/" : "/tools/") + tool;
