@@ -45,6 +45,19 @@ solver:
     qp_max_iter: 30            # interior-point iterations per QP
     qp_tol: 1.0e-6             # QP tolerance of a real-time step (bounds hold to 1e-8)
     qp_tol_init: 1.0e-8        # QP tolerance of the converged start-up solve
+  threading: sync              # sync: the solver runs inside each 1 ms command cycle (rti fits) |
+                               # async: in its own thread; each cycle sends the newest plan's
+                               # command at that time, rate-limited (README, "Solver threading")
+  async:                       # used with threading: async
+    max_plan_age_s: 0.02       # newest plan's estimate older than this: the fallback, counted towards
+                               # daemon.max_consecutive_failures; in [2 / daemon.control_rate_hz,
+                               # ocp.stage_dt_s] (20 ms: 10x the Ipopt solve's p99 here)
+    delay_quantile: 0.9        # delay compensation: the estimate is predicted forward by this
+    max_delay_s: 0.01          # quantile of the recent solve delays, at most this (<= max_plan_age_s)
+    fifo_priority: 70          # the solver thread's SCHED_FIFO priority; 0 = off; below
+                               # daemon.realtime.fifo_priority (the command loop preempts it)
+    cpu_affinity: -1           # -1: the CPU after the loop's when daemon.realtime.cpu_affinity pins
+                               # the loop, else unpinned; >= 0: this CPU (not the loop's)
   ipopt:
     hessian: limited-memory    # limited-memory (paper: BFGS) | exact | gauss-newton
     options: {}                # extra Ipopt options on top of the tuned built-in set, e.g.

@@ -63,6 +63,16 @@ void read(Section& s, SolverParams* p) {
   i.text_map("options", &p->ipopt.options);
   i.finish();
   s.merge(i);
+  // Solver threading (skid-nmpcd; docs/daemon.md, "Solver threading").
+  s.enumeration("threading", &p->threading);
+  Section a = s.sub("async");
+  a.number("max_plan_age_s", &p->async.max_plan_age_s);
+  a.number("delay_quantile", &p->async.delay_quantile);
+  a.number("max_delay_s", &p->async.max_delay_s);
+  a.integer("fifo_priority", &p->async.fifo_priority);
+  a.integer("cpu_affinity", &p->async.cpu_affinity);
+  a.finish();
+  s.merge(a);
   s.renamed("hessian", "ipopt.hessian", "moved");
   s.renamed("qp_max_iter", "rti.qp_max_iter", "moved");
   s.renamed("qp_tol", "rti.qp_tol", "moved");

@@ -93,6 +93,12 @@ FieldText fields(const AppConfig& c) {
   put("solver.rti.qp_tol_init", c.solver.rti.qp_tol_init);
   put("solver.ipopt.hessian", c.solver.ipopt.hessian);
   put("solver.ipopt.options", c.solver.ipopt.options);
+  put("solver.threading", c.solver.threading);
+  put("solver.async.max_plan_age_s", c.solver.async.max_plan_age_s);
+  put("solver.async.delay_quantile", c.solver.async.delay_quantile);
+  put("solver.async.max_delay_s", c.solver.async.max_delay_s);
+  put("solver.async.fifo_priority", c.solver.async.fifo_priority);
+  put("solver.async.cpu_affinity", c.solver.async.cpu_affinity);
   put("estimator.history_s", c.estimator.history_s);
   put("estimator.wheel_rate_hz", c.estimator.wheel_rate_hz);
   put("estimator.max_odometry_gap_s", c.estimator.max_odometry_gap_s);
@@ -370,6 +376,9 @@ solver:
   ipopt:
     hessian: gauss-newton
     options: {mu_init: 1e-6, linear_solver: mumps, print_level: 3}
+  threading: async
+  async: {max_plan_age_s: 0.03, delay_quantile: 0.5, max_delay_s: 0.004, fifo_priority: 50,
+          cpu_affinity: 0}
 estimator:
   history_s: 3.0
   wheel_rate_hz: 500
@@ -490,6 +499,12 @@ simulator:
   EXPECT_EQ(c.solver.ipopt.options.at("mu_init"), "1e-6");
   EXPECT_EQ(c.solver.ipopt.options.at("linear_solver"), "mumps");
   EXPECT_EQ(c.solver.ipopt.options.at("print_level"), "3");
+  EXPECT_EQ(c.solver.threading, SolverThreading::kAsync);
+  EXPECT_EQ(c.solver.async.max_plan_age_s, 0.03);
+  EXPECT_EQ(c.solver.async.delay_quantile, 0.5);
+  EXPECT_EQ(c.solver.async.max_delay_s, 0.004);
+  EXPECT_EQ(c.solver.async.fifo_priority, 50);
+  EXPECT_EQ(c.solver.async.cpu_affinity, 0);
 
   EXPECT_EQ(c.estimator.history_s, 3.0);
   EXPECT_EQ(c.estimator.wheel_rate_hz, 500);
@@ -867,6 +882,54 @@ TEST(Config, CrossChecksBetweenSections) {
   EXPECT_EQ(apply_error("daemon: {decel_rad_s2: 0.5}\nocp: {du_min: [-0.6, -0.6], "
                         "du_max: [0.6, 0.6]}"),
             "");
+}
+
+// solver.threading and solver.async (docs/daemon.md, "Solver threading").
+TEST(Config, SolverThreadingKeys) {
+  AppConfig c;
+  EXPECT_EQ(c.solver.threading, SolverThreading::kSync);  // the behaviour before the key
+  std::string err;
+  ASSERT_TRUE(apply_config_yaml("solver: {threading: async, async: {max_plan_age_s: 0.03, "
+                                "delay_quantile: 0.5, max_delay_s: 0.004, fifo_priority: 60, "
+                                "cpu_affinity: 1}}",
+                                &c, &err))
+      << err;
+  EXPECT_EQ(c.solver.threading, SolverThreading::kAsync);
+  EXPECT_EQ(c.solver.async.max_plan_age_s, 0.03);
+  EXPECT_EQ(c.solver.async.delay_quantile, 0.5);
+  EXPECT_EQ(c.solver.async.max_delay_s, 0.004);
+  EXPECT_EQ(c.solver.async.fifo_priority, 60);
+  EXPECT_EQ(c.solver.async.cpu_affinity, 1);
+  EXPECT_EQ(apply_error("solver: {threading: parallel}"),
+            "solver.threading: expected one of sync | async, got 'parallel'");
+  EXPECT_EQ(apply_error("solver: {async: {max_plan_age_s: 0}}"),
+            "solver.async.max_plan_age_s: must be in (0, 1], got 0");
+  EXPECT_EQ(apply_error("solver: {async: {delay_quantile: 1.5}}"),
+            "solver.async.delay_quantile: must be in [0, 1], got 1.5");
+  EXPECT_EQ(apply_error("solver: {async: {max_delay_s: -0.001}}"),
+            "solver.async.max_delay_s: must be in [0, 1], got -0.001");
+  EXPECT_EQ(apply_error("solver: {async: {fifo_priority: 100}}"),
+            "solver.async.fifo_priority: must be in [0, 99], got 100");
+  EXPECT_EQ(apply_error("solver: {async: {cpu_affinity: -2}}"),
+            "solver.async.cpu_affinity: must be in [-1, 1023], got -2");
+  EXPECT_EQ(apply_error("solver: {async: {max_plan_of_age_s: 1}}"),
+            "unknown key 'solver.async.max_plan_of_age_s'");
+  // Cross-checks with the daemon's period, the OCP stage and the loop's real-time settings, in
+  // async mode only (in sync mode the keys are unused, and a lower loop priority is fine).
+  EXPECT_EQ(apply_error("solver: {async: {max_plan_age_s: 0.0015}}"), "");
+  const std::string async = "solver: {threading: async, ";
+  EXPECT_EQ(apply_error(async + "async: {max_plan_age_s: 0.0015}}"),
+            "solver.async.max_plan_age_s: must be in [0.002, 0.1], got 0.0015");
+  EXPECT_EQ(apply_error(async + "async: {max_plan_age_s: 0.2}}"),
+            "solver.async.max_plan_age_s: must be in [0.002, 0.1], got 0.2");
+  EXPECT_EQ(apply_error(async + "async: {max_plan_age_s: 0.005, max_delay_s: 0.006}}"),
+            "solver.async.max_delay_s: must be <= solver.async.max_plan_age_s (0.005 s), got 0.006");
+  EXPECT_EQ(apply_error(async + "async: {fifo_priority: 80}}"),
+            "solver.async.fifo_priority: must be < daemon.realtime.fifo_priority (80): the command "
+            "loop preempts the solver, got 80");
+  EXPECT_EQ(apply_error(async + "async: {fifo_priority: 90}}\ndaemon: {realtime: {fifo_priority: 0}}"), "");
+  EXPECT_EQ(apply_error(async + "async: {cpu_affinity: 1}}\ndaemon: {realtime: {cpu_affinity: 1}}"),
+            "solver.async.cpu_affinity: must be different from daemon.realtime.cpu_affinity (1), got 1");
 }
 
 TEST(Config, FilesNameThePath) {

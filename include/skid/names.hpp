@@ -28,6 +28,12 @@ struct EnumNames<SolverBackend> {
 };
 
 template <>
+struct EnumNames<SolverThreading> {
+  static constexpr EnumName<SolverThreading> kTable[] = {{SolverThreading::kSync, "sync"},
+                                                         {SolverThreading::kAsync, "async"}};
+};
+
+template <>
 struct EnumNames<HessianMode> {
   static constexpr EnumName<HessianMode> kTable[] = {
       {HessianMode::kLimitedMemory, "limited-memory"},

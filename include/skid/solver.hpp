@@ -35,11 +35,37 @@ struct IpoptOptions {
   std::map<std::string, std::string> options;
 };
 
+// Where skid-nmpcd runs the solver (docs/daemon.md, "Solver threading"): inside the command
+// cycle (sync), or in a thread of its own that hands time-stamped plans to the command cycle,
+// which never waits for it (async). Settings only: the core starts no threads.
+enum class SolverThreading { kSync, kAsync };
+
+// solver.async (used with threading: async).
+struct AsyncSolverOptions {
+  // The command cycle takes the fallback (the newest plan, shifted, counted towards
+  // daemon.max_consecutive_failures) when the newest plan's estimate is older than this.
+  // 20 ms: 20 command periods and a fifth of an OCP stage; the Ipopt solves measured here take
+  // 1.2-1.5 ms (p99) and the machine's wake latency reaches 12.7 ms at worst (README).
+  double max_plan_age_s = 0.02;
+  // Delay compensation: each solve starts from the estimate predicted forward by this quantile of
+  // the recent hand-over delays (estimate to published plan), at most max_delay_s.
+  double delay_quantile = 0.9;
+  double max_delay_s = 0.01;
+  // The solver thread's own SCHED_FIFO priority (0: normal scheduling); below the command
+  // loop's daemon.realtime.fifo_priority, so that the command thread preempts it on one CPU.
+  int fifo_priority = 70;
+  // Its CPU: -1 = another CPU than the loop's when daemon.realtime.cpu_affinity pins the loop
+  // (the next one), else unpinned; >= 0: this CPU.
+  int cpu_affinity = -1;
+};
+
 struct SolverParams {
   SolverBackend backend = SolverBackend::kRti;  // the only one inside the 1 ms cycle here
   CommonSolverOptions common;
   RtiOptions rti;
   IpoptOptions ipopt;
+  SolverThreading threading = SolverThreading::kSync;
+  AsyncSolverOptions async;
 
   bool IsValid(std::string* error) const;
 };

@@ -257,6 +257,8 @@ constexpr double kMaxDecelTime_s = 10.0;
 // The largest ocp.horizon the daemon's cycle budget admits (see validate_processes).
 constexpr int kMaxHorizon = 200;
 
+void check_async(Check& c, const SkidConfig& config, const DaemonParams& daemon);
+
 // The process sections and their cross-checks with the core's (already valid) sections.
 bool validate_processes(const SkidConfig& config, const DaemonParams& daemon,
                         const SimProcessParams& simulator, std::string* error) {
@@ -304,7 +306,31 @@ bool validate_processes(const SkidConfig& config, const DaemonParams& daemon,
   // it near 0.1 ms of a 1 ms cycle and the start-up solve and shutdown within seconds
   // (N = 10000 took 19 s to start).
   c.int_range("ocp.horizon", config.ocp.horizon, 2, kMaxHorizon);
+  // Solver threading (docs/daemon.md, "Solver threading"); in sync mode these keys are unused.
+  if (config.solver.threading == SolverThreading::kAsync) check_async(c, config, daemon);
   return c.ok();
+}
+
+void check_async(Check& c, const SkidConfig& config, const DaemonParams& daemon) {
+  const AsyncSolverOptions& as = config.solver.async;
+  const double period_s = 1.0 / daemon.control_rate_hz;
+  // A plan is at least one period old when the command cycle takes it, and a plan older than an
+  // OCP stage has lost the step its u_1 was chosen for.
+  c.range("solver.async.max_plan_age_s", as.max_plan_age_s, 2.0 * period_s, config.ocp.stage_dt_s);
+  c.require("solver.async.max_delay_s", as.max_delay_s <= as.max_plan_age_s,
+            "<= solver.async.max_plan_age_s (" + number_text(as.max_plan_age_s) + " s)",
+            as.max_delay_s);
+  const int loop_prio = daemon.realtime.fifo_priority;
+  c.require_int("solver.async.fifo_priority",
+                as.fifo_priority == 0 || loop_prio == 0 || as.fifo_priority < loop_prio,
+                "< daemon.realtime.fifo_priority (" + std::to_string(loop_prio) +
+                    "): the command loop preempts the solver",
+                as.fifo_priority);
+  const int loop_cpu = daemon.realtime.cpu_affinity;
+  c.require_int("solver.async.cpu_affinity",
+                as.cpu_affinity < 0 || loop_cpu < 0 || as.cpu_affinity != loop_cpu,
+                "different from daemon.realtime.cpu_affinity (" + std::to_string(loop_cpu) + ")",
+                as.cpu_affinity);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "skid/check.hpp"
 #include "skid/names.hpp"
 #include "skid/rti.hpp"
 
@@ -37,7 +38,16 @@ bool SolverParams::IsValid(std::string* error) const {
     if (kv.second.empty())
       return fail("solver.ipopt.options." + kv.first + ": empty value");
   }
-  return true;
+  // Solver threading (its cross-checks with the daemon's settings: src/apps/app_config.cpp).
+  Check c("solver", error);
+  // A plan is sampled for at most one OCP stage past its estimate (checked against ocp.stage_dt_s
+  // with the daemon's period in app_config); 1 s bounds it on its own.
+  c.range("async.max_plan_age_s", async.max_plan_age_s, 0.0, 1.0, /*lo_open=*/true);
+  c.range("async.delay_quantile", async.delay_quantile, 0.0, 1.0);
+  c.range("async.max_delay_s", async.max_delay_s, 0.0, 1.0);
+  c.int_range("async.fifo_priority", async.fifo_priority, 0, 99);
+  c.int_range("async.cpu_affinity", async.cpu_affinity, -1, 1023);
+  return c.ok();
 }
 
 const char* to_string(SolveStatus s) { return enum_name(s); }  // skid/names.hpp
