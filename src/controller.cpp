@@ -125,4 +125,33 @@ ControllerOutput Controller::step(const ControllerInput& in) {
   return out;
 }
 
+WheelSpeeds CommandPlan::sample(double t_s) const {
+  if (size <= 0) return WheelSpeeds::Constant(std::nan(""));
+  const double s = stage_dt_s > 0.0 ? (t_s - t0_s) / stage_dt_s : 0.0;
+  if (!(s > 0.0)) return u[0];  // also NaN
+  if (s >= size - 1) return u[static_cast<std::size_t>(size - 1)];
+  const int k = static_cast<int>(s);
+  const double w = s - k;
+  return (1.0 - w) * u[static_cast<std::size_t>(k)] + w * u[static_cast<std::size_t>(k + 1)];
+}
+
+void Controller::command_plan(double t0_s, CommandPlan* out) const {
+  const int n = static_cast<int>(fallback_plan_.u.size());
+  out->t0_s = t0_s;
+  out->stage_dt_s = ocp_.stage_dt_s;
+  out->size = std::min(std::max(n - 1, 1), CommandPlan::kMaxCommands);
+  for (int k = 0; k < out->size; ++k) {
+    const WheelSpeeds& u = fallback_plan_.u[static_cast<std::size_t>(std::min(k + 1, n - 1))];
+    out->u[static_cast<std::size_t>(k)] = clamp(u, ocp_.u_min, ocp_.u_max);
+  }
+}
+
+void Controller::adopt(const Plan& plan, double time_s) {
+  fallback_plan_ = plan;  // same sizes: copies without allocating
+  solver_->reset(fallback_plan_);
+  last_time_s_ = time_s;
+  initialised_ = true;
+  consecutive_fallbacks_ = 0;
+}
+
 }  // namespace skid

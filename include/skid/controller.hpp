@@ -1,6 +1,7 @@
 // The NMPC controller: reference window, warm start, solve, command (the reference paper's
 // Algorithm 1; docs/architecture.md).
 #pragma once
+#include <array>
 #include <memory>
 #include <string>
 
@@ -24,6 +25,20 @@ struct ControllerOutput {
   long consecutive_fallbacks = 0;
 };
 
+// A plan as a time-stamped command sequence, for a command cycle that runs apart from the solve
+// (solver.threading: async, docs/daemon.md): command k is the plan's u*_{k+1}, clamped to
+// [u_min, u_max], due at t0_s + k * stage_dt_s, so that at t0_s it is the command a synchronous
+// step sends. Between two the command is interpolated linearly; before t0_s it is the first,
+// after the last the last. Fixed capacity: copies never allocate.
+struct CommandPlan {
+  static constexpr int kMaxCommands = 200;  // ocp.horizon <= 200 in the daemon (app_config)
+  double t0_s = 0.0;
+  double stage_dt_s = 0.1;
+  int size = 0;  // 0: no plan
+  std::array<WheelSpeeds, kMaxCommands> u{};
+  WheelSpeeds sample(double t_s) const;
+};
+
 class Controller {
  public:
   // nullptr and *error (may be null) when the settings are invalid or the solver cannot be
@@ -41,6 +56,13 @@ class Controller {
   // The last accepted plan, shifted to the last step's time: what a failed solve falls back to
   // (after a good step, the solver's plan).
   const Plan& fallback_plan() const { return fallback_plan_; }
+  // fallback_plan() as commands (CommandPlan), stage 0 at t0_s (the time of the last step's
+  // state on the caller's clock). No allocation.
+  void command_plan(double t0_s, CommandPlan* out) const;
+  // Continue from another controller's converged start-up plan for trajectory time time_s
+  // instead of initialise(): it becomes the warm start (duals reset) and the fallback. For the
+  // solver of an asynchronous command cycle; the plan must have this controller's horizon.
+  void adopt(const Plan& plan, double time_s);
   // The solver's own current plan (its warm start).
   const Plan& solver_plan() const { return solver_->plan(); }
   const Model& model() const { return model_; }

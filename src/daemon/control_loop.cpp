@@ -1,18 +1,23 @@
 #include "control_loop.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <memory>
+#include <sstream>
 
 #include "signals.hpp"
 
 namespace skid {
 
 ControlLoop::ControlLoop(const DaemonParams& d, DaemonCore* core, PacketIntake* intake,
-                         const LoopSockets& io, const Trajectory* trajectory)
+                         const LoopSockets& io, const Trajectory* trajectory, AsyncSolver* async)
     : d_(d),
       core_(core),
       intake_(intake),
       io_(io),
       trajectory_(trajectory),
+      async_(async),
       start_ns_(rt::now_ns()),
       timer_(static_cast<int64_t>(1e9 / d.control_rate_hz + 0.5)),
       stats_(d.histogram_max_us) {}
@@ -126,6 +131,17 @@ void ControlLoop::run(double duration_s) {
   rs.cpu = d_.realtime.cpu_affinity;
   rs.lock_memory = d_.realtime.lock_memory;
   rt_messages_ = rt::apply_rt_settings(rs).messages;  // before the loop: allocation is fine here
+  std::unique_ptr<SolverThread> solver;
+  if (async_) {
+    // Its own priority and CPU (solver.async); started before the first cycle can hand it work.
+    const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+    solver = std::make_unique<SolverThread>(
+        &async_->worker, solver_rt_settings(async_->options, rs.cpu, static_cast<int>(cpus)),
+        timer_.period_ns(), start_ns_);
+    solver->start();
+    std::istringstream lines(solver->rt_messages());
+    for (std::string line; std::getline(lines, line);) rt_messages_ += "solver thread: " + line + "\n";
+  }
   rt_applied_.store(true, std::memory_order_release);
   rt::prefault_stack();
   status_every_ns_ = static_cast<int64_t>(d_.status.interval_s * 1e9);
@@ -160,6 +176,10 @@ void ControlLoop::run(double duration_s) {
     heartbeat_.fetch_add(1, std::memory_order_relaxed);
     // After the trajectory the loop keeps sending STOP until told to exit: the low-level
     // controller keeps seeing a live command stream.
+  }
+  if (solver) {
+    solver->stop();
+    solver_overruns_ = solver->overruns();
   }
   core_->request_stop(daemon_s(rt::now_ns()), stop_signal() ? "signal" : "duration_elapsed");
   CycleResult stop;  // zero speeds, input pair (0, 0): "no inputs"

@@ -12,6 +12,7 @@
 #include "core.hpp"
 #include "daemon_io.hpp"
 #include "rt.hpp"
+#include "solver_thread.hpp"
 #include "skid/config.hpp"
 #include "skid/metrics.hpp"
 #include "skid/trajectory.hpp"
@@ -72,8 +73,10 @@ class ControlLoop {
  public:
   // The daemon clock starts now (mode-change times are seconds after start_ns()).
   // `trajectory` (optional) gives the tracking error of the status records.
+  // `async` (solver.threading: async; null: sync): run() starts its solver thread after the
+  // loop's own real-time settings and stops it after the loop; `core` takes its commands from it.
   ControlLoop(const DaemonParams& d, DaemonCore* core, PacketIntake* intake, const LoopSockets& io,
-              const Trajectory* trajectory = nullptr);
+              const Trajectory* trajectory = nullptr, AsyncSolver* async = nullptr);
   ControlLoop(const ControlLoop&) = delete;
   ControlLoop& operator=(const ControlLoop&) = delete;
 
@@ -95,6 +98,8 @@ class ControlLoop {
 
   // After done().
   const LoopStats& stats() const { return stats_; }
+  const AsyncSolver* async() const { return async_; }
+  long solver_overruns() const { return solver_overruns_; }
   const rt::PeriodicTimer& timer() const { return timer_; }
   int64_t start_ns() const { return start_ns_; }
   double daemon_s(int64_t ns) const { return rt::ns_to_s(ns - start_ns_); }
@@ -111,6 +116,8 @@ class ControlLoop {
   PacketIntake* intake_;
   LoopSockets io_;
   const Trajectory* trajectory_;
+  AsyncSolver* async_;
+  long solver_overruns_ = 0;
   const int64_t start_ns_;
   rt::PeriodicTimer timer_;
   LoopStats stats_;

@@ -191,6 +191,7 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
     return false;
   }
   set_state(now_s, State::kRun, ever_ran_ ? "recovered" : "started", r);
+  if (async_) async_->begin(now_s, in, *controller_);
   // The first command moves from the measured wheel speeds towards the converged plan's u_1
   // within one period's rate bound, and never below u_min (docs/safety.md, "Rate limit").
   const Plan& plan = controller_->fallback_plan();
@@ -297,7 +298,7 @@ CycleResult DaemonCore::cycle(double now_s) {
       // A non-finite estimate still goes to the controller: the solver refuses it (kNonFinite)
       // and the controller answers from its shifted fallback plan, which counts towards K.
       if (!finite3(in.pose)) ++c_.non_finite_estimates;
-      const ControllerOutput out = controller_->step(in);
+      const ControllerOutput out = async_ ? async_->command(now_s, in) : controller_->step(in);
       r.solved = true;
       r.solve = out.solve;
       r.fallback = out.fallback || !finite3(in.pose);

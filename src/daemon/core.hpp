@@ -65,6 +65,19 @@ struct CycleResult {
 protocol::WheelCommandMessage make_command(const CycleResult& r, uint32_t sequence,
                                            uint64_t sender_time_ns);
 
+// Where RUN's command comes from with solver.threading: async (docs/daemon.md, "Solver
+// threading"; implemented in solver_thread.hpp). The mode logic, the start gate, the rate limit
+// and DECEL / STOP stay in DaemonCore, the same in both modes.
+class AsyncPlanner {
+ public:
+  virtual ~AsyncPlanner() = default;
+  // RUN was entered: `controller` holds the converged start-up plan for `in` at now_s.
+  virtual void begin(double now_s, const ControllerInput& in, const Controller& controller) = 0;
+  // A RUN cycle: hand `in` (the estimate at now_s) to the solver and answer from the newest plan
+  // at now_s; fallback = that plan is too old. Never waits, never allocates.
+  virtual ControllerOutput command(double now_s, const ControllerInput& in) = 0;
+};
+
 struct CoreCounters {
   long cycles = 0;
   long run_cycles = 0;
@@ -101,6 +114,9 @@ class DaemonCore {
   void on_wheels(double t_s, const std::array<double, 4>& wheels, uint32_t seq);
 
   CycleResult cycle(double now_s);
+  // solver.threading: async: RUN's commands come from `planner` (outlives the core; null: sync,
+  // Controller::step in the cycle). Set before the first cycle.
+  void set_async_planner(AsyncPlanner* planner) { async_ = planner; }
   // Emergency stop request (SIGTERM): the next cycles send STOP.
   void request_stop(double now_s, const char* reason);
 
@@ -128,6 +144,7 @@ class DaemonCore {
   Estimator estimator_;
   std::string error_;                       // why there is no controller
   std::unique_ptr<Controller> controller_;  // null when the settings are invalid
+  AsyncPlanner* async_ = nullptr;
   State state_ = State::kWaitData;
   // Newest samples not yet moved into the estimator.
   struct PendingPose { bool valid = false; double rx = 0, t = 0; Pose pose = Pose::Zero(); uint32_t seq = 0; };

@@ -57,12 +57,36 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.queue_dropped = loop.events().dropped();
   s.mode_changes_dropped = core.mode_changes_dropped();
   s.mode_changes = core.mode_changes();
+  if (const AsyncSolver* a = loop.async()) {
+    s.has_async = true;
+    s.async.solves = a->worker.solves();
+    s.async.failed_solves = a->worker.failed_solves();
+    s.async.adopted_starts = a->worker.adopted_starts();
+    s.async.solver_late_ticks = loop.solver_overruns();
+    s.async.plans_taken = a->command.plans_taken();
+    s.async.stale_cycles = a->command.stale_cycles();
+    s.async.start_plan_cycles = a->command.start_plan_cycles();
+    s.async.solve_time_us = summarize(a->worker.solve_time_us());
+    s.async.plan_age_us = summarize(a->command.plan_age_us());
+    s.async.delay_us = summarize(a->worker.delay_us());
+  }
   return s;
 }
 
 Json to_json(const DaemonSummary& s) {
   Json j;
   j["solver_backend"] = s.solver_backend;
+  j["solver_threading"] = s.solver_threading;
+  if (s.has_async) {
+    const DaemonSummary::Async& a = s.async;
+    j["async"] = Json{{"solves", a.solves}, {"failed_solves", a.failed_solves},
+                      {"adopted_starts", a.adopted_starts}, {"solver_late_ticks", a.solver_late_ticks},
+                      {"plans_taken", a.plans_taken}, {"stale_cycles", a.stale_cycles},
+                      {"start_plan_cycles", a.start_plan_cycles},
+                      {"solve_time_us", json_latency(a.solve_time_us)},
+                      {"plan_age_us", json_latency(a.plan_age_us)},
+                      {"delay_us", json_latency(a.delay_us)}};
+  }
   j["trajectory"] = s.trajectory;
   j["control_rate_hz"] = s.control_rate_hz;
   j["start_monotonic_ns"] = s.start_monotonic_ns;

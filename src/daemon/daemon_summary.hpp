@@ -13,6 +13,15 @@ namespace skid {
 
 struct DaemonSummary {
   std::string solver_backend, trajectory;
+  std::string solver_threading = "sync";  // solver.threading
+  // solver.threading: async only (docs/daemon.md, "Solver threading").
+  struct Async {
+    long solves = 0, failed_solves = 0, adopted_starts = 0, solver_late_ticks = 0;
+    long plans_taken = 0, stale_cycles = 0, start_plan_cycles = 0;
+    LatencySummary solve_time_us, plan_age_us, delay_us;
+  };
+  bool has_async = false;
+  Async async;
   double control_rate_hz = 0.0;
   int64_t start_monotonic_ns = 0;  // mode-change times are seconds after it (CLOCK_MONOTONIC)
   long cycles = 0, overruns = 0, skipped_deadlines = 0, cycles_over_1ms = 0;

@@ -78,6 +78,19 @@ int main(int argc, char** argv) {
            error.c_str());
     return kExitConfig;
   }
+  // solver.threading: async: the solver side's own controller, made (and its options checked)
+  // here like the core's (docs/daemon.md, "Solver threading").
+  std::unique_ptr<AsyncSolver> async;
+  if (config.solver.threading == SolverThreading::kAsync) {
+    async = make_async_solver(config.platform, config.ocp, config.solver, *trajectory,
+                              d.histogram_max_us, &error);
+    if (!async) {
+      report("skid-nmpcd", "invalid configuration: controller could not be made: %s",
+             error.c_str());
+      return kExitConfig;
+    }
+    core.set_async_planner(&async->command);
+  }
   if (!resolve_addresses(d, &error)) {
     report("skid-nmpcd", "invalid configuration: %s", error.c_str());
     return kExitConfig;
@@ -93,6 +106,7 @@ int main(int argc, char** argv) {
   }
   Log log("skid-nmpcd", parse_log_level(d.status.log_level), d.status.log_file);
   const char* backend = enum_name(config.solver.backend);
+  const char* threading = enum_name(config.solver.threading);
 
   boost::asio::io_context io;
   UdpEndpoint pose_sock(io), wheel_sock(io);
@@ -107,10 +121,10 @@ int main(int argc, char** argv) {
     return kExitOsErr;
   }
   log(LogLevel::kInfo,
-      "listening on %s (pose %d, wheel speeds %d), commands to %s:%d, %.0f Hz, solver %s, "
+      "listening on %s (pose %d, wheel speeds %d), commands to %s:%d, %.0f Hz, solver %s (%s), "
       "trajectory %s (%.1f s)",
       d.bind_address.c_str(), d.pose_port, d.wheel_port, d.command_address.c_str(), d.command_port,
-      d.control_rate_hz, backend, trajectory->name().c_str(), trajectory->duration_s());
+      d.control_rate_hz, backend, threading, trajectory->name().c_str(), trajectory->duration_s());
   // Before the loop starts (it never logs): where the reference leaves the wheel bounds.
   if (!feasibility.feasible()) {
     log(LogLevel::kWarn, "trajectory %s leaves the wheel bounds (trajectory.feasibility: warn):",
@@ -123,13 +137,15 @@ int main(int argc, char** argv) {
 
   PacketIntake intake(d, &core);
   // On the heap: the event queue and the histograms are too large for the stack.
-  const auto loop = std::make_unique<ControlLoop>(d, &core, &intake, sockets, trajectory.get());
+  const auto loop = std::make_unique<ControlLoop>(d, &core, &intake, sockets, trajectory.get(),
+                                                  async.get());
   std::thread loop_thread([&]() { loop->run(duration_s); });
   run_status(*loop, d.status, log);
   loop_thread.join();
 
   DaemonSummary s = make_summary(*loop, core, intake, sockets);
   s.solver_backend = backend;
+  s.solver_threading = threading;
   s.trajectory = trajectory->name();
   s.control_rate_hz = d.control_rate_hz;
   log(LogLevel::kInfo,
