@@ -49,9 +49,9 @@ solver:
                                # async: in its own thread; each cycle sends the newest plan's
                                # command at that time, rate-limited (README, "Solver threading")
   async:                       # used with threading: async
-    max_plan_age_s: 0.02       # newest plan's estimate older than this: the fallback, counted towards
+    max_plan_age_s: 0.05       # newest plan's estimate older than this: the fallback, counted towards
                                # daemon.max_consecutive_failures; in [2 / daemon.control_rate_hz,
-                               # ocp.stage_dt_s] (20 ms: 10x the Ipopt solve's p99 here)
+                               # ocp.stage_dt_s] (= wheel_predict_s: DECEL 100 ms after the last plan)
     delay_quantile: 0.9        # delay compensation: the estimate is predicted forward by this
     max_delay_s: 0.01          # quantile of the recent solve delays, at most this (<= max_plan_age_s)
     fifo_priority: 70          # the solver thread's SCHED_FIFO priority; 0 = off; below

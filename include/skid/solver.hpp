@@ -44,9 +44,11 @@ enum class SolverThreading { kSync, kAsync };
 struct AsyncSolverOptions {
   // The command cycle takes the fallback (the newest plan, shifted, counted towards
   // daemon.max_consecutive_failures) when the newest plan's estimate is older than this.
-  // 20 ms: 20 command periods and a fifth of an OCP stage; the Ipopt solves measured here take
-  // 1.2-1.5 ms (p99) and the machine's wake latency reaches 12.7 ms at worst (README).
-  double max_plan_age_s = 0.02;
+  // 50 ms: as long as RUN continues on predicted wheel speeds (daemon.wheel_predict_s), so that
+  // with K = 50 failures at 1 kHz a solver that stops delivering decelerates 100 ms after its
+  // last estimate, the wheel-speed timeout. Measured plan age here: Ipopt p99 18 ms, rti p99
+  // 3 ms at load 19 on 2 cores (README, "Solver threading"); 20 ms stopped both runs there.
+  double max_plan_age_s = 0.05;
   // Delay compensation: each solve starts from the estimate predicted forward by this quantile of
   // the recent hand-over delays (estimate to published plan), at most max_delay_s.
   double delay_quantile = 0.9;

@@ -14,14 +14,17 @@
 #include "daemon_io.hpp"
 #include "skid/config.hpp"
 #include "skid/protocol.hpp"
+#include "solver_thread.hpp"
 
 namespace skid {
 namespace {
 
 class AllocTest : public ::testing::Test {
  protected:
-  void make(SolverBackend backend, const std::string& trajectory_file = "") {
+  void make(SolverBackend backend, const std::string& trajectory_file = "",
+            SolverThreading threading = SolverThreading::kSync) {
     cfg_.solver.backend = backend;
+    cfg_.solver.threading = threading;
     if (!trajectory_file.empty()) cfg_.trajectory.name = trajectory_file;
     cfg_.daemon.control_rate_hz = 100.0;
     traj_ = make_trajectory(cfg_.trajectory, &err_);
@@ -29,6 +32,12 @@ class AllocTest : public ::testing::Test {
     core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
                                          safety_params(cfg_), *traj_);
     intake_ = std::make_unique<PacketIntake>(cfg_.daemon, core_.get());
+    if (threading == SolverThreading::kAsync) {
+      async_ = make_async_solver(cfg_.platform, cfg_.ocp, cfg_.solver, *traj_,
+                                 cfg_.daemon.histogram_max_us, &err_);
+      ASSERT_TRUE(async_) << err_;
+      core_->set_async_planner(&async_->command);
+    }
   }
   // One cycle of the loop: the packets of this cycle through the intake, then the core.
   CycleResult cycle(bool with_pose, bool with_junk) {
@@ -44,7 +53,11 @@ class AllocTest : public ::testing::Test {
       intake_->pose_packet(feed_.junk, 7, ns, t);
     }
     ++k_;
-    return core_->cycle(t);
+    const CycleResult r = core_->cycle(t);
+    // async: the solver side's work of this cycle (its thread's, here in this one: counted too),
+    // with a new start to adopt after a recovery.
+    if (async_ && async_->worker.solve()) async_->worker.publish(t + 0.002);
+    return r;
   }
   // RUN cycles (a pose every 5th, junk every 7th) counted after a warm-up; a missing backend fails.
   void expect_no_allocation_in_run_cycles() {
@@ -69,6 +82,7 @@ class AllocTest : public ::testing::Test {
   std::unique_ptr<Trajectory> traj_;
   std::unique_ptr<DaemonCore> core_;
   std::unique_ptr<PacketIntake> intake_;
+  std::unique_ptr<AsyncSolver> async_;
   test::Feed feed_;
   long k_ = 0;
 };
@@ -99,6 +113,15 @@ TEST_F(AllocTest, ControlCycleWithTheRtiBackendNeverAllocates) {
 TEST_F(AllocTest, ControlCycleOnAFileTrajectoryNeverAllocates) {
   make(SolverBackend::kRti, std::string(SKID_SOURCE_DIR) + "/config/trajectories/arc_with_heading.csv");
   expect_no_allocation_in_run_cycles();
+}
+
+// solver.threading: async: the command cycle (hand-over, plan sampling, plan-age histogram) and
+// the solver side's solve and publish, with the real-time backend.
+TEST_F(AllocTest, AsyncControlCycleAndSolverSideNeverAllocate) {
+  make(SolverBackend::kRti, "", SolverThreading::kAsync);
+  expect_no_allocation_in_run_cycles();
+  EXPECT_GE(async_->worker.solves(), 300);
+  EXPECT_EQ(async_->command.stale_cycles(), 0);
 }
 
 }  // namespace
