@@ -236,7 +236,7 @@ def check_run_commands(args, rows):
 
 # --- scenarios ------------------------------------------------------------------------------
 
-def scenario_tracking(args):
+def scenario_tracking(args, threading="sync"):
     """tools/run-e2e (README command (a)) on the lemniscate: tracking within the stated bound."""
     out = tempfile.mkdtemp(prefix="skid-e2e-tracking-")
     cfg = os.path.join(out, "relaxed.yaml")
@@ -244,6 +244,7 @@ def scenario_tracking(args):
         # Timeouts relaxed further than elsewhere: this scenario measures tracking, and a stall of
         # the shared CI machine must not turn into a STOP (the restart scenario tests timeouts).
         f.write("daemon: {wheel_timeout_s: 0.3, pose_timeout_s: 0.5}\nsimulator: {command_timeout_s: 0.35}\n")
+        f.write(f"solver: {{threading: {threading}}}\n")
     js = os.path.join(out, "result.json")
     r = subprocess.run([os.path.join(args.source_dir, "tools/run-e2e"), "--build-dir", args.build_dir,
                         "--duration-s", str(args.duration_s), "--config", cfg, "--out-dir", out,
@@ -273,6 +274,25 @@ def scenario_tracking(args):
     check(lo <= got <= (elapsed + 0.1) * rate,
           f"{d['cycles']} cycles + {d['skipped_deadlines']} skipped deadlines = {got} over {elapsed:.1f} s at "
           f"{rate:.0f} Hz ({d['overruns']} overruns)")
+    check(d["solver_threading"] == threading, f"solver.threading {d['solver_threading']}")
+    return d
+
+
+def scenario_tracking_async(args):
+    """As tracking, with solver.threading: async (rti): the same tracking and wire-rate bounds
+    (measured 1.82 cm RMS over 20 s at load 18 on 2 cores, the sync run's 1.85 cm), and the
+    commands come from the solver thread's plans, not from the start-up plan."""
+    d = scenario_tracking(args, threading="async")
+    a = d["async"]
+    check(a["failed_solves"] == 0 and a["adopted_starts"] == 1,
+          f"{a['solves']} solves, {a['failed_solves']} failed, {a['adopted_starts']} start adopted")
+    # Nearly every RUN cycle took a new plan (measured 98 %: a solve every cycle, and a cycle or
+    # two where the solver's tick fell behind); the start-up plan only until the first one.
+    check(a["plans_taken"] >= 0.5 * d["run_cycles"] and a["start_plan_cycles"] < 100,
+          f"{a['plans_taken']} plans taken over {d['run_cycles']} RUN cycles, "
+          f"{a['start_plan_cycles']} on the start-up plan")
+    check(d["fallbacks"] == a["stale_cycles"],
+          f"fallbacks ({d['fallbacks']}) are the stale-plan cycles ({a['stale_cycles']})")
 
 
 def scenario_restart(args):
@@ -745,7 +765,7 @@ def scenario_config(args):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("scenario", choices=["tracking", "restart", "inject", "sigterm", "stall", "config",
+    ap.add_argument("scenario", choices=["tracking", "tracking_async", "restart", "inject", "sigterm", "stall", "config",
                                          "pose_outage", "send_fault", "freeze"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
