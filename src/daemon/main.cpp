@@ -125,6 +125,14 @@ int main(int argc, char** argv) {
       "trajectory %s (%.1f s)",
       d.bind_address.c_str(), d.pose_port, d.wheel_port, d.command_address.c_str(), d.command_port,
       d.control_rate_hz, backend, threading, trajectory->name().c_str(), trajectory->duration_s());
+  if (async) {
+    const AsyncSolverOptions& a = config.solver.async;
+    log(LogLevel::kInfo,
+        "solver thread (solver.threading: async): SCHED_FIFO %d (0 = normal), cpu %d (-1: the "
+        "CPU after the loop's when it is pinned), max plan age %.3f s, delay compensation q%.2f "
+        "of the measured delays up to %.3f s",
+        a.fifo_priority, a.cpu_affinity, a.max_plan_age_s, a.delay_quantile, a.max_delay_s);
+  }
   // Before the loop starts (it never logs): where the reference leaves the wheel bounds.
   if (!feasibility.feasible()) {
     log(LogLevel::kWarn, "trajectory %s leaves the wheel bounds (trajectory.feasibility: warn):",
