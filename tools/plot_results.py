@@ -10,6 +10,10 @@
       (LatencyHistogram::cdf_csv: `t_us,share_faster`), labelled LABEL or the file name; a
       skid-bench --csv file (`backend,t_us,share_faster`) gives one line per backend;
       --cycle-cdf adds the cycle_us column of each --log-csv trajectory.
+  tools/plot_results.py --hist wake_latency_cdf.csv=daemon --hist cyclictest_cdf.csv=cyclictest --out plots/
+      latency_histogram.png  share of samples per log-spaced latency bin (log-log), one line per
+      file; the files are `t_us,share_faster` (tools/soak writes the daemon's wake latency and
+      cyclictest's in that form).
 
 Both kinds can be given in one call. Exit codes: 0 ok, 64 bad usage, 65 bad data, 66 missing file.
 """
@@ -202,6 +206,32 @@ def plot_cdf(curves, out_dir, log_x):
     return path
 
 
+def plot_hist(curves, out_dir):
+    """Histogram from cumulative shares: the share in each of 20 log-spaced bins per decade."""
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    hi = max(t[-1] for _, (t, _) in curves)
+    edges = np.logspace(0.0, math.log10(max(hi, 10.0)) + 0.05, int(20 * (math.log10(max(hi, 10.0)) + 0.05)) + 1)
+    for label, (t_us, share) in curves:
+        # share_faster at each edge: the last recorded share at or below it (a step function).
+        idx = np.searchsorted(t_us, edges, side="right") - 1
+        at = np.where(idx >= 0, share[np.clip(idx, 0, None)], 0.0)
+        per_bin = np.diff(at)
+        ax.stairs(np.where(per_bin > 0, 100.0 * per_bin, np.nan), edges, lw=1.5, label=label)
+    ax.axvline(CONTROL_CYCLE_US, color="k", ls=":", lw=1.0, label="1 ms control cycle")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("latency [us]")
+    ax.set_ylabel("share of samples per bin [%]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="upper right", fontsize=9)
+    ax.set_title("Latency histogram")
+    path = os.path.join(out_dir, "latency_histogram.png")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -210,6 +240,8 @@ def main(argv):
                     help="closed-loop log (skid-eval/skid-sim --log-csv); repeatable")
     ap.add_argument("--cdf", action="append", default=[], metavar="PATH[=LABEL]",
                     help="cycle-time CDF (t_us,share_faster); repeatable, overlaid")
+    ap.add_argument("--hist", action="append", default=[], metavar="PATH[=LABEL]",
+                    help="latency histogram from t_us,share_faster; repeatable, overlaid")
     ap.add_argument("--cycle-cdf", action="store_true",
                     help="also draw each --log-csv trajectory's cycle_us on the CDF plot")
     ap.add_argument("--out", required=True, metavar="DIR", help="folder for the PNGs")
@@ -219,8 +251,8 @@ def main(argv):
         args = ap.parse_args(argv)
     except SystemExit as e:
         return EX_USAGE if e.code else 0
-    if not args.log_csv and not args.cdf:
-        print("plot_results: give --log-csv and/or --cdf", file=sys.stderr)
+    if not args.log_csv and not args.cdf and not args.hist:
+        print("plot_results: give --log-csv, --cdf and/or --hist", file=sys.stderr)
         return EX_USAGE
     os.makedirs(args.out, exist_ok=True)
 
@@ -246,6 +278,14 @@ def main(argv):
                     name = f"{label}: {key}" if key and len(args.cdf) > 1 else (key or label)
                     curves.append((name, (t_us, share)))
             written.append(plot_cdf(curves, args.out, not args.linear_x))
+        if args.hist:
+            hists = []
+            for spec in args.hist:
+                path, _, label = spec.partition("=")
+                label = label or os.path.splitext(os.path.basename(path))[0]
+                for key, t_us, share in read_cdf(path):
+                    hists.append((f"{label}: {key}" if key else label, (t_us, share)))
+            written.append(plot_hist(hists, args.out))
     except DataError as e:
         print(f"plot_results: {e}", file=sys.stderr)
         return EX_DATAERR

@@ -18,6 +18,8 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.share_under_1ms = st.cycle.share_under(1000.0);
   s.phase_time_us = {summarize(st.receive), summarize(st.logic), summarize(st.solve),
                      summarize(st.send), summarize(st.outside_solver), summarize(st.wake_latency)};
+  s.cycle_time_cdf = json_cdf(st.cycle);
+  s.wake_latency_cdf = json_cdf(st.wake_latency);
   s.init_solves = cc.init_solves;
   s.init_failures = cc.init_failures;
   s.init_solve_time_us_max = st.init_solve_us_max;
@@ -79,6 +81,7 @@ Json to_json(const DaemonSummary& s) {
                             {"send", json_latency(p.send)},
                             {"outside_solver", json_latency(p.outside_solver)},
                             {"wake_latency", json_latency(p.wake_latency)}};
+  j["cdf_us"] = Json{{"cycle_time", s.cycle_time_cdf}, {"wake_latency", s.wake_latency_cdf}};
   j["init_solves"] = s.init_solves;
   j["init_failures"] = s.init_failures;
   j["init_solve_time_us_max"] = s.init_solve_time_us_max;

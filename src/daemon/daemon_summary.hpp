@@ -21,6 +21,7 @@ struct DaemonSummary {
   struct Phases {
     LatencySummary receive, estimate_and_logic, solve, send, outside_solver, wake_latency;
   } phase_time_us;
+  Json cycle_time_cdf, wake_latency_cdf;  // json_cdf: the distributions behind the figures
   long init_solves = 0, init_failures = 0;
   double init_solve_time_us_max = 0.0;
   // Per stream, foreign senders dropped at the socket included.

@@ -1,5 +1,6 @@
 #include "summary_json.hpp"
 
+#include <cstdio>
 #include <fstream>
 
 namespace skid {
@@ -16,6 +17,19 @@ LatencySummary summarize(const LatencyHistogram& h) {
 
 Json json_latency(const LatencySummary& s) {
   return Json{{"median", s.median}, {"p99", s.p99}, {"p999", s.p999}, {"max", s.max}, {"count", s.count}};
+}
+
+Json json_cdf(const LatencyHistogram& h) {
+  Json rows = Json::array();
+  const std::string csv = h.cdf_csv();
+  size_t pos = csv.find('\n');  // past the header row
+  while (pos != std::string::npos && pos + 1 < csv.size()) {
+    double t_us = 0.0, share = 0.0;
+    if (std::sscanf(csv.c_str() + pos + 1, "%lf,%lf", &t_us, &share) == 2)
+      rows.push_back(Json::array({t_us, share}));
+    pos = csv.find('\n', pos + 1);
+  }
+  return rows;
 }
 
 Json json_error_stats(const ErrorStats& e) {

@@ -20,6 +20,9 @@ struct LatencySummary {
 LatencySummary summarize(const LatencyHistogram& h);
 
 Json json_latency(const LatencySummary& s);             // {"median", "p99", "p999", "max", "count"}
+// The whole distribution for plots: [[t_us, share_faster], ...] at the histogram's non-empty bins
+// (LatencyHistogram::cdf_csv). Built after the loop has stopped.
+Json json_cdf(const LatencyHistogram& h);
 Json json_error_stats(const ErrorStats& e);             // {"avg", "rms", "max", "count"}
 Json json_counts(const protocol::RejectCounters& c);    // {"received", "accepted", "rejected_total", "rejected": {reason: n}}
 
