@@ -21,6 +21,11 @@ using Ipopt::Number;
 
 constexpr double kIpoptInf = 2e19;  // Ipopt's default nlp_{lower,upper}_bound_inf is +-1e19
 constexpr double kWarmMu = 1e-6;      // barrier parameter of the warm-started solves
+// x_0 and u_0 (variables 0..4) are pinned to the measured state and the last command. Ipopt gets
+// them as fixed variables (lower bound == upper bound, fixed_variable_treatment make_parameter:
+// they leave its KKT system) instead of the NLP's five equality rows 0..4, which the TNLP leaves
+// out; its rows are the NLP's from row kPinned on (tools/ipopt_profile.md).
+constexpr int kPinned = 5;
 
 bool all_finite(const std::vector<double>& v) {
   for (double a : v)
@@ -77,6 +82,10 @@ class IpoptSolver final : public Solver {
   std::vector<double> z, lambda, zl, zu;          // accepted warm start
   std::vector<double> zc, lambdac, zlc, zuc;      // candidate from finalize_solution
   std::vector<double> zlo, zhi, glo, ghi, gbuf;   // bounds, constraint scratch
+  // The NLP's whole Jacobian (its first kPinned entries are the pinning rows) and multipliers
+  // with zeros for the pinning rows: scratch of the TNLP callbacks, sized once.
+  std::vector<int> jrows, jcols;
+  std::vector<double> jbuf, lambda_full;
   double obj_c = 0.0;
   bool have_candidate = false;
   int iter_count = 0;
@@ -106,8 +115,8 @@ class SkidTnlp final : public Ipopt::TNLP {
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
                     IndexStyleEnum& index_style) override {
     n = s_->n;
-    m = s_->m;
-    nnz_jac_g = s_->nlp.jacobian_nnz();
+    m = s_->m - kPinned;
+    nnz_jac_g = s_->nlp.jacobian_nnz() - kPinned;
     nnz_h_lag = s_->nlp.hessian_nnz();
     index_style = C_STYLE;
     return true;
@@ -118,17 +127,22 @@ class SkidTnlp final : public Ipopt::TNLP {
       x_l[i] = std::max(s_->zlo[i], -kIpoptInf);
       x_u[i] = std::min(s_->zhi[i], kIpoptInf);
     }
+    const OcpInput& in = s_->nlp.input();
+    for (int i = 0; i < 3; ++i) x_l[i] = x_u[i] = in.x0[i];
+    for (int i = 0; i < 2; ++i) x_l[3 + i] = x_u[3 + i] = in.u0[i];
     for (Index i = 0; i < m; ++i) {
-      g_l[i] = s_->glo[i];
-      g_u[i] = s_->ghi[i];
+      g_l[i] = s_->glo[kPinned + i];
+      g_u[i] = s_->ghi[kPinned + i];
     }
     return true;
   }
   bool get_constraints_linearity(Index m, LinearityType* t) override {
     const int first_nonlin = MultipleShootingNlp::dynamics_row(0);
     const int end_nonlin = MultipleShootingNlp::dynamics_row(s_->nlp.horizon());
-    for (Index i = 0; i < m; ++i)
-      t[i] = (i < first_nonlin || i >= end_nonlin) ? LINEAR : NON_LINEAR;
+    for (Index i = 0; i < m; ++i) {
+      const int row = kPinned + i;
+      t[i] = (row < first_nonlin || row >= end_nonlin) ? LINEAR : NON_LINEAR;
+    }
     return true;
   }
   bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L,
@@ -138,7 +152,7 @@ class SkidTnlp final : public Ipopt::TNLP {
       std::copy(s_->zl.begin(), s_->zl.end(), z_L);
       std::copy(s_->zu.begin(), s_->zu.end(), z_U);
     }
-    if (init_lambda) std::copy(s_->lambda.begin(), s_->lambda.end(), lambda);
+    if (init_lambda) std::copy(s_->lambda.begin() + kPinned, s_->lambda.end(), lambda);
     (void)n;
     (void)m;
     return true;
@@ -151,16 +165,22 @@ class SkidTnlp final : public Ipopt::TNLP {
     s_->nlp.cost_gradient(x, g);
     return true;
   }
-  bool eval_g(Index, const Number* x, bool, Index, Number* g) override {
-    s_->nlp.constraints(x, g);
+  bool eval_g(Index, const Number* x, bool, Index m, Number* g) override {
+    s_->nlp.constraints(x, s_->gbuf.data());
+    std::copy(s_->gbuf.begin() + kPinned, s_->gbuf.begin() + kPinned + m, g);
     return true;
   }
-  bool eval_jac_g(Index, const Number* x, bool, Index, Index, Index* rows, Index* cols,
+  bool eval_jac_g(Index, const Number* x, bool, Index, Index nele, Index* rows, Index* cols,
                   Number* values) override {
-    if (values == nullptr)
-      s_->nlp.jacobian_structure(rows, cols);
-    else
-      s_->nlp.jacobian_values(x, values);
+    if (values == nullptr) {
+      for (Index p = 0; p < nele; ++p) {
+        rows[p] = s_->jrows[kPinned + p] - kPinned;
+        cols[p] = s_->jcols[kPinned + p];
+      }
+    } else {
+      s_->nlp.jacobian_values(x, s_->jbuf.data());
+      std::copy(s_->jbuf.begin() + kPinned, s_->jbuf.begin() + kPinned + nele, values);
+    }
     return true;
   }
   bool eval_h(Index, const Number* x, bool, Number obj_factor, Index, const Number* lambda, bool,
@@ -173,7 +193,8 @@ class SkidTnlp final : public Ipopt::TNLP {
     const auto kind = s_->params.ipopt.hessian == HessianMode::kExact
                           ? MultipleShootingNlp::HessianKind::kExact
                           : MultipleShootingNlp::HessianKind::kGaussNewton;
-    s_->nlp.hessian_values(kind, x, obj_factor, lambda, values);
+    std::copy(lambda, lambda + (s_->m - kPinned), s_->lambda_full.begin() + kPinned);
+    s_->nlp.hessian_values(kind, x, obj_factor, s_->lambda_full.data(), values);
     return true;
   }
   bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number, Number,
@@ -189,7 +210,8 @@ class SkidTnlp final : public Ipopt::TNLP {
     std::copy(x, x + n, s_->zc.begin());
     std::copy(z_L, z_L + n, s_->zlc.begin());
     std::copy(z_U, z_U + n, s_->zuc.begin());
-    std::copy(lambda, lambda + m, s_->lambdac.begin());
+    std::fill(s_->lambdac.begin(), s_->lambdac.begin() + kPinned, 0.0);
+    std::copy(lambda, lambda + m, s_->lambdac.begin() + kPinned);
     s_->obj_c = obj_value;
     s_->have_candidate = true;
   }
@@ -201,8 +223,13 @@ class SkidTnlp final : public Ipopt::TNLP {
 IpoptSolver::IpoptSolver(const Model& model, const OcpParams& ocp, const SolverParams& p)
     : nlp(model, ocp), params(p), n(nlp.num_variables()), m(nlp.num_constraints()) {
   for (auto* v : {&z, &zl, &zu, &zc, &zlc, &zuc, &zlo, &zhi}) v->assign(n, 0.0);
-  for (auto* v : {&lambda, &lambdac, &glo, &ghi, &gbuf}) v->assign(m, 0.0);
+  for (auto* v : {&lambda, &lambdac, &glo, &ghi, &gbuf, &lambda_full}) v->assign(m, 0.0);
   nlp.bounds(zlo.data(), zhi.data(), glo.data(), ghi.data());
+  const int nnz = nlp.jacobian_nnz();
+  jrows.assign(nnz, 0);
+  jcols.assign(nnz, 0);
+  jbuf.assign(nnz, 0.0);
+  nlp.jacobian_structure(jrows.data(), jcols.data());
   plan_.resize(nlp.horizon());
   // Default guess: mid-range wheel speeds at the origin (callers reset() with a real guess).
   for (int k = 0; k < nlp.horizon(); ++k)
@@ -248,6 +275,7 @@ bool IpoptSolver::init(std::string* error) {
     opt->SetIntegerValue("mumps_pivot_order", 0);
     opt->SetIntegerValue("mumps_mem_percent", 5);
     opt->SetStringValue("jac_d_constant", "yes");
+    opt->SetStringValue("fixed_variable_treatment", "make_parameter");  // x_0, u_0: see kPinned
     opt->SetIntegerValue("max_soc", 0);
     opt->SetStringValue("fast_step_computation", "yes");
     // A true warm start: do not push the previous solution and its multipliers off the bounds.
@@ -280,6 +308,13 @@ bool IpoptSolver::init(std::string* error) {
       if (error) *error = "solver: Ipopt initialisation failed";
       return false;
     }
+    // The TNLP drops the pinning rows as the first kPinned Jacobian entries (rows 0..4): check
+    // that the NLP's layout still says so.
+    for (int p = 0; p < static_cast<int>(jrows.size()); ++p)
+      if ((p < kPinned) != (jrows[p] < kPinned) || (p < kPinned && jcols[p] != p)) {
+        if (error) *error = "solver: the NLP's pinning rows are not the first Jacobian entries";
+        return false;
+      }
     tnlp_ = new SkidTnlp(this);
   } catch (...) {
     if (error) *error = "solver: Ipopt threw during initialisation";
@@ -344,7 +379,13 @@ SolveSummary IpoptSolver::solve(const OcpInput& in, bool converge) {
   try {
     st = optimized_once_ ? app_->ReOptimizeTNLP(tnlp_) : app_->OptimizeTNLP(tnlp_);
     // ReOptimizeTNLP needs the structures of a first run that got as far as a solution.
-    optimized_once_ = optimized_once_ || have_candidate;
+    if (!optimized_once_ && have_candidate) {
+      optimized_once_ = true;
+      // From now on the same sparsity structure: Ipopt keeps its spaces and MUMPS its symbolic
+      // analysis (else redone on every ReOptimizeTNLP). Bounds (the pinned x_0, u_0) are still
+      // read on every call (tools/ipopt_profile.md).
+      set_str("warm_start_same_structure", "yes");
+    }
   } catch (...) {
     st = Ipopt::NonIpopt_Exception_Thrown;
   }
