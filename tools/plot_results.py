@@ -184,26 +184,32 @@ def plot_error(name, d, out_dir):
     return path
 
 
+def finish_latency_plot(fig, ax, title, legend_loc, out_dir, file_name):
+    """The 1 ms marker, grid, legend and title of the latency figures; writes the PNG."""
+    ax.axvline(CONTROL_CYCLE_US, color="k", ls=":", lw=1.0, label="1 ms control cycle")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc=legend_loc, fontsize=9)
+    ax.set_title(title)
+    path = os.path.join(out_dir, file_name)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def plot_cdf(curves, out_dir, log_x):
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for label, (t_us, share) in curves:
         # A step curve from (first edge, 0): share is "faster than t" at each bin's upper edge.
         ax.step(np.concatenate(([t_us[0]], t_us)), 100.0 * np.concatenate(([0.0], share)),
                 where="post", lw=1.5, label=label)
-    ax.axvline(CONTROL_CYCLE_US, color="k", ls=":", lw=1.0, label="1 ms control cycle")
     if log_x:
         ax.set_xscale("log")
     ax.set_xlabel("cycle time t [us]")
     ax.set_ylabel("share of cycles faster than t [%]")
     ax.set_ylim(0.0, 101.0)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="lower right", fontsize=9)
-    ax.set_title("Share of cycles faster than t")
-    path = os.path.join(out_dir, "cycle_time_cdf.png")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return finish_latency_plot(fig, ax, "Share of cycles faster than t", "lower right", out_dir,
+                               "cycle_time_cdf.png")
 
 
 def plot_hist(curves, out_dir):
@@ -217,19 +223,12 @@ def plot_hist(curves, out_dir):
         at = np.where(idx >= 0, share[np.clip(idx, 0, None)], 0.0)
         per_bin = np.diff(at)
         ax.stairs(np.where(per_bin > 0, 100.0 * per_bin, np.nan), edges, lw=1.5, label=label)
-    ax.axvline(CONTROL_CYCLE_US, color="k", ls=":", lw=1.0, label="1 ms control cycle")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("latency [us]")
     ax.set_ylabel("share of samples per bin [%]")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="upper right", fontsize=9)
-    ax.set_title("Latency histogram")
-    path = os.path.join(out_dir, "latency_histogram.png")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return finish_latency_plot(fig, ax, "Latency histogram", "upper right", out_dir,
+                               "latency_histogram.png")
 
 
 def main(argv):
