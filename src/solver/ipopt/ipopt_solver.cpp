@@ -381,9 +381,9 @@ SolveSummary IpoptSolver::solve(const OcpInput& in, bool converge) {
     // ReOptimizeTNLP needs the structures of a first run that got as far as a solution.
     if (!optimized_once_ && have_candidate) {
       optimized_once_ = true;
-      // From now on the same sparsity structure: Ipopt keeps its spaces and MUMPS its symbolic
-      // analysis (else redone on every ReOptimizeTNLP). Bounds (the pinned x_0, u_0) are still
-      // read on every call (tools/ipopt_profile.md).
+      // From now on the same sparsity structure: Ipopt keeps its spaces and the Jacobian and
+      // Hessian structure (-2 % per call). Its MUMPS interface still redoes the symbolic analysis.
+      // Bounds (the pinned x_0, u_0) are still read on every call (tools/ipopt_profile.md).
       set_str("warm_start_same_structure", "yes");
     }
   } catch (...) {
