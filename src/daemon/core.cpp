@@ -339,9 +339,11 @@ CycleResult DaemonCore::cycle(double now_s) {
   if (!sends_run) {
     cmd.setZero();
   } else if (last_sent_run_ && !r.initialised) {
-    cmd = rate_limited(cmd, last_cmd_, dt_since_cmd);
-    // Both last_cmd_ and the bounds box hold a point in common, so this keeps the rate bound.
+    // In RUN into the bounds box first, then the rate bound: from a last command inside the box
+    // the result stays inside it; from one below u_min (a DECEL for late wheel speeds ramped
+    // there) the stream climbs back at the rate bound instead of stepping up to u_min.
     if (state_ == State::kRun) cmd = cmd.cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+    cmd = rate_limited(cmd, last_cmd_, dt_since_cmd);
   }
   last_sent_run_ = sends_run;
   last_cmd_ = cmd;

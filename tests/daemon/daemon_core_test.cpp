@@ -567,6 +567,191 @@ TEST_F(GateTest, WheelSpeedLossPredictsThenDeceleratesThenStops) {
   }
 }
 
+// --- safety claims without a test before (docs/safety.md; tools/mutants.list names each) -------
+
+// decel_rad_s2 below the rate bound (0.1 against du 0.2, the smallest valid value is u_max / 10 s
+// = 0.08): each DECEL step is exactly decel_rad_s2 * T, so a ramp up to 2x too steep, which the
+// rate limit alone would let through, is seen. (At decel_rad_s2 = du the rate limit caps it.)
+TEST_F(CoreTest, DecelerationBelowTheRateBoundRampsAtItsOwnRate) {
+  safety_.decel_rad_s2 = 0.1;
+  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
+                                       safety_, *traj_);
+  start();
+  const int max_steps = static_cast<int>((traj_->duration_s() + 10.0) * kRate);
+  WheelSpeeds prev = WheelSpeeds::Zero();
+  int decel_steps = 0;
+  for (int i = 0; i < max_steps; ++i) {
+    const CycleResult r = step();
+    if (r.state == State::kDecel) {
+      expect_decel_step(prev, r.command);
+      ++decel_steps;
+    }
+    if (r.state == State::kFinished) break;
+    prev = r.command;
+  }
+  EXPECT_GT(decel_steps, 1);
+}
+
+// A stall in DECEL (no cycle for 0.3 s = 30 periods) never delays the STOP: the next step is the
+// ramp over the whole time since the last command, decel_rad_s2 * 0.31 s (docs/safety.md, "Rate
+// limit": in DECEL the whole time counts).
+TEST_F(CoreTest, StallInDecelDoesNotDelayTheStop) {
+  start();
+  for (int i = 0; i < 300; ++i) step();
+  CycleResult r = run_until(State::kDecel, 2000, /*pose=*/false, /*wheels=*/true);
+  ASSERT_EQ(r.state, State::kDecel);
+  const WheelSpeeds prev = r.command;
+  const double t_prev = now_ - kDt;
+  ASSERT_GT(prev.minCoeff(), safety_.decel_rad_s2 * 0.5) << "still well above 0 (no side at 0 yet)";
+  now_ += 0.3;
+  r = step(false, true);  // wheel speeds of this cycle: fresh
+  ASSERT_EQ(r.state, State::kDecel);
+  const double dt = now_ - kDt - t_prev;
+  for (int s = 0; s < 2; ++s)
+    EXPECT_NEAR(r.command(s), std::max(0.0, prev(s) - safety_.decel_rad_s2 * dt), 1e-9) << s;
+}
+
+// After a stall in RUN the stream resumes as a ramp: the first command moves at most 10 periods'
+// worth of du from the last one (docs/safety.md, "Rate limit"), however long the stall and
+// whatever the controller asks. Here the wheel speeds after a 30 ms stall say the platform sped
+// up by 0.05 rad/s (a disturbance), so the controller's u_1 (within du * 0.1 s = 0.02 of the
+// measured u_0) lies >= 0.03 above the last command: the clamp is active and must be 10 * du * T.
+TEST_F(GateTest, StallInRunResumesAsARamp) {
+  const double period = 1e-3;
+  remake(1000.0);
+  for (int i = 0; i < 300; ++i) step_at(core_->trajectory_time_s(), 0.0, period);
+  ASSERT_EQ(core_->state(), State::kRun);
+  const WheelSpeeds prev = step_at(core_->trajectory_time_s(), 0.0, period).command;
+  now_ += 0.03;  // the stall: no cycle for 30 periods
+  const WheelSpeeds w = prev + WheelSpeeds(0.05, 0.05);
+  core_->on_wheels(now_, {w(1), w(0), w(0), w(1)}, wheel_seq_++);
+  const CycleResult r = core_->cycle(now_);
+  ASSERT_EQ(r.state, State::kRun);
+  for (int s = 0; s < 2; ++s)
+    EXPECT_NEAR(r.command(s) - prev(s), cfg_.ocp.du_max(s) * 10.0 * period, 1e-9)
+        << "side " << s << ": at the 10-period bound, not du x 31 ms";
+}
+
+// A DECEL for late wheel speeds pauses the trajectory time (docs/safety.md, "What each fault
+// does"): back in RUN, the reference continues where the platform left it.
+TEST_F(GateTest, LateWheelSpeedDecelPausesTheTrajectoryTime) {
+  const double period = 1e-3;
+  safety_.wheel_predict_s = 0.01;
+  safety_.wheel_timeout_s = 0.04;
+  remake(1000.0);
+  for (int i = 0; i < 300; ++i) step_at(core_->trajectory_time_s(), 0.0, period);
+  ASSERT_EQ(core_->state(), State::kRun);
+  double t_decel = -1.0;
+  int decel_cycles = 0;
+  for (int i = 0; i < 15; ++i) {
+    const CycleResult r = step_at(core_->trajectory_time_s(), 0.0, period, /*wheels=*/false);
+    if (r.state != State::kDecel) continue;
+    if (t_decel < 0.0) t_decel = r.trajectory_time_s;
+    EXPECT_EQ(r.trajectory_time_s, t_decel) << "DECEL cycle " << decel_cycles;
+    ++decel_cycles;
+  }
+  ASSERT_GE(decel_cycles, 4);
+  const CycleResult back = step_at(core_->trajectory_time_s(), 0.0, period);
+  ASSERT_EQ(back.state, State::kRun);
+  EXPECT_EQ(back.trajectory_time_s, t_decel);
+  const CycleResult next = step_at(core_->trajectory_time_s(), 0.0, period);
+  EXPECT_NEAR(next.trajectory_time_s - t_decel, period, 1e-12);
+}
+
+// The start gate applies to every recovery from STOP (docs/safety.md, "Start gate"): a platform
+// moved 2 m while stopped stays in STOP with fresh data, and RUNs when it is back.
+TEST_F(GateTest, RecoveryAwayFromTheReferenceHolds) {
+  remake(kRate);
+  for (int i = 0; i < 20 && core_->state() != State::kRun; ++i) step_at(0.0, 0.0, kDt);
+  ASSERT_EQ(core_->state(), State::kRun);
+  for (int i = 0; i < 100; ++i) step_at(core_->trajectory_time_s(), 0.0, kDt);
+  for (int i = 0; i < 10; ++i) step_at(core_->trajectory_time_s(), 0.0, kDt, /*wheels=*/false);
+  ASSERT_EQ(core_->state(), State::kStop);
+  const double t_stop = core_->trajectory_time_s();
+  // Fresh data for 10 x recovery_hold_s, the platform 2 m beside the reference.
+  const int n = static_cast<int>(10 * safety_.recovery_hold_s * kRate);
+  for (int i = 0; i < n; ++i) {
+    const CycleResult r = step_at(t_stop, 2.0, kDt);
+    ASSERT_EQ(r.state, State::kStop) << "cycle " << i;
+    EXPECT_EQ(r.command.norm(), 0.0);
+  }
+  EXPECT_STREQ(core_->counters().gate_last_reason, "start_position_error");
+  // The estimate runs on odometry between the poses (every 5th cycle, the reference's wheel
+  // speeds): measured 2.039 m; 0.1 m allows 2.5x that.
+  EXPECT_NEAR(core_->counters().gate_last_position_error_m, 2.0, 0.1);
+  CycleResult r;
+  for (int i = 0; i < 400 && r.state != State::kRun; ++i) r = step_at(t_stop, 0.0, kDt);
+  ASSERT_EQ(r.state, State::kRun);
+  EXPECT_STREQ(r.change.reason, "recovered");
+}
+
+// Late wheel speeds are replaced by the plan's prediction, the last sent command (docs/safety.md,
+// "Late wheel speeds"), not by the late sample itself. The last sample before the loss reads
+// 0.1 rad/s below the commands (at constant speed, 2.5 s into the arc): while it is current the
+// NLP starts from it and the commands fall at the rate bound; once it is late (> 2 periods) the
+// NLP starts from the last command, the tracking pulls the commands back up and they stop
+// falling (measured: +du * T per cycle on both sides). The late sample kept as u_0 would keep
+// them falling by du * T per cycle.
+TEST_F(GateTest, LateWheelSpeedsArePredictedByTheLastCommand) {
+  const double period = 1e-3;
+  safety_.wheel_predict_s = 0.01;
+  safety_.wheel_timeout_s = 0.04;
+  remake(1000.0);
+  for (int i = 0; i < 2500; ++i) step_at(core_->trajectory_time_s(), 0.0, period);
+  ASSERT_EQ(core_->state(), State::kRun);
+  WheelSpeeds prev = step_at(core_->trajectory_time_s(), 0.0, period).command;
+  const WheelSpeeds w = prev - WheelSpeeds(0.1, 0.1);
+  core_->on_wheels(now_, {w(1), w(0), w(0), w(1)}, wheel_seq_++);
+  int predicted = 0;
+  for (int i = 0; i < 9; ++i) {
+    const CycleResult r = step_at(core_->trajectory_time_s(), 0.0, period, /*wheels=*/false);
+    ASSERT_EQ(r.state, State::kRun);
+    if (r.wheels_predicted) {
+      ++predicted;
+      for (int s = 0; s < 2; ++s) EXPECT_GE(r.command(s), prev(s) - 1e-9) << "cycle " << i << " side " << s;
+    } else {
+      for (int s = 0; s < 2; ++s) EXPECT_LT(r.command(s), prev(s)) << "the sample is current: falls";
+    }
+    prev = r.command;
+  }
+  EXPECT_EQ(predicted, 6);  // ages 3..8 ms: late (> 2 ms), not yet wheel_predict_s
+}
+
+// A DECEL for late wheel speeds near u_min ramps below it; back in RUN the stream climbs into
+// [u_min, u_max] within the rate bound, never as a step (docs/safety.md, "Rate limit"). At the
+// start of the arc the left command is 0.1004 rad/s (u_min 0.1); 25 ms without wheel speeds
+// (DECEL after 10 ms) take it to 0.0990. (Measured before the fix: a 0.00097 rad/s step, 4.9x
+// du * T, when the box clamp came after the rate limit.)
+TEST_F(GateTest, ResumeBelowUMinClimbsBackWithinTheRateBound) {
+  const double period = 1e-3;
+  safety_.wheel_predict_s = 0.01;
+  safety_.wheel_timeout_s = 0.04;
+  remake(1000.0);
+  RateChecker rate{cfg_.ocp, period};
+  for (int i = 0; i < 20; ++i) rate.add(step_at(core_->trajectory_time_s(), 0.0, period));
+  ASSERT_EQ(core_->state(), State::kRun);
+  double lowest = 1e300;
+  for (int i = 0; i < 25; ++i) {
+    const CycleResult r = step_at(core_->trajectory_time_s(), 0.0, period, /*wheels=*/false);
+    rate.add(r);
+    lowest = std::min(lowest, r.command.minCoeff());
+  }
+  ASSERT_EQ(core_->state(), State::kDecel);
+  ASSERT_LT(lowest, cfg_.ocp.u_min.minCoeff()) << "the ramp went below u_min";
+  bool in_box = false;
+  for (int i = 0; i < 100; ++i) {
+    const CycleResult r = step_at(core_->trajectory_time_s(), 0.0, period);
+    rate.add(r);
+    ASSERT_EQ(r.state, State::kRun) << i;
+    const bool inside = (r.command - cfg_.ocp.u_min).minCoeff() >= -1e-9 &&
+                        (cfg_.ocp.u_max - r.command).minCoeff() >= -1e-9;
+    if (in_box) EXPECT_TRUE(inside) << "left the box again at cycle " << i;
+    in_box = in_box || inside;
+  }
+  EXPECT_TRUE(in_box) << "back in [u_min, u_max] within 100 ms";
+  EXPECT_GT(rate.checked, 140);
+}
+
 TEST(StartParams, ConfigKeysAreReadAndValidated) {
   AppConfig c;
   std::string err;
