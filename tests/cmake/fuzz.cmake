@@ -12,6 +12,8 @@ set_tests_properties(fuzz_seed_corpus PROPERTIES FIXTURES_SETUP fuzz_seeds LABEL
 set(SKID_FUZZ_TARGETS protocol config trajectory)
 if(TARGET skid_daemon)
   list(APPEND SKID_FUZZ_TARGETS pcap)
+else()  # (SKID_BUILD_APPS=ON without skid_daemon is a configure error in daemon.cmake)
+  skid_test_group_opted_out(fuzz_replay_pcap "SKID_BUILD_APPS=OFF: the pcap reader is in skid_daemon")
 endif()
 foreach(_t IN LISTS SKID_FUZZ_TARGETS)
   set(_libs skid_protocol)
