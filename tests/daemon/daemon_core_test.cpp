@@ -59,6 +59,24 @@ class CoreTest : public ::testing::Test {
       EXPECT_NEAR(cmd(i), want, 1e-12) << "side " << i << " from " << prev(i);
     }
   }
+  // From the start to FINISHED on the reference: the number of DECEL cycles, each checked by
+  // expect_decel_step.
+  int decel_steps_to_the_end() {
+    start();
+    const int max_steps = static_cast<int>((traj_->duration_s() + 10.0) * kRate);
+    WheelSpeeds prev = WheelSpeeds::Zero();
+    int decel_steps = 0;
+    for (int i = 0; i < max_steps; ++i) {
+      const CycleResult r = step();
+      if (r.state == State::kDecel) {
+        expect_decel_step(prev, r.command);
+        ++decel_steps;
+      }
+      if (r.state == State::kFinished) break;
+      prev = r.command;
+    }
+    return decel_steps;
+  }
   // Up to the given state, at most n cycles, with the given streams.
   CycleResult run_until(State s, int n, bool pose, bool wheels) {
     CycleResult r;
@@ -314,20 +332,7 @@ TEST_F(CoreTest, WheelSpeedLossAfterTheEndStaysFinished) {
 }
 
 TEST_F(CoreTest, EndOfTrajectoryRampIsExactlyTheDecelerationRate) {
-  start();
-  const int max_steps = static_cast<int>((traj_->duration_s() + 10.0) * kRate);
-  WheelSpeeds prev = WheelSpeeds::Zero();
-  int decel_steps = 0;
-  for (int i = 0; i < max_steps; ++i) {
-    const CycleResult r = step();
-    if (r.state == State::kDecel) {
-      expect_decel_step(prev, r.command);
-      ++decel_steps;
-    }
-    if (r.state == State::kFinished) break;
-    prev = r.command;
-  }
-  EXPECT_GT(decel_steps, 1);
+  EXPECT_GT(decel_steps_to_the_end(), 1);
 }
 
 // Every RUN command after the start-up cycle lies in [u_min, u_max] (the controller's box).
@@ -461,6 +466,18 @@ class GateTest : public CoreTest {
     now_ += period_s;
     return r;
   }
+  // 1 kHz with wheel_predict_s 10 ms and wheel_timeout_s 40 ms (a DECEL window of 30 ms): n
+  // cycles on the reference from the start, in RUN at the end.
+  void run_with_a_decel_window(int n, RateChecker* rate = nullptr) {
+    safety_.wheel_predict_s = 0.01;
+    safety_.wheel_timeout_s = 0.04;
+    remake(1000.0);
+    for (int i = 0; i < n; ++i) {
+      const CycleResult r = step_at(core_->trajectory_time_s(), 0.0, 1e-3);
+      if (rate) rate->add(r);
+    }
+    ASSERT_EQ(core_->state(), State::kRun);
+  }
 };
 
 TEST_F(GateTest, PlatformSixAndAHalfMetresAwayHoldsAndReportsTheDistance) {
@@ -576,20 +593,7 @@ TEST_F(CoreTest, DecelerationBelowTheRateBoundRampsAtItsOwnRate) {
   safety_.decel_rad_s2 = 0.1;
   core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
                                        safety_, *traj_);
-  start();
-  const int max_steps = static_cast<int>((traj_->duration_s() + 10.0) * kRate);
-  WheelSpeeds prev = WheelSpeeds::Zero();
-  int decel_steps = 0;
-  for (int i = 0; i < max_steps; ++i) {
-    const CycleResult r = step();
-    if (r.state == State::kDecel) {
-      expect_decel_step(prev, r.command);
-      ++decel_steps;
-    }
-    if (r.state == State::kFinished) break;
-    prev = r.command;
-  }
-  EXPECT_GT(decel_steps, 1);
+  EXPECT_GT(decel_steps_to_the_end(), 1);
 }
 
 // A stall in DECEL (no cycle for 0.3 s = 30 periods) never delays the STOP: the next step is the
@@ -636,11 +640,7 @@ TEST_F(GateTest, StallInRunResumesAsARamp) {
 // does"): back in RUN, the reference continues where the platform left it.
 TEST_F(GateTest, LateWheelSpeedDecelPausesTheTrajectoryTime) {
   const double period = 1e-3;
-  safety_.wheel_predict_s = 0.01;
-  safety_.wheel_timeout_s = 0.04;
-  remake(1000.0);
-  for (int i = 0; i < 300; ++i) step_at(core_->trajectory_time_s(), 0.0, period);
-  ASSERT_EQ(core_->state(), State::kRun);
+  ASSERT_NO_FATAL_FAILURE(run_with_a_decel_window(300));
   double t_decel = -1.0;
   int decel_cycles = 0;
   for (int i = 0; i < 15; ++i) {
@@ -694,11 +694,7 @@ TEST_F(GateTest, RecoveryAwayFromTheReferenceHolds) {
 // them falling by du * T per cycle.
 TEST_F(GateTest, LateWheelSpeedsArePredictedByTheLastCommand) {
   const double period = 1e-3;
-  safety_.wheel_predict_s = 0.01;
-  safety_.wheel_timeout_s = 0.04;
-  remake(1000.0);
-  for (int i = 0; i < 2500; ++i) step_at(core_->trajectory_time_s(), 0.0, period);
-  ASSERT_EQ(core_->state(), State::kRun);
+  ASSERT_NO_FATAL_FAILURE(run_with_a_decel_window(2500));
   WheelSpeeds prev = step_at(core_->trajectory_time_s(), 0.0, period).command;
   const WheelSpeeds w = prev - WheelSpeeds(0.1, 0.1);
   core_->on_wheels(now_, {w(1), w(0), w(0), w(1)}, wheel_seq_++);
@@ -724,12 +720,8 @@ TEST_F(GateTest, LateWheelSpeedsArePredictedByTheLastCommand) {
 // du * T, when the box clamp came after the rate limit.)
 TEST_F(GateTest, ResumeBelowUMinClimbsBackWithinTheRateBound) {
   const double period = 1e-3;
-  safety_.wheel_predict_s = 0.01;
-  safety_.wheel_timeout_s = 0.04;
-  remake(1000.0);
   RateChecker rate{cfg_.ocp, period};
-  for (int i = 0; i < 20; ++i) rate.add(step_at(core_->trajectory_time_s(), 0.0, period));
-  ASSERT_EQ(core_->state(), State::kRun);
+  ASSERT_NO_FATAL_FAILURE(run_with_a_decel_window(20, &rate));
   double lowest = 1e300;
   for (int i = 0; i < 25; ++i) {
     const CycleResult r = step_at(core_->trajectory_time_s(), 0.0, period, /*wheels=*/false);
@@ -745,7 +737,9 @@ TEST_F(GateTest, ResumeBelowUMinClimbsBackWithinTheRateBound) {
     ASSERT_EQ(r.state, State::kRun) << i;
     const bool inside = (r.command - cfg_.ocp.u_min).minCoeff() >= -1e-9 &&
                         (cfg_.ocp.u_max - r.command).minCoeff() >= -1e-9;
-    if (in_box) EXPECT_TRUE(inside) << "left the box again at cycle " << i;
+    if (in_box) {
+      EXPECT_TRUE(inside) << "left the box again at cycle " << i;
+    }
     in_box = in_box || inside;
   }
   EXPECT_TRUE(in_box) << "back in [u_min, u_max] within 100 ms";
