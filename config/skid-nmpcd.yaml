@@ -104,6 +104,11 @@ daemon:
     join: beginning            # beginning: the trajectory time it starts from (0, or the paused
                                # time after a recovery); nearest: the reference time closest to the
                                # platform (whole trajectory first, then only forward)
+  recovery:                    # after DECEL / STOP (docs/safety.md, "Recovery and the trajectory clock")
+    clock: pause               # pause: the reference waits where the platform stopped (the run
+                               # ends late by the time lost); catch_up: the reference keeps its
+                               # schedule, the recovery's start gate is against the moved
+                               # reference, the controller catches up within u_max and du
   sequence_restart_timeout_s: 0.5  # silence after which a lower sequence number is a sender restart
   min_pose_quality: 0.0        # POSE below this quality is ignored
   limits:                      # plausibility limits of the decoder (docs/protocol.md)

@@ -152,6 +152,7 @@ FieldText fields(const AppConfig& c) {
   put("daemon.start.max_position_error_m", c.daemon.start.max_position_error_m);
   put("daemon.start.max_heading_error_rad", c.daemon.start.max_heading_error_rad);
   put("daemon.start.join", c.daemon.start.join);
+  put("daemon.recovery.clock", c.daemon.recovery.clock);
   put("daemon.sequence_restart_timeout_s", c.daemon.sequence_restart_timeout_s);
   put("daemon.min_pose_quality", c.daemon.min_pose_quality);
   put("daemon.limits.max_abs_position_m", c.daemon.limits.max_abs_position_m);
@@ -424,6 +425,7 @@ daemon:
   decel_rad_s2: 0.1
   wheel_predict_s: 0.02
   start: {max_position_error_m: 0.4, max_heading_error_rad: 0.3, join: nearest}
+  recovery: {clock: catch_up}
   sequence_restart_timeout_s: 0.8
   min_pose_quality: 0.3
   limits: {max_abs_position_m: 500, max_abs_heading_rad: 100, max_abs_wheel_speed_rad_s: 10,
@@ -551,6 +553,7 @@ simulator:
   EXPECT_EQ(d.wheel_timeout_s, 0.03);
   EXPECT_EQ(d.max_consecutive_failures, 20);
   EXPECT_EQ(d.recovery_hold_s, 0.7);
+  EXPECT_EQ(d.recovery.clock, RecoveryClock::kCatchUp);
   EXPECT_EQ(d.decel_rad_s2, 0.1);
   EXPECT_EQ(d.sequence_restart_timeout_s, 0.8);
   EXPECT_EQ(d.min_pose_quality, 0.3);

@@ -40,6 +40,8 @@ void read(Section& s, StartParams* p) {
   s.enumeration("join", &p->join);
 }
 
+void read(Section& s, RecoveryParams* p) { s.enumeration("clock", &p->clock); }
+
 void read(Section& s, DaemonParams* p) {
   s.text("bind_address", &p->bind_address);
   s.integer("pose_port", &p->pose_port);
@@ -57,6 +59,7 @@ void read(Section& s, DaemonParams* p) {
   s.number("decel_rad_s2", &p->decel_rad_s2);
   s.number("wheel_predict_s", &p->wheel_predict_s);
   read_sub(s, "start", &p->start);
+  read_sub(s, "recovery", &p->recovery);
   s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
   s.number("min_pose_quality", &p->min_pose_quality);
   read_sub(s, "limits", &p->limits);

@@ -45,6 +45,22 @@ struct StartParams {
   StartJoin join = StartJoin::kBeginning;
 };
 
+// --- recovery (daemon.recovery; docs/safety.md, "Recovery and the trajectory clock") ------------
+// What the trajectory clock does while the daemon is not in RUN after it once was (DECEL, STOP,
+// the recovery hold): pause (the reference waits where the platform stopped; the run ends late by
+// the time lost) or catch_up (the reference keeps its schedule; after recovery, which passes the
+// start gate against the reference at the moved time, the controller catches up within its speed
+// and rate bounds).
+enum class RecoveryClock { kPause, kCatchUp };
+template <>
+struct EnumNames<RecoveryClock> {
+  static constexpr EnumName<RecoveryClock> kTable[] = {{RecoveryClock::kPause, "pause"},
+                                                       {RecoveryClock::kCatchUp, "catch_up"}};
+};
+struct RecoveryParams {
+  RecoveryClock clock = RecoveryClock::kPause;
+};
+
 // The daemon core's safety behaviour (src/daemon/core.hpp). Ages are measured from the receive
 // time of the newest accepted packet of each stream (daemon's monotonic clock). In YAML these
 // keys sit directly in the "daemon" section.
@@ -65,6 +81,7 @@ struct SafetyParams {
   // wheel_timeout_s, as before the graded reaction).
   double wheel_predict_s = 0.05;
   StartParams start;                  // YAML subsection daemon.start
+  RecoveryParams recovery;            // YAML subsection daemon.recovery
   // Keys without a section prefix ("wheel_timeout_s: must be ...").
   bool IsValid(std::string* error) const;
 };

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace skid {
 
@@ -127,7 +128,8 @@ void DaemonCore::request_stop(double now_s, const char* reason) {
 
 void DaemonCore::set_state(double now_s, State s, const char* reason, CycleResult* r) {
   if (s == state_) return;
-  ModeChange m{now_s, state_, s, reason};
+  ModeChange m{now_s, state_, s, reason, traj_t_,
+               have_wheels_ ? now_s - wheel_rx_s_ : std::numeric_limits<double>::quiet_NaN()};
   if (changes_.size() < changes_.capacity())
     changes_.push_back(m);
   else
@@ -199,9 +201,12 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   from = from.cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
   if (!target.allFinite()) target = from;
   *first_cmd = rate_limited(target, from, 1.0 / p_.control_rate_hz).cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+  // The slow start-up solve does not eat trajectory time, except on the catch_up clock after a
+  // recovery: there the schedule runs on through everything (docs/safety.md).
+  skip_dt_ = !(ever_ran_ && p_.recovery.clock == RecoveryClock::kCatchUp);
+  if (!ever_ran_) first_run_s_ = now_s;
   ever_ran_ = true;
   consecutive_failures_ = 0;
-  skip_dt_ = true;  // the slow start-up solve does not eat trajectory time
   return true;
 }
 
@@ -245,6 +250,14 @@ CycleResult DaemonCore::cycle(double now_s) {
   const bool wheels_predictable = wheel_age_s <= std::min(p_.wheel_predict_s, p_.wheel_timeout_s);
   const double pose_age_s = have_pose_ ? now_s - pose_rx_s_ : 1e300;
 
+  // The trajectory clock (docs/safety.md, "Recovery and the trajectory clock"): it advances in
+  // RUN; on the catch_up clock also in DECEL and STOP once RUN has begun (the schedule keeps
+  // going, so the recovery's start gate sees the reference where it is by now). It stops at the
+  // trajectory's end.
+  const bool catch_up = p_.recovery.clock == RecoveryClock::kCatchUp && ever_ran_ &&
+                        state_ != State::kFinished;
+  if (catch_up && traj_t_ < traj_.duration_s()) traj_t_ = std::min(traj_t_ + dt, traj_.duration_s());
+
   WheelSpeeds cmd = WheelSpeeds::Zero();
   switch (state_) {
     case State::kWaitData:
@@ -270,7 +283,7 @@ CycleResult DaemonCore::cycle(double now_s) {
         cmd = ramp_down(dt);
         break;
       }
-      traj_t_ += dt;
+      if (!catch_up) traj_t_ += dt;
       if (traj_t_ >= traj_.duration_s()) {
         finish_after_decel_ = true;
         set_state(now_s, State::kDecel, "end_of_trajectory", &r);
@@ -348,6 +361,10 @@ CycleResult DaemonCore::cycle(double now_s) {
   r.command = cmd;
   r.state = state_;
   r.trajectory_time_s = traj_t_;
+  if (ever_ran_ && state_ != State::kFinished) {
+    c_.schedule_lag_s = (now_s - first_run_s_) - traj_t_;
+    c_.schedule_lag_max_s = std::max(c_.schedule_lag_max_s, c_.schedule_lag_s);
+  }
   r.pose_seq = pose_seq_;
   r.wheel_seq = wheel_seq_;
   return r;

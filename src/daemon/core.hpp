@@ -38,6 +38,10 @@ struct ModeChange {
   double time_s = 0.0;  // daemon clock
   State from = State::kWaitData, to = State::kWaitData;
   const char* reason = "";  // static string
+  double trajectory_time_s = 0.0;  // the trajectory clock at the change
+  // Age of the newest wheel sample at the decision (its receive time on the daemon clock;
+  // NaN before the first one): a STOP's latency from the last datagram (docs/safety.md).
+  double wheel_age_s = 0.0;
 };
 
 struct CycleResult {
@@ -82,6 +86,9 @@ struct CoreCounters {
   long gate_blocked_cycles = 0;        // cycles held by the start gate
   const char* gate_last_reason = nullptr;  // the latest gate refusal (static string)
   double gate_last_position_error_m = 0.0, gate_last_heading_error_rad = 0.0;
+  // Schedule lag (docs/safety.md, "Recovery and the trajectory clock"): daemon time since the
+  // first RUN command minus the trajectory time, latest and largest; 0 before the first RUN.
+  double schedule_lag_s = 0.0, schedule_lag_max_s = 0.0;
 };
 
 class DaemonCore {
@@ -145,6 +152,7 @@ class DaemonCore {
   double last_cycle_s_ = 0.0;
   bool first_cycle_ = true;
   double traj_t_ = 0.0;
+  double first_run_s_ = 0.0;  // daemon clock of the first RUN command (schedule lag)
   double fresh_since_s_ = -1.0;
   bool ever_ran_ = false;
   bool finish_after_decel_ = false;

@@ -52,6 +52,11 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.wheel_receive_buffer_bytes = io.wheel->receive_buffer_granted();
   s.stop_sent = st.stop_sent;
   s.trajectory_time_s = core.trajectory_time_s();
+  s.schedule_lag_s = cc.schedule_lag_s;
+  s.schedule_lag_max_s = cc.schedule_lag_max_s;
+  s.gate_blocked_cycles = cc.gate_blocked_cycles;
+  s.gate_last_reason = cc.gate_last_reason ? cc.gate_last_reason : "";
+  s.gate_last_position_error_m = cc.gate_last_position_error_m;
   s.final_state = to_string(core.state());
   s.exit_reason = stop_signal() ? "signal" : "duration";
   s.queue_dropped = loop.events().dropped();
@@ -104,6 +109,9 @@ Json to_json(const DaemonSummary& s) {
       Json{{"pose", s.pose_receive_buffer_bytes}, {"wheel_speeds", s.wheel_receive_buffer_bytes}};
   j["stop_sent"] = s.stop_sent;
   j["trajectory_time_s"] = s.trajectory_time_s;
+  j["schedule_lag_s"] = Json{{"final", s.schedule_lag_s}, {"max", s.schedule_lag_max_s}};
+  j["gate"] = Json{{"blocked_cycles", s.gate_blocked_cycles}, {"last_reason", s.gate_last_reason},
+                   {"last_position_error_m", s.gate_last_position_error_m}};
   j["final_state"] = s.final_state;
   j["exit_reason"] = s.exit_reason;
   j["queue_dropped"] = s.queue_dropped;
@@ -111,7 +119,9 @@ Json to_json(const DaemonSummary& s) {
   Json changes = Json::array();
   for (const ModeChange& m : s.mode_changes)
     changes.push_back(Json{{"time_s", m.time_s}, {"from", to_string(m.from)},
-                           {"to", to_string(m.to)}, {"reason", m.reason}});
+                           {"to", to_string(m.to)}, {"reason", m.reason},
+                           {"trajectory_time_s", m.trajectory_time_s},
+                           {"wheel_age_s", m.wheel_age_s}});
   j["mode_changes"] = changes;
   return j;
 }

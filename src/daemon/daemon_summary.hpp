@@ -40,6 +40,10 @@ struct DaemonSummary {
   int pose_receive_buffer_bytes = 0, wheel_receive_buffer_bytes = 0;  // SO_RCVBUF granted
   bool stop_sent = false;
   double trajectory_time_s = 0.0;
+  double schedule_lag_s = 0.0, schedule_lag_max_s = 0.0;  // CoreCounters
+  long gate_blocked_cycles = 0;
+  std::string gate_last_reason;  // "" when the gate never refused
+  double gate_last_position_error_m = 0.0;
   std::string final_state;
   std::string exit_reason;  // "signal" or "duration"
   long queue_dropped = 0, mode_changes_dropped = 0;
