@@ -130,7 +130,9 @@ void check(Check& c, const StatusParams& s) {
 
 void check_senders(Check& c, const std::vector<std::string>& senders) {
   for (std::size_t i = 0; i < senders.size(); ++i) {
-    check_ipv4(c, Check::indexed("allowed_senders", static_cast<int>(i)), senders[i]);
+    AllowedSender a;
+    c.require_text(Check::indexed("allowed_senders", static_cast<int>(i)),
+                   parse_allowed_sender(senders[i], &a), kAllowedSenderRule, "'" + senders[i] + "'");
   }
 }
 
@@ -155,6 +157,52 @@ class ProcessSections final : public ConfigExtension {
 bool is_ipv4_address(const std::string& text) {
   in_addr a;
   return ::inet_pton(AF_INET, text.c_str(), &a) == 1;
+}
+
+// --- allow-list ------------------------------------------------------------------------------
+namespace {
+// Decimal 1..65535, digits only.
+bool parse_port(const std::string& t, uint16_t* port) {
+  if (t.empty() || t.size() > 5 || !std::all_of(t.begin(), t.end(), [](char ch) { return ch >= '0' && ch <= '9'; }))
+    return false;
+  const long v = std::stol(t);
+  if (v < 1 || v > 65535) return false;
+  *port = static_cast<uint16_t>(v);
+  return true;
+}
+}  // namespace
+
+bool parse_allowed_sender(const std::string& text, AllowedSender* out) {
+  AllowedSender a;
+  std::string host = text;
+  if (!text.empty() && text[0] == '[') {  // [v6] or [v6]:port
+    const std::size_t close = text.find(']');
+    if (close == std::string::npos) return false;
+    host = text.substr(1, close - 1);
+    const std::string rest = text.substr(close + 1);
+    if (!rest.empty() && (rest[0] != ':' || !parse_port(rest.substr(1), &a.port))) return false;
+    a.v6 = true;
+  } else if (std::count(text.begin(), text.end(), ':') == 1) {  // v4:port
+    const std::size_t colon = text.find(':');
+    host = text.substr(0, colon);
+    if (!parse_port(text.substr(colon + 1), &a.port)) return false;
+  } else {
+    a.v6 = text.find(':') != std::string::npos;  // a bare v6 address (no port)
+  }
+  if (::inet_pton(a.v6 ? AF_INET6 : AF_INET, host.c_str(), a.address.data()) != 1) return false;
+  *out = a;
+  return true;
+}
+
+bool sender_allowed(const std::vector<AllowedSender>& list, bool v6, const uint8_t* address,
+                    uint16_t port) {
+  if (list.empty()) return true;
+  const std::size_t n = v6 ? 16 : 4;
+  for (const AllowedSender& a : list) {
+    if (a.v6 != v6 || (a.port != 0 && a.port != port)) continue;
+    if (std::equal(address, address + n, a.address.begin())) return true;
+  }
+  return false;
 }
 
 bool SafetyParams::IsValid(std::string* error) const {

@@ -3,6 +3,8 @@
 // thread, status). Kept out of the core's public headers: the core has no sockets or processes.
 // config/skid-nmpcd.yaml and config/skid-sim.yaml document every key.
 #pragma once
+#include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -86,6 +88,24 @@ struct SafetyParams {
   bool IsValid(std::string* error) const;
 };
 
+// --- allow-list (daemon.allowed_senders, simulator.allowed_senders; docs/safety.md) ---------
+// One entry: an IP address with an optional UDP source port. "10.0.0.5" (any port),
+// "10.0.0.5:5000", "::1", "[::1]:5000". Numeric only (no DNS). With a port, another process on the
+// same host (another source port) is a foreign sender.
+struct AllowedSender {
+  bool v6 = false;
+  std::array<uint8_t, 16> address{};  // network byte order; IPv4 in the first 4 bytes
+  uint16_t port = 0;                  // 0: any source port
+};
+// False when `text` is not one of the forms above (port 1..65535, decimal, no sign).
+bool parse_allowed_sender(const std::string& text, AllowedSender* out);
+// The sender (address in network byte order: 4 bytes for IPv4, 16 for IPv6) is on the list, or
+// the list is empty (any sender).
+bool sender_allowed(const std::vector<AllowedSender>& list, bool v6, const uint8_t* address,
+                    uint16_t port);
+constexpr const char* kAllowedSenderRule =
+    "an IP address with an optional port (10.0.0.5, 10.0.0.5:5000, [::1]:5000)";
+
 // skid-nmpcd: sockets and the safety behaviour (its SafetyParams part, one definition).
 struct DaemonParams : SafetyParams {
   std::string bind_address = "127.0.0.1";   // local IPv4 address for the two input sockets
@@ -93,8 +113,9 @@ struct DaemonParams : SafetyParams {
   int wheel_port = 47602;                   // receives WHEEL_SPEEDS (low-level controller)
   std::string command_address = "127.0.0.1";  // WHEEL_COMMAND destination (low-level controller)
   int command_port = 47603;
-  // Source IPv4 addresses accepted on the input sockets; empty list = any sender. Others are
-  // dropped and counted as protocol::RejectReason::kForeignSender.
+  // Senders accepted on the input sockets (AllowedSender: address, optionally with the source
+  // port); empty list = any sender. Others are dropped and counted as
+  // protocol::RejectReason::kForeignSender.
   std::vector<std::string> allowed_senders = {"127.0.0.1"};
   double sequence_restart_timeout_s = 0.5;  // SequenceFilter::Params::restart_timeout_ns
   double min_pose_quality = 0.0;      // POSE with a lower quality is ignored (counted)

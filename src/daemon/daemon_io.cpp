@@ -81,9 +81,10 @@ bool resolve_addresses(const DaemonParams& d, std::string* error) {
     }
   }
   for (std::size_t i = 0; i < d.allowed_senders.size(); ++i) {
-    std::string e;
-    if (!UdpEndpoint::make_endpoint(d.allowed_senders[i], 0, &ep, &e)) {
-      *error = "daemon.allowed_senders[" + std::to_string(i) + "]: " + e;
+    AllowedSender a;  // as UdpEndpoint::open reads it
+    if (!parse_allowed_sender(d.allowed_senders[i], &a)) {
+      *error = "daemon.allowed_senders[" + std::to_string(i) + "]: '" + d.allowed_senders[i] +
+               "' is not " + kAllowedSenderRule;
       return false;
     }
   }

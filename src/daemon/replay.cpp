@@ -15,19 +15,9 @@ namespace {
 
 uint16_t be16(const uint8_t* p) { return static_cast<uint16_t>((p[0] << 8) | p[1]); }
 
-bool parse_ipv4(const std::string& s, uint32_t* out) {
-  unsigned a, b, c, d;
-  char tail;
-  if (std::sscanf(s.c_str(), "%u.%u.%u.%u%c", &a, &b, &c, &d, &tail) != 4 || a > 255 || b > 255 ||
-      c > 255 || d > 255)
-    return false;
-  *out = (a << 24) | (b << 16) | (c << 8) | d;
-  return true;
-}
-
 struct Udp {
   uint32_t src_ip = 0;
-  uint16_t dst_port = 0;
+  uint16_t src_port = 0, dst_port = 0;
   const uint8_t* data = nullptr;
   std::size_t size = 0;
 };
@@ -88,6 +78,7 @@ bool extract_udp(int linktype, const uint8_t* f, std::size_t n, Udp* u) {
   const std::size_t ulen = be16(udp + 4);
   if (ulen < 8 || ihl + ulen > total) return false;
   u->src_ip = (static_cast<uint32_t>(ip[12]) << 24) | (ip[13] << 16) | (ip[14] << 8) | ip[15];
+  u->src_port = be16(udp);
   u->dst_port = be16(udp + 2);
   u->data = udp + 8;
   u->size = ulen - 8;
@@ -133,16 +124,16 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
     return res;
   }
   PacketIntake intake(d, &core);
-  std::vector<uint32_t> allowed;
+  // The daemon's allow-list rule (address and optional source port; the config is validated).
+  std::vector<AllowedSender> allowed;
   for (const auto& s : d.allowed_senders) {
-    uint32_t a;
-    if (parse_ipv4(s, &a)) allowed.push_back(a);
+    AllowedSender a;
+    if (parse_allowed_sender(s, &a)) allowed.push_back(a);
   }
-  auto is_allowed = [&](uint32_t a) {
-    if (allowed.empty()) return true;
-    for (uint32_t b : allowed)
-      if (a == b) return true;
-    return false;
+  auto is_allowed = [&](uint32_t a, uint16_t port) {
+    const uint8_t b[4] = {static_cast<uint8_t>(a >> 24), static_cast<uint8_t>(a >> 16),
+                          static_cast<uint8_t>(a >> 8), static_cast<uint8_t>(a)};
+    return sender_allowed(allowed, false, b, port);
   };
 
   // First replayed command per input pair; first recorded one per pair and how many share it, in
@@ -211,7 +202,7 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
     ++res.udp_packets;
     const bool to_pose = u.dst_port == d.pose_port, to_wheel = u.dst_port == d.wheel_port;
     if (to_pose || to_wheel) {
-      if (!is_allowed(u.src_ip)) {
+      if (!is_allowed(u.src_ip, u.src_port)) {
         ++res.foreign;
         (to_pose ? intake.pose_counts() : intake.wheel_counts()).add(protocol::RejectReason::kForeignSender);
         continue;

@@ -80,10 +80,9 @@ bool UdpEndpoint::open(const std::string& address, uint16_t port,
   if (!make_endpoint(address, port, &ep, error)) return false;
   allowed_.clear();
   for (const auto& s : allowed) {
-    boost::system::error_code ec;
-    const auto a = asio::ip::make_address(s, ec);
-    if (ec) {
-      if (error) *error = "allowed sender '" + s + "' is not a numeric IP address";
+    AllowedSender a;
+    if (!parse_allowed_sender(s, &a)) {
+      if (error) *error = "allowed sender '" + s + "' is not " + kAllowedSenderRule;
       return false;
     }
     allowed_.push_back(a);
@@ -122,11 +121,11 @@ uint16_t UdpEndpoint::local_port() const {
   return ec ? 0 : ep.port();
 }
 
-bool UdpEndpoint::allowed(const asio::ip::address& a) const {
+bool UdpEndpoint::allowed(const udp::endpoint& from) const {
   if (allowed_.empty()) return true;
-  for (const auto& b : allowed_)
-    if (a == b) return true;
-  return false;
+  const asio::ip::address a = from.address();
+  if (a.is_v4()) return sender_allowed(allowed_, false, a.to_v4().to_bytes().data(), from.port());
+  return sender_allowed(allowed_, true, a.to_v6().to_bytes().data(), from.port());
 }
 
 bool UdpEndpoint::send_to(const void* data, std::size_t size, const udp::endpoint& to) {

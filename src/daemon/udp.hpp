@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "app_config.hpp"
 #include "rt.hpp"
 
 namespace skid {
@@ -41,7 +42,8 @@ class UdpEndpoint {
   static constexpr std::size_t kMaxDatagram = 1500;
 
   explicit UdpEndpoint(boost::asio::io_context& io) : socket_(io) {}
-  // Binds address:port (port 0: any free port). `allowed` are IPv4/IPv6 literals; empty = any.
+  // Binds address:port (port 0: any free port). `allowed`: AllowedSender entries (an address
+  // with an optional source port, app_config.hpp); empty = any.
   // receive_buffer_bytes > 0 asks for that SO_RCVBUF (receive_buffer_granted() is what the
   // kernel gave: Linux doubles the request for its bookkeeping, capped by net.core.rmem_max).
   bool open(const std::string& address, uint16_t port, const std::vector<std::string>& allowed,
@@ -62,7 +64,7 @@ class UdpEndpoint {
       const long len = receive(&rx, offset);
       if (len < 0) break;  // EAGAIN: the socket is empty
       ++datagrams_;
-      if (!allowed(from_.address())) {
+      if (!allowed(from_)) {
         ++foreign_;
         continue;
       }
@@ -86,13 +88,13 @@ class UdpEndpoint {
                             boost::asio::ip::udp::endpoint* ep, std::string* error);
 
  private:
-  bool allowed(const boost::asio::ip::address& a) const;
+  bool allowed(const boost::asio::ip::udp::endpoint& from) const;
   // One recvmsg into buf_ / from_; the length, or -1 when nothing is queued (or on an error).
   long receive(int64_t* rx_ns, const ClockOffset& offset);
   boost::asio::ip::udp::socket socket_;
   std::array<uint8_t, kMaxDatagram> buf_{};
   boost::asio::ip::udp::endpoint from_;
-  std::vector<boost::asio::ip::address> allowed_;
+  std::vector<AllowedSender> allowed_;
   long datagrams_ = 0, foreign_ = 0, send_errors_ = 0;
   int last_send_errno_ = 0;
   long kernel_dropped_ = 0, untimestamped_ = 0;
