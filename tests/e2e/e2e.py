@@ -4,7 +4,7 @@
     e2e.py SCENARIO --source-dir DIR --build-dir DIR
 
 Scenarios (each bounded, well under a minute): tracking, restart, inject, sigterm, stall,
-pose_outage, config.
+pose_outage, config, send_fault, freeze, daemon_restart, sim_freeze, impostor.
 Every process started here is stopped on every exit path (by its pid). Exit 0 = pass.
 """
 import argparse
@@ -698,6 +698,248 @@ def scenario_pose_outage(args):
         run.cleanup()
 
 
+# --- restart of the daemon, simulator freezes, impostor (docs/safety.md) ---------------------
+
+def bump_reference(args):
+    """config/trajectories/bump.csv as (t, x, y) rows: the reference of the daemon-restart
+    scenario, known here so that the nearest reference time can be computed independently."""
+    with open(os.path.join(args.source_dir, "config/trajectories/bump.csv")) as f:
+        lines = [l for l in f if l.strip() and not l.startswith("#")]
+    return [tuple(float(v) for v in l.split(",")) for l in lines[1:]]
+
+
+def nearest_time(ref, x, y, step_s=0.001):
+    """The reference time nearest to (x, y), on the samples linearly interpolated every step_s
+    (the daemon interpolates with cubic splines: on this path the two differ by mm)."""
+    best, best_t = 1e300, 0.0
+    for (t0, x0, y0), (t1, x1, y1) in zip(ref, ref[1:]):
+        n = max(1, int(round((t1 - t0) / step_s)))
+        for i in range(n):
+            a = i / n
+            d = (x0 + a * (x1 - x0) - x) ** 2 + (y0 + a * (y1 - y0) - y) ** 2
+            if d < best:
+                best, best_t = d, t0 + a * (t1 - t0)
+    return best_t, best ** 0.5
+
+
+def interp_ref(ref, t):
+    for (t0, x0, y0), (t1, x1, y1) in zip(ref, ref[1:]):
+        if t0 <= t <= t1:
+            a = (t - t0) / (t1 - t0)
+            return x0 + a * (x1 - x0), y0 + a * (y1 - y0)
+    return ref[-1][1], ref[-1][2]
+
+
+def run_blocks(rows, gap_s=0.1):
+    """The simulator's RUN rows (logged only while RUN commands drive it) split where they pause
+    for longer than gap_s: one block per stretch of RUN."""
+    run = [r for r in rows if r["mode"] == "run" and r["braking"] == 0]
+    blocks = []
+    for r in run:
+        if not blocks or r["time_s"] - blocks[-1][-1]["time_s"] > gap_s:
+            blocks.append([])
+        blocks[-1].append(r)
+    return blocks
+
+
+def scenario_daemon_restart(args):
+    """kill -9 of skid-nmpcd mid-trajectory, then fresh daemon processes against the still
+    running simulator (docs/safety.md, "Start gate"). join beginning: HOLD, no RUN command while
+    the platform is away from the trajectory's start; join nearest: it rejoins at the reference
+    time nearest to the platform and tracks from there."""
+    traj = os.path.join(args.source_dir, "config/trajectories/bump.csv")
+    run = Run(args, "daemon-restart", f"trajectory: {{name: {traj}}}\n")
+    nearest_yaml = os.path.join(run.dir, "nearest.yaml")
+    with open(nearest_yaml, "w") as f:
+        f.write("daemon: {start: {join: nearest}}\n")
+    base_cmd = run.daemon_cmd
+    try:
+        csv_path = os.path.join(run.dir, "sim.csv")
+        sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "1000"])
+        d1 = run.start_daemon()
+        check(run.wait_log(d1, "-> RUN", 30), "first daemon reaches RUN")
+        time.sleep(12.0)  # the 8 s ramp, then cruising at ~0.3 m/s: metres from the start
+        d1.kill()  # SIGKILL: no STOP, no summary; the simulator brakes on its command timeout
+        d1.wait()
+        time.sleep(0.5)
+        # A fresh process, join beginning (the shipped default): HOLD, never RUN.
+        d2 = run.start_daemon()
+        check(run.wait_log(d2, "start_position_error", 20), "fresh daemon (join beginning) refuses: start_position_error")
+        time.sleep(3.0)
+        check(run.stop(d2) == 0, "it exits 0 on SIGTERM")
+        s2 = load(run.daemon_json)
+        max_err = shipped_value(args, "daemon.start.max_position_error_m")
+        check(all(m["to"] != "RUN" for m in s2["mode_changes"]),
+              f"no RUN in {s2['cycles']} cycles ({[m['to'] for m in s2['mode_changes']]})")
+        g = s2["gate"]
+        check(g["last_reason"] == "start_position_error" and g["last_position_error_m"] > max_err
+              and g["blocked_cycles"] > 1000,
+              f"held by the start gate: {g['blocked_cycles']} cycles, {g['last_position_error_m']:.2f} m from "
+              f"the start (> {max_err} m)")
+        # A fresh process with join nearest: rejoins where the platform stands.
+        run.daemon_cmd = lambda: base_cmd() + ["--config", nearest_yaml]
+        d3 = run.start_daemon()
+        check(run.wait_log(d3, "-> RUN", 30), "fresh daemon (join nearest) reaches RUN")
+        time.sleep(5.0)
+        check(run.stop(d3) == 0, "it exits 0 on SIGTERM")
+        time.sleep(0.3)
+        check(run.stop(sim) == 0, "simulator exits 0")
+        s3 = load(run.daemon_json)
+        rows = sim_rows(csv_path)
+        blocks = run_blocks(rows)
+        check(len(blocks) == 2, f"RUN commands reached the simulator in 2 stretches: the first daemon's and "
+                                f"the join-nearest daemon's ({len(blocks)}), none from the join-beginning one")
+        ref = bump_reference(args)
+        start_x, start_y = ref[0][1], ref[0][2]
+        rest = blocks[1][0]  # the platform when the rejoining daemon's first RUN command arrived
+        away = ((rest["true_x"] - start_x) ** 2 + (rest["true_y"] - start_y) ** 2) ** 0.5
+        check(away > max_err, f"the platform stood {away:.2f} m from the trajectory's start (> {max_err} m) "
+                              "while the join-beginning daemon held")
+        check(abs(g["last_position_error_m"] - away) < 0.1,
+              f"the gate's distance {g['last_position_error_m']:.2f} m is the platform's ({away:.2f} m, +-0.1 m: "
+              "estimate and VSLAM noise)")
+        started = [m for m in s3["mode_changes"] if m["to"] == "RUN"][0]
+        t_near, d_near = nearest_time(ref, rest["true_x"], rest["true_y"])
+        # Tolerance 0.2 s: the join table's 10 ms, and the estimated position (VSLAM noise 1 cm,
+        # fix_gain 0.2, 60 ms latency compensated) within ~5 cm along a path at ~0.3 m/s.
+        check(abs(started["trajectory_time_s"] - t_near) <= 0.2,
+              f"rejoined at trajectory time {started['trajectory_time_s']:.3f} s, the nearest reference time is "
+              f"{t_near:.3f} s ({d_near:.3f} m from the platform; tolerance 0.2 s)")
+        # Tracks from there: the daemon's reference is the join time plus the time in RUN (the
+        # simulator scores against its own schedule, which the restarts put behind).
+        b = blocks[1]
+        errs = []
+        for r in b:
+            tr = started["trajectory_time_s"] + (r["time_s"] - b[0]["time_s"])
+            x, y = interp_ref(ref, tr)
+            errs.append(((r["true_x"] - x) ** 2 + (r["true_y"] - y) ** 2) ** 0.5)
+        last = errs[len(errs) // 2:]
+        rms = (sum(e * e for e in last) / len(last)) ** 0.5
+        check(len(b) > 3000 and rms < 0.05,
+              f"tracks after the rejoin: position RMS {rms * 100:.1f} cm over the last {len(last) / 1000:.1f} s "
+              "(bound 5 cm; fault-free tracking is ~1-2 cm)")
+        check_run_commands(args, rows)
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+def scenario_sim_freeze(args):
+    """The simulator (low-level loop, wheel speeds and VSLAM) frozen by SIGSTOP for 30 ms, 300 ms
+    and 3 s: the reaction of docs/safety.md's fault table each time. 30 ms: RUN goes on, on the
+    plan's predicted wheel speeds (no mode change). 300 ms and 3 s: DECEL at wheel_predict_s,
+    STOP at wheel_timeout_s, measured from the newest wheel sample's receive time (the kernel's),
+    <= wheel_timeout_s + 2 control periods; RUN again only through recovery."""
+    run = Run(args, "sim-freeze")
+    try:
+        csv_path = os.path.join(run.dir, "sim.csv")
+        sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "1000"])
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        freezes = []
+        for freeze_s in (0.03, 0.3, 3.0):
+            time.sleep(3.0)
+            a = time.monotonic_ns()
+            sim.send_signal(signal.SIGSTOP)
+            time.sleep(freeze_s)
+            b = time.monotonic_ns()
+            sim.send_signal(signal.SIGCONT)
+            freezes.append((freeze_s, a, b))
+        time.sleep(3.0)
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(sim) == 0, "simulator exits 0")
+        s = load(run.daemon_json)
+        base = s["start_monotonic_ns"]
+        ch = s["mode_changes"]
+        print("  mode changes:", [(round(m["time_s"], 3), m["to"], m["reason"], m["wheel_age_s"]) for m in ch])
+        predict = shipped_value(args, "daemon.wheel_predict_s")
+        timeout = 0.1  # wheel_timeout_s of Run's test.yaml
+        period = 1.0 / shipped_value(args, "daemon.control_rate_hz")
+        hold = 0.3  # recovery_hold_s of Run's test.yaml
+        for freeze_s, a, b in freezes:
+            lo, hi = (a - base) * 1e-9, (b - base) * 1e-9 + 1.0
+            mine = [m for m in ch if lo - 0.01 <= m["time_s"] <= hi + hold]
+            seq = [(m["to"], m["reason"]) for m in mine]
+            if freeze_s < predict:
+                # (a loaded machine could stretch the freeze past wheel_predict_s: then it is a
+                # longer freeze, and the checks below would apply; not seen here)
+                check(not seq, f"{freeze_s * 1000:.0f} ms freeze: RUN on, no mode change ({seq})")
+                continue
+            check(seq[:3] == [("DECEL", "wheel_speeds_late"), ("STOP", "wheel_speeds_timeout"), ("RUN", "recovered")],
+                  f"{freeze_s * 1000:.0f} ms freeze: DECEL (late), STOP (timeout), RUN (recovered): {seq}")
+            decel, stop, back = mine[0], mine[1], mine[2]
+            check(predict < decel["wheel_age_s"] <= predict + 2 * period,
+                  f"  DECEL when the newest wheel sample was {decel['wheel_age_s'] * 1000:.1f} ms old "
+                  f"(wheel_predict_s {predict * 1000:.0f} ms + 2 periods)")
+            check(timeout < stop["wheel_age_s"] <= timeout + 2 * period,
+                  f"  STOP when the newest wheel sample was {stop['wheel_age_s'] * 1000:.1f} ms old "
+                  f"(wheel_timeout_s {timeout * 1000:.0f} ms + 2 periods)")
+            check(back["time_s"] - (b - base) * 1e-9 >= hold - 0.01,
+                  f"  RUN again {back['time_s'] - (b - base) * 1e-9:.2f} s after SIGCONT (>= recovery_hold_s {hold} s)")
+        check(len([m for m in ch if m["to"] == "STOP" and m["reason"] != "signal"]) == 2,
+              "two STOPs in all (the 300 ms and 3 s freezes)")
+        check_run_commands(args, sim_rows(csv_path))
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+def scenario_impostor(args):
+    """Senders listed with their port (docs/safety.md, "Senders"): a process on the same host
+    but another port, with higher sequence numbers, sends WHEEL_SPEEDS and POSE at 1 kHz; it is
+    dropped as a foreign sender and the genuine simulator keeps the stream (no sequence restart,
+    no mode change, tracking intact)."""
+    run = Run(args, "impostor")
+    ports_yaml = os.path.join(run.dir, "ports.yaml")
+    with open(ports_yaml, "w") as f:  # the simulator sends from its command socket
+        f.write(f"daemon: {{allowed_senders: ['127.0.0.1:{run.cmd_port}']}}\n")
+    base_cmd = run.daemon_cmd
+    run.daemon_cmd = lambda: base_cmd() + ["--config", ports_yaml]
+    try:
+        csv_path = os.path.join(run.dir, "sim.csv")
+        sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "1000"])
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        time.sleep(1.0)
+        imp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        imp.bind(("127.0.0.1", 0))
+        check(imp.getsockname()[1] != run.cmd_port, f"impostor on 127.0.0.1:{imp.getsockname()[1]}")
+        now = time.monotonic_ns
+        sent, t0, seq = 0, time.monotonic(), 10 ** 9
+        while time.monotonic() - t0 < 3.0:
+            seq += 1
+            imp.sendto(packet(WHEELS, seq, wheel_payload([0.7, 0.1, 0.1, 0.7], now())), ("127.0.0.1", run.wheel_port))
+            imp.sendto(packet(POSE, seq, pose_payload(5.0, -3.0, 1.0, now())), ("127.0.0.1", run.pose_port))
+            sent += 1
+            time.sleep(0.001)
+        imp.close()
+        time.sleep(1.0)
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(sim) == 0, "simulator exits 0")
+        s, sm = load(run.daemon_json), load(sim.json)
+        for stream in ("pose", "wheel_speeds"):
+            got = s["packets"][stream]["rejected"]["foreign_sender"]
+            check(0.9 * sent <= got <= sent, f"{stream}: {got} of {sent} impostor datagrams dropped as foreign")
+        check(s["sequence"]["wheel_restarts"] == 0 and s["sequence"]["pose_restarts"] == 0,
+              "no sequence restart: the genuine stream kept its numbers")
+        acc = s["packets"]["wheel_speeds"]["accepted"]
+        check(acc <= sm["simulator"]["wheel_speeds_sent"], f"accepted {acc} wheel samples <= the simulator's sent")
+        reasons = [m["reason"] for m in s["mode_changes"]]
+        check(reasons == ["started", "signal"], f"no mode change ({reasons})")
+        mx = sm["trajectories"][0]["position_error_m"]["max"]
+        check(mx < 0.09, f"tracking intact (max error {mx:.3f} m; the impostor's pose is metres away)")
+        check_run_commands(args, sim_rows(csv_path))
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
 def scenario_config(args):
     """--check-config validates only (0); a bad value exits 78 with the key named."""
     run = Run(args, "config")
@@ -746,7 +988,8 @@ def scenario_config(args):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario", choices=["tracking", "restart", "inject", "sigterm", "stall", "config",
-                                         "pose_outage", "send_fault", "freeze"])
+                                         "pose_outage", "send_fault", "freeze", "daemon_restart", "sim_freeze",
+                                         "impostor"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking: run length")
