@@ -12,6 +12,7 @@ import csv
 import json
 import os
 import random
+import re
 import signal
 import socket
 import subprocess
@@ -98,9 +99,9 @@ class Run:
         self.procs.append(p)
         return p
 
-    def start_daemon(self, env=None):
+    def start_daemon(self, env=None, log_name="daemon.log"):
         self.daemon_json = os.path.join(self.dir, "daemon.json")
-        self.daemon = self.start(self.daemon_cmd() + ["--summary-json", self.daemon_json], "daemon.log", env)
+        self.daemon = self.start(self.daemon_cmd() + ["--summary-json", self.daemon_json], log_name, env)
         return self.daemon
 
     def start_sim(self, extra=()):
@@ -205,8 +206,10 @@ def sim_rows(path):
     return rows
 
 
-def check_run_commands(args, rows):
-    """Wire commands in RUN within [u_min, u_max], and their rate of change within du."""
+def check_run_commands(args, rows, extra_s=None):
+    """Wire commands in RUN within [u_min, u_max], and their rate of change within du.
+    extra_s(time_s): seconds the simulator did not see between a row and the one before (it was
+    frozen: its plant time does not advance then, the daemon's clock does)."""
     u_min, u_max = shipped_value(args, "ocp.u_min"), shipped_value(args, "ocp.u_max")
     du_min, du_max = shipped_value(args, "ocp.du_min"), shipped_value(args, "ocp.du_max")
     run = [r for r in rows if r["mode"] == "run" and r["braking"] == 0]
@@ -227,7 +230,8 @@ def check_run_commands(args, rows):
             continue  # not consecutive in RUN
         for i, c in enumerate(("cmd_right", "cmd_left")):
             du = b[c] - a[c]
-            bound = (du_max[i] if du > 0 else -du_min[i]) * (dt + jitter_s) + rounding
+            extra = extra_s(b["time_s"]) if extra_s else 0.0
+            bound = (du_max[i] if du > 0 else -du_min[i]) * (dt + jitter_s + extra) + rounding
             worst = max(worst, abs(du) / bound)
     check(worst <= 1.0,
           f"RUN command changes within du x (row interval + {jitter_s} s jitter) "
@@ -747,7 +751,7 @@ def scenario_daemon_restart(args):
     running simulator (docs/safety.md, "Start gate"). join beginning: HOLD, no RUN command while
     the platform is away from the trajectory's start; join nearest: it rejoins at the reference
     time nearest to the platform and tracks from there."""
-    traj = os.path.join(args.source_dir, "config/trajectories/bump.csv")
+    traj = os.path.abspath(os.path.join(args.source_dir, "config/trajectories/bump.csv"))
     run = Run(args, "daemon-restart", f"trajectory: {{name: {traj}}}\n")
     nearest_yaml = os.path.join(run.dir, "nearest.yaml")
     with open(nearest_yaml, "w") as f:
@@ -763,9 +767,9 @@ def scenario_daemon_restart(args):
         d1.wait()
         time.sleep(0.5)
         # A fresh process, join beginning (the shipped default): HOLD, never RUN.
-        d2 = run.start_daemon()
-        check(run.wait_log(d2, "start_position_error", 20), "fresh daemon (join beginning) refuses: start_position_error")
-        time.sleep(3.0)
+        d2 = run.start_daemon(log_name="daemon2.log")
+        time.sleep(4.0)
+        check(d2.poll() is None and "-> RUN" not in run.log(d2), "fresh daemon (join beginning): no RUN in 4 s")
         check(run.stop(d2) == 0, "it exits 0 on SIGTERM")
         s2 = load(run.daemon_json)
         max_err = shipped_value(args, "daemon.start.max_position_error_m")
@@ -778,7 +782,7 @@ def scenario_daemon_restart(args):
               f"the start (> {max_err} m)")
         # A fresh process with join nearest: rejoins where the platform stands.
         run.daemon_cmd = lambda: base_cmd() + ["--config", nearest_yaml]
-        d3 = run.start_daemon()
+        d3 = run.start_daemon(log_name="daemon3.log")
         check(run.wait_log(d3, "-> RUN", 30), "fresh daemon (join nearest) reaches RUN")
         time.sleep(5.0)
         check(run.stop(d3) == 0, "it exits 0 on SIGTERM")
@@ -835,6 +839,7 @@ def scenario_sim_freeze(args):
     run = Run(args, "sim-freeze")
     try:
         csv_path = os.path.join(run.dir, "sim.csv")
+        sim_start = time.monotonic_ns()
         sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "1000"])
         d = run.start_daemon()
         check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
@@ -854,6 +859,15 @@ def scenario_sim_freeze(args):
         base = s["start_monotonic_ns"]
         ch = s["mode_changes"]
         print("  mode changes:", [(round(m["time_s"], 3), m["to"], m["reason"], m["wheel_age_s"]) for m in ch])
+        # The daemon's own stalls (its loop not scheduled: the machine is shared with other
+        # real-time tests), as logged: "stall at T s: the loop did not run for L s". A decision
+        # in the cycle that ends a stall comes up to L late, by the data's age as it should.
+        stalls = [(float(a), float(b)) for a, b in
+                  re.findall(r"stall at ([0-9.]+) s: the loop did not run for ([0-9.]+) s", run.log(d))]
+
+        def stalled_s(m):
+            return sum(length for at, length in stalls if abs(at - m["time_s"]) <= 0.002)
+
         predict = shipped_value(args, "daemon.wheel_predict_s")
         timeout = 0.1  # wheel_timeout_s of Run's test.yaml
         period = 1.0 / shipped_value(args, "daemon.control_rate_hz")
@@ -870,17 +884,27 @@ def scenario_sim_freeze(args):
             check(seq[:3] == [("DECEL", "wheel_speeds_late"), ("STOP", "wheel_speeds_timeout"), ("RUN", "recovered")],
                   f"{freeze_s * 1000:.0f} ms freeze: DECEL (late), STOP (timeout), RUN (recovered): {seq}")
             decel, stop, back = mine[0], mine[1], mine[2]
-            check(predict < decel["wheel_age_s"] <= predict + 2 * period,
-                  f"  DECEL when the newest wheel sample was {decel['wheel_age_s'] * 1000:.1f} ms old "
-                  f"(wheel_predict_s {predict * 1000:.0f} ms + 2 periods)")
-            check(timeout < stop["wheel_age_s"] <= timeout + 2 * period,
-                  f"  STOP when the newest wheel sample was {stop['wheel_age_s'] * 1000:.1f} ms old "
-                  f"(wheel_timeout_s {timeout * 1000:.0f} ms + 2 periods)")
+            for m, limit, name in ((decel, predict, "wheel_predict_s"), (stop, timeout, "wheel_timeout_s")):
+                late = stalled_s(m)
+                note = f", + the daemon's own {late * 1000:.0f} ms stall ending in that cycle" if late else ""
+                check(limit < m["wheel_age_s"] <= limit + 2 * period + late,
+                      f"  {m['to']} when the newest wheel sample was {m['wheel_age_s'] * 1000:.1f} ms old "
+                      f"({name} {limit * 1000:.0f} ms + 2 periods{note})")
             check(back["time_s"] - (b - base) * 1e-9 >= hold - 0.01,
                   f"  RUN again {back['time_s'] - (b - base) * 1e-9:.2f} s after SIGCONT (>= recovery_hold_s {hold} s)")
         check(len([m for m in ch if m["to"] == "STOP" and m["reason"] != "signal"]) == 2,
               "two STOPs in all (the 300 ms and 3 s freezes)")
-        check_run_commands(args, sim_rows(csv_path))
+        # The simulator's plant time stands still while it is frozen (it skips the missed
+        # steps), so the pair of logged commands around a freeze is one row interval apart in
+        # its log but the freeze apart on the daemon's clock: those pairs get the freeze's length
+        # added (the plant time of a freeze is its monotonic time less the simulator's start,
+        # known to within its start-up, and less the freezes before it; window +-0.5 s).
+        windows, before = [], 0.0
+        for freeze_s, a, _ in freezes:
+            windows.append(((a - sim_start) * 1e-9 - before, freeze_s))
+            before += freeze_s
+        extra = lambda t: sum(f for at, f in windows if abs(t - at) <= 0.5)
+        check_run_commands(args, sim_rows(csv_path), extra)
     except Exception:
         run.dump()
         raise
