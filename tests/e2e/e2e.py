@@ -712,11 +712,14 @@ def bump_reference(args):
     return [tuple(float(v) for v in l.split(",")) for l in lines[1:]]
 
 
-def nearest_time(ref, x, y, step_s=0.001):
-    """The reference time nearest to (x, y), on the samples linearly interpolated every step_s
-    (the daemon interpolates with cubic splines: on this path the two differ by mm)."""
+def nearest_time(ref, x, y, step_s=0.001, t_lo=-1e300, t_hi=1e300):
+    """The reference time nearest to (x, y) within [t_lo, t_hi], on the samples linearly
+    interpolated every step_s (the daemon interpolates with cubic splines: on this path the two
+    differ by mm). Returns (time, distance)."""
     best, best_t = 1e300, 0.0
     for (t0, x0, y0), (t1, x1, y1) in zip(ref, ref[1:]):
+        if t1 < t_lo or t0 > t_hi:
+            continue
         n = max(1, int(round((t1 - t0) / step_s)))
         for i in range(n):
             a = i / n
@@ -809,19 +812,24 @@ def scenario_daemon_restart(args):
         check(abs(started["trajectory_time_s"] - t_near) <= 0.2,
               f"rejoined at trajectory time {started['trajectory_time_s']:.3f} s, the nearest reference time is "
               f"{t_near:.3f} s ({d_near:.3f} m from the platform; tolerance 0.2 s)")
-        # Tracks from there: the daemon's reference is the join time plus the time in RUN (the
-        # simulator scores against its own schedule, which the restarts put behind).
+        # Tracks from there: on the path (distance to the nearest reference point, every 0.1 s of
+        # the stretch) and moving along it. (Against the schedule it starts behind: from rest, the
+        # reference moving at cruise speed, as after any recovery; docs/safety.md.)
         b = blocks[1]
-        errs = []
-        for r in b:
-            tr = started["trajectory_time_s"] + (r["time_s"] - b[0]["time_s"])
-            x, y = interp_ref(ref, tr)
-            errs.append(((r["true_x"] - x) ** 2 + (r["true_y"] - y) ** 2) ** 0.5)
-        last = errs[len(errs) // 2:]
-        rms = (sum(e * e for e in last) / len(last)) ** 0.5
-        check(len(b) > 3000 and rms < 0.05,
-              f"tracks after the rejoin: position RMS {rms * 100:.1f} cm over the last {len(last) / 1000:.1f} s "
-              "(bound 5 cm; fault-free tracking is ~1-2 cm)")
+        t_join = started["trajectory_time_s"]
+        off, progress = [], t_join
+        for r in b[::100]:
+            t, dist = nearest_time(ref, r["true_x"], r["true_y"], 0.002, t_join - 1.0, t_join + 15.0)
+            off.append(dist)
+            progress = t
+        rms = (sum(e * e for e in off) / len(off)) ** 0.5
+        # Bounds: fault-free tracking here is ~1-2 cm RMS (README), 5 cm RMS / 10 cm max leaves
+        # room for the start from rest on a loaded machine.
+        check(len(b) > 3000 and rms < 0.05 and max(off) < 0.1,
+              f"tracks after the rejoin: {rms * 100:.1f} cm RMS, {max(off) * 100:.1f} cm max from the path over "
+              f"{len(b) / 1000:.1f} s (bounds 5 / 10 cm)")
+        check(progress - t_join > 2.0,
+              f"and along it: from reference time {t_join:.2f} s to {progress:.2f} s (> 2 s of the path)")
         check_run_commands(args, rows)
     except Exception:
         run.dump()
