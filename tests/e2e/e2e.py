@@ -885,9 +885,16 @@ def scenario_sim_freeze(args):
             mine = [m for m in ch if lo - 0.01 <= m["time_s"] <= hi + hold]
             seq = [(m["to"], m["reason"]) for m in mine]
             if freeze_s < predict:
-                # (a loaded machine could stretch the freeze past wheel_predict_s: then it is a
-                # longer freeze, and the checks below would apply; not seen here)
-                check(not seq, f"{freeze_s * 1000:.0f} ms freeze: RUN on, no mode change ({seq})")
+                if not seq:
+                    check(True, f"{freeze_s * 1000:.0f} ms freeze: RUN on, no mode change")
+                    continue
+                # A loaded machine can stretch the freeze (the simulator rescheduled late after
+                # SIGCONT): then the data really was older than wheel_predict_s, and the reaction
+                # must say so. Not seen in 3 runs here.
+                check(mine[0]["to"] == "DECEL" and mine[0]["wheel_age_s"] > predict,
+                      f"{freeze_s * 1000:.0f} ms freeze stretched to a newest sample "
+                      f"{mine[0]['wheel_age_s'] * 1000:.0f} ms old: {seq}")
+                print("  note: the 30 ms freeze was stretched past wheel_predict_s by scheduling")
                 continue
             check(seq[:3] == [("DECEL", "wheel_speeds_late"), ("STOP", "wheel_speeds_timeout"), ("RUN", "recovered")],
                   f"{freeze_s * 1000:.0f} ms freeze: DECEL (late), STOP (timeout), RUN (recovered): {seq}")
@@ -900,8 +907,10 @@ def scenario_sim_freeze(args):
                       f"({name} {limit * 1000:.0f} ms + 2 periods{note})")
             check(back["time_s"] - (b - base) * 1e-9 >= hold - 0.01,
                   f"  RUN again {back['time_s'] - (b - base) * 1e-9:.2f} s after SIGCONT (>= recovery_hold_s {hold} s)")
-        check(len([m for m in ch if m["to"] == "STOP" and m["reason"] != "signal"]) == 2,
-              "two STOPs in all (the 300 ms and 3 s freezes)")
+        windows_s = [((a - base) * 1e-9, (b - base) * 1e-9 + 0.2) for _, a, b in freezes]
+        stray = [m for m in ch if m["to"] in ("STOP", "DECEL") and m["reason"] != "signal"
+                 and not any(lo <= m["time_s"] <= hi for lo, hi in windows_s)]
+        check(not stray, f"no DECEL or STOP outside the freezes ({stray})")
         # The simulator's plant time stands still while it is frozen (it skips the missed
         # steps), so the pair of logged commands around a freeze is one row interval apart in
         # its log but the freeze apart on the daemon's clock: those pairs get the freeze's length
