@@ -782,7 +782,8 @@ TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
   EXPECT_EQ(apply_error("daemon: {bind_address: localhost}"),
             "daemon.bind_address: must be an IPv4 address like 127.0.0.1, got 'localhost'");
   EXPECT_EQ(apply_error("daemon: {allowed_senders: [127.0.0.1, 10.0.0.256]}"),
-            "daemon.allowed_senders[1]: must be an IPv4 address like 127.0.0.1, got '10.0.0.256'");
+            "daemon.allowed_senders[1]: must be an IP address with an optional port (10.0.0.5, 10.0.0.5:5000, "
+            "[::1]:5000), got '10.0.0.256'");
   EXPECT_EQ(apply_error("daemon: {control_rate_hz: 0}"),
             "daemon.control_rate_hz: must be in (0, 10000], got 0");
   EXPECT_EQ(apply_error("daemon: {pose_timeout_s: -1}"),
