@@ -793,9 +793,13 @@ def scenario_daemon_restart(args):
         check(run.stop(sim) == 0, "simulator exits 0")
         s3 = load(run.daemon_json)
         rows = sim_rows(csv_path)
-        blocks = run_blocks(rows)
-        check(len(blocks) == 2, f"RUN commands reached the simulator in 2 stretches: the first daemon's and "
-                                f"the join-nearest daemon's ({len(blocks)}), none from the join-beginning one")
+        # Split where RUN pauses for > 2 s: a stall of a loaded machine (up to ~0.5 s seen) does
+        # not split a daemon's stretch; the join-beginning daemon's 4 s must be one gap.
+        blocks = run_blocks(rows, gap_s=2.0)
+        check(len(blocks) == 2 and blocks[1][0]["time_s"] - blocks[0][-1]["time_s"] >= 4.0,
+              f"RUN commands reached the simulator in 2 stretches, the first daemon's and the join-nearest "
+              f"daemon's ({len(blocks)}), with no RUN for >= 4 s between (the join-beginning daemon's run: "
+              f"{blocks[1][0]['time_s'] - blocks[0][-1]['time_s'] if len(blocks) > 1 else 0:.2f} s)")
         ref = bump_reference(args)
         start_x, start_y = ref[0][1], ref[0][2]
         rest = blocks[1][0]  # the platform when the rejoining daemon's first RUN command arrived
