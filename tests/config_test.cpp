@@ -158,6 +158,7 @@ FieldText fields(const AppConfig& c) {
   put("daemon.start.max_position_error_m", c.daemon.start.max_position_error_m);
   put("daemon.start.max_heading_error_rad", c.daemon.start.max_heading_error_rad);
   put("daemon.start.join", c.daemon.start.join);
+  put("daemon.recovery.clock", c.daemon.recovery.clock);
   put("daemon.sequence_restart_timeout_s", c.daemon.sequence_restart_timeout_s);
   put("daemon.min_pose_quality", c.daemon.min_pose_quality);
   put("daemon.limits.max_abs_position_m", c.daemon.limits.max_abs_position_m);
@@ -433,6 +434,7 @@ daemon:
   decel_rad_s2: 0.1
   wheel_predict_s: 0.02
   start: {max_position_error_m: 0.4, max_heading_error_rad: 0.3, join: nearest}
+  recovery: {clock: catch_up}
   sequence_restart_timeout_s: 0.8
   min_pose_quality: 0.3
   limits: {max_abs_position_m: 500, max_abs_heading_rad: 100, max_abs_wheel_speed_rad_s: 10,
@@ -566,6 +568,7 @@ simulator:
   EXPECT_EQ(d.wheel_timeout_s, 0.03);
   EXPECT_EQ(d.max_consecutive_failures, 20);
   EXPECT_EQ(d.recovery_hold_s, 0.7);
+  EXPECT_EQ(d.recovery.clock, RecoveryClock::kCatchUp);
   EXPECT_EQ(d.decel_rad_s2, 0.1);
   EXPECT_EQ(d.sequence_restart_timeout_s, 0.8);
   EXPECT_EQ(d.min_pose_quality, 0.3);
@@ -794,7 +797,8 @@ TEST(Config, OutOfRangeNamesTheKeyAndTheBound) {
   EXPECT_EQ(apply_error("daemon: {bind_address: localhost}"),
             "daemon.bind_address: must be an IPv4 address like 127.0.0.1, got 'localhost'");
   EXPECT_EQ(apply_error("daemon: {allowed_senders: [127.0.0.1, 10.0.0.256]}"),
-            "daemon.allowed_senders[1]: must be an IPv4 address like 127.0.0.1, got '10.0.0.256'");
+            "daemon.allowed_senders[1]: must be an IP address with an optional port (10.0.0.5, 10.0.0.5:5000, "
+            "[::1]:5000), got '10.0.0.256'");
   EXPECT_EQ(apply_error("daemon: {control_rate_hz: 0}"),
             "daemon.control_rate_hz: must be in (0, 10000], got 0");
   EXPECT_EQ(apply_error("daemon: {pose_timeout_s: -1}"),

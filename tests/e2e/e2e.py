@@ -4,7 +4,7 @@
     e2e.py SCENARIO --source-dir DIR --build-dir DIR
 
 Scenarios (each bounded, well under a minute): tracking, restart, inject, sigterm, stall,
-pose_outage, config.
+pose_outage, config, send_fault, freeze, daemon_restart, sim_freeze, impostor.
 Every process started here is stopped on every exit path (by its pid). Exit 0 = pass.
 """
 import argparse
@@ -12,6 +12,7 @@ import csv
 import json
 import os
 import random
+import re
 import signal
 import socket
 import subprocess
@@ -98,9 +99,9 @@ class Run:
         self.procs.append(p)
         return p
 
-    def start_daemon(self, env=None):
+    def start_daemon(self, env=None, log_name="daemon.log"):
         self.daemon_json = os.path.join(self.dir, "daemon.json")
-        self.daemon = self.start(self.daemon_cmd() + ["--summary-json", self.daemon_json], "daemon.log", env)
+        self.daemon = self.start(self.daemon_cmd() + ["--summary-json", self.daemon_json], log_name, env)
         return self.daemon
 
     def start_sim(self, extra=()):
@@ -205,8 +206,10 @@ def sim_rows(path):
     return rows
 
 
-def check_run_commands(args, rows):
-    """Wire commands in RUN within [u_min, u_max], and their rate of change within du."""
+def check_run_commands(args, rows, extra_s=None):
+    """Wire commands in RUN within [u_min, u_max], and their rate of change within du.
+    extra_s(time_s): seconds the simulator did not see between a row and the one before (it was
+    frozen: its plant time does not advance then, the daemon's clock does)."""
     u_min, u_max = shipped_value(args, "ocp.u_min"), shipped_value(args, "ocp.u_max")
     du_min, du_max = shipped_value(args, "ocp.du_min"), shipped_value(args, "ocp.du_max")
     run = [r for r in rows if r["mode"] == "run" and r["braking"] == 0]
@@ -227,7 +230,8 @@ def check_run_commands(args, rows):
             continue  # not consecutive in RUN
         for i, c in enumerate(("cmd_right", "cmd_left")):
             du = b[c] - a[c]
-            bound = (du_max[i] if du > 0 else -du_min[i]) * (dt + jitter_s) + rounding
+            extra = extra_s(b["time_s"]) if extra_s else 0.0
+            bound = (du_max[i] if du > 0 else -du_min[i]) * (dt + jitter_s + extra) + rounding
             worst = max(worst, abs(du) / bound)
     check(worst <= 1.0,
           f"RUN command changes within du x (row interval + {jitter_s} s jitter) "
@@ -718,6 +722,289 @@ def scenario_pose_outage(args):
         run.cleanup()
 
 
+# --- restart of the daemon, simulator freezes, impostor (docs/safety.md) ---------------------
+
+def bump_reference(args):
+    """config/trajectories/bump.csv as (t, x, y) rows: the reference of the daemon-restart
+    scenario, known here so that the nearest reference time can be computed independently."""
+    with open(os.path.join(args.source_dir, "config/trajectories/bump.csv")) as f:
+        lines = [l for l in f if l.strip() and not l.startswith("#")]
+    return [tuple(float(v) for v in l.split(",")) for l in lines[1:]]
+
+
+def nearest_time(ref, x, y, step_s=0.001, t_lo=-1e300, t_hi=1e300):
+    """The reference time nearest to (x, y) within [t_lo, t_hi], on the samples linearly
+    interpolated every step_s (the daemon interpolates with cubic splines: on this path the two
+    differ by mm). Returns (time, distance)."""
+    best, best_t = 1e300, 0.0
+    for (t0, x0, y0), (t1, x1, y1) in zip(ref, ref[1:]):
+        if t1 < t_lo or t0 > t_hi:
+            continue
+        n = max(1, int(round((t1 - t0) / step_s)))
+        for i in range(n):
+            a = i / n
+            d = (x0 + a * (x1 - x0) - x) ** 2 + (y0 + a * (y1 - y0) - y) ** 2
+            if d < best:
+                best, best_t = d, t0 + a * (t1 - t0)
+    return best_t, best ** 0.5
+
+
+def interp_ref(ref, t):
+    for (t0, x0, y0), (t1, x1, y1) in zip(ref, ref[1:]):
+        if t0 <= t <= t1:
+            a = (t - t0) / (t1 - t0)
+            return x0 + a * (x1 - x0), y0 + a * (y1 - y0)
+    return ref[-1][1], ref[-1][2]
+
+
+def run_blocks(rows, gap_s=0.1):
+    """The simulator's RUN rows (logged only while RUN commands drive it) split where they pause
+    for longer than gap_s: one block per stretch of RUN."""
+    run = [r for r in rows if r["mode"] == "run" and r["braking"] == 0]
+    blocks = []
+    for r in run:
+        if not blocks or r["time_s"] - blocks[-1][-1]["time_s"] > gap_s:
+            blocks.append([])
+        blocks[-1].append(r)
+    return blocks
+
+
+def scenario_daemon_restart(args):
+    """kill -9 of skid-nmpcd mid-trajectory, then fresh daemon processes against the still
+    running simulator (docs/safety.md, "Start gate"). join beginning: HOLD, no RUN command while
+    the platform is away from the trajectory's start; join nearest: it rejoins at the reference
+    time nearest to the platform and tracks from there."""
+    traj = os.path.abspath(os.path.join(args.source_dir, "config/trajectories/bump.csv"))
+    run = Run(args, "daemon-restart", f"trajectory: {{name: {traj}}}\n")
+    nearest_yaml = os.path.join(run.dir, "nearest.yaml")
+    with open(nearest_yaml, "w") as f:
+        f.write("daemon: {start: {join: nearest}}\n")
+    base_cmd = run.daemon_cmd
+    try:
+        csv_path = os.path.join(run.dir, "sim.csv")
+        sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "1000"])
+        d1 = run.start_daemon()
+        check(run.wait_log(d1, "-> RUN", 30), "first daemon reaches RUN")
+        time.sleep(12.0)  # the 8 s ramp, then cruising at ~0.3 m/s: metres from the start
+        d1.kill()  # SIGKILL: no STOP, no summary; the simulator brakes on its command timeout
+        d1.wait()
+        time.sleep(0.5)
+        # A fresh process, join beginning (the shipped default): HOLD, never RUN.
+        d2 = run.start_daemon(log_name="daemon2.log")
+        time.sleep(4.0)
+        check(d2.poll() is None and "-> RUN" not in run.log(d2), "fresh daemon (join beginning): no RUN in 4 s")
+        check(run.stop(d2) == 0, "it exits 0 on SIGTERM")
+        s2 = load(run.daemon_json)
+        max_err = shipped_value(args, "daemon.start.max_position_error_m")
+        check(all(m["to"] != "RUN" for m in s2["mode_changes"]),
+              f"no RUN in {s2['cycles']} cycles ({[m['to'] for m in s2['mode_changes']]})")
+        g = s2["gate"]
+        check(g["last_reason"] == "start_position_error" and g["last_position_error_m"] > max_err
+              and g["blocked_cycles"] > 1000,
+              f"held by the start gate: {g['blocked_cycles']} cycles, {g['last_position_error_m']:.2f} m from "
+              f"the start (> {max_err} m)")
+        # A fresh process with join nearest: rejoins where the platform stands.
+        run.daemon_cmd = lambda: base_cmd() + ["--config", nearest_yaml]
+        d3 = run.start_daemon(log_name="daemon3.log")
+        check(run.wait_log(d3, "-> RUN", 30), "fresh daemon (join nearest) reaches RUN")
+        time.sleep(5.0)
+        check(run.stop(d3) == 0, "it exits 0 on SIGTERM")
+        time.sleep(0.3)
+        check(run.stop(sim) == 0, "simulator exits 0")
+        s3 = load(run.daemon_json)
+        rows = sim_rows(csv_path)
+        # Split where RUN pauses for > 2 s: a stall of a loaded machine (up to ~0.5 s seen) does
+        # not split a daemon's stretch; the join-beginning daemon's 4 s must be one gap.
+        blocks = run_blocks(rows, gap_s=2.0)
+        check(len(blocks) == 2 and blocks[1][0]["time_s"] - blocks[0][-1]["time_s"] >= 4.0,
+              f"RUN commands reached the simulator in 2 stretches, the first daemon's and the join-nearest "
+              f"daemon's ({len(blocks)}), with no RUN for >= 4 s between (the join-beginning daemon's run: "
+              f"{blocks[1][0]['time_s'] - blocks[0][-1]['time_s'] if len(blocks) > 1 else 0:.2f} s)")
+        ref = bump_reference(args)
+        start_x, start_y = ref[0][1], ref[0][2]
+        rest = blocks[1][0]  # the platform when the rejoining daemon's first RUN command arrived
+        away = ((rest["true_x"] - start_x) ** 2 + (rest["true_y"] - start_y) ** 2) ** 0.5
+        check(away > max_err, f"the platform stood {away:.2f} m from the trajectory's start (> {max_err} m) "
+                              "while the join-beginning daemon held")
+        check(abs(g["last_position_error_m"] - away) < 0.1,
+              f"the gate's distance {g['last_position_error_m']:.2f} m is the platform's ({away:.2f} m, +-0.1 m: "
+              "estimate and VSLAM noise)")
+        started = [m for m in s3["mode_changes"] if m["to"] == "RUN"][0]
+        t_near, d_near = nearest_time(ref, rest["true_x"], rest["true_y"])
+        # Tolerance 0.2 s: the join table's 10 ms, and the estimated position (VSLAM noise 1 cm,
+        # fix_gain 0.2, 60 ms latency compensated) within ~5 cm along a path at ~0.3 m/s.
+        check(abs(started["trajectory_time_s"] - t_near) <= 0.2,
+              f"rejoined at trajectory time {started['trajectory_time_s']:.3f} s, the nearest reference time is "
+              f"{t_near:.3f} s ({d_near:.3f} m from the platform; tolerance 0.2 s)")
+        # Tracks from there: on the path (distance to the nearest reference point, every 0.1 s of
+        # the stretch) and moving along it. (Against the schedule it starts behind: from rest, the
+        # reference moving at cruise speed, as after any recovery; docs/safety.md.)
+        b = blocks[1]
+        t_join = started["trajectory_time_s"]
+        off, progress = [], t_join
+        for r in b[::100]:
+            t, dist = nearest_time(ref, r["true_x"], r["true_y"], 0.002, t_join - 1.0, t_join + 15.0)
+            off.append(dist)
+            progress = t
+        rms = (sum(e * e for e in off) / len(off)) ** 0.5
+        # Bounds: fault-free tracking here is ~1-2 cm RMS (README), 5 cm RMS / 10 cm max leaves
+        # room for the start from rest on a loaded machine.
+        check(len(b) > 3000 and rms < 0.05 and max(off) < 0.1,
+              f"tracks after the rejoin: {rms * 100:.1f} cm RMS, {max(off) * 100:.1f} cm max from the path over "
+              f"{len(b) / 1000:.1f} s (bounds 5 / 10 cm)")
+        check(progress - t_join > 2.0,
+              f"and along it: from reference time {t_join:.2f} s to {progress:.2f} s (> 2 s of the path)")
+        check_run_commands(args, rows)
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+def scenario_sim_freeze(args):
+    """The simulator (low-level loop, wheel speeds and VSLAM) frozen by SIGSTOP for 30 ms, 300 ms
+    and 3 s: the reaction of docs/safety.md's fault table each time. 30 ms: RUN goes on, on the
+    plan's predicted wheel speeds (no mode change). 300 ms and 3 s: DECEL at wheel_predict_s,
+    STOP at wheel_timeout_s, measured from the newest wheel sample's receive time (the kernel's),
+    <= wheel_timeout_s + 2 control periods; RUN again only through recovery."""
+    run = Run(args, "sim-freeze")
+    try:
+        csv_path = os.path.join(run.dir, "sim.csv")
+        sim_start = time.monotonic_ns()
+        sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "1000"])
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        freezes = []
+        for freeze_s in (0.03, 0.3, 3.0):
+            time.sleep(3.0)
+            a = time.monotonic_ns()
+            sim.send_signal(signal.SIGSTOP)
+            time.sleep(freeze_s)
+            b = time.monotonic_ns()
+            sim.send_signal(signal.SIGCONT)
+            freezes.append((freeze_s, a, b))
+        time.sleep(3.0)
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(sim) == 0, "simulator exits 0")
+        s = load(run.daemon_json)
+        base = s["start_monotonic_ns"]
+        ch = s["mode_changes"]
+        print("  mode changes:", [(round(m["time_s"], 3), m["to"], m["reason"], m["wheel_age_s"]) for m in ch])
+        # The daemon's own stalls (its loop not scheduled: the machine is shared with other
+        # real-time tests), as logged: "stall at T s: the loop did not run for L s". A decision
+        # in the cycle that ends a stall comes up to L late, by the data's age as it should.
+        stalls = [(float(a), float(b)) for a, b in
+                  re.findall(r"stall at ([0-9.]+) s: the loop did not run for ([0-9.]+) s", run.log(d))]
+
+        def stalled_s(m):
+            return sum(length for at, length in stalls if abs(at - m["time_s"]) <= 0.002)
+
+        predict = shipped_value(args, "daemon.wheel_predict_s")
+        timeout = 0.1  # wheel_timeout_s of Run's test.yaml
+        period = 1.0 / shipped_value(args, "daemon.control_rate_hz")
+        hold = 0.3  # recovery_hold_s of Run's test.yaml
+        for freeze_s, a, b in freezes:
+            lo, hi = (a - base) * 1e-9, (b - base) * 1e-9 + 1.0
+            mine = [m for m in ch if lo - 0.01 <= m["time_s"] <= hi + hold]
+            seq = [(m["to"], m["reason"]) for m in mine]
+            if freeze_s < predict:
+                if not seq:
+                    check(True, f"{freeze_s * 1000:.0f} ms freeze: RUN on, no mode change")
+                    continue
+                # A loaded machine can stretch the freeze (the simulator rescheduled late after
+                # SIGCONT): then the data really was older than wheel_predict_s, and the reaction
+                # must say so. Not seen in 3 runs here.
+                check(mine[0]["to"] == "DECEL" and mine[0]["wheel_age_s"] > predict,
+                      f"{freeze_s * 1000:.0f} ms freeze stretched to a newest sample "
+                      f"{mine[0]['wheel_age_s'] * 1000:.0f} ms old: {seq}")
+                print("  note: the 30 ms freeze was stretched past wheel_predict_s by scheduling")
+                continue
+            check(seq[:3] == [("DECEL", "wheel_speeds_late"), ("STOP", "wheel_speeds_timeout"), ("RUN", "recovered")],
+                  f"{freeze_s * 1000:.0f} ms freeze: DECEL (late), STOP (timeout), RUN (recovered): {seq}")
+            decel, stop, back = mine[0], mine[1], mine[2]
+            for m, limit, name in ((decel, predict, "wheel_predict_s"), (stop, timeout, "wheel_timeout_s")):
+                late = stalled_s(m)
+                note = f", + the daemon's own {late * 1000:.0f} ms stall ending in that cycle" if late else ""
+                check(limit < m["wheel_age_s"] <= limit + 2 * period + late,
+                      f"  {m['to']} when the newest wheel sample was {m['wheel_age_s'] * 1000:.1f} ms old "
+                      f"({name} {limit * 1000:.0f} ms + 2 periods{note})")
+            check(back["time_s"] - (b - base) * 1e-9 >= hold - 0.01,
+                  f"  RUN again {back['time_s'] - (b - base) * 1e-9:.2f} s after SIGCONT (>= recovery_hold_s {hold} s)")
+        windows_s = [((a - base) * 1e-9, (b - base) * 1e-9 + 0.2) for _, a, b in freezes]
+        stray = [m for m in ch if m["to"] in ("STOP", "DECEL") and m["reason"] != "signal"
+                 and not any(lo <= m["time_s"] <= hi for lo, hi in windows_s)]
+        check(not stray, f"no DECEL or STOP outside the freezes ({stray})")
+        # The simulator's plant time stands still while it is frozen (it skips the missed
+        # steps), so the pair of logged commands around a freeze is one row interval apart in
+        # its log but the freeze apart on the daemon's clock: those pairs get the freeze's length
+        # added (the plant time of a freeze is its monotonic time less the simulator's start,
+        # known to within its start-up, and less the freezes before it; window +-0.5 s).
+        windows, before = [], 0.0
+        for freeze_s, a, _ in freezes:
+            windows.append(((a - sim_start) * 1e-9 - before, freeze_s))
+            before += freeze_s
+        extra = lambda t: sum(f for at, f in windows if abs(t - at) <= 0.5)
+        check_run_commands(args, sim_rows(csv_path), extra)
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+def scenario_impostor(args):
+    """Senders listed with their port (docs/safety.md, "Senders"): a process on the same host
+    but another port, with higher sequence numbers, sends WHEEL_SPEEDS and POSE at 1 kHz; it is
+    dropped as a foreign sender and the genuine simulator keeps the stream (no sequence restart,
+    no mode change, tracking intact)."""
+    run = Run(args, "impostor")
+    ports_yaml = os.path.join(run.dir, "ports.yaml")
+    with open(ports_yaml, "w") as f:  # the simulator sends from its command socket
+        f.write(f"daemon: {{allowed_senders: ['127.0.0.1:{run.cmd_port}']}}\n")
+    base_cmd = run.daemon_cmd
+    run.daemon_cmd = lambda: base_cmd() + ["--config", ports_yaml]
+    try:
+        csv_path = os.path.join(run.dir, "sim.csv")
+        sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "1000"])
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        time.sleep(1.0)
+        imp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        imp.bind(("127.0.0.1", 0))
+        check(imp.getsockname()[1] != run.cmd_port, f"impostor on 127.0.0.1:{imp.getsockname()[1]}")
+        now = time.monotonic_ns
+        sent, t0, seq = 0, time.monotonic(), 10 ** 9
+        while time.monotonic() - t0 < 3.0:
+            seq += 1
+            imp.sendto(packet(WHEELS, seq, wheel_payload([0.7, 0.1, 0.1, 0.7], now())), ("127.0.0.1", run.wheel_port))
+            imp.sendto(packet(POSE, seq, pose_payload(5.0, -3.0, 1.0, now())), ("127.0.0.1", run.pose_port))
+            sent += 1
+            time.sleep(0.001)
+        imp.close()
+        time.sleep(1.0)
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(sim) == 0, "simulator exits 0")
+        s, sm = load(run.daemon_json), load(sim.json)
+        for stream in ("pose", "wheel_speeds"):
+            got = s["packets"][stream]["rejected"]["foreign_sender"]
+            check(0.9 * sent <= got <= sent, f"{stream}: {got} of {sent} impostor datagrams dropped as foreign")
+        check(s["sequence"]["wheel_restarts"] == 0 and s["sequence"]["pose_restarts"] == 0,
+              "no sequence restart: the genuine stream kept its numbers")
+        acc = s["packets"]["wheel_speeds"]["accepted"]
+        check(acc <= sm["simulator"]["wheel_speeds_sent"], f"accepted {acc} wheel samples <= the simulator's sent")
+        reasons = [m["reason"] for m in s["mode_changes"]]
+        check(reasons == ["started", "signal"], f"no mode change ({reasons})")
+        mx = sm["trajectories"][0]["position_error_m"]["max"]
+        check(mx < 0.09, f"tracking intact (max error {mx:.3f} m; the impostor's pose is metres away)")
+        check_run_commands(args, sim_rows(csv_path))
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
 def scenario_config(args):
     """--check-config validates only (0); a bad value exits 78 with the key named."""
     run = Run(args, "config")
@@ -765,8 +1052,9 @@ def scenario_config(args):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("scenario", choices=["tracking", "tracking_async", "restart", "inject", "sigterm", "stall", "config",
-                                         "pose_outage", "send_fault", "freeze"])
+    ap.add_argument("scenario", choices=["tracking", "tracking_async", "restart", "inject", "sigterm", "stall",
+                                         "config", "pose_outage", "send_fault", "freeze", "daemon_restart",
+                                         "sim_freeze", "impostor"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking: run length")
