@@ -26,6 +26,8 @@ else()
   message(STATUS "SKID_WITH_IPOPT=OFF: no Ipopt backend; Ipopt-only tests and tools are not built")
 endif()
 find_package(yaml-cpp REQUIRED)
+# HMAC-SHA256 of the optional datagram authentication (docs/protocol.md, "Authentication").
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 # -DSKID_SANITIZE=ON (ASan + UBSan), -DSKID_FUZZ=ON (libFuzzer targets): cmake/sanitize.cmake
@@ -50,7 +52,7 @@ endfunction()
 
 skid_module(check)
 skid_module(metrics)
-skid_module(protocol DEPS skid_check)
+skid_module(protocol DEPS skid_check PkgConfig::SODIUM)
 skid_module(model DEPS skid_gen skid_check)
 skid_module(text_file)
 skid_module(trajectory DEPS skid_model skid_text_file)

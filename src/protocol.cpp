@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstring>
 
+#include <sodium.h>
+
 #include "skid/check.hpp"
 
 namespace skid {
@@ -62,17 +64,31 @@ struct CrcTable {
 };
 constexpr CrcTable kCrcTable;  // built by the compiler: no start-up order or first-call cost
 
+bool signing(const AuthKey* key) { return key != nullptr && key->enabled(); }
+
 // Header at p[0..20); returns the payload pointer.
-std::uint8_t* put_header(std::uint8_t* p, MessageType type, std::uint32_t seq, std::uint64_t t_ns) {
+std::uint8_t* put_header(std::uint8_t* p, MessageType type, std::uint32_t seq, std::uint64_t t_ns,
+                         bool signed_datagram) {
   put_u32(p + 0, kMagic);
   put_u16(p + 4, kVersion);
-  put_u16(p + 6, static_cast<std::uint16_t>(type));
+  put_u16(p + 6, static_cast<std::uint16_t>(static_cast<std::uint16_t>(type) |
+                                            (signed_datagram ? kAuthFlag : 0u)));
   put_u32(p + 8, seq);
   put_u64(p + 12, t_ns);
   return p + kHeaderSize;
 }
-void put_crc(std::uint8_t* buffer, std::size_t size) {
-  put_u32(buffer + size - kCrcSize, crc32(buffer, size - kCrcSize));
+// After header and payload (`body` bytes): the tag when signing, then the CRC over everything
+// before it. Returns the datagram's size.
+std::size_t finish(std::uint8_t* buffer, std::size_t body, const AuthKey* key) {
+  if (signing(key)) {
+    auth_tag(*key, buffer, body, buffer + body);
+    body += kAuthTagSize;
+  }
+  put_u32(buffer + body, crc32(buffer, body));
+  return body + kCrcSize;
+}
+std::size_t wire_size(MessageType t, const AuthKey* key) {
+  return message_size(t) + (signing(key) ? kAuthTagSize : 0);
 }
 
 bool known_type(std::uint16_t t) {
@@ -83,8 +99,8 @@ bool known_type(std::uint16_t t) {
 
 // Header checks plus the expected type; returns the payload pointer via *payload.
 RejectReason check_typed(const std::uint8_t* buffer, std::size_t length, MessageType expected,
-                         Header* h, const std::uint8_t** payload) {
-  const RejectReason r = decode_header(buffer, length, h);
+                         const AuthKey* key, Header* h, const std::uint8_t** payload) {
+  const RejectReason r = decode_header(buffer, length, h, key);
   if (r != RejectReason::kNone) return r;
   if (h->type != expected) return RejectReason::kBadType;
   *payload = buffer + kHeaderSize;
@@ -114,53 +130,80 @@ std::uint32_t crc32(const std::uint8_t* data, std::size_t length) {
   return c ^ 0xFFFFFFFFu;
 }
 
+void auth_tag(const AuthKey& key, const std::uint8_t* data, std::size_t length,
+              std::uint8_t tag[kAuthTagSize]) {
+  // The multi-part API takes a key of any length (the one-shot one wants exactly 32 bytes).
+  // No allocation: the state and the full MAC live on the stack.
+  crypto_auth_hmacsha256_state st;
+  unsigned char mac[crypto_auth_hmacsha256_BYTES];
+  crypto_auth_hmacsha256_init(&st, key.bytes.data(), key.size);
+  crypto_auth_hmacsha256_update(&st, data, length);
+  crypto_auth_hmacsha256_final(&st, mac);
+  std::memcpy(tag, mac, kAuthTagSize);
+  sodium_memzero(&st, sizeof st);
+}
+
 // --- encode ----------------------------------------------------------------------------------
-std::size_t encode(const PoseMessage& m, std::uint8_t* buffer, std::size_t capacity) {
-  if (buffer == nullptr || capacity < kPoseSize) return 0;
-  std::uint8_t* p = put_header(buffer, MessageType::kPose, m.sequence, m.sender_time_ns);
+std::size_t encode(const PoseMessage& m, std::uint8_t* buffer, std::size_t capacity,
+                   const AuthKey* key) {
+  if (buffer == nullptr || capacity < wire_size(MessageType::kPose, key)) return 0;
+  std::uint8_t* p = put_header(buffer, MessageType::kPose, m.sequence, m.sender_time_ns, signing(key));
   put_f64(p + 0, m.x_m);
   put_f64(p + 8, m.y_m);
   put_f64(p + 16, m.alpha_rad);
   put_u64(p + 24, m.capture_time_ns);
   put_f64(p + 32, m.quality);
-  put_crc(buffer, kPoseSize);
-  return kPoseSize;
+  return finish(buffer, kHeaderSize + kPosePayloadSize, key);
 }
 
-std::size_t encode(const WheelSpeedsMessage& m, std::uint8_t* buffer, std::size_t capacity) {
-  if (buffer == nullptr || capacity < kWheelSpeedsSize) return 0;
-  std::uint8_t* p = put_header(buffer, MessageType::kWheelSpeeds, m.sequence, m.sender_time_ns);
+std::size_t encode(const WheelSpeedsMessage& m, std::uint8_t* buffer, std::size_t capacity,
+                   const AuthKey* key) {
+  if (buffer == nullptr || capacity < wire_size(MessageType::kWheelSpeeds, key)) return 0;
+  std::uint8_t* p =
+      put_header(buffer, MessageType::kWheelSpeeds, m.sequence, m.sender_time_ns, signing(key));
   for (int i = 0; i < 4; ++i) put_f64(p + 8 * i, m.wheel_rad_s[static_cast<std::size_t>(i)]);
   put_u64(p + 32, m.sample_time_ns);
-  put_crc(buffer, kWheelSpeedsSize);
-  return kWheelSpeedsSize;
+  return finish(buffer, kHeaderSize + kWheelSpeedsPayloadSize, key);
 }
 
-std::size_t encode(const WheelCommandMessage& m, std::uint8_t* buffer, std::size_t capacity) {
-  if (buffer == nullptr || capacity < kWheelCommandSize) return 0;
-  std::uint8_t* p = put_header(buffer, MessageType::kWheelCommand, m.sequence, m.sender_time_ns);
+std::size_t encode(const WheelCommandMessage& m, std::uint8_t* buffer, std::size_t capacity,
+                   const AuthKey* key) {
+  if (buffer == nullptr || capacity < wire_size(MessageType::kWheelCommand, key)) return 0;
+  std::uint8_t* p =
+      put_header(buffer, MessageType::kWheelCommand, m.sequence, m.sender_time_ns, signing(key));
   put_f64(p + 0, m.right_rad_s);
   put_f64(p + 8, m.left_rad_s);
   put_u32(p + 16, static_cast<std::uint32_t>(m.mode));
   put_u32(p + 20, m.pose_sequence);
   put_u32(p + 24, m.wheel_sequence);
-  put_crc(buffer, kWheelCommandSize);
-  return kWheelCommandSize;
+  put_f64(p + 28, m.trajectory_time_s);
+  return finish(buffer, kHeaderSize + kWheelCommandPayloadSize, key);
 }
 
 // --- decode ----------------------------------------------------------------------------------
-RejectReason decode_header(const std::uint8_t* buffer, std::size_t length, Header* out) {
+RejectReason decode_header(const std::uint8_t* buffer, std::size_t length, Header* out,
+                           const AuthKey* key) {
   if (buffer == nullptr || length < kHeaderSize + kCrcSize) return RejectReason::kWrongSize;
   const std::uint32_t magic = get_u32(buffer + 0);
   if (magic != kMagic) return RejectReason::kBadMagic;
   const std::uint16_t version = get_u16(buffer + 4);
+  if (version == kVersion1) return RejectReason::kUnsupportedVersion;
   if (version != kVersion) return RejectReason::kBadVersion;
-  const std::uint16_t type = get_u16(buffer + 6);
+  const std::uint16_t type_field = get_u16(buffer + 6);
+  const bool tagged = (type_field & kAuthFlag) != 0;
+  const std::uint16_t type = static_cast<std::uint16_t>(type_field & ~kAuthFlag);
   if (!known_type(type)) return RejectReason::kBadType;
   const MessageType mt = static_cast<MessageType>(type);
-  if (length != message_size(mt)) return RejectReason::kWrongSize;
-  if (get_u32(buffer + length - kCrcSize) != crc32(buffer, length - kCrcSize)) {
-    return RejectReason::kBadCrc;
+  const std::size_t body = message_size(mt) - kCrcSize + (tagged ? kAuthTagSize : 0);
+  if (length != body + kCrcSize) return RejectReason::kWrongSize;
+  if (get_u32(buffer + body) != crc32(buffer, body)) return RejectReason::kBadCrc;
+  // Authentication after the CRC: a line error is bad_crc, bad_auth is a wrong key or a forgery.
+  if (tagged != signing(key)) return RejectReason::kBadAuth;
+  if (tagged) {
+    std::uint8_t tag[kAuthTagSize];
+    const std::size_t signed_bytes = body - kAuthTagSize;
+    auth_tag(*key, buffer, signed_bytes, tag);
+    if (sodium_memcmp(tag, buffer + signed_bytes, kAuthTagSize) != 0) return RejectReason::kBadAuth;
   }
   if (out) {
     out->magic = magic;
@@ -168,15 +211,16 @@ RejectReason decode_header(const std::uint8_t* buffer, std::size_t length, Heade
     out->type = mt;
     out->sequence = get_u32(buffer + 8);
     out->sender_time_ns = get_u64(buffer + 12);
+    out->authenticated = tagged;
   }
   return RejectReason::kNone;
 }
 
 RejectReason decode(const std::uint8_t* buffer, std::size_t length, PoseMessage* out,
-                    const Limits& limits) {
+                    const Limits& limits, const AuthKey* key) {
   Header h;
   const std::uint8_t* p = nullptr;
-  const RejectReason r = check_typed(buffer, length, MessageType::kPose, &h, &p);
+  const RejectReason r = check_typed(buffer, length, MessageType::kPose, key, &h, &p);
   if (r != RejectReason::kNone) return r;
   PoseMessage m;
   m.sequence = h.sequence;
@@ -201,10 +245,10 @@ RejectReason decode(const std::uint8_t* buffer, std::size_t length, PoseMessage*
 }
 
 RejectReason decode(const std::uint8_t* buffer, std::size_t length, WheelSpeedsMessage* out,
-                    const Limits& limits) {
+                    const Limits& limits, const AuthKey* key) {
   Header h;
   const std::uint8_t* p = nullptr;
-  const RejectReason r = check_typed(buffer, length, MessageType::kWheelSpeeds, &h, &p);
+  const RejectReason r = check_typed(buffer, length, MessageType::kWheelSpeeds, key, &h, &p);
   if (r != RejectReason::kNone) return r;
   WheelSpeedsMessage m;
   m.sequence = h.sequence;
@@ -222,10 +266,10 @@ RejectReason decode(const std::uint8_t* buffer, std::size_t length, WheelSpeedsM
 }
 
 RejectReason decode(const std::uint8_t* buffer, std::size_t length, WheelCommandMessage* out,
-                    const Limits& limits) {
+                    const Limits& limits, const AuthKey* key) {
   Header h;
   const std::uint8_t* p = nullptr;
-  const RejectReason r = check_typed(buffer, length, MessageType::kWheelCommand, &h, &p);
+  const RejectReason r = check_typed(buffer, length, MessageType::kWheelCommand, key, &h, &p);
   if (r != RejectReason::kNone) return r;
   WheelCommandMessage m;
   m.sequence = h.sequence;
@@ -235,7 +279,9 @@ RejectReason decode(const std::uint8_t* buffer, std::size_t length, WheelCommand
   const std::uint32_t mode = get_u32(p + 16);
   m.pose_sequence = get_u32(p + 20);
   m.wheel_sequence = get_u32(p + 24);
-  if (!std::isfinite(m.right_rad_s) || !std::isfinite(m.left_rad_s)) {
+  m.trajectory_time_s = get_f64(p + 28);
+  if (!std::isfinite(m.right_rad_s) || !std::isfinite(m.left_rad_s) ||
+      !std::isfinite(m.trajectory_time_s)) {
     return RejectReason::kNonFinite;
   }
   if (mode != static_cast<std::uint32_t>(CommandMode::kRun) &&
@@ -245,7 +291,7 @@ RejectReason decode(const std::uint8_t* buffer, std::size_t length, WheelCommand
   }
   m.mode = static_cast<CommandMode>(mode);
   if (!(std::fabs(m.right_rad_s) < limits.max_abs_command_rad_s) ||
-      !(std::fabs(m.left_rad_s) < limits.max_abs_command_rad_s)) {
+      !(std::fabs(m.left_rad_s) < limits.max_abs_command_rad_s) || m.trajectory_time_s < 0.0) {
     return RejectReason::kOutOfRange;
   }
   if (out) *out = m;
@@ -275,24 +321,22 @@ RejectReason SequenceFilter::check(std::uint32_t sequence, std::uint64_t now_ns)
                                               : static_cast<std::int64_t>(diff_u) - (1LL << 32);
   if (d > 0) return accept(false);
   if (d == 0) return RejectReason::kDuplicate;
-  // Backwards: (a) after silence the sender restarted.
-  if (now_ns >= last_accept_ns_ && now_ns - last_accept_ns_ >= params_.restart_timeout_ns) {
-    return accept(true);
-  }
-  // (b) a run of consecutive, increasing backwards numbers is a live restarted sender.
-  if (has_candidate_) {
-    const std::uint32_t step_u = sequence - candidate_;
-    if (step_u >= 1u && step_u <= static_cast<std::uint32_t>(kMaxRunStep)) {
-      ++candidate_run_;
-    } else {
-      candidate_run_ = 1;
-    }
+  // Backwards: extend the run of consecutive, increasing backwards numbers or start a new one.
+  const std::uint32_t step_u = sequence - candidate_;
+  if (has_candidate_ && step_u >= 1u && step_u <= static_cast<std::uint32_t>(kMaxRunStep)) {
+    ++candidate_run_;
   } else {
     candidate_run_ = 1;
+    run_start_ns_ = now_ns;
   }
   has_candidate_ = true;
   candidate_ = sequence;
-  if (candidate_run_ >= std::max(2, params_.restart_run_length)) return accept(true);
+  // (a) a run begun after silence needs 2 packets (never one: a replay); (b) otherwise the full
+  // run length (a live new sender while the old one's numbers are recent).
+  const bool after_silence = run_start_ns_ >= last_accept_ns_ &&
+                             run_start_ns_ - last_accept_ns_ >= params_.restart_timeout_ns;
+  const int need = after_silence ? 2 : std::max(2, params_.restart_run_length);
+  if (candidate_run_ >= need) return accept(true);
   return RejectReason::kStale;
 }
 

@@ -44,7 +44,20 @@ WheelCommandMessage sample_command() {
   m.mode = CommandMode::kRun;
   m.pose_sequence = 1000;
   m.wheel_sequence = 0xFFFFFFFFu;
+  m.trajectory_time_s = 12.5;
   return m;
+}
+
+void fix_crc(std::uint8_t* b, std::size_t n) {
+  const std::uint32_t crc = crc32(b, n - kCrcSize);
+  for (int i = 0; i < 4; ++i) b[n - 4 + i] = static_cast<std::uint8_t>(crc >> (8 * i));
+}
+
+AuthKey test_key(std::uint8_t seed, std::size_t size = 32) {
+  AuthKey k;
+  for (std::size_t i = 0; i < size; ++i) k.bytes[i] = static_cast<std::uint8_t>(seed + 7 * i);
+  k.size = size;
+  return k;
 }
 
 TEST(Crc32, KnownCheckValue) {
@@ -58,11 +71,13 @@ TEST(Crc32, KnownCheckValue) {
 TEST(Layout, SizesMatchTheDocumentedTables) {
   EXPECT_EQ(kPoseSize, 64u);
   EXPECT_EQ(kWheelSpeedsSize, 64u);
-  EXPECT_EQ(kWheelCommandSize, 52u);
+  EXPECT_EQ(kWheelCommandSize, 60u);
+  EXPECT_EQ(kVersion, 2u);
   EXPECT_EQ(message_size(MessageType::kPose), kPoseSize);
   EXPECT_EQ(message_size(static_cast<MessageType>(9)), 0u);
   EXPECT_GE(kMaxMessageSize, kPoseSize);
   EXPECT_GE(kMaxMessageSize, kWheelCommandSize);
+  EXPECT_EQ(kMaxMessageSize, kPoseSize + kAuthTagSize);  // the largest: a signed POSE
 }
 
 // The exact bytes, written out by hand from docs/protocol.md: guards the little-endian layout.
@@ -75,11 +90,12 @@ TEST(Layout, WheelCommandBytesAreLittleEndian) {
   m.mode = CommandMode::kHold;
   m.pose_sequence = 0x01020304u;
   m.wheel_sequence = 0x0A0B0C0Du;
+  m.trajectory_time_s = 3.5;  // 0x400C000000000000
   Buffer b{};
   ASSERT_EQ(encode(m, b.data(), b.size()), kWheelCommandSize);
   const std::vector<std::uint8_t> expected = {
       0x53, 0x4B, 0x49, 0x44,  // magic "SKID"
-      0x01, 0x00,              // version 1
+      0x02, 0x00,              // version 2
       0x03, 0x00,              // type WHEEL_COMMAND
       0x44, 0x33, 0x22, 0x11,  // sequence
       0x11, 0x22, 0x33, 0x44, 0x55, 0x66, 0x77, 0x88,  // sender time
@@ -88,12 +104,13 @@ TEST(Layout, WheelCommandBytesAreLittleEndian) {
       0x02, 0x00, 0x00, 0x00,  // mode HOLD
       0x04, 0x03, 0x02, 0x01,  // pose sequence
       0x0D, 0x0C, 0x0B, 0x0A,  // wheel sequence
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x0C, 0x40,  // trajectory time 3.5 s
   };
   ASSERT_EQ(expected.size(), kWheelCommandSize - kCrcSize);
   for (std::size_t i = 0; i < expected.size(); ++i) EXPECT_EQ(b[i], expected[i]) << "byte " << i;
   const std::uint32_t crc = crc32(expected.data(), expected.size());
-  EXPECT_EQ(b[48], crc & 0xFF);
-  EXPECT_EQ(b[51], crc >> 24);
+  EXPECT_EQ(b[56], crc & 0xFF);
+  EXPECT_EQ(b[59], crc >> 24);
 }
 
 TEST(Encode, TooSmallBufferWritesNothing) {
@@ -153,6 +170,7 @@ TEST(RoundTrip, WheelCommandEveryMode) {
     EXPECT_EQ(out.left_rad_s, in.left_rad_s);
     EXPECT_EQ(out.pose_sequence, in.pose_sequence);
     EXPECT_EQ(out.wheel_sequence, in.wheel_sequence);
+    EXPECT_EQ(out.trajectory_time_s, in.trajectory_time_s);
     EXPECT_EQ(out.sequence, in.sequence);
   }
 }
@@ -238,10 +256,23 @@ TEST(Reject, BadMagicVersionType) {
   }
   {
     Buffer c = b;
-    c[4] = 2;  // version 2 (CRC recomputed: the version check itself must reject)
-    const std::uint32_t crc = crc32(c.data(), n - kCrcSize);
-    for (int i = 0; i < 4; ++i) c[n - 4 + i] = static_cast<std::uint8_t>(crc >> (8 * i));
+    c[4] = 3;  // version 3 (CRC recomputed: the version check itself must reject)
+    fix_crc(c.data(), n);
     EXPECT_EQ(decode(c.data(), n, &out), RejectReason::kBadVersion);
+    c[4] = 0;
+    fix_crc(c.data(), n);
+    EXPECT_EQ(decode(c.data(), n, &out), RejectReason::kBadVersion);
+  }
+  {
+    // Version 1 has its own reason (a peer not yet upgraded), whatever its size and CRC: a
+    // version-1 WHEEL_COMMAND was 52 bytes.
+    Buffer c = b;
+    c[4] = 1;
+    EXPECT_EQ(decode(c.data(), n, &out), RejectReason::kUnsupportedVersion);
+    fix_crc(c.data(), 52);
+    EXPECT_EQ(decode(c.data(), 52, &out), RejectReason::kUnsupportedVersion);
+    Header h;
+    EXPECT_EQ(decode_header(c.data(), 52, &h), RejectReason::kUnsupportedVersion);
   }
   {
     Buffer c = b;
@@ -288,6 +319,12 @@ TEST(Reject, NonFiniteEveryFloatField) {
       EXPECT_EQ(decode(b.data(), encode(m, b.data(), b.size()), &out), RejectReason::kNonFinite)
           << "side " << side;
     }
+    WheelCommandMessage m = sample_command();
+    m.trajectory_time_s = v;
+    Buffer b{};
+    WheelCommandMessage out;
+    EXPECT_EQ(decode(b.data(), encode(m, b.data(), b.size()), &out), RejectReason::kNonFinite)
+        << "trajectory time";
   }
 }
 
@@ -340,6 +377,11 @@ TEST(Reject, OutOfRangeAgainstLimits) {
   EXPECT_EQ(decode(b.data(), encode(c, b.data(), b.size()), &cout_, lim),
             RejectReason::kOutOfRange);
   EXPECT_EQ(decode(b.data(), encode(c, b.data(), b.size()), &cout_), RejectReason::kNone);
+  c = sample_command();
+  c.trajectory_time_s = -1e-9;  // a trajectory time is never negative
+  EXPECT_EQ(decode(b.data(), encode(c, b.data(), b.size()), &cout_), RejectReason::kOutOfRange);
+  c.trajectory_time_s = 0.0;
+  EXPECT_EQ(decode(b.data(), encode(c, b.data(), b.size()), &cout_), RejectReason::kNone);
 }
 
 TEST(Reject, InvalidModeIsOutOfRange) {
@@ -362,7 +404,7 @@ TEST(Reject, RandomGarbageNeverAccepted) {
     for (auto& x : v) x = static_cast<std::uint8_t>(byte(rng));
     // Half of them with a valid header prefix, so the later checks get exercised.
     if (i % 2 == 0 && v.size() >= 8) {
-      const std::uint8_t hdr[8] = {0x53, 0x4B, 0x49, 0x44, 1, 0, 1, 0};
+      const std::uint8_t hdr[8] = {0x53, 0x4B, 0x49, 0x44, 2, 0, 1, 0};
       std::memcpy(v.data(), hdr, 8);
     }
     PoseMessage out;
@@ -371,9 +413,123 @@ TEST(Reject, RandomGarbageNeverAccepted) {
   EXPECT_EQ(accepted, 0);
 }
 
-// --- sequence filter --------------------------------------------------------------------------
-
 constexpr std::uint64_t kMs = 1000000ull;
+
+// --- authentication ---------------------------------------------------------------------------
+
+TEST(Auth, RightKeyAcceptedWrongKeyRejected) {
+  const AuthKey key = test_key(1), other = test_key(2);
+  Buffer b{};
+  const std::size_t n = encode(sample_command(), b.data(), b.size(), &key);
+  ASSERT_EQ(n, kWheelCommandSize + kAuthTagSize);
+  EXPECT_EQ(b[7] & 0x80, 0x80) << "type bit 15 says: tagged";
+  WheelCommandMessage out;
+  EXPECT_EQ(decode(b.data(), n, &out, Limits(), &key), RejectReason::kNone);
+  EXPECT_EQ(out.trajectory_time_s, sample_command().trajectory_time_s);
+  Header h;
+  ASSERT_EQ(decode_header(b.data(), n, &h, &key), RejectReason::kNone);
+  EXPECT_TRUE(h.authenticated);
+  EXPECT_EQ(h.type, MessageType::kWheelCommand);
+  EXPECT_EQ(decode(b.data(), n, &out, Limits(), &other), RejectReason::kBadAuth);
+  // Same first 32 bytes, longer key: a different key.
+  const AuthKey longer = test_key(1, 40);
+  EXPECT_EQ(decode(b.data(), n, &out, Limits(), &longer), RejectReason::kBadAuth);
+  // Every type signs and verifies.
+  PoseMessage po;
+  EXPECT_EQ(decode(b.data(), encode(sample_pose(), b.data(), b.size(), &key), &po, Limits(), &key),
+            RejectReason::kNone);
+  WheelSpeedsMessage wo;
+  EXPECT_EQ(decode(b.data(), encode(sample_wheels(), b.data(), b.size(), &key), &wo, Limits(), &key),
+            RejectReason::kNone);
+}
+
+TEST(Auth, EveryFlippedTagOrSignedBitIsRejected) {
+  const AuthKey key = test_key(9);
+  Buffer b{};
+  const std::size_t n = encode(sample_wheels(), b.data(), b.size(), &key);
+  for (std::size_t byte = 8; byte < n - kCrcSize; ++byte) {
+    for (int bit = 0; bit < 8; ++bit) {
+      Buffer c = b;
+      c[byte] ^= static_cast<std::uint8_t>(1u << bit);
+      WheelSpeedsMessage out;
+      // As sent: the CRC catches it (a line error is bad_crc) ...
+      EXPECT_EQ(decode(c.data(), n, &out, Limits(), &key), RejectReason::kBadCrc) << byte;
+      // ... with the CRC recomputed (a forger can do that) only the tag does.
+      fix_crc(c.data(), n);
+      EXPECT_EQ(decode(c.data(), n, &out, Limits(), &key), RejectReason::kBadAuth)
+          << "byte " << byte << " bit " << bit;
+    }
+  }
+}
+
+TEST(Auth, UnauthenticatedRejectedWhenOnTaggedRejectedWhenOff) {
+  const AuthKey key = test_key(3);
+  Buffer b{};
+  const std::size_t plain = encode(sample_pose(), b.data(), b.size());
+  PoseMessage out;
+  EXPECT_EQ(decode(b.data(), plain, &out, Limits(), &key), RejectReason::kBadAuth);
+  const AuthKey off;  // size 0: authentication off, as nullptr
+  EXPECT_EQ(decode(b.data(), plain, &out, Limits(), &off), RejectReason::kNone);
+  // The flag set on a plain datagram (CRC fixed): the length no longer fits.
+  Buffer c = b;
+  c[7] |= 0x80;
+  fix_crc(c.data(), plain);
+  EXPECT_EQ(decode(c.data(), plain, &out, Limits(), &key), RejectReason::kWrongSize);
+  // Stripping the tag and the flag of a signed datagram gives a plain one: rejected with the key.
+  const std::size_t n = encode(sample_pose(), b.data(), b.size(), &key);
+  EXPECT_EQ(decode(b.data(), n, &out), RejectReason::kBadAuth) << "a tag nobody can verify";
+  Buffer s = b;
+  s[7] &= 0x7F;
+  std::memmove(s.data() + kPoseSize - kCrcSize, s.data() + n - kCrcSize, kCrcSize);
+  fix_crc(s.data(), kPoseSize);
+  EXPECT_EQ(decode(s.data(), kPoseSize, &out, Limits(), &key), RejectReason::kBadAuth);
+}
+
+TEST(Auth, ReplayOfAnAuthenticOldDatagramIsRejectedBySequence) {
+  const AuthKey key = test_key(5);
+  SequenceFilter f;
+  std::vector<Buffer> sent;
+  for (std::uint32_t s = 0; s < 50; ++s) {
+    WheelSpeedsMessage m = sample_wheels();
+    m.sequence = s;
+    Buffer b{};
+    ASSERT_EQ(encode(m, b.data(), b.size(), &key), kWheelSpeedsSize + kAuthTagSize);
+    sent.push_back(b);
+    WheelSpeedsMessage out;
+    ASSERT_EQ(decode(b.data(), kWheelSpeedsSize + kAuthTagSize, &out, Limits(), &key), RejectReason::kNone);
+    ASSERT_EQ(f.check(out.sequence, s * kMs), RejectReason::kNone);
+  }
+  // The tag is right (a recorded authentic datagram), the sequence filter rejects it: while the
+  // stream is live, and after a silence.
+  for (std::uint64_t at_ms : {50ull, 51ull, 900ull}) {
+    WheelSpeedsMessage out;
+    ASSERT_EQ(decode(sent[10].data(), kWheelSpeedsSize + kAuthTagSize, &out, Limits(), &key),
+              RejectReason::kNone);
+    EXPECT_EQ(f.check(out.sequence, at_ms * kMs), RejectReason::kStale) << at_ms;
+  }
+  WheelSpeedsMessage out;
+  ASSERT_EQ(decode(sent[49].data(), kWheelSpeedsSize + kAuthTagSize, &out, Limits(), &key),
+            RejectReason::kNone);
+  EXPECT_EQ(f.check(out.sequence, 901 * kMs), RejectReason::kDuplicate);
+  EXPECT_EQ(f.newest(), 49u);
+}
+
+TEST(Auth, TagIsTruncatedHmacSha256) {
+  // RFC 4231 test case 2: key "Jefe", data "what do ya want for nothing?" (a key shorter than
+  // AuthKey::kMinBytes is legal for HMAC; the key file loader is what refuses it).
+  AuthKey k;
+  const char* jefe = "Jefe";
+  std::memcpy(k.bytes.data(), jefe, 4);
+  k.size = 4;
+  const char* data = "what do ya want for nothing?";
+  std::uint8_t tag[kAuthTagSize];
+  auth_tag(k, reinterpret_cast<const std::uint8_t*>(data), std::strlen(data), tag);
+  const std::uint8_t want[kAuthTagSize] = {0x5b, 0xdc, 0xc1, 0x46, 0xbf, 0x60, 0x75, 0x4e,
+                                           0x6a, 0x04, 0x24, 0x26, 0x08, 0x95, 0x75, 0xc7};
+  EXPECT_EQ(0, std::memcmp(tag, want, kAuthTagSize));
+}
+
+// --- sequence filter --------------------------------------------------------------------------
 
 TEST(SequenceFilter, AcceptsIncreasingCountsLossRejectsDuplicateAndStale) {
   SequenceFilter f;
@@ -401,21 +557,52 @@ TEST(SequenceFilter, WrapAroundIsNewer) {
   EXPECT_EQ(f.restarts(), 0u);
 }
 
-TEST(SequenceFilter, RestartAfterSilenceAcceptsBackwardsJump) {
+TEST(SequenceFilter, RestartAfterSilenceNeedsTwoDatagrams) {
   SequenceFilter::Params p;
   p.restart_timeout_ns = 500 * kMs;
   SequenceFilter f(p);
   ASSERT_EQ(f.check(50000, 0), RejectReason::kNone);
   // Within the timeout a backwards jump is stale ...
   EXPECT_EQ(f.check(0, 100 * kMs), RejectReason::kStale);
-  // ... after 0.5 s without an accepted packet it is a restarted sender.
+  // ... after 0.5 s without an accepted packet a restarted sender's first datagram is only
+  // provisional (rejected as stale, not delivered); its second one (1..16 above) completes the
+  // restart and becomes the new reference.
   SequenceFilter g(p);
   ASSERT_EQ(g.check(50000, 0), RejectReason::kNone);
-  EXPECT_EQ(g.check(0, 600 * kMs), RejectReason::kNone);
-  EXPECT_EQ(g.restarts(), 1u);
-  EXPECT_EQ(g.newest(), 0u);
+  EXPECT_EQ(g.check(0, 600 * kMs), RejectReason::kStale);
+  EXPECT_EQ(g.restarts(), 0u);
+  EXPECT_EQ(g.newest(), 50000u);
   EXPECT_EQ(g.check(1, 601 * kMs), RejectReason::kNone);
-  EXPECT_EQ(g.check(50001, 602 * kMs), RejectReason::kNone);  // forward: always newer
+  EXPECT_EQ(g.restarts(), 1u);
+  EXPECT_EQ(g.newest(), 1u);
+  EXPECT_EQ(g.lost(), 0u);  // the dropped first datagram is not counted as lost
+  EXPECT_EQ(g.check(2, 602 * kMs), RejectReason::kNone);
+  EXPECT_EQ(g.check(50001, 603 * kMs), RejectReason::kNone);  // forward: always newer
+}
+
+// The hazard: one replayed old datagram after a silence pulls the stream back to old data.
+TEST(SequenceFilter, OneReplayedDatagramAfterSilenceIsRejected) {
+  SequenceFilter::Params p;
+  p.restart_timeout_ns = 500 * kMs;
+  SequenceFilter f(p);
+  for (std::uint32_t s = 1000; s < 1100; ++s) ASSERT_EQ(f.check(s, s * kMs), RejectReason::kNone);
+  // 0.6 s of silence, then a recorded datagram from earlier in the run, replayed (twice: the
+  // same number repeated is not a run either) ...
+  EXPECT_EQ(f.check(1040, 1700 * kMs), RejectReason::kStale);
+  EXPECT_EQ(f.check(1040, 1701 * kMs), RejectReason::kStale);
+  EXPECT_EQ(f.restarts(), 0u);
+  EXPECT_EQ(f.newest(), 1099u);
+  // ... and the live sender resumes: accepted, the replay's run is forgotten.
+  EXPECT_EQ(f.check(1100, 1702 * kMs), RejectReason::kNone);
+  EXPECT_EQ(f.check(1041, 2400 * kMs), RejectReason::kStale);  // silence again, one more replay
+  EXPECT_EQ(f.newest(), 1100u);
+  // A stray backwards datagram before the silence does not complete a run with one after it:
+  // the run must begin after the silence.
+  SequenceFilter g(p);
+  ASSERT_EQ(g.check(5000, 0), RejectReason::kNone);
+  EXPECT_EQ(g.check(10, 1 * kMs), RejectReason::kStale);
+  EXPECT_EQ(g.check(11, 900 * kMs), RejectReason::kStale);
+  EXPECT_EQ(g.newest(), 5000u);
 }
 
 TEST(SequenceFilter, RestartWithoutSilenceNeedsAConsecutiveRun) {

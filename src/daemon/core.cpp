@@ -39,6 +39,7 @@ protocol::WheelCommandMessage make_command(const CycleResult& r, uint32_t sequen
   m.mode = wire_mode(r.state);
   m.pose_sequence = r.pose_seq;
   m.wheel_sequence = r.wheel_seq;
+  m.trajectory_time_s = r.trajectory_time_s;
   return m;
 }
 

@@ -61,7 +61,7 @@ struct CycleResult {
 };
 
 // The WHEEL_COMMAND of a cycle, as skid-nmpcd sends it and skid-replay compares it: the state's
-// wire mode, the command and the input pair it was computed from.
+// wire mode, the command, the input pair it was computed from and its trajectory time.
 protocol::WheelCommandMessage make_command(const CycleResult& r, uint32_t sequence,
                                            uint64_t sender_time_ns);
 

@@ -4,7 +4,7 @@ add_library(skid_wire_c STATIC ${CMAKE_CURRENT_SOURCE_DIR}/codec/c_side.c)
 target_include_directories(skid_wire_c PRIVATE ${PROJECT_SOURCE_DIR}/tools/codec)
 set_target_properties(skid_wire_c PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(skid_wire_c PRIVATE -Werror)
-target_link_libraries(skid_wire_c PRIVATE m)
+target_link_libraries(skid_wire_c PRIVATE m PkgConfig::SODIUM)  # the tag function of the test
 add_executable(wire_codec_test ${CMAKE_CURRENT_SOURCE_DIR}/codec/wire_codec_test.cpp)
 target_link_libraries(wire_codec_test PRIVATE skid_protocol skid_wire_c GTest::gtest)
 target_compile_definitions(wire_codec_test PRIVATE SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

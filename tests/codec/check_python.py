@@ -10,16 +10,19 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import skid_wire  # noqa: E402
 
 
-def reencode(t, m):
+TEST_KEY = bytes(range(32))  # the key of the signed vectors (tests/codec/c_side.h)
+
+
+def reencode(t, m, key):
     if t == skid_wire.POSE:
         return skid_wire.encode_pose(m["sequence"], m["sender_time_ns"], m["x_m"], m["y_m"],
-                                     m["alpha_rad"], m["capture_time_ns"], m["quality"])
+                                     m["alpha_rad"], m["capture_time_ns"], m["quality"], key=key)
     if t == skid_wire.WHEEL_SPEEDS:
         return skid_wire.encode_wheel_speeds(m["sequence"], m["sender_time_ns"], m["wheel_rad_s"],
-                                             m["sample_time_ns"])
+                                             m["sample_time_ns"], key=key)
     return skid_wire.encode_wheel_command(m["sequence"], m["sender_time_ns"], m["right_rad_s"],
                                           m["left_rad_s"], m["mode"], m["pose_sequence"],
-                                          m["wheel_sequence"])
+                                          m["wheel_sequence"], m["trajectory_time_s"], key=key)
 
 
 def main():
@@ -30,10 +33,11 @@ def main():
         w = line.split()
         if w[0] == "D":
             t, data, want = int(w[1]), bytes.fromhex(w[2]) if w[2] != "-" else b"", w[3]
-            got, m = skid_wire.decode(data, t)
+            key = TEST_KEY if w[4] == "1" else None
+            got, m = skid_wire.decode(data, t, key=key)
             if got != want:
-                sys.exit(f"decode type {t} {w[2]}: python {got}, C++ {want}")
-            if got == "none" and reencode(t, m) != data:
+                sys.exit(f"decode type {t} {w[2]} keyed {w[4]}: python {got}, C++ {want}")
+            if got == "none" and reencode(t, m, key) != data:
                 sys.exit(f"re-encode differs: {w[2]}")
             n_decode += 1
         elif w[0] == "R":

@@ -18,6 +18,7 @@ sys.path.insert(0, os.path.join(ROOT, "tools", "codec"))
 import skid_wire as w  # noqa: E402
 
 NAN, INF = float("nan"), float("inf")
+KEY = bytes(range(32))  # the authentication key of fuzz_protocol.cpp
 
 
 def fix_crc(b):
@@ -30,16 +31,23 @@ def datagrams():
     """name -> one datagram: the valid messages and one per rejection case."""
     pose = w.encode_pose(1, 2_000_000_000, 1.5, -0.25, 0.5, 1_950_000_000, 1.0)
     wheels = w.encode_wheel_speeds(7, 2_000_000_000, [1.0, 1.5, 1.5, 1.0], 1_999_000_000)
-    cmds = {m: w.encode_wheel_command(42, 2_001_000_000, 0.6, 0.4, m, 1, 7) for m in (1, 2, 3)}
+    cmds = {m: w.encode_wheel_command(42, 2_001_000_000, 0.6, 0.4, m, 1, 7, 12.25) for m in (1, 2, 3)}
     d = {"pose": pose, "wheels": wheels, "cmd_run": cmds[1], "cmd_hold": cmds[2], "cmd_stop": cmds[3]}
+    # Signed with the fuzz target's key (bytes 0..31, fuzz_protocol.cpp).
+    d["pose_signed"] = w.encode_pose(1, 2_000_000_000, 1.5, -0.25, 0.5, 1_950_000_000, 1.0, key=KEY)
+    d["wheels_signed"] = w.encode_wheel_speeds(7, 2_000_000_000, [1.0, 1.5, 1.5, 1.0], 1_999_000_000, key=KEY)
+    d["cmd_signed"] = w.encode_wheel_command(42, 2_001_000_000, 0.6, 0.4, 1, 1, 7, 12.25, key=KEY)
     for name, b in list(d.items()):
         d[name + "_short23"] = b[:23]
         d[name + "_header24"] = b[:24]
         d[name + "_minus1"] = b[:-1]
         d[name + "_plus1"] = fix_crc(b + b"\0")
         d[name + "_magic"] = b"SKIX" + b[4:]
-        d[name + "_version2"] = fix_crc(b[:4] + b"\x02\x00" + b[6:])
-        d[name + "_type9"] = fix_crc(b[:6] + b"\x09\x00" + b[8:])
+        d[name + "_version1"] = fix_crc(b[:4] + b"\x01\x00" + b[6:])  # unsupported_version
+        d[name + "_version3"] = fix_crc(b[:4] + b"\x03\x00" + b[6:])
+        d[name + "_type9"] = fix_crc(b[:6] + b"\x09" + b[7:])
+        d[name + "_authflag"] = fix_crc(b[:7] + bytes([b[7] ^ 0x80]) + b[8:])  # bad_auth / wrong_size
+        d[name + "_tagbyte"] = fix_crc(b[:-5] + bytes([b[-5] ^ 1]) + b[-4:])  # bad_auth if signed
         d[name + "_crc"] = b[:-1] + bytes([b[-1] ^ 1])
     for i, v in enumerate((NAN, INF, -INF, 1e4, 3.0, -0.5)):
         b = bytearray(pose)
@@ -54,10 +62,15 @@ def datagrams():
         b = bytearray(cmds[1])
         b[20:28] = struct.pack("<d", v * 50 if math.isfinite(v) else v)
         d[f"cmd_bad{i}"] = fix_crc(b)
+        b = bytearray(cmds[1])
+        b[48:56] = struct.pack("<d", v if not math.isfinite(v) else -v)
+        d[f"cmd_trajectory_time{i}"] = fix_crc(b)
     for mode in (0, 4, 0xFFFFFFFF):
         b = bytearray(cmds[1])
         b[36:40] = struct.pack("<I", mode)
         d[f"cmd_mode{mode}"] = fix_crc(b)
+    # A version-1 WHEEL_COMMAND as version-1 senders sent it (52 bytes).
+    d["cmd_v1_52"] = fix_crc(b"SKID" + b"\x01\x00\x03\x00" + cmds[1][8:48] + b"\0\0\0\0")
     return d
 
 
@@ -74,6 +87,8 @@ def protocol_inputs():
     out["seq_wrap"] = b"".join(rec(wheel(s)) for s in (0xFFFFFFFE, 0xFFFFFFFF, 0, 5))
     out["seq_half_circle"] = b"".join(rec(pose(s)) for s in (100, 100 + 0x80000000, 99 + 0x80000000))
     out["seq_restart_silence"] = rec(pose(1000)) + rec(pose(10), 130) + rec(pose(11))
+    out["seq_replay_after_silence"] = rec(pose(1000)) + rec(pose(10), 130) + rec(pose(10)) + rec(pose(1001))
+    out["seq_run_across_silence"] = rec(pose(1000)) + rec(pose(10)) + rec(pose(11), 200)
     out["seq_restart_run"] = b"".join(rec(wheel(s)) for s in (1000, 10, 11, 12))
     out["seq_run_broken"] = b"".join(rec(wheel(s)) for s in (1000, 10, 1000, 11, 27, 44, 45))
     out["mixed_streams"] = b"".join(rec(b) for b in datagrams().values())

@@ -1,30 +1,35 @@
-"""Reference codec of the skid-nmpc wire protocol, version 1 (docs/protocol.md).
+"""Reference codec of the skid-nmpc wire protocol, version 2 (docs/protocol.md).
 
-Python 3 standard library only (struct, zlib): encode, decode in the normative order of checks,
-CRC-32 and the sequence filter. Used by the end-to-end tests (tests/e2e/e2e.py) and checked
+Python 3 standard library only (struct, zlib, hmac): encode, decode in the normative order of
+checks, CRC-32, the optional authentication tag (key=bytes: HMAC-SHA256 truncated to 16 bytes)
+and the sequence filter. Used by the end-to-end tests (tests/e2e/e2e.py) and checked
 against the C++ codec on the same vectors (tests/codec/, ctest wire_codec_python).
 
     python3 skid_wire.py HEX...   decode each hex datagram and print the result
 """
+import hashlib
+import hmac
 import math
 import struct
 import sys
 import zlib
 
-MAGIC, VERSION = 0x44494B53, 1
+MAGIC, VERSION, VERSION_1 = 0x44494B53, 2, 1
+AUTH_FLAG, TAG_SIZE = 0x8000, 16  # type bit 15: a tag follows the payload
 POSE, WHEEL_SPEEDS, WHEEL_COMMAND = 1, 2, 3
 RUN, HOLD, STOP = 1, 2, 3
 HEADER_SIZE, CRC_SIZE = 20, 4
-SIZES = {POSE: 64, WHEEL_SPEEDS: 64, WHEEL_COMMAND: 52}
+SIZES = {POSE: 64, WHEEL_SPEEDS: 64, WHEEL_COMMAND: 60}  # without a tag
 # Reject reasons: the names (and order) of skid::protocol::RejectReason.
 REASONS = ("none", "wrong_size", "bad_magic", "bad_version", "bad_type", "bad_crc",
-           "non_finite", "out_of_range", "stale", "duplicate")
+           "non_finite", "out_of_range", "stale", "duplicate", "foreign_sender",
+           "unsupported_version", "bad_auth")
 DEFAULT_LIMITS = {"max_abs_position_m": 1e4, "max_abs_heading_rad": 1e4,
                   "max_abs_wheel_speed_rad_s": 50.0, "max_abs_command_rad_s": 50.0}
 
 _HEADER = struct.Struct("<IHHIQ")
 _PAYLOAD = {POSE: struct.Struct("<dddQd"), WHEEL_SPEEDS: struct.Struct("<ddddQ"),
-            WHEEL_COMMAND: struct.Struct("<ddIII")}
+            WHEEL_COMMAND: struct.Struct("<ddIIId")}
 
 
 def crc32(data):
@@ -32,9 +37,18 @@ def crc32(data):
     return zlib.crc32(bytes(data)) & 0xFFFFFFFF
 
 
-def message(mtype, seq, sender_ns, payload, magic=MAGIC, version=VERSION, crc_ok=True):
-    """header | payload | CRC. magic, version and crc_ok=False build invalid datagrams."""
-    body = _HEADER.pack(magic, version, mtype, seq & 0xFFFFFFFF, sender_ns) + payload
+def tag(key, data):
+    """The 16-byte truncated HMAC-SHA256 of data (header and payload) under key."""
+    return hmac.new(bytes(key), bytes(data), hashlib.sha256).digest()[:TAG_SIZE]
+
+
+def message(mtype, seq, sender_ns, payload, magic=MAGIC, version=VERSION, crc_ok=True, key=None):
+    """header | payload | [tag] | CRC. magic, version and crc_ok=False build invalid datagrams;
+    key (bytes) signs the datagram (type bit 15, tag before the CRC)."""
+    flags = AUTH_FLAG if key is not None else 0
+    body = _HEADER.pack(magic, version, mtype | flags, seq & 0xFFFFFFFF, sender_ns) + payload
+    if key is not None:
+        body += tag(key, body)
     crc = crc32(body)
     if not crc_ok:
         crc ^= 0x1
@@ -50,46 +64,61 @@ def wheel_payload(wheel_rad_s, sample_ns):
     return _PAYLOAD[WHEEL_SPEEDS].pack(*wheel_rad_s, sample_ns)
 
 
-def command_payload(right_rad_s, left_rad_s, mode, pose_seq, wheel_seq):
-    return _PAYLOAD[WHEEL_COMMAND].pack(right_rad_s, left_rad_s, mode, pose_seq, wheel_seq)
+def command_payload(right_rad_s, left_rad_s, mode, pose_seq, wheel_seq, trajectory_time_s=0.0):
+    return _PAYLOAD[WHEEL_COMMAND].pack(right_rad_s, left_rad_s, mode, pose_seq, wheel_seq,
+                                        trajectory_time_s)
 
 
-def encode_pose(seq, sender_ns, x_m, y_m, alpha_rad, capture_ns, quality=1.0):
-    return message(POSE, seq, sender_ns, pose_payload(x_m, y_m, alpha_rad, capture_ns, quality))
+def encode_pose(seq, sender_ns, x_m, y_m, alpha_rad, capture_ns, quality=1.0, key=None):
+    return message(POSE, seq, sender_ns, pose_payload(x_m, y_m, alpha_rad, capture_ns, quality),
+                   key=key)
 
 
-def encode_wheel_speeds(seq, sender_ns, wheel_rad_s, sample_ns):
-    return message(WHEEL_SPEEDS, seq, sender_ns, wheel_payload(wheel_rad_s, sample_ns))
+def encode_wheel_speeds(seq, sender_ns, wheel_rad_s, sample_ns, key=None):
+    return message(WHEEL_SPEEDS, seq, sender_ns, wheel_payload(wheel_rad_s, sample_ns), key=key)
 
 
-def encode_wheel_command(seq, sender_ns, right_rad_s, left_rad_s, mode, pose_seq, wheel_seq):
+def encode_wheel_command(seq, sender_ns, right_rad_s, left_rad_s, mode, pose_seq, wheel_seq,
+                         trajectory_time_s=0.0, key=None):
     return message(WHEEL_COMMAND, seq, sender_ns,
-                   command_payload(right_rad_s, left_rad_s, mode, pose_seq, wheel_seq))
+                   command_payload(right_rad_s, left_rad_s, mode, pose_seq, wheel_seq,
+                                   trajectory_time_s), key=key)
 
 
-def decode_header(data):
-    """Checks 1-6 of docs/protocol.md. Returns (reason, header dict or None)."""
+def decode_header(data, key=None):
+    """Checks 1-7 of docs/protocol.md (key: None = authentication off). Returns (reason, header
+    dict or None)."""
     data = bytes(data)
     if len(data) < HEADER_SIZE + CRC_SIZE:
         return "wrong_size", None
-    magic, version, mtype, seq, sender_ns = _HEADER.unpack_from(data)
+    magic, version, type_field, seq, sender_ns = _HEADER.unpack_from(data)
     if magic != MAGIC:
         return "bad_magic", None
+    if version == VERSION_1:
+        return "unsupported_version", None
     if version != VERSION:
         return "bad_version", None
+    tagged, mtype = bool(type_field & AUTH_FLAG), type_field & ~AUTH_FLAG
     if mtype not in SIZES:
         return "bad_type", None
-    if len(data) != SIZES[mtype]:
+    body = SIZES[mtype] - CRC_SIZE + (TAG_SIZE if tagged else 0)
+    if len(data) != body + CRC_SIZE:
         return "wrong_size", None
-    if struct.unpack_from("<I", data, len(data) - CRC_SIZE)[0] != crc32(data[:-CRC_SIZE]):
+    if struct.unpack_from("<I", data, body)[0] != crc32(data[:body]):
         return "bad_crc", None
-    return "none", {"type": mtype, "sequence": seq, "sender_time_ns": sender_ns}
+    if tagged != (key is not None):
+        return "bad_auth", None
+    if tagged and not hmac.compare_digest(tag(key, data[:body - TAG_SIZE]),
+                                          data[body - TAG_SIZE:body]):
+        return "bad_auth", None
+    return "none", {"type": mtype, "sequence": seq, "sender_time_ns": sender_ns,
+                    "authenticated": tagged}
 
 
-def decode(data, expected_type, limits=None):
-    """Checks 1-9 for a socket that expects expected_type. Returns (reason, fields or None)."""
+def decode(data, expected_type, limits=None, key=None):
+    """Checks 1-10 for a socket that expects expected_type. Returns (reason, fields or None)."""
     lim = dict(DEFAULT_LIMITS, **(limits or {}))
-    reason, h = decode_header(data)
+    reason, h = decode_header(data, key)
     if reason != "none":
         return reason, None
     if h["type"] != expected_type:
@@ -113,15 +142,15 @@ def decode(data, expected_type, limits=None):
         if not all(abs(v) < lim["max_abs_wheel_speed_rad_s"] for v in w):
             return "out_of_range", None
     else:
-        right, left, mode, pose_seq, wheel_seq = values
+        right, left, mode, pose_seq, wheel_seq, traj_s = values
         m.update(right_rad_s=right, left_rad_s=left, mode=mode, pose_sequence=pose_seq,
-                 wheel_sequence=wheel_seq)
-        if not (math.isfinite(right) and math.isfinite(left)):
+                 wheel_sequence=wheel_seq, trajectory_time_s=traj_s)
+        if not (math.isfinite(right) and math.isfinite(left) and math.isfinite(traj_s)):
             return "non_finite", None
         if mode not in (RUN, HOLD, STOP):
             return "out_of_range", None
         cmax = lim["max_abs_command_rad_s"]
-        if not (abs(right) < cmax and abs(left) < cmax):
+        if not (abs(right) < cmax and abs(left) < cmax and traj_s >= 0.0):
             return "out_of_range", None
     return "none", m
 
@@ -136,6 +165,7 @@ class SequenceFilter:
         self.last_accept_ns = 0
         self.candidate = None
         self.run = 0
+        self.run_start_ns = 0
         self.lost = 0
         self.restarts = 0
 
@@ -159,12 +189,16 @@ class SequenceFilter:
             return self._accept(seq, now_ns, False)
         if d == 0:
             return "duplicate"
-        if now_ns >= self.last_accept_ns and now_ns - self.last_accept_ns >= self.restart_timeout_ns:
-            return self._accept(seq, now_ns, True)
         step = (seq - self.candidate) & 0xFFFFFFFF if self.candidate is not None else 0
-        self.run = self.run + 1 if 1 <= step <= 16 else 1
+        if 1 <= step <= 16:
+            self.run += 1
+        else:
+            self.run, self.run_start_ns = 1, now_ns
         self.candidate = seq
-        if self.run >= self.restart_run_length:
+        # A run begun after silence needs 2 datagrams: one replayed datagram never suffices.
+        silent = (self.run_start_ns >= self.last_accept_ns
+                  and self.run_start_ns - self.last_accept_ns >= self.restart_timeout_ns)
+        if self.run >= (2 if silent else self.restart_run_length):
             return self._accept(seq, now_ns, True)
         return "stale"
 
