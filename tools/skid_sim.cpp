@@ -2,8 +2,9 @@
 // Receives WHEEL_COMMAND, runs skid::Plant in real time (absolute deadlines, plant.loop_rate_hz),
 // sends WHEEL_SPEEDS at simulator.wheel_rate_hz and POSE as the plant's VSLAM delivers fixes
 // (noise, latency, dropouts). Without a valid RUN command for simulator.command_timeout_s it
-// brakes. Tracking is scored against the configured trajectory with time 0 = the arrival of the
-// daemon's first RUN command (the daemon starts its trajectory clock at its first RUN command).
+// brakes. Tracking is scored against the configured trajectory at the trajectory time each
+// WHEEL_COMMAND carries (the reference the daemon was tracking), and also against the
+// simulator's clock since the first RUN command; the difference is the schedule lag.
 // This file is the start-up: flags, configuration, sockets, plant; the loop is tools/sim/sim_loop.hpp,
 // the summary tools/sim/sim_summary.hpp.
 #include <boost/asio/io_context.hpp>
@@ -11,6 +12,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "auth_key.hpp"
 #include "cli.hpp"
 #include "daemon_io.hpp"
 #include "log.hpp"
@@ -64,6 +66,11 @@ int main(int argc, char** argv) {
     return rc;
   std::unique_ptr<Trajectory> traj;
   if (const int rc = make_trajectory_or_report("skid-sim", config, &traj)) return rc;
+  protocol::AuthKey auth_key;  // simulator.auth: a key file others can read is refused (78)
+  if (!load_auth_key("simulator.auth.key_file", config.simulator.auth.key_file, &auth_key, &error)) {
+    report("skid-sim", "invalid configuration: %s", error.c_str());
+    return kExitConfig;
+  }
   if (check_only) {
     std::printf("skid-sim: configuration OK\n");
     return 0;
@@ -87,13 +94,13 @@ int main(int argc, char** argv) {
     std::fprintf(log.get(),
                  "time_s,ref_time_s,ref_x,ref_y,ref_alpha,true_x,true_y,true_alpha,meas_x,meas_y,"
                  "meas_alpha,cmd_right,cmd_left,mode,braking,wheel_right,wheel_left,pos_err_m,"
-                 "pos_err_measured_m,heading_err_rad,vel_err_mps\n");
+                 "pos_err_measured_m,heading_err_rad,vel_err_mps,ref_time_clock_s,schedule_lag_s\n");
     opt.log_csv = log.get();
   }
 
   boost::asio::io_context io;
   UdpEndpoint sock(io);
-  SimSockets sockets{&sock, {}, {}};
+  SimSockets sockets{&sock, {}, {}, auth_key};
   if (!sock.open(sp.bind_address, static_cast<uint16_t>(sp.command_port), sp.allowed_senders, &error) ||
       !UdpEndpoint::make_endpoint(sp.pose_address, static_cast<uint16_t>(sp.pose_port), &sockets.pose, &error) ||
       !UdpEndpoint::make_endpoint(sp.wheel_address, static_cast<uint16_t>(sp.wheel_port), &sockets.wheel, &error)) {
@@ -130,9 +137,12 @@ int main(int argc, char** argv) {
   const SimStats& st = loop->stats();
   report("skid-sim",
          "%ld steps (%.1f s), commands %s, run %ld hold %ld stop %ld, braking %ld "
-         "steps, position error rms %.4f m max %.4f m (against ground truth)",
+         "steps, position error rms %.4f m max %.4f m (ground truth against the commanded "
+         "trajectory time; against the simulator's clock rms %.4f m), schedule lag max %.3f s "
+         "final %.3f s",
          st.steps, plant->time_s(), st.cmd_counts.to_string().c_str(), st.mode_count[1],
-         st.mode_count[2], st.mode_count[3], st.braking_cycles, st.pos_err.rms(), st.pos_err.max());
+         st.mode_count[2], st.mode_count[3], st.braking_cycles, st.pos_err.rms(), st.pos_err.max(),
+         st.pos_err_clock.rms(), st.max_schedule_lag_s, st.final_schedule_lag_s);
   if (!summary_path.empty() && !write_json_file(summary_path, sim_summary(*loop, *plant, *traj), &error)) {
     report("skid-sim", "%s", error.c_str());
     return kExitNoInput;

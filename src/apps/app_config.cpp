@@ -34,6 +34,8 @@ void read(Section& s, StatusParams* p) {
   s.number("warn_throttle_s", &p->warn_throttle_s);
 }
 
+void read(Section& s, AuthParams* p) { s.text("key_file", &p->key_file); }
+
 void read(Section& s, StartParams* p) {
   s.number("max_position_error_m", &p->max_position_error_m);
   s.number("max_heading_error_rad", &p->max_heading_error_rad);
@@ -65,6 +67,7 @@ void read(Section& s, DaemonParams* p) {
   s.integer("histogram_max_us", &p->histogram_max_us);
   s.integer("max_send_failures", &p->max_send_failures);
   s.integer("receive_buffer_bytes", &p->receive_buffer_bytes);
+  read_sub(s, "auth", &p->auth);
 }
 
 void read(Section& s, SimProcessParams* p) {
@@ -81,6 +84,7 @@ void read(Section& s, SimProcessParams* p) {
   s.number("duration_s", &p->duration_s);
   s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
   read_sub(s, "limits", &p->limits);
+  read_sub(s, "auth", &p->auth);
   read_sub(s, "realtime", &p->realtime);
   read_sub(s, "status", &p->status);
 }
@@ -123,6 +127,13 @@ void check(Check& c, const StatusParams& s) {
                  std::any_of(std::begin(kLevels), std::end(kLevels),
                              [&](const char* l) { return s.log_level == l; }),
                  "one of trace | debug | info | warn | error | off", "'" + s.log_level + "'");
+}
+
+// The key file itself (type, mode, owner, size) is checked when it is loaded at start-up and by
+// --check-config (src/apps/auth_key.hpp); here only its name.
+void check(Check& c, const AuthParams& a) {
+  c.require_text("auth.key_file", a.key_file.empty() || a.key_file[0] == '/',
+                 "an absolute path or empty (authentication off)", "'" + a.key_file + "'");
 }
 
 void check_senders(Check& c, const std::vector<std::string>& senders) {
@@ -207,6 +218,7 @@ bool validate(const DaemonParams& d, std::string* error, const std::string& pref
   check(c, d.limits);
   check(c, d.realtime);
   check(c, d.status);
+  check(c, d.auth);
   // 1 us bins of 8 bytes in each of the daemon's cycle histograms: 1e6 bins is 8 MB each,
   // tens of MB in all, allocated and locked at start (1e7 was 543 MiB).
   c.int_range("histogram_max_us", d.histogram_max_us, 1000, 1000000);
@@ -247,6 +259,7 @@ bool validate(const SimProcessParams& s, std::string* error, const std::string& 
   check(c, s.limits);
   check(c, s.realtime);
   check(c, s.status);
+  check(c, s.auth);
   return c.ok();
 }
 

@@ -28,6 +28,13 @@ struct StatusParams {
   double warn_throttle_s = 1.0;   // at most one warning of a kind (overrun, reject, ...) per this
 };
 
+// Optional datagram authentication (daemon.auth / simulator.auth; docs/protocol.md,
+// "Authentication"): with a key file every datagram sent is signed and only signed datagrams
+// with the right tag are accepted (bad_auth otherwise). The file's checks: src/apps/auth_key.hpp.
+struct AuthParams {
+  std::string key_file;  // absolute path; empty = authentication off
+};
+
 // --- start gate (daemon.start; docs/safety.md, "Start gate") -----------------------------------
 // Where RUN joins the trajectory: at the trajectory time it starts from (0 on a first start, the
 // paused time after a recovery), or at the reference time nearest to the measured position,
@@ -91,6 +98,7 @@ struct DaemonParams : SafetyParams {
   int max_send_failures = 20;         // K failed command sends in a row: send fault (STOP attempted,
                                       // watchdog pings stop)
   int receive_buffer_bytes = 0;       // SO_RCVBUF of each input socket; 0 = the kernel's default
+  AuthParams auth;                    // YAML subsection daemon.auth
 };
 
 // skid-sim (tools/): the low-level controller and the platform as a process. Its ports
@@ -113,6 +121,7 @@ struct SimProcessParams {
   protocol::Limits limits;
   RealtimeParams realtime;
   StatusParams status;
+  AuthParams auth;                 // YAML subsection simulator.auth (signs what it sends)
 };
 
 // Everything one application file holds. Derives from SkidConfig so that the core's functions

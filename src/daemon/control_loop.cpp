@@ -20,7 +20,7 @@ ControlLoop::ControlLoop(const DaemonParams& d, DaemonCore* core, PacketIntake* 
 void ControlLoop::send(const CycleResult& r, int64_t now_ns) {
   const protocol::WheelCommandMessage cmd =
       make_command(r, command_seq_++, static_cast<uint64_t>(now_ns));
-  const std::size_t n = protocol::encode(cmd, out_, sizeof out_);
+  const std::size_t n = protocol::encode(cmd, out_, sizeof out_, intake_->auth_key());
   if (io_.wheel->send_to(out_, n, io_.command)) {
     ++stats_.commands_sent;
     stats_.send_failures_in_row = 0;
@@ -104,6 +104,7 @@ void ControlLoop::push_events(const CycleResult& r, int64_t t2, int64_t t3) {
     e.overruns = timer_.overruns();
     e.fallbacks = core_->counters().fallbacks;
     e.pose_rejected = intake_->pose_counts().rejected();
+    e.bad_auth = intake_->bad_auth();
     e.wheel_rejected = intake_->wheel_counts().rejected();
     e.foreign = io_.pose->foreign_dropped() + io_.wheel->foreign_dropped();
     e.cycle_p99_us = stats_.cycle.percentile(0.99);

@@ -29,6 +29,7 @@ struct Event {
   const char* reason = "";
   long cycles = 0, overruns = 0, fallbacks = 0;
   uint64_t pose_rejected = 0, wheel_rejected = 0;
+  uint64_t bad_auth = 0;  // of the rejected: wrong or missing tag (docs/protocol.md)
   long foreign = 0;
   double cycle_p99_us = 0.0, solve_us = 0.0;
   int iterations = 0;

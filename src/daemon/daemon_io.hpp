@@ -46,7 +46,9 @@ SafetyParams safety_params(const AppConfig& c);
 // the receive time on the daemon clock and the monotonic ns for the sequence filter.
 class PacketIntake {
  public:
-  PacketIntake(const DaemonParams& d, DaemonCore* core);
+  // key: daemon.auth (off when its size is 0): only signed datagrams with the right tag pass.
+  PacketIntake(const DaemonParams& d, DaemonCore* core,
+               const protocol::AuthKey& key = protocol::AuthKey());
   void pose_packet(const uint8_t* data, std::size_t size, int64_t rx_ns, double rx_s);
   void wheel_packet(const uint8_t* data, std::size_t size, int64_t rx_ns, double rx_s);
   // Streams gone quiet longer than the restart timeout may come back from a restarted sender.
@@ -57,10 +59,16 @@ class PacketIntake {
   long low_quality_poses() const { return low_quality_; }
   const protocol::SequenceFilter& pose_filter() const { return pose_seq_; }
   const protocol::SequenceFilter& wheel_filter() const { return wheel_seq_; }
+  // The key to sign commands with and check datagrams against; nullptr when authentication is off.
+  const protocol::AuthKey* auth_key() const { return key_.enabled() ? &key_ : nullptr; }
+  uint64_t bad_auth() const {
+    return pose_[protocol::RejectReason::kBadAuth] + wheel_[protocol::RejectReason::kBadAuth];
+  }
 
  private:
   DaemonCore* core_;
   protocol::Limits limits_;
+  protocol::AuthKey key_;
   double min_quality_;
   protocol::SequenceFilter pose_seq_, wheel_seq_;
   protocol::RejectCounters pose_, wheel_;

@@ -5,8 +5,8 @@
 
 namespace skid {
 
-PacketIntake::PacketIntake(const DaemonParams& d, DaemonCore* core)
-    : core_(core), limits_(d.limits), min_quality_(d.min_pose_quality) {
+PacketIntake::PacketIntake(const DaemonParams& d, DaemonCore* core, const protocol::AuthKey& key)
+    : core_(core), limits_(d.limits), key_(key), min_quality_(d.min_pose_quality) {
   protocol::SequenceFilter::Params sp;
   sp.restart_timeout_ns = static_cast<uint64_t>(std::max(0.0, d.sequence_restart_timeout_s) * 1e9);
   pose_seq_ = protocol::SequenceFilter(sp);
@@ -24,7 +24,7 @@ double reported_age_s(uint64_t sender_ns, uint64_t sample_ns) {
 
 void PacketIntake::pose_packet(const uint8_t* data, std::size_t size, int64_t rx_ns, double rx_s) {
   protocol::PoseMessage m;
-  protocol::RejectReason r = protocol::decode(data, size, &m, limits_);
+  protocol::RejectReason r = protocol::decode(data, size, &m, limits_, auth_key());
   if (r == protocol::RejectReason::kNone) r = pose_seq_.check(m.sequence, static_cast<uint64_t>(rx_ns));
   pose_.add(r);
   if (r != protocol::RejectReason::kNone) return;
@@ -38,7 +38,7 @@ void PacketIntake::pose_packet(const uint8_t* data, std::size_t size, int64_t rx
 
 void PacketIntake::wheel_packet(const uint8_t* data, std::size_t size, int64_t rx_ns, double rx_s) {
   protocol::WheelSpeedsMessage m;
-  protocol::RejectReason r = protocol::decode(data, size, &m, limits_);
+  protocol::RejectReason r = protocol::decode(data, size, &m, limits_, auth_key());
   if (r == protocol::RejectReason::kNone) r = wheel_seq_.check(m.sequence, static_cast<uint64_t>(rx_ns));
   wheel_.add(r);
   if (r != protocol::RejectReason::kNone) return;

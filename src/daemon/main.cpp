@@ -9,6 +9,7 @@
 #include <string>
 #include <thread>
 
+#include "auth_key.hpp"
 #include "cli.hpp"
 #include "control_loop.hpp"
 #include "core.hpp"
@@ -82,6 +83,11 @@ int main(int argc, char** argv) {
     report("skid-nmpcd", "invalid configuration: %s", error.c_str());
     return kExitConfig;
   }
+  protocol::AuthKey auth_key;  // daemon.auth: a key file others can read is refused (78)
+  if (!load_auth_key("daemon.auth.key_file", d.auth.key_file, &auth_key, &error)) {
+    report("skid-nmpcd", "invalid configuration: %s", error.c_str());
+    return kExitConfig;
+  }
   if (check_only) {
     if (check_bind && !check_binds(d, &error)) {
       report("skid-nmpcd", "invalid configuration: %s", error.c_str());
@@ -118,10 +124,13 @@ int main(int argc, char** argv) {
     std::istringstream lines(feasibility_text(feasibility));
     for (std::string line; std::getline(lines, line);) log(LogLevel::kWarn, "  %s", line.c_str());
   }
+  log(LogLevel::kInfo, "datagram authentication %s", auth_key.enabled()
+      ? ("on (HMAC-SHA256, key " + d.auth.key_file + "): unsigned datagrams are rejected").c_str()
+      : "off");
   log(LogLevel::kInfo, "receive buffers: pose %d bytes, wheel speeds %d bytes (asked %d, 0 = default)",
       pose_sock.receive_buffer_granted(), wheel_sock.receive_buffer_granted(), d.receive_buffer_bytes);
 
-  PacketIntake intake(d, &core);
+  PacketIntake intake(d, &core, auth_key);
   // On the heap: the event queue and the histograms are too large for the stack.
   const auto loop = std::make_unique<ControlLoop>(d, &core, &intake, sockets, trajectory.get());
   std::thread loop_thread([&]() { loop->run(duration_s); });

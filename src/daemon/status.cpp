@@ -55,13 +55,16 @@ class EventLog {
     const unsigned long long rejected = e.pose_rejected + e.wheel_rejected;
     log_(LogLevel::kDebug,
          "%s t=%.1f s error %.3f m cycles %ld overruns %ld p99 %.0f us fallbacks %ld rejected pose "
-         "%llu wheel %llu foreign %ld send errors %ld",
+         "%llu wheel %llu (bad_auth %llu) foreign %ld send errors %ld",
          to_string(e.to), e.traj_t_s, e.error_m, e.cycles, e.overruns, e.cycle_p99_us, e.fallbacks,
          static_cast<unsigned long long>(e.pose_rejected),
-         static_cast<unsigned long long>(e.wheel_rejected), e.foreign, e.send_errors);
-    sd_notifyf(0, "STATUS=%s%s t=%.1f s error %.3f m overruns %ld rejected %llu send errors %ld",
+         static_cast<unsigned long long>(e.wheel_rejected),
+         static_cast<unsigned long long>(e.bad_auth), e.foreign, e.send_errors);
+    sd_notifyf(0,
+               "STATUS=%s%s t=%.1f s error %.3f m overruns %ld rejected %llu (bad_auth %llu) send "
+               "errors %ld",
                e.send_fault ? "FAULT (send) " : "", to_string(e.to), e.traj_t_s, e.error_m,
-               e.overruns, rejected, e.send_errors);
+               e.overruns, rejected, static_cast<unsigned long long>(e.bad_auth), e.send_errors);
     if (e.overruns > last_overruns_ && throttle_ok(e.time_s, &last_overrun_warn_s_)) {
       log_(LogLevel::kWarn, "%ld overruns since the last warning (%ld in total, cycle p99 %.0f us)",
            e.overruns - last_overruns_, e.overruns, e.cycle_p99_us);

@@ -44,7 +44,7 @@ void SimLoop::receive_commands() {
   // Newest valid command (older ones in the socket are read and dropped).
   io_.sock->drain([&](const uint8_t* p, std::size_t n, int64_t rx, const auto&) {
     protocol::WheelCommandMessage m;
-    protocol::RejectReason r = protocol::decode(p, n, &m, sp_.limits);
+    protocol::RejectReason r = protocol::decode(p, n, &m, sp_.limits, io_.auth_key());
     if (r == protocol::RejectReason::kNone) r = cmd_filter_.check(m.sequence, static_cast<uint64_t>(rx));
     s_.cmd_counts.add(r);
     if (r != protocol::RejectReason::kNone) return;
@@ -71,7 +71,10 @@ void SimLoop::receive_commands() {
     last_cmd_s_ = now_plant;
     const int mi = static_cast<int>(m.mode);
     if (mi >= 1 && mi <= 3) ++s_.mode_count[mi];
-    if (m.mode == protocol::CommandMode::kRun && s_.first_run_plant_s < 0.0) s_.first_run_plant_s = now_plant;
+    if (m.mode == protocol::CommandMode::kRun && s_.first_run_plant_s < 0.0) {
+      s_.first_run_plant_s = now_plant;
+      s_.first_run_trajectory_s = m.trajectory_time_s;
+    }
   }, 1024);
 }
 
@@ -102,7 +105,7 @@ void SimLoop::step() {
     w.wheel_rad_s = plant_->measure_wheel_speeds();
     w.sample_time_ns = plant_to_ns(t);
     w.sender_time_ns = static_cast<uint64_t>(rt::now_ns());
-    const std::size_t n = protocol::encode(w, out_, sizeof out_);
+    const std::size_t n = protocol::encode(w, out_, sizeof out_, io_.auth_key());
     if (io_.sock->send_to(out_, n, io_.wheel)) ++s_.wheel_sent;
     else ++s_.send_errors;
   }
@@ -125,12 +128,12 @@ void SimLoop::send_poses(double t, bool run) {
     pm.alpha_rad = fix.pose(2);
     pm.capture_time_ns = plant_to_ns(fix.capture_time_s);
     pm.sender_time_ns = static_cast<uint64_t>(rt::now_ns());
-    const std::size_t n = protocol::encode(pm, out_, sizeof out_);
+    const std::size_t n = protocol::encode(pm, out_, sizeof out_, io_.auth_key());
     if (io_.sock->send_to(out_, n, io_.pose)) ++s_.pose_sent;
     else ++s_.send_errors;
     // Tracking against the measured pose: the fix against the reference at its capture.
     if (s_.first_run_plant_s >= 0.0 && run) {
-      const double tr = fix.capture_time_s - s_.first_run_plant_s;
+      const double tr = commanded_trajectory_s(fix.capture_time_s);
       if (tr >= 0.0 && tr <= traj_.duration_s())
         s_.pos_err_meas.add((fix.pose.head<2>() - traj_.sample(tr).pose.head<2>()).norm());
     }
@@ -141,10 +144,14 @@ void SimLoop::send_poses(double t, bool run) {
 
 void SimLoop::score(double t) {
   ++s_.tracked_steps;
-  const double tr = t - s_.first_run_plant_s;
+  const double tr = commanded_trajectory_s(t), tc = clock_trajectory_s(t);
+  s_.final_schedule_lag_s = tc - tr;
+  s_.max_schedule_lag_s = std::max(s_.max_schedule_lag_s, s_.final_schedule_lag_s);
+  const Pose& x = plant_->true_pose();
+  if (tc >= 0.0 && tc <= traj_.duration_s())
+    s_.pos_err_clock.add((x.head<2>() - traj_.sample(tc).pose.head<2>()).norm());
   if (tr < 0.0 || tr > traj_.duration_s()) return;
   const ReferenceSample ref = traj_.sample(tr);
-  const Pose& x = plant_->true_pose();
   const double pe = (x.head<2>() - ref.pose.head<2>()).norm();
   const double he = std::abs(wrap_angle(x(2) - ref.pose(2)));
   const double ve = std::abs(plant_->true_rate().head<2>().norm() - std::abs(ref.speed_mps));
@@ -156,10 +163,11 @@ void SimLoop::score(double t) {
     const double pem = have_fix_ ? (last_fix_.head<2>() - ref.pose.head<2>()).norm() : 0.0;
     std::fprintf(opt_.log_csv,
                  "%.4f,%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%s,%d,"
-                 "%.5f,%.5f,%.5f,%.5f,%.5f,%.5f\n",
+                 "%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f\n",
                  t, tr, ref.pose(0), ref.pose(1), ref.pose(2), x(0), x(1), x(2), last_fix_(0),
                  last_fix_(1), last_fix_(2), setpoint_(0), setpoint_(1),
-                 protocol::to_string(last_cmd_.mode), braking_ ? 1 : 0, wt(0), wt(1), pe, pem, he, ve);
+                 protocol::to_string(last_cmd_.mode), braking_ ? 1 : 0, wt(0), wt(1), pe, pem, he, ve,
+                 tc, tc - tr);
   }
 }
 

@@ -2,7 +2,9 @@
 // takes the newest valid WHEEL_COMMAND, steps the plant once per elapsed deadline (braking
 // without a RUN command for simulator.command_timeout_s), sends WHEEL_SPEEDS at
 // simulator.wheel_rate_hz and POSE as the plant's VSLAM delivers fixes, and scores tracking
-// while RUN commands arrive (reference time 0: the first RUN command).
+// while RUN commands arrive: against the reference at the trajectory time each WHEEL_COMMAND
+// carries (the one the daemon was tracking), and, for comparison, against the simulator's clock
+// since the first RUN command; their difference is the schedule lag.
 #pragma once
 #include <boost/asio/ip/udp.hpp>
 #include <cstdint>
@@ -27,7 +29,14 @@ struct SimOptions {
 };
 
 struct SimStats {
+  // Against the reference at the commanded trajectory time (WHEEL_COMMAND.trajectory_time_s,
+  // advanced by the plant time since the command arrived).
   ErrorStats pos_err, pos_err_meas, head_err, vel_err;
+  ErrorStats pos_err_clock;  // against the simulator's clock: first RUN + elapsed plant time
+  // Schedule lag: simulator clock minus commanded trajectory time, beyond the offset at the first
+  // RUN command (so 0 while the daemon keeps the schedule; grows while its clock pauses).
+  double max_schedule_lag_s = 0.0, final_schedule_lag_s = 0.0;
+  double first_run_trajectory_s = 0.0;  // trajectory time of the first RUN command
   LatencyHistogram cycle_hist{100000};
   long cycles = 0, braking_cycles = 0, command_timeouts = 0, commands_out_of_bounds = 0;
   double max_cmd_gap_s = 0.0, max_run_gap_s = 0.0;
@@ -46,6 +55,9 @@ struct SimStats {
 struct SimSockets {
   UdpEndpoint* sock = nullptr;  // bound to simulator.command_port; also sends
   boost::asio::ip::udp::endpoint pose, wheel;
+  // simulator.auth: signs POSE / WHEEL_SPEEDS, accepts only signed commands; off when size 0.
+  protocol::AuthKey key;
+  const protocol::AuthKey* auth_key() const { return key.enabled() ? &key : nullptr; }
 };
 
 class SimLoop {
@@ -62,6 +74,14 @@ class SimLoop {
   void step();  // one plant step with its sends and scoring
   void send_poses(double t, bool run);
   void score(double t);
+  // The reference time the daemon is tracking at plant time t (its newest command's trajectory
+  // time plus the plant time since it arrived) and the simulator-clock one.
+  double commanded_trajectory_s(double t) const {
+    return last_cmd_.trajectory_time_s + (t - last_cmd_s_);
+  }
+  double clock_trajectory_s(double t) const {
+    return s_.first_run_trajectory_s + (t - s_.first_run_plant_s);
+  }
   uint64_t plant_to_ns(double t_s) const {
     return static_cast<uint64_t>(t0_ns_ + static_cast<int64_t>(t_s * 1e9));
   }

@@ -13,6 +13,10 @@ Json sim_summary(const SimLoop& loop, const Plant& plant, const Trajectory& traj
   t["name"] = traj.name();
   t["cycles"] = s.pos_err.count();
   t["position_error_m"] = json_error_stats(s.pos_err);
+  // position_error_m: against the commanded trajectory time; _sim_clock_m: against the
+  // simulator's clock since the first RUN (the figure before the WHEEL_COMMAND carried it).
+  t["position_error_sim_clock_m"] = json_error_stats(s.pos_err_clock);
+  t["schedule_lag_s"] = Json{{"max", s.max_schedule_lag_s}, {"final", s.final_schedule_lag_s}};
   t["position_error_measured_m"] = json_error_stats(s.pos_err_meas);
   t["heading_error_rad"] = json_error_stats(s.head_err);
   t["velocity_error_mps"] = json_error_stats(s.vel_err);
@@ -29,6 +33,7 @@ Json sim_summary(const SimLoop& loop, const Plant& plant, const Trajectory& traj
   m["overruns"] = loop.timer().overruns();
   m["skipped_deadlines"] = loop.timer().skipped();
   m["first_run_time_s"] = s.first_run_plant_s;
+  m["first_run_trajectory_time_s"] = s.first_run_trajectory_s;
   m["commands"] = json_counts(s.cmd_counts);
   m["commands_by_mode"] = Json{{"run", s.mode_count[1]}, {"hold", s.mode_count[2]}, {"stop", s.mode_count[3]}};
   m["last_command_mode"] = s.have_cmd ? protocol::to_string(s.last_cmd_mode) : "none";
