@@ -220,4 +220,85 @@ TEST(CheckConfig, MultipleYamlDocumentsAreRejected) {
   EXPECT_NE(o.output.find("one YAML document"), std::string::npos) << o.output;
 }
 
+// --- the authentication key file (daemon.auth / simulator.auth; docs/protocol.md) ------------
+// A key others can read is no secret: the process refuses it with 78 (systemd does not retry)
+// and the message names the key and the path.
+class AuthKeyFile : public ::testing::Test {
+ protected:
+  std::string write_key(const std::string& name, std::size_t bytes, mode_t mode) {
+    const std::string path = tmp_path(name);
+    std::ofstream(path) << std::string(bytes, 'k');
+    EXPECT_EQ(::chmod(path.c_str(), mode), 0);
+    files_.push_back(path);
+    return path;
+  }
+  Outcome check_key(const std::string& path, const std::string& binary = kDaemon,
+                    const std::string& section = "daemon") {
+    const std::string yaml = tmp_path("auth.yaml");
+    std::ofstream(yaml) << section << ": {auth: {key_file: \"" << path << "\"}}\n";
+    files_.push_back(yaml);
+    const std::string shipped = binary == kDaemon
+                                    ? kShipped
+                                    : std::string(SKID_SOURCE_DIR) + "/config/skid-sim.yaml";
+    Outcome o;
+    const std::string cmd = "timeout -s KILL 60 " + binary + " --config " + shipped +
+                            " --config " + yaml + " --check-config 2>&1";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    if (!p) return o;
+    std::array<char, 4096> buf;
+    std::size_t n;
+    while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) o.output.append(buf.data(), n);
+    const int status = ::pclose(p);
+    o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return o;
+  }
+  void TearDown() override {
+    for (const auto& f : files_) std::remove(f.c_str());
+  }
+  std::vector<std::string> files_;
+};
+
+TEST_F(AuthKeyFile, AGroupOrWorldReadableKeyExits78NamingThePath) {
+  const std::string sim = std::string(SKID_BINARY_DIR) + "/tools/skid-sim";
+  for (mode_t mode : {0644, 0640, 0604, 0660}) {
+    const std::string key = write_key("key_" + std::to_string(mode), 32, mode);
+    const Outcome o = check_key(key);
+    EXPECT_EQ(o.exit_code, 78) << std::oct << mode << ": " << o.output;
+    EXPECT_NE(o.output.find("daemon.auth.key_file"), std::string::npos) << o.output;
+    EXPECT_NE(o.output.find(key), std::string::npos) << o.output;
+    EXPECT_NE(o.output.find("chmod 600"), std::string::npos) << o.output;
+    const Outcome s = check_key(key, sim, "simulator");
+    EXPECT_EQ(s.exit_code, 78) << std::oct << mode << ": " << s.output;
+    EXPECT_NE(s.output.find("simulator.auth.key_file"), std::string::npos) << s.output;
+  }
+}
+
+TEST_F(AuthKeyFile, AnOwnerOnlyKeyOfBoundedLengthPasses) {
+  for (std::size_t bytes : {32u, 64u}) {
+    const std::string key = write_key("key_ok" + std::to_string(bytes), bytes, 0600);
+    const Outcome o = check_key(key);
+    EXPECT_EQ(o.exit_code, 0) << bytes << ": " << o.output;
+  }
+  const Outcome off = check_key("");  // empty: authentication off
+  EXPECT_EQ(off.exit_code, 0) << off.output;
+}
+
+TEST_F(AuthKeyFile, WrongLengthMissingLinkOrDirectoryExits78) {
+  std::vector<std::string> bad = {write_key("key_short", 31, 0600), write_key("key_long", 65, 0600),
+                                  tmp_path("key_missing")};
+  const std::string link = tmp_path("key_link");
+  ASSERT_EQ(::symlink(write_key("key_target", 32, 0600).c_str(), link.c_str()), 0);
+  files_.push_back(link);
+  bad.push_back(link);  // not followed: the link could point anywhere
+  bad.push_back("/tmp");
+  for (const std::string& key : bad) {
+    const Outcome o = check_key(key);
+    EXPECT_EQ(o.exit_code, 78) << key << ": " << o.output;
+    EXPECT_NE(o.output.find(key), std::string::npos) << o.output;
+  }
+  const Outcome rel = check_key("relative.key");
+  EXPECT_EQ(rel.exit_code, 78) << rel.output;
+  EXPECT_NE(rel.output.find("absolute path"), std::string::npos) << rel.output;
+}
+
 }  // namespace
