@@ -123,6 +123,10 @@ daemon:
     log_file: ""               # "" = stderr (journald under systemd)
     warn_throttle_s: 1.0       # at most one warning of a kind per this
   histogram_max_us: 100000     # cycle-time histogram range (1 us bins); <= 1e6 (memory)
+  auth:                        # datagram authentication (docs/protocol.md, "Authentication")
+    key_file: ""               # absolute path of a 32..64-byte key, mode 0600, owned by the
+                               # daemon's user or root (else exit 78); signs the commands, accepts
+                               # only signed POSE / WHEEL_SPEEDS (bad_auth); "" = off
   max_send_failures: 20        # K failed command sends in a row (20 ms): send fault, STOP attempted,
                                # watchdog pings stop (systemd restarts the daemon)
   receive_buffer_bytes: 0      # SO_RCVBUF of each input socket; 0 = kernel default (the granted

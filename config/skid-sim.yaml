@@ -75,6 +75,9 @@ simulator:
   brake_decel_rad_s2: 1.0            # setpoint ramp to zero when braking or on STOP (assumption)
   duration_s: 0                      # 0 = until SIGTERM / SIGINT (--duration-s overrides)
   sequence_restart_timeout_s: 0.5    # silence after which a lower command sequence is a restart
+  auth:                              # datagram authentication (docs/protocol.md)
+    key_file: ""                     # the daemon's key file (mode 0600): signs POSE and
+                                     # WHEEL_SPEEDS, accepts only signed commands; "" = off
   limits:
     max_abs_position_m: 1.0e4
     max_abs_heading_rad: 1.0e4

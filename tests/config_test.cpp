@@ -168,6 +168,7 @@ FieldText fields(const AppConfig& c) {
   put("daemon.histogram_max_us", c.daemon.histogram_max_us);
   put("daemon.max_send_failures", c.daemon.max_send_failures);
   put("daemon.receive_buffer_bytes", c.daemon.receive_buffer_bytes);
+  put("daemon.auth.key_file", c.daemon.auth.key_file);
   put("simulator.bind_address", c.simulator.bind_address);
   put("simulator.command_port", c.simulator.command_port);
   put("simulator.pose_address", c.simulator.pose_address);
@@ -191,6 +192,7 @@ FieldText fields(const AppConfig& c) {
   put("simulator.status.log_level", c.simulator.status.log_level);
   put("simulator.status.log_file", c.simulator.status.log_file);
   put("simulator.status.warn_throttle_s", c.simulator.status.warn_throttle_s);
+  put("simulator.auth.key_file", c.simulator.auth.key_file);
   return d;
 }
 
@@ -433,6 +435,7 @@ daemon:
   histogram_max_us: 20000
   max_send_failures: 7
   receive_buffer_bytes: 65536
+  auth: {key_file: /etc/skid-nmpc/datagram.key}
 simulator:
   bind_address: 10.0.0.5
   command_port: 6003
@@ -450,6 +453,7 @@ simulator:
            max_abs_command_rad_s: 3}
   realtime: {fifo_priority: 70, cpu_affinity: 0, lock_memory: true}
   status: {interval_s: 3.0, log_level: warn, log_file: sim.log, warn_throttle_s: 2}
+  auth: {key_file: /run/skid/sim.key}
 )";
   AppConfig c;
   ASSERT_EQ(apply_error(yaml, &c), "");
@@ -568,6 +572,7 @@ simulator:
   EXPECT_EQ(d.histogram_max_us, 20000);
   EXPECT_EQ(d.max_send_failures, 7);
   EXPECT_EQ(d.receive_buffer_bytes, 65536);
+  EXPECT_EQ(d.auth.key_file, "/etc/skid-nmpc/datagram.key");
 
   const SimProcessParams& s = c.simulator;
   EXPECT_EQ(s.bind_address, "10.0.0.5");
@@ -593,6 +598,7 @@ simulator:
   EXPECT_EQ(s.status.log_level, "warn");
   EXPECT_EQ(s.status.log_file, "sim.log");
   EXPECT_EQ(s.status.warn_throttle_s, 2.0);
+  EXPECT_EQ(s.auth.key_file, "/run/skid/sim.key");
   EXPECT_EQ(c.estimator.fix_gain, 0.5);
 
   // The document above names every field (the key set of the shipped files), each with a value
