@@ -3,7 +3,7 @@
 # Real-time processes: RUN_SERIAL so that they do not compete with other tests for the 2 cores.
 if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
   set(_e2e ${CMAKE_CURRENT_SOURCE_DIR}/e2e/e2e.py)
-  foreach(scenario config sigterm send_fault freeze restart inject stall pose_outage tracking)
+  foreach(scenario config sigterm send_fault freeze restart inject stall pose_outage tracking auth)
     add_test(NAME e2e_${scenario}
              COMMAND ${SKID_PYTHON} ${_e2e} ${scenario} --source-dir ${PROJECT_SOURCE_DIR}
                      --build-dir ${PROJECT_BINARY_DIR})

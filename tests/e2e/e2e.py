@@ -4,7 +4,7 @@
     e2e.py SCENARIO --source-dir DIR --build-dir DIR
 
 Scenarios (each bounded, well under a minute): tracking, restart, inject, sigterm, stall,
-pose_outage, config.
+pose_outage, config, auth.
 Every process started here is stopped on every exit path (by its pid). Exit 0 = pass.
 """
 import argparse
@@ -404,6 +404,81 @@ def scenario_inject(args):
         run.cleanup()
 
 
+def scenario_auth(args):
+    """Datagram authentication on (the same 0600 key file for both processes): the signed
+    streams track as usual; datagrams with a wrong key, without a tag, with a forged tag, and
+    replays of authentic old datagrams are rejected and counted (bad_auth, stale), with no mode
+    change (docs/protocol.md, "Authentication")."""
+    run = Run(args, "auth")
+    try:
+        key = bytes(random.Random(3).randrange(256) for _ in range(32))
+        key_path = os.path.join(run.dir, "datagram.key")
+        with open(key_path, "wb") as f:
+            f.write(key)
+        os.chmod(key_path, 0o600)
+        auth_yaml = os.path.join(run.dir, "auth.yaml")
+        with open(auth_yaml, "w") as f:
+            f.write(f"daemon: {{auth: {{key_file: '{key_path}'}}}}\nsimulator: {{auth: {{key_file: '{key_path}'}}}}\n")
+        base_d, base_s = run.daemon_cmd, run.sim_cmd
+        run.daemon_cmd = lambda: base_d() + ["--config", auth_yaml]
+        run.sim_cmd = lambda: base_s() + ["--config", auth_yaml]
+        run.start_sim()
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN on signed datagrams")
+        check("authentication on" in run.log(d), "daemon logs: authentication on")
+        time.sleep(1.0)
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        wrong = bytes(32 - i for i in range(32))
+        now = time.monotonic_ns
+        far = lambda: pose_payload(500.0, -300.0, 2.0, now())  # would wreck tracking if used
+        def forged():
+            b = bytearray(skid_wire.message(POSE, 10**9, now(), far(), key=key))
+            b[-5] ^= 1  # a tag bit, CRC recomputed (a forger can do that)
+            b[-4:] = skid_wire.crc32(b[:-4]).to_bytes(4, "little")
+            return bytes(b)
+        kinds = [
+            ("pose", "bad_auth", lambda: skid_wire.message(POSE, 10**9, now(), far(), key=wrong)),
+            ("pose", "bad_auth", lambda: packet(POSE, 10**9, far())),  # unsigned
+            ("pose", "bad_auth", forged),
+            ("wheel_speeds", "bad_auth", lambda: skid_wire.message(WHEELS, 10**9, now(), wheel_payload([5.0] * 4, now()), key=wrong)),
+            # Authentic (right key) but old: a recorded datagram replayed. Stale by sequence.
+            ("pose", "stale", lambda: skid_wire.message(POSE, 0, now(), far(), key=key)),
+            ("wheel_speeds", "stale", lambda: skid_wire.message(WHEELS, 0, now(), wheel_payload([5.0] * 4, now()), key=key)),
+        ]
+        ports = {"pose": run.pose_port, "wheel_speeds": run.wheel_port}
+        sent = {}
+        for i in range(1200):
+            stream, reason, make = kinds[i % len(kinds)]
+            sock.sendto(make(), ("127.0.0.1", ports[stream]))
+            sent[(stream, reason)] = sent.get((stream, reason), 0) + 1
+            time.sleep(0.001)
+        # A command with the wrong key to the simulator.
+        for i in range(50):
+            sock.sendto(skid_wire.message(COMMAND, 10**9 + i, now(), skid_wire.command_payload(3.0, 3.0, 1, 0, 0, 0.0), key=wrong),
+                        ("127.0.0.1", run.cmd_port))
+        time.sleep(1.0)
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(run.sims[0]) == 0, "simulator exits 0")
+        s, sim = load(run.daemon_json), load(run.sims[0].json)
+        for (stream, reason), n in sorted(sent.items()):
+            got = s["packets"][stream]["rejected"][reason]
+            check(0.8 * n <= got <= n + (5 if reason == "stale" else 0),
+                  f"{stream}/{reason}: {got} counted of {n} injected")
+        for stream in ("pose", "wheel_speeds"):
+            check(s["packets"][stream]["accepted"] > 0, f"{stream}: signed datagrams accepted")
+        reasons = [m["reason"] for m in s["mode_changes"]]
+        check(reasons == ["started", "signal"], f"no mode change during the injection ({reasons})")
+        sm = sim["simulator"]
+        check(sm["commands_by_mode"]["run"] > 1000, f"simulator: {sm['commands_by_mode']['run']} signed RUN commands")
+        got = sm["commands"]["rejected"]["bad_auth"]
+        check(40 <= got <= 50, f"simulator: {got} of 50 wrong-key commands counted bad_auth")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
 def scenario_sigterm(args):
     """SIGTERM, SIGINT, SIGHUP and SIGQUIT: STOP is sent three times, the summary is written, exit
     0. Under systemd (NOTIFY_SOCKET, WATCHDOG_USEC set as systemd sets them; all but SIGINT):
@@ -746,7 +821,7 @@ def scenario_config(args):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario", choices=["tracking", "restart", "inject", "sigterm", "stall", "config",
-                                         "pose_outage", "send_fault", "freeze"])
+                                         "pose_outage", "send_fault", "freeze", "auth"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking: run length")
