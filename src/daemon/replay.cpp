@@ -1,5 +1,7 @@
 #include "replay.hpp"
 
+#include "auth_key.hpp"
+
 #include <pcap/pcap.h>
 
 #include <algorithm>
@@ -132,7 +134,13 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
     res.error = "controller: " + error;
     return res;
   }
-  PacketIntake intake(d, &core);
+  // A capture of authenticated traffic is decoded with the daemon's key (daemon.auth).
+  protocol::AuthKey key;
+  if (!load_auth_key("daemon.auth.key_file", d.auth.key_file, &key, &error)) {
+    res.error = error;
+    return res;
+  }
+  PacketIntake intake(d, &core, key);
   std::vector<uint32_t> allowed;
   for (const auto& s : d.allowed_senders) {
     uint32_t a;
@@ -220,7 +228,7 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
       else intake.wheel_packet(u.data, u.size, ts_ns, t);
     } else if (u.dst_port == d.command_port) {
       protocol::WheelCommandMessage m;
-      const protocol::RejectReason r = protocol::decode(u.data, u.size, &m, d.limits);
+      const protocol::RejectReason r = protocol::decode(u.data, u.size, &m, d.limits, intake.auth_key());
       res.recorded_commands.add(r);
       if (r == protocol::RejectReason::kNone) {
         if (m.mode == protocol::CommandMode::kRun) ++res.recorded_run;

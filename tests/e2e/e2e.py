@@ -336,6 +336,8 @@ def inject(run, seconds, rate_hz):
         ("pose", "wrong_size", ok, lambda: bytes(rng.randrange(256) for _ in range(rng.randrange(1, 24)))),  # shorter than header + CRC
         ("pose", "bad_magic", ok, lambda: packet(POSE, 10**9, far_pose(), magic=0x12345678)),
         ("pose", "bad_version", ok, lambda: packet(POSE, 10**9, far_pose(), version=7)),
+        # A sender still on protocol version 1: its own reason (docs/protocol.md, "Versioning").
+        ("wheel_speeds", "unsupported_version", ok, lambda: packet(WHEELS, 10**9, wheel_payload([5.0] * 4, now()), version=1)),
         ("pose", "bad_type", ok, lambda: packet(WHEELS, 10**9, wheel_payload([5.0] * 4, now()))),
         ("pose", "bad_crc", ok, lambda: packet(POSE, 10**9, far_pose(), crc_ok=False)),
         ("pose", "non_finite", ok, lambda: packet(POSE, 10**9, pose_payload(float("nan"), 0.0, 0.0, now()))),
