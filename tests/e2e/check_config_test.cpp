@@ -32,15 +32,10 @@ struct Outcome {
   std::string output;  // stdout and stderr
 };
 
-// Runs the daemon with `args` under timeout(1): a check that hangs fails the test, never the run.
-// as_service_user: as an unprivileged user like the unit's (nobody via setpriv when this test
-// runs as root), for the permission cases.
-Outcome run_daemon(const std::string& args, bool as_service_user = false) {
-  const std::string user =
-      as_service_user && ::geteuid() == 0 ? "setpriv --reuid=65534 --regid=65534 --clear-groups " : "";
-  const std::string cmd = "timeout -s KILL 60 " + user + kDaemon + " " + args + " 2>&1";
+// Runs `cmd` (stdout and stderr) under timeout(1): a check that hangs fails the test, never the run.
+Outcome run_command(const std::string& cmd) {
   Outcome o;
-  FILE* p = ::popen(cmd.c_str(), "r");
+  FILE* p = ::popen(("timeout -s KILL 60 " + cmd + " 2>&1").c_str(), "r");
   if (!p) return o;
   std::array<char, 4096> buf;
   std::size_t n;
@@ -48,6 +43,14 @@ Outcome run_daemon(const std::string& args, bool as_service_user = false) {
   const int status = ::pclose(p);
   o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return o;
+}
+
+// Runs the daemon with `args`. as_service_user: as an unprivileged user like the unit's (nobody via setpriv when this test
+// runs as root), for the permission cases.
+Outcome run_daemon(const std::string& args, bool as_service_user = false) {
+  const std::string user =
+      as_service_user && ::geteuid() == 0 ? "setpriv --reuid=65534 --regid=65534 --clear-groups " : "";
+  return run_command(user + kDaemon + " " + args);
 }
 
 Outcome check_overlay(const std::string& name, const std::string& yaml,
@@ -240,17 +243,7 @@ class AuthKeyFile : public ::testing::Test {
     const std::string shipped = binary == kDaemon
                                     ? kShipped
                                     : std::string(SKID_SOURCE_DIR) + "/config/skid-sim.yaml";
-    Outcome o;
-    const std::string cmd = "timeout -s KILL 60 " + binary + " --config " + shipped +
-                            " --config " + yaml + " --check-config 2>&1";
-    FILE* p = ::popen(cmd.c_str(), "r");
-    if (!p) return o;
-    std::array<char, 4096> buf;
-    std::size_t n;
-    while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) o.output.append(buf.data(), n);
-    const int status = ::pclose(p);
-    o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return o;
+    return run_command(binary + " --config " + shipped + " --config " + yaml + " --check-config");
   }
   void TearDown() override {
     for (const auto& f : files_) std::remove(f.c_str());

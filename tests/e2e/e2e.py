@@ -364,6 +364,20 @@ def inject(run, seconds, rate_hz):
     return sent, n / (time.monotonic() - t0)
 
 
+def stop_and_count(run, d, sent):
+    """After an injection: stop both processes (exit 0) and check that every injected kind was
+    counted under its reason. Returns the daemon's and the simulator's summaries."""
+    time.sleep(1.0)
+    check(run.stop(d) == 0, "daemon exits 0")
+    check(run.stop(run.sims[0]) == 0, "simulator exits 0")
+    s, sim = load(run.daemon_json), load(run.sims[0].json)
+    for (stream, reason), n in sorted(sent.items()):
+        got = s["packets"][stream]["rejected"][reason]
+        # The kernel may drop some of a burst (socket buffer); none may be accepted.
+        check(0.8 * n <= got <= n, f"{stream}/{reason}: {got} counted of {n} injected")
+    return s, sim
+
+
 def scenario_inject(args):
     """Malformed and foreign-sender packets at a high rate: counted per reason, ignored, and the
     command stream goes on unchanged (no mode change, no fallback, tracking intact)."""
@@ -377,14 +391,7 @@ def scenario_inject(args):
         total = sum(sent.values())
         print(f"  injected {total} packets at {rate:.0f} /s")
         check(rate > 3000, f"injection rate {rate:.0f} packets/s (> 3000)")
-        time.sleep(1.0)
-        check(run.stop(d) == 0, "daemon exits 0")
-        check(run.stop(run.sims[0]) == 0, "simulator exits 0")
-        s, sim = load(run.daemon_json), load(run.sims[0].json)
-        for (stream, reason), n in sorted(sent.items()):
-            got = s["packets"][stream]["rejected"][reason]
-            # The kernel may drop some of a burst (socket buffer); none may be accepted.
-            check(0.8 * n <= got <= n, f"{stream}/{reason}: {got} counted of {n} injected")
+        s, sim = stop_and_count(run, d, sent)
         sm = sim["simulator"]
         for stream, key in [("pose", "pose_sent"), ("wheel_speeds", "wheel_speeds_sent")]:
             acc = s["packets"][stream]["accepted"]
@@ -458,14 +465,7 @@ def scenario_auth(args):
         for i in range(50):
             sock.sendto(skid_wire.message(COMMAND, 10**9 + i, now(), skid_wire.command_payload(3.0, 3.0, 1, 0, 0, 0.0), key=wrong),
                         ("127.0.0.1", run.cmd_port))
-        time.sleep(1.0)
-        check(run.stop(d) == 0, "daemon exits 0")
-        check(run.stop(run.sims[0]) == 0, "simulator exits 0")
-        s, sim = load(run.daemon_json), load(run.sims[0].json)
-        for (stream, reason), n in sorted(sent.items()):
-            got = s["packets"][stream]["rejected"][reason]
-            check(0.8 * n <= got <= n + (5 if reason == "stale" else 0),
-                  f"{stream}/{reason}: {got} counted of {n} injected")
+        s, sim = stop_and_count(run, d, sent)
         for stream in ("pose", "wheel_speeds"):
             check(s["packets"][stream]["accepted"] > 0, f"{stream}: signed datagrams accepted")
         reasons = [m["reason"] for m in s["mode_changes"]]
