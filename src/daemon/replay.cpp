@@ -1,5 +1,7 @@
 #include "replay.hpp"
 
+#include "auth_key.hpp"
+
 #include <fcntl.h>
 #include <pcap/pcap.h>
 #include <sys/stat.h>
@@ -167,7 +169,14 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
     res.exit_code = kExitConfig;
     return res;
   }
-  PacketIntake intake(d, &core);
+  // A capture of authenticated traffic is decoded with the daemon's key (daemon.auth).
+  protocol::AuthKey key;
+  if (!load_auth_key("daemon.auth.key_file", d.auth.key_file, &key, &error)) {
+    res.error = error;
+    res.exit_code = kExitConfig;
+    return res;
+  }
+  PacketIntake intake(d, &core, key);
   // The daemon's allow-list rule (address and optional source port; the config is validated).
   std::vector<AllowedSender> allowed;
   for (const auto& s : d.allowed_senders) {
@@ -276,7 +285,7 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
       else intake.wheel_packet(u.data, u.size, rx_ns, t);
     } else if (u.dst_port == d.command_port) {
       protocol::WheelCommandMessage m;
-      const protocol::RejectReason r = protocol::decode(u.data, u.size, &m, d.limits);
+      const protocol::RejectReason r = protocol::decode(u.data, u.size, &m, d.limits, intake.auth_key());
       res.recorded_commands.add(r);
       if (r == protocol::RejectReason::kNone) {
         if (m.mode == protocol::CommandMode::kRun) ++res.recorded_run;
