@@ -35,6 +35,14 @@ ocp:
   x_min: [-.inf, -.inf, -.inf] # [m, m, rad] (paper: no state bounds)
   x_max: [.inf, .inf, .inf]
 
+drive:
+  direction: forward_only      # forward_only: wheels in [ocp.u_min, ocp.u_max], u_min >= 0 (paper:
+                               # away from the dead zone; cannot turn in place or back up) |
+                               # bidirectional: wheels in [-ocp.u_max, ocp.u_max] through the dead
+                               # zone (model's smooth step): turns in place to align, backs up
+                               # where the reference does; u_min is then no bound
+                               # (docs/drive_direction.md)
+
 solver:
   backend: rti                 # rti (structured SQP-RTI: ~15 us, fits the 1 ms cycle) | ipopt (the
                                # paper's solver: ~0.9-1.4 ms per iteration here, overruns at 1 kHz)

@@ -47,6 +47,9 @@ void read(Section& s, OcpParams* p) {
   s.vector("x_max", &p->x_max);
 }
 
+// drive.direction is stored with the OCP's bounds it sets (OcpParams::u_lower).
+void read_drive(Section& s, OcpParams* p) { s.enumeration("direction", &p->direction); }
+
 void read(Section& s, SolverParams* p) {
   s.enumeration("backend", &p->backend);
   s.number("tol", &p->common.tol);
@@ -113,6 +116,12 @@ void read(Section& s, TrajectoryConfig* p) { p->for_each_field(FieldReader(&s));
 void read(Section& s, SkidConfig* c) {
   read_sub(s, "platform", &c->platform);
   read_sub(s, "ocp", &c->ocp);
+  {
+    Section d = s.sub("drive");
+    read_drive(d, &c->ocp);
+    d.finish();
+    s.merge(d);
+  }
   read_sub(s, "solver", &c->solver);
   read_sub(s, "estimator", &c->estimator);
   read_sub(s, "plant", &c->plant);

@@ -48,7 +48,7 @@ WheelSpeeds Controller::feed_forward(double t_s) const {
   const ReferenceSample s = trajectory_.sample(t_s);
   const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
   if (!u.allFinite()) return ocp_.u_min;
-  return clamp(u, ocp_.u_min, ocp_.u_max);
+  return clamp(u, ocp_.u_lower(), ocp_.u_max);
 }
 
 void Controller::fill_input(const ControllerInput& in) {
@@ -58,14 +58,14 @@ void Controller::fill_input(const ControllerInput& in) {
     input_.ref.pose[k] = s.pose;
     input_.ref.rate[k] = s.rate;
     const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
-    input_.ref.u_ff[k] = u.allFinite() ? clamp(u, ocp_.u_min, ocp_.u_max) : ocp_.u_min;
+    input_.ref.u_ff[k] = u.allFinite() ? clamp(u, ocp_.u_lower(), ocp_.u_max) : ocp_.u_min;
   }
   input_.x0 = in.pose;
   // The measured heading may be wrapped; the reference is continuous along the path.
   if (std::isfinite(in.pose[2]) && std::isfinite(input_.ref.pose[0][2]))
     input_.x0[2] = unwrap_near(in.pose[2], input_.ref.pose[0][2]);
   // Projected, so that the pinned u_0 is consistent with the bounds of the other stages.
-  input_.u0 = in.wheel_speeds.allFinite() ? clamp(in.wheel_speeds, ocp_.u_min, ocp_.u_max)
+  input_.u0 = in.wheel_speeds.allFinite() ? clamp(in.wheel_speeds, ocp_.u_lower(), ocp_.u_max)
                                           : in.wheel_speeds;
 }
 
@@ -118,7 +118,7 @@ ControllerOutput Controller::step(const ControllerInput& in) {
   const WheelSpeeds u_ref = input_.u0.allFinite() ? input_.u0 : last_command_;
   const double dt = ocp_.stage_dt_s;
   u = clamp(u, u_ref + dt * ocp_.du_min, u_ref + dt * ocp_.du_max);
-  u = clamp(u, ocp_.u_min, ocp_.u_max);
+  u = clamp(u, ocp_.u_lower(), ocp_.u_max);
   if (!u.allFinite()) u = ocp_.u_min;
   out.command = u;
   last_command_ = u;

@@ -46,6 +46,13 @@ bool OcpParams::IsValid(std::string* error) const {
     c.require(Check::indexed("du_min", i), std::isfinite(du_min[i]) && du_min[i] < 0.0,
               "finite and < 0", du_min[i]);
     c.positive(Check::indexed("du_max", i), du_max[i]);
+    // Forward only means the wheels never turn backwards; both ways needs room on each side.
+    if (direction == DriveDirection::kForwardOnly) {
+      c.require(u_min_i, u_min[i] >= 0.0, ">= 0 with drive.direction forward_only", u_min[i]);
+    } else {
+      c.require(Check::indexed("u_max", i), u_max[i] > 0.0,
+                "> 0 with drive.direction bidirectional", u_max[i]);
+    }
   }
   for (int i = 0; i < 3; ++i) {
     const std::string x_min_i = Check::indexed("x_min", i);
@@ -138,7 +145,7 @@ void MultipleShootingNlp::bounds(double* z_lo, double* z_hi, double* g_lo, doubl
     for (int i = 0; i < 2; ++i) {
       // u_0 likewise: a bound active together with the equality would break LICQ when the
       // measured speed sits on u_min (the platform at rest, projected).
-      z_lo[u_index(k) + i] = k == 0 ? -inf : params_.u_min[i];
+      z_lo[u_index(k) + i] = k == 0 ? -inf : params_.u_lower()[i];
       z_hi[u_index(k) + i] = k == 0 ? inf : params_.u_max[i];
     }
   }

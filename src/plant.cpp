@@ -19,7 +19,48 @@ double DeadZone(double valve, double dz) {
   return m > 0.0 ? Sign(valve) * m : 0.0;
 }
 
+// SplitMix64 (Steele, Lea, Flood 2014): a 64-bit state, one add and a fixed mix per draw, the same
+// output on every machine.
+class SplitMix64 {
+ public:
+  explicit SplitMix64(uint64_t state) : s_(state) {}
+  uint64_t next() {
+    uint64_t z = (s_ += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+  }
+  // Uniform in [lo, hi): the top 53 bits as a double in [0, 1) (exact), then scaled.
+  double uniform(double lo, double hi) {
+    const double u = static_cast<double>(next() >> 11) * 0x1.0p-53;
+    return lo + (hi - lo) * u;
+  }
+
+ private:
+  uint64_t s_;
+};
+
 }  // namespace
+
+PlantParams random_plant(const PlantParams& nominal, uint64_t seed, int index) {
+  // One stream per plant: plant k of a suite does not depend on how many were drawn before it.
+  SplitMix64 mix(seed);
+  SplitMix64 rng(mix.next() ^ (0xD1B54A32D192ED03ULL * (static_cast<uint64_t>(index) + 1)));
+  PlantParams p = nominal;
+  // The order of the draws is part of the distribution (docs/plants.md): append, never reorder.
+  p.wheel_radius_m = nominal.wheel_radius_m * rng.uniform(0.95, 1.05);
+  p.half_track_m = nominal.half_track_m * rng.uniform(0.95, 1.05);
+  p.icr_expansion = rng.uniform(1.0, 1.8);
+  p.lateral_slip_gain = rng.uniform(0.0, 0.2);
+  p.longitudinal_slip = rng.uniform(0.0, 0.05);
+  p.drive_time_constant_s = rng.uniform(0.05, 0.4);
+  p.drive_dead_zone_rad_s = rng.uniform(0.0, 0.1);
+  p.vslam_position_noise_m = rng.uniform(0.005, 0.03);
+  p.vslam_latency_s = rng.uniform(0.02, 0.15);
+  p.vslam_dropout_probability = rng.uniform(0.0, 0.15);
+  p.seed = rng.next();
+  return p;
+}
 
 bool PlantParams::IsValid(std::string* error) const {
   Check c("plant", error);

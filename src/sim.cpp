@@ -104,9 +104,9 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
     res.qp_max_res_primal = std::max(res.qp_max_res_primal, out.solve.qp.res_primal);
     res.qp_max_mu = std::max(res.qp_max_mu, out.solve.qp.mu);
     for (int i = 0; i < 2; ++i) {
-      if (out.command(i) < ocp.u_min(i) - 1e-9 || out.command(i) > ocp.u_max(i) + 1e-9)
+      if (out.command(i) < ocp.u_lower()(i) - 1e-9 || out.command(i) > ocp.u_max(i) + 1e-9)
         ++res.commands_out_of_bounds;
-      const double u0 = std::clamp(measured(i), ocp.u_min(i), ocp.u_max(i));
+      const double u0 = std::clamp(measured(i), ocp.u_lower()(i), ocp.u_max(i));
       res.max_command_rate_rad_s2 =
           std::max(res.max_command_rate_rad_s2, std::abs(out.command(i) - u0) / ocp.stage_dt_s);
     }
@@ -122,6 +122,12 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
     res.position_error_measured_m.add(pos_err_meas);
     res.heading_error_rad.add(head_err);
     res.velocity_error_mps.add(vel_err);
+    if (t >= ClosedLoopResult::kSettleS) {
+      res.position_error_settled_m.add(pos_err);
+      res.velocity_error_settled_mps.add(vel_err);
+    }
+    res.along_track_error_sum_m += std::cos(ref.pose(2)) * (truth(0) - ref.pose(0)) +
+                                   std::sin(ref.pose(2)) * (truth(1) - ref.pose(1));
 
     if (log) {
       const WheelSpeeds wt = plant.true_wheel_speeds();

@@ -12,10 +12,12 @@ namespace {
 constexpr double kSteadyAccelMps2 = 0.01;
 // Excursions of one wheel past one bound closer than this are one stretch in the report.
 constexpr double kMergeGapS = 1.0;
+// Bidirectional: below this mean wheel speed the reference is at rest (half the paper's u_min).
+constexpr double kAtRestRadS = 0.05;
 
 const char* bound_text(FeasibilityBound b) {
   switch (b) {
-    case FeasibilityBound::kSpeedMin: return "speed below u_min";
+    case FeasibilityBound::kSpeedMin: return "speed below u_min";  // -u_max bidirectional
     case FeasibilityBound::kSpeedMax: return "speed above u_max";
     case FeasibilityBound::kAccelMin: return "acceleration below du_min";
     case FeasibilityBound::kAccelMax: return "acceleration above du_max";
@@ -73,16 +75,24 @@ FeasibilityReport check_feasibility(const Trajectory& trajectory, const Model& m
     // slows down to rest: every forward-only start passes through the dead zone.
     // Nearly at rest the heading from the direction of motion (and with it the yaw rate) is
     // ill-conditioned: a yaw rate of a spline's rounding noise is no demand on the wheels.
+    // Bidirectional: the lower bound is -u_max, a hard bound everywhere (no ramp through a
+    // dead zone to ride through); "moving" from a fixed speed, u_min is no bound then.
+    const bool forward_only = ocp.direction == DriveDirection::kForwardOnly;
+    const Vec2 u_lo = ocp.u_lower();
     const double lo = u.minCoeff(), hi = u.maxCoeff();
-    const bool moving = u.mean() >= 0.5 * ocp.u_min.minCoeff();
-    const bool too_tight = moving && lo / hi < ocp.u_min.minCoeff() / ocp.u_max.maxCoeff();
+    const bool moving = forward_only ? u.mean() >= 0.5 * ocp.u_min.minCoeff()
+                                     : std::abs(u.mean()) >= kAtRestRadS;
+    const bool too_tight =
+        forward_only && moving && lo / hi < ocp.u_min.minCoeff() / ocp.u_max.maxCoeff();
     const double accel_mps2 =
         std::abs(trajectory.sample(t + 0.5 * step_s).speed_mps -
                  trajectory.sample(t - 0.5 * step_s).speed_mps) / step_s;
     const bool steady = u.mean() >= ocp.u_min.minCoeff() && accel_mps2 <= kSteadyAccelMps2;
+    // Forward only, a reference that backs up cannot be followed at any speed.
+    const bool reversing = forward_only && u.mean() <= -0.5 * ocp.u_min.minCoeff();
     for (int w = 0; w < 2; ++w) {
-      visit(t, w, FeasibilityBound::kSpeedMin, u[w], ocp.u_min[w],
-            (too_tight || steady) && u[w] < ocp.u_min[w]);
+      visit(t, w, FeasibilityBound::kSpeedMin, u[w], u_lo[w],
+            (!forward_only || too_tight || steady || reversing) && u[w] < u_lo[w]);
       visit(t, w, FeasibilityBound::kSpeedMax, u[w], ocp.u_max[w], u[w] > ocp.u_max[w]);
       visit(t, w, FeasibilityBound::kAccelMin, du[w], ocp.du_min[w],
             moving && du[w] < ocp.du_min[w]);

@@ -84,6 +84,7 @@ FieldText fields(const AppConfig& c) {
   put("ocp.du_max", c.ocp.du_max);
   put("ocp.x_min", c.ocp.x_min);
   put("ocp.x_max", c.ocp.x_max);
+  put("drive.direction", c.ocp.direction);
   put("solver.backend", c.solver.backend);
   put("solver.tol", c.solver.common.tol);
   put("solver.max_iter_init", c.solver.common.max_iter_init);
@@ -358,6 +359,8 @@ ocp:
   du_max: [0.3, 0.35]
   x_min: [-100, -200, -.inf]
   x_max: [100, 200, .inf]
+drive:
+  direction: bidirectional
 solver:
   backend: ipopt
   tol: 1e-5
@@ -469,6 +472,7 @@ simulator:
   EXPECT_EQ(c.ocp.q_pose_terminal, Vec3(7, 8, 9));
   EXPECT_EQ(c.ocp.q_rate_terminal, Vec3(1.5, 2.5, 3.5));
   EXPECT_EQ(c.ocp.effort, EffortTerm::kDeviation);
+  EXPECT_EQ(c.ocp.direction, DriveDirection::kBidirectional);
   EXPECT_EQ(c.ocp.u_min, Vec2(0.15, 0.12));
   EXPECT_EQ(c.ocp.u_max, Vec2(0.7, 0.75));
   EXPECT_EQ(c.ocp.du_min, Vec2(-0.3, -0.25));
@@ -731,9 +735,29 @@ void expect_round_trip(const char* yaml_key, E AppConfig::*unused = nullptr) {
             std::string(yaml_key) + ": expected one of " + all + ", got 'no-such-name'");
 }
 
+// drive.direction sets the lower wheel bound (OcpParams::u_lower) and is checked with the
+// bounds: forward only never turns a wheel backwards, bidirectional needs u_max > 0.
+TEST(Config, DriveDirectionSetsTheLowerWheelBoundAndIsChecked) {
+  SkidConfig c;
+  EXPECT_EQ(c.ocp.direction, DriveDirection::kForwardOnly);  // the paper, the default
+  EXPECT_EQ(c.ocp.u_lower(), c.ocp.u_min);
+  std::string error;
+  ASSERT_TRUE(apply_config_yaml("drive: {direction: bidirectional}", &c, &error)) << error;
+  EXPECT_EQ(c.ocp.u_lower(), Vec2(-0.8, -0.8));
+  EXPECT_EQ(apply_error("ocp: {u_min: [-0.1, 0.1]}"),
+            "ocp.u_min[0]: must be >= 0 with drive.direction forward_only, got -0.1");
+  EXPECT_EQ(apply_error("drive: {direction: bidirectional}\nocp: {u_min: [0.1, -0.5], u_max: [0.8, -0.2]}"),
+            "ocp.u_max[1]: must be > 0 with drive.direction bidirectional, got -0.2");
+  EXPECT_EQ(apply_error("drive: {direction: bidirectional}\nocp: {u_min: [-0.1, 0.1]}"), "");
+  EXPECT_EQ(apply_error("drive: {direction: backwards}"),
+            "drive.direction: expected one of forward_only | bidirectional, got 'backwards'");
+  EXPECT_EQ(apply_error("drive: {speed: 1}"), "unknown key 'drive.speed'");
+}
+
 TEST(Config, EnumNamesRoundTrip) {
   expect_round_trip<Integrator>("ocp.integrator");
   expect_round_trip<EffortTerm>("ocp.effort");
+  expect_round_trip<DriveDirection>("drive.direction");
   expect_round_trip<FeasibilityPolicy>("trajectory.feasibility");
   expect_round_trip<SolverBackend>("solver.backend");
   expect_round_trip<HessianMode>("solver.ipopt.hessian");

@@ -5,6 +5,8 @@
 #include <CLI/CLI.hpp>
 
 #include <cerrno>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <memory>
@@ -16,6 +18,7 @@
 #include "skid/config.hpp"
 #include "skid/feasibility.hpp"
 #include "skid/names.hpp"
+#include "skid/plant.hpp"
 #include "skid/sim.hpp"
 #include "skid_version.hpp"
 #include "summary_json.hpp"
@@ -29,6 +32,112 @@ std::vector<std::string> split_list(const std::string& s) {
   while (std::getline(in, item, ','))
     if (!item.empty()) out.push_back(item);
   return out;
+}
+
+// --plants random:N[:seed] -> N and the seed (default 1); false on any other text.
+bool parse_plants(const std::string& spec, int* count, uint64_t* seed) {
+  const std::vector<std::string> f = [&] {
+    std::vector<std::string> out;
+    std::stringstream in(spec);
+    for (std::string item; std::getline(in, item, ':');) out.push_back(item);
+    return out;
+  }();
+  if (f.size() < 2 || f.size() > 3 || f[0] != "random") return false;
+  try {
+    std::size_t used = 0;
+    const long n = std::stol(f[1], &used);
+    if (used != f[1].size() || n < 1 || n > 10000) return false;
+    *count = static_cast<int>(n);
+    *seed = 1;
+    if (f.size() == 3) {
+      if (f[2].empty() || f[2][0] == '-') return false;
+      *seed = std::stoull(f[2], &used);
+      if (used != f[2].size()) return false;
+    }
+  } catch (const std::exception&) {
+    return false;
+  }
+  return true;
+}
+
+// --set a.b.c=value -> the YAML overlay "a: {b: {c: value}}" (the value as YAML text).
+bool set_to_yaml(const std::string& set, std::string* yaml) {
+  const std::size_t eq = set.find('=');
+  if (eq == std::string::npos || eq == 0) return false;
+  const std::vector<std::string> keys = [&] {
+    std::vector<std::string> out;
+    std::stringstream in(set.substr(0, eq));
+    for (std::string k; std::getline(in, k, '.');) out.push_back(k);
+    return out;
+  }();
+  std::string open, close;
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    if (keys[i].empty()) return false;
+    open += keys[i] + (i + 1 < keys.size() ? ": {" : ": ");
+    if (i + 1 < keys.size()) close += "}";
+  }
+  *yaml = open + set.substr(eq + 1) + close + "\n";
+  return true;
+}
+
+struct PlantRun {
+  int plant = 0;
+  skid::PlantParams params;
+  skid::ClosedLoopResult result;
+};
+
+void print_plants(const std::vector<PlantRun>& runs, const skid::PlantParams& nominal,
+                  const std::string& spec) {
+  std::printf("\nRandom plants (%s, docs/plants.md): parameters\n", spec.c_str());
+  std::printf("%5s %7s %7s %6s %6s %6s %6s %7s %6s %6s %6s\n", "plant", "r/r0", "c/c0", "chi",
+              "lat", "long", "tau", "dz", "noise", "delay", "drop");
+  std::printf("%5s %7s %7s %6s %6s %6s %6s %7s %6s %6s %6s\n", "", "", "", "", "", "", "[s]",
+              "[rad/s]", "[cm]", "[ms]", "[%]");
+  int last = -1;
+  for (const PlantRun& r : runs) {
+    if (r.plant == last) continue;
+    last = r.plant;
+    const skid::PlantParams& p = r.params;
+    std::printf("%5d %7.4f %7.4f %6.3f %6.3f %6.3f %6.3f %7.4f %6.2f %6.0f %6.1f\n", r.plant,
+                p.wheel_radius_m / nominal.wheel_radius_m, p.half_track_m / nominal.half_track_m,
+                p.icr_expansion, p.lateral_slip_gain, p.longitudinal_slip,
+                p.drive_time_constant_s, p.drive_dead_zone_rad_s, 100 * p.vslam_position_noise_m,
+                1000 * p.vslam_latency_s, 100 * p.vslam_dropout_probability);
+  }
+  std::printf("\nRandom plants: tracking (position against ground truth; along-track > 0 ahead)\n");
+  std::printf("%5s %-18s | %8s %8s %8s | %8s | %8s | %6s %5s\n", "plant", "trajectory", "pos avg",
+              "pos RMS", "pos max", "along", "vel RMS", "fallbk", "oob");
+  std::printf("%5s %-18s | %8s %8s %8s | %8s | %8s | %6s %5s\n", "", "", "[cm]", "[cm]", "[cm]",
+              "[cm]", "[mm/s]", "", "");
+  const PlantRun* worst_rms = nullptr;
+  const PlantRun* worst_along = nullptr;
+  const PlantRun* worst_vel = nullptr;
+  long fallbacks = 0, oob = 0;
+  for (const PlantRun& r : runs) {
+    const skid::ClosedLoopResult& c = r.result;
+    std::printf("%5d %-18s | %8.2f %8.2f %8.2f | %8.2f | %8.2f | %6ld %5ld\n", r.plant,
+                c.name.c_str(), 100 * c.position_error_m.avg(), 100 * c.position_error_m.rms(),
+                100 * c.position_error_m.max(), 100 * c.mean_along_track_error_m(),
+                1000 * c.velocity_error_mps.rms(), c.fallbacks, c.commands_out_of_bounds);
+    if (!worst_rms || c.position_error_m.rms() > worst_rms->result.position_error_m.rms())
+      worst_rms = &r;
+    if (!worst_along || std::abs(c.mean_along_track_error_m()) >
+                            std::abs(worst_along->result.mean_along_track_error_m()))
+      worst_along = &r;
+    if (!worst_vel || c.velocity_error_mps.rms() > worst_vel->result.velocity_error_mps.rms())
+      worst_vel = &r;
+    fallbacks += c.fallbacks;
+    oob += c.commands_out_of_bounds;
+  }
+  if (!worst_rms) return;
+  std::printf("summary: %zu runs; worst pos RMS %.2f cm (plant %d, %s); worst |along| %.2f cm "
+              "(plant %d, %s); worst vel RMS %.2f mm/s (plant %d, %s); fallbacks %ld, "
+              "out of bounds %ld\n",
+              runs.size(), 100 * worst_rms->result.position_error_m.rms(), worst_rms->plant,
+              worst_rms->result.name.c_str(),
+              100 * std::abs(worst_along->result.mean_along_track_error_m()), worst_along->plant,
+              worst_along->result.name.c_str(), 1000 * worst_vel->result.velocity_error_mps.rms(),
+              worst_vel->plant, worst_vel->result.name.c_str(), fallbacks, oob);
 }
 
 void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid::SkidConfig& c) {
@@ -88,6 +197,7 @@ skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
     t["max_command_rate_rad_s2"] = r.max_command_rate_rad_s2;
     t["init_solve_time_us"] = r.init_solve_time_us;
     t["init_iterations"] = r.init_iterations;
+    t["mean_along_track_error_m"] = r.mean_along_track_error_m();
     trajectories.push_back(t);
   }
   return Json{{"trajectories", trajectories}};
@@ -99,7 +209,8 @@ int main(int argc, char** argv) {
   CLI::App app{"skid-eval: NMPC against the simulated platform in simulated time"};
   skid::add_version_flag(app, "skid-eval");
   std::string trajectories = "circle,lemniscate,multi-lemniscate";
-  std::string config_path, summary_json, log_csv, hessian, solver, effort;
+  std::string config_path, summary_json, log_csv, hessian, solver, effort, plants;
+  std::vector<std::string> sets;
   double duration_s = 0.0, control_rate_hz = 0.0;
   long seed = -1;
   int max_iter = -1;
@@ -119,6 +230,12 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember(skid::enum_names<skid::EffortTerm>()));
   app.add_option("--control-rate-hz", control_rate_hz, "controller rate (default 1000)")
       ->check(CLI::Range(1.0, 10000.0));
+  app.add_option("--plants", plants,
+                 "random:N[:seed]: every trajectory on N plants drawn from docs/plants.md's "
+                 "distribution (seed default 1); prints the per-plant table and a summary");
+  app.add_option("--set", sets,
+                 "KEY=VALUE config override after --config, e.g. --set estimator.fix_gain=0.3 "
+                 "(repeatable)");
   app.add_option("--summary-json", summary_json, "write the results as JSON");
   app.add_option("--log-csv", log_csv, "write every control cycle as CSV");
   try {
@@ -133,6 +250,25 @@ int main(int argc, char** argv) {
   if (!config_path.empty() && !skid::apply_config_file(config_path, &config, &error)) {
     std::fprintf(stderr, "skid-eval: %s\n", error.c_str());
     return 66;
+  }
+  for (const std::string& set : sets) {
+    std::string yaml;
+    if (!set_to_yaml(set, &yaml)) {
+      std::fprintf(stderr, "skid-eval: --set %s: must be KEY=VALUE (KEY dotted, e.g. ocp.horizon)\n",
+                   set.c_str());
+      return 64;
+    }
+    if (!skid::apply_config_yaml(yaml, &config, &error)) {
+      std::fprintf(stderr, "skid-eval: --set %s: %s\n", set.c_str(), error.c_str());
+      return 64;
+    }
+  }
+  int plant_count = 0;
+  uint64_t plant_seed = 1;
+  if (!plants.empty() && !parse_plants(plants, &plant_count, &plant_seed)) {
+    std::fprintf(stderr, "skid-eval: --plants %s: must be random:N[:seed], N in 1..10000\n",
+                 plants.c_str());
+    return 64;
   }
   if (seed >= 0) config.plant.seed = static_cast<uint64_t>(seed);
   if (max_iter > 0) config.solver.common.max_iter = max_iter;
@@ -191,6 +327,36 @@ int main(int argc, char** argv) {
 
   std::vector<skid::ClosedLoopResult> results;
   int rc = 0;
+  if (plant_count > 0) {
+    std::vector<PlantRun> runs;
+    const skid::PlantParams nominal = config.plant;
+    for (int k = 0; k < plant_count; ++k) {
+      skid::SkidConfig c = config;
+      c.plant = skid::random_plant(nominal, plant_seed, k);
+      if (!skid::validate(c, &error)) {
+        std::fprintf(stderr, "skid-eval: --plants: plant %d: %s\n", k, error.c_str());
+        return 64;
+      }
+      for (const auto& t : trajs) {
+        std::fprintf(stderr, "skid-eval: plant %d, %s...\n", k, t->name().c_str());
+        runs.push_back({k, c.plant, skid::run_closed_loop(c, *t, log)});
+        if (!runs.back().result.error.empty()) {
+          std::fprintf(stderr, "skid-eval: plant %d, %s: %s\n", k, t->name().c_str(),
+                       runs.back().result.error.c_str());
+          rc = 1;
+        }
+        results.push_back(runs.back().result);
+        results.back().name = "plant" + std::to_string(k) + ":" + results.back().name;
+      }
+    }
+    if (log) std::fclose(log);
+    print_plants(runs, nominal, plants);
+    if (!summary_json.empty() && !skid::write_json_file(summary_json, to_json(results), &error)) {
+      std::fprintf(stderr, "skid-eval: --summary-json %s\n", error.c_str());
+      return 66;
+    }
+    return rc;
+  }
   for (const auto& t : trajs) {
     std::fprintf(stderr, "skid-eval: running %s (%.0f s simulated)...\n", t->name().c_str(),
                  config.sim.duration_s > 0 ? config.sim.duration_s : t->duration_s());

@@ -22,6 +22,12 @@ struct EnumNames<EffortTerm> {
 };
 
 template <>
+struct EnumNames<DriveDirection> {
+  static constexpr EnumName<DriveDirection> kTable[] = {
+      {DriveDirection::kForwardOnly, "forward_only"}, {DriveDirection::kBidirectional, "bidirectional"}};
+};
+
+template <>
 struct EnumNames<SolverBackend> {
   static constexpr EnumName<SolverBackend> kTable[] = {{SolverBackend::kIpopt, "ipopt"},
                                                        {SolverBackend::kRti, "rti"}};

@@ -14,6 +14,14 @@ namespace skid {
 // reference's feed-forward wheel speeds).
 enum class EffortTerm { kAbsolute, kDeviation };
 
+// Which way the wheels may turn (YAML drive.direction; docs/drive_direction.md).
+// kForwardOnly (the paper): u_min <= u <= u_max with u_min > 0, away from the dead zone; the
+// platform cannot turn in place or back up. kBidirectional: -u_max <= u <= u_max, through the
+// dead zone (the model's smooth step g(u) is odd in u, so the same model holds both ways):
+// it can counter-rotate its wheels to align and back up where the reference does; u_min is
+// then not a bound.
+enum class DriveDirection { kForwardOnly, kBidirectional };
+
 struct OcpParams {
   int horizon = 30;                      // N
   double stage_dt_s = 0.1;               // dt
@@ -26,12 +34,16 @@ struct OcpParams {
   EffortTerm effort = EffortTerm::kAbsolute;
   Vec2 u_min = Vec2(0.1, 0.1);           // [rad/s], positive: forward only, away from dead zone
   Vec2 u_max = Vec2(0.8, 0.8);           // [rad/s]
+  DriveDirection direction = DriveDirection::kForwardOnly;  // read from drive.direction
   Vec2 du_min = Vec2(-0.2, -0.2);        // [rad/s^2]
   Vec2 du_max = Vec2(0.2, 0.2);          // [rad/s^2]
   Vec3 x_min = Vec3::Constant(-std::numeric_limits<double>::infinity());
   Vec3 x_max = Vec3::Constant(std::numeric_limits<double>::infinity());
 
   bool IsValid(std::string* error) const;
+  // The wheel-speed lower bound every part uses (OCP bounds, controller and daemon clamps,
+  // feasibility): u_min forward only, -u_max bidirectional.
+  Vec2 u_lower() const { return direction == DriveDirection::kBidirectional ? Vec2(-u_max) : u_min; }
   // Residual weights of the cost (cost = 1/2 |r|^2, so sqrt of the diagonal weights), the same
   // for every backend: stage k < N; terminal |r_N|^2 = 1/2 |sqrt(2) r_N|^2 with no effort term.
   ResidualWeights stage_weights() const;
@@ -70,7 +82,7 @@ struct Plan {
 //   x_0 - x0_msr = 0 (3), u_0 - u0_msr = 0 (2),
 //   x_{k+1} - F(x_k, u_k) = 0, k = 0..N-1 (3N),
 //   du_min <= (u_{k+1} - u_k) / dt <= du_max, k = 0..N-2 (2(N-1), linear).
-// Variable bounds: x_min <= x_k <= x_max, u_min <= u_k <= u_max for k >= 1 (x_0 and u_0 are
+// Variable bounds: x_min <= x_k <= x_max, u_lower() <= u_k <= u_max for k >= 1 (x_0 and u_0 are
 // pinned by their equalities and carry no bounds: a bound active together with the equality,
 // e.g. u0 projected onto u_min at rest, would make the constraint Jacobian rank-deficient).
 // Cost: 1/2 sum_{k=1}^{N-1} |r_k|^2 + |r_N|^2 with r_N the terminal residual (pose and rate,

@@ -44,6 +44,15 @@ struct PlantParams {
   bool IsValid(std::string* error) const;
 };
 
+// The random-plant distribution (docs/plants.md): plant `index` of the suite drawn with `seed`,
+// every other field as in `nominal`. Each parameter is uniform in its documented range (wheel
+// radius and half track +-5 % of nominal, ICR expansion 1.0-1.8, lateral slip gain 0-0.2,
+// longitudinal slip 0-0.05, drive lag 0.05-0.4 s, dead zone 0-0.1 rad/s, VSLAM position noise
+// 0.5-3 cm, latency 20-150 ms, dropouts 0-15 %); the plant's own noise seed is drawn too.
+// Deterministic across machines and compilers: a SplitMix64 stream per (seed, index) and explicit
+// transforms, no std:: distribution (their output is implementation-defined).
+PlantParams random_plant(const PlantParams& nominal, uint64_t seed, int index);
+
 // pose.alpha is wrapped to (-pi, pi] like a real VSLAM's: unwrap it near a known heading.
 struct VslamFix {
   double capture_time_s = 0.0;

@@ -17,6 +17,17 @@ struct ClosedLoopResult {
   ErrorStats position_error_measured_m;  // against the estimated (measured) pose
   ErrorStats heading_error_rad;
   ErrorStats velocity_error_mps;         // |true speed - reference speed|
+  // The same after the start transient (trajectory time >= kSettleS).
+  static constexpr double kSettleS = 10.0;
+  ErrorStats position_error_settled_m;
+  ErrorStats velocity_error_settled_mps;
+  // Signed along-track error (true minus reference position, along the reference heading:
+  // > 0 ahead of it), summed over the cycles: a plant whose wheels roll farther or shorter than
+  // the model's shows as a mean lead or lag, which RMS alone does not tell from noise.
+  double along_track_error_sum_m = 0.0;
+  double mean_along_track_error_m() const {
+    return cycles > 0 ? along_track_error_sum_m / static_cast<double>(cycles) : 0.0;
+  }
   LatencyHistogram cycle_time_us{100000};
   long commands_out_of_bounds = 0;
   double max_command_rate_rad_s2 = 0.0;  // max |u*_1 - u_0| / dt over the run

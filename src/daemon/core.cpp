@@ -192,13 +192,16 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   }
   set_state(now_s, State::kRun, ever_ran_ ? "recovered" : "started", r);
   // The first command moves from the measured wheel speeds towards the converged plan's u_1
-  // within one period's rate bound, and never below u_min (docs/safety.md, "Rate limit").
+  // within one period's rate bound, and never below the lower wheel bound (u_min forward only,
+  // -u_max bidirectional: OcpParams::u_lower; docs/safety.md, "Rate limit").
   const Plan& plan = controller_->fallback_plan();
   WheelSpeeds target = plan.u.size() > 1 ? plan.u[1] : plan.u[0];
-  WheelSpeeds from = wheels_.allFinite() ? wheels_ : ocp_.u_min;
-  from = from.cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+  // Without a measurement from rest: projected, that is u_min forward only, 0 bidirectional.
+  const WheelSpeeds u_lo = ocp_.u_lower();
+  WheelSpeeds from = wheels_.allFinite() ? wheels_ : WheelSpeeds::Zero();
+  from = from.cwiseMax(u_lo).cwiseMin(ocp_.u_max);
   if (!target.allFinite()) target = from;
-  *first_cmd = rate_limited(target, from, 1.0 / p_.control_rate_hz).cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+  *first_cmd = rate_limited(target, from, 1.0 / p_.control_rate_hz).cwiseMax(u_lo).cwiseMin(ocp_.u_max);
   ever_ran_ = true;
   consecutive_failures_ = 0;
   skip_dt_ = true;  // the slow start-up solve does not eat trajectory time
@@ -341,7 +344,7 @@ CycleResult DaemonCore::cycle(double now_s) {
   } else if (last_sent_run_ && !r.initialised) {
     cmd = rate_limited(cmd, last_cmd_, dt_since_cmd);
     // Both last_cmd_ and the bounds box hold a point in common, so this keeps the rate bound.
-    if (state_ == State::kRun) cmd = cmd.cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+    if (state_ == State::kRun) cmd = cmd.cwiseMax(ocp_.u_lower()).cwiseMin(ocp_.u_max);
   }
   last_sent_run_ = sends_run;
   last_cmd_ = cmd;

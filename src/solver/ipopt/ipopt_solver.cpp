@@ -393,7 +393,8 @@ void IpoptSolver::shift(double shift_s) {
                 nu = WheelSpeeds::RowsAtCompileTime;
   shift_blocks(z.data(), Nlp::x_index(0), stride, nx, N + 1, q, true);
   const OcpParams& o = nlp.params();
-  shift_blocks(z.data(), Nlp::u_index(0), stride, nu, N, q, true, o.u_min.data(), o.u_max.data());
+  const Vec2 u_lo = o.u_lower();
+  shift_blocks(z.data(), Nlp::u_index(0), stride, nu, N, q, true, u_lo.data(), o.u_max.data());
   for (auto* v : {&zl, &zu}) {
     shift_blocks(v->data(), Nlp::x_index(0), stride, nx, N + 1, q, false);
     shift_blocks(v->data(), Nlp::u_index(0), stride, nu, N, q, false);

@@ -221,7 +221,7 @@ class RtiSolver final : public Solver {
         s.R.noalias() = Ju.transpose() * Ju;
         s.qx.noalias() = Jx.transpose() * r_[k];
         s.r.noalias() = Ju.transpose() * r_[k];
-        s.u_lo = ocp_.u_min - plan_.u[k];
+        s.u_lo = ocp_.u_lower() - plan_.u[k];
         s.u_hi = ocp_.u_max - plan_.u[k];
         const Vec2 rate = (plan_.u[k] - plan_.u[k - 1]) / ocp_.stage_dt_s;
         s.rate_lo = ocp_.du_min - rate;
@@ -287,7 +287,7 @@ class RtiSolver final : public Solver {
       if (j < n_ - 1) {
         const Vec2 du = a * qp_.point(j).u;
         // The interior point keeps the bounds; the clamp only removes rounding.
-        plan_.u[j + 1] = (plan_.u[j + 1] + du).cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+        plan_.u[j + 1] = (plan_.u[j + 1] + du).cwiseMax(ocp_.u_lower()).cwiseMin(ocp_.u_max);
         dz = std::max(dz, du.lpNorm<Eigen::Infinity>());
       }
     }
@@ -320,7 +320,7 @@ class RtiSolver final : public Solver {
           c += 0.5 * r.squaredNorm();
         }
         v = std::max(v, (plan_.u[k] - ocp_.u_max).maxCoeff());
-        v = std::max(v, (ocp_.u_min - plan_.u[k]).maxCoeff());
+        v = std::max(v, (ocp_.u_lower() - plan_.u[k]).maxCoeff());
         const Pose xn = model_.step(ocp_.integrator, plan_.x[k], plan_.u[k], ocp_.stage_dt_s);
         v = std::max(v, (xn - plan_.x[k + 1]).lpNorm<Eigen::Infinity>());
       }

@@ -1,0 +1,230 @@
+// drive.direction (docs/drive_direction.md) in closed loop against the simulated platform (its
+// dead zone 0.05 rad/s, compensated by the low-level loop as on the machine): bidirectional
+// counter-rotates to align from a start 90 and 180 degrees off and backs up where the reference
+// does; forward_only keeps every command in [u_min, u_max] as before.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iomanip>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include "skid/config.hpp"
+#include "skid/feasibility.hpp"
+#include "skid/sim.hpp"
+
+namespace {
+
+// Per-cycle values from the closed loop's CSV log (columns by name from the header).
+struct Log {
+  std::vector<double> t, pos_err, head_err, cmd_min, ref_speed;
+};
+
+std::vector<std::string> fields(const std::string& line) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  for (std::size_t c; (c = line.find(',', start)) != std::string::npos; start = c + 1)
+    out.push_back(line.substr(start, c - start));
+  out.push_back(line.substr(start));
+  return out;
+}
+
+struct LoopRun {
+  skid::ClosedLoopResult result;
+  Log log;
+};
+
+LoopRun run(skid::SkidConfig cfg, const skid::Trajectory& traj) {
+  std::string error;
+  EXPECT_TRUE(skid::validate(cfg, &error)) << error;
+  char* buf = nullptr;
+  size_t len = 0;
+  std::FILE* f = open_memstream(&buf, &len);
+  LoopRun out;
+  out.result = skid::run_closed_loop(cfg, traj, f);
+  std::fclose(f);
+  EXPECT_TRUE(out.result.error.empty()) << out.result.error;
+  std::string header = skid::closed_loop_csv_header();
+  header.pop_back();
+  const auto cols = fields(header);
+  auto col = [&](const char* n) {
+    return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), n) - cols.begin());
+  };
+  const std::size_t t = col("time_s"), pe = col("pos_err_m"), he = col("heading_err_rad"),
+                    cr = col("cmd_right"), cl = col("cmd_left"), rx = col("ref_x");
+  const std::string text(buf, len);
+  std::free(buf);
+  double prev_x = 0.0, prev_t = 0.0;
+  for (std::size_t pos = 0; pos < text.size();) {
+    const std::size_t end = text.find('\n', pos);
+    const auto row = fields(text.substr(pos, end - pos));
+    pos = end == std::string::npos ? text.size() : end + 1;
+    const auto v = [&](std::size_t i) { return std::atof(row[i].c_str()); };
+    out.log.t.push_back(v(t));
+    out.log.pos_err.push_back(v(pe));
+    out.log.head_err.push_back(v(he));
+    out.log.cmd_min.push_back(std::min(v(cr), v(cl)));
+    // Reference speed along x (the reversing file runs along the x axis).
+    out.log.ref_speed.push_back(v(t) > prev_t ? (v(rx) - prev_x) / (v(t) - prev_t) : 0.0);
+    prev_x = v(rx);
+    prev_t = v(t);
+  }
+  std::printf("%s: pos avg %.2f rms %.2f max %.2f cm, min command %.3f rad/s\n",
+              traj.name().c_str(), 100 * out.result.position_error_m.avg(),
+              100 * out.result.position_error_m.rms(), 100 * out.result.position_error_m.max(),
+              *std::min_element(out.log.cmd_min.begin(), out.log.cmd_min.end()));
+  return out;
+}
+
+// The time after which the platform stays aligned: position error <= 5 cm and heading error
+// <= 0.1 rad from then on (the issue's goal "aligned, then <= 5 cm").
+double aligned_after_s(const Log& log) {
+  double t = 0.0;
+  for (std::size_t i = 0; i < log.t.size(); ++i)
+    if (log.pos_err[i] > 0.05 || log.head_err[i] > 0.1) t = log.t[i];
+  return t;
+}
+
+skid::SkidConfig start_off(double heading_rad, skid::DriveDirection direction,
+                           skid::SolverBackend backend, double rate_hz, double duration_s) {
+  skid::SkidConfig cfg;
+  cfg.ocp.direction = direction;
+  cfg.solver.backend = backend;
+  cfg.sim.control_rate_hz = rate_hz;
+  cfg.sim.duration_s = duration_s;
+  cfg.sim.initial_offset = skid::Pose(0.0, 0.0, heading_rad);
+  return cfg;
+}
+
+void expect_safe(const LoopRun& r, const skid::OcpParams& ocp) {
+  EXPECT_EQ(r.result.commands_out_of_bounds, 0);  // against u_lower(): -u_max bidirectional
+  EXPECT_EQ(r.result.non_finite, 0);
+  EXPECT_EQ(r.result.fallbacks, 0);
+  EXPECT_LE(r.result.max_command_rate_rad_s2, ocp.du_max.maxCoeff() + 1e-6);
+}
+
+std::unique_ptr<skid::Trajectory> circle() {
+  std::string error;
+  auto t = skid::make_trajectory("circle", &error);
+  EXPECT_TRUE(t) << error;
+  return t;
+}
+
+struct StartCase {
+  const char* name;
+  double heading_rad;
+  skid::SolverBackend backend;
+  double rate_hz;
+  double max_aligned_s;  // bound
+  double duration_s;     // Ipopt at ~1 ms a solve: a shorter run (10 s after the bound)
+};
+
+class BidirectionalStart : public ::testing::TestWithParam<StartCase> {};
+
+// Measured (seed 1): rti 90 deg aligned after 13.0 s (-90 deg: 13.1 s), 180 deg after 28.0 s
+// (the half turn in place takes ~9 s at u_max while the reference ramps away, then the
+// platform catches up at u_max). Ipopt at 100 Hz, 90 deg: 13.0 s. Bounds: the issue's 15 s
+// for 90 deg; 180 deg measured + 25 %.
+TEST_P(BidirectionalStart, CounterRotatesAlignsAndThenTracks) {
+  const StartCase& c = GetParam();
+  const auto traj = circle();
+  const skid::SkidConfig cfg = start_off(c.heading_rad, skid::DriveDirection::kBidirectional,
+                                         c.backend, c.rate_hz, c.duration_s);
+  const LoopRun r = run(cfg, *traj);
+  expect_safe(r, cfg.ocp);
+  const double aligned = aligned_after_s(r.log);
+  std::printf("%s: aligned after %.2f s\n", c.name, aligned);
+  EXPECT_LE(aligned, c.max_aligned_s);
+  EXPECT_LT(aligned, c.duration_s - 5.0) << "aligned before the end of the run";
+  // It turned its wheels against each other: one wheel well below zero (not merely the dead zone).
+  EXPECT_LT(*std::min_element(r.log.cmd_min.begin(), r.log.cmd_min.end()), -0.3);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Starts, BidirectionalStart,
+    ::testing::Values(StartCase{"rti90", M_PI / 2, skid::SolverBackend::kRti, 1000, 15.0, 45.0},
+                      StartCase{"rtiminus90", -M_PI / 2, skid::SolverBackend::kRti, 1000, 15.0, 45.0},
+                      StartCase{"rti180", M_PI, skid::SolverBackend::kRti, 1000, 35.0, 45.0}
+#if SKID_WITH_IPOPT
+                      ,
+                      StartCase{"ipopt90", M_PI / 2, skid::SolverBackend::kIpopt, 100, 15.0, 25.0}
+#endif
+                      ),
+    [](const auto& info) { return std::string(info.param.name); });
+
+// forward_only (the default) from the same 90 degree start: every command stays in
+// [u_min, u_max] (the paper's box), so it loops around instead of turning in place.
+TEST(ForwardOnly, NinetyDegreesOffKeepsEveryCommandAtOrAboveUMin) {
+  const auto traj = circle();
+  const skid::SkidConfig cfg = start_off(M_PI / 2, skid::DriveDirection::kForwardOnly,
+                                         skid::SolverBackend::kRti, 1000, 45.0);
+  const LoopRun r = run(cfg, *traj);
+  expect_safe(r, cfg.ocp);
+  EXPECT_GE(*std::min_element(r.log.cmd_min.begin(), r.log.cmd_min.end()),
+            cfg.ocp.u_min.minCoeff() - 1e-9);
+  // Measured: 1.25 m off while it loops around (the start the issue describes).
+  EXPECT_GT(r.result.position_error_m.max(), 0.5);
+}
+
+// A file path along x: 3 m forward at 0.2 m/s (8 s cosine ramps), 4 s at rest, 3 m back.
+std::string write_reversing_file() {
+  const std::string path =
+      ::testing::TempDir() + "skid_reverse_" + std::to_string(::getpid()) + ".csv";
+  std::ofstream f(path);
+  f << std::setprecision(10) << "t,x,y\n";
+  const double v = 0.2, ramp = 8.0, length = 3.0, dt = 0.01;
+  const double cruise = (length - v * ramp) / v;
+  double t = 0.0, x = 0.0;
+  long i = 0;
+  auto emit = [&]() {
+    if (i++ % 10 == 0) f << t << "," << x << ",0\n";
+  };
+  for (int sign : {1, -1}) {
+    for (double s = 0.0; s < 2 * ramp + cruise; s += dt, t += dt) {
+      emit();
+      const double speed = s < ramp           ? v * 0.5 * (1 - std::cos(M_PI * s / ramp))
+                           : s < ramp + cruise ? v
+                                               : v * 0.5 * (1 + std::cos(M_PI * (s - ramp - cruise) / ramp));
+      x += sign * speed * dt;
+    }
+    if (sign > 0)
+      for (double s = 0.0; s < 4.0; s += dt, t += dt) emit();
+  }
+  f << t << "," << x << ",0\n";
+  return path;
+}
+
+TEST(Bidirectional, BacksUpWhereTheReferenceDoes) {
+  const std::string path = write_reversing_file();
+  std::string error;
+  auto traj = skid::load_trajectory_file(path, &error);
+  ASSERT_TRUE(traj) << error;
+  skid::SkidConfig cfg;
+  cfg.ocp.direction = skid::DriveDirection::kBidirectional;
+  // The check: feasible both ways, not forward only (the reverse leg is reported).
+  skid::FeasibilityReport rep = skid::check_feasibility(*traj, skid::Model(cfg.platform), cfg.ocp);
+  EXPECT_TRUE(rep.feasible()) << skid::feasibility_text(rep);
+  skid::OcpParams fwd;
+  rep = skid::check_feasibility(*traj, skid::Model(cfg.platform), fwd);
+  ASSERT_FALSE(rep.feasible());
+  for (const auto& v : rep.violations) {
+    EXPECT_EQ(v.bound, skid::FeasibilityBound::kSpeedMin);
+    EXPECT_GT(v.t_begin_s, 26.0) << "only the reverse leg (after 26 s) is infeasible";
+  }
+  const LoopRun r = run(cfg, *traj);
+  expect_safe(r, cfg.ocp);
+  // The reference really backs up: 0.2 m/s backwards on the return leg.
+  EXPECT_LT(*std::min_element(r.log.ref_speed.begin(), r.log.ref_speed.end()), -0.15);
+  EXPECT_LT(*std::min_element(r.log.cmd_min.begin(), r.log.cmd_min.end()), -0.3);
+  // Measured 0.37 / 0.45 / 0.95 cm avg / RMS / max (forward only: 109 / 185 / 440 cm). Bound
+  // 1.5x the measured maximum.
+  EXPECT_LE(r.result.position_error_m.max(), 0.015);
+  std::remove(path.c_str());
+}
+
+}  // namespace

@@ -1,0 +1,88 @@
+// The random-plant suite (docs/plants.md): 20 plants drawn with seed 1 from the documented
+// distribution, each on the circle, the lemniscate and a file trajectory (config/trajectories/
+// bump.csv), with today's estimator and the default controller (rti). One ctest entry per
+// trajectory and block of 5 plants, so that ctest -j runs them side by side.
+// Shortened runs (circle 60 s, lemniscate 90 s, bump.csv whole, 68 s), starts from rest included.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "skid/config.hpp"
+#include "skid/plant.hpp"
+#include "skid/sim.hpp"
+
+namespace {
+
+constexpr uint64_t kSeed = 1;
+constexpr int kPlants = 20, kBlock = 5;
+
+struct Case {
+  const char* label;
+  const char* trajectory;  // built-in name or a path under SKID_SOURCE_DIR
+  bool file;
+  double duration_s;
+  // Bounds over every plant: the worst of the 20 measured (skid-eval --plants random:20
+  // --trajectory T --duration-s D, today's estimator, adaptation off) times 1.3, for the
+  // floating-point differences between builds (other compilers, sanitizers) that move a
+  // closed loop a little. Measured worst: circle RMS 3.62, max 7.61, |along| 1.70 cm, velocity
+  // RMS 16.6 mm/s; lemniscate 5.93, 15.2, 1.90 cm, 15.5 mm/s; bump 2.69, 6.91, 1.98 cm,
+  // 17.0 mm/s.
+  double rms_m, max_m, along_m, vel_rms_mps;
+};
+
+const Case kCases[] = {
+    {"circle", "circle", false, 60.0, 0.047, 0.099, 0.022, 0.0216},
+    {"lemniscate", "lemniscate", false, 90.0, 0.077, 0.198, 0.025, 0.0201},
+    {"bumpfile", "config/trajectories/bump.csv", true, 0.0, 0.035, 0.090, 0.026, 0.0222},
+};
+
+class RandomPlants : public ::testing::TestWithParam<std::tuple<int, int>> {};
+
+TEST_P(RandomPlants, TrackWithinTheMeasuredBoundsAndSafely) {
+  const Case& c = kCases[std::get<0>(GetParam())];
+  const int first = std::get<1>(GetParam()) * kBlock;
+  skid::SkidConfig cfg;
+  cfg.solver.backend = skid::SolverBackend::kRti;
+  cfg.sim.duration_s = c.duration_s;
+  cfg.trajectory.name =
+      c.file ? std::string(SKID_SOURCE_DIR) + "/" + c.trajectory : std::string(c.trajectory);
+  std::string error;
+  auto traj = skid::make_trajectory(cfg.trajectory, &error);
+  ASSERT_TRUE(traj) << error;
+  const skid::PlantParams nominal = cfg.plant;
+  for (int k = first; k < first + kBlock; ++k) {
+    cfg.plant = skid::random_plant(nominal, kSeed, k);
+    ASSERT_TRUE(skid::validate(cfg, &error)) << "plant " << k << ": " << error;
+    const skid::ClosedLoopResult r = skid::run_closed_loop(cfg, *traj, nullptr);
+    ASSERT_TRUE(r.error.empty()) << r.error;
+    std::printf("plant %2d %s: pos avg %.2f rms %.2f max %.2f cm, along %.2f cm, vel rms %.2f mm/s\n",
+                k, c.label, 100 * r.position_error_m.avg(), 100 * r.position_error_m.rms(),
+                100 * r.position_error_m.max(), 100 * r.mean_along_track_error_m(),
+                1000 * r.velocity_error_mps.rms());
+    // The hazards first: every command finite, inside the wheel bounds and the rate bound, no
+    // solve given up on, whatever the plant.
+    EXPECT_EQ(r.non_finite, 0) << k;
+    EXPECT_EQ(r.commands_out_of_bounds, 0) << k;
+    EXPECT_EQ(r.fallbacks, 0) << k;
+    EXPECT_LE(r.max_command_rate_rad_s2, cfg.ocp.du_max.maxCoeff() + 1e-6) << k;
+    EXPECT_LE(r.position_error_m.rms(), c.rms_m) << k;
+    EXPECT_LE(r.position_error_m.max(), c.max_m) << k;
+    EXPECT_LE(std::abs(r.mean_along_track_error_m()), c.along_m) << k;
+    EXPECT_LE(r.velocity_error_mps.rms(), c.vel_rms_mps) << k;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Seed1, RandomPlants,
+                         ::testing::Combine(::testing::Range(0, 3),
+                                            ::testing::Range(0, kPlants / kBlock)),
+                         [](const auto& info) {
+                           const int b = std::get<1>(info.param);
+                           return std::string(kCases[std::get<0>(info.param)].label) + "_plants" +
+                                  std::to_string(b * kBlock) + "to" +
+                                  std::to_string(b * kBlock + kBlock - 1);
+                         });
+
+}  // namespace
