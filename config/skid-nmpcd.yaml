@@ -83,10 +83,13 @@ trajectory:
     laps: 1
     ramp_s: 8.0
   multi_laps: 3                # laps of multi-lemniscate (assumption; the paper's long run)
-  feasibility: warn            # warn | reject: a reference whose feed-forward wheel speeds or
-                               # accelerations leave ocp.u_min/u_max/du_min/du_max (e.g. a turn
-                               # too tight for the inner wheel at the path's speed) is reported
-                               # where and by how much at start-up; reject refuses to start
+  feasibility: warn            # warn | reject | rescale: a reference whose feed-forward wheel
+                               # speeds or accelerations leave ocp.u_min/u_max/du_min/du_max (e.g.
+                               # a turn too tight for the inner wheel at the path's speed) is
+                               # reported where and by how much at start-up; reject refuses to
+                               # start; rescale slows it locally into the bounds (time added per
+                               # stretch reported) and warns about what slowing cannot fix
+                               # (u_min forward only; docs/rescale.md)
 
 daemon:
   bind_address: 127.0.0.1      # local IPv4 address of the two input sockets

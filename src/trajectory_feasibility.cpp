@@ -115,7 +115,7 @@ bool check_reference(const Trajectory& trajectory, const PlatformParams& platfor
                      const OcpParams& ocp, FeasibilityPolicy policy, FeasibilityReport* report,
                      std::string* error) {
   *report = check_feasibility(trajectory, Model(platform), ocp);
-  if (report->feasible() || policy == FeasibilityPolicy::kWarn) return true;
+  if (report->feasible() || policy != FeasibilityPolicy::kReject) return true;
   if (error) {
     std::string first = feasibility_text(FeasibilityReport{report->step_s, {report->violations[0]}});
     first.pop_back();  // the newline

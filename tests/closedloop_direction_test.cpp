@@ -17,6 +17,7 @@
 #include "skid/config.hpp"
 #include "skid/feasibility.hpp"
 #include "skid/sim.hpp"
+#include "tight_turns.hpp"
 
 namespace {
 
@@ -145,17 +146,17 @@ TEST_P(BidirectionalStart, CounterRotatesAlignsAndThenTracks) {
   EXPECT_LT(*std::min_element(r.log.cmd_min.begin(), r.log.cmd_min.end()), -0.3);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Starts, BidirectionalStart,
-    ::testing::Values(StartCase{"rti90", M_PI / 2, skid::SolverBackend::kRti, 1000, 15.0, 45.0},
-                      StartCase{"rtiminus90", -M_PI / 2, skid::SolverBackend::kRti, 1000, 15.0, 45.0},
-                      StartCase{"rti180", M_PI, skid::SolverBackend::kRti, 1000, 35.0, 45.0}
+const StartCase kStarts[] = {
+    {"rti90", M_PI / 2, skid::SolverBackend::kRti, 1000, 15.0, 45.0},
+    {"rtiminus90", -M_PI / 2, skid::SolverBackend::kRti, 1000, 15.0, 45.0},
+    {"rti180", M_PI, skid::SolverBackend::kRti, 1000, 35.0, 45.0},
 #if SKID_WITH_IPOPT
-                      ,
-                      StartCase{"ipopt90", M_PI / 2, skid::SolverBackend::kIpopt, 100, 15.0, 25.0}
+    {"ipopt90", M_PI / 2, skid::SolverBackend::kIpopt, 100, 15.0, 25.0},
 #endif
-                      ),
-    [](const auto& info) { return std::string(info.param.name); });
+};
+
+INSTANTIATE_TEST_SUITE_P(Starts, BidirectionalStart, ::testing::ValuesIn(kStarts),
+                         [](const auto& info) { return std::string(info.param.name); });
 
 // forward_only (the default) from the same 90 degree start: every command stays in
 // [u_min, u_max] (the paper's box), so it loops around instead of turning in place.
@@ -225,6 +226,34 @@ TEST(Bidirectional, BacksUpWhereTheReferenceDoes) {
   // 1.5x the measured maximum.
   EXPECT_LE(r.result.position_error_m.max(), 0.015);
   std::remove(path.c_str());
+}
+
+// trajectory.feasibility: rescale on the tight-turn file (docs/rescale.md), bidirectional (the
+// inner wheel's 0.025 rad/s is inside [-u_max, u_max]; what the file breaks is u_max on the outer
+// wheel and the wheel accelerations at the curvature steps): the slower schedule is tracked with
+// no excursion above 3 cm (the goal), and the slowdown is reported. Without it the
+// same file is tracked worse.
+TEST(Rescale, TightTurnsSlowedAreTrackedWithin3cm) {
+  const skid::TightTurns file = skid::write_tight_turns();
+  std::string error;
+  skid::SkidConfig cfg;
+  cfg.ocp.direction = skid::DriveDirection::kBidirectional;
+  std::unique_ptr<skid::Trajectory> as_is = skid::load_trajectory_file(file.path, &error);
+  std::unique_ptr<skid::Trajectory> slowed = skid::load_trajectory_file(file.path, &error);
+  ASSERT_TRUE(as_is && slowed) << error;
+  skid::FeasibilityReport rep;
+  skid::RescaleReport rs;
+  ASSERT_TRUE(skid::prepare_reference(&slowed, cfg.platform, cfg.ocp,
+                                      skid::FeasibilityPolicy::kRescale, &rep, &rs, &error));
+  std::printf("%s", skid::rescale_text(rs).c_str());
+  ASSERT_TRUE(rs.rescaled());
+  EXPECT_TRUE(rep.feasible()) << skid::feasibility_text(rep);
+  const LoopRun r = run(cfg, *slowed);
+  expect_safe(r, cfg.ocp);
+  EXPECT_LE(r.result.position_error_m.max(), 0.03);
+  const LoopRun w = run(cfg, *as_is);
+  EXPECT_GT(w.result.position_error_m.max(), r.result.position_error_m.max());
+  std::remove(file.path.c_str());
 }
 
 }  // namespace

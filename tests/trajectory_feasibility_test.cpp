@@ -7,58 +7,16 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <unistd.h>
 
 #include "skid/feasibility.hpp"
+#include "tight_turns.hpp"
 
 namespace skid {
 namespace {
-
-struct TightTurns {
-  std::string path;
-  double arc_begin_s[2], arc_end_s[2];  // left turn, then right turn
-};
-
-// A file path at 0.25 m/s (smooth 8 s ramps from and to rest): 8 m straight, a quarter turn left
-// of radius 1 m, 8 m, a quarter turn right of radius 1 m, 8 m. At 0.25 m/s the inner wheel of a
-// 1 m turn runs at (v - c v / R) / r = 0.025 rad/s, far below u_min = 0.1 rad/s.
-TightTurns write_tight_turns() {
-  const double v_mps = 0.25, ramp_s = 8.0, radius_m = 1.0, straight_m = 8.0;
-  const double arc_m = 0.5 * M_PI * radius_m;
-  const double length_m = 3.0 * straight_m + 2.0 * arc_m;
-  const double dt = 0.001;
-  TightTurns out{::testing::TempDir() + "skid_feas_" + std::to_string(::getpid()) + ".csv", {}, {}};
-  std::ofstream f(out.path);
-  f << std::setprecision(12) << "t,x,y\n";
-  double s = 0.0, x = 0.0, y = 0.0, a = 0.0, t = 0.0;
-  const double stop_s = length_m - 0.5 * v_mps * ramp_s;  // where the stop ramp begins
-  double t_stop = -1.0;
-  for (int i = 0; s < length_m; ++i, t += dt) {
-    if (i % 100 == 0) f << t << "," << x << "," << y << "\n";
-    double v = v_mps;
-    if (t < ramp_s) v = v_mps * 0.5 * (1.0 - std::cos(M_PI * t / ramp_s));
-    if (s >= stop_s && t_stop < 0.0) t_stop = t;
-    if (t_stop >= 0.0) v = std::max(1e-3, v_mps * 0.5 * (1.0 + std::cos(M_PI * (t - t_stop) / ramp_s)));
-    const double s1 = straight_m, s2 = s1 + arc_m, s3 = s2 + straight_m, s4 = s3 + arc_m;
-    double k = 0.0;
-    if (s >= s1 && s < s2) k = 1.0 / radius_m;
-    if (s >= s3 && s < s4) k = -1.0 / radius_m;
-    const double s_next = s + v * dt;
-    for (int j = 0; j < 2; ++j) {
-      const double edge = j == 0 ? s1 : s3, edge_end = j == 0 ? s2 : s4;
-      if (s < edge && s_next >= edge) out.arc_begin_s[j] = t;
-      if (s < edge_end && s_next >= edge_end) out.arc_end_s[j] = t;
-    }
-    x += v * dt * std::cos(a);
-    y += v * dt * std::sin(a);
-    a += k * v * dt;
-    s = s_next;
-  }
-  f << t << "," << x << "," << y << "\n";
-  return out;
-}
 
 TEST(Feasibility, TightTurnsAreReportedAtTheirTimes) {
   const TightTurns file = write_tight_turns();
@@ -120,6 +78,89 @@ TEST(Feasibility, PolicyWarnGoesOnRejectFailsNamingTheKey) {
   EXPECT_NE(err.find(first + " (and " + std::to_string(rep.violations.size() - 1) + " more)"),
             std::string::npos) << err;
   std::remove(file.path.c_str());
+}
+
+// rescale, both ways: the rescaled tight turns are within every bound (the outer wheel's
+// 0.98 rad/s against u_max 0.8 and the curvature steps' wheel accelerations), slowed only around
+// the turns, on the same path, and the stretches are reported.
+TEST(Rescale, BidirectionalTightTurnsBecomeFeasibleSlowedOnlyAtTheTurns) {
+  const TightTurns file = write_tight_turns();
+  std::string err;
+  std::unique_ptr<Trajectory> tr = load_trajectory_file(file.path, &err);
+  ASSERT_TRUE(tr) << err;
+  const double old_duration = tr->duration_s();
+  const ReferenceSample old_end = tr->sample(old_duration);
+  OcpParams ocp;
+  ocp.direction = DriveDirection::kBidirectional;
+  FeasibilityReport rep;
+  RescaleReport rs;
+  ASSERT_TRUE(prepare_reference(&tr, PlatformParams{}, ocp, FeasibilityPolicy::kRescale, &rep,
+                                &rs, &err));
+  std::cout << rescale_text(rs) << feasibility_text(rep);
+  EXPECT_TRUE(rep.feasible()) << feasibility_text(rep);
+  ASSERT_TRUE(rs.rescaled());
+  EXPECT_EQ(tr->name(), file.path);
+  EXPECT_NEAR(tr->duration_s(), old_duration + rs.added_s, 1e-9);
+  EXPECT_GT(rs.added_s, 0.5);
+  double sum = 0.0;
+  for (const RescaleStretch& st : rs.stretches) {
+    sum += st.added_s();
+    EXPECT_GT(st.min_ratio, 0.05);
+    EXPECT_LT(st.min_ratio, 0.999);
+    // Every stretch touches a turn (within 3 s: braking before, speeding up after).
+    bool near_turn = false;
+    for (int j = 0; j < 2; ++j)
+      near_turn = near_turn || (st.t_end_s >= file.arc_begin_s[j] - 3.0 &&
+                                st.t_begin_s <= file.arc_end_s[j] + 3.0);
+    EXPECT_TRUE(near_turn) << st.t_begin_s << "-" << st.t_end_s;
+  }
+  // (Up to the time of nodes slowed by less than 0.1 %, which no stretch counts.)
+  EXPECT_NEAR(sum, rs.added_s, 1e-3);
+  // The same path: it ends where the original ends, at rest, and passes the same points.
+  const ReferenceSample end = tr->sample(tr->duration_s());
+  EXPECT_LT((end.pose - old_end.pose).norm(), 1e-9);
+  EXPECT_EQ(end.speed_mps, 0.0);
+  EXPECT_LT((tr->sample(2.0).pose - load_trajectory_file(file.path, &err)->sample(2.0).pose).norm(),
+            1e-12) << "not slowed on the start ramp";
+  std::remove(file.path.c_str());
+}
+
+// Forward only: slowing cannot lift the inner wheel of a turn too tight for any speed to u_min;
+// rescale still meets u_max and the accelerations it can, and the check after it reports u_min.
+TEST(Rescale, ForwardOnlyLeavesTheUMinViolationsReported) {
+  const TightTurns file = write_tight_turns();
+  std::string err;
+  std::unique_ptr<Trajectory> tr = load_trajectory_file(file.path, &err);
+  ASSERT_TRUE(tr) << err;
+  FeasibilityReport rep;
+  RescaleReport rs;
+  ASSERT_TRUE(prepare_reference(&tr, PlatformParams{}, OcpParams{}, FeasibilityPolicy::kRescale,
+                                &rep, &rs, &err));
+  std::cout << rescale_text(rs) << feasibility_text(rep);
+  EXPECT_TRUE(rs.rescaled());
+  ASSERT_FALSE(rep.feasible());
+  bool u_min = false;
+  for (const FeasibilityViolation& v : rep.violations) {
+    EXPECT_NE(v.bound, FeasibilityBound::kSpeedMax) << "u_max is what slowing fixes";
+    u_min = u_min || v.bound == FeasibilityBound::kSpeedMin;
+  }
+  EXPECT_TRUE(u_min);
+  std::remove(file.path.c_str());
+}
+
+// A feasible reference is not touched: the same object, nothing reported.
+TEST(Rescale, FeasibleReferencesAreLeftAsTheyAre) {
+  std::string err;
+  std::unique_ptr<Trajectory> tr = make_trajectory("circle", &err);
+  ASSERT_TRUE(tr) << err;
+  const Trajectory* before = tr.get();
+  FeasibilityReport rep;
+  RescaleReport rs;
+  ASSERT_TRUE(prepare_reference(&tr, PlatformParams{}, OcpParams{}, FeasibilityPolicy::kRescale,
+                                &rep, &rs, &err));
+  EXPECT_EQ(tr.get(), before);
+  EXPECT_FALSE(rs.rescaled());
+  EXPECT_EQ(rescale_text(rs), "not slowed\n");
 }
 
 TEST(Feasibility, BuiltInAndShippedReferencesAreFeasible) {

@@ -301,12 +301,22 @@ int main(int argc, char** argv) {
     }
     // Where the reference leaves the wheel bounds, and by how much (before the run: its
     // tracking error there is the reference's, not the controller's).
+    // Under trajectory.feasibility: rescale, t becomes the slower schedule: where and by how
+    // much it was slowed, then what slowing could not fix.
     skid::FeasibilityReport feasibility;
-    const bool go_on = skid::check_reference(*t, config.platform, config.ocp,
-                                             config.trajectory.feasibility, &feasibility, &error);
+    skid::RescaleReport rescale;
+    const bool go_on = skid::prepare_reference(&t, config.platform, config.ocp,
+                                               config.trajectory.feasibility, &feasibility,
+                                               &rescale, &error);
+    if (rescale.rescaled()) {
+      std::fprintf(stderr, "skid-eval: %s: rescaled into the wheel bounds (%.1f s -> %.1f s):\n%s",
+                   t->name().c_str(), t->duration_s() - rescale.added_s, t->duration_s(),
+                   skid::rescale_text(rescale).c_str());
+    }
     if (!feasibility.feasible()) {
-      std::fprintf(stderr, "skid-eval: %s: reference outside the wheel bounds:\n%s",
-                   t->name().c_str(), skid::feasibility_text(feasibility).c_str());
+      std::fprintf(stderr, "skid-eval: %s: reference outside the wheel bounds%s:\n%s",
+                   t->name().c_str(), rescale.rescaled() ? " after rescaling" : "",
+                   skid::feasibility_text(feasibility).c_str());
     }
     if (!go_on) {
       std::fprintf(stderr, "skid-eval: %s\n", error.c_str());

@@ -19,6 +19,7 @@
 #include "sim/sim_loop.hpp"
 #include "sim/sim_summary.hpp"
 #include "skid/config.hpp"
+#include "skid/feasibility.hpp"
 #include "skid/plant.hpp"
 #include "udp.hpp"
 #include "skid_version.hpp"
@@ -64,6 +65,13 @@ int main(int argc, char** argv) {
     return rc;
   std::unique_ptr<Trajectory> traj;
   if (const int rc = make_trajectory_or_report("skid-sim", config, &traj)) return rc;
+  // Under trajectory.feasibility: rescale the daemon runs a slower schedule: the same one here.
+  if (config.trajectory.feasibility == FeasibilityPolicy::kRescale) {
+    FeasibilityReport feasibility;
+    RescaleReport rescale;
+    prepare_reference(&traj, config.platform, config.ocp, config.trajectory.feasibility,
+                      &feasibility, &rescale, &error);  // never refuses under rescale
+  }
   if (check_only) {
     std::printf("skid-sim: configuration OK\n");
     return 0;

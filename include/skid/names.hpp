@@ -43,8 +43,10 @@ struct EnumNames<HessianMode> {
 
 template <>
 struct EnumNames<FeasibilityPolicy> {
-  static constexpr EnumName<FeasibilityPolicy> kTable[] = {{FeasibilityPolicy::kWarn, "warn"},
-                                                           {FeasibilityPolicy::kReject, "reject"}};
+  static constexpr EnumName<FeasibilityPolicy> kTable[] = {
+      {FeasibilityPolicy::kWarn, "warn"},
+      {FeasibilityPolicy::kReject, "reject"},
+      {FeasibilityPolicy::kRescale, "rescale"}};
 };
 
 template <>

@@ -61,9 +61,10 @@ struct LemniscateParams {
 };
 
 // What to do with a reference whose wheel speeds or accelerations leave the OCP's bounds
-// (skid/feasibility.hpp): warn (report where and by how much, run anyway) or reject (refuse to
-// start).
-enum class FeasibilityPolicy { kWarn, kReject };
+// (skid/feasibility.hpp): warn (report where and by how much, run anyway), reject (refuse to
+// start) or rescale (slow it down locally through the infeasible stretches, then warn about what
+// slowing cannot fix; docs/rescale.md).
+enum class FeasibilityPolicy { kWarn, kReject, kRescale };
 
 // YAML section "trajectory": a built-in type by name (see trajectory_types()) or a file path.
 struct TrajectoryConfig {

@@ -62,8 +62,9 @@ int main(int argc, char** argv) {
   std::unique_ptr<Trajectory> trajectory;
   if (const int rc = make_trajectory_or_report("skid-nmpcd", config, &trajectory)) return rc;
   FeasibilityReport feasibility;
-  if (!check_reference(*trajectory, config.platform, config.ocp, config.trajectory.feasibility,
-                       &feasibility, &error)) {
+  RescaleReport rescale;  // trajectory.feasibility: rescale replaces *trajectory by the slower one
+  if (!prepare_reference(&trajectory, config.platform, config.ocp, config.trajectory.feasibility,
+                         &feasibility, &rescale, &error)) {
     report("skid-nmpcd", "invalid configuration: %s", error.c_str());
     return kExitConfig;
   }
@@ -112,9 +113,16 @@ int main(int argc, char** argv) {
       d.bind_address.c_str(), d.pose_port, d.wheel_port, d.command_address.c_str(), d.command_port,
       d.control_rate_hz, backend, trajectory->name().c_str(), trajectory->duration_s());
   // Before the loop starts (it never logs): where the reference leaves the wheel bounds.
+  if (rescale.rescaled()) {
+    log(LogLevel::kWarn, "trajectory %s slowed into the wheel bounds (trajectory.feasibility: "
+        "rescale, %.1f s -> %.1f s):", trajectory->name().c_str(),
+        trajectory->duration_s() - rescale.added_s, trajectory->duration_s());
+    std::istringstream lines(rescale_text(rescale));
+    for (std::string line; std::getline(lines, line);) log(LogLevel::kWarn, "  %s", line.c_str());
+  }
   if (!feasibility.feasible()) {
-    log(LogLevel::kWarn, "trajectory %s leaves the wheel bounds (trajectory.feasibility: warn):",
-        trajectory->name().c_str());
+    log(LogLevel::kWarn, "trajectory %s leaves the wheel bounds (trajectory.feasibility: %s):",
+        trajectory->name().c_str(), enum_name(config.trajectory.feasibility));
     std::istringstream lines(feasibility_text(feasibility));
     for (std::string line; std::getline(lines, line);) log(LogLevel::kWarn, "  %s", line.c_str());
   }

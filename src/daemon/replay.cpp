@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "daemon_io.hpp"
+#include "skid/feasibility.hpp"
 
 namespace skid {
 
@@ -124,6 +125,13 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
   if (!traj) {
     res.error = "trajectory.name: " + error;
     return res;
+  }
+  // Under trajectory.feasibility: rescale the daemon runs a slower schedule: the same one here.
+  if (config.trajectory.feasibility == FeasibilityPolicy::kRescale) {
+    FeasibilityReport feasibility;
+    RescaleReport rescale;
+    prepare_reference(&traj, config.platform, config.ocp, config.trajectory.feasibility,
+                      &feasibility, &rescale, &error);  // never refuses under rescale
   }
   const DaemonParams& d = config.daemon;
   DaemonCore core(config.platform, config.ocp, config.solver, config.estimator, safety_params(config),
