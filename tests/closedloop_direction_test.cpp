@@ -16,6 +16,7 @@
 
 #include "skid/config.hpp"
 #include "skid/feasibility.hpp"
+#include "csv_fields.hpp"
 #include "skid/sim.hpp"
 #include "tight_turns.hpp"
 
@@ -25,15 +26,6 @@ namespace {
 struct Log {
   std::vector<double> t, pos_err, head_err, cmd_min, ref_speed;
 };
-
-std::vector<std::string> fields(const std::string& line) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  for (std::size_t c; (c = line.find(',', start)) != std::string::npos; start = c + 1)
-    out.push_back(line.substr(start, c - start));
-  out.push_back(line.substr(start));
-  return out;
-}
 
 struct LoopRun {
   skid::ClosedLoopResult result;
@@ -50,9 +42,7 @@ LoopRun run(skid::SkidConfig cfg, const skid::Trajectory& traj) {
   out.result = skid::run_closed_loop(cfg, traj, f);
   std::fclose(f);
   EXPECT_TRUE(out.result.error.empty()) << out.result.error;
-  std::string header = skid::closed_loop_csv_header();
-  header.pop_back();
-  const auto cols = fields(header);
+  const auto cols = csv_fields(skid::closed_loop_csv_header());
   auto col = [&](const char* n) {
     return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), n) - cols.begin());
   };
@@ -63,7 +53,7 @@ LoopRun run(skid::SkidConfig cfg, const skid::Trajectory& traj) {
   double prev_x = 0.0, prev_t = 0.0;
   for (std::size_t pos = 0; pos < text.size();) {
     const std::size_t end = text.find('\n', pos);
-    const auto row = fields(text.substr(pos, end - pos));
+    const auto row = csv_fields(text.substr(pos, end - pos));
     pos = end == std::string::npos ? text.size() : end + 1;
     const auto v = [&](std::size_t i) { return std::atof(row[i].c_str()); };
     out.log.t.push_back(v(t));
