@@ -35,6 +35,14 @@ ocp:
   x_min: [-.inf, -.inf, -.inf] # [m, m, rad] (paper: no state bounds)
   x_max: [.inf, .inf, .inf]
 
+drive:
+  direction: forward_only      # forward_only: wheels in [ocp.u_min, ocp.u_max], u_min >= 0 (paper:
+                               # away from the dead zone; cannot turn in place or back up) |
+                               # bidirectional: wheels in [-ocp.u_max, ocp.u_max] through the dead
+                               # zone (model's smooth step): turns in place to align, backs up
+                               # where the reference does; u_min is then no bound
+                               # (docs/drive_direction.md)
+
 solver:
   backend: rti                 # rti (structured SQP-RTI: ~15 us, fits the 1 ms cycle) | ipopt (the
                                # paper's solver: ~0.9-1.4 ms per iteration here, overruns at 1 kHz)
@@ -88,10 +96,13 @@ trajectory:
     laps: 1
     ramp_s: 8.0
   multi_laps: 3                # laps of multi-lemniscate (assumption; the paper's long run)
-  feasibility: warn            # warn | reject: a reference whose feed-forward wheel speeds or
-                               # accelerations leave ocp.u_min/u_max/du_min/du_max (e.g. a turn
-                               # too tight for the inner wheel at the path's speed) is reported
-                               # where and by how much at start-up; reject refuses to start
+  feasibility: warn            # warn | reject | rescale: a reference whose feed-forward wheel
+                               # speeds or accelerations leave ocp.u_min/u_max/du_min/du_max (e.g.
+                               # a turn too tight for the inner wheel at the path's speed) is
+                               # reported where and by how much at start-up; reject refuses to
+                               # start; rescale slows it locally into the bounds (time added per
+                               # stretch reported) and warns about what slowing cannot fix
+                               # (u_min forward only; docs/rescale.md)
 
 daemon:
   bind_address: 127.0.0.1      # local IPv4 address of the two input sockets

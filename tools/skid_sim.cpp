@@ -23,6 +23,7 @@
 #include "sim/sim_loop.hpp"
 #include "sim/sim_summary.hpp"
 #include "skid/config.hpp"
+#include "skid/feasibility.hpp"
 #include "skid/plant.hpp"
 #include "udp.hpp"
 #include "skid_version.hpp"
@@ -90,6 +91,13 @@ int main(int argc, char** argv) {
   if (!load_auth_key("simulator.auth.key_file", config.simulator.auth.key_file, &auth_key, &error)) {
     report("skid-sim", "invalid configuration: %s", error.c_str());
     return kExitConfig;
+  }
+  // Under trajectory.feasibility: rescale the daemon runs a slower schedule: the same one here.
+  if (config.trajectory.feasibility == FeasibilityPolicy::kRescale) {
+    FeasibilityReport feasibility;
+    RescaleReport rescale;
+    prepare_reference(&traj, config.platform, config.ocp, config.trajectory.feasibility,
+                      &feasibility, &rescale, &error);  // never refuses under rescale
   }
   if (check_only) {
     std::printf("skid-sim: configuration OK\n");

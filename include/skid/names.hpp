@@ -22,6 +22,12 @@ struct EnumNames<EffortTerm> {
 };
 
 template <>
+struct EnumNames<DriveDirection> {
+  static constexpr EnumName<DriveDirection> kTable[] = {
+      {DriveDirection::kForwardOnly, "forward_only"}, {DriveDirection::kBidirectional, "bidirectional"}};
+};
+
+template <>
 struct EnumNames<SolverBackend> {
   static constexpr EnumName<SolverBackend> kTable[] = {{SolverBackend::kIpopt, "ipopt"},
                                                        {SolverBackend::kRti, "rti"}};
@@ -43,8 +49,10 @@ struct EnumNames<HessianMode> {
 
 template <>
 struct EnumNames<FeasibilityPolicy> {
-  static constexpr EnumName<FeasibilityPolicy> kTable[] = {{FeasibilityPolicy::kWarn, "warn"},
-                                                           {FeasibilityPolicy::kReject, "reject"}};
+  static constexpr EnumName<FeasibilityPolicy> kTable[] = {
+      {FeasibilityPolicy::kWarn, "warn"},
+      {FeasibilityPolicy::kReject, "reject"},
+      {FeasibilityPolicy::kRescale, "rescale"}};
 };
 
 template <>

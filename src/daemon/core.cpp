@@ -196,13 +196,16 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   set_state(now_s, State::kRun, ever_ran_ ? "recovered" : "started", r);
   if (async_) async_->begin(now_s, in, *controller_);
   // The first command moves from the measured wheel speeds towards the converged plan's u_1
-  // within one period's rate bound, and never below u_min (docs/safety.md, "Rate limit").
+  // within one period's rate bound, and never below the lower wheel bound (u_min forward only,
+  // -u_max bidirectional: OcpParams::u_lower; docs/safety.md, "Rate limit").
   const Plan& plan = controller_->fallback_plan();
   WheelSpeeds target = plan.u.size() > 1 ? plan.u[1] : plan.u[0];
-  WheelSpeeds from = wheels_.allFinite() ? wheels_ : ocp_.u_min;
-  from = from.cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+  // Without a measurement from rest: projected, that is u_min forward only, 0 bidirectional.
+  const WheelSpeeds u_lo = ocp_.u_lower();
+  WheelSpeeds from = wheels_.allFinite() ? wheels_ : WheelSpeeds::Zero();
+  from = from.cwiseMax(u_lo).cwiseMin(ocp_.u_max);
   if (!target.allFinite()) target = from;
-  *first_cmd = rate_limited(target, from, 1.0 / p_.control_rate_hz).cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+  *first_cmd = rate_limited(target, from, 1.0 / p_.control_rate_hz).cwiseMax(u_lo).cwiseMin(ocp_.u_max);
   // The slow start-up solve does not eat trajectory time, except on the catch_up clock after a
   // recovery: there the schedule runs on through everything (docs/safety.md).
   skip_dt_ = !(ever_ran_ && p_.recovery.clock == RecoveryClock::kCatchUp);
@@ -355,9 +358,9 @@ CycleResult DaemonCore::cycle(double now_s) {
     cmd.setZero();
   } else if (last_sent_run_ && !r.initialised) {
     // In RUN into the bounds box first, then the rate bound: from a last command inside the box
-    // the result stays inside it; from one below u_min (a DECEL for late wheel speeds ramped
-    // there) the stream climbs back at the rate bound instead of stepping up to u_min.
-    if (state_ == State::kRun) cmd = cmd.cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+    // the result stays inside it; from one below the lower bound (a DECEL for late wheel speeds
+    // ramped there) the stream climbs back at the rate bound instead of stepping up to it.
+    if (state_ == State::kRun) cmd = cmd.cwiseMax(ocp_.u_lower()).cwiseMin(ocp_.u_max);
     cmd = rate_limited(cmd, last_cmd_, dt_since_cmd);
   }
   last_sent_run_ = sends_run;

@@ -17,6 +17,7 @@
 #include "daemon_io.hpp"
 #include "skid/check.hpp"
 #include "skid/text_file.hpp"
+#include "skid/feasibility.hpp"
 
 namespace skid {
 
@@ -160,6 +161,13 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
     res.error = "trajectory.name: " + error;
     res.exit_code = kExitConfig;
     return res;
+  }
+  // Under trajectory.feasibility: rescale the daemon runs a slower schedule: the same one here.
+  if (config.trajectory.feasibility == FeasibilityPolicy::kRescale) {
+    FeasibilityReport feasibility;
+    RescaleReport rescale;
+    prepare_reference(&traj, config.platform, config.ocp, config.trajectory.feasibility,
+                      &feasibility, &rescale, &error);  // never refuses under rescale
   }
   const DaemonParams& d = config.daemon;
   DaemonCore core(config.platform, config.ocp, config.solver, config.estimator, safety_params(config),
