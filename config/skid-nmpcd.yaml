@@ -54,8 +54,17 @@ estimator:
   history_s: 2.0               # wheel odometry kept for latency compensation (> VSLAM latency)
   wheel_rate_hz: 1000          # expected WHEEL_SPEEDS rate; sizes the history ring
   max_odometry_gap_s: 0.05     # a longer gap between wheel samples is not integrated
-  fix_gain: 0.2                # share of each VSLAM correction applied at once (1: jump to the fix,
-                               # the paper; 0.2 cuts the closed-loop velocity RMS by ~1/3 here)
+  # EKF on SE(2), wheel odometry as input, delayed VSLAM fixes by replay (docs/estimation.md).
+  position_noise_m: 0.01       # VSLAM fix std (the simulated plant's documented VSLAM noise)
+  heading_noise_rad: 0.003     # VSLAM heading std
+  speed_noise_m_per_sqrt_s: 0.005       # body-velocity error the odometry misses (density)
+  yaw_rate_noise_rad_per_sqrt_s: 0.002  # yaw-rate error the odometry misses (density)
+  gate_chi2: 16.27             # innovation gate, 3 dof: 0.1 % of consistent fixes rejected
+  max_rejected_in_row: 20      # then the pose restarts at the fix (1 s of fixes at 20 Hz)
+  adapt: true                  # estimate the slip online and give it to the controller's model
+  radius_scale_walk_per_sqrt_s: 0.002   # how fast the effective wheel radius may drift
+  icr_expansion_walk_per_sqrt_s: 0.01   # ... the ICR expansion
+  lateral_slip_walk_per_sqrt_s: 0.005   # ... the lateral slip gain [s/rad]
 
 trajectory:
   name: lemniscate             # circle | lemniscate | multi-lemniscate | a CSV / TUM file path

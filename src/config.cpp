@@ -74,7 +74,19 @@ void read(Section& s, EstimatorParams* p) {
   s.number("history_s", &p->history_s);
   s.integer("wheel_rate_hz", &p->wheel_rate_hz);
   s.number("max_odometry_gap_s", &p->max_odometry_gap_s);
-  s.number("fix_gain", &p->fix_gain);
+  s.number("position_noise_m", &p->position_noise_m);
+  s.number("heading_noise_rad", &p->heading_noise_rad);
+  s.number("speed_noise_m_per_sqrt_s", &p->speed_noise_m_per_sqrt_s);
+  s.number("yaw_rate_noise_rad_per_sqrt_s", &p->yaw_rate_noise_rad_per_sqrt_s);
+  s.number("gate_chi2", &p->gate_chi2);
+  s.integer("max_rejected_in_row", &p->max_rejected_in_row);
+  s.boolean("adapt", &p->adapt);
+  s.number("radius_scale_walk_per_sqrt_s", &p->radius_scale_walk_per_sqrt_s);
+  s.number("icr_expansion_walk_per_sqrt_s", &p->icr_expansion_walk_per_sqrt_s);
+  s.number("lateral_slip_walk_per_sqrt_s", &p->lateral_slip_walk_per_sqrt_s);
+  // The fixed-gain low-pass is gone: the EKF weighs a fix by the noise model (docs/estimation.md).
+  s.renamed("fix_gain", "position_noise_m / heading_noise_rad (the EKF's noise model)",
+            "replaced, see");
 }
 
 void read(Section& s, PlantParams* p) {

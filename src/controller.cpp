@@ -53,6 +53,9 @@ WheelSpeeds Controller::feed_forward(double t_s) const {
 
 void Controller::fill_input(const ControllerInput& in) {
   const int N = ocp_.horizon;
+  // The feed-forward and the solver's model use the same slip (docs/estimation.md).
+  input_.slip = in.slip.usable() ? in.slip : ModelSlip();
+  model_.set_slip(input_.slip);
   for (int k = 0; k <= N; ++k) {
     const ReferenceSample s = trajectory_.sample(in.time_s + k * ocp_.stage_dt_s);
     input_.ref.pose[k] = s.pose;

@@ -1,4 +1,5 @@
-// Pose estimator: latest VSLAM fix + wheel odometry replayed from the fix's capture time.
+// Pose and slip estimator: an EKF on SE(2) with the wheel odometry as input and delayed VSLAM
+// fixes applied by buffer replay (docs/estimation.md).
 #include "skid/estimator.hpp"
 #include "skid/se2.hpp"
 
@@ -6,12 +7,20 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <Eigen/LU>
+
 #include "skid/check.hpp"
 
 namespace skid {
 namespace {
 
 constexpr double kMaxRingSamples = 1e7;  // refuse absurd histories instead of a huge allocation
+// A rate-limit step never spans more than this (a long wheel gap does not release a jump).
+constexpr double kMaxSlipStepS = 0.1;
+
+double step_toward(double from, double to, double max_step) {
+  return from + std::clamp(to - from, -max_step, max_step);
+}
 
 }  // namespace
 
@@ -24,28 +33,57 @@ bool EstimatorParams::IsValid(std::string* error) const {
               "<= 1e7 / estimator.wheel_rate_hz", history_s);
   }
   c.positive("max_odometry_gap_s", max_odometry_gap_s);
-  c.range("fix_gain", fix_gain, 0.0, 1.0, /*lo_open=*/true);
+  c.positive("position_noise_m", position_noise_m);
+  c.positive("heading_noise_rad", heading_noise_rad);
+  c.non_negative("speed_noise_m_per_sqrt_s", speed_noise_m_per_sqrt_s);
+  c.non_negative("yaw_rate_noise_rad_per_sqrt_s", yaw_rate_noise_rad_per_sqrt_s);
+  c.positive("gate_chi2", gate_chi2);
+  c.at_least("max_rejected_in_row", max_rejected_in_row, 1);
+  c.non_negative("radius_scale_walk_per_sqrt_s", radius_scale_walk_per_sqrt_s);
+  c.non_negative("icr_expansion_walk_per_sqrt_s", icr_expansion_walk_per_sqrt_s);
+  c.non_negative("lateral_slip_walk_per_sqrt_s", lateral_slip_walk_per_sqrt_s);
   return c.ok();
 }
 
 Estimator::Estimator(const PlatformParams& platform, const EstimatorParams& params)
-    : model_(platform), params_(params) {
+    : platform_(platform), params_(params) {
   // A documented precondition, enforced once here at construction (not on the real-time path).
   std::string error;
   if (!params_.IsValid(&error)) throw std::invalid_argument(error);
   // One sample per wheel period over the history, plus the sample at either end.
   ring_.resize(static_cast<size_t>(std::ceil(params_.history_s * params_.wheel_rate_hz)) + 2);
+  R_ = Eigen::Vector3d(params_.position_noise_m, params_.position_noise_m,
+                       params_.heading_noise_rad).array().square().matrix().asDiagonal();
+  P0_.setZero();
+  P0_.topLeftCorner<3, 3>() = R_;
+  if (params_.adapt) {
+    P0_(3, 3) = SlipLimits::kRadiusScaleStd * SlipLimits::kRadiusScaleStd;
+    P0_(4, 4) = SlipLimits::kIcrStd * SlipLimits::kIcrStd;
+    P0_(5, 5) = SlipLimits::kLateralStd * SlipLimits::kLateralStd;
+  }
+  reset();
 }
 
 void Estimator::reset() {
   head_ = count_ = 0;
   has_fix_ = false;
-  fix_t_ = 0.0;
-  fix_pose_ = odom_pose_ = Pose::Zero();
-  odom_t_ = 0.0;
+  fix_t_ = cur_t_ = 0.0;
+  const ModelSlip nominal;
+  s_ << 0.0, 0.0, 0.0, nominal.radius_scale, nominal.icr_expansion, nominal.lateral_slip_gain;
+  P_ = P0_;
+  fix_s_ = s_;
+  fix_P_ = P_;
   last_wheel_t_ = -1.0;
   last_w_ = WheelSpeeds::Zero();
-  fixes_older_than_history_ = 0;
+  slip_out_ = nominal;
+  fixes_older_than_history_ = fixes_used_ = fixes_rejected_ = gate_resets_ = 0;
+  rejected_in_row_ = 0;
+  last_chi2_ = 0.0;
+}
+
+Estimator::Sample& Estimator::at(int k) {
+  const int cap = static_cast<int>(ring_.size());
+  return ring_[(head_ - count_ + k + cap) % cap];
 }
 
 const Estimator::Sample& Estimator::at(int k) const {
@@ -53,47 +91,124 @@ const Estimator::Sample& Estimator::at(int k) const {
   return ring_[(head_ - count_ + k + cap) % cap];
 }
 
-Pose Estimator::advance(const Pose& x, const WheelSpeeds& w, double dt_s) const {
-  // Exact SE(2) motion for the constant twist J w over dt_s.
-  const Vec2 tw = model_.twist(w);
-  return se2_step(x, tw[0], 0.0, tw[1], dt_s);
-}
-
-Pose Estimator::propagate(Pose x, double from_s, double to_s) const {
-  if (!(to_s > from_s) || count_ == 0) return x;
-  // Interval (t[k-1], t[k]] moves with the mean of its end samples (trapezoid), unless the gap
-  // is too long to trust. First interval ending after from_s:
-  int lo = 1, hi = count_;
+int Estimator::newest_at_or_before(double t_s) const {
+  // First sample after t_s, minus one.
+  int lo = 0, hi = count_;
   while (lo < hi) {
     const int mid = (lo + hi) / 2;
-    if (at(mid).t > from_s) hi = mid; else lo = mid + 1;
+    if (at(mid).t > t_s) hi = mid; else lo = mid + 1;
   }
-  for (int k = lo; k < count_; ++k) {
+  return lo - 1;
+}
+
+ModelSlip Estimator::filter_slip() const {
+  ModelSlip m;
+  m.radius_scale = s_[3];
+  m.icr_expansion = s_[4];
+  m.lateral_slip_gain = s_[5];
+  return m;
+}
+
+void Estimator::predict(State* s, Covariance* P, const WheelSpeeds& w, double dt_s) const {
+  // The plant's slip model (skid/model.hpp ModelSlip): v = sv v0, wz = sv w0 / chi, vy = kl v wz.
+  const double r = platform_.wheel_radius_m, c = platform_.half_track_m;
+  const double v0 = 0.5 * r * (w[0] + w[1]), w0 = 0.5 * r / c * (w[0] - w[1]);
+  const double sv = (*s)[3], chi = (*s)[4], kl = (*s)[5];
+  const double v = sv * v0, wz = sv * w0 / chi, vy = kl * v * wz;
+  const double a_mid = (*s)[2] + 0.5 * wz * dt_s;  // first-order Jacobian at the mid heading
+  const Pose x = se2_step(s->head<3>(), v, vy, wz, dt_s);
+  s->head<3>() = x;
+  if (P == nullptr) return;
+  const double ca = std::cos(a_mid), sa = std::sin(a_mid);
+  // Body-velocity derivatives with respect to [sv, chi, kl].
+  const Eigen::RowVector3d dv(v0, 0.0, 0.0);
+  const Eigen::RowVector3d dwz(w0 / chi, -wz / chi, 0.0);
+  const Eigen::RowVector3d dvy(2.0 * vy / sv, -vy / chi, v * wz);
+  Covariance F = Covariance::Identity();
+  F(0, 2) = dt_s * (-sa * v - ca * vy);
+  F(1, 2) = dt_s * (ca * v - sa * vy);
+  F.block<1, 3>(0, 3) = dt_s * (ca * dv - sa * dvy);
+  F.block<1, 3>(1, 3) = dt_s * (sa * dv + ca * dvy);
+  F.block<1, 3>(2, 3) = dt_s * dwz;
+  Covariance Pn = F * (*P) * F.transpose();
+  const double qv = params_.speed_noise_m_per_sqrt_s, qw = params_.yaw_rate_noise_rad_per_sqrt_s;
+  // Isotropic body-velocity noise stays isotropic in the world frame.
+  Pn(0, 0) += qv * qv * dt_s;
+  Pn(1, 1) += qv * qv * dt_s;
+  Pn(2, 2) += qw * qw * dt_s;
+  if (params_.adapt) {
+    const double walk[3] = {params_.radius_scale_walk_per_sqrt_s,
+                            params_.icr_expansion_walk_per_sqrt_s,
+                            params_.lateral_slip_walk_per_sqrt_s};
+    for (int i = 0; i < 3; ++i) {
+      const int j = 3 + i;
+      Pn(j, j) += walk[i] * walk[i] * dt_s;
+      // At rest the slip is unobservable: its variance never grows past the prior.
+      if (Pn(j, j) > P0_(j, j)) {
+        const double f = std::sqrt(P0_(j, j) / Pn(j, j));
+        Pn.row(j) *= f;
+        Pn.col(j) *= f;
+      }
+    }
+  }
+  *P = Pn;
+}
+
+void Estimator::propagate(State* s, Covariance* P, double from_s, double to_s) const {
+  if (!(to_s > from_s) || count_ == 0) return;
+  // Interval (t[k-1], t[k]] moves with the mean of its end samples (trapezoid), unless the gap
+  // is too long to trust. First interval ending after from_s:
+  for (int k = std::max(1, newest_at_or_before(from_s) + 1); k < count_; ++k) {
     const Sample& a = at(k - 1);
     const Sample& b = at(k);
     if (a.t >= to_s) break;
     if (b.t - a.t > params_.max_odometry_gap_s) continue;
     const double t0 = std::max(a.t, from_s), t1 = std::min(b.t, to_s);
-    if (t1 > t0) x = advance(x, 0.5 * (a.w + b.w), t1 - t0);
+    if (t1 > t0) predict(s, P, 0.5 * (a.w + b.w), t1 - t0);
   }
   // Beyond the newest sample: hold its speeds, for at most the gap limit.
   const double start = std::max(from_s, last_wheel_t_);
   const double end = std::min(to_s, last_wheel_t_ + params_.max_odometry_gap_s);
-  if (end > start) x = advance(x, last_w_, end - start);
-  return x;
+  if (end > start) predict(s, P, last_w_, end - start);
+}
+
+void Estimator::bound_slip(State* s, Covariance* P) const {
+  (void)P;
+  (*s)[3] = std::clamp((*s)[3], SlipLimits::kRadiusScaleMin, SlipLimits::kRadiusScaleMax);
+  (*s)[4] = std::clamp((*s)[4], SlipLimits::kIcrMin, SlipLimits::kIcrMax);
+  (*s)[5] = std::clamp((*s)[5], SlipLimits::kLateralMin, SlipLimits::kLateralMax);
+}
+
+void Estimator::update_slip_output(double dt_s) {
+  if (!params_.adapt || !has_fix_) return;
+  const double dt = std::min(std::max(dt_s, 0.0), kMaxSlipStepS);
+  slip_out_.radius_scale =
+      step_toward(slip_out_.radius_scale, s_[3], SlipLimits::kRadiusScaleRatePerS * dt);
+  slip_out_.icr_expansion = step_toward(slip_out_.icr_expansion, s_[4], SlipLimits::kIcrRatePerS * dt);
+  slip_out_.lateral_slip_gain =
+      step_toward(slip_out_.lateral_slip_gain, s_[5], SlipLimits::kLateralRatePerS * dt);
 }
 
 bool Estimator::add_wheel_speeds(double t_s, const WheelSpeeds& w) {
   if (!std::isfinite(t_s) || !w.allFinite()) return false;
   if (count_ > 0 && !(t_s > last_wheel_t_)) return false;
-  // Keep the pose current incrementally (the same rule as propagate()).
-  if (has_fix_ && t_s > odom_t_) {
-    if (count_ > 0 && t_s - last_wheel_t_ <= params_.max_odometry_gap_s)
-      odom_pose_ = advance(odom_pose_, 0.5 * (last_w_ + w), t_s - odom_t_);
-    odom_t_ = t_s;
+  // Keep the filter current incrementally (the same rule as propagate()).
+  if (has_fix_ && t_s > cur_t_) {
+    const double dt = t_s - cur_t_;
+    if (count_ > 0 && t_s - last_wheel_t_ <= params_.max_odometry_gap_s) {
+      predict(&s_, &P_, 0.5 * (last_w_ + w), dt);
+    } else {
+      predict(&s_, &P_, WheelSpeeds::Zero(), dt);  // not integrated; the uncertainty still grows
+    }
+    cur_t_ = t_s;
+    update_slip_output(dt);
   }
   const int cap = static_cast<int>(ring_.size());
-  ring_[head_] = Sample{t_s, w};
+  Sample& slot = ring_[head_];
+  slot.t = t_s;
+  slot.w = w;
+  slot.s = s_;
+  slot.P = P_;
   head_ = (head_ + 1) % cap;
   if (count_ < cap) ++count_;
   last_wheel_t_ = t_s;
@@ -101,40 +216,116 @@ bool Estimator::add_wheel_speeds(double t_s, const WheelSpeeds& w) {
   return true;
 }
 
+void Estimator::init_at_fix(const Pose& fix) {
+  s_.head<3>() = fix;
+  // Pose restarts at the fix, uncorrelated with the slip (which keeps its estimate).
+  P_.topLeftCorner<3, 3>() = R_;
+  P_.topRightCorner<3, 3>().setZero();
+  P_.bottomLeftCorner<3, 3>().setZero();
+}
+
 bool Estimator::add_pose(double capture_t_s, const Pose& pose) {
   if (!std::isfinite(capture_t_s) || !pose.allFinite()) return false;
   if (has_fix_ && !(capture_t_s > fix_t_)) return false;  // older or repeated fix
-  Pose fix = pose;
-  // Keep alpha continuous: the representative nearest the odometry heading at capture time.
-  if (has_fix_) {
-    const Pose prior = estimate(capture_t_s);
-    fix.z() = unwrap_near(fix.z(), prior.z());
-    if (params_.fix_gain < 1.0) fix = prior + params_.fix_gain * (fix - prior);
-  }
-  if (count_ == static_cast<int>(ring_.size()) && capture_t_s < at(0).t)
+  double tc = capture_t_s;
+  if (count_ == static_cast<int>(ring_.size()) && tc < at(0).t) {
     ++fixes_older_than_history_;
-  has_fix_ = true;
-  fix_t_ = capture_t_s;
-  fix_pose_ = fix;
-  if (count_ > 0 && last_wheel_t_ > capture_t_s) {
-    odom_pose_ = propagate(fix, capture_t_s, last_wheel_t_);
-    odom_t_ = last_wheel_t_;
+    tc = at(0).t;  // applied at the oldest sample: the motion before it is gone
+    if (has_fix_ && !(tc > fix_t_)) return false;
+  }
+
+  Pose z = pose;
+  if (!has_fix_) {
+    // First fix: the pose starts there, the slip at its prior.
+    s_ = fix_s_;
+    P_ = P0_;
+    init_at_fix(z);
   } else {
-    odom_pose_ = fix;
-    odom_t_ = capture_t_s;
+    // Prior at the capture time: from the newest stored state at or before it that already
+    // holds the previous fix (replay never starts before that fix).
+    const int k = newest_at_or_before(tc);
+    double from = fix_t_;
+    State s = fix_s_;
+    Covariance P = fix_P_;
+    if (k >= 0 && at(k).t > fix_t_) {
+      from = at(k).t;
+      s = at(k).s;
+      P = at(k).P;
+    }
+    propagate(&s, &P, from, tc);
+    z.z() = unwrap_near(z.z(), s[2]);  // keep alpha continuous
+    Eigen::Vector3d y = z - s.head<3>();
+    const Eigen::Matrix3d S = P.topLeftCorner<3, 3>() + R_;
+    const Eigen::Matrix3d S_inv = S.inverse();
+    last_chi2_ = y.dot(S_inv * y);
+    const bool gated = !(last_chi2_ <= params_.gate_chi2);
+    if (gated) {
+      ++fixes_rejected_;
+      if (++rejected_in_row_ < params_.max_rejected_in_row) return false;  // state unchanged
+    }
+    s_ = s;
+    P_ = P;
+    if (gated) {
+      // The filter has lost the platform (or the map jumped): restart the pose at the fix.
+      ++gate_resets_;
+      init_at_fix(z);
+    } else {
+      // Kalman update with H = [I3 0], Joseph form (stays symmetric positive semi-definite).
+      const Eigen::Matrix<double, kStates, 3> K = P.leftCols<3>() * S_inv;
+      s_ += K * y;
+      Covariance IKH = Covariance::Identity();
+      IKH.leftCols<3>() -= K;
+      P_ = IKH * P * IKH.transpose() + K * R_ * K.transpose();
+      bound_slip(&s_, &P_);
+    }
+  }
+  rejected_in_row_ = 0;
+  ++fixes_used_;
+  has_fix_ = true;
+  fix_t_ = tc;
+  fix_s_ = s_;
+  fix_P_ = P_;
+  cur_t_ = tc;
+  // Replay the odometry recorded after the capture time, rewriting the stored states.
+  for (int k = std::max(0, newest_at_or_before(tc) + 1); k < count_; ++k) {
+    Sample& b = at(k);
+    if (k > 0) {
+      const Sample& a = at(k - 1);
+      const double dt = b.t - std::max(a.t, cur_t_);
+      if (b.t - a.t <= params_.max_odometry_gap_s) {
+        predict(&s_, &P_, 0.5 * (a.w + b.w), dt);
+      } else {
+        predict(&s_, &P_, WheelSpeeds::Zero(), dt);
+      }
+    }
+    cur_t_ = b.t;
+    b.s = s_;
+    b.P = P_;
   }
   return true;
 }
 
 Pose Estimator::estimate(double t_s) const {
   if (!has_fix_) return Pose::Zero();
-  if (!std::isfinite(t_s)) return odom_pose_;
-  if (t_s <= fix_t_) return fix_pose_;
-  if (t_s < odom_t_) return propagate(fix_pose_, fix_t_, t_s);
-  if (count_ == 0) return odom_pose_;
+  if (!std::isfinite(t_s)) return s_.head<3>();
+  if (t_s <= fix_t_) return fix_s_.head<3>();
+  State s = s_;
+  if (t_s < cur_t_) {
+    const int k = newest_at_or_before(t_s);
+    double from = fix_t_;
+    s = fix_s_;
+    if (k >= 0 && at(k).t > fix_t_) {
+      from = at(k).t;
+      s = at(k).s;
+    }
+    propagate(&s, nullptr, from, t_s);
+    return s.head<3>();
+  }
+  if (count_ == 0) return s.head<3>();
   // Past the newest wheel sample: hold its speeds for at most the gap limit.
   const double end = std::min(t_s, last_wheel_t_ + params_.max_odometry_gap_s);
-  return end > odom_t_ ? advance(odom_pose_, last_w_, end - odom_t_) : odom_pose_;
+  if (end > cur_t_) predict(&s, nullptr, last_w_, end - cur_t_);
+  return s.head<3>();
 }
 
 }  // namespace skid

@@ -4,6 +4,7 @@
 #include "skid/model.hpp"
 
 #include <cassert>
+#include <cmath>
 
 #include "skid/check.hpp"
 #include "skid_model_gen.h"
@@ -27,6 +28,20 @@ Model::Model(const PlatformParams& params) : params_(params) {
   p_[1] = params.half_track_m;
   p_[2] = params.dead_zone_rad_s;
   p_[3] = params.dead_zone_width_rad_s;
+  set_slip(ModelSlip());
+}
+
+bool ModelSlip::usable() const {
+  return std::isfinite(radius_scale) && radius_scale > 0.0 && std::isfinite(icr_expansion) &&
+         icr_expansion > 0.0 && std::isfinite(lateral_slip_gain);
+}
+
+void Model::set_slip(const ModelSlip& slip) {
+  assert(slip.usable());
+  slip_ = slip;
+  p_[4] = slip.radius_scale;
+  p_[5] = slip.icr_expansion;
+  p_[6] = slip.lateral_slip_gain;
 }
 
 WheelSpeeds Model::effective(const WheelSpeeds& u) const {
@@ -117,12 +132,15 @@ Mat55 Model::residual_hessian(const Pose& x, const WheelSpeeds& u, const Residua
 }
 
 Vec2 Model::twist(const WheelSpeeds& u) const {
-  const double r = params_.wheel_radius_m, c = params_.half_track_m;
+  const double r = params_.wheel_radius_m * slip_.radius_scale;
+  const double c = params_.half_track_m * slip_.icr_expansion;
   return Vec2(0.5 * r * (u[0] + u[1]), 0.5 * r / c * (u[0] - u[1]));
 }
 
 WheelSpeeds Model::wheel_speeds(double v_mps, double w_radps) const {
-  const double r = params_.wheel_radius_m, c = params_.half_track_m;
+  // The slip acts as an effective radius r sv and an effective half track c chi.
+  const double r = params_.wheel_radius_m * slip_.radius_scale;
+  const double c = params_.half_track_m * slip_.icr_expansion;
   // v = r/2 (wR + wL), w = r/(2c) (wR - wL)  =>  wR = (v + c w) / r, wL = (v - c w) / r.
   return WheelSpeeds((v_mps + c * w_radps) / r, (v_mps - c * w_radps) / r);
 }

@@ -116,6 +116,8 @@ MultipleShootingNlp::MultipleShootingNlp(const Model& model, const OcpParams& pa
 void MultipleShootingNlp::set_input(const OcpInput& in) {
   in_.x0 = in.x0;
   in_.u0 = in.u0;
+  in_.slip = in.slip;
+  model_.set_slip(in.slip);
   // A shorter window holds its last stage (a caller error, but never out of range).
   const ReferenceWindow& r = in.ref;
   if (r.pose.empty() || r.rate.empty() || r.u_ff.empty()) return;

@@ -73,6 +73,7 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
   ControllerInput in;
   in.time_s = 0.0;
   in.pose = estimator.estimate(t0);
+  in.slip = estimator.model_slip();
   in.wheel_speeds = measured;
   const SolveSummary init = controller.initialise(in);
   res.init_solve_time_us = init.solve_time_us;
@@ -90,6 +91,7 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
     in.wheel_speeds = measured;
     const auto start = Clock::now();
     in.pose = estimator.estimate(t_now);
+    in.slip = estimator.model_slip();
     const ControllerOutput out = controller.step(in);
     const double cycle_us =
         std::chrono::duration<double, std::micro>(Clock::now() - start).count();

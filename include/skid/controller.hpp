@@ -14,6 +14,7 @@ struct ControllerInput {
   double time_s = 0.0;  // trajectory time
   Pose pose = Pose::Zero();              // estimated current pose
   WheelSpeeds wheel_speeds = WheelSpeeds::Zero();  // measured side speeds [rad/s]
+  ModelSlip slip;  // estimated slip for the model (Estimator::model_slip(); default: none)
 };
 
 struct ControllerOutput {

@@ -1,8 +1,13 @@
-// Pose at the control rate: newest VSLAM fix, latency-compensated by replaying the wheel odometry
-// recorded since the fix was captured, then odometry up to now. Fixed-capacity buffers.
+// Pose and slip at the control rate: an extended Kalman filter on SE(2) driven by the 1 kHz wheel
+// odometry, corrected by delayed VSLAM fixes through buffer replay, with chi-square gating. The
+// slip states feed the controller's model (offset-free tracking). docs/estimation.md has the model,
+// the noise defaults and the measurements behind them. Fixed-capacity buffers, no allocation after
+// construction.
 #pragma once
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "skid/model.hpp"
 #include "skid/types.hpp"
@@ -13,21 +18,52 @@ struct EstimatorParams {
   double history_s = 2.0;            // odometry kept for latency compensation (> VSLAM latency)
   int wheel_rate_hz = 1000;          // sizes the history ring
   double max_odometry_gap_s = 0.05;  // a longer gap between wheel samples is not integrated
-  // Weight of a new fix against the odometry-propagated estimate at its capture time, in (0, 1]:
-  // 1 takes the fix as is (the paper's scheme); smaller values low-pass the VSLAM noise.
-  double fix_gain = 0.2;  // measured: ~1/3 less closed-loop velocity RMS (README)
+  // Measurement noise of a VSLAM fix (std): the simulated plant's documented VSLAM noise.
+  double position_noise_m = 0.01;
+  double heading_noise_rad = 0.003;
+  // Process noise: white body-velocity and yaw-rate errors the odometry model misses (density,
+  // std over one second). docs/estimation.md: chosen by closed-loop measurement.
+  double speed_noise_m_per_sqrt_s = 0.005;
+  double yaw_rate_noise_rad_per_sqrt_s = 0.002;
+  // Innovation gate: squared Mahalanobis distance of a fix (3 dof); 16.27 rejects 0.1 % of
+  // consistent fixes. After max_rejected_in_row rejections in a row the pose restarts at the fix.
+  double gate_chi2 = 16.27;
+  int max_rejected_in_row = 20;
+  // Online slip estimation (ModelSlip in the filter state). false: the slip stays nominal.
+  bool adapt = true;
+  // Random walk of the slip states (std over one second): how fast the ground may change.
+  double radius_scale_walk_per_sqrt_s = 0.002;
+  double icr_expansion_walk_per_sqrt_s = 0.01;
+  double lateral_slip_walk_per_sqrt_s = 0.005;
   bool IsValid(std::string* error) const;
+};
+
+// Documented bounds and rates of the slip handed to the controller (docs/estimation.md): the
+// filter's slip states are projected onto the bounds; model_slip() follows them at most at the
+// rates. The bounds hold every plant of the random-plant ranges with margin.
+struct SlipLimits {
+  static constexpr double kRadiusScaleMin = 0.85, kRadiusScaleMax = 1.15;
+  static constexpr double kIcrMin = 0.8, kIcrMax = 2.5;
+  static constexpr double kLateralMin = -0.1, kLateralMax = 0.4;
+  static constexpr double kRadiusScaleRatePerS = 0.01;
+  static constexpr double kIcrRatePerS = 0.1;
+  static constexpr double kLateralRatePerS = 0.02;
+  // Prior std of the slip states (the filter starts at the nominal ModelSlip).
+  static constexpr double kRadiusScaleStd = 0.05, kIcrStd = 0.4, kLateralStd = 0.1;
 };
 
 // Before the first accepted fix has_pose() is false and estimate() returns the zero pose (nothing
 // is known yet); wheel samples are still recorded so that the first fix is compensated too.
-// After a fix, estimate(t) = the fix moved forward by the odometry (Model::twist, no dead zone:
-// wheel samples are trapezoid-integrated, exact on SE(2) per interval) from its capture time to
-// t; beyond the newest wheel sample the last twist is held for at most max_odometry_gap_s.
-// A fix's heading is unwrapped near the odometry heading at its capture time (alpha continuous).
-// No allocation after construction.
+// State s = [x, y, alpha, sv, chi, kl] (ModelSlip's fields); alpha is continuous (a fix's heading
+// is unwrapped near the prediction). Between fixes the mean moves exactly on SE(2) for the
+// trapezoid wheel speeds of each interval (skid/se2.hpp); beyond the newest wheel sample the last
+// twist is held for at most max_odometry_gap_s.
 class Estimator {
  public:
+  static constexpr int kStates = 6;
+  using State = Eigen::Matrix<double, kStates, 1>;
+  using Covariance = Eigen::Matrix<double, kStates, kStates>;
+
   // Preconditions: platform.IsValid() (asserted by Model) and params.IsValid(); invalid params
   // throw std::invalid_argument with IsValid's message.
   Estimator(const PlatformParams& platform, const EstimatorParams& params);
@@ -35,43 +71,76 @@ class Estimator {
   // Measured side wheel speeds [right, left] rad/s sampled at t_s (strictly increasing).
   // Non-finite or non-increasing samples are rejected (false, not recorded).
   bool add_wheel_speeds(double t_s, const WheelSpeeds& w);
-  // A VSLAM fix captured at capture_t_s (it arrives later: latency). Older fixes than the newest
-  // accepted one are ignored (returns false), as are non-finite ones.
+  // A VSLAM fix captured at capture_t_s (it arrives later: latency). True when the filter used
+  // it. False: non-finite, not newer than the newest used fix, or rejected by the gate
+  // (fixes_rejected() counts those).
   bool add_pose(double capture_t_s, const Pose& pose);
 
   bool has_pose() const { return has_fix_; }
-  // Pose at t_s: the newest fix moved forward by the odometry from its capture time to t_s
-  // (t_s before the capture time gives the fix itself).
+  // Pose at t_s (t_s at or before the newest used fix's capture time gives the filter's pose
+  // there).
   Pose estimate(double t_s) const;
+  // The current filter state and covariance (at the newest wheel sample or fix).
+  const State& state() const { return s_; }
+  const Covariance& covariance() const { return P_; }
+  // Slip for the controller's model: the filter's slip, rate-limited (nominal when adapt is off).
+  const ModelSlip& model_slip() const { return slip_out_; }
+  // Slip as the filter currently estimates it (bounded, not rate-limited).
+  ModelSlip filter_slip() const;
+
   double last_fix_capture_s() const { return fix_t_; }
   double last_wheel_time_s() const { return last_wheel_t_; }
   WheelSpeeds last_wheel_speeds() const { return last_w_; }
-  // Fixes captured before the oldest sample of a full ring (history too short: only partly
-  // compensated).
+  // Fixes captured before the oldest sample of a full ring (history too short: applied at the
+  // oldest sample).
   long fixes_older_than_history() const { return fixes_older_than_history_; }
+  long fixes_used() const { return fixes_used_; }
+  long fixes_rejected() const { return fixes_rejected_; }
+  // Restarts of the pose at a fix after max_rejected_in_row rejections in a row.
+  long gate_resets() const { return gate_resets_; }
+  // Squared Mahalanobis distance of the last fix's innovation (gated or not).
+  double last_innovation_chi2() const { return last_chi2_; }
   int capacity() const { return static_cast<int>(ring_.size()); }
   void reset();
 
  private:
-  Model model_;
+  struct Sample {
+    double t;
+    WheelSpeeds w;
+    State s;       // filter state at t (after this sample)
+    Covariance P;
+  };
+  PlatformParams platform_;
   EstimatorParams params_;
-  struct Sample { double t; WheelSpeeds w; };
   std::vector<Sample> ring_;  // preallocated
   int head_ = 0, count_ = 0;  // head_: next write slot
   bool has_fix_ = false;
-  double fix_t_ = 0.0;
-  Pose fix_pose_ = Pose::Zero();
-  // Pose at odom_t_ = max(fix capture, newest wheel sample), propagated from the fix
-  // incrementally.
-  Pose odom_pose_ = Pose::Zero();
-  double odom_t_ = 0.0;
+  double fix_t_ = 0.0;        // capture time of the newest used fix
+  State fix_s_;               // filter state just after that fix (replay never starts earlier)
+  Covariance fix_P_;
+  State s_;                   // current state at cur_t_ = max(fix capture, newest wheel sample)
+  Covariance P_;
+  double cur_t_ = 0.0;
   double last_wheel_t_ = -1.0;
   WheelSpeeds last_w_ = WheelSpeeds::Zero();
-  long fixes_older_than_history_ = 0;
+  ModelSlip slip_out_;
+  long fixes_older_than_history_ = 0, fixes_used_ = 0, fixes_rejected_ = 0, gate_resets_ = 0;
+  int rejected_in_row_ = 0;
+  double last_chi2_ = 0.0;
+  Covariance P0_;             // initial covariance (slip prior; the pose part set at the first fix)
+  Eigen::Matrix3d R_;         // fix measurement covariance
 
-  const Sample& at(int k) const;  // k = 0: oldest
-  Pose propagate(Pose x, double from_s, double to_s) const;
-  Pose advance(const Pose& x, const WheelSpeeds& w, double dt_s) const;
+  Sample& at(int k);  // k = 0: oldest
+  const Sample& at(int k) const;
+  // Index of the newest sample with t <= t_s (-1: none).
+  int newest_at_or_before(double t_s) const;
+  // Mean (and covariance if P) moved by wheel speeds w held over dt_s.
+  void predict(State* s, Covariance* P, const WheelSpeeds& w, double dt_s) const;
+  // Mean and covariance from (s, P) at from_s to to_s through the recorded samples.
+  void propagate(State* s, Covariance* P, double from_s, double to_s) const;
+  void init_at_fix(const Pose& fix);
+  void bound_slip(State* s, Covariance* P) const;
+  void update_slip_output(double dt_s);
 };
 
 }  // namespace skid

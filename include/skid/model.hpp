@@ -19,6 +19,22 @@ struct PlatformParams {
   bool IsValid(std::string* error) const;
 };
 
+// Run-time slip of the ground contact, estimated online (skid/estimator.hpp, docs/estimation.md)
+// and set into the controller's model each cycle: the same generated functions, new values.
+//   v = sv r/2 (gR + gL),  w = sv r/(2 c chi) (gR - gL),  side velocity vy = kl v w.
+// The defaults are the plain kinematic model (the paper's).
+struct ModelSlip {
+  double radius_scale = 1.0;       // sv: effective / nominal wheel radius (1 - longitudinal slip)
+  double icr_expansion = 1.0;      // chi (> 0): yaw rate = kinematic / chi
+  double lateral_slip_gain = 0.0;  // kl [s/rad]: side velocity per (v w)
+  // Finite, radius_scale > 0 and icr_expansion > 0 (what set_slip needs).
+  bool usable() const;
+  bool operator==(const ModelSlip& o) const {
+    return radius_scale == o.radius_scale && icr_expansion == o.icr_expansion &&
+           lateral_slip_gain == o.lateral_slip_gain;
+  }
+};
+
 enum class Integrator { kEuler, kRk4 };
 
 // Residual weights are square roots of the diagonal cost weights: cost = 1/2 |r|^2.
@@ -36,6 +52,9 @@ class Model {
   // Precondition: params.IsValid() (checked where parameters enter; asserted in debug builds).
   explicit Model(const PlatformParams& params);
   const PlatformParams& params() const { return params_; }
+  // Precondition: slip.usable() (the estimator keeps it inside its bounds; the controller checks).
+  void set_slip(const ModelSlip& slip);
+  const ModelSlip& slip() const { return slip_; }
 
   // Effective wheel speed after the smooth dead-zone step g(u) (element-wise).
   WheelSpeeds effective(const WheelSpeeds& u) const;
@@ -66,14 +85,16 @@ class Model {
   Mat55 residual_hessian(const Pose& x, const WheelSpeeds& u, const ResidualWeights& w,
                          const Residual& mult) const;
 
-  // Body twist [vx m/s, wz rad/s] = J u, without the dead zone (for odometry and feed-forward).
+  // Body twist [vx m/s, wz rad/s] = J u with the slip's sv and chi, without the dead zone (for
+  // odometry and feed-forward; the side velocity kl vx wz is not part of it).
   Vec2 twist(const WheelSpeeds& u) const;
   // Inverse of twist(): the wheel speeds that give body speed v and yaw rate w.
   WheelSpeeds wheel_speeds(double v_mps, double w_radps) const;
 
  private:
   PlatformParams params_;
-  double p_[4];  // packed parameters for the generated code: r, c, dz, dz_width
+  ModelSlip slip_;
+  double p_[7];  // packed parameters for the generated code: r, c, dz, dz_width, sv, chi, kl
 };
 
 }  // namespace skid

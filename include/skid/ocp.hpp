@@ -51,6 +51,7 @@ struct OcpInput {
   Pose x0 = Pose::Zero();           // measured pose (alpha unwrapped near the reference)
   WheelSpeeds u0 = WheelSpeeds::Zero();  // measured wheel speeds, projected onto [u_min, u_max]
   ReferenceWindow ref;
+  ModelSlip slip;  // run-time slip of the model for this solve (both backends set it)
 };
 
 // Primal plan: x_0..x_N and u_0..u_{N-1}.

@@ -173,6 +173,7 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   ControllerInput in;
   in.time_s = traj_t_;
   in.pose = estimator_.estimate(now_s);
+  in.slip = estimator_.model_slip();
   in.wheel_speeds = wheels_;
   if (!controller_) return false;
   if (!finite3(in.pose)) {
@@ -288,6 +289,7 @@ CycleResult DaemonCore::cycle(double now_s) {
       ControllerInput in;
       in.time_s = traj_t_;
       in.pose = estimator_.estimate(now_s);
+      in.slip = estimator_.model_slip();
       in.wheel_speeds = wheels_;
       if (wheels_late) {
         in.wheel_speeds = last_cmd_;

@@ -163,6 +163,7 @@ class RtiSolver final : public Solver {
     if (r.pose.empty() || r.rate.empty() || r.u_ff.empty()) return false;
     x0_ = in.x0;
     u0_ = in.u0;
+    model_.set_slip(in.slip);
     x1_valid_ = false;
     bool ok = x0_.allFinite() && u0_.allFinite();
     for (int k = 0; k <= n_; ++k) {
