@@ -59,6 +59,9 @@ void Controller::fill_input(const ControllerInput& in) {
   for (int k = 0; k <= N; ++k) {
     const ReferenceSample s = trajectory_.sample(in.time_s + k * ocp_.stage_dt_s);
     input_.ref.pose[k] = s.pose;
+    // With lateral slip the platform crabs: it follows the path tangent with its heading turned
+    // by -atan(kl w) (docs/estimation.md), so that is the heading to track.
+    input_.ref.pose[k][2] -= std::atan(input_.slip.lateral_slip_gain * s.yaw_rate_radps);
     input_.ref.rate[k] = s.rate;
     const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
     input_.ref.u_ff[k] = u.allFinite() ? clamp(u, ocp_.u_min, ocp_.u_max) : ocp_.u_min;

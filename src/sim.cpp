@@ -137,6 +137,10 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
     }
     next_control_s += control_dt_s;
   }
+  res.slip = estimator.model_slip();
+  res.pose_std = estimator.covariance().diagonal().head<3>().cwiseSqrt();
+  res.fixes_used = estimator.fixes_used();
+  res.fixes_rejected = estimator.fixes_rejected();
   return res;
 }
 
