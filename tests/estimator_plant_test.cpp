@@ -13,7 +13,17 @@ namespace {
 
 struct Errors { double comp_rms_m, raw_rms_m, comp_max_m, heading_max_rad; };
 
-Errors RunOnPlant(double latency_s, uint64_t seed, bool vslam_noise, double fix_gain = 1.0) {
+// Exact VSLAM poses: the filter is told they are ~exact (1 mm, 0.3 mrad: the odometry's own
+// error over a fix period must still pass the gate).
+EstimatorParams ExactFixes() {
+  EstimatorParams ep;
+  ep.position_noise_m = 1e-3;
+  ep.heading_noise_rad = 3e-4;
+  return ep;
+}
+
+Errors RunOnPlant(double latency_s, uint64_t seed, bool vslam_noise,
+                  const EstimatorParams& ep = EstimatorParams()) {
   PlantParams pp;  // default slip, wheel noise and dropouts
   pp.vslam_latency_s = latency_s;
   if (!vslam_noise) {
@@ -22,8 +32,6 @@ Errors RunOnPlant(double latency_s, uint64_t seed, bool vslam_noise, double fix_
   }
   pp.seed = seed;
   Plant plant(pp, Pose(0.0, 0.0, 2.5));
-  EstimatorParams ep;
-  ep.fix_gain = fix_gain;
   Estimator est{PlatformParams(), ep};
   Pose raw = Pose::Zero();
   double se_comp = 0, se_raw = 0, max_comp = 0, max_head = 0;
@@ -58,7 +66,7 @@ Errors RunOnPlant(double latency_s, uint64_t seed, bool vslam_noise, double fix_
 TEST(EstimatorOnPlant, CompensationRemovesTheLatencyError) {
   // Exact VSLAM poses: what is left is the odometry error from slip and wheel noise.
   for (double latency_s : {0.06, 0.1, 0.2}) {
-    const Errors e = RunOnPlant(latency_s, 5, false);
+    const Errors e = RunOnPlant(latency_s, 5, false, ExactFixes());
     std::printf("exact fixes, latency %3.0f ms: RMS compensated %.2f mm, raw %.2f mm (ratio %.3f), "
                 "max compensated %.2f mm, max heading err %.4f rad\n",
                 latency_s * 1e3, e.comp_rms_m * 1e3, e.raw_rms_m * 1e3,
@@ -81,10 +89,14 @@ TEST(EstimatorOnPlant, WithNoisyFixesTheErrorIsAtTheNoiseFloor) {
   EXPECT_LT(e.heading_max_rad, 0.05);
 }
 
-TEST(EstimatorOnPlant, FixGainBelowOneFiltersTheNoise) {
-  const Errors full = RunOnPlant(0.1, 6, true, 1.0);
-  const Errors low = RunOnPlant(0.1, 6, true, 0.3);
-  std::printf("noisy fixes, latency 100 ms: RMS %.2f mm with fix_gain 1, %.2f mm with 0.3 "
+TEST(EstimatorOnPlant, TheNoiseModelFiltersTheFixNoise) {
+  // The same noisy fixes, the filter told they are nearly exact (it then follows each fix, as
+  // the paper's scheme) against the plant's documented VSLAM noise (the defaults).
+  EstimatorParams trusting = ExactFixes();
+  trusting.gate_chi2 = 1e12;  // no gating: 1 mm is far below the real 10 mm
+  const Errors full = RunOnPlant(0.1, 6, true, trusting);
+  const Errors low = RunOnPlant(0.1, 6, true);
+  std::printf("noisy fixes, latency 100 ms: RMS %.2f mm following each fix, %.2f mm filtered "
               "(max %.2f vs %.2f mm)\n", full.comp_rms_m * 1e3, low.comp_rms_m * 1e3,
               full.comp_max_m * 1e3, low.comp_max_m * 1e3);
   EXPECT_LT(low.comp_rms_m, 0.6 * full.comp_rms_m);

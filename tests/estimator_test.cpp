@@ -194,6 +194,7 @@ TEST(Estimator, HeadingStaysContinuousAcrossPi) {
   Estimator est(pp, EstimatorParams());
   const WheelSpeeds w(0.9, 0.1);  // turning left
   const double wz = pp.wheel_radius_m * (w[0] - w[1]) / (2.0 * pp.half_track_m);
+  const double v = pp.wheel_radius_m * (w[0] + w[1]) / 2.0;
   const double a0 = 3.0;
   double prev = a0;
   for (int k = 0; k <= 20000; ++k) {
@@ -201,7 +202,10 @@ TEST(Estimator, HeadingStaysContinuousAcrossPi) {
     est.add_wheel_speeds(t, w);
     if (k % 50 == 0 && k >= 150) {
       const double tc = t - 0.1;
-      ASSERT_TRUE(est.add_pose(tc, Pose(0.0, 0.0, wrap_angle(a0 + wz * tc))));
+      // The true pose on the circle (radius v / wz), heading wrapped as a VSLAM's.
+      const double R = v / wz, a = a0 + wz * tc;
+      ASSERT_TRUE(est.add_pose(tc, Pose(R * (std::sin(a) - std::sin(a0)),
+                                        -R * (std::cos(a) - std::cos(a0)), wrap_angle(a))));
     } else if (k == 0) {
       ASSERT_TRUE(est.add_pose(0.0, Pose(0.0, 0.0, a0)));
     }
@@ -213,22 +217,29 @@ TEST(Estimator, HeadingStaysContinuousAcrossPi) {
   EXPECT_GT(prev, 2.0 * M_PI);  // crossed pi, on into the next turn
 }
 
-TEST(Estimator, FixGainBlendsTheFixWithTheOdometry) {
+TEST(Estimator, FixIsWeighedByTheCovariances) {
+  // At rest (no process noise enters without time) the update is the scalar Kalman gain
+  // P / (P + R) per axis, P = R after the first fix: the second fix moves the estimate halfway.
   EstimatorParams ep;
-  ep.fix_gain = 0.25;
+  ep.speed_noise_m_per_sqrt_s = 0.0;
+  ep.yaw_rate_noise_rad_per_sqrt_s = 0.0;
+  ep.gate_chi2 = 1e12;
   Estimator est(PlatformParams(), ep);
   for (int k = 0; k <= 200; ++k) est.add_wheel_speeds(k * 1e-3, WheelSpeeds(0.0, 0.0));
   ASSERT_TRUE(est.add_pose(0.1, Pose(1.0, 2.0, 0.5)));  // the first fix is taken as is
   EXPECT_EQ(est.estimate(0.2), Pose(1.0, 2.0, 0.5));
-  ASSERT_TRUE(est.add_pose(0.15, Pose(2.0, 2.0, 0.5 + 2.0 * M_PI - 0.4)));  // heading wrapped
+  ASSERT_TRUE(est.add_pose(0.15, Pose(1.02, 2.0, 0.5 + 2.0 * M_PI - 0.004)));  // heading wrapped
   const Pose e = est.estimate(0.2);
-  EXPECT_NEAR(e.x(), 1.25, 1e-12);
+  EXPECT_NEAR(e.x(), 1.01, 1e-12);
   EXPECT_NEAR(e.y(), 2.0, 1e-12);
-  EXPECT_NEAR(e.z(), 0.4, 1e-12);  // unwrapped first, then blended
-  ep.fix_gain = 0.0;
+  EXPECT_NEAR(e.z(), 0.498, 1e-12);  // unwrapped first, then weighed
+  // Covariance after the second fix: R / 2 on the pose.
+  EXPECT_NEAR(est.covariance()(0, 0), 0.5 * ep.position_noise_m * ep.position_noise_m, 1e-15);
+  EXPECT_NEAR(est.covariance()(2, 2), 0.5 * ep.heading_noise_rad * ep.heading_noise_rad, 1e-15);
+  ep.position_noise_m = 0.0;
   std::string err;
   EXPECT_FALSE(ep.IsValid(&err));
-  EXPECT_EQ(err, "estimator.fix_gain: must be in (0, 1], got 0");
+  EXPECT_EQ(err, "estimator.position_noise_m: must be finite and > 0, got 0");
 }
 
 TEST(Estimator, LongGapIsNotIntegrated) {
