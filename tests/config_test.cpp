@@ -96,7 +96,16 @@ FieldText fields(const AppConfig& c) {
   put("estimator.history_s", c.estimator.history_s);
   put("estimator.wheel_rate_hz", c.estimator.wheel_rate_hz);
   put("estimator.max_odometry_gap_s", c.estimator.max_odometry_gap_s);
-  put("estimator.fix_gain", c.estimator.fix_gain);
+  put("estimator.position_noise_m", c.estimator.position_noise_m);
+  put("estimator.heading_noise_rad", c.estimator.heading_noise_rad);
+  put("estimator.speed_noise_m_per_sqrt_s", c.estimator.speed_noise_m_per_sqrt_s);
+  put("estimator.yaw_rate_noise_rad_per_sqrt_s", c.estimator.yaw_rate_noise_rad_per_sqrt_s);
+  put("estimator.gate_chi2", c.estimator.gate_chi2);
+  put("estimator.max_rejected_in_row", c.estimator.max_rejected_in_row);
+  put("estimator.adapt", c.estimator.adapt);
+  put("estimator.radius_scale_walk_per_sqrt_s", c.estimator.radius_scale_walk_per_sqrt_s);
+  put("estimator.icr_expansion_walk_per_sqrt_s", c.estimator.icr_expansion_walk_per_sqrt_s);
+  put("estimator.lateral_slip_walk_per_sqrt_s", c.estimator.lateral_slip_walk_per_sqrt_s);
   put("plant.wheel_radius_m", c.plant.wheel_radius_m);
   put("plant.half_track_m", c.plant.half_track_m);
   put("plant.drive_time_constant_s", c.plant.drive_time_constant_s);
@@ -374,7 +383,16 @@ estimator:
   history_s: 3.0
   wheel_rate_hz: 500
   max_odometry_gap_s: 0.1
-  fix_gain: 0.5
+  position_noise_m: 0.02
+  heading_noise_rad: 0.005
+  speed_noise_m_per_sqrt_s: 0.01
+  yaw_rate_noise_rad_per_sqrt_s: 0.004
+  gate_chi2: 20.0
+  max_rejected_in_row: 10
+  adapt: false
+  radius_scale_walk_per_sqrt_s: 0.003
+  icr_expansion_walk_per_sqrt_s: 0.02
+  lateral_slip_walk_per_sqrt_s: 0.006
 plant:
   wheel_radius_m: 0.52
   half_track_m: 0.97
@@ -593,7 +611,16 @@ simulator:
   EXPECT_EQ(s.status.log_level, "warn");
   EXPECT_EQ(s.status.log_file, "sim.log");
   EXPECT_EQ(s.status.warn_throttle_s, 2.0);
-  EXPECT_EQ(c.estimator.fix_gain, 0.5);
+  EXPECT_EQ(c.estimator.position_noise_m, 0.02);
+  EXPECT_EQ(c.estimator.heading_noise_rad, 0.005);
+  EXPECT_EQ(c.estimator.speed_noise_m_per_sqrt_s, 0.01);
+  EXPECT_EQ(c.estimator.yaw_rate_noise_rad_per_sqrt_s, 0.004);
+  EXPECT_EQ(c.estimator.gate_chi2, 20.0);
+  EXPECT_EQ(c.estimator.max_rejected_in_row, 10);
+  EXPECT_EQ(c.estimator.adapt, false);
+  EXPECT_EQ(c.estimator.radius_scale_walk_per_sqrt_s, 0.003);
+  EXPECT_EQ(c.estimator.icr_expansion_walk_per_sqrt_s, 0.02);
+  EXPECT_EQ(c.estimator.lateral_slip_walk_per_sqrt_s, 0.006);
 
   // The document above names every field (the key set of the shipped files), each with a value
   // that differs from its default.
