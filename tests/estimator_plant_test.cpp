@@ -106,3 +106,75 @@ TEST(EstimatorOnPlant, TheNoiseModelFiltersTheFixNoise) {
 
 }  // namespace
 }  // namespace skid
+
+namespace skid {
+namespace {
+
+struct Adapted {
+  ModelSlip filter, model;
+  double max_step[3] = {0, 0, 0};  // largest change of model_slip() between wheel samples
+};
+
+// The mismatched plant of docs/estimation.md (wheel radius -4 %, ICR expansion 1.5, lateral slip
+// 0.15, the default 1 % longitudinal slip) driven along a curving path for 90 s.
+Adapted AdaptOnMismatchedPlant(bool adapt, uint64_t seed) {
+  PlantParams pp;
+  pp.wheel_radius_m = 0.48;
+  pp.icr_expansion = 1.5;
+  pp.lateral_slip_gain = 0.15;
+  pp.seed = seed;
+  Plant plant(pp, Pose(0.0, 0.0, 0.3));
+  EstimatorParams ep;
+  ep.adapt = adapt;
+  Estimator est{PlatformParams(), ep};
+  Adapted a;
+  ModelSlip prev = est.model_slip();
+  for (int k = 0; k < 90000; ++k) {
+    const double t = plant.time_s();
+    plant.set_command(WheelSpeeds(0.5 + 0.25 * std::sin(0.5 * t), 0.35 - 0.2 * std::sin(0.3 * t)));
+    plant.step();
+    const auto m = plant.measure_wheel_speeds();
+    est.add_wheel_speeds(plant.time_s(), WheelSpeeds(0.5 * (m[1] + m[2]), 0.5 * (m[0] + m[3])));
+    VslamFix f;
+    while (plant.poll_vslam(&f)) est.add_pose(f.capture_time_s, f.pose);
+    const ModelSlip s = est.model_slip();
+    a.max_step[0] = std::max(a.max_step[0], std::abs(s.radius_scale - prev.radius_scale));
+    a.max_step[1] = std::max(a.max_step[1], std::abs(s.icr_expansion - prev.icr_expansion));
+    a.max_step[2] = std::max(a.max_step[2], std::abs(s.lateral_slip_gain - prev.lateral_slip_gain));
+    prev = s;
+  }
+  a.filter = est.filter_slip();
+  a.model = est.model_slip();
+  return a;
+}
+
+TEST(EstimatorOnPlant, AdaptationRecoversTheSlipOfAMismatchedPlant) {
+  const double sv_true = 0.48 / 0.5 * (1.0 - PlantParams().longitudinal_slip);  // 0.9504
+  for (uint64_t seed : {1, 2, 3}) {
+    const Adapted a = AdaptOnMismatchedPlant(true, seed);
+    std::printf("seed %d: radius scale %.4f (true %.4f), ICR expansion %.3f (1.5), lateral slip "
+                "%.3f (0.15); model %.4f %.3f %.3f\n", static_cast<int>(seed),
+                a.filter.radius_scale, sv_true, a.filter.icr_expansion,
+                a.filter.lateral_slip_gain, a.model.radius_scale, a.model.icr_expansion,
+                a.model.lateral_slip_gain);
+    // Tolerances (docs/estimation.md) from the worst error over seeds 1-3: radius scale 0.0012
+    // (bound 2.5x), ICR expansion 0.003 (3x), lateral slip 0.040 (1.5x: on this path of varying
+    // speeds it is the weakly identifiable one; a steady turn pins it better).
+    EXPECT_NEAR(a.model.radius_scale, sv_true, 0.003) << seed;
+    EXPECT_NEAR(a.model.icr_expansion, 1.5, 0.01) << seed;
+    EXPECT_NEAR(a.model.lateral_slip_gain, 0.15, 0.06) << seed;
+    // Rate-limited at 1 kHz (one sample = 1 ms).
+    EXPECT_LE(a.max_step[0], SlipLimits::kRadiusScaleRatePerS * 1e-3 * (1 + 1e-9));
+    EXPECT_LE(a.max_step[1], SlipLimits::kIcrRatePerS * 1e-3 * (1 + 1e-9));
+    EXPECT_LE(a.max_step[2], SlipLimits::kLateralRatePerS * 1e-3 * (1 + 1e-9));
+  }
+}
+
+TEST(EstimatorOnPlant, AdaptOffKeepsTheNominalModel) {
+  const Adapted a = AdaptOnMismatchedPlant(false, 1);
+  EXPECT_EQ(a.model, ModelSlip());
+  EXPECT_EQ(a.filter, ModelSlip());
+}
+
+}  // namespace
+}  // namespace skid
