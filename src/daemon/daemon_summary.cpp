@@ -1,5 +1,7 @@
 #include "daemon_summary.hpp"
 
+#include <cmath>
+
 #include "signals.hpp"
 
 namespace skid {
@@ -38,6 +40,13 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.non_finite_estimates = cc.non_finite_estimates;
   s.slip_max_rad_s = cc.max_slip_rad_s;
   s.slip_avg_rad_s = cc.slip_count ? cc.slip_sum_rad_s / cc.slip_count : 0.0;
+  const Estimator& est = core.estimator();
+  s.model_slip = est.model_slip();
+  s.pose_std_m = std::sqrt(est.covariance()(0, 0) + est.covariance()(1, 1));
+  s.heading_std_rad = std::sqrt(est.covariance()(2, 2));
+  s.fixes_used = est.fixes_used();
+  s.fixes_rejected = est.fixes_rejected();
+  s.gate_resets = est.gate_resets();
   s.commands_sent = st.commands_sent;
   s.send_errors = st.send_errors;
   s.max_send_failures_in_row = st.max_send_failures_in_row;
@@ -92,6 +101,12 @@ Json to_json(const DaemonSummary& s) {
   j["fallbacks"] = s.fallbacks;
   j["non_finite_estimates"] = s.non_finite_estimates;
   j["slip_rad_s"] = Json{{"max", s.slip_max_rad_s}, {"avg", s.slip_avg_rad_s}};
+  j["estimator"] = Json{{"radius_scale", s.model_slip.radius_scale},
+                        {"icr_expansion", s.model_slip.icr_expansion},
+                        {"lateral_slip_gain", s.model_slip.lateral_slip_gain},
+                        {"pose_std_m", s.pose_std_m}, {"heading_std_rad", s.heading_std_rad},
+                        {"fixes_used", s.fixes_used}, {"fixes_rejected", s.fixes_rejected},
+                        {"gate_resets", s.gate_resets}};
   j["commands_sent"] = s.commands_sent;
   j["send_errors"] = s.send_errors;
   j["max_send_failures_in_row"] = s.max_send_failures_in_row;
