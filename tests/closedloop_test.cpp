@@ -11,19 +11,9 @@
 
 #include "skid/config.hpp"
 #include "skid/sim.hpp"
+#include "csv_fields.hpp"
 
 namespace {
-
-// Comma-separated fields of one line (the trailing newline of a header dropped).
-std::vector<std::string> csv_fields(std::string line) {
-  if (!line.empty() && line.back() == '\n') line.pop_back();
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  for (std::size_t c; (c = line.find(',', start)) != std::string::npos; start = c + 1)
-    out.push_back(line.substr(start, c - start));
-  out.push_back(line.substr(start));
-  return out;
-}
 
 struct Case {
   std::string trajectory;
