@@ -12,6 +12,7 @@
 #include "skid/config.hpp"
 #include "csv_fields.hpp"
 #include "skid/sim.hpp"
+#include "csv_fields.hpp"
 
 namespace {
 

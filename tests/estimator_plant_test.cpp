@@ -13,7 +13,17 @@ namespace {
 
 struct Errors { double comp_rms_m, raw_rms_m, comp_max_m, heading_max_rad; };
 
-Errors RunOnPlant(double latency_s, uint64_t seed, bool vslam_noise, double fix_gain = 1.0) {
+// Exact VSLAM poses: the filter is told they are ~exact (1 mm, 0.3 mrad: the odometry's own
+// error over a fix period must still pass the gate).
+EstimatorParams ExactFixes() {
+  EstimatorParams ep;
+  ep.position_noise_m = 1e-3;
+  ep.heading_noise_rad = 3e-4;
+  return ep;
+}
+
+Errors RunOnPlant(double latency_s, uint64_t seed, bool vslam_noise,
+                  const EstimatorParams& ep = EstimatorParams()) {
   PlantParams pp;  // default slip, wheel noise and dropouts
   pp.vslam_latency_s = latency_s;
   if (!vslam_noise) {
@@ -22,8 +32,6 @@ Errors RunOnPlant(double latency_s, uint64_t seed, bool vslam_noise, double fix_
   }
   pp.seed = seed;
   Plant plant(pp, Pose(0.0, 0.0, 2.5));
-  EstimatorParams ep;
-  ep.fix_gain = fix_gain;
   Estimator est{PlatformParams(), ep};
   Pose raw = Pose::Zero();
   double se_comp = 0, se_raw = 0, max_comp = 0, max_head = 0;
@@ -58,7 +66,7 @@ Errors RunOnPlant(double latency_s, uint64_t seed, bool vslam_noise, double fix_
 TEST(EstimatorOnPlant, CompensationRemovesTheLatencyError) {
   // Exact VSLAM poses: what is left is the odometry error from slip and wheel noise.
   for (double latency_s : {0.06, 0.1, 0.2}) {
-    const Errors e = RunOnPlant(latency_s, 5, false);
+    const Errors e = RunOnPlant(latency_s, 5, false, ExactFixes());
     std::printf("exact fixes, latency %3.0f ms: RMS compensated %.2f mm, raw %.2f mm (ratio %.3f), "
                 "max compensated %.2f mm, max heading err %.4f rad\n",
                 latency_s * 1e3, e.comp_rms_m * 1e3, e.raw_rms_m * 1e3,
@@ -81,15 +89,91 @@ TEST(EstimatorOnPlant, WithNoisyFixesTheErrorIsAtTheNoiseFloor) {
   EXPECT_LT(e.heading_max_rad, 0.05);
 }
 
-TEST(EstimatorOnPlant, FixGainBelowOneFiltersTheNoise) {
-  const Errors full = RunOnPlant(0.1, 6, true, 1.0);
-  const Errors low = RunOnPlant(0.1, 6, true, 0.3);
-  std::printf("noisy fixes, latency 100 ms: RMS %.2f mm with fix_gain 1, %.2f mm with 0.3 "
+TEST(EstimatorOnPlant, TheNoiseModelFiltersTheFixNoise) {
+  // The same noisy fixes, the filter told they are nearly exact (it then follows each fix, as
+  // the paper's scheme) against the plant's documented VSLAM noise (the defaults).
+  EstimatorParams trusting = ExactFixes();
+  trusting.gate_chi2 = 1e12;  // no gating: 1 mm is far below the real 10 mm
+  const Errors full = RunOnPlant(0.1, 6, true, trusting);
+  const Errors low = RunOnPlant(0.1, 6, true);
+  std::printf("noisy fixes, latency 100 ms: RMS %.2f mm following each fix, %.2f mm filtered "
               "(max %.2f vs %.2f mm)\n", full.comp_rms_m * 1e3, low.comp_rms_m * 1e3,
               full.comp_max_m * 1e3, low.comp_max_m * 1e3);
   EXPECT_LT(low.comp_rms_m, 0.6 * full.comp_rms_m);
   EXPECT_LT(low.comp_max_m, full.comp_max_m);
   EXPECT_LT(low.heading_max_rad, 0.02);
+}
+
+}  // namespace
+}  // namespace skid
+
+namespace skid {
+namespace {
+
+struct Adapted {
+  ModelSlip filter, model;
+  double max_step[3] = {0, 0, 0};  // largest change of model_slip() between wheel samples
+};
+
+// The mismatched plant of docs/estimation.md (wheel radius -4 %, ICR expansion 1.5, lateral slip
+// 0.15, the default 1 % longitudinal slip) driven along a curving path for 90 s.
+Adapted AdaptOnMismatchedPlant(bool adapt, uint64_t seed) {
+  PlantParams pp;
+  pp.wheel_radius_m = 0.48;
+  pp.icr_expansion = 1.5;
+  pp.lateral_slip_gain = 0.15;
+  pp.seed = seed;
+  Plant plant(pp, Pose(0.0, 0.0, 0.3));
+  EstimatorParams ep;
+  ep.adapt = adapt;
+  Estimator est{PlatformParams(), ep};
+  Adapted a;
+  ModelSlip prev = est.model_slip();
+  for (int k = 0; k < 90000; ++k) {
+    const double t = plant.time_s();
+    plant.set_command(WheelSpeeds(0.5 + 0.25 * std::sin(0.5 * t), 0.35 - 0.2 * std::sin(0.3 * t)));
+    plant.step();
+    const auto m = plant.measure_wheel_speeds();
+    est.add_wheel_speeds(plant.time_s(), WheelSpeeds(0.5 * (m[1] + m[2]), 0.5 * (m[0] + m[3])));
+    VslamFix f;
+    while (plant.poll_vslam(&f)) est.add_pose(f.capture_time_s, f.pose);
+    const ModelSlip s = est.model_slip();
+    a.max_step[0] = std::max(a.max_step[0], std::abs(s.radius_scale - prev.radius_scale));
+    a.max_step[1] = std::max(a.max_step[1], std::abs(s.icr_expansion - prev.icr_expansion));
+    a.max_step[2] = std::max(a.max_step[2], std::abs(s.lateral_slip_gain - prev.lateral_slip_gain));
+    prev = s;
+  }
+  a.filter = est.filter_slip();
+  a.model = est.model_slip();
+  return a;
+}
+
+TEST(EstimatorOnPlant, AdaptationRecoversTheSlipOfAMismatchedPlant) {
+  const double sv_true = 0.48 / 0.5 * (1.0 - PlantParams().longitudinal_slip);  // 0.9504
+  for (uint64_t seed : {1, 2, 3}) {
+    const Adapted a = AdaptOnMismatchedPlant(true, seed);
+    std::printf("seed %d: radius scale %.4f (true %.4f), ICR expansion %.3f (1.5), lateral slip "
+                "%.3f (0.15); model %.4f %.3f %.3f\n", static_cast<int>(seed),
+                a.filter.radius_scale, sv_true, a.filter.icr_expansion,
+                a.filter.lateral_slip_gain, a.model.radius_scale, a.model.icr_expansion,
+                a.model.lateral_slip_gain);
+    // Tolerances (docs/estimation.md) from the worst error over seeds 1-3: radius scale 0.0012
+    // (bound 2.5x), ICR expansion 0.003 (3x), lateral slip 0.040 (1.5x: on this path of varying
+    // speeds it is the weakly identifiable one; a steady turn pins it better).
+    EXPECT_NEAR(a.model.radius_scale, sv_true, 0.003) << seed;
+    EXPECT_NEAR(a.model.icr_expansion, 1.5, 0.01) << seed;
+    EXPECT_NEAR(a.model.lateral_slip_gain, 0.15, 0.06) << seed;
+    // Rate-limited at 1 kHz (one sample = 1 ms).
+    EXPECT_LE(a.max_step[0], SlipLimits::kRadiusScaleRatePerS * 1e-3 * (1 + 1e-9));
+    EXPECT_LE(a.max_step[1], SlipLimits::kIcrRatePerS * 1e-3 * (1 + 1e-9));
+    EXPECT_LE(a.max_step[2], SlipLimits::kLateralRatePerS * 1e-3 * (1 + 1e-9));
+  }
+}
+
+TEST(EstimatorOnPlant, AdaptOffKeepsTheNominalModel) {
+  const Adapted a = AdaptOnMismatchedPlant(false, 1);
+  EXPECT_EQ(a.model, ModelSlip());
+  EXPECT_EQ(a.filter, ModelSlip());
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
 // Comma-separated fields of one CSV line (a trailing newline dropped): the closed-loop tests read
-// skid::run_closed_loop's per-cycle log with it. Header-only.
+// skid::run_closed_loop's per-cycle log (skid::closed_loop_csv_header()) with it. Header-only.
 #pragma once
 #include <cstddef>
 #include <string>
