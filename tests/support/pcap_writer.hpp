@@ -39,24 +39,29 @@ inline std::vector<uint8_t> udp_frame(uint32_t src_ip, uint16_t dst_port, const 
 
 class PcapWriter {
  public:
-  explicit PcapWriter(const std::string& path) {
-    dead_ = pcap_open_dead_with_tstamp_precision(DLT_EN10MB, 65535, PCAP_TSTAMP_PRECISION_NANO);
+  explicit PcapWriter(const std::string& path, int linktype = DLT_EN10MB) {
+    dead_ = pcap_open_dead_with_tstamp_precision(linktype, 65535, PCAP_TSTAMP_PRECISION_NANO);
     dump_ = pcap_dump_open(dead_, path.c_str());
   }
   ~PcapWriter() { close(); }
   PcapWriter(const PcapWriter&) = delete;
   PcapWriter& operator=(const PcapWriter&) = delete;
   bool ok() const { return dump_ != nullptr; }
-  // t_s from an arbitrary epoch (1.7e9 s, a plausible wall clock).
+  // t_s after the capture's base time (1.7e9 s, a plausible wall clock).
   void add(double t_s, uint32_t src_ip, uint16_t port, const uint8_t* data, std::size_t n) {
     add_raw(t_s, udp_frame(src_ip, port, data, n));
   }
   void add_raw(double t_s, const std::vector<uint8_t>& f) {
+    add_raw_ns(static_cast<int64_t>(t_s * 1e9), f, f.size());
+  }
+  // At `ns` after the base time; only the first `caplen` bytes stored (as a snaplen cuts them).
+  void add_raw_ns(int64_t ns_after_base, const std::vector<uint8_t>& f, std::size_t caplen) {
     pcap_pkthdr h{};
-    const int64_t ns = 1700000000LL * 1000000000LL + static_cast<int64_t>(t_s * 1e9);
+    const int64_t ns = 1700000000LL * 1000000000LL + ns_after_base;
     h.ts.tv_sec = ns / 1000000000LL;
     h.ts.tv_usec = ns % 1000000000LL;  // nanoseconds with this precision
-    h.caplen = h.len = static_cast<bpf_u_int32>(f.size());
+    h.len = static_cast<bpf_u_int32>(f.size());
+    h.caplen = static_cast<bpf_u_int32>(caplen < f.size() ? caplen : f.size());
     pcap_dump(reinterpret_cast<u_char*>(dump_), &h, f.data());
   }
   void close() {
