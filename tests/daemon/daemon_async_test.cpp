@@ -124,13 +124,12 @@ TEST_P(AsyncTest, CommandIsTheNewestPlanSampledAtTheCurrentTime) {
   EXPECT_EQ(async_->command.stale_cycles(), 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, AsyncTest,
 #if SKID_WITH_IPOPT
-                         ::testing::Values(SolverBackend::kRti, SolverBackend::kIpopt),
+INSTANTIATE_TEST_SUITE_P(Backends, AsyncTest,
+                         ::testing::Values(SolverBackend::kRti, SolverBackend::kIpopt), backend_name);
 #else
-                         ::testing::Values(SolverBackend::kRti),
+INSTANTIATE_TEST_SUITE_P(Backends, AsyncTest, ::testing::Values(SolverBackend::kRti), backend_name);
 #endif
-                         backend_name);
 
 class AsyncRti : public AsyncTest {};
 

@@ -62,7 +62,9 @@ struct Rig {
     double worst = 0.0;
     for (int i = 0; i < cycles; ++i) {
       const CycleResult r = cycle(age_s, reported_age_s);
-      if (i == 20) EXPECT_EQ(r.state, State::kRun);
+      if (i == 20) {
+        EXPECT_EQ(r.state, State::kRun);
+      }
       if (i < settle || r.state != State::kRun) continue;
       const Pose est = core_->estimator().estimate(now_ - kDt);
       const Pose tru = truth_at(last_tr_);
