@@ -51,17 +51,8 @@ int64_t PeriodicTimer::wait() {
 
 RtResult apply_rt_settings(const RtSettings& s) {
   RtResult r;
-  if (s.fifo_priority > 0) {
-    sched_param sp{};
-    sp.sched_priority = s.fifo_priority;
-    const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-    if (e != 0) {
-      r.fifo_ok = false;
-      r.messages += "SCHED_FIFO priority " + std::to_string(s.fifo_priority) +
-                    " not applied (" + std::strerror(e) +
-                    "); running with the default scheduler\n";
-    }
-  }
+  // The CPU first, then the priority: a thread made SCHED_FIFO on its creator's CPU can be
+  // preempted there (by a higher-priority thread that waits for it) before it moves away.
   if (s.cpu >= 0) {
     cpu_set_t set;
     CPU_ZERO(&set);
@@ -71,6 +62,17 @@ RtResult apply_rt_settings(const RtSettings& s) {
       r.affinity_ok = false;
       r.messages += "CPU affinity to cpu " + std::to_string(s.cpu) + " not applied (" +
                     std::strerror(e) + "); running on any CPU\n";
+    }
+  }
+  if (s.fifo_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = s.fifo_priority;
+    const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    if (e != 0) {
+      r.fifo_ok = false;
+      r.messages += "SCHED_FIFO priority " + std::to_string(s.fifo_priority) +
+                    " not applied (" + std::strerror(e) +
+                    "); running with the default scheduler\n";
     }
   }
   if (s.lock_memory) {

@@ -1,5 +1,8 @@
 #include "solver_thread.hpp"
 
+#include <condition_variable>
+#include <mutex>
+
 #include <algorithm>
 #include <cmath>
 
@@ -147,8 +150,11 @@ SolverThread::~SolverThread() { stop(); }
 
 void SolverThread::start() {
   thread_ = std::thread([this] { run(); });
-  // Start-up, not the real-time path: wait until the thread has applied its settings.
-  while (!applied_.load(std::memory_order_acquire)) std::this_thread::yield();
+  // Start-up, not the real-time path: wait, blocked, until the thread has applied its settings.
+  // Not a yield loop: a SCHED_FIFO caller yields only to its own priority, so a lower-priority
+  // solver thread on the same CPU would never run to set the flag.
+  std::unique_lock<std::mutex> lock(applied_mutex_);
+  applied_cv_.wait(lock, [this] { return applied_; });
 }
 
 void SolverThread::stop() {
@@ -159,7 +165,11 @@ void SolverThread::stop() {
 void SolverThread::run() {
   rt_messages_ = rt::apply_rt_settings(settings_).messages;  // before the loop: may allocate
   rt::prefault_stack();
-  applied_.store(true, std::memory_order_release);
+  {
+    std::lock_guard<std::mutex> lock(applied_mutex_);
+    applied_ = true;
+  }
+  applied_cv_.notify_one();
   timer_.start(rt::now_ns() + timer_.period_ns());
   while (!stop_.load(std::memory_order_relaxed)) {
     // At most one solve per control period (there is no newer estimate before); back to back

@@ -9,6 +9,8 @@
 // on a thread with its own real-time settings.
 #pragma once
 #include <atomic>
+#include <condition_variable>
+#include <mutex>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -144,7 +146,9 @@ class SolverThread {
   int64_t start_ns_;
   rt::PeriodicTimer timer_;
   std::atomic<bool> stop_{false};
-  std::atomic<bool> applied_{false};
+  std::mutex applied_mutex_;  // start(): blocks until run() has applied the thread's settings
+  std::condition_variable applied_cv_;
+  bool applied_ = false;
   std::string rt_messages_;
   std::thread thread_;
 };
