@@ -648,6 +648,22 @@ def scenario_stall(args):
         run.cleanup()
 
 
+def freeze(proc, durations_s, gap_s):
+    """SIGSTOP proc for each duration (SIGCONT after it), gap_s apart and after the last; returns
+    [(duration_s, monotonic ns at the stop, monotonic ns at the continue)]."""
+    out = []
+    for freeze_s in durations_s:
+        time.sleep(gap_s)
+        t_stop = time.monotonic_ns()
+        proc.send_signal(signal.SIGSTOP)
+        time.sleep(freeze_s)
+        t_cont = time.monotonic_ns()
+        proc.send_signal(signal.SIGCONT)
+        out.append((freeze_s, t_stop, t_cont))
+    time.sleep(gap_s)
+    return out
+
+
 def scenario_freeze(args):
     """The daemon is frozen (SIGSTOP) for 0.3 s, then for 3 s, while the simulator keeps sending:
     the stall is counted with its length, and the datagrams queued meanwhile are as old as their
@@ -668,16 +684,7 @@ def scenario_freeze(args):
         run.start_sim()
         d = run.start_daemon()
         check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
-        freezes = []
-        for freeze_s in (0.3, 3.0):
-            time.sleep(1.5)
-            t_stop = time.monotonic_ns()
-            d.send_signal(signal.SIGSTOP)
-            time.sleep(freeze_s)
-            t_cont = time.monotonic_ns()
-            d.send_signal(signal.SIGCONT)
-            freezes.append((freeze_s, t_stop, t_cont))
-        time.sleep(1.5)
+        freezes = freeze(d, (0.3, 3.0), 1.5)
         check(run.stop(d) == 0, "daemon exits 0")
         check(run.stop(run.sims[0]) == 0, "simulator exits 0")
         s = load(run.daemon_json)
@@ -952,16 +959,7 @@ def scenario_sim_freeze(args):
         sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "1000"])
         d = run.start_daemon()
         check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
-        freezes = []
-        for freeze_s in (0.03, 0.3, 3.0):
-            time.sleep(3.0)
-            a = time.monotonic_ns()
-            sim.send_signal(signal.SIGSTOP)
-            time.sleep(freeze_s)
-            b = time.monotonic_ns()
-            sim.send_signal(signal.SIGCONT)
-            freezes.append((freeze_s, a, b))
-        time.sleep(3.0)
+        freezes = freeze(sim, (0.03, 0.3, 3.0), 3.0)
         check(run.stop(d) == 0, "daemon exits 0")
         check(run.stop(sim) == 0, "simulator exits 0")
         s = load(run.daemon_json)
