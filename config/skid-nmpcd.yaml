@@ -112,6 +112,12 @@ trajectory:
                                # start; rescale slows it locally into the bounds (time added per
                                # stretch reported) and warns about what slowing cannot fix
                                # (u_min forward only; docs/rescale.md)
+  rest_ends: creep             # creep | keep: forward only, a start from rest (stop at rest) slower
+                               # than the platform can drive (its slower wheel below u_min) is
+                               # retimed: from rest at 90 % of ocp.du to the creep speed, held
+                               # until the schedule is as fast, then the schedule, earlier by the
+                               # time saved (start-up log); keep: as given (the platform runs
+                               # ahead of the reference at u_min: the paper's start transient)
 
 daemon:
   bind_address: 127.0.0.1      # local IPv4 address of the two input sockets

@@ -56,6 +56,8 @@ trajectory:
     laps: 1
     ramp_s: 8.0
   multi_laps: 3
+  rest_ends: creep                   # must match config/skid-nmpcd.yaml (retimes the start and
+                                     # stop of a forward-only reference; see there)
 
 sim:
   control_rate_hz: 1000.0            # in-process closed loop (skid-eval): controller cycle [Hz]

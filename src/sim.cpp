@@ -128,8 +128,10 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
       res.position_error_settled_m.add(pos_err);
       res.velocity_error_settled_mps.add(vel_err);
     }
-    res.along_track_error_sum_m += std::cos(ref.pose(2)) * (truth(0) - ref.pose(0)) +
-                                   std::sin(ref.pose(2)) * (truth(1) - ref.pose(1));
+    const double along = std::cos(ref.pose(2)) * (truth(0) - ref.pose(0)) +
+                         std::sin(ref.pose(2)) * (truth(1) - ref.pose(1));
+    res.along_track_error_sum_m += along;
+    if (t >= ClosedLoopResult::kSettleS) res.along_track_error_settled_sum_m += along;
 
     if (log) {
       const WheelSpeeds wt = plant.true_wheel_speeds();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <limits>
 #include <vector>
 
@@ -207,15 +208,60 @@ std::string rescale_text(const RescaleReport& report) {
 }
 
 bool prepare_reference(std::unique_ptr<Trajectory>* trajectory, const PlatformParams& platform,
-                       const OcpParams& ocp, FeasibilityPolicy policy, FeasibilityReport* report,
-                       RescaleReport* rescale, std::string* error) {
-  *rescale = RescaleReport{};
-  if (!check_reference(**trajectory, platform, ocp, policy, report, error)) return false;
-  if (policy != FeasibilityPolicy::kRescale || report->feasible()) return true;
+                       const OcpParams& ocp, const TrajectoryConfig& config, ReferencePrep* prep,
+                       std::string* error) {
+  *prep = ReferencePrep{};
+  if (!check_reference(**trajectory, platform, ocp, config.feasibility, &prep->feasibility, error))
+    return false;
   const Model model(platform);
-  *trajectory = rescale_trajectory(std::move(*trajectory), model, ocp, rescale);
-  *report = check_feasibility(**trajectory, model, ocp);
+  bool changed = false;
+  if (config.feasibility == FeasibilityPolicy::kRescale && !prep->feasibility.feasible()) {
+    *trajectory = rescale_trajectory(std::move(*trajectory), model, ocp, &prep->rescale);
+    changed = true;
+  }
+  if (config.rest_ends == RestEnds::kCreep) {
+    *trajectory = creep_rest_ends(std::move(*trajectory), model, ocp, &prep->creep);
+    changed = changed || prep->creep.retimed();
+  }
+  if (changed) prep->feasibility = check_feasibility(**trajectory, model, ocp);
   return true;
+}
+
+void follow_reference(std::unique_ptr<Trajectory>* trajectory, const PlatformParams& platform,
+                      const OcpParams& ocp, const TrajectoryConfig& config) {
+  TrajectoryConfig tc = config;
+  if (tc.feasibility == FeasibilityPolicy::kReject) tc.feasibility = FeasibilityPolicy::kWarn;
+  ReferencePrep prep;
+  std::string error;
+  prepare_reference(trajectory, platform, ocp, tc, &prep, &error);  // never refuses under warn
+}
+
+std::unique_ptr<Trajectory> make_reference(const PlatformParams& platform, const OcpParams& ocp,
+                                           const TrajectoryConfig& config, ReferencePrep* prep,
+                                           std::string* error) {
+  std::unique_ptr<Trajectory> t = make_trajectory(config, error);
+  if (!t || !prepare_reference(&t, platform, ocp, config, prep, error)) return nullptr;
+  return t;
+}
+
+std::string reference_prep_text(const ReferencePrep& prep, const std::string& prefix) {
+  std::string text;
+  if (prep.rescale.rescaled()) text += rescale_text(prep.rescale);
+  if (prep.creep.retimed()) text += creep_text(prep.creep);
+  if (!prep.feasibility.feasible()) {
+    text += std::string("outside the wheel bounds") +
+            (prep.rescale.rescaled() ? " after rescaling" : "") + ":\n";
+    text += feasibility_text(prep.feasibility);
+  }
+  std::string out;
+  std::size_t b = 0;
+  while (b < text.size()) {
+    const std::size_t e = text.find('\n', b);
+    const std::size_t end = e == std::string::npos ? text.size() : e;
+    out += prefix + text.substr(b, end - b) + "\n";
+    b = end + 1;
+  }
+  return out;
 }
 
 }  // namespace skid

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "skid/feasibility.hpp"
 #include "skid/config.hpp"
 #include "skid/sim.hpp"
 #include "csv_fields.hpp"
@@ -41,7 +42,8 @@ Tracking run_mismatched(bool adapt, double duration_s) {
   cfg.trajectory.name = "circle";
   std::string error;
   EXPECT_TRUE(skid::validate(cfg, &error)) << error;
-  auto traj = skid::make_trajectory(cfg.trajectory, &error);
+  skid::ReferencePrep prep;  // the reference as the daemon runs it (ends retimed)
+  auto traj = skid::make_reference(cfg.platform, cfg.ocp, cfg.trajectory, &prep, &error);
   EXPECT_TRUE(traj) << error;
   Tracking out;
   if (!traj) return out;

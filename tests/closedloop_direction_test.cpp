@@ -231,10 +231,11 @@ TEST(Rescale, TightTurnsSlowedAreTrackedWithin3cm) {
   std::unique_ptr<skid::Trajectory> as_is = skid::load_trajectory_file(file.path, &error);
   std::unique_ptr<skid::Trajectory> slowed = skid::load_trajectory_file(file.path, &error);
   ASSERT_TRUE(as_is && slowed) << error;
-  skid::FeasibilityReport rep;
-  skid::RescaleReport rs;
-  ASSERT_TRUE(skid::prepare_reference(&slowed, cfg.platform, cfg.ocp,
-                                      skid::FeasibilityPolicy::kRescale, &rep, &rs, &error));
+  skid::ReferencePrep prep;
+  cfg.trajectory.feasibility = skid::FeasibilityPolicy::kRescale;
+  ASSERT_TRUE(skid::prepare_reference(&slowed, cfg.platform, cfg.ocp, cfg.trajectory, &prep, &error));
+  const skid::FeasibilityReport& rep = prep.feasibility;
+  const skid::RescaleReport& rs = prep.rescale;
   std::printf("%s", skid::rescale_text(rs).c_str());
   ASSERT_TRUE(rs.rescaled());
   EXPECT_TRUE(rep.feasible()) << skid::feasibility_text(rep);

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <string>
 
+#include "skid/feasibility.hpp"
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
 #include "skid/sim.hpp"
@@ -50,7 +51,8 @@ TEST_P(RandomPlants, TrackWithinTheMeasuredBoundsAndSafely) {
   cfg.trajectory.name =
       c.file ? std::string(SKID_SOURCE_DIR) + "/" + c.trajectory : std::string(c.trajectory);
   std::string error;
-  auto traj = skid::make_trajectory(cfg.trajectory, &error);
+  skid::ReferencePrep prep;  // the reference as the daemon runs it (ends retimed)
+  auto traj = skid::make_reference(cfg.platform, cfg.ocp, cfg.trajectory, &prep, &error);
   ASSERT_TRUE(traj) << error;
   const skid::PlantParams nominal = cfg.plant;
   for (int k = first; k < first + kBlock; ++k) {

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "skid/feasibility.hpp"
 #include "skid/config.hpp"
 #include "csv_fields.hpp"
 #include "skid/sim.hpp"
@@ -33,7 +34,8 @@ skid::ClosedLoopResult run(const Case& c) {
   std::string error;
   EXPECT_TRUE(skid::validate(cfg, &error)) << error;
   cfg.trajectory.name = c.trajectory;
-  auto traj = skid::make_trajectory(cfg.trajectory, &error);
+  skid::ReferencePrep prep;  // the reference as the daemon runs it (ends retimed)
+  auto traj = skid::make_reference(cfg.platform, cfg.ocp, cfg.trajectory, &prep, &error);
   EXPECT_TRUE(traj) << error;
   if (!traj) return {};
   auto r = skid::run_closed_loop(cfg, *traj, nullptr);
@@ -122,7 +124,8 @@ TEST(ClosedLoop, RecoversFromAnInitialOffset) {
   cfg.sim.initial_offset = skid::Pose(0.0, 0.3, 0.1);
   cfg.trajectory.name = "circle";
   std::string error;
-  auto traj = skid::make_trajectory(cfg.trajectory, &error);
+  skid::ReferencePrep prep;  // the reference as the daemon runs it (ends retimed)
+  auto traj = skid::make_reference(cfg.platform, cfg.ocp, cfg.trajectory, &prep, &error);
   ASSERT_TRUE(traj) << error;
   // The whole run and its last 20 s, separately, from the per-cycle log.
   char* buf = nullptr;

@@ -151,6 +151,7 @@ FieldText fields(const AppConfig& c) {
   put("trajectory.lemniscate.ramp_s", c.trajectory.lemniscate.ramp_s);
   put("trajectory.multi_laps", c.trajectory.multi_laps);
   put("trajectory.feasibility", c.trajectory.feasibility);
+  put("trajectory.rest_ends", c.trajectory.rest_ends);
   put("daemon.bind_address", c.daemon.bind_address);
   put("daemon.pose_port", c.daemon.pose_port);
   put("daemon.wheel_port", c.daemon.wheel_port);

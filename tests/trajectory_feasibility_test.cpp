@@ -18,6 +18,14 @@
 namespace skid {
 namespace {
 
+// trajectory.feasibility: rescale with the ends as they are (the creep tests are below).
+TrajectoryConfig rescale_only() {
+  TrajectoryConfig tc;
+  tc.feasibility = FeasibilityPolicy::kRescale;
+  tc.rest_ends = RestEnds::kKeep;
+  return tc;
+}
+
 TEST(Feasibility, TightTurnsAreReportedAtTheirTimes) {
   const TightTurns file = write_tight_turns();
   std::string err;
@@ -92,10 +100,10 @@ TEST(Rescale, BidirectionalTightTurnsBecomeFeasibleSlowedOnlyAtTheTurns) {
   const ReferenceSample old_end = tr->sample(old_duration);
   OcpParams ocp;
   ocp.direction = DriveDirection::kBidirectional;
-  FeasibilityReport rep;
-  RescaleReport rs;
-  ASSERT_TRUE(prepare_reference(&tr, PlatformParams{}, ocp, FeasibilityPolicy::kRescale, &rep,
-                                &rs, &err));
+  ReferencePrep prep;
+  ASSERT_TRUE(prepare_reference(&tr, PlatformParams{}, ocp, rescale_only(), &prep, &err));
+  const FeasibilityReport& rep = prep.feasibility;
+  const RescaleReport& rs = prep.rescale;
   std::cout << rescale_text(rs) << feasibility_text(rep);
   EXPECT_TRUE(rep.feasible()) << feasibility_text(rep);
   ASSERT_TRUE(rs.rescaled());
@@ -132,10 +140,10 @@ TEST(Rescale, ForwardOnlyLeavesTheUMinViolationsReported) {
   std::string err;
   std::unique_ptr<Trajectory> tr = load_trajectory_file(file.path, &err);
   ASSERT_TRUE(tr) << err;
-  FeasibilityReport rep;
-  RescaleReport rs;
-  ASSERT_TRUE(prepare_reference(&tr, PlatformParams{}, OcpParams{}, FeasibilityPolicy::kRescale,
-                                &rep, &rs, &err));
+  ReferencePrep prep;
+  ASSERT_TRUE(prepare_reference(&tr, PlatformParams{}, OcpParams{}, rescale_only(), &prep, &err));
+  const FeasibilityReport& rep = prep.feasibility;
+  const RescaleReport& rs = prep.rescale;
   std::cout << rescale_text(rs) << feasibility_text(rep);
   EXPECT_TRUE(rs.rescaled());
   ASSERT_FALSE(rep.feasible());
@@ -154,10 +162,10 @@ TEST(Rescale, FeasibleReferencesAreLeftAsTheyAre) {
   std::unique_ptr<Trajectory> tr = make_trajectory("circle", &err);
   ASSERT_TRUE(tr) << err;
   const Trajectory* before = tr.get();
-  FeasibilityReport rep;
-  RescaleReport rs;
-  ASSERT_TRUE(prepare_reference(&tr, PlatformParams{}, OcpParams{}, FeasibilityPolicy::kRescale,
-                                &rep, &rs, &err));
+  ReferencePrep prep;
+  ASSERT_TRUE(prepare_reference(&tr, PlatformParams{}, OcpParams{}, rescale_only(), &prep, &err));
+  const FeasibilityReport& rep = prep.feasibility;
+  const RescaleReport& rs = prep.rescale;
   EXPECT_EQ(tr.get(), before);
   EXPECT_FALSE(rs.rescaled());
   EXPECT_EQ(rescale_text(rs), "not slowed\n");

@@ -109,20 +109,25 @@ void print_plants(const std::vector<PlantRun>& runs, const skid::PlantParams& no
                 1000 * p.vslam_latency_s, 100 * p.vslam_dropout_probability);
   }
   std::printf("\nRandom plants: tracking (position against ground truth; along-track > 0 ahead)\n");
-  std::printf("%5s %-18s | %8s %8s %8s | %8s | %8s | %6s %5s\n", "plant", "trajectory", "pos avg",
-              "pos RMS", "pos max", "along", "vel RMS", "fallbk", "oob");
-  std::printf("%5s %-18s | %8s %8s %8s | %8s | %8s | %6s %5s\n", "", "", "[cm]", "[cm]", "[cm]",
-              "[cm]", "[mm/s]", "", "");
+  // Whole run, then after the start transient (trajectory time >= kSettleS: the platform
+  // joining the reference from rest).
+  std::printf("%5s %-18s | %8s %8s %8s | %8s | %8s | %8s %8s %8s | %6s %5s\n", "plant",
+              "trajectory", "pos avg", "pos RMS", "pos max", "along", "vel RMS", "RMS>10s",
+              "along>10", "vel>10s", "fallbk", "oob");
+  std::printf("%5s %-18s | %8s %8s %8s | %8s | %8s | %8s %8s %8s | %6s %5s\n", "", "", "[cm]",
+              "[cm]", "[cm]", "[cm]", "[mm/s]", "[cm]", "[cm]", "[mm/s]", "", "");
   const PlantRun* worst_rms = nullptr;
   const PlantRun* worst_along = nullptr;
   const PlantRun* worst_vel = nullptr;
   long fallbacks = 0, oob = 0;
   for (const PlantRun& r : runs) {
     const skid::ClosedLoopResult& c = r.result;
-    std::printf("%5d %-18s | %8.2f %8.2f %8.2f | %8.2f | %8.2f | %6ld %5ld\n", r.plant,
-                c.name.c_str(), 100 * c.position_error_m.avg(), 100 * c.position_error_m.rms(),
-                100 * c.position_error_m.max(), 100 * c.mean_along_track_error_m(),
-                1000 * c.velocity_error_mps.rms(), c.fallbacks, c.commands_out_of_bounds);
+    std::printf("%5d %-18s | %8.2f %8.2f %8.2f | %8.2f | %8.2f | %8.2f %8.2f %8.2f | %6ld %5ld\n",
+                r.plant, c.name.c_str(), 100 * c.position_error_m.avg(),
+                100 * c.position_error_m.rms(), 100 * c.position_error_m.max(),
+                100 * c.mean_along_track_error_m(), 1000 * c.velocity_error_mps.rms(),
+                100 * c.position_error_settled_m.rms(), 100 * c.mean_along_track_error_settled_m(),
+                1000 * c.velocity_error_settled_mps.rms(), c.fallbacks, c.commands_out_of_bounds);
     if (!worst_rms || c.position_error_m.rms() > worst_rms->result.position_error_m.rms())
       worst_rms = &r;
     if (!worst_along || std::abs(c.mean_along_track_error_m()) >
@@ -142,22 +147,41 @@ void print_plants(const std::vector<PlantRun>& runs, const skid::PlantParams& no
               100 * std::abs(worst_along->result.mean_along_track_error_m()), worst_along->plant,
               worst_along->result.name.c_str(), 1000 * worst_vel->result.velocity_error_mps.rms(),
               worst_vel->plant, worst_vel->result.name.c_str(), fallbacks, oob);
+  // The same worst cases after the start transient.
+  auto worst = [&](auto value) {
+    const PlantRun* w = &runs.front();
+    for (const PlantRun& r : runs)
+      if (value(r.result) > value(w->result)) w = &r;
+    return w;
+  };
+  const PlantRun* ws = worst([](const skid::ClosedLoopResult& c) { return c.position_error_settled_m.rms(); });
+  const PlantRun* wa =
+      worst([](const skid::ClosedLoopResult& c) { return std::abs(c.mean_along_track_error_settled_m()); });
+  const PlantRun* wv = worst([](const skid::ClosedLoopResult& c) { return c.velocity_error_settled_mps.rms(); });
+  std::printf("after %.0f s: worst pos RMS %.2f cm (plant %d, %s); worst |along| %.2f cm (plant %d, %s); "
+              "worst vel RMS %.2f mm/s (plant %d, %s)\n",
+              skid::ClosedLoopResult::kSettleS, 100 * ws->result.position_error_settled_m.rms(),
+              ws->plant, ws->result.name.c_str(),
+              100 * std::abs(wa->result.mean_along_track_error_settled_m()), wa->plant,
+              wa->result.name.c_str(), 1000 * wv->result.velocity_error_settled_mps.rms(), wv->plant,
+              wv->result.name.c_str());
 }
 
 void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid::SkidConfig& c) {
   std::printf("\nTracking (position against ground truth and against the estimated pose):\n");
-  std::printf("%-18s %8s | %8s %8s %8s | %8s %8s | %8s %8s | %6s %5s\n", "trajectory", "cycles",
-              "pos avg", "pos RMS", "pos max", "meas avg", "meas RMS", "vel avg", "vel RMS",
-              "fallbk", "oob");
-  std::printf("%-18s %8s | %8s %8s %8s | %8s %8s | %8s %8s | %6s %5s\n", "", "", "[cm]", "[cm]",
-              "[cm]", "[cm]", "[cm]", "[mm/s]", "[mm/s]", "", "");
+  std::printf("%-18s %8s | %8s %8s %8s | %8s %8s | %8s %8s | %8s %8s | %6s %5s\n", "trajectory",
+              "cycles", "pos avg", "pos RMS", "pos max", "meas avg", "meas RMS", "vel avg",
+              "vel RMS", "RMS>10s", "vel>10s", "fallbk", "oob");
+  std::printf("%-18s %8s | %8s %8s %8s | %8s %8s | %8s %8s | %8s %8s | %6s %5s\n", "", "", "[cm]",
+              "[cm]", "[cm]", "[cm]", "[cm]", "[mm/s]", "[mm/s]", "[cm]", "[mm/s]", "", "");
   for (const auto& r : results) {
-    std::printf("%-18s %8ld | %8.2f %8.2f %8.2f | %8.2f %8.2f | %8.2f %8.2f | %6ld %5ld\n",
+    std::printf("%-18s %8ld | %8.2f %8.2f %8.2f | %8.2f %8.2f | %8.2f %8.2f | %8.2f %8.2f | %6ld %5ld\n",
                 r.name.c_str(), r.cycles, 100 * r.position_error_m.avg(),
                 100 * r.position_error_m.rms(), 100 * r.position_error_m.max(),
                 100 * r.position_error_measured_m.avg(), 100 * r.position_error_measured_m.rms(),
-                1000 * r.velocity_error_mps.avg(), 1000 * r.velocity_error_mps.rms(), r.fallbacks,
-                r.commands_out_of_bounds);
+                1000 * r.velocity_error_mps.avg(), 1000 * r.velocity_error_mps.rms(),
+                100 * r.position_error_settled_m.rms(), 1000 * r.velocity_error_settled_mps.rms(),
+                r.fallbacks, r.commands_out_of_bounds);
   }
   std::printf("paper (real platform): circle 5.42/5.45 cm, 1.4/1.8 mm/s; lemniscate 4.97/5.93 cm,"
               " 3.5/4.2 mm/s; repeated 5.00/6.20 cm, 3.8/5.0 mm/s (avg/RMS)\n");
@@ -203,6 +227,11 @@ skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
     t["position_error_measured_m"] = stats(r.position_error_measured_m);
     t["heading_error_rad"] = stats(r.heading_error_rad);
     t["velocity_error_mps"] = Json{{"avg", r.velocity_error_mps.avg()}, {"rms", r.velocity_error_mps.rms()}};
+    // After the start transient (trajectory time >= 10 s).
+    t["settled"] = Json{{"position_error_m", stats(r.position_error_settled_m)},
+                        {"velocity_error_mps", Json{{"avg", r.velocity_error_settled_mps.avg()},
+                                                    {"rms", r.velocity_error_settled_mps.rms()}}},
+                        {"mean_along_track_error_m", r.mean_along_track_error_settled_m()}};
     t["cycle_time_us"] = Json{{"median", h.median()}, {"p99", h.percentile(0.99)},
                               {"p999", h.percentile(0.999)}, {"max", h.max_us()}};
     t["share_under_1ms"] = h.share_under(1000.0);
@@ -334,21 +363,13 @@ int main(int argc, char** argv) {
     // tracking error there is the reference's, not the controller's).
     // Under trajectory.feasibility: rescale, t becomes the slower schedule: where and by how
     // much it was slowed, then what slowing could not fix.
-    skid::FeasibilityReport feasibility;
-    skid::RescaleReport rescale;
-    const bool go_on = skid::prepare_reference(&t, config.platform, config.ocp,
-                                               config.trajectory.feasibility, &feasibility,
-                                               &rescale, &error);
-    if (rescale.rescaled()) {
-      std::fprintf(stderr, "skid-eval: %s: rescaled into the wheel bounds (%.1f s -> %.1f s):\n%s",
-                   t->name().c_str(), t->duration_s() - rescale.added_s, t->duration_s(),
-                   skid::rescale_text(rescale).c_str());
-    }
-    if (!feasibility.feasible()) {
-      std::fprintf(stderr, "skid-eval: %s: reference outside the wheel bounds%s:\n%s",
-                   skid::printable_text(t->name()).c_str(), rescale.rescaled() ? " after rescaling" : "",
-                   skid::feasibility_text(feasibility).c_str());
-    }
+    skid::ReferencePrep prep;
+    const bool go_on =
+        skid::prepare_reference(&t, config.platform, config.ocp, config.trajectory, &prep, &error);
+    const std::string prep_text = skid::reference_prep_text(prep, "  ");
+    if (!prep_text.empty())
+      std::fprintf(stderr, "skid-eval: %s (%.1f s):\n%s",
+                   skid::printable_text(t->name()).c_str(), t->duration_s(), prep_text.c_str());
     if (!go_on) {
       skid::report(tool, "%s", error.c_str());
       return skid::kExitDataErr;  // the trajectory is not drivable

@@ -92,13 +92,8 @@ int main(int argc, char** argv) {
     report("skid-sim", "invalid configuration: %s", error.c_str());
     return kExitConfig;
   }
-  // Under trajectory.feasibility: rescale the daemon runs a slower schedule: the same one here.
-  if (config.trajectory.feasibility == FeasibilityPolicy::kRescale) {
-    FeasibilityReport feasibility;
-    RescaleReport rescale;
-    prepare_reference(&traj, config.platform, config.ocp, config.trajectory.feasibility,
-                      &feasibility, &rescale, &error);  // never refuses under rescale
-  }
+  // The daemon's schedule (rescaled, ends retimed): the same one here.
+  follow_reference(&traj, config.platform, config.ocp, config.trajectory);
   if (check_only) {
     std::printf("skid-sim: configuration OK\n");
     return 0;

@@ -92,11 +92,67 @@ std::unique_ptr<Trajectory> rescale_trajectory(std::unique_ptr<Trajectory> origi
 // "t 20.10-24.00 s (now 20.10-26.30 s): slowed to 45 % at 22.00 s, +2.30 s", then the total.
 std::string rescale_text(const RescaleReport& report);
 
-// check_reference, and under kRescale, when the check fails: *trajectory replaced by
-// rescale_trajectory's result, *rescale filled, *report the check of the rescaled one (what
-// slowing could not fix, warned). True to go on.
+// trajectory.rest_ends: creep (docs/rescale.md, "Starting and stopping forward only"): what
+// creep_rest_ends retimed. Times are the original's unless "new".
+struct CreepReport {
+  bool start = false, end = false;  // which end was retimed
+  double start_creep_mps = 0.0, start_accel_mps2 = 0.0;
+  double start_join_s = 0.0;      // where the retimed start joins the original schedule
+  double start_new_join_s = 0.0;  // ... at this retimed time
+  double end_creep_mps = 0.0, end_accel_mps2 = 0.0;
+  double end_join_s = 0.0;              // where the retimed end leaves the original schedule
+  double end_length_s = 0.0;            // the retimed end's duration (from end_join_s to rest)
+  double end_original_length_s = 0.0;   // ... the original's
+  double saved_s = 0.0;                 // old duration minus new
+  bool retimed() const { return start || end; }
+};
+
+// Forward only with u_min > 0: a reference that leaves rest (or comes to rest) slower than the
+// creep speed, the slowest at which its slower feed-forward wheel turns at 105 % of u_min on the
+// path's curvature there, is retimed at that end: from rest at 90 % of the wheel acceleration
+// bound to the creep speed, held until the original schedule is as fast, then the original
+// schedule (earlier by the time saved); the end mirrors it. The path, and the heading at rest,
+// are the original's. Without it the platform, which cannot go below u_min, runs ahead of the
+// reference for the first seconds (the start transient). Bidirectional drives, u_min 0, a
+// reverse leg at an end or a turn there too tight for u_min: that end is left as it is. The
+// result owns `original` (returned unchanged when nothing is retimed); its name is the
+// original's.
+std::unique_ptr<Trajectory> creep_rest_ends(std::unique_ptr<Trajectory> original,
+                                            const Model& model, const OcpParams& ocp,
+                                            CreepReport* report);
+
+// "ends not retimed" or one line per retimed end, then the total.
+std::string creep_text(const CreepReport& report);
+
+// What prepare_reference did to a reference.
+struct ReferencePrep {
+  FeasibilityReport feasibility;  // of the reference the run uses (after rescale and creep)
+  RescaleReport rescale;
+  CreepReport creep;
+};
+
+// check_reference with config.feasibility; under kRescale, when the check fails, *trajectory
+// replaced by rescale_trajectory's result; then under config.rest_ends == kCreep by
+// creep_rest_ends' (forward only); prep->feasibility the check of the final reference (what
+// neither could fix, warned). True to go on. Every process that runs the reference (daemon,
+// simulator, replay, skid-eval) calls this, so that they share one schedule.
 bool prepare_reference(std::unique_ptr<Trajectory>* trajectory, const PlatformParams& platform,
-                       const OcpParams& ocp, FeasibilityPolicy policy, FeasibilityReport* report,
-                       RescaleReport* rescale, std::string* error);
+                       const OcpParams& ocp, const TrajectoryConfig& config, ReferencePrep* prep,
+                       std::string* error);
+
+// A process that follows the daemon's schedule (the simulator, replay): prepare_reference
+// without refusing (under feasibility: reject the daemon reports the refusal itself).
+void follow_reference(std::unique_ptr<Trajectory>* trajectory, const PlatformParams& platform,
+                      const OcpParams& ocp, const TrajectoryConfig& config);
+
+// make_trajectory(config) then prepare_reference: the reference a run uses. nullptr and
+// *error when the trajectory does not build or prepare_reference refuses it.
+std::unique_ptr<Trajectory> make_reference(const PlatformParams& platform, const OcpParams& ocp,
+                                           const TrajectoryConfig& config, ReferencePrep* prep,
+                                           std::string* error);
+
+// The start-up report of a prepared reference: one line per rescaled stretch, per retimed end
+// and per remaining violation, each prefixed by `prefix`; "" when there is nothing to say.
+std::string reference_prep_text(const ReferencePrep& prep, const std::string& prefix);
 
 }  // namespace skid

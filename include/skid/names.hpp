@@ -56,6 +56,12 @@ struct EnumNames<FeasibilityPolicy> {
 };
 
 template <>
+struct EnumNames<RestEnds> {
+  static constexpr EnumName<RestEnds> kTable[] = {{RestEnds::kCreep, "creep"},
+                                                  {RestEnds::kKeep, "keep"}};
+};
+
+template <>
 struct EnumNames<SolveStatus> {
   static constexpr EnumName<SolveStatus> kTable[] = {
       {SolveStatus::kConverged, "converged"},

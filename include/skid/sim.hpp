@@ -28,6 +28,11 @@ struct ClosedLoopResult {
   double mean_along_track_error_m() const {
     return cycles > 0 ? along_track_error_sum_m / static_cast<double>(cycles) : 0.0;
   }
+  double along_track_error_settled_sum_m = 0.0;  // the same after kSettleS
+  double mean_along_track_error_settled_m() const {
+    const long n = position_error_settled_m.count();
+    return n > 0 ? along_track_error_settled_sum_m / static_cast<double>(n) : 0.0;
+  }
   LatencyHistogram cycle_time_us{100000};
   long commands_out_of_bounds = 0;
   double max_command_rate_rad_s2 = 0.0;  // max |u*_1 - u_0| / dt over the run

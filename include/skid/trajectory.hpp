@@ -66,6 +66,11 @@ struct LemniscateParams {
 // slowing cannot fix; docs/rescale.md).
 enum class FeasibilityPolicy { kWarn, kReject, kRescale };
 
+// Forward only: what to do with a reference's start from rest and stop at rest, slower than
+// the platform can drive (u_min): creep retimes them to the creep speed (skid/feasibility.hpp,
+// creep_rest_ends); keep leaves them (the platform runs ahead there: the paper's start).
+enum class RestEnds { kCreep, kKeep };
+
 // YAML section "trajectory": a built-in type by name (see trajectory_types()) or a file path.
 struct TrajectoryConfig {
   std::string name = "lemniscate";   // circle | lemniscate | multi-lemniscate | file path
@@ -74,6 +79,7 @@ struct TrajectoryConfig {
   LemniscateParams lemniscate;
   int multi_laps = 3;                // laps of "multi-lemniscate"
   FeasibilityPolicy feasibility = FeasibilityPolicy::kWarn;
+  RestEnds rest_ends = RestEnds::kCreep;
   // Every built-in type's parameters (also those of types not named, as the config file sets
   // them all); keys "trajectory.*".
   bool IsValid(std::string* error) const;
@@ -85,6 +91,7 @@ struct TrajectoryConfig {
     f("lemniscate", &lemniscate);
     f("multi_laps", &multi_laps);
     f("feasibility", &feasibility);
+    f("rest_ends", &rest_ends);
   }
 };
 

@@ -78,10 +78,9 @@ int main(int argc, char** argv) {
     return rc;
   std::unique_ptr<Trajectory> trajectory;
   if (const int rc = make_trajectory_or_report("skid-nmpcd", config, &trajectory)) return rc;
-  FeasibilityReport feasibility;
-  RescaleReport rescale;  // trajectory.feasibility: rescale replaces *trajectory by the slower one
-  if (!prepare_reference(&trajectory, config.platform, config.ocp, config.trajectory.feasibility,
-                         &feasibility, &rescale, &error)) {
+  ReferencePrep prep;  // rescale and creep replace *trajectory by the retimed one
+  if (!prepare_reference(&trajectory, config.platform, config.ocp, config.trajectory, &prep,
+                         &error)) {
     report("skid-nmpcd", "invalid configuration: %s", error.c_str());
     return kExitConfig;
   }
@@ -161,18 +160,13 @@ int main(int argc, char** argv) {
         a.fifo_priority, a.cpu_affinity, a.max_plan_age_s, a.delay_quantile, a.max_delay_s);
   }
   // Before the loop starts (it never logs): where the reference leaves the wheel bounds.
-  if (rescale.rescaled()) {
-    log(LogLevel::kWarn, "trajectory %s slowed into the wheel bounds (trajectory.feasibility: "
-        "rescale, %.1f s -> %.1f s):", trajectory->name().c_str(),
-        trajectory->duration_s() - rescale.added_s, trajectory->duration_s());
-    std::istringstream lines(rescale_text(rescale));
-    for (std::string line; std::getline(lines, line);) log(LogLevel::kWarn, "  %s", line.c_str());
-  }
-  if (!feasibility.feasible()) {
-    log(LogLevel::kWarn, "trajectory %s leaves the wheel bounds (trajectory.feasibility: %s):",
-        trajectory->name().c_str(), enum_name(config.trajectory.feasibility));
-    std::istringstream lines(feasibility_text(feasibility));
-    for (std::string line; std::getline(lines, line);) log(LogLevel::kWarn, "  %s", line.c_str());
+  if (prep.rescale.rescaled() || prep.creep.retimed() || !prep.feasibility.feasible()) {
+    log(prep.rescale.rescaled() || !prep.feasibility.feasible() ? LogLevel::kWarn : LogLevel::kInfo,
+        "trajectory %s (trajectory.feasibility: %s, rest_ends: %s), %.1f s:",
+        trajectory->name().c_str(), enum_name(config.trajectory.feasibility),
+        enum_name(config.trajectory.rest_ends), trajectory->duration_s());
+    std::istringstream lines(reference_prep_text(prep, "  "));
+    for (std::string line; std::getline(lines, line);) log(LogLevel::kInfo, "%s", line.c_str());
   }
   log(LogLevel::kInfo, "datagram authentication %s", auth_key.enabled()
       ? ("on (HMAC-SHA256, key " + d.auth.key_file + "): unsigned datagrams are rejected").c_str()

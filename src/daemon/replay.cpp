@@ -162,13 +162,8 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
     res.exit_code = kExitConfig;
     return res;
   }
-  // Under trajectory.feasibility: rescale the daemon runs a slower schedule: the same one here.
-  if (config.trajectory.feasibility == FeasibilityPolicy::kRescale) {
-    FeasibilityReport feasibility;
-    RescaleReport rescale;
-    prepare_reference(&traj, config.platform, config.ocp, config.trajectory.feasibility,
-                      &feasibility, &rescale, &error);  // never refuses under rescale
-  }
+  // The daemon's schedule (rescaled, ends retimed): the same one here.
+  follow_reference(&traj, config.platform, config.ocp, config.trajectory);
   const DaemonParams& d = config.daemon;
   DaemonCore core(config.platform, config.ocp, config.solver, config.estimator, safety_params(config),
                   *traj);
