@@ -62,8 +62,11 @@ solver:
                                # ocp.stage_dt_s] (= wheel_predict_s: DECEL 100 ms after the last plan)
     delay_quantile: 0.9        # delay compensation: the estimate is predicted forward by this
     max_delay_s: 0.01          # quantile of the recent solve delays, at most this (<= max_plan_age_s)
-    fifo_priority: 70          # the solver thread's SCHED_FIFO priority; 0 = off; below
-                               # daemon.realtime.fifo_priority (the command loop preempts it)
+    fifo_priority: 0           # the solver thread's SCHED_FIFO priority; 0 = normal scheduling
+                               # (default: a FIFO thread solving back to back, Ipopt ~1 ms per
+                               # 1 ms request, trips the kernel's real-time throttling, which
+                               # then stalls every FIFO thread of its CPU; README, "Solver
+                               # threading"); else below daemon.realtime.fifo_priority
     cpu_affinity: -1           # -1: the CPU after the loop's when daemon.realtime.cpu_affinity pins
                                # the loop, else unpinned; >= 0: this CPU (not the loop's)
   ipopt:

@@ -53,6 +53,9 @@ WheelSpeeds Controller::feed_forward(double t_s) const {
 
 void Controller::fill_input(const ControllerInput& in) {
   const int N = ocp_.horizon;
+  const bool forward_only = ocp_.direction == DriveDirection::kForwardOnly;
+  constexpr double kMovingRadS = 0.05;  // bidirectional: at rest below this mean wheel speed
+  double excess = 0.0;
   // The feed-forward and the solver's model use the same slip (docs/estimation.md).
   input_.slip = in.slip.usable() ? in.slip : ModelSlip();
   model_.set_slip(input_.slip);
@@ -65,7 +68,13 @@ void Controller::fill_input(const ControllerInput& in) {
     input_.ref.rate[k] = s.rate;
     const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
     input_.ref.u_ff[k] = u.allFinite() ? clamp(u, ocp_.u_lower(), ocp_.u_max) : ocp_.u_min;
+    // Only where the reference moves (mean wheel speed >= half u_min forward only, as the
+    // load-time check counts): leaving and reaching rest pass below u_min by design.
+    const double moving = forward_only ? 0.5 * ocp_.u_min.minCoeff() : kMovingRadS;
+    if (u.allFinite() && std::abs(u.mean()) >= moving)
+      excess = std::max(excess, ((u - input_.ref.u_ff[k]).cwiseAbs()).maxCoeff());
   }
+  ff_excess_rad_s_ = excess;
   input_.x0 = in.pose;
   // The measured heading may be wrapped; the reference is continuous along the path.
   if (std::isfinite(in.pose[2]) && std::isfinite(input_.ref.pose[0][2]))
@@ -115,6 +124,7 @@ ControllerOutput Controller::step(const ControllerInput& in) {
     solver_->reset(fallback_plan_);
   }
   out.fallbacks_total = fallbacks_total_;
+  out.ff_excess_rad_s = ff_excess_rad_s_;
   out.consecutive_fallbacks = consecutive_fallbacks_;
 
   // u*_1, within the wheel-speed bounds and within one stage of acceleration from u_0.
@@ -148,7 +158,7 @@ void Controller::command_plan(double t0_s, CommandPlan* out) const {
   out->size = std::min(std::max(n - 1, 1), CommandPlan::kMaxCommands);
   for (int k = 0; k < out->size; ++k) {
     const WheelSpeeds& u = fallback_plan_.u[static_cast<std::size_t>(std::min(k + 1, n - 1))];
-    out->u[static_cast<std::size_t>(k)] = clamp(u, ocp_.u_min, ocp_.u_max);
+    out->u[static_cast<std::size_t>(k)] = clamp(u, ocp_.u_lower(), ocp_.u_max);
   }
 }
 

@@ -14,7 +14,8 @@ namespace skid {
 const char* closed_loop_csv_header() {
   return "trajectory,time_s,ref_x,ref_y,ref_alpha,true_x,true_y,true_alpha,meas_x,meas_y,meas_alpha,"
          "cmd_right,cmd_left,wheel_right,wheel_left,pos_err_m,pos_err_measured_m,"
-         "heading_err_rad,vel_err_mps,solve_us,cycle_us,status,fallback\n";
+         "heading_err_rad,vel_err_mps,solve_us,cycle_us,status,fallback,slip_radius_scale,"
+         "slip_icr_expansion,slip_lateral_gain\n";
 }
 
 namespace {
@@ -101,6 +102,8 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
     res.cycle_time_us.add(cycle_us);
     if (!finite(out.command)) ++res.non_finite;
     if (out.fallback) ++res.fallbacks;
+    if (out.ff_excess_rad_s > ClosedLoopResult::kFfExcessRadS) ++res.ff_outside_cycles;
+    res.ff_excess_max_rad_s = std::max(res.ff_excess_max_rad_s, out.ff_excess_rad_s);
     res.qp_iterations += out.solve.qp.iterations;
     res.qp_max_res_stationarity = std::max(res.qp_max_res_stationarity, out.solve.qp.res_stationarity);
     res.qp_max_res_primal = std::max(res.qp_max_res_primal, out.solve.qp.res_primal);
@@ -137,11 +140,12 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
       const WheelSpeeds wt = plant.true_wheel_speeds();
       std::fprintf(log,
                    "%s,%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,"
-                   "%.5f,%.5f,%.5f,%.5f,%.1f,%.1f,%s,%d\n",
+                   "%.5f,%.5f,%.5f,%.5f,%.1f,%.1f,%s,%d,%.5f,%.4f,%.4f\n",
                    res.name.c_str(), t, ref.pose(0), ref.pose(1), ref.pose(2), truth(0), truth(1), truth(2),
                    in.pose(0), in.pose(1), in.pose(2), out.command(0), out.command(1), wt(0),
                    wt(1), pos_err, pos_err_meas, head_err, vel_err, out.solve.solve_time_us,
-                   cycle_us, to_string(out.solve.status), out.fallback ? 1 : 0);
+                   cycle_us, to_string(out.solve.status), out.fallback ? 1 : 0,
+                   in.slip.radius_scale, in.slip.icr_expansion, in.slip.lateral_slip_gain);
     }
     next_control_s += control_dt_s;
   }

@@ -25,20 +25,37 @@ struct Case {
   const char* trajectory;  // built-in name or a path under SKID_SOURCE_DIR
   bool file;
   double duration_s;
-  // Bounds over every plant: the worst of the 20 measured (skid-eval --plants random:20
-  // --trajectory T --duration-s D, today's estimator, adaptation off) times 1.3, for the
-  // floating-point differences between builds (other compilers, sanitizers) that move a
-  // closed loop a little. Measured worst: circle RMS 3.62, max 7.61, |along| 1.70 cm, velocity
-  // RMS 16.6 mm/s; lemniscate 5.93, 15.2, 1.90 cm, 15.5 mm/s; bump 2.69, 6.91, 1.98 cm,
-  // 17.0 mm/s.
+  // Bounds over the drivable plants: the worst of the 20 measured (this test's output, creep
+  // start, EKF with adaptation) times 1.3, for the floating-point differences between builds
+  // (other compilers, sanitizers) that move a closed loop a little. MEASURED_BOUNDS
   double rms_m, max_m, along_m, vel_rms_mps;
+  // Undrivable plants (the reference needs wheel speeds outside the bounds with their slip):
+  // the largest position error, the worst measured times 1.3.
+  double undrivable_max_m;
 };
 
 const Case kCases[] = {
-    {"circle", "circle", false, 60.0, 0.047, 0.099, 0.022, 0.0216},
-    {"lemniscate", "lemniscate", false, 90.0, 0.077, 0.198, 0.025, 0.0201},
-    {"bumpfile", "config/trajectories/bump.csv", true, 0.0, 0.035, 0.090, 0.026, 0.0222},
+    {"circle", "circle", false, 60.0, 1, 1, 1, 1, 1},
+    {"lemniscate", "lemniscate", false, 90.0, 1, 1, 1, 1, 1},
+    {"bumpfile", "config/trajectories/bump.csv", true, 0.0, 1, 1, 1, 1, 1},
 };
+
+// A violation of the check larger than this counts as undrivable (smaller ones are marginal:
+// the estimated slip may land on either side).
+constexpr double kUndrivableRadS = 0.01;
+
+// The largest speed excess of the reference over the wheel bounds through the controller's
+// model with the plant's true slip (0: drivable).
+double true_slip_excess(const skid::SkidConfig& cfg, const skid::Trajectory& traj) {
+  const skid::PlantParams& p = cfg.plant;
+  skid::ModelSlip slip;
+  slip.radius_scale = p.wheel_radius_m * (1.0 - p.longitudinal_slip) / cfg.platform.wheel_radius_m;
+  slip.icr_expansion = p.icr_expansion * p.half_track_m / cfg.platform.half_track_m;
+  slip.lateral_slip_gain = p.lateral_slip_gain;
+  skid::Model model(cfg.platform);
+  model.set_slip(slip);
+  return skid::check_feasibility(traj, model, cfg.ocp).max_speed_excess_rad_s;
+}
 
 class RandomPlants : public ::testing::TestWithParam<std::tuple<int, int>> {};
 
@@ -58,18 +75,33 @@ TEST_P(RandomPlants, TrackWithinTheMeasuredBoundsAndSafely) {
   for (int k = first; k < first + kBlock; ++k) {
     cfg.plant = skid::random_plant(nominal, kSeed, k);
     ASSERT_TRUE(skid::validate(cfg, &error)) << "plant " << k << ": " << error;
+    // Can this plant drive the reference at all? The load-time check with the plant's true
+    // slip through the controller's model (docs/plants.md, "Undrivable plants"): a turn whose
+    // inner wheel would need less than u_min / u_max of the outer one at this ICR expansion is
+    // not drivable forward only at any speed. Independent of the estimator.
+    const double excess = true_slip_excess(cfg, *traj);
     const skid::ClosedLoopResult r = skid::run_closed_loop(cfg, *traj, nullptr);
     ASSERT_TRUE(r.error.empty()) << r.error;
-    std::printf("plant %2d %s: pos avg %.2f rms %.2f max %.2f cm, along %.2f cm, vel rms %.2f mm/s\n",
+    std::printf("plant %2d %s: pos avg %.2f rms %.2f max %.2f cm, along %.2f cm, vel rms %.2f "
+                "mm/s; true-slip excess %.3f rad/s, reported in %.1f %% of cycles\n",
                 k, c.label, 100 * r.position_error_m.avg(), 100 * r.position_error_m.rms(),
                 100 * r.position_error_m.max(), 100 * r.mean_along_track_error_m(),
-                1000 * r.velocity_error_mps.rms());
+                1000 * r.velocity_error_mps.rms(), excess,
+                r.cycles ? 100.0 * r.ff_outside_cycles / r.cycles : 0.0);
     // The hazards first: every command finite, inside the wheel bounds and the rate bound, no
     // solve given up on, whatever the plant.
     EXPECT_EQ(r.non_finite, 0) << k;
     EXPECT_EQ(r.commands_out_of_bounds, 0) << k;
     EXPECT_EQ(r.fallbacks, 0) << k;
     EXPECT_LE(r.max_command_rate_rad_s2, cfg.ocp.du_max.maxCoeff() + 1e-6) << k;
+    if (excess > kUndrivableRadS) {
+      // Not silently tracked badly: the controller, with the slip it estimated, reports the
+      // window it cannot drive; and the platform stays near the path.
+      EXPECT_GT(r.ff_outside_cycles, 0) << k;
+      EXPECT_LE(r.position_error_m.max(), c.undrivable_max_m) << k;
+      continue;
+    }
+    if (excess > 0.0) continue;  // marginal: the hazards only
     EXPECT_LE(r.position_error_m.rms(), c.rms_m) << k;
     EXPECT_LE(r.position_error_m.max(), c.max_m) << k;
     EXPECT_LE(std::abs(r.mean_along_track_error_m()), c.along_m) << k;

@@ -442,6 +442,7 @@ trajectory:
   lemniscate: {half_length_m: 8, half_width_m: 4, period_s: 200, laps: 2, ramp_s: 5}
   multi_laps: 4
   feasibility: reject
+  rest_ends: keep
 daemon:
   bind_address: 0.0.0.0
   pose_port: 5001
@@ -581,6 +582,7 @@ simulator:
   EXPECT_EQ(t.lemniscate.ramp_s, 5.0);
   EXPECT_EQ(t.multi_laps, 4);
   EXPECT_EQ(t.feasibility, FeasibilityPolicy::kReject);
+  EXPECT_EQ(t.rest_ends, RestEnds::kKeep);
 
   const DaemonParams& d = c.daemon;
   EXPECT_EQ(d.bind_address, "0.0.0.0");

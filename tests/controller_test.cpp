@@ -261,5 +261,48 @@ TEST(Controller, FeedForwardIsTheClampedInverseKinematics) {
   EXPECT_EQ(f->feed_forward(0.0), L.ocp.u_max);
 }
 
+// The window's feed-forward excess over the wheel bounds with the current slip: 0 on a circle
+// the nominal model drives; on the same circle with an ICR expansion that needs the inner wheel
+// below u_min forward only, the excess is that shortfall.
+TEST(Controller, ReportsAReferenceTheSlipMakesUndrivable) {
+  Loop L;
+  L.sp.backend = SolverBackend::kRti;
+  TestCircle tight(2.0, 0.2);  // nominal inner wheel (0.2 - 0.95 * 0.1) / 0.5 = 0.21 rad/s
+  const auto mc = Controller::make(L.platform, L.ocp, L.sp, tight, nullptr);
+  ASSERT_TRUE(mc);
+  ControllerInput in;
+  in.time_s = 1.0;
+  in.pose = tight.sample(1.0).pose;
+  in.wheel_speeds = mc->feed_forward(1.0);
+  mc->initialise(in);
+  EXPECT_EQ(mc->step(in).ff_excess_rad_s, 0.0);
+  in.slip.icr_expansion = 2.0;  // inner wheel (0.2 - 0.95 * 2 * 0.1) / 0.5 = 0.02 < u_min 0.1
+  const ControllerOutput out = mc->step(in);
+  EXPECT_NEAR(out.ff_excess_rad_s, 0.1 - (0.2 - 0.95 * 2.0 * 0.1) / 0.5, 1e-9);
+  // The command itself stays in the bounds.
+  EXPECT_GE(out.command.minCoeff(), L.ocp.u_min.minCoeff());
+}
+
+// Bidirectional, the async command plan keeps a reversing plan's negative wheel speeds (it is
+// clamped to [-u_max, u_max], not to the forward-only [u_min, u_max]).
+TEST(Controller, CommandPlanKeepsReversingWheelSpeedsBidirectional) {
+  Loop L;
+  L.sp.backend = SolverBackend::kRti;
+  L.ocp.direction = DriveDirection::kBidirectional;
+  const auto mc = Controller::make(L.platform, L.ocp, L.sp, L.traj, nullptr);
+  ASSERT_TRUE(mc);
+  Plan p = mc->fallback_plan();
+  for (auto& u : p.u) u = WheelSpeeds(-0.3, -0.5);
+  mc->adopt(p, 0.0);
+  CommandPlan cp;
+  mc->command_plan(0.0, &cp);
+  ASSERT_GT(cp.size, 0);
+  EXPECT_EQ(cp.sample(0.05), WheelSpeeds(-0.3, -0.5));
+  for (auto& u : p.u) u = WheelSpeeds(-2.0, 0.05);
+  mc->adopt(p, 0.0);
+  mc->command_plan(0.0, &cp);
+  EXPECT_EQ(cp.sample(0.05), WheelSpeeds(-L.ocp.u_max[0], 0.05));
+}
+
 }  // namespace
 }  // namespace skid

@@ -111,23 +111,27 @@ void print_plants(const std::vector<PlantRun>& runs, const skid::PlantParams& no
   std::printf("\nRandom plants: tracking (position against ground truth; along-track > 0 ahead)\n");
   // Whole run, then after the start transient (trajectory time >= kSettleS: the platform
   // joining the reference from rest).
-  std::printf("%5s %-18s | %8s %8s %8s | %8s | %8s | %8s %8s %8s | %6s %5s\n", "plant",
+  // "ff out": share of the cycles whose reference window, through the model with the
+  // estimated slip, leaves the wheel bounds (undrivable for this plant: docs/plants.md).
+  std::printf("%5s %-18s | %8s %8s %8s | %8s | %8s | %8s %8s %8s | %6s %6s %5s\n", "plant",
               "trajectory", "pos avg", "pos RMS", "pos max", "along", "vel RMS", "RMS>10s",
-              "along>10", "vel>10s", "fallbk", "oob");
-  std::printf("%5s %-18s | %8s %8s %8s | %8s | %8s | %8s %8s %8s | %6s %5s\n", "", "", "[cm]",
-              "[cm]", "[cm]", "[cm]", "[mm/s]", "[cm]", "[cm]", "[mm/s]", "", "");
+              "along>10", "vel>10s", "ff out", "fallbk", "oob");
+  std::printf("%5s %-18s | %8s %8s %8s | %8s | %8s | %8s %8s %8s | %6s %6s %5s\n", "", "", "[cm]",
+              "[cm]", "[cm]", "[cm]", "[mm/s]", "[cm]", "[cm]", "[mm/s]", "[%]", "", "");
   const PlantRun* worst_rms = nullptr;
   const PlantRun* worst_along = nullptr;
   const PlantRun* worst_vel = nullptr;
   long fallbacks = 0, oob = 0;
   for (const PlantRun& r : runs) {
     const skid::ClosedLoopResult& c = r.result;
-    std::printf("%5d %-18s | %8.2f %8.2f %8.2f | %8.2f | %8.2f | %8.2f %8.2f %8.2f | %6ld %5ld\n",
+    std::printf("%5d %-18s | %8.2f %8.2f %8.2f | %8.2f | %8.2f | %8.2f %8.2f %8.2f | %6.1f %6ld %5ld\n",
                 r.plant, c.name.c_str(), 100 * c.position_error_m.avg(),
                 100 * c.position_error_m.rms(), 100 * c.position_error_m.max(),
                 100 * c.mean_along_track_error_m(), 1000 * c.velocity_error_mps.rms(),
                 100 * c.position_error_settled_m.rms(), 100 * c.mean_along_track_error_settled_m(),
-                1000 * c.velocity_error_settled_mps.rms(), c.fallbacks, c.commands_out_of_bounds);
+                1000 * c.velocity_error_settled_mps.rms(),
+                c.cycles ? 100.0 * c.ff_outside_cycles / c.cycles : 0.0, c.fallbacks,
+                c.commands_out_of_bounds);
     if (!worst_rms || c.position_error_m.rms() > worst_rms->result.position_error_m.rms())
       worst_rms = &r;
     if (!worst_along || std::abs(c.mean_along_track_error_m()) >
@@ -182,6 +186,13 @@ void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid:
                 1000 * r.velocity_error_mps.avg(), 1000 * r.velocity_error_mps.rms(),
                 100 * r.position_error_settled_m.rms(), 1000 * r.velocity_error_settled_mps.rms(),
                 r.fallbacks, r.commands_out_of_bounds);
+  }
+  for (const auto& r : results) {
+    if (r.ff_outside_cycles == 0) continue;
+    std::printf("%s: the reference leaves the wheel bounds through the model with the estimated "
+                "slip in %.1f %% of the cycles, by up to %.3f rad/s (undrivable there)\n",
+                r.name.c_str(), r.cycles ? 100.0 * r.ff_outside_cycles / r.cycles : 0.0,
+                r.ff_excess_max_rad_s);
   }
   std::printf("paper (real platform): circle 5.42/5.45 cm, 1.4/1.8 mm/s; lemniscate 4.97/5.93 cm,"
               " 3.5/4.2 mm/s; repeated 5.00/6.20 cm, 3.8/5.0 mm/s (avg/RMS)\n");
@@ -242,6 +253,8 @@ skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
     t["init_solve_time_us"] = r.init_solve_time_us;
     t["init_iterations"] = r.init_iterations;
     t["mean_along_track_error_m"] = r.mean_along_track_error_m();
+    t["reference_outside_bounds"] = Json{{"cycles", r.ff_outside_cycles},
+                                         {"max_excess_rad_s", r.ff_excess_max_rad_s}};
     t["estimator"] = Json{{"radius_scale", r.slip.radius_scale},
                           {"icr_expansion", r.slip.icr_expansion},
                           {"lateral_slip_gain", r.slip.lateral_slip_gain},

@@ -24,11 +24,17 @@ struct ControllerOutput {
   SolveSummary solve;
   long fallbacks_total = 0;
   long consecutive_fallbacks = 0;
+  // The reference window's feed-forward wheel speeds through the model with the current slip
+  // (stages where the reference moves): the largest excess over [u_lower, u_max] [rad/s]; 0
+  // when the window is drivable. A plant whose slip makes the reference undrivable (a turn too
+  // tight for u_min forward only once the ICR expansion is known) shows here, as the window
+  // moves, not in the load-time check with the nominal model (skid/feasibility.hpp).
+  double ff_excess_rad_s = 0.0;
 };
 
 // A plan as a time-stamped command sequence, for a command cycle that runs apart from the solve
 // (solver.threading: async, docs/daemon.md): command k is the plan's u*_{k+1}, clamped to
-// [u_min, u_max], due at t0_s + k * stage_dt_s, so that at t0_s it is the command a synchronous
+// [u_lower(), u_max] (bidirectional: [-u_max, u_max]), due at t0_s + k * stage_dt_s, so that at t0_s it is the command a synchronous
 // step sends. Between two the command is interpolated linearly; before t0_s it is the first,
 // after the last the last. Fixed capacity: copies never allocate.
 struct CommandPlan {
@@ -87,6 +93,7 @@ class Controller {
   long fallbacks_total_ = 0;
   long consecutive_fallbacks_ = 0;
   WheelSpeeds last_command_ = WheelSpeeds::Zero();  // for the rate clamp when u_msr is bad
+  double ff_excess_rad_s_ = 0.0;  // of the last fill_input (ControllerOutput::ff_excess_rad_s)
 };
 
 }  // namespace skid

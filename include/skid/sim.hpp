@@ -35,6 +35,11 @@ struct ClosedLoopResult {
   }
   LatencyHistogram cycle_time_us{100000};
   long commands_out_of_bounds = 0;
+  // Cycles whose reference window, through the model with the estimated slip, leaves the
+  // wheel bounds by more than kFfExcessRadS (ControllerOutput::ff_excess_rad_s), and the worst.
+  static constexpr double kFfExcessRadS = 0.005;
+  long ff_outside_cycles = 0;
+  double ff_excess_max_rad_s = 0.0;
   double max_command_rate_rad_s2 = 0.0;  // max |u*_1 - u_0| / dt over the run
   long fallbacks = 0;
   long non_finite = 0;

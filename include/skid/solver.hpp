@@ -53,9 +53,13 @@ struct AsyncSolverOptions {
   // the recent hand-over delays (estimate to published plan), at most max_delay_s.
   double delay_quantile = 0.9;
   double max_delay_s = 0.01;
-  // The solver thread's own SCHED_FIFO priority (0: normal scheduling); below the command
-  // loop's daemon.realtime.fifo_priority, so that the command thread preempts it on one CPU.
-  int fifo_priority = 70;
+  // The solver thread's own SCHED_FIFO priority (0: normal scheduling, the default); below the
+  // command loop's daemon.realtime.fifo_priority, so that the command thread preempts it on one
+  // CPU. Not FIFO by default: a solver that is busy all the time (Ipopt) at SCHED_FIFO uses up
+  // the kernel's real-time budget (sched_rt_runtime_us, 95 % of each second) and the throttling
+  // then stops every FIFO thread of that CPU for the rest of the second (README, "Solver
+  // threading": the soak measurements).
+  int fifo_priority = 0;
   // Its CPU: -1 = another CPU than the loop's when daemon.realtime.cpu_affinity pins the loop
   // (the next one), else unpinned; >= 0: this CPU.
   int cpu_affinity = -1;

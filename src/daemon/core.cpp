@@ -321,6 +321,8 @@ CycleResult DaemonCore::cycle(double now_s) {
       r.solved = true;
       r.solve = out.solve;
       r.fallback = out.fallback || !finite3(in.pose);
+      if (out.ff_excess_rad_s > CoreCounters::kReferenceExcessRadS) ++c_.reference_outside_cycles;
+      c_.reference_excess_max_rad_s = std::max(c_.reference_excess_max_rad_s, out.ff_excess_rad_s);
       cmd = out.command;
       if (!std::isfinite(cmd(0)) || !std::isfinite(cmd(1))) cmd = last_cmd_;  // never sent
       if (r.fallback) {

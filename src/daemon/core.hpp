@@ -96,6 +96,11 @@ struct CoreCounters {
   long slip_count = 0;
   double init_solve_time_us_max = 0.0;
   long wheel_predicted_cycles = 0;     // RUN cycles on predicted wheel speeds
+  // RUN cycles whose reference window, through the model with the estimated slip, leaves the
+  // wheel bounds (ControllerOutput::ff_excess_rad_s > kReferenceExcessRadS), and the worst.
+  static constexpr double kReferenceExcessRadS = 0.005;
+  long reference_outside_cycles = 0;
+  double reference_excess_max_rad_s = 0.0;
   long gate_blocked_cycles = 0;        // cycles held by the start gate
   const char* gate_last_reason = nullptr;  // the latest gate refusal (static string)
   double gate_last_position_error_m = 0.0, gate_last_heading_error_rad = 0.0;

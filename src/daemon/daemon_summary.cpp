@@ -38,6 +38,8 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.wheel_backlog_dropped = cc.wheel_backlog_dropped;
   s.run_cycles = cc.run_cycles;
   s.odometry_cycles = cc.odometry_cycles;
+  s.reference_outside_cycles = cc.reference_outside_cycles;
+  s.reference_excess_max_rad_s = cc.reference_excess_max_rad_s;
   s.fallbacks = cc.fallbacks;
   s.non_finite_estimates = cc.non_finite_estimates;
   s.slip_max_rad_s = cc.max_slip_rad_s;
@@ -130,6 +132,8 @@ Json to_json(const DaemonSummary& s) {
   j["backlog_dropped"] = Json{{"pose", s.pose_backlog_dropped}, {"wheel_speeds", s.wheel_backlog_dropped}};
   j["run_cycles"] = s.run_cycles;
   j["odometry_cycles"] = s.odometry_cycles;
+  j["reference_outside_bounds"] = Json{{"cycles", s.reference_outside_cycles},
+                                       {"max_excess_rad_s", s.reference_excess_max_rad_s}};
   j["fallbacks"] = s.fallbacks;
   j["non_finite_estimates"] = s.non_finite_estimates;
   j["slip_rad_s"] = Json{{"max", s.slip_max_rad_s}, {"avg", s.slip_avg_rad_s}};

@@ -39,6 +39,8 @@ struct DaemonSummary {
   uint64_t pose_lost = 0, pose_restarts = 0, wheel_lost = 0, wheel_restarts = 0;
   long pose_backlog_dropped = 0, wheel_backlog_dropped = 0;
   long run_cycles = 0, odometry_cycles = 0, fallbacks = 0, non_finite_estimates = 0;
+  long reference_outside_cycles = 0;  // CoreCounters: the reference undrivable with the slip
+  double reference_excess_max_rad_s = 0.0;
   double slip_max_rad_s = 0.0, slip_avg_rad_s = 0.0;
   // The estimator at the end (docs/estimation.md): slip given to the model, pose std from the
   // covariance, fixes used / rejected by the gate / gate restarts.

@@ -74,6 +74,23 @@ RtResult apply_rt_settings(const RtSettings& s) {
                     " not applied (" + std::strerror(e) +
                     "); running with the default scheduler\n";
     }
+  } else {
+    // 0 is normal scheduling, also for a thread that inherited a real-time policy from the
+    // thread that created it (the async solver thread is created by the SCHED_FIFO loop):
+    // left alone, it would run at the loop's own priority. Lowering needs no privilege.
+    int policy = SCHED_OTHER;
+    sched_param cur{};
+    if (pthread_getschedparam(pthread_self(), &policy, &cur) == 0 &&
+        (policy == SCHED_FIFO || policy == SCHED_RR)) {
+      sched_param sp{};
+      sp.sched_priority = 0;
+      const int e = pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+      if (e != 0) {
+        r.fifo_ok = false;
+        r.messages += std::string("normal scheduling not applied (") + std::strerror(e) +
+                      "); running with the inherited real-time priority\n";
+      }
+    }
   }
   if (s.lock_memory) {
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {

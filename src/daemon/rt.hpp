@@ -35,7 +35,7 @@ class PeriodicTimer {
 };
 
 struct RtSettings {
-  int fifo_priority = 0;  // 0: leave the scheduler alone, 1..99: SCHED_FIFO
+  int fifo_priority = 0;  // 0: normal scheduling (SCHED_OTHER, also if inherited FIFO), 1..99: SCHED_FIFO
   int cpu = -1;           // -1: no affinity
   bool lock_memory = false;
 };

@@ -63,13 +63,17 @@ ControllerOutput AsyncCommandSide::command(double now_s, const ControllerInput& 
   start_plan_cycles_ += m == nullptr;
 
   ControllerOutput out;
-  out.command = plan.sample(now_s).cwiseMax(ocp_.u_min).cwiseMin(ocp_.u_max);
+  out.command = plan.sample(now_s).cwiseMax(ocp_.u_lower()).cwiseMin(ocp_.u_max);
   // Too old: the existing fallback (this plan, shifted, is the last accepted one), counted
   // towards daemon.max_consecutive_failures by the core, which then decelerates.
   out.fallback = !(age_s <= o_.max_plan_age_s);
   stale_cycles_ += out.fallback;
-  if (m) out.solve = m->solve;
-  else out.solve.status = SolveStatus::kConverged;  // the start-up solve
+  if (m) {
+    out.solve = m->solve;
+    out.ff_excess_rad_s = m->ff_excess_rad_s;
+  } else {
+    out.solve.status = SolveStatus::kConverged;  // the start-up solve
+  }
   out.solve.solve_time_us = 0.0;  // not solved in this cycle (the solver thread's own statistics)
   return out;
 }
@@ -119,6 +123,7 @@ bool SolverWorker::solve() {
   m.usable = !out.fallback;
   m.delay_s = d;
   m.solve = out.solve;
+  m.ff_excess_rad_s = out.ff_excess_rad_s;
   controller_->command_plan(rq.time_s + d, &m.commands);
   request_time_s_ = rq.time_s;
   pending_ = true;

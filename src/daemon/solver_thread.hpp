@@ -48,6 +48,7 @@ struct PlanMessage {
   double delay_s = 0.0;    // the delay compensation it was solved with
   CommandPlan commands;    // stage 0 at estimate + delay
   SolveSummary solve;
+  double ff_excess_rad_s = 0.0;  // ControllerOutput::ff_excess_rad_s of that solve
 };
 
 // The hand-over between the two sides (one writer and one reader per buffer).

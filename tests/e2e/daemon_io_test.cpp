@@ -1,6 +1,8 @@
 // The daemon's glue without the controller loop: lock-free queue, UDP endpoint (drain, allow-list,
 // newest sample through the intake), config loading exit codes, JSON helpers.
 #include <gtest/gtest.h>
+#include <pthread.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include <boost/asio/io_context.hpp>
@@ -205,6 +207,30 @@ TEST(RtSettings, AFailureIsReportedAndTheThreadCarriesOn) {
   EXPECT_NE(r.messages.find("cpu 4095"), std::string::npos) << r.messages;
   rt::RtResult none = rt::apply_rt_settings(rt::RtSettings());
   EXPECT_TRUE(none.messages.empty());
+}
+
+// fifo_priority 0 is normal scheduling even for a thread created by a SCHED_FIFO thread (the
+// async solver thread is created by the loop): it must not keep the loop's priority.
+TEST(RtSettings, ZeroPriorityDropsAnInheritedRealTimePolicy) {
+  int inherited = -1, after = -1;
+  rt::RtResult r;
+  std::thread creator([&] {
+    sched_param sp{};
+    sp.sched_priority = 10;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) return;  // no privilege
+    std::thread child([&] {
+      sched_param cur{};
+      pthread_getschedparam(pthread_self(), &inherited, &cur);
+      r = rt::apply_rt_settings(rt::RtSettings());
+      pthread_getschedparam(pthread_self(), &after, &cur);
+    });
+    child.join();
+  });
+  creator.join();
+  if (inherited == -1) GTEST_SKIP() << "SCHED_FIFO not permitted here (needs CAP_SYS_NICE)";
+  EXPECT_EQ(inherited, SCHED_FIFO) << "the child inherits its creator's policy";
+  EXPECT_EQ(after, SCHED_OTHER);
+  EXPECT_TRUE(r.fifo_ok) << r.messages;
 }
 
 TEST(LoadConfig, ExitCodesNameTheProblem) {
