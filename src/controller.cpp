@@ -69,10 +69,21 @@ void Controller::fill_input(const ControllerInput& in) {
     const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
     input_.ref.u_ff[k] = u.allFinite() ? clamp(u, ocp_.u_lower(), ocp_.u_max) : ocp_.u_min;
     // Only where the reference moves (mean wheel speed >= half u_min forward only, as the
-    // load-time check counts): leaving and reaching rest pass below u_min by design.
+    // load-time check counts), and forward only, u_min only where no speed reaches it (the
+    // slower wheel below u_min / u_max of the faster: a turn too tight): leaving and reaching
+    // rest pass below u_min by design.
     const double moving = forward_only ? 0.5 * ocp_.u_min.minCoeff() : kMovingRadS;
-    if (u.allFinite() && std::abs(u.mean()) >= moving)
-      excess = std::max(excess, ((u - input_.ref.u_ff[k]).cwiseAbs()).maxCoeff());
+    if (u.allFinite() && std::abs(u.mean()) >= moving) {
+      double e = (u - ocp_.u_max).cwiseMax(0.0).maxCoeff();
+      if (!forward_only) {
+        e = std::max(e, (ocp_.u_lower() - u).cwiseMax(0.0).maxCoeff());
+      } else if (u.maxCoeff() > 0.0) {
+        e = std::max(e, ocp_.u_min.maxCoeff() - u.minCoeff() * ocp_.u_max.minCoeff() / u.maxCoeff());
+      } else {
+        e = std::max(e, ocp_.u_min.maxCoeff() - u.minCoeff());  // a reverse leg
+      }
+      excess = std::max(excess, e);
+    }
   }
   ff_excess_rad_s_ = excess;
   input_.x0 = in.pose;
