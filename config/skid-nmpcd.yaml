@@ -133,7 +133,10 @@ daemon:
                                # DECEL until wheel_timeout_s, then STOP; >= wheel_timeout_s: no DECEL
   start:                       # RUN only near the reference it joins (first start, recovery, restart)
     max_position_error_m: 0.5  # else HOLD with reason start_position_error and the distance
-    max_heading_error_rad: 0.35  # (20 deg) else HOLD with reason start_heading_error
+    max_heading_error_rad: 0.35  # (20 deg) else HOLD with reason start_heading_error; with
+                               # drive.direction forward_only only: bidirectional turns in place
+                               # to align, so only the position limit applies there
+                               # (docs/drive_direction.md)
     join: beginning            # beginning: the trajectory time it starts from (0, or the paused
                                # time after a recovery); nearest: the reference time closest to the
                                # platform (whole trajectory first, then only forward)

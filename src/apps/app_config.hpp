@@ -50,7 +50,7 @@ struct EnumNames<StartJoin> {
 };
 struct StartParams {
   double max_position_error_m = 0.5;    // RUN only this close to the reference it joins
-  double max_heading_error_rad = 0.35;  // ... and with this heading error at most (20 deg)
+  double max_heading_error_rad = 0.35;  // ... and this heading error (20 deg; forward_only only)
   StartJoin join = StartJoin::kBeginning;
 };
 

@@ -41,6 +41,7 @@ struct Event {
   bool send_fault = false;   // max_send_failures in a row happened (latched)
   double error_m = 0.0;      // tracking error (position) of the newest cycle
   double stall_s = 0.0;      // kStall: time between the two cycle starts
+  GateHold gate;             // kStatus: the start gate's current (open) or latest hold
 };
 using EventQueue = SpscQueue<Event, 1024>;
 

@@ -53,6 +53,7 @@ DaemonCore::DaemonCore(const PlatformParams& platform, const OcpParams& ocp,
       estimator_(platform, estimator),
       controller_(Controller::make(platform, ocp, solver, trajectory, &error_)) {
   changes_.reserve(4096);
+  gate_holds_.reserve(256);
   if (p_.start.join == StartJoin::kNearest) {
     const long n = static_cast<long>(std::floor(traj_.duration_s() / kJoinStep_s)) + 1;
     join_table_.reserve(static_cast<size_t>(std::max(1L, n)));
@@ -82,9 +83,10 @@ bool DaemonCore::gate_passes(double now_s, CycleResult* r) {
   const Pose ref = traj_.sample(t_join).pose;
   const double pos_err = std::hypot(pose(0) - ref(0), pose(1) - ref(1));
   const double head_err = std::abs(wrapped(pose(2) - ref(2)));
+  const bool forward_only = ocp_.direction == DriveDirection::kForwardOnly;
   const char* reason = nullptr;
   if (!(pos_err <= p_.start.max_position_error_m)) reason = "start_position_error";
-  else if (!(head_err <= p_.start.max_heading_error_rad)) reason = "start_heading_error";
+  else if (forward_only && !(head_err <= p_.start.max_heading_error_rad)) reason = "start_heading_error";
   r->gate_position_error_m = pos_err;
   r->gate_heading_error_rad = head_err;
   r->gate_join_time_s = t_join;
@@ -94,10 +96,43 @@ bool DaemonCore::gate_passes(double now_s, CycleResult* r) {
     c_.gate_last_reason = reason;
     c_.gate_last_position_error_m = pos_err;
     c_.gate_last_heading_error_rad = head_err;
+    if (!gate_.open) {
+      gate_ = GateHold{};
+      gate_.open = true;
+      gate_.start_s = now_s;
+    }
+    gate_.reason = reason;
+    gate_.end_s = now_s;
+    ++gate_.cycles;
+    gate_.position_error_m = pos_err;
+    gate_.heading_error_rad = head_err;
+    gate_.max_position_error_m = p_.start.max_position_error_m;
+    gate_.max_heading_error_rad = max_heading_error_rad();
+    gate_.join_time_s = t_join;
     return false;
   }
+  close_gate_hold(now_s, /*passed=*/true);
   traj_t_ = t_join;
   return true;
+}
+
+// Forward only, a platform far off the reference heading must loop round to align (metres off
+// the path); bidirectional it turns in place, so only the position limit applies
+// (docs/drive_direction.md).
+double DaemonCore::max_heading_error_rad() const {
+  return ocp_.direction == DriveDirection::kForwardOnly ? p_.start.max_heading_error_rad : kPi;
+}
+
+void DaemonCore::close_gate_hold(double now_s, bool passed) {
+  if (!gate_.open) return;
+  gate_.open = false;
+  gate_.passed = passed;
+  gate_.end_s = now_s;
+  c_.gate_held_s += gate_.held_s();
+  if (gate_holds_.size() < gate_holds_.capacity())
+    gate_holds_.push_back(gate_);
+  else
+    ++c_.gate_holds_dropped;
 }
 
 void DaemonCore::on_pose(double rx_time_s, double capture_time_s, const Pose& pose, uint32_t seq) {
@@ -121,6 +156,7 @@ void DaemonCore::on_wheels(double t_s, const std::array<double, 4>& w, uint32_t 
 
 void DaemonCore::request_stop(double now_s, const char* reason) {
   stop_requested_ = true;
+  close_gate_hold(now_s, /*passed=*/false);  // no gate is evaluated after a stop request
   if (state_ != State::kStop && state_ != State::kFinished) {
     CycleResult dummy;
     set_state(now_s, State::kStop, reason, &dummy);

@@ -44,6 +44,23 @@ struct ModeChange {
   double wheel_age_s = 0.0;
 };
 
+// One stretch of cycles the start gate refused (docs/safety.md, "Start gate"), from its first
+// refusal to the cycle it passed (or a stop request). Plain data: the loop copies the current one
+// into its status record, the status side formats it (docs/daemon.md, "Health").
+struct GateHold {
+  const char* reason = nullptr;  // the latest refusal's: "start_position_error" | "start_heading_error"
+  double start_s = 0.0;          // daemon clock: the first refusal
+  double end_s = 0.0;            // the latest refusal; once closed, the release or the stop request
+  bool open = false;             // the gate is holding
+  bool passed = false;           // closed by the gate passing (false: by a stop request)
+  long cycles = 0;               // refused cycles
+  double position_error_m = 0.0, heading_error_rad = 0.0;  // at the latest refusal
+  // The limits compared against; bidirectional has no heading limit (pi: any heading passes).
+  double max_position_error_m = 0.0, max_heading_error_rad = 0.0;
+  double join_time_s = 0.0;      // the trajectory time compared against
+  double held_s() const { return end_s - start_s; }
+};
+
 struct CycleResult {
   WheelSpeeds command = WheelSpeeds::Zero();
   State state = State::kWaitData;
@@ -99,6 +116,8 @@ struct CoreCounters {
   long gate_blocked_cycles = 0;        // cycles held by the start gate
   const char* gate_last_reason = nullptr;  // the latest gate refusal (static string)
   double gate_last_position_error_m = 0.0, gate_last_heading_error_rad = 0.0;
+  double gate_held_s = 0.0;            // all closed holds together
+  long gate_holds_dropped = 0;         // closed holds beyond the list's reserved capacity
   // Schedule lag (docs/safety.md, "Recovery and the trajectory clock"): daemon time since the
   // first RUN command minus the trajectory time, latest and largest; 0 before the first RUN.
   double schedule_lag_s = 0.0, schedule_lag_max_s = 0.0;
@@ -130,6 +149,11 @@ class DaemonCore {
   State state() const { return state_; }
   const CoreCounters& counters() const { return c_; }
   const std::vector<ModeChange>& mode_changes() const { return changes_; }
+  // The start gate's current hold (open) or the latest closed one; the closed holds in order.
+  const GateHold& gate_hold() const { return gate_; }
+  const std::vector<GateHold>& gate_holds() const { return gate_holds_; }
+  // The heading limit of the start gate for the drive direction (docs/safety.md, "Start gate").
+  double max_heading_error_rad() const;
   long mode_changes_dropped() const { return changes_dropped_; }
   const Controller& controller() const { return *controller_; }  // when ok()
   const Estimator& estimator() const { return estimator_; }
@@ -142,6 +166,7 @@ class DaemonCore {
   // The start gate: true when the measured pose is close enough to the reference at the join
   // time (then traj_t_ is set to it); otherwise fills r's gate fields.
   bool gate_passes(double now_s, CycleResult* r);
+  void close_gate_hold(double now_s, bool passed);
   WheelSpeeds rate_limited(const WheelSpeeds& u, const WheelSpeeds& from, double dt_s) const;
   WheelSpeeds ramp_down(double dt_s) const;
 
@@ -163,9 +188,9 @@ class DaemonCore {
   uint32_t pose_seq_ = 0, wheel_seq_ = 0;
   WheelSpeeds wheels_ = WheelSpeeds::Zero();
   WheelSpeeds last_cmd_ = WheelSpeeds::Zero();
-  bool last_sent_run_ = false;
+  bool last_sent_run_ = false;  // last_cmd_ was a RUN command: the next one is rate-limited
   // join nearest: reference positions every kJoinStep_s along the trajectory (built once).
-  std::vector<Eigen::Vector2d> join_table_;  // last_cmd_ was a RUN command: the next one is rate-limited
+  std::vector<Eigen::Vector2d> join_table_;
   double last_cycle_s_ = 0.0;
   bool first_cycle_ = true;
   double traj_t_ = 0.0;
@@ -180,6 +205,8 @@ class DaemonCore {
   CoreCounters c_;
   std::vector<ModeChange> changes_;  // reserved at construction, never grows past it
   long changes_dropped_ = 0;
+  GateHold gate_;
+  std::vector<GateHold> gate_holds_;  // reserved at construction, never grows past it
 };
 
 }  // namespace skid

@@ -6,6 +6,40 @@
 
 namespace skid {
 
+GateSummary gate_summary(const DaemonCore& core) {
+  const CoreCounters& cc = core.counters();
+  GateSummary g;
+  g.blocked_cycles = cc.gate_blocked_cycles;
+  g.held_s = cc.gate_held_s;
+  g.last_reason = cc.gate_last_reason ? cc.gate_last_reason : "";
+  g.last_position_error_m = cc.gate_last_position_error_m;
+  g.last_heading_error_rad = cc.gate_last_heading_error_rad;
+  g.holds = core.gate_holds();
+  if (core.gate_hold().open) {
+    g.holds.push_back(core.gate_hold());
+    g.held_s += core.gate_hold().held_s();
+  }
+  g.holds_dropped = cc.gate_holds_dropped;
+  return g;
+}
+
+Json to_json(const GateSummary& g) {
+  Json holds = Json::array();
+  for (const GateHold& h : g.holds)
+    holds.push_back(Json{{"start_s", h.start_s}, {"end_s", h.end_s}, {"held_s", h.held_s()},
+                         {"reason", h.reason ? h.reason : ""}, {"cycles", h.cycles},
+                         {"position_error_m", h.position_error_m},
+                         {"heading_error_rad", h.heading_error_rad},
+                         {"max_position_error_m", h.max_position_error_m},
+                         {"max_heading_error_rad", h.max_heading_error_rad},
+                         {"join_time_s", h.join_time_s},
+                         {"end", h.open ? "holding" : h.passed ? "passed" : "stop"}});
+  return Json{{"blocked_cycles", g.blocked_cycles}, {"held_s", g.held_s},
+              {"last_reason", g.last_reason}, {"last_position_error_m", g.last_position_error_m},
+              {"last_heading_error_rad", g.last_heading_error_rad}, {"holds", holds},
+              {"holds_dropped", g.holds_dropped}};
+}
+
 DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, const PacketIntake& intake,
                            const LoopSockets& io) {
   DaemonSummary s;
@@ -65,9 +99,7 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.trajectory_time_s = core.trajectory_time_s();
   s.schedule_lag_s = cc.schedule_lag_s;
   s.schedule_lag_max_s = cc.schedule_lag_max_s;
-  s.gate_blocked_cycles = cc.gate_blocked_cycles;
-  s.gate_last_reason = cc.gate_last_reason ? cc.gate_last_reason : "";
-  s.gate_last_position_error_m = cc.gate_last_position_error_m;
+  s.gate = gate_summary(core);
   s.final_state = to_string(core.state());
   s.exit_reason = stop_signal() ? "signal" : "duration";
   s.queue_dropped = loop.events().dropped();
@@ -152,8 +184,7 @@ Json to_json(const DaemonSummary& s) {
   j["stop_sent"] = s.stop_sent;
   j["trajectory_time_s"] = s.trajectory_time_s;
   j["schedule_lag_s"] = Json{{"final", s.schedule_lag_s}, {"max", s.schedule_lag_max_s}};
-  j["gate"] = Json{{"blocked_cycles", s.gate_blocked_cycles}, {"last_reason", s.gate_last_reason},
-                   {"last_position_error_m", s.gate_last_position_error_m}};
+  j["gate"] = to_json(s.gate);
   j["final_state"] = s.final_state;
   j["exit_reason"] = s.exit_reason;
   j["queue_dropped"] = s.queue_dropped;

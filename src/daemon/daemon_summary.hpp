@@ -11,6 +11,18 @@
 
 namespace skid {
 
+// The start gate over the run (docs/safety.md, "Start gate"): how long and why it held.
+struct GateSummary {
+  long blocked_cycles = 0;
+  double held_s = 0.0;       // all holds together
+  std::string last_reason;   // "" when the gate never refused
+  double last_position_error_m = 0.0, last_heading_error_rad = 0.0;
+  std::vector<GateHold> holds;  // in order; the open one last (a run that ended holding)
+  long holds_dropped = 0;
+};
+GateSummary gate_summary(const DaemonCore& core);
+Json to_json(const GateSummary& g);
+
 struct DaemonSummary {
   std::string solver_backend, trajectory;
   std::string solver_threading = "sync";  // solver.threading
@@ -56,9 +68,7 @@ struct DaemonSummary {
   bool stop_sent = false;
   double trajectory_time_s = 0.0;
   double schedule_lag_s = 0.0, schedule_lag_max_s = 0.0;  // CoreCounters
-  long gate_blocked_cycles = 0;
-  std::string gate_last_reason;  // "" when the gate never refused
-  double gate_last_position_error_m = 0.0;
+  GateSummary gate;
   std::string final_state;
   std::string exit_reason;  // "signal" or "duration"
   long queue_dropped = 0, mode_changes_dropped = 0;

@@ -7,6 +7,8 @@
 #include <cstring>
 #include <thread>
 
+#include "status_text.hpp"
+
 namespace skid {
 
 namespace {
@@ -52,19 +54,15 @@ class EventLog {
 
  private:
   void status(const Event& e) {
-    const unsigned long long rejected = e.pose_rejected + e.wheel_rejected;
     log_(LogLevel::kDebug,
          "%s t=%.1f s error %.3f m cycles %ld overruns %ld p99 %.0f us fallbacks %ld rejected pose "
          "%llu wheel %llu (bad_auth %llu) foreign %ld send errors %ld",
-         to_string(e.to), e.traj_t_s, e.error_m, e.cycles, e.overruns, e.cycle_p99_us, e.fallbacks,
-         static_cast<unsigned long long>(e.pose_rejected),
+         mode_text(e.to, e.gate).c_str(), e.traj_t_s, e.error_m, e.cycles, e.overruns,
+         e.cycle_p99_us, e.fallbacks, static_cast<unsigned long long>(e.pose_rejected),
          static_cast<unsigned long long>(e.wheel_rejected),
          static_cast<unsigned long long>(e.bad_auth), e.foreign, e.send_errors);
-    sd_notifyf(0,
-               "STATUS=%s%s t=%.1f s error %.3f m overruns %ld rejected %llu (bad_auth %llu) send "
-               "errors %ld",
-               e.send_fault ? "FAULT (send) " : "", to_string(e.to), e.traj_t_s, e.error_m,
-               e.overruns, rejected, static_cast<unsigned long long>(e.bad_auth), e.send_errors);
+    sd_notifyf(0, "STATUS=%s", status_text(e).c_str());
+    gate(e.gate);
     if (e.overruns > last_overruns_ && throttle_ok(e.time_s, &last_overrun_warn_s_)) {
       log_(LogLevel::kWarn, "%ld overruns since the last warning (%ld in total, cycle p99 %.0f us)",
            e.overruns - last_overruns_, e.overruns, e.cycle_p99_us);
@@ -74,6 +72,26 @@ class EventLog {
       log_(LogLevel::kWarn, "%ld command sends failed since the last warning (%ld in total): %s",
            e.send_errors - last_send_errors_, e.send_errors, std::strerror(e.send_errno));
       last_send_errors_ = e.send_errors;
+    }
+  }
+  // The start gate in the log: once when a hold begins or its reason changes, once when it ends.
+  void gate(const GateHold& g) {
+    if (!g.reason) return;
+    const bool known = g.start_s == hold_start_s_;
+    if (g.open && (!known || std::strcmp(g.reason, hold_reason_) != 0)) {
+      log_(LogLevel::kWarn,
+           "start gate holds at %.3f s: %s (platform %.2f m, %.2f rad from the reference at "
+           "trajectory time %.3f s); RUN once it is within the limits",
+           g.end_s, gate_text(g).c_str(), g.position_error_m, g.heading_error_rad, g.join_time_s);
+      hold_start_s_ = g.start_s;
+      hold_reason_ = g.reason;
+      hold_logged_end_ = false;
+    } else if (!g.open && (!known || !hold_logged_end_)) {  // also a hold between two records
+      log_(LogLevel::kInfo, "start gate %s after holding %.1f s (last: %s)",
+           g.passed ? "passed" : "given up on a stop request", g.held_s(), gate_text(g).c_str());
+      hold_start_s_ = g.start_s;
+      hold_reason_ = g.reason;
+      hold_logged_end_ = true;
     }
   }
   bool throttle_ok(double now_s, double* last_s) const {
@@ -87,6 +105,9 @@ class EventLog {
   bool ready_ = false, fault_ = false;
   long last_overruns_ = 0, last_send_errors_ = 0;
   double last_overrun_warn_s_ = -1e300, last_send_warn_s_ = -1e300;
+  double hold_start_s_ = -1e300;  // the hold last logged
+  const char* hold_reason_ = nullptr;
+  bool hold_logged_end_ = false;
 };
 
 }  // namespace

@@ -4,7 +4,8 @@
     e2e.py SCENARIO --source-dir DIR --build-dir DIR
 
 Scenarios (each bounded, well under a minute): tracking, restart, inject, sigterm, stall,
-pose_outage, config, send_fault, freeze, tracking_async, daemon_restart, sim_freeze, impostor, auth.
+pose_outage, config, send_fault, freeze, tracking_async, daemon_restart, sim_freeze, impostor, auth,
+start_turn_in_place, start_gate_heading.
 Every process started here is stopped on every exit path (by its pid). Exit 0 = pass.
 """
 import argparse
@@ -206,11 +207,13 @@ def sim_rows(path):
     return rows
 
 
-def check_run_commands(args, rows, extra_s=None):
-    """Wire commands in RUN within [u_min, u_max], and their rate of change within du.
-    extra_s(time_s): seconds the simulator did not see between a row and the one before (it was
-    frozen: its plant time does not advance then, the daemon's clock does)."""
+def check_run_commands(args, rows, extra_s=None, bidirectional=False):
+    """Wire commands in RUN within [u_min, u_max] ([-u_max, u_max] bidirectional), and their rate
+    of change within du. extra_s(time_s): seconds the simulator did not see between a row and the
+    one before (it was frozen: its plant time does not advance then, the daemon's clock does)."""
     u_min, u_max = shipped_value(args, "ocp.u_min"), shipped_value(args, "ocp.u_max")
+    if bidirectional:
+        u_min = [-u for u in u_max]
     du_min, du_max = shipped_value(args, "ocp.du_min"), shipped_value(args, "ocp.du_max")
     run = [r for r in rows if r["mode"] == "run" and r["braking"] == 0]
     check(len(run) > 100, f"{len(run)} logged RUN commands")
@@ -1080,6 +1083,109 @@ def scenario_impostor(args):
         run.cleanup()
 
 
+# A start 90 degrees off the circle's start heading (docs/drive_direction.md): the platform at the
+# reference's start position, turned by sim.initial_offset.
+START_OFF_YAML = "trajectory: {name: circle}\nsim: {initial_offset: [0.0, 0.0, 1.5707963]}\n"
+
+
+def scenario_start_turn_in_place(args):
+    """drive.direction bidirectional on the daemon and the simulator, the platform started 90
+    degrees off the reference heading: the start gate lets it RUN at once (bidirectional has no
+    heading limit, docs/safety.md, "Start gate"), it counter-rotates to align, the heading error
+    stays below 0.1 rad within 15 s of RUN and the position error within 5 cm from then on
+    (scored by the simulator against the reference the daemon tracks)."""
+    run = Run(args, "turn-in-place", START_OFF_YAML + "drive: {direction: bidirectional}\n")
+    try:
+        csv_path = os.path.join(run.dir, "sim.csv")
+        sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "100"])
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        time.sleep(24.0)  # 15 s to align, then 9 s of tracking
+        check(run.stop(d) == 0, "daemon exits 0")
+        time.sleep(0.3)
+        check(run.stop(sim) == 0, "simulator exits 0")
+        s, sm = load(run.daemon_json), load(sim.json)
+        reasons = [m["reason"] for m in s["mode_changes"]]
+        check(reasons == ["started", "signal"], f"RUN at once, no hold, no fault ({reasons})")
+        check(s["gate"]["blocked_cycles"] == 0 and not s["gate"]["holds"],
+              f"the start gate never refused ({s['gate']['blocked_cycles']} cycles)")
+        rows = [r for r in sim_rows(csv_path) if r["mode"] == "run" and r["braking"] == 0]
+        t_run = rows[0]["time_s"]
+        check(rows[0]["heading_err_rad"] > 1.4,
+              f"started {rows[0]['heading_err_rad']:.2f} rad off the reference heading")
+        check(min(min(r["cmd_right"], r["cmd_left"]) for r in rows) < 0.0 <
+              max(max(r["cmd_right"], r["cmd_left"]) for r in rows),
+              "counter-rotated: commands of both signs")
+        # Aligned from the last row outside the bounds on (heading; heading and position).
+        t_head = max([r["time_s"] for r in rows if r["heading_err_rad"] > 0.1] + [t_run])
+        t_aligned = max([r["time_s"] for r in rows
+                         if r["heading_err_rad"] > 0.1 or r["pos_err_m"] > 0.05] + [t_run])
+        check(t_head - t_run <= 15.0,
+              f"heading error below 0.1 rad from {t_head - t_run:.1f} s after RUN on (<= 15 s)")
+        after = [r["pos_err_m"] for r in rows if r["time_s"] >= t_head]
+        check(t_aligned - t_run <= 15.0 and max(after) <= 0.05,
+              f"position error within 5 cm from then on (max {max(after) * 100:.1f} cm over "
+              f"{rows[-1]['time_s'] - t_head:.1f} s; both bounds from {t_aligned - t_run:.1f} s after RUN)")
+        check(rows[-1]["time_s"] - max(t_head, t_aligned) >= 5.0, "and that for at least 5 s")
+        check(sm["trajectories"][0]["commands_out_of_bounds"] == 0,
+              "no RUN command outside [-u_max, u_max] (simulator's count)")
+        check_run_commands(args, sim_rows(csv_path), bidirectional=True)
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+def scenario_start_gate_heading(args):
+    """drive.direction forward_only (the shipped default), the platform started 90 degrees off:
+    the start gate holds it with start_heading_error, and STATUS (sd_notify), the log and the
+    summary say so with the measured heading error against the limit (docs/safety.md, "Start
+    gate"); no RUN command reaches the simulator."""
+    run = Run(args, "gate-heading", START_OFF_YAML)
+    notify = Notify(run)
+    try:
+        sim = run.start_sim()
+        d = run.start_daemon(notify.env)
+        time.sleep(4.0)
+        check(d.poll() is None and "-> RUN" not in run.log(d), "no RUN in 4 s")
+        check(run.stop(d) == 0, "daemon exits 0")
+        check(run.stop(sim) == 0, "simulator exits 0")
+        time.sleep(0.3)
+        notify.close()
+        limit = shipped_value(args, "daemon.start.max_heading_error_rad")
+        shown = [m for m in notify.texts() if m.startswith("STATUS=HOLD (")]
+        pat = re.compile(r"STATUS=HOLD \(start_heading_error ([0-9.]+) rad > ([0-9.]+), held ([0-9.]+) s\) t=")
+        got = [pat.match(m) for m in shown]
+        check(len(shown) >= 2 and all(got), f"{len(shown)} periodic STATUS say HOLD with the reason: {shown[-1:]}")
+        err, lim, held = (float(x) for x in got[-1].groups())
+        # VSLAM heading noise 0.003 rad and the estimator's filter: 0.05 rad allows 10x that.
+        check(abs(err - 1.5708) < 0.05 and abs(lim - limit) < 0.005,
+              f"STATUS shows {err:.2f} rad against the limit {lim:.2f} (90 degrees off, limit {limit})")
+        held_all = [float(m.group(3)) for m in got]
+        check(held_all == sorted(held_all) and held >= 2.0, f"and how long it has held ({held:.1f} s, growing)")
+        check("start gate holds" in run.log(d) and "start_heading_error" in run.log(d),
+              "the log says the start gate holds, and why")
+        s, sm = load(run.daemon_json), load(sim.json)["simulator"]
+        check(all(m["to"] != "RUN" for m in s["mode_changes"]), "no RUN in the summary's mode changes")
+        g = s["gate"]
+        h = g["holds"]
+        check(len(h) == 1 and h[0]["reason"] == "start_heading_error" and h[0]["end"] == "stop"
+              and abs(h[0]["heading_error_rad"] - 1.5708) < 0.05 and h[0]["max_heading_error_rad"] == limit,
+              f"summary: one hold, start_heading_error {h[0]['heading_error_rad']:.2f} rad > {limit}, ended by the stop"
+              if h else "summary: one hold")
+        check(g["held_s"] >= 3.0 and abs(g["held_s"] - h[0]["held_s"]) < 1e-9,
+              f"summary: held {g['held_s']:.1f} s (the run less start-up)")
+        check(sm["commands_by_mode"]["run"] == 0, "the simulator got no RUN command")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        if not notify._stop.is_set():
+            notify.close()
+        run.cleanup()
+
+
 def scenario_config(args):
     """--check-config validates only (0); a bad value exits 78 with the key named."""
     run = Run(args, "config")
@@ -1129,7 +1235,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario", choices=["tracking", "tracking_async", "restart", "inject", "sigterm", "stall",
                                          "config", "pose_outage", "send_fault", "freeze", "daemon_restart",
-                                         "sim_freeze", "impostor", "auth"])
+                                         "sim_freeze", "impostor", "auth", "start_turn_in_place",
+                                         "start_gate_heading"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking: run length")

@@ -85,7 +85,9 @@ void SimLoop::step() {
   braking_ = !run;
   if (run) {
     setpoint_ = WheelSpeeds(last_cmd_.right_rad_s, last_cmd_.left_rad_s);
-    if (last_cmd_.right_rad_s < 0.0 || last_cmd_.left_rad_s < 0.0 ||
+    // Below 0 forward only (a DECEL ramps below u_min), below -u_max bidirectional.
+    const WheelSpeeds lo = config_.ocp.u_lower().cwiseMin(0.0);
+    if (last_cmd_.right_rad_s < lo(0) || last_cmd_.left_rad_s < lo(1) ||
         last_cmd_.right_rad_s > config_.ocp.u_max(0) + 1e-9 ||
         last_cmd_.left_rad_s > config_.ocp.u_max(1) + 1e-9)
       ++s_.commands_out_of_bounds;
