@@ -106,7 +106,9 @@ class GateStatusTest : public ::testing::Test {
     // Held since the first refused cycle: the text within its rounding (0.05 s) of the hold,
     // the hold within 5 cycles of the caller's count (the first fix comes within 5 cycles).
     EXPECT_NEAR(s.held_s, g.held_s(), 0.05 + 1e-9) << text;
-    if (held_s >= 0.0) EXPECT_NEAR(g.held_s(), held_s, 5 * kDt) << text;
+    if (held_s >= 0.0) {
+      EXPECT_NEAR(g.held_s(), held_s, 5 * kDt) << text;
+    }
     EXPECT_GT(g.held_s(), 0.0) << text;
     EXPECT_EQ(mode_text(status().to, status().gate), text.substr(0, text.find(" t=")));
     return text;
