@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
   skid::add_version_flag(app, "skid-sim");
   std::vector<std::string> config_files;
   double duration_s = -1.0;
-  std::string summary_path, log_path;
+  std::string summary_path, log_path, commands_path;
   double log_rate_hz = 100.0;
   bool check_only = false;
   double pose_gap_at_s = -1.0, pose_gap_s = 0.0;
@@ -58,6 +58,9 @@ int main(int argc, char** argv) {
   app.add_option("--log-rate-hz", log_rate_hz, "CSV rows per second")
       ->check(bounded(0.01, 100000.0))
       ->capture_default_str();
+  app.add_option("--commands-csv", commands_path,
+                 "CSV of every accepted WHEEL_COMMAND as received (with the measured wheel speeds "
+                 "it names and the true pose)");
   app.add_flag("--check-config", check_only,
                "validate the configuration and the outputs, then exit: 0, 78 or 73");
   app.add_option("--pose-gap-at-s", pose_gap_at_s,
@@ -71,7 +74,7 @@ int main(int argc, char** argv) {
        {kExitUsage, "usage: unknown flag, missing value, number not finite or out of range"},
        {kExitNoInput, "a --config file (or the default) is missing, a directory or unreadable"},
        {kExitOsErr, "the sockets cannot be opened"},
-       {kExitCantCreate, "--log-csv or --summary-json cannot be written"},
+       {kExitCantCreate, "--log-csv, --commands-csv or --summary-json cannot be written"},
        {kExitConfig, "invalid configuration (the message names the key)"}},
       "without --config: " + std::string(kSystemConfigDir) +
           "/skid-sim.yaml (run from the build tree: <source>/config/skid-sim.yaml); each --config "
@@ -85,7 +88,8 @@ int main(int argc, char** argv) {
     return rc;
   std::unique_ptr<Trajectory> traj;
   if (const int rc = make_trajectory_or_report("skid-sim", config, &traj)) return rc;
-  if (const int rc = check_outputs("skid-sim", {{"--log-csv", log_path}, {"--summary-json", summary_path}}))
+  if (const int rc = check_outputs("skid-sim", {{"--log-csv", log_path}, {"--commands-csv", commands_path},
+                                           {"--summary-json", summary_path}}))
     return rc;
   protocol::AuthKey auth_key;  // simulator.auth: a key file others can read is refused (78)
   if (!load_auth_key("simulator.auth.key_file", config.simulator.auth.key_file, &auth_key, &error)) {
@@ -110,20 +114,34 @@ int main(int argc, char** argv) {
   opt.pose_gap_s = pose_gap_s;
   opt.log_rate_hz = log_rate_hz;
 
-  UniqueFile log;
-  static char logbuf[1 << 20];  // large buffer: rare writes from the loop
-  if (!log_path.empty()) {
-    log.reset(std::fopen(log_path.c_str(), "w"));
-    if (!log) {
-      report("skid-sim", "--log-csv %s: cannot write: %s", log_path.c_str(), std::strerror(errno));
-      return kExitCantCreate;
+  // The CSV outputs: large buffers (rare writes from the loop), the header written here.
+  const auto open_csv = [](const std::string& path, const char* flag, char* buf, std::size_t size,
+                           const char* header, UniqueFile* f) {
+    f->reset(std::fopen(path.c_str(), "w"));
+    if (!*f) {
+      report("skid-sim", "%s %s: cannot write: %s", flag, path.c_str(), std::strerror(errno));
+      return false;
     }
-    std::setvbuf(log.get(), logbuf, _IOFBF, sizeof logbuf);
-    std::fprintf(log.get(),
-                 "time_s,ref_time_s,ref_x,ref_y,ref_alpha,true_x,true_y,true_alpha,meas_x,meas_y,"
-                 "meas_alpha,cmd_right,cmd_left,mode,braking,wheel_right,wheel_left,pos_err_m,"
-                 "pos_err_measured_m,heading_err_rad,vel_err_mps,ref_time_clock_s,schedule_lag_s\n");
+    std::setvbuf(f->get(), buf, _IOFBF, size);
+    std::fprintf(f->get(), "%s\n", header);
+    return true;
+  };
+  UniqueFile log, commands;
+  static char logbuf[1 << 20], commands_buf[1 << 20];
+  if (!log_path.empty()) {
+    if (!open_csv(log_path, "--log-csv", logbuf, sizeof logbuf,
+                  "time_s,ref_time_s,ref_x,ref_y,ref_alpha,true_x,true_y,true_alpha,meas_x,meas_y,"
+                  "meas_alpha,cmd_right,cmd_left,mode,braking,wheel_right,wheel_left,pos_err_m,"
+                  "pos_err_measured_m,heading_err_rad,vel_err_mps,ref_time_clock_s,schedule_lag_s",
+                  &log))
+      return kExitCantCreate;
     opt.log_csv = log.get();
+  }
+  if (!commands_path.empty()) {
+    if (!open_csv(commands_path, "--commands-csv", commands_buf, sizeof commands_buf, kCommandsCsvHeader,
+                  &commands))
+      return kExitCantCreate;
+    opt.commands_csv = commands.get();
   }
 
   boost::asio::io_context io;
@@ -161,6 +179,7 @@ int main(int argc, char** argv) {
          sp.wheel_address.c_str(), sp.wheel_port, traj->name().c_str());
   loop->run();
   log.reset();
+  commands.reset();
 
   const SimStats& st = loop->stats();
   report("skid-sim",

@@ -135,9 +135,10 @@ struct OutputFlag {
 };
 const OutputFlag kOutputFlags[] = {
     {"skid-nmpcd", "--summary-json"}, {"skid-sim", "--summary-json"},
-    {"skid-sim", "--log-csv"},        {"skid-replay", "--summary-json"},
-    {"skid-replay", "--commands-csv"}, {"skid-eval", "--summary-json"},
-    {"skid-eval", "--log-csv"},       {"skid-bench", "--csv"},
+    {"skid-sim", "--log-csv"},        {"skid-sim", "--commands-csv"},
+    {"skid-replay", "--summary-json"}, {"skid-replay", "--commands-csv"},
+    {"skid-eval", "--summary-json"},  {"skid-eval", "--log-csv"},
+    {"skid-bench", "--csv"},
 };
 
 // What --help must show of each tool: its config search path and one default with its range.

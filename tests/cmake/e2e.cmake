@@ -10,6 +10,13 @@ if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
                      --build-dir ${PROJECT_BINARY_DIR})
     set_tests_properties(e2e_${scenario} PROPERTIES TIMEOUT 90 RUN_SERIAL TRUE LABELS e2e)
   endforeach()
+  # The whole loop under stress-ng (rti sync, and Ipopt async where built): ~55 s. Skipped (77)
+  # without stress-ng; its own timeouts stop every process well inside TIMEOUT.
+  add_test(NAME e2e_under_load
+           COMMAND ${SKID_PYTHON} ${_e2e} under_load --source-dir ${PROJECT_SOURCE_DIR}
+                   --build-dir ${PROJECT_BINARY_DIR} --with-ipopt $<BOOL:${SKID_WITH_IPOPT}>)
+  set_tests_properties(e2e_under_load PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE LABELS e2e
+                       SKIP_RETURN_CODE 77)
   file(GLOB _socket_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*_test.cpp)
   foreach(src ${_socket_tests})
     skid_daemon_gtest(${src})

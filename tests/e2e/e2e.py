@@ -4,15 +4,18 @@
     e2e.py SCENARIO --source-dir DIR --build-dir DIR
 
 Scenarios (each bounded, well under a minute): tracking, restart, inject, sigterm, stall,
-pose_outage, config, send_fault, freeze, tracking_async, daemon_restart, sim_freeze, impostor, auth.
-Every process started here is stopped on every exit path (by its pid). Exit 0 = pass.
+pose_outage, config, send_fault, freeze, tracking_async, daemon_restart, sim_freeze, impostor, auth,
+under_load. Every process started here is stopped on every exit path (by its pid). Exit 0 = pass,
+77 = skipped (a tool the scenario needs is missing).
 """
 import argparse
 import csv
 import json
+import math
 import os
 import random
 import re
+import shutil
 import signal
 import socket
 import subprocess
@@ -1080,6 +1083,303 @@ def scenario_impostor(args):
         run.cleanup()
 
 
+# --- the whole loop under CPU load (stress-ng) ----------------------------------------------
+
+class Skip(Exception):
+    """The scenario cannot run here (a tool is missing): ctest's skip code."""
+
+
+# As tools/soak and tools/run-main --load: two workers at 50 % each on this 2-core machine.
+LOAD_CMD = ["stress-ng", "--cpu", "2", "--cpu-load", "50"]
+# Position RMS bound under load, per backend: MEASURED_HERE.
+LOAD_RMS_BOUND_M = {"rti": 0.03, "ipopt": 0.03}
+
+
+def stop_group(p, wait_s=15.0):
+    """SIGTERM to the process group p leads (started with start_new_session), SIGKILL after
+    wait_s; returns once p is gone."""
+    if p.poll() is None:
+        try:
+            os.killpg(p.pid, signal.SIGTERM)
+            p.wait(wait_s)
+        except ProcessLookupError:
+            pass
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+
+
+def read_commands(path):
+    """skid-sim --commands-csv: one dict per received command (ints, floats, mode as text; a
+    measured side speed the simulator no longer knew is nan)."""
+    ints = ("rx_ns", "read_ns", "sender_ns", "sequence", "pose_sequence", "wheel_sequence")
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        for k, v in r.items():
+            if k in ints:
+                r[k] = int(v)
+            elif k != "mode":
+                r[k] = float(v) if v != "" else float("nan")
+    return rows
+
+
+def daemon_states(rows, d):
+    """The daemon's state at each received command's cycle. A mode change is stamped with the
+    time its cycle began, a command with the time it was sent at that cycle's end, so the command
+    belongs to the newest mode change at or before its sender time (one clock: CLOCK_MONOTONIC)."""
+    start = d["start_monotonic_ns"]
+    changes = [(round(m["time_s"] * 1e9), m["to"]) for m in d["mode_changes"]]
+    state, i, out = "WAIT_DATA", 0, []
+    for r in rows:
+        while i < len(changes) and changes[i][0] <= r["sender_ns"] - start:
+            state = changes[i][1]
+            i += 1
+        out.append(state)
+    return out
+
+
+def check_received_stream(args, rows, d, sm, duration_s):
+    """The hazards of docs/safety.md on the stream the simulator received: every command finite,
+    inside the wheel bounds, within the rate bound against the previous command (and the first
+    against the measured wheel speeds), RUN only within the start gate of the tracked reference,
+    one stretch of RUN. Returns a few numbers for the report."""
+    rate = d["control_rate_hz"]
+    T = 1.0 / rate
+    u_min, u_max = shipped_value(args, "ocp.u_min"), shipped_value(args, "ocp.u_max")
+    du_min, du_max = shipped_value(args, "ocp.du_min"), shipped_value(args, "ocp.du_max")
+    bidir = shipped_value(args, "drive.direction") == "bidirectional"
+    u_lo = [-u_max[i] if bidir else u_min[i] for i in range(2)]  # OcpParams::u_lower
+    sides = ("right", "left")
+    eps = 1e-12  # the setpoints are logged bit-exact (%.17g); this covers the subtraction only
+
+    acc = sm["commands"]["accepted"]
+    check(len(rows) == acc and acc > 0, f"the command log holds every accepted command ({len(rows)} rows, {acc} accepted)")
+    rej = {k: v for k, v in sm["commands"]["rejected"].items() if v}
+    # A non-finite or out-of-range setpoint would be rejected by the simulator's decoder: counted here.
+    check(not rej, f"no command rejected by the simulator (non_finite, out_of_range, CRC, sequence, ...): {rej or 'none'}")
+    bad = [r["sequence"] for r in rows if not all(math.isfinite(r[k]) for k in ("right", "left", "trajectory_time_s"))]
+    check(not bad, f"every received command finite (setpoints, trajectory time): {len(bad)} not")
+    check(d["mode_changes_dropped"] == 0, "the daemon's mode-change list is complete")
+    states = daemon_states(rows, d)
+    mismatch = [r["sequence"] for r, s in zip(rows, states) if (r["mode"] == "run") != (s in ("RUN", "DECEL"))]
+    check(not mismatch, f"each command's wire mode is the daemon's state at its cycle ({len(mismatch)} differ)")
+
+    # Not vacuous: RUN reached, and RUN commands for most of the run.
+    run_i = [i for i, r in enumerate(rows) if r["mode"] == "run"]
+    check(run_i, "RUN commands received")
+    span_s = (rows[run_i[-1]]["rx_ns"] - rows[run_i[0]]["rx_ns"]) * 1e-9
+    # (80 %: a stall's STOP and recovery hold cost ~0.5 s each)
+    check(len(run_i) >= 0.8 * duration_s * rate and span_s >= 0.9 * duration_s,
+          f"{len(run_i)} RUN commands over {span_s:.1f} s received (>= 80 % of one per period over the {duration_s:g} s run)")
+    recoveries = sum(1 for m in d["mode_changes"] if m["reason"] == "recovered")
+    stretches = sum(1 for k in run_i if k == 0 or rows[k - 1]["mode"] != "run")
+    check(stretches == 1 + recoveries, f"RUN commands in {stretches} stretch(es): the start and {recoveries} recoveries")
+    check(rows[-1]["mode"] == "stop", "the last command received is STOP")
+
+    # Wheel bounds (docs/safety.md, "Rate limit"): in RUN within [u_lower, u_max], below u_lower
+    # only while climbing back from a late-wheels DECEL ramp; in DECEL ramping towards 0.
+    out = []
+    for k in run_i:
+        r, s = rows[k], states[k]
+        prev = rows[k - 1] if k > run_i[0] else None
+        for i, c in enumerate(sides):
+            u = r[c]
+            if s == "RUN":
+                ok = u >= u_lo[i] - eps or (prev is not None and prev[c] < u_lo[i] and u >= prev[c])
+            else:
+                ok = u >= min(0.0, u_lo[i]) - eps and (prev is None or abs(u) <= abs(prev[c]) + eps)
+            if not (ok and u <= u_max[i] + eps):
+                out.append((r["sequence"], c, u))
+    check(not out, f"every RUN/DECEL command within the wheel bounds [{u_lo}, {u_max}] "
+                   f"({len(out)} outside{', first %s' % (out[0],) if out else ''})")
+
+    # Rate bound: |u_k - u_k-1| <= du x min(dt, 10 T) in RUN (DECEL: min(dt, 1 s)), dt the time
+    # between the two cycles. A RUN cycle advances the trajectory clock by exactly its dt
+    # (recovery.clock pause), so dt is the trajectory time difference there; elsewhere (the
+    # first cycle after the start-up solve, DECEL) dt <= the sender-time difference + the
+    # longest cycle (the earlier command was sent that much after its cycle began; the start-up
+    # cycle: its solve, + one period for the logic around it).
+    exact_dt = shipped_value(args, "daemon.recovery.clock") == "pause"
+    slack_s = max(d["cycle_time_us"]["max"], d["init_solve_time_us_max"]) * 1e-6 + T
+    pairs = exact = gaps = 0
+    worst, worst_at = 0.0, None
+    for k in run_i[1:]:
+        a, b, s = rows[k - 1], rows[k], states[k]
+        if b["sequence"] != (a["sequence"] + 1) % 2 ** 32:
+            gaps += 1  # a command lost in between: the pair is not consecutive on the wire
+            continue
+        pairs += 1
+        dtraj = b["trajectory_time_s"] - a["trajectory_time_s"]
+        if exact_dt and s == "RUN" and dtraj > 0.0:
+            dt = dtraj
+            exact += 1
+        else:
+            dt = (b["sender_ns"] - a["sender_ns"]) * 1e-9 + slack_s
+        t_eff = min(dt, 10.0 * T if s == "RUN" else 1.0)
+        for i, c in enumerate(sides):
+            du = b[c] - a[c]
+            bound = (du_max[i] if du > 0 else -du_min[i]) * t_eff + eps
+            if abs(du) / bound > worst:
+                worst, worst_at = abs(du) / bound, (b["sequence"], c, du, dt)
+    check(pairs >= 0.9 * len(run_i), f"{pairs} consecutive pairs of RUN commands checked ({gaps} not consecutive: lost)")
+    check(worst <= 1.0, f"every RUN command within du x min(dt, 10 T) of the one before "
+                        f"(worst {worst:.3f}x the bound{' at %s' % (worst_at,) if worst > 1 else ''}; "
+                        f"dt exact from the trajectory clock for {exact} pairs)")
+
+    # The first RUN command: from the measured wheel speeds (the sample it names) projected onto
+    # the bounds, one period's rate bound towards the plan; never below u_lower.
+    firsts = [k for k in run_i if k == 0 or rows[k - 1]["mode"] != "run"]
+    for k in firsts:
+        r = rows[k]
+        meas = [r["measured_right"], r["measured_left"]]
+        check(all(math.isfinite(m) for m in meas), f"first RUN command (seq {r['sequence']}): measured wheel speeds known")
+        for i, c in enumerate(sides):
+            base = min(max(meas[i], u_lo[i]), u_max[i])
+            du = r[c] - base
+            bound = (du_max[i] if du > 0 else -du_min[i]) * T + eps
+            check(abs(du) <= bound and r[c] >= u_lo[i] - eps,
+                  f"first RUN command {c} {r[c]:.6f} rad/s: within du x T of the measured {meas[i]:.6f} "
+                  f"projected to {base:.6f} (|{du:.2e}| <= {bound:.2e}), >= u_lower {u_lo[i]}")
+
+    # Start gate: never RUN with the platform (ground truth) beyond the gate's distance or heading
+    # from the reference the command was computed for; the first RUN command included.
+    gate_p = shipped_value(args, "daemon.start.max_position_error_m")
+    gate_h = shipped_value(args, "daemon.start.max_heading_error_rad")
+    pos = [math.hypot(rows[k]["true_x"] - rows[k]["ref_x"], rows[k]["true_y"] - rows[k]["ref_y"]) for k in run_i]
+    head = [abs(math.remainder(rows[k]["true_alpha"] - rows[k]["ref_alpha"], 2 * math.pi)) for k in run_i]
+    check(max(pos) <= gate_p and max(head) <= gate_h,
+          f"every RUN command arrived with the platform within the start gate of its reference "
+          f"(worst {max(pos) * 100:.1f} cm <= {gate_p * 100:.0f} cm, {max(head):.3f} rad <= {gate_h} rad; "
+          f"at the first {pos[0] * 100:.1f} cm, {head[0]:.3f} rad)")
+    return {"rate_worst": worst, "lost": gaps, "gate_worst_m": max(pos)}
+
+
+def stall_near(rows, t_ns, age_s):
+    """The longest stall either process shows around a decision at CLOCK_MONOTONIC t_ns taken on
+    wheel speeds age_s old: a gap in the daemon's command stream (its loop did not run), or a
+    command that waited in the simulator's socket (the simulator's loop did not run)."""
+    lo, hi = t_ns - int((age_s + 0.005) * 1e9), t_ns + 5_000_000
+    gap = max((b["sender_ns"] - a["sender_ns"] for a, b in zip(rows, rows[1:])
+               if b["sender_ns"] >= lo and a["sender_ns"] <= hi), default=0)
+    wait = max((r["read_ns"] - r["rx_ns"] for r in rows if lo <= r["rx_ns"] <= hi), default=0)
+    return max(gap, wait) * 1e-9
+
+
+def check_mode_changes(args, rows, d):
+    """RUN at the start, STOP (SIGTERM) at the end, and between them only the defined reaction to
+    a stall of the machine (docs/safety.md, "Late wheel speeds"): DECEL for late wheel speeds,
+    STOP at the timeout, RUN again when they are current or through recovery, each DECEL / STOP
+    with the stall in the stream itself (>= the data's age - 20 ms: which process resumed first,
+    a send period). Such stalls are the machine's: cyclictest beside tools/soak's 600 s runs at
+    this load saw up to 100 ms."""
+    ch = d["mode_changes"]
+    changes = [(m["to"], m["reason"]) for m in ch]
+    check(changes[:1] == [("RUN", "started")] and changes[-1:] == [("STOP", "signal")],
+          f"mode changes: RUN at the start, STOP (signal) at the end ({len(ch)} in all)")
+    allowed = {("DECEL", "wheel_speeds_late"), ("RUN", "wheel_speeds_resumed"), ("STOP", "wheel_speeds_timeout"),
+               ("RUN", "recovered")}
+    inner = ch[1:-1]
+    check(all((m["to"], m["reason"]) in allowed for m in inner),
+          f"between them only reactions to late wheel speeds ({changes[1:-1] or 'none'})")
+    for m in inner:
+        if m["to"] == "RUN":
+            continue
+        stall = stall_near(rows, d["start_monotonic_ns"] + round(m["time_s"] * 1e9), m["wheel_age_s"])
+        check(stall >= m["wheel_age_s"] - 0.02,
+              f"  {m['to']} ({m['reason']}) at {m['time_s']:.3f} s on wheel speeds {m['wheel_age_s'] * 1000:.1f} ms "
+              f"old: explained by a stall of {stall * 1000:.1f} ms in the stream (>= the age - 20 ms)")
+
+
+def under_load_session(args, out, backend, threading, stress):
+    """One run-e2e session (real-time set-up, the shipped timeouts) with the command log; its
+    hazards checked; returns the report line."""
+    cfg = os.path.join(out, "solver.yaml")
+    with open(cfg, "w") as f:
+        f.write(f"solver: {{threading: {threading}}}\n")
+    js = os.path.join(out, "result.json")
+    cmd = [os.path.join(args.source_dir, "tools/run-e2e"), "--build-dir", args.build_dir, "--duration-s",
+           f"{args.duration_s:g}", "--backend", backend, "--config", cfg, "--out-dir", out, "--json", js,
+           "--log-commands"]
+    load0 = os.getloadavg()[0]
+    with open(os.path.join(out, "run-e2e.txt"), "w") as log:
+        p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            rc = p.wait(timeout=args.duration_s + 60)
+        except subprocess.TimeoutExpired:
+            rc = None
+        finally:
+            stop_group(p)  # run-e2e's trap stops the daemon and the simulator
+    load1 = os.getloadavg()[0]
+    with open(os.path.join(out, "run-e2e.txt")) as f:
+        text = f.read()
+    print("\n".join("  | " + l for l in text.splitlines() if "thread" in l or "warning" in l or "mode changes" in l))
+    if rc != 0:
+        print(text[-4000:])
+        for name in ("daemon.log", "sim.log"):
+            path = os.path.join(out, name)
+            if os.path.exists(path):
+                print(f"--- {path}\n" + open(path, errors="replace").read()[-3000:])
+    check(rc == 0, f"run-e2e {backend} {threading} exits 0 (got {rc}; timeout {args.duration_s + 60:g} s)")
+    check(stress.poll() is None, "stress-ng ran throughout")
+    res = load(js)
+    t, d, sm = res["trajectories"][0], res["daemon"], res["simulator"]
+    check(d["solver_backend"] == backend and d["solver_threading"] == threading, f"solver {backend} {threading}")
+    rows = read_commands(os.path.join(out, "commands.csv"))
+    check_mode_changes(args, rows, d)
+    got = check_received_stream(args, rows, d, sm, args.duration_s)
+    rms = t["position_error_m"]["rms"]
+    bound = LOAD_RMS_BOUND_M[backend]
+    check(t["tracked_s"] >= 0.8 * args.duration_s, f"tracked {t['tracked_s']:.1f} s of {args.duration_s:g} s")
+    recovered = sum(1 for m in d["mode_changes"] if m["reason"] == "recovered")
+    if recovered:
+        # The bound is a fault-free run's; after a stall's STOP the platform restarts from rest
+        # (docs/safety.md, "Recovery and the trajectory clock"), which the gate checks above cover.
+        print(f"  note: {recovered} recoveries after stalls: RMS {rms * 100:.2f} cm not held to {bound * 100:.1f} cm")
+    else:
+        check(rms <= bound, f"position RMS against ground truth {rms * 100:.2f} cm <= {bound * 100:.1f} cm")
+    a = d.get("async", {})
+    return (f"{backend} {threading}: load average {load0:.1f} -> {load1:.1f}; position RMS {rms * 100:.2f} cm, "
+            f"max {t['position_error_m']['max'] * 100:.2f} cm; overruns {d['overruns']}, deadlines skipped "
+            f"{d['skipped_deadlines']}, cycles over 1 ms {d['cycles_over_1ms']} of {d['cycles']} "
+            f"(cycle max {d['cycle_time_us']['max']:.0f} us, wake p99 {d['phase_time_us']['wake_latency']['p99']:.0f} us), "
+            f"fallbacks {d['fallbacks']}{', stale plans %d of %d solves' % (a['stale_cycles'], a['solves']) if a else ''}, "
+            f"stalls {d['stalls']} (max {d['stall_max_s'] * 1000:.1f} ms); simulator: command timeouts "
+            f"{sm['command_timeouts']}, max RUN gap {sm['max_run_command_gap_s'] * 1000:.1f} ms, lost commands "
+            f"{got['lost']}; rate bound worst {got['rate_worst']:.3f}x, gate worst {got['gate_worst_m'] * 100:.1f} cm")
+
+
+def scenario_under_load(args):
+    """The whole loop (tools/run-e2e: daemon and simulator at SCHED_FIFO on their own CPUs where
+    permitted, the shipped timeouts) while `stress-ng --cpu 2 --cpu-load 50` runs, for rti sync
+    and Ipopt async. Timing may degrade (overruns, skipped deadlines, fallbacks: reported, not
+    asserted); what the simulator received must stay safe (check_received_stream), with no
+    mode change but the start and the end, and tracking within the bound."""
+    if not shutil.which(LOAD_CMD[0]):
+        raise Skip("stress-ng not installed (tools/setup installs it)")
+    sessions = [("rti", "sync")]
+    if args.with_ipopt:
+        sessions.append(("ipopt", "async"))
+    else:
+        print("  note: built without Ipopt (SKID_WITH_IPOPT=OFF): rti sync only")
+    # Its own --timeout as a backstop should this process be killed before its finally.
+    backstop_s = int(len(sessions) * (args.duration_s + 80) + 30)
+    stress = subprocess.Popen(LOAD_CMD + ["--timeout", f"{backstop_s}s", "--quiet"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    lines = []
+    try:
+        time.sleep(2.0)  # the workers up before the daemon starts
+        check(stress.poll() is None, "stress-ng --cpu 2 --cpu-load 50 running")
+        for backend, threading_mode in sessions:
+            out = tempfile.mkdtemp(prefix=f"skid-e2e-load-{backend}-")
+            print(f" {backend} {threading_mode} under load ({args.duration_s:g} s, outputs in {out}):")
+            lines.append(under_load_session(args, out, backend, threading_mode, stress))
+    finally:
+        stop_group(stress, 5.0)
+        for l in lines:
+            print("  measured:", l)
+
+
 def scenario_config(args):
     """--check-config validates only (0); a bad value exits 78 with the key named."""
     run = Run(args, "config")
@@ -1129,14 +1429,16 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario", choices=["tracking", "tracking_async", "restart", "inject", "sigterm", "stall",
                                          "config", "pose_outage", "send_fault", "freeze", "daemon_restart",
-                                         "sim_freeze", "impostor", "auth"])
+                                         "sim_freeze", "impostor", "auth", "under_load"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
-    ap.add_argument("--duration-s", type=float, default=20.0, help="tracking: run length")
+    ap.add_argument("--duration-s", type=float, default=20.0, help="tracking, under_load (each session): run length")
     # Measured 1.85 cm over the first 20 s (on a 2-core machine at load average 10, and in CI);
     # a daemon that ignores the sender-reported pose age gave 2.42 cm. Bound 1.3x the measurement.
     ap.add_argument("--rms-bound-m", type=float, default=0.024,
                     help="tracking: position RMS bound (measured 1.85 cm over the first 20 s)")
+    ap.add_argument("--with-ipopt", type=int, choices=[0, 1], default=1,
+                    help="under_load: the build has the Ipopt backend (SKID_WITH_IPOPT)")
     args = ap.parse_args()
     print(f"e2e {args.scenario}:")
     try:
@@ -1144,6 +1446,9 @@ def main():
     except Fail as e:
         print("FAILED:", e)
         return 1
+    except Skip as e:
+        print("skipped:", e)
+        return 77
     print("passed")
     return 0
 

@@ -42,6 +42,7 @@ SimLoop::SimLoop(const AppConfig& config, const Trajectory& traj, Plant* plant,
 
 void SimLoop::receive_commands() {
   // Newest valid command (older ones in the socket are read and dropped).
+  const int64_t read_ns = opt_.commands_csv ? rt::now_ns() : 0;
   io_.sock->drain([&](const uint8_t* p, std::size_t n, int64_t rx, const auto&) {
     protocol::WheelCommandMessage m;
     protocol::RejectReason r = protocol::decode(p, n, &m, sp_.limits, io_.auth_key());
@@ -65,6 +66,7 @@ void SimLoop::receive_commands() {
         if (lag > 100) ++s_.commands_lagging_100;
       }
     }
+    if (opt_.commands_csv) log_command(m, rx, read_ns);
     last_cmd_ = m;
     s_.have_cmd = true;
     s_.last_cmd_mode = m.mode;
@@ -76,6 +78,23 @@ void SimLoop::receive_commands() {
       s_.first_run_trajectory_s = m.trajectory_time_s;
     }
   }, 1024);
+}
+
+void SimLoop::log_command(const protocol::WheelCommandMessage& m, int64_t rx_ns, int64_t read_ns) {
+  // The measured side speeds of m.wheel_sequence, if it is among the last kSentWheels sent.
+  const uint32_t back = wheel_seq_ - 1u - m.wheel_sequence;
+  const bool known = wheel_seq_ > 0 && back < kSentWheels;
+  const double* meas = sent_side_[m.wheel_sequence % kSentWheels];
+  const Pose& x = plant_->true_pose();
+  const ReferenceSample ref = traj_.sample(std::clamp(m.trajectory_time_s, 0.0, traj_.duration_s()));
+  // %.17g: setpoints and trajectory time round-trip exactly (the rate check compares them).
+  std::fprintf(opt_.commands_csv, "%lld,%lld,%llu,%u,%s,%.17g,%.17g,%.17g,%u,%u,", static_cast<long long>(rx_ns),
+               static_cast<long long>(read_ns), static_cast<unsigned long long>(m.sender_time_ns), m.sequence, protocol::to_string(m.mode),
+               m.right_rad_s, m.left_rad_s, m.trajectory_time_s, m.pose_sequence, m.wheel_sequence);
+  if (known) std::fprintf(opt_.commands_csv, "%.17g,%.17g,", meas[0], meas[1]);
+  else std::fputs(",,", opt_.commands_csv);
+  std::fprintf(opt_.commands_csv, "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", plant_->time_s(), x(0), x(1), x(2),
+               ref.pose(0), ref.pose(1), ref.pose(2));
 }
 
 void SimLoop::step() {
@@ -105,6 +124,9 @@ void SimLoop::step() {
     w.wheel_rad_s = plant_->measure_wheel_speeds();
     w.sample_time_ns = plant_to_ns(t);
     w.sender_time_ns = static_cast<uint64_t>(rt::now_ns());
+    const protocol::SideSpeeds side = protocol::side_speeds(w);
+    sent_side_[w.sequence % kSentWheels][0] = side.right_rad_s;
+    sent_side_[w.sequence % kSentWheels][1] = side.left_rad_s;
     const std::size_t n = protocol::encode(w, out_, sizeof out_, io_.auth_key());
     if (io_.sock->send_to(out_, n, io_.wheel)) ++s_.wheel_sent;
     else ++s_.send_errors;

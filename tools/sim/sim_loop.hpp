@@ -26,7 +26,19 @@ struct SimOptions {
   double pose_gap_at_s = -1.0, pose_gap_s = 0.0;  // test: no POSE in [at, at + gap) (VSLAM outage)
   std::FILE* log_csv = nullptr;  // CSV rows while tracking (header written by the caller)
   double log_rate_hz = 100.0;
+  // One row per accepted WHEEL_COMMAND, as received (header: kCommandsCsvHeader): the stream the
+  // platform got, for checks of its bounds and rate (tests/e2e).
+  std::FILE* commands_csv = nullptr;
 };
+
+// The columns of SimOptions::commands_csv: receive time (kernel) and the time the loop read it
+// (CLOCK_MONOTONIC ns: a late read is a stall of this loop), the command's header and payload
+// (setpoints and trajectory time bit-exact), the side speeds of the WHEEL_SPEEDS it names (what
+// the daemon measured; empty if no longer known), and the plant's true pose with the reference
+// at the command's trajectory time when it was read.
+inline constexpr const char* kCommandsCsvHeader =
+    "rx_ns,read_ns,sender_ns,sequence,mode,right,left,trajectory_time_s,pose_sequence,wheel_sequence,"
+    "measured_right,measured_left,plant_time_s,true_x,true_y,true_alpha,ref_x,ref_y,ref_alpha";
 
 struct SimStats {
   // Against the reference at the commanded trajectory time (WHEEL_COMMAND.trajectory_time_s,
@@ -73,6 +85,7 @@ class SimLoop {
   void receive_commands();
   void step();  // one plant step with its sends and scoring
   void send_poses(double t, bool run);
+  void log_command(const protocol::WheelCommandMessage& m, int64_t rx_ns, int64_t read_ns);
   void score(double t);
   // The reference time the daemon is tracking at plant time t (its newest command's trajectory
   // time plus the plant time since it arrived) and the simulator-clock one.
@@ -106,6 +119,10 @@ class SimLoop {
   Pose last_fix_ = Pose::Zero();
   bool have_fix_ = false;
   uint32_t pose_seq_ = 0, wheel_seq_ = 0;
+  // Side speeds of the last kSentWheels WHEEL_SPEEDS sent, by sequence % kSentWheels: the
+  // measurement a command was computed from (its wheel_sequence), for commands_csv.
+  static constexpr uint32_t kSentWheels = 4096;
+  double sent_side_[kSentWheels][2] = {};
   uint8_t out_[protocol::kMaxMessageSize] = {};
 };
 
