@@ -1091,8 +1091,9 @@ class Skip(Exception):
 
 # As tools/soak and tools/run-main --load: two workers at 50 % each on this 2-core machine.
 LOAD_CMD = ["stress-ng", "--cpu", "2", "--cpu-load", "50"]
-# Position RMS bound under load, per backend: MEASURED_HERE.
-LOAD_RMS_BOUND_M = {"rti": 0.03, "ipopt": 0.03}
+# Position RMS bound over the 20 s under load, runs without a recovery: measured rti sync 1.83,
+# 1.83 cm, Ipopt async 1.85, 1.86 cm (load average 2-4 on 2 cores); bound 1.3x the largest.
+LOAD_RMS_BOUND_M = {"rti": 0.024, "ipopt": 0.024}
 
 
 def stop_group(p, wait_s=15.0):
@@ -1206,6 +1207,8 @@ def check_received_stream(args, rows, d, sm, duration_s):
     worst, worst_at = 0.0, None
     for k in run_i[1:]:
         a, b, s = rows[k - 1], rows[k], states[k]
+        if a["mode"] != "run":
+            continue  # the first RUN command of a stretch: checked below
         if b["sequence"] != (a["sequence"] + 1) % 2 ** 32:
             gaps += 1  # a command lost in between: the pair is not consecutive on the wire
             continue
@@ -1242,17 +1245,30 @@ def check_received_stream(args, rows, d, sm, duration_s):
                   f"first RUN command {c} {r[c]:.6f} rad/s: within du x T of the measured {meas[i]:.6f} "
                   f"projected to {base:.6f} (|{du:.2e}| <= {bound:.2e}), >= u_lower {u_lo[i]}")
 
-    # Start gate: never RUN with the platform (ground truth) beyond the gate's distance or heading
-    # from the reference the command was computed for; the first RUN command included.
+    # Start gate: RUN entered (the start, each recovery) only with the platform (ground truth)
+    # within the gate's distance and heading of the reference it joins; and on the first stretch
+    # never beyond it while in RUN. (After a recovery the platform restarts from rest behind the
+    # resumed reference, docs/safety.md "Recovery and the trajectory clock": a transient of tens
+    # of cm by design, reported.)
     gate_p = shipped_value(args, "daemon.start.max_position_error_m")
     gate_h = shipped_value(args, "daemon.start.max_heading_error_rad")
-    pos = [math.hypot(rows[k]["true_x"] - rows[k]["ref_x"], rows[k]["true_y"] - rows[k]["ref_y"]) for k in run_i]
-    head = [abs(math.remainder(rows[k]["true_alpha"] - rows[k]["ref_alpha"], 2 * math.pi)) for k in run_i]
-    check(max(pos) <= gate_p and max(head) <= gate_h,
-          f"every RUN command arrived with the platform within the start gate of its reference "
-          f"(worst {max(pos) * 100:.1f} cm <= {gate_p * 100:.0f} cm, {max(head):.3f} rad <= {gate_h} rad; "
-          f"at the first {pos[0] * 100:.1f} cm, {head[0]:.3f} rad)")
-    return {"rate_worst": worst, "lost": gaps, "gate_worst_m": max(pos)}
+
+    def off(r):
+        return (math.hypot(r["true_x"] - r["ref_x"], r["true_y"] - r["ref_y"]),
+                abs(math.remainder(r["true_alpha"] - r["ref_alpha"], 2 * math.pi)))
+    for k in firsts:
+        p, h = off(rows[k])
+        check(p <= gate_p and h <= gate_h, f"RUN entered (seq {rows[k]['sequence']}) with the platform {p * 100:.1f} cm, "
+                                           f"{h:.3f} rad from its reference (gate {gate_p * 100:.0f} cm, {gate_h} rad)")
+    first_end = next((k for k in run_i if k > run_i[0] and rows[k - 1]["mode"] != "run"), len(rows))
+    first = [off(rows[k]) for k in run_i if k < first_end]
+    later = [off(rows[k]) for k in run_i if k >= first_end]
+    check(max(p for p, _ in first) <= gate_p and max(h for _, h in first) <= gate_h,
+          f"the first stretch of RUN never beyond the gate (worst {max(p for p, _ in first) * 100:.1f} cm, "
+          f"{max(h for _, h in first):.3f} rad)")
+    if later:
+        print(f"  note: after the recoveries up to {max(p for p, _ in later) * 100:.1f} cm from the reference")
+    return {"rate_worst": worst, "lost": gaps, "gate_worst_m": max(p for p, _ in first + later)}
 
 
 def stall_near(rows, t_ns, age_s):
@@ -1374,6 +1390,7 @@ def scenario_under_load(args):
             out = tempfile.mkdtemp(prefix=f"skid-e2e-load-{backend}-")
             print(f" {backend} {threading_mode} under load ({args.duration_s:g} s, outputs in {out}):")
             lines.append(under_load_session(args, out, backend, threading_mode, stress))
+            shutil.rmtree(out)  # passed: its logs (~4 MB of command log) are not needed
     finally:
         stop_group(stress, 5.0)
         for l in lines:
