@@ -1370,7 +1370,8 @@ def scenario_under_load(args):
     permitted, the shipped timeouts) while `stress-ng --cpu 2 --cpu-load 50` runs, for rti sync
     and Ipopt async. Timing may degrade (overruns, skipped deadlines, fallbacks: reported, not
     asserted); what the simulator received must stay safe (check_received_stream), with no
-    mode change but the start and the end, and tracking within the bound."""
+    mode change but the start, the end and the reaction to a stall the stream shows
+    (check_mode_changes), and tracking within the bound."""
     if not shutil.which(LOAD_CMD[0]):
         raise Skip("stress-ng not installed (tools/setup installs it)")
     sessions = [("rti", "sync")]
