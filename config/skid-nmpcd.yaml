@@ -81,8 +81,8 @@ estimator:
   # EKF on SE(2), wheel odometry as input, delayed VSLAM fixes by replay (docs/estimation.md).
   position_noise_m: 0.01       # VSLAM fix std (the simulated plant's documented VSLAM noise)
   heading_noise_rad: 0.003     # VSLAM heading std
-  speed_noise_m_per_sqrt_s: 0.001       # body-velocity error the odometry misses (density)
-  yaw_rate_noise_rad_per_sqrt_s: 0.0005 # yaw-rate error the odometry misses (density)
+  speed_noise_m_per_sqrt_s: 0.002       # body-velocity error the odometry misses (density)
+  yaw_rate_noise_rad_per_sqrt_s: 0.001  # yaw-rate error the odometry misses (density)
   gate_chi2: 16.27             # innovation gate, 3 dof: 0.1 % of consistent fixes rejected
   max_rejected_in_row: 20      # then the pose restarts at the fix (1 s of fixes at 20 Hz)
   adapt: true                  # estimate the slip online and give it to the controller's model

@@ -26,22 +26,27 @@ struct Case {
   bool file;
   double duration_s;
   // Bounds over the drivable plants: the worst of the 20 measured (this test's output, creep
-  // start, EKF with adaptation) times 1.3, for the floating-point differences between builds
-  // (other compilers, sanitizers) that move a closed loop a little. MEASURED_BOUNDS
+  // start, EKF with adaptation, the default estimator noise) times 1.3, for the floating-point
+  // differences between builds (other compilers, sanitizers) that move a closed loop a little.
+  // Measured worst (RMS / max / |along| [cm], velocity RMS [mm/s]): circle 1.03 / 2.85 / 0.47 /
+  // 6.53 (20 drivable); lemniscate 1.29 / 3.31 / 0.20 / 7.18 (8 drivable); bump.csv 1.06 / 3.93 /
+  // 0.38 / 7.64 (20 drivable).
   double rms_m, max_m, along_m, vel_rms_mps;
   // Undrivable plants (the reference needs wheel speeds outside the bounds with their slip):
-  // the largest position error, the worst measured times 1.3.
+  // the largest position error, the worst measured times 1.3 (lemniscate: 9.41 cm, plant 12 of
+  // 12 undrivable; none on the circle and bump.csv, where it is the drivable plants' maximum).
   double undrivable_max_m;
 };
 
 const Case kCases[] = {
-    {"circle", "circle", false, 60.0, 1, 1, 1, 1, 1},
-    {"lemniscate", "lemniscate", false, 90.0, 1, 1, 1, 1, 1},
-    {"bumpfile", "config/trajectories/bump.csv", true, 0.0, 1, 1, 1, 1, 1},
+    {"circle", "circle", false, 60.0, 0.0134, 0.0371, 0.0061, 0.0085, 0.0371},
+    {"lemniscate", "lemniscate", false, 90.0, 0.0168, 0.0430, 0.0026, 0.0093, 0.122},
+    {"bumpfile", "config/trajectories/bump.csv", true, 0.0, 0.0138, 0.0511, 0.0049, 0.0099, 0.0511},
 };
 
-// A violation of the check larger than this counts as undrivable (smaller ones are marginal:
-// the estimated slip may land on either side).
+// A violation of the check larger than this counts as undrivable. Smaller ones are drivable to
+// within millimetres: the creep speed is set with the nominal model, so with a plant's ICR
+// expansion the inner wheel at creep is a few mrad/s below u_min (0.001-0.009 rad/s measured).
 constexpr double kUndrivableRadS = 0.01;
 
 // The largest speed excess of the reference over the wheel bounds through the controller's
@@ -101,7 +106,6 @@ TEST_P(RandomPlants, TrackWithinTheMeasuredBoundsAndSafely) {
       EXPECT_LE(r.position_error_m.max(), c.undrivable_max_m) << k;
       continue;
     }
-    if (excess > 0.0) continue;  // marginal: the hazards only
     EXPECT_LE(r.position_error_m.rms(), c.rms_m) << k;
     EXPECT_LE(r.position_error_m.max(), c.max_m) << k;
     EXPECT_LE(std::abs(r.mean_along_track_error_m()), c.along_m) << k;

@@ -262,8 +262,8 @@ TEST(Controller, FeedForwardIsTheClampedInverseKinematics) {
 }
 
 // The window's feed-forward excess over the wheel bounds with the current slip: 0 on a circle
-// the nominal model drives; on the same circle with an ICR expansion whose wheel ratio no speed
-// fits into [u_min, u_max] forward only, the excess is the inner wheel's shortfall.
+// the nominal model drives; on the same circle (held speed) with an ICR expansion that puts the
+// inner wheel below u_min forward only, the excess is the inner wheel's shortfall.
 TEST(Controller, ReportsAReferenceTheSlipMakesUndrivable) {
   Loop L;
   L.sp.backend = SolverBackend::kRti;
@@ -278,9 +278,8 @@ TEST(Controller, ReportsAReferenceTheSlipMakesUndrivable) {
   EXPECT_EQ(mc->step(in).ff_excess_rad_s, 0.0);
   in.slip.icr_expansion = 2.0;  // inner wheel (0.2 - 0.95 * 2 * 0.1) / 0.5 = 0.02 < u_min 0.1
   const ControllerOutput out = mc->step(in);
-  // The shortfall at the fastest speed the outer wheel allows (no speed makes the turn).
-  const double inner = (0.2 - 0.95 * 2.0 * 0.1) / 0.5, outer = (0.2 + 0.95 * 2.0 * 0.1) / 0.5;
-  EXPECT_NEAR(out.ff_excess_rad_s, 0.1 - inner * 0.8 / outer, 1e-9);
+  // The inner wheel's shortfall at the reference's speed (as the load-time check measures it).
+  EXPECT_NEAR(out.ff_excess_rad_s, 0.1 - (0.2 - 0.95 * 2.0 * 0.1) / 0.5, 1e-9);
   // The command itself stays in the bounds.
   EXPECT_GE(out.command.minCoeff(), L.ocp.u_min.minCoeff());
 }

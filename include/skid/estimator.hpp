@@ -23,8 +23,8 @@ struct EstimatorParams {
   double heading_noise_rad = 0.003;
   // Process noise: white body-velocity and yaw-rate errors the odometry model misses (density,
   // std over one second). docs/estimation.md: chosen by closed-loop measurement.
-  double speed_noise_m_per_sqrt_s = 0.001;
-  double yaw_rate_noise_rad_per_sqrt_s = 0.0005;
+  double speed_noise_m_per_sqrt_s = 0.002;
+  double yaw_rate_noise_rad_per_sqrt_s = 0.001;
   // Innovation gate: squared Mahalanobis distance of a fix (3 dof); 16.27 rejects 0.1 % of
   // consistent fixes. After max_rejected_in_row rejections in a row the pose restarts at the fix.
   double gate_chi2 = 16.27;
