@@ -133,10 +133,10 @@ class CreepTrajectory : public Trajectory {
   ReferenceSample sample(double t_s) const override {
     if (!(t_s > 0.0)) return original_->sample(t_s);
     if (t_s >= duration_s_) return original_->sample(original_->duration_s() + 1.0);  // at rest
-    if (t_s < new_middle_begin_s_) return end_sample(start_, t_s, +1);
+    if (t_s < new_middle_begin_s_) return end_sample(start_, t_s);
     if (t_s < new_middle_end_s_ || !has_end_)
       return original_->sample(middle_begin_s_ + (t_s - new_middle_begin_s_));
-    return end_sample(end_, duration_s_ - t_s, -1);
+    return end_sample(end_, duration_s_ - t_s);
   }
   double duration_s() const override { return duration_s_; }
   const std::string& name() const override { return original_->name(); }
@@ -144,7 +144,8 @@ class CreepTrajectory : public Trajectory {
  private:
   // The original at the path length the retimed end has covered (from its rest point), moving
   // at the retimed speed along the original's heading and curvature.
-  ReferenceSample end_sample(const EndTable& e, double tau, int dir) const {
+  // Both ends move forward along the path; the end's table is walked backwards in time only.
+  ReferenceSample end_sample(const EndTable& e, double tau) const {
     double sigma, v;
     end_profile(e, tau, &sigma, &v);
     const auto it = std::lower_bound(e.sigma.begin(), e.sigma.end(), sigma);
@@ -155,7 +156,6 @@ class CreepTrajectory : public Trajectory {
     const double s = e.s[k - 1] + f * (e.s[k] - e.s[k - 1]);
     const double kappa = e.kappa[k - 1] + f * (e.kappa[k] - e.kappa[k - 1]);
     ReferenceSample r = original_->sample(s);
-    (void)dir;  // forward along the path at both ends: the end is walked backwards in time only
     r.speed_mps = v;
     r.yaw_rate_radps = kappa * v;
     r.rate = Vec3(v * std::cos(r.pose(2)), v * std::sin(r.pose(2)), r.yaw_rate_radps);
