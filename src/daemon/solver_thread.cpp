@@ -85,6 +85,11 @@ SolverWorker::SolverWorker(AsyncChannel* channel, std::unique_ptr<Controller> co
     : ch_(channel), controller_(std::move(controller)), o_(o), solve_us_(histogram_max_us),
       delay_us_(histogram_max_us) {}
 
+SolveSummary SolverWorker::warm_up(const ControllerInput& in) {
+  controller_->initialise(in);
+  return controller_->step(in).solve;
+}
+
 bool SolverWorker::solve() {
   ch_->requests.update();
   const SolverRequest& rq = ch_->requests.front();
@@ -190,8 +195,14 @@ std::unique_ptr<AsyncSolver> make_async_solver(const PlatformParams& platform, c
                                                std::string* error) {
   std::unique_ptr<Controller> c = Controller::make(platform, ocp, solver, trajectory, error);
   if (!c) return nullptr;
-  return std::make_unique<AsyncSolver>(ocp.horizon, ocp, solver.async, std::move(c),
-                                       histogram_max_us);
+  auto async = std::make_unique<AsyncSolver>(ocp.horizon, ocp, solver.async, std::move(c),
+                                             histogram_max_us);
+  // At the start pose at rest: the solve of a start (adopt) then has multipliers to begin from.
+  // A failed warm-up is no error: the first solve is then cold, as it would have been.
+  ControllerInput in;
+  in.pose = trajectory.sample(0.0).pose;
+  async->worker.warm_up(in);
+  return async;
 }
 
 rt::RtSettings solver_rt_settings(const AsyncSolverOptions& o, int loop_cpu, int cpus) {

@@ -91,6 +91,13 @@ class SolverWorker {
   // the start-up solves); same settings as the core's.
   SolverWorker(AsyncChannel* channel, std::unique_ptr<Controller> controller,
                const AsyncSolverOptions& o, int histogram_max_us);
+  // Start-up only, before the thread runs (allocates): a converged solve and one real-time step
+  // from `in`, so that the solver's one-time set-up (Ipopt's first OptimizeTNLP, its cold start
+  // without multipliers) is done before RUN. Without it the first solve of the first start is a
+  // cold converged solve (27 Ipopt iterations), whose plan arrives after the command side has
+  // already counted daemon.max_consecutive_failures stale cycles under load: a DECEL at every
+  // start. The result of the last of the two solves.
+  SolveSummary warm_up(const ControllerInput& in);
   // Takes the newest request if it is new: predicts its estimate forward by the delay estimate
   // and solves. False when there was nothing (new) to solve.
   bool solve();
@@ -165,8 +172,8 @@ struct AsyncSolver {
   SolverWorker worker;
   AsyncSolverOptions options;
 };
-// The solver side gets its own controller with the core's settings; nullptr and *error when it
-// cannot be made.
+// The solver side gets its own controller with the core's settings, warmed up at the
+// trajectory's start (SolverWorker::warm_up); nullptr and *error when it cannot be made.
 std::unique_ptr<AsyncSolver> make_async_solver(const PlatformParams& platform, const OcpParams& ocp,
                                                const SolverParams& solver,
                                                const Trajectory& trajectory, int histogram_max_us,

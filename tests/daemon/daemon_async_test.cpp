@@ -124,6 +124,28 @@ TEST_P(AsyncTest, CommandIsTheNewestPlanSampledAtTheCurrentTime) {
   EXPECT_EQ(async_->command.stale_cycles(), 0);
 }
 
+// The first solve of every start (and of a recovery) is a single real-time iteration from the
+// adopted start-up plan, not the solver's one-time set-up or a cold converged solve: under load
+// that took longer than daemon.max_consecutive_failures stale cycles with Ipopt, so every start
+// decelerated (docs/daemon.md, "Solver threading").
+TEST_P(AsyncTest, FirstSolveOfEveryStartIsOneRealTimeIteration) {
+  make(GetParam());
+  for (int run = 0; run < 2; ++run) {
+    for (int i = 0; i < 200 && core_->state() != State::kRun; ++i) cycle();
+    ASSERT_EQ(core_->state(), State::kRun) << "run " << run;
+    cycle();  // the start cycle sends the start-up plan's command; this one the first request
+    ASSERT_TRUE(solve(0.004));
+    const CycleResult r = cycle();
+    ASSERT_EQ(r.state, State::kRun);
+    EXPECT_TRUE(r.solve.usable()) << "run " << run;
+    EXPECT_LE(r.solve.iterations, cfg_.solver.common.max_iter) << "run " << run;  // cold: 27
+    // Stop (wheel speeds lost) and recover: a new start adopts a new start-up plan.
+    for (int i = 0; i < 400 && core_->state() == State::kRun; ++i) cycle(false);
+    ASSERT_NE(core_->state(), State::kRun);
+  }
+  EXPECT_EQ(async_->worker.adopted_starts(), 2);
+}
+
 #if SKID_WITH_IPOPT
 INSTANTIATE_TEST_SUITE_P(Backends, AsyncTest,
                          ::testing::Values(SolverBackend::kRti, SolverBackend::kIpopt), backend_name);

@@ -1419,14 +1419,6 @@ def check_mode_changes(args, rows, d):
     allowed = {("DECEL", "wheel_speeds_late"), ("RUN", "wheel_speeds_resumed"), ("STOP", "wheel_speeds_timeout"),
                ("RUN", "recovered")}
     inner = ch[1:-1]
-    # Async: the solver thread's first plans can come later than max_plan_age_s after the start
-    # (README, "Solver threading": left open): the defined reaction, DECEL on stale plans, STOP,
-    # recovery, within the first 2 s; reported, and nowhere else.
-    if d.get("solver_threading") == "async":
-        start_fault = [("DECEL", "consecutive_failures"), ("STOP", "decelerated"), ("RUN", "recovered")]
-        if [(m["to"], m["reason"]) for m in inner[:3]] == start_fault and inner[2]["time_s"] <= 2.0:
-            print(f"  async start: stale first plans, DECEL / STOP / recovered by {inner[2]['time_s']:.2f} s")
-            inner = inner[3:]
     check(all((m["to"], m["reason"]) in allowed for m in inner),
           f"between them only reactions to late wheel speeds ({changes[1:-1] or 'none'})")
     for m in inner:
