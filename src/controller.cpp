@@ -2,6 +2,7 @@
 // at t, shifted warm start, one real-time solve, command u*_1; a failed solve falls back to the
 // previous plan, shifted.
 #include "skid/controller.hpp"
+#include "skid/feasibility.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -53,9 +54,6 @@ WheelSpeeds Controller::feed_forward(double t_s) const {
 
 void Controller::fill_input(const ControllerInput& in) {
   const int N = ocp_.horizon;
-  const bool forward_only = ocp_.direction == DriveDirection::kForwardOnly;
-  constexpr double kMovingRadS = 0.05;  // bidirectional: at rest below this mean wheel speed
-  constexpr double kHoldsSpeedMps2 = 0.01;  // |dv/dt| at most this: the reference holds its speed
   double excess = 0.0, prev_speed_mps = 0.0;
   // The feed-forward and the solver's model use the same slip (docs/estimation.md).
   input_.slip = in.slip.usable() ? in.slip : ModelSlip();
@@ -69,23 +67,15 @@ void Controller::fill_input(const ControllerInput& in) {
     input_.ref.rate[k] = s.rate;
     const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
     input_.ref.u_ff[k] = u.allFinite() ? clamp(u, ocp_.u_lower(), ocp_.u_max) : ocp_.u_min;
-    // Counted as the load-time check counts (check_feasibility): only where the reference moves
-    // (mean wheel speed >= half u_min forward only), and forward only u_min only where no speed
-    // fits the turn (the slower wheel below u_min / u_max of the faster) or where the reference
-    // holds its speed: leaving and reaching rest pass below u_min by design.
-    const double dv_mps2 = k > 0 ? std::abs(s.speed_mps - prev_speed_mps) / ocp_.stage_dt_s : 0.0;
+    // Counted as the load-time check counts (skid/feasibility.hpp): the lower bound only where
+    // it counts (forward only: leaving and reaching rest pass below u_min by design).
+    const double dv_mps2 = k > 0 ? std::abs(s.speed_mps - prev_speed_mps) / ocp_.stage_dt_s
+                                 : std::nan("");
     prev_speed_mps = s.speed_mps;
-    const double moving = forward_only ? 0.5 * ocp_.u_min.minCoeff() : kMovingRadS;
-    if (u.allFinite() && std::abs(u.mean()) >= moving) {
+    if (u.allFinite()) {
       double e = (u - ocp_.u_max).cwiseMax(0.0).maxCoeff();
-      if (!forward_only) {
+      if (lower_speed_bound_counts(u, dv_mps2, ocp_))
         e = std::max(e, (ocp_.u_lower() - u).cwiseMax(0.0).maxCoeff());
-      } else {
-        const bool too_tight = u.maxCoeff() <= 0.0 ||
-                               u.minCoeff() * ocp_.u_max.minCoeff() < ocp_.u_min.maxCoeff() * u.maxCoeff();
-        const bool holds = k > 0 && dv_mps2 <= kHoldsSpeedMps2 && u.mean() >= ocp_.u_min.minCoeff();
-        if (too_tight || holds) e = std::max(e, (ocp_.u_min - u).cwiseMax(0.0).maxCoeff());
-      }
       excess = std::max(excess, e);
     }
   }

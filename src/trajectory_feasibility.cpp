@@ -8,13 +8,8 @@
 namespace skid {
 namespace {
 
-// Below this the reference holds its speed (the paper's ramps accelerate at ~0.03-0.05 m/s^2).
-constexpr double kSteadyAccelMps2 = 0.01;
 // Excursions of one wheel past one bound closer than this are one stretch in the report.
 constexpr double kMergeGapS = 1.0;
-// Bidirectional: below this mean wheel speed the reference is at rest (half the paper's u_min).
-constexpr double kAtRestRadS = 0.05;
-
 const char* bound_text(FeasibilityBound b) {
   switch (b) {
     case FeasibilityBound::kSpeedMin: return "speed below u_min";  // -u_max bidirectional
@@ -29,7 +24,27 @@ bool is_speed(FeasibilityBound b) {
   return b == FeasibilityBound::kSpeedMin || b == FeasibilityBound::kSpeedMax;
 }
 
+// Below this the reference holds its speed (the paper's ramps accelerate at ~0.03-0.05 m/s^2).
+constexpr double kSteadyAccelMps2 = 0.01;
+// Bidirectional: below this mean wheel speed the reference is at rest (half the paper's u_min).
+constexpr double kAtRestRadS = 0.05;
+
 }  // namespace
+
+bool reference_moving(const WheelSpeeds& u, const OcpParams& ocp) {
+  return ocp.direction == DriveDirection::kForwardOnly ? u.mean() >= 0.5 * ocp.u_min.minCoeff()
+                                                       : std::abs(u.mean()) >= kAtRestRadS;
+}
+
+bool lower_speed_bound_counts(const WheelSpeeds& u, double accel_mps2, const OcpParams& ocp) {
+  if (ocp.direction != DriveDirection::kForwardOnly) return true;
+  const double lo = u.minCoeff(), hi = u.maxCoeff();
+  const bool too_tight =
+      reference_moving(u, ocp) && lo / hi < ocp.u_min.minCoeff() / ocp.u_max.maxCoeff();
+  const bool steady = u.mean() >= ocp.u_min.minCoeff() && accel_mps2 <= kSteadyAccelMps2;
+  const bool reversing = u.mean() <= -0.5 * ocp.u_min.minCoeff();
+  return too_tight || steady || reversing;
+}
 
 FeasibilityReport check_feasibility(const Trajectory& trajectory, const Model& model,
                                     const OcpParams& ocp, double step_s) {
@@ -70,29 +85,16 @@ FeasibilityReport check_feasibility(const Trajectory& trajectory, const Model& m
     const double t = std::min(i * step_s, duration);
     const WheelSpeeds u = wheels(t);
     const WheelSpeeds du = (wheels(t + 0.5 * step_s) - wheels(t - 0.5 * step_s)) / step_s;
-    // u_min: a turn too tight for any speed (the wheel ratio below u_min / u_max), or a wheel
-    // below u_min while the reference holds its speed. Not while it speeds up from rest or
-    // slows down to rest: every forward-only start passes through the dead zone.
-    // Nearly at rest the heading from the direction of motion (and with it the yaw rate) is
-    // ill-conditioned: a yaw rate of a spline's rounding noise is no demand on the wheels.
-    // Bidirectional: the lower bound is -u_max, a hard bound everywhere (no ramp through a
-    // dead zone to ride through); "moving" from a fixed speed, u_min is no bound then.
-    const bool forward_only = ocp.direction == DriveDirection::kForwardOnly;
+    // The rules: reference_moving, lower_speed_bound_counts (skid/feasibility.hpp).
     const Vec2 u_lo = ocp.u_lower();
-    const double lo = u.minCoeff(), hi = u.maxCoeff();
-    const bool moving = forward_only ? u.mean() >= 0.5 * ocp.u_min.minCoeff()
-                                     : std::abs(u.mean()) >= kAtRestRadS;
-    const bool too_tight =
-        forward_only && moving && lo / hi < ocp.u_min.minCoeff() / ocp.u_max.maxCoeff();
+    const bool moving = reference_moving(u, ocp);
     const double accel_mps2 =
         std::abs(trajectory.sample(t + 0.5 * step_s).speed_mps -
                  trajectory.sample(t - 0.5 * step_s).speed_mps) / step_s;
-    const bool steady = u.mean() >= ocp.u_min.minCoeff() && accel_mps2 <= kSteadyAccelMps2;
-    // Forward only, a reference that backs up cannot be followed at any speed.
-    const bool reversing = forward_only && u.mean() <= -0.5 * ocp.u_min.minCoeff();
+    const bool lower_counts = lower_speed_bound_counts(u, accel_mps2, ocp);
     for (int w = 0; w < 2; ++w) {
       visit(t, w, FeasibilityBound::kSpeedMin, u[w], u_lo[w],
-            (!forward_only || too_tight || steady || reversing) && u[w] < u_lo[w]);
+            lower_counts && u[w] < u_lo[w]);
       visit(t, w, FeasibilityBound::kSpeedMax, u[w], ocp.u_max[w], u[w] > ocp.u_max[w]);
       visit(t, w, FeasibilityBound::kAccelMin, du[w], ocp.du_min[w],
             moving && du[w] < ocp.du_min[w]);

@@ -18,9 +18,6 @@ constexpr double kGridS = 0.01;     // largest grid step in original time (T / K
 constexpr double kMargin = 0.9;     // share of each bound the new schedule may use
 constexpr double kMinX = 1e-4;      // (ds/dt)^2 floor: never slower than 1 % of the original
 constexpr double kSlowedRatio = 0.999;  // below this ds/dt a node counts as slowed
-// Accelerations count only while moving (as in check_feasibility: nearly at rest the yaw rate
-// from the direction of motion is ill-conditioned).
-constexpr double kAtRestRadS = 0.05;
 
 struct Node {
   Vec2 u = Vec2::Zero(), du = Vec2::Zero();  // wheel speeds and du/ds of the original at s
@@ -116,8 +113,7 @@ std::unique_ptr<Trajectory> rescale_trajectory(std::unique_ptr<Trajectory> origi
     const double s = k * h;
     n.u = wheels(s);
     n.du = (wheels(s + 0.5 * h) - wheels(s - 0.5 * h)) / h;
-    n.moving = forward_only ? n.u.mean() >= 0.5 * ocp.u_min.minCoeff()
-                            : std::abs(n.u.mean()) >= kAtRestRadS;
+    n.moving = reference_moving(n.u, ocp);  // accelerations count only while moving
     // Speed: ds/dt u_i within [u_lo, u_hi].
     // Forward only, u_min is no limit here (slowing lowers the inner wheel with the outer one:
     // it cannot be met by slowing; the check of the result reports it).

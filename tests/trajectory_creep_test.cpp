@@ -67,7 +67,9 @@ void expect_drivable_forward_only(const Prepared& p, const OcpParams& ocp) {
     if (t > t_start_ramp + dt && t < t_stop_ramp - dt && (p.report.start || p.report.end)) {
       const bool in_start = p.report.start && t < p.report.start_new_join_s;
       const bool in_end = p.report.end && t > r.duration_s() - p.report.end_length_s;
-      if (in_start || in_end) EXPECT_GE(u.minCoeff(), ocp.u_min.minCoeff() - 1e-9) << "t " << t;
+      if (in_start || in_end) {
+        EXPECT_GE(u.minCoeff(), ocp.u_min.minCoeff() - 1e-9) << "t " << t;
+      }
     }
   }
 }

@@ -164,8 +164,8 @@ TEST(Rescale, FeasibleReferencesAreLeftAsTheyAre) {
   const Trajectory* before = tr.get();
   ReferencePrep prep;
   ASSERT_TRUE(prepare_reference(&tr, PlatformParams{}, OcpParams{}, rescale_only(), &prep, &err));
-  const FeasibilityReport& rep = prep.feasibility;
   const RescaleReport& rs = prep.rescale;
+  EXPECT_TRUE(prep.feasibility.feasible());
   EXPECT_EQ(tr.get(), before);
   EXPECT_FALSE(rs.rescaled());
   EXPECT_EQ(rescale_text(rs), "not slowed\n");

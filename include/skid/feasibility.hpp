@@ -37,6 +37,21 @@ struct FeasibilityReport {
   double max_speed_excess_rad_s = 0.0, max_accel_excess_rad_s2 = 0.0;
 };
 
+// The rules of every check of a reference sample's feed-forward wheel speeds u against the
+// bounds (check_feasibility, the rescale, the controller's window: ControllerOutput::
+// ff_excess_rad_s), in one place.
+// Moving: the acceleration bounds count. Forward only: mean wheel speed >= half u_min;
+// bidirectional: |mean| >= 0.05 rad/s (half the paper's u_min). Nearly at rest the heading from
+// the direction of motion, and so the yaw rate, is ill-conditioned.
+bool reference_moving(const WheelSpeeds& u, const OcpParams& ocp);
+// Whether the lower speed bound ocp.u_lower() counts at u, with the reference's |dv/dt|
+// accel_mps2 (NaN: unknown, not steady). Bidirectional: always (-u_max, a hard bound). Forward
+// only: where the turn is too tight for any speed (the slower wheel below u_min / u_max of the
+// faster), where the reference holds its speed (|dv/dt| <= 0.01 m/s^2, mean wheel speed >=
+// u_min) or where it backs up (mean <= -half u_min); not in the ramps from and to rest: every
+// forward-only start passes below u_min, and the controller rides through it.
+bool lower_speed_bound_counts(const WheelSpeeds& u, double accel_mps2, const OcpParams& ocp);
+
 // Samples the trajectory every step_s over [0, duration] (wheel accelerations by central
 // differences). u_min counts where the turn is too tight for any speed (the slower wheel below
 // u_min / u_max of the faster) or where the reference holds its speed (|dv/dt| <= 0.01 m/s^2,
