@@ -23,11 +23,18 @@ ocp:
   stage_dt_s: 0.1              # dt (paper)
   integrator: euler            # euler | rk4 (paper: Euler)
   q_pose: [20, 20, 12]         # Qx diagonal (paper)
-  q_rate: [2, 2, 2]            # Qxd diagonal (assumption)
+  q_rate: [20, 20, 2]          # Qxd diagonal (assumption): the world-frame pose-rate error; 20 on
+                               # x, y damps the speed's reaction to the estimate's VSLAM noise
+                               # (velocity RMS after 10 s on the circle 3.2 -> 2.7 mm/s with
+                               # effort: deviation, position not worse; README "Measured")
   r_effort: [0.2, 0.2]         # R diagonal (paper)
   q_pose_terminal: [20, 20, 12]  # QxN diagonal (paper)
-  q_rate_terminal: [2, 2, 2]   # QxdN diagonal (assumption)
-  effort: absolute             # absolute: |u|_R (paper) | deviation: |u - u_ref|_R
+  q_rate_terminal: [20, 20, 2] # QxdN diagonal (assumption, as q_rate)
+  effort: deviation            # deviation: |u - u_ff|_R, from the reference's feed-forward wheel
+                               # speeds (default: no lag behind the reference, position RMS
+                               # 0.39 -> 0.35 cm on the circle) | absolute: |u|_R (paper: pulls
+                               # the wheels towards 0, the platform lags; use it with q_rate
+                               # [2, 2, 2]: 0.39 cm, with [20, 20, 2] 0.47 cm; docs/velocity.md)
   u_min: [0.1, 0.1]            # [right, left] rad/s (paper: forward only, away from the dead zone)
   u_max: [0.8, 0.8]            # rad/s (paper)
   du_min: [-0.2, -0.2]         # rad/s^2 (paper)

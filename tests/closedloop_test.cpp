@@ -41,10 +41,11 @@ skid::ClosedLoopResult run(const Case& c) {
   auto r = skid::run_closed_loop(cfg, *traj, nullptr);
   EXPECT_TRUE(r.error.empty()) << r.error;
   std::printf("%s: cycles %ld, pos avg %.2f rms %.2f max %.2f cm, meas rms %.2f cm, "
-              "vel rms %.2f mm/s, fallbacks %ld, max |du| %.3f rad/s^2\n",
+              "vel rms %.2f mm/s (after %.0f s %.2f), fallbacks %ld, max |du| %.3f rad/s^2\n",
               c.trajectory.c_str(), r.cycles, 100 * r.position_error_m.avg(),
               100 * r.position_error_m.rms(), 100 * r.position_error_m.max(),
               100 * r.position_error_measured_m.rms(), 1000 * r.velocity_error_mps.rms(),
+              skid::ClosedLoopResult::kSettleS, 1000 * r.velocity_error_settled_mps.rms(),
               r.fallbacks, r.max_command_rate_rad_s2);
   return r;
 }
@@ -63,6 +64,23 @@ constexpr double SKID_CIRCLE_RMS_M = 0.015;
 constexpr double SKID_LEMNISCATE_RMS_M = 0.012;
 constexpr double SKID_MULTI_RMS_M = 0.009;
 constexpr double SKID_VELOCITY_RMS_MPS = 0.011;
+
+// The default settings (effort deviation, q_rate [20, 20, 2]) on the default plant, velocity RMS
+// |true speed - reference speed| over the whole run and after the start transient
+// (ClosedLoopResult::kSettleS); measured (README "Measured", seed 1) circle 3.16 / 2.67, lemniscate
+// 2.50 / 2.18, repeated lemniscates 1.90 / 1.75 mm/s (before, effort absolute and q_rate 2:
+// 3.66 / 3.21, 3.08 / 2.80, 2.57 / 2.45); bound 1.15 x measured: plant seeds 2-4 gave up to 6 %
+// more (floating-point differences between builds move a closed loop like another seed). The
+// settled figure includes the stop at rest, which forward only cannot follow below u_min (72 % of
+// its sum of squares on the circle, docs/velocity.md).
+struct VelocityBound {
+  double whole_mps, settled_mps;
+};
+VelocityBound default_velocity_bound(const std::string& trajectory) {
+  if (trajectory == "circle") return {1.15 * 0.00316, 1.15 * 0.00267};
+  if (trajectory == "lemniscate") return {1.15 * 0.00250, 1.15 * 0.00218};
+  return {1.15 * 0.00190, 1.15 * 0.00175};
+}
 
 }  // namespace
 
@@ -106,6 +124,10 @@ TEST_P(RtiFullLap, TracksWithBothEffortTermsAndDeviationIsNotWorse) {
     EXPECT_EQ(r->fallbacks, 0);
   }
   EXPECT_LE(d.position_error_m.rms(), a.position_error_m.rms() + 1e-4);
+  // The default settings (d): the VSLAM noise of the estimate must stay out of the speed.
+  const VelocityBound v = default_velocity_bound(name);
+  EXPECT_LE(d.velocity_error_mps.rms(), v.whole_mps);
+  EXPECT_LE(d.velocity_error_settled_mps.rms(), v.settled_mps);
 }
 
 INSTANTIATE_TEST_SUITE_P(Trajectories, RtiFullLap,

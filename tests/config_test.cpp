@@ -371,7 +371,7 @@ ocp:
   r_effort: [0.3, 0.4]
   q_pose_terminal: [7, 8, 9]
   q_rate_terminal: [1.5, 2.5, 3.5]
-  effort: deviation
+  effort: absolute
   u_min: [0.15, 0.12]
   u_max: [0.7, 0.75]
   du_min: [-0.3, -0.25]
@@ -506,7 +506,7 @@ simulator:
   EXPECT_EQ(c.ocp.r_effort, Vec2(0.3, 0.4));
   EXPECT_EQ(c.ocp.q_pose_terminal, Vec3(7, 8, 9));
   EXPECT_EQ(c.ocp.q_rate_terminal, Vec3(1.5, 2.5, 3.5));
-  EXPECT_EQ(c.ocp.effort, EffortTerm::kDeviation);
+  EXPECT_EQ(c.ocp.effort, EffortTerm::kAbsolute);
   EXPECT_EQ(c.ocp.direction, DriveDirection::kBidirectional);
   EXPECT_EQ(c.ocp.u_min, Vec2(0.15, 0.12));
   EXPECT_EQ(c.ocp.u_max, Vec2(0.7, 0.75));

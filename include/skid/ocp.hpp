@@ -11,7 +11,8 @@
 namespace skid {
 
 // |u|_R (the paper: makes the platform lag the reference) or |u - u_ref|_R (deviation from the
-// reference's feed-forward wheel speeds).
+// reference's feed-forward wheel speeds; the default: no lag, and with q_rate it keeps the VSLAM
+// noise of the estimate out of the commanded speed, README "Measured").
 enum class EffortTerm { kAbsolute, kDeviation };
 
 // Which way the wheels may turn (YAML drive.direction; docs/drive_direction.md).
@@ -27,11 +28,11 @@ struct OcpParams {
   double stage_dt_s = 0.1;               // dt
   Integrator integrator = Integrator::kEuler;
   Vec3 q_pose = Vec3(20.0, 20.0, 12.0);  // Qx (diagonal)
-  Vec3 q_rate = Vec3(2.0, 2.0, 2.0);     // Qxd (not given in the paper: assumption)
+  Vec3 q_rate = Vec3(20.0, 20.0, 2.0);   // Qxd (not given in the paper: assumption, README "Measured")
   Vec2 r_effort = Vec2(0.2, 0.2);        // R
   Vec3 q_pose_terminal = Vec3(20.0, 20.0, 12.0);  // QxN
-  Vec3 q_rate_terminal = Vec3(2.0, 2.0, 2.0);     // QxdN (assumption)
-  EffortTerm effort = EffortTerm::kAbsolute;
+  Vec3 q_rate_terminal = Vec3(20.0, 20.0, 2.0);   // QxdN (assumption, as q_rate)
+  EffortTerm effort = EffortTerm::kDeviation;  // the paper: kAbsolute
   Vec2 u_min = Vec2(0.1, 0.1);           // [rad/s], positive: forward only, away from dead zone
   Vec2 u_max = Vec2(0.8, 0.8);           // [rad/s]
   DriveDirection direction = DriveDirection::kForwardOnly;  // read from drive.direction
