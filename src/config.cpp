@@ -48,7 +48,10 @@ void read(Section& s, OcpParams* p) {
 }
 
 // drive.direction is stored with the OCP's bounds it sets (OcpParams::u_lower).
-void read_drive(Section& s, OcpParams* p) { s.enumeration("direction", &p->direction); }
+void read_drive(Section& s, OcpParams* p) {
+  s.enumeration("direction", &p->direction);
+  s.number("align_heading_rad", &p->align_heading_rad);
+}
 
 void read(Section& s, SolverParams* p) {
   s.enumeration("backend", &p->backend);

@@ -8,6 +8,7 @@
 #include "skid/controller.hpp"
 #include "skid/estimator.hpp"
 #include "skid/plant.hpp"
+#include "skid/start_alignment.hpp"
 
 namespace skid {
 
@@ -15,7 +16,7 @@ const char* closed_loop_csv_header() {
   return "trajectory,time_s,ref_x,ref_y,ref_alpha,true_x,true_y,true_alpha,meas_x,meas_y,meas_alpha,"
          "cmd_right,cmd_left,wheel_right,wheel_left,pos_err_m,pos_err_measured_m,"
          "heading_err_rad,vel_err_mps,solve_us,cycle_us,status,fallback,slip_radius_scale,"
-         "slip_icr_expansion,slip_lateral_gain\n";
+         "slip_icr_expansion,slip_lateral_gain,ref_time_s\n";
 }
 
 namespace {
@@ -80,20 +81,48 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
   res.init_solve_time_us = init.solve_time_us;
   res.init_iterations = init.iterations;
 
+  // The trajectory clock (as the daemon's): it waits at 0 while a bidirectional start turns in
+  // place (StartAlignment); a whole-trajectory run (duration_s 0) runs on by the wait.
+  StartAlignment alignment;
+  alignment.begin(ocp);
+  double traj_t = 0.0, last_t = 0.0;
+  long waited_cycles = 0;
+  // The sent stream as the daemon limits it (docs/safety.md, "Rate limit"): the first command
+  // from the measured wheel speeds, each within du * T of the one before.
+  WheelSpeeds last_command = WheelSpeeds::Zero();
+  bool first_command = true;
   double next_control_s = t0;
   const long max_cycles = static_cast<long>(std::ceil(duration_s / control_dt_s)) + 1;
-  for (long cycle = 0; cycle < max_cycles; ++cycle) {
+  for (long cycle = 0; cycle < max_cycles + waited_cycles; ++cycle) {
     // Plant cycles up to this control instant (the controller sees data up to now).
     while (plant.time_s() + 0.5 * plant_dt_s < next_control_s) plant_cycle();
     const double t_now = plant.time_s();
-    const double t = t_now - t0;
+    const double t = t_now - t0;  // since the start (the log's time_s)
 
-    in.time_s = t;
     in.wheel_speeds = measured;
     const auto start = Clock::now();
     in.pose = estimator.estimate(t_now);
     in.slip = estimator.model_slip();
-    const ControllerOutput out = controller.step(in);
+    if (alignment.wait(in.pose(2), trajectory.sample(traj_t).pose(2))) {
+      if (config.sim.duration_s <= 0.0) ++waited_cycles;
+      ++res.align_wait_cycles;
+    } else {
+      traj_t += t - last_t;
+    }
+    last_t = t;
+    in.time_s = traj_t;
+    ControllerOutput out = controller.step(in);
+    const WheelSpeeds u1 = out.command;  // the controller's u*_1
+    if (finite(out.command)) {
+      const WheelSpeeds from = first_command
+                                   ? WheelSpeeds(measured.cwiseMax(ocp.u_lower()).cwiseMin(ocp.u_max))
+                                   : last_command;
+      out.command = ocp.rate_limited(out.command, from, control_dt_s);
+      res.max_stream_rate_rad_s2 = std::max(
+          res.max_stream_rate_rad_s2, (out.command - from).cwiseAbs().maxCoeff() / control_dt_s);
+      last_command = out.command;
+      first_command = false;
+    }
     const double cycle_us =
         std::chrono::duration<double, std::micro>(Clock::now() - start).count();
     plant.set_command(out.command);
@@ -113,10 +142,10 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
         ++res.commands_out_of_bounds;
       const double u0 = std::clamp(measured(i), ocp.u_lower()(i), ocp.u_max(i));
       res.max_command_rate_rad_s2 =
-          std::max(res.max_command_rate_rad_s2, std::abs(out.command(i) - u0) / ocp.stage_dt_s);
+          std::max(res.max_command_rate_rad_s2, std::abs(u1(i) - u0) / ocp.stage_dt_s);
     }
 
-    const ReferenceSample ref = trajectory.sample(t);
+    const ReferenceSample ref = trajectory.sample(traj_t);
     const Pose& truth = plant.true_pose();
     const double pos_err = (truth.head<2>() - ref.pose.head<2>()).norm();
     const double pos_err_meas = (in.pose.head<2>() - ref.pose.head<2>()).norm();
@@ -140,12 +169,12 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
       const WheelSpeeds wt = plant.true_wheel_speeds();
       std::fprintf(log,
                    "%s,%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,"
-                   "%.5f,%.5f,%.5f,%.5f,%.1f,%.1f,%s,%d,%.5f,%.4f,%.4f\n",
+                   "%.5f,%.5f,%.5f,%.5f,%.1f,%.1f,%s,%d,%.5f,%.4f,%.4f,%.4f\n",
                    res.name.c_str(), t, ref.pose(0), ref.pose(1), ref.pose(2), truth(0), truth(1), truth(2),
                    in.pose(0), in.pose(1), in.pose(2), out.command(0), out.command(1), wt(0),
                    wt(1), pos_err, pos_err_meas, head_err, vel_err, out.solve.solve_time_us,
                    cycle_us, to_string(out.solve.status), out.fallback ? 1 : 0,
-                   in.slip.radius_scale, in.slip.icr_expansion, in.slip.lateral_slip_gain);
+                   in.slip.radius_scale, in.slip.icr_expansion, in.slip.lateral_slip_gain, traj_t);
     }
     next_control_s += control_dt_s;
   }

@@ -97,6 +97,9 @@ void expect_safe(const LoopRun& r, const skid::OcpParams& ocp) {
   EXPECT_EQ(r.result.non_finite, 0);
   EXPECT_EQ(r.result.fallbacks, 0);
   EXPECT_LE(r.result.max_command_rate_rad_s2, ocp.du_max.maxCoeff() + 1e-6);
+  // The stream the plant gets, per control period (the daemon's rule, docs/safety.md, "Rate
+  // limit"): without it the 1 ms re-anchored u*_1 ran the wheels at up to 4 x du.
+  EXPECT_LE(r.result.max_stream_rate_rad_s2, ocp.du_max.maxCoeff() + 1e-6);
 }
 
 std::unique_ptr<skid::Trajectory> circle() {

@@ -250,6 +250,7 @@ skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
     t["fallbacks"] = r.fallbacks;
     t["non_finite_commands"] = r.non_finite;
     t["max_command_rate_rad_s2"] = r.max_command_rate_rad_s2;
+    t["max_stream_rate_rad_s2"] = r.max_stream_rate_rad_s2;
     t["init_solve_time_us"] = r.init_solve_time_us;
     t["init_iterations"] = r.init_iterations;
     t["mean_along_track_error_m"] = r.mean_along_track_error_m();

@@ -35,6 +35,9 @@ struct OcpParams {
   Vec2 u_min = Vec2(0.1, 0.1);           // [rad/s], positive: forward only, away from dead zone
   Vec2 u_max = Vec2(0.8, 0.8);           // [rad/s]
   DriveDirection direction = DriveDirection::kForwardOnly;  // read from drive.direction
+  // Bidirectional: at each start the trajectory clock waits until the heading error is within
+  // this (drive.align_heading_rad; StartAlignment, include/skid/start_alignment.hpp).
+  double align_heading_rad = 0.1;
   Vec2 du_min = Vec2(-0.2, -0.2);        // [rad/s^2]
   Vec2 du_max = Vec2(0.2, 0.2);          // [rad/s^2]
   Vec3 x_min = Vec3::Constant(-std::numeric_limits<double>::infinity());
@@ -44,6 +47,12 @@ struct OcpParams {
   // The wheel-speed lower bound every part uses (OCP bounds, controller and daemon clamps,
   // feasibility): u_min forward only, -u_max bidirectional.
   Vec2 u_lower() const { return direction == DriveDirection::kBidirectional ? Vec2(-u_max) : u_min; }
+  // The sent stream's rate bound (docs/safety.md, "Rate limit"): u moved at most dt_s * du from
+  // the previous command `from`. The NLP bounds u_1 against the measured u_0 over one stage only,
+  // which re-anchored every control period lets the stream run faster than du.
+  Vec2 rate_limited(const Vec2& u, const Vec2& from, double dt_s) const {
+    return u.cwiseMax(from + dt_s * du_min).cwiseMin(from + dt_s * du_max);
+  }
   // Residual weights of the cost (cost = 1/2 |r|^2, so sqrt of the diagonal weights), the same
   // for every backend: stage k < N; terminal |r_N|^2 = 1/2 |sqrt(2) r_N|^2 with no effort term.
   ResidualWeights stage_weights() const;

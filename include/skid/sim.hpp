@@ -40,9 +40,15 @@ struct ClosedLoopResult {
   static constexpr double kFfExcessRadS = 0.005;
   long ff_outside_cycles = 0;
   double ff_excess_max_rad_s = 0.0;
-  double max_command_rate_rad_s2 = 0.0;  // max |u*_1 - u_0| / dt over the run
+  double max_command_rate_rad_s2 = 0.0;  // max |u*_1 - u_0| / dt over the run (the controller's)
+  // max |u(t) - u(t - T)| / T of the commands sent to the plant, rate-limited as the daemon's
+  // stream (docs/safety.md, "Rate limit"); the first against the measured wheel speeds.
+  double max_stream_rate_rad_s2 = 0.0;
   long fallbacks = 0;
   long non_finite = 0;
+  // Cycles the trajectory clock waited at the start for a bidirectional turn in place
+  // (StartAlignment, drive.align_heading_rad).
+  long align_wait_cycles = 0;
   double init_solve_time_us = 0.0;
   int init_iterations = 0;
   // QPs of the real-time steps (rti; zero for Ipopt): iterations summed, worst final residuals.

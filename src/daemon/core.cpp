@@ -205,7 +205,7 @@ WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& fr
   // decel_rad_s2 <= du): a stall must not delay the STOP.
   const double period_s = 1.0 / p_.control_rate_hz;
   const double T = std::clamp(dt_s, 0.0, state_ == State::kDecel ? 1.0 : 10.0 * period_s);
-  return u.cwiseMax(from + T * ocp_.du_min).cwiseMin(from + T * ocp_.du_max);
+  return ocp_.rate_limited(u, from, T);
 }
 
 bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd) {
@@ -231,6 +231,7 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
     return false;
   }
   set_state(now_s, State::kRun, ever_ran_ ? "recovered" : "started", r);
+  alignment_.begin(ocp_);
   if (async_) async_->begin(now_s, in, *controller_);
   // The first command moves from the measured wheel speeds towards the converged plan's u_1
   // within one period's rate bound, and never below the lower wheel bound (u_min forward only,
@@ -296,8 +297,9 @@ CycleResult DaemonCore::cycle(double now_s) {
   // RUN; on the catch_up clock also in DECEL and STOP once RUN has begun (the schedule keeps
   // going, so the recovery's start gate sees the reference where it is by now). It stops at the
   // trajectory's end.
+  // Neither clock runs while a bidirectional start turns in place (StartAlignment).
   const bool catch_up = p_.recovery.clock == RecoveryClock::kCatchUp && ever_ran_ &&
-                        state_ != State::kFinished;
+                        state_ != State::kFinished && !alignment_.waiting();
   if (catch_up && traj_t_ < traj_.duration_s()) traj_t_ = std::min(traj_t_ + dt, traj_.duration_s());
 
   WheelSpeeds cmd = WheelSpeeds::Zero();
@@ -325,7 +327,10 @@ CycleResult DaemonCore::cycle(double now_s) {
         cmd = ramp_down(dt);
         break;
       }
-      if (!catch_up) traj_t_ += dt;
+      const Pose pose = estimator_.estimate(now_s);
+      r.aligning = alignment_.waiting() && alignment_.wait(pose(2), traj_.sample(traj_t_).pose(2));
+      if (r.aligning) ++c_.align_wait_cycles;
+      else if (!catch_up) traj_t_ += dt;
       if (traj_t_ >= traj_.duration_s()) {
         finish_after_decel_ = true;
         set_state(now_s, State::kDecel, "end_of_trajectory", &r);
@@ -342,7 +347,7 @@ CycleResult DaemonCore::cycle(double now_s) {
       if (r.on_odometry) ++c_.odometry_cycles;
       ControllerInput in;
       in.time_s = traj_t_;
-      in.pose = estimator_.estimate(now_s);
+      in.pose = pose;
       in.slip = estimator_.model_slip();
       in.wheel_speeds = wheels_;
       if (wheels_late) {

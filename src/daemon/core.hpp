@@ -13,6 +13,7 @@
 #include "skid/enum_names.hpp"
 #include "skid/estimator.hpp"
 #include "skid/protocol.hpp"
+#include "skid/start_alignment.hpp"
 #include "skid/trajectory.hpp"
 
 namespace skid {
@@ -74,6 +75,8 @@ struct CycleResult {
   bool mode_changed = false;
   ModeChange change;
   bool wheels_predicted = false;   // RUN on the predicted wheel speeds (newest sample late)
+  // RUN with the trajectory clock waiting for a bidirectional turn in place (StartAlignment).
+  bool aligning = false;
   // Start gate (docs/safety.md, "Start gate"): set on a cycle where data was ready to start but
   // the measured pose was too far from the reference it would join; the core stays in HOLD/STOP.
   const char* gate_reason = nullptr;  // "start_position_error" | "start_heading_error" | null
@@ -113,6 +116,7 @@ struct CoreCounters {
   long slip_count = 0;
   double init_solve_time_us_max = 0.0;
   long wheel_predicted_cycles = 0;     // RUN cycles on predicted wheel speeds
+  long align_wait_cycles = 0;          // RUN cycles the clock waited for the heading (aligning)
   // RUN cycles whose reference window, through the model with the estimated slip, leaves the
   // wheel bounds (ControllerOutput::ff_excess_rad_s > kReferenceExcessRadS), and the worst.
   static constexpr double kReferenceExcessRadS = 0.005;
@@ -205,6 +209,7 @@ class DaemonCore {
   bool finish_after_decel_ = false;
   bool decel_for_late_wheels_ = false;  // this DECEL ends in RUN when the wheel speeds return
   bool skip_dt_ = false;
+  StartAlignment alignment_;  // begun at each start_run
   bool stop_requested_ = false;
   long consecutive_failures_ = 0;
   CoreCounters c_;

@@ -235,5 +235,49 @@ TEST_F(GateStatusTest, BidirectionalHeadingIsNoReasonToHoldButPositionIs) {
   EXPECT_NEAR(core_->gate_hold().max_heading_error_rad, 3.14159265, 1e-6);
 }
 
+// Bidirectional, the trajectory clock waits at its join time while the platform turns in place
+// (StartAlignment, drive.align_heading_rad, docs/drive_direction.md): the reference must not run
+// away from a platform that cannot follow yet. Once within the limit it runs for good; forward
+// only it never waits (the gate's heading limit holds it instead).
+TEST_F(GateStatusTest, BidirectionalClockWaitsUntilTheHeadingIsAligned) {
+  make(DriveDirection::kBidirectional);
+  ASSERT_EQ(at_start(20, 0.0, kHalfPi).state, State::kRun);
+  for (int i = 0; i < 50; ++i) {
+    const CycleResult r = cycle(0.0, 0.0, kHalfPi);
+    ASSERT_EQ(r.state, State::kRun);
+    EXPECT_TRUE(r.aligning) << i;
+    EXPECT_EQ(r.trajectory_time_s, 0.0) << i;
+  }
+  EXPECT_GE(core_->counters().align_wait_cycles, 50);
+  // Within the limit (half of it): the clock runs once the estimate has it. The fixes jump by
+  // 1.5 rad with the wheels at rest, so the filter takes them only when it restarts at the fix
+  // (estimator.max_rejected_in_row fixes, every 5th cycle here).
+  const double inside = 0.5 * cfg_.ocp.align_heading_rad;
+  const int restart = 5 * (cfg_.estimator.max_rejected_in_row + 2);
+  CycleResult r;
+  for (int i = 0; i < restart; ++i) r = cycle(0.0, 0.0, inside);
+  EXPECT_FALSE(r.aligning);
+  EXPECT_GT(r.trajectory_time_s, 0.0);
+  // Released for good: a heading error beyond the limit again does not stop the clock.
+  const double t_released = r.trajectory_time_s;
+  for (int i = 0; i < restart; ++i) r = cycle(t_released, 0.0, kHalfPi);
+  EXPECT_FALSE(r.aligning);
+  EXPECT_NEAR(r.trajectory_time_s, t_released + restart * kDt, 1e-9);
+
+  // Just beyond the limit it still waits (the limit, not merely "some" heading error).
+  make(DriveDirection::kBidirectional);
+  ASSERT_EQ(at_start(20, 0.0, 1.5 * cfg_.ocp.align_heading_rad).state, State::kRun);
+  for (int i = 0; i < 10; ++i) r = cycle(0.0, 0.0, 1.5 * cfg_.ocp.align_heading_rad);
+  EXPECT_TRUE(r.aligning);
+  EXPECT_EQ(r.trajectory_time_s, 0.0);
+
+  make(DriveDirection::kForwardOnly);
+  ASSERT_EQ(at_start(20, 0.0, 0.2).state, State::kRun);  // inside the gate's 0.35 rad
+  for (int i = 0; i < 10; ++i) r = cycle(0.0, 0.0, 0.2);
+  EXPECT_FALSE(r.aligning);
+  EXPECT_GT(r.trajectory_time_s, 0.0);
+  EXPECT_EQ(core_->counters().align_wait_cycles, 0);
+}
+
 }  // namespace
 }  // namespace skid
