@@ -42,6 +42,10 @@ drive:
                                # zone (model's smooth step): turns in place to align, backs up
                                # where the reference does; u_min is then no bound
                                # (docs/drive_direction.md)
+  align_heading_rad: 0.1       # bidirectional: at each start the trajectory clock waits at its
+                               # join time until the heading error is within this (turns in place
+                               # first at the wheels' rate bound, 9 s for 90 degrees); in (0, pi],
+                               # pi = never waits (docs/drive_direction.md)
 
 solver:
   backend: rti                 # rti (structured SQP-RTI: ~15 us, fits the 1 ms cycle) | ipopt (the

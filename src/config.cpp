@@ -5,6 +5,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -208,6 +209,11 @@ bool validate(const SkidConfig& config, std::string* error) {
   if (!owner_valid(ok, "platform", m, error)) return false;
   ok = config.ocp.IsValid(&m);
   if (!owner_valid(ok, "ocp", m, error)) return false;
+  {
+    // Stored with the OCP's bounds (read_drive), named in its own section; pi never waits.
+    Check d("drive", error);
+    if (!d.range("align_heading_rad", config.ocp.align_heading_rad, 0.0, M_PI, true)) return false;
+  }
   ok = config.solver.IsValid(&m);
   if (!owner_valid(ok, "solver", m, error)) return false;
   ok = config.estimator.IsValid(&m);

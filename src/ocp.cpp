@@ -59,11 +59,7 @@ bool OcpParams::IsValid(std::string* error) const {
     c.require(Check::indexed("x_max", i), x_max[i] > x_min[i],  // false for NaN
               "> " + x_min_i + " (" + number_text(x_min[i]) + ")", x_max[i]);
   }
-  if (!c.ok()) return false;
-  // pi: the clock never waits (every heading error is within it).
-  Check d("drive", error);
-  d.range("align_heading_rad", align_heading_rad, 0.0, M_PI, true);
-  return d.ok();
+  return c.ok();
 }
 
 void ReferenceWindow::resize(int horizon) {

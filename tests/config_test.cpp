@@ -85,6 +85,7 @@ FieldText fields(const AppConfig& c) {
   put("ocp.x_min", c.ocp.x_min);
   put("ocp.x_max", c.ocp.x_max);
   put("drive.direction", c.ocp.direction);
+  put("drive.align_heading_rad", c.ocp.align_heading_rad);
   put("solver.backend", c.solver.backend);
   put("solver.tol", c.solver.common.tol);
   put("solver.max_iter_init", c.solver.common.max_iter_init);
@@ -380,6 +381,7 @@ ocp:
   x_max: [100, 200, .inf]
 drive:
   direction: bidirectional
+  align_heading_rad: 0.25
 solver:
   backend: ipopt
   tol: 1e-5
@@ -508,6 +510,7 @@ simulator:
   EXPECT_EQ(c.ocp.q_rate_terminal, Vec3(1.5, 2.5, 3.5));
   EXPECT_EQ(c.ocp.effort, EffortTerm::kDeviation);
   EXPECT_EQ(c.ocp.direction, DriveDirection::kBidirectional);
+  EXPECT_EQ(c.ocp.align_heading_rad, 0.25);
   EXPECT_EQ(c.ocp.u_min, Vec2(0.15, 0.12));
   EXPECT_EQ(c.ocp.u_max, Vec2(0.7, 0.75));
   EXPECT_EQ(c.ocp.du_min, Vec2(-0.3, -0.25));
@@ -806,6 +809,20 @@ TEST(Config, DriveDirectionSetsTheLowerWheelBoundAndIsChecked) {
   EXPECT_EQ(apply_error("drive: {direction: backwards}"),
             "drive.direction: expected one of forward_only | bidirectional, got 'backwards'");
   EXPECT_EQ(apply_error("drive: {speed: 1}"), "unknown key 'drive.speed'");
+}
+
+// drive.align_heading_rad: the heading error a bidirectional start turns in place to before its
+// trajectory clock runs (StartAlignment); in (0, pi], pi never waits.
+TEST(Config, DriveAlignHeadingIsARangeUpToPi) {
+  SkidConfig c;
+  EXPECT_EQ(c.ocp.align_heading_rad, 0.1);
+  EXPECT_EQ(apply_error("drive: {align_heading_rad: 3.14159}"), "");
+  EXPECT_EQ(apply_error("drive: {align_heading_rad: 0}"),
+            "drive.align_heading_rad: must be in (0, 3.141592654], got 0");
+  EXPECT_EQ(apply_error("drive: {align_heading_rad: 3.2}"),
+            "drive.align_heading_rad: must be in (0, 3.141592654], got 3.2");
+  EXPECT_EQ(apply_error("drive: {align_heading_rad: .nan}"),
+            "drive.align_heading_rad: must be in (0, 3.141592654], got nan");
 }
 
 TEST(Config, EnumNamesRoundTrip) {
