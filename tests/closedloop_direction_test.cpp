@@ -82,10 +82,12 @@ double aligned_after_s(const Log& log) {
 }
 
 skid::SkidConfig start_off(double heading_rad, skid::DriveDirection direction,
-                           skid::SolverBackend backend, double rate_hz, double duration_s) {
+                           skid::SolverBackend backend, double rate_hz, double duration_s,
+                           int max_iter = 1) {
   skid::SkidConfig cfg;
   cfg.ocp.direction = direction;
   cfg.solver.backend = backend;
+  cfg.solver.common.max_iter = max_iter;
   cfg.sim.control_rate_hz = rate_hz;
   cfg.sim.duration_s = duration_s;
   cfg.sim.initial_offset = skid::Pose(0.0, 0.0, heading_rad);
@@ -116,35 +118,44 @@ struct StartCase {
   double rate_hz;
   double max_aligned_s;  // bound
   double duration_s;     // Ipopt at ~1 ms a solve: a shorter run (10 s after the bound)
+  int max_iter;          // solver iterations per control cycle
 };
 
 class BidirectionalStart : public ::testing::TestWithParam<StartCase> {};
 
-// Measured (seed 1): rti 90 deg aligned after 13.0 s (-90 deg: 13.1 s), 180 deg after 28.0 s
-// (the half turn in place takes ~9 s at u_max while the reference ramps away, then the
-// platform catches up at u_max). Ipopt at 100 Hz, 90 deg: 13.0 s. Bounds: the issue's 15 s
-// for 90 deg; 180 deg measured + 25 %.
+// The sent stream rate-limited per control period as the daemon's (docs/safety.md, "Rate
+// limit"; expect_safe) and the trajectory clock waiting while it turns in place (StartAlignment,
+// drive.align_heading_rad 0.1). Measured (seed 1): rti 90 deg aligned after 8.96 s (-90 deg:
+// 9.05 s; the clock waited 6.4 / 6.3 s), 180 deg after 13.09 s (waited 10.5 s); at most 3.5 cm
+// off the reference throughout. Ipopt at 100 Hz, 3 iterations a cycle, 90 deg: 8.96 s (with
+// one, the limited-memory Hessian restarting at every solve, the turn crawls: 12-14 s, load
+// dependent through Ipopt's wall-clock limit). Bounds: aligned measured + 25 %; the position
+// error never above the goal's 5 cm (measured 3.5 cm) while it turns in place.
 TEST_P(BidirectionalStart, CounterRotatesAlignsAndThenTracks) {
   const StartCase& c = GetParam();
   const auto traj = circle();
   const skid::SkidConfig cfg = start_off(c.heading_rad, skid::DriveDirection::kBidirectional,
-                                         c.backend, c.rate_hz, c.duration_s);
+                                         c.backend, c.rate_hz, c.duration_s, c.max_iter);
   const LoopRun r = run(cfg, *traj);
   expect_safe(r, cfg.ocp);
   const double aligned = aligned_after_s(r.log);
-  std::printf("%s: aligned after %.2f s\n", c.name, aligned);
+  std::printf("%s: aligned after %.2f s, the clock waited %.2f s\n", c.name, aligned,
+              r.result.align_wait_cycles / c.rate_hz);
   EXPECT_LE(aligned, c.max_aligned_s);
   EXPECT_LT(aligned, c.duration_s - 5.0) << "aligned before the end of the run";
+  // The reference did not run away while the platform turned: within 5 cm all the way.
+  EXPECT_LE(r.result.position_error_m.max(), 0.05);
+  EXPECT_GT(r.result.align_wait_cycles, 0);
   // It turned its wheels against each other: one wheel well below zero (not merely the dead zone).
   EXPECT_LT(*std::min_element(r.log.cmd_min.begin(), r.log.cmd_min.end()), -0.3);
 }
 
 const StartCase kStarts[] = {
-    {"rti90", M_PI / 2, skid::SolverBackend::kRti, 1000, 15.0, 45.0},
-    {"rtiminus90", -M_PI / 2, skid::SolverBackend::kRti, 1000, 15.0, 45.0},
-    {"rti180", M_PI, skid::SolverBackend::kRti, 1000, 35.0, 45.0},
+    {"rti90", M_PI / 2, skid::SolverBackend::kRti, 1000, 11.5, 45.0, 1},
+    {"rtiminus90", -M_PI / 2, skid::SolverBackend::kRti, 1000, 11.5, 45.0, 1},
+    {"rti180", M_PI, skid::SolverBackend::kRti, 1000, 16.5, 45.0, 1},
 #if SKID_WITH_IPOPT
-    {"ipopt90", M_PI / 2, skid::SolverBackend::kIpopt, 100, 15.0, 25.0},
+    {"ipopt90", M_PI / 2, skid::SolverBackend::kIpopt, 100, 11.5, 25.0, 3},
 #endif
 };
 
