@@ -1095,8 +1095,11 @@ def scenario_impostor(args):
 # A start 90 degrees off the circle's start heading (docs/drive_direction.md): the platform at the
 # reference's start position, turned by sim.initial_offset.
 START_OFF_YAML = "trajectory: {name: circle}\nsim: {initial_offset: [0.0, 0.0, 1.5707963]}\n"
-# start_turn_in_place's bounds (docs/drive_direction.md, "Measured"): MEASURED_PLACEHOLDER
-HEADING_BOUND_S, ALIGNED_BOUND_S, CLOCK_WAIT_MIN_S = 13.0, 15.0, 3.0
+# start_turn_in_place's bounds (docs/drive_direction.md, "Measured"): heading and position aligned
+# 8.9 s after RUN on in three runs (11.5 s once under a load average of ~8 with a 0.2 s stall of
+# the daemon); bound 8.9 s + 40 %, inside the design's 15 s. The clock waited 6.3 s (three runs):
+# at least 3 s shows it waited for the turn at all.
+HEADING_BOUND_S, ALIGNED_BOUND_S, CLOCK_WAIT_MIN_S = 12.5, 12.5, 3.0
 
 
 def scenario_start_turn_in_place(args):
