@@ -110,6 +110,9 @@ INSTANTIATE_TEST_SUITE_P(Effort, RtiVsIpopt,
 TEST(Rti, RealTimeStepsKeepBoundsAndTrackConvergedSolution) {
   Model model{PlatformParams{}};
   OcpParams ocp;
+  // The weights this test's bounds were measured with (the defaults before docs/velocity.md).
+  ocp.effort = EffortTerm::kAbsolute;
+  ocp.q_rate = ocp.q_rate_terminal = Vec3(2.0, 2.0, 2.0);
   SolverParams sp;
   std::string err;
   auto rti = make_rti_solver(model, ocp, sp, &err);

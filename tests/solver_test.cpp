@@ -161,6 +161,9 @@ INSTANTIATE_TEST_SUITE_P(All, IpoptModes,
 
 TEST(Ipopt, AllHessianModesConvergeToTheSameSolution) {
   Fixture f;
+  // The weights this test's bounds were measured with (the defaults before docs/velocity.md).
+  f.ocp.effort = EffortTerm::kAbsolute;
+  f.ocp.q_rate = f.ocp.q_rate_terminal = Vec3(2.0, 2.0, 2.0);
   const OcpInput in = circle_input(f.model, f.ocp, 1.0, Pose(-0.2, 0.3, -0.05));
   Plan plans[3];
   int i = 0;

@@ -720,6 +720,11 @@ TEST_F(GateTest, LateWheelSpeedsArePredictedByTheLastCommand) {
 // du * T, when the box clamp came after the rate limit.)
 TEST_F(GateTest, ResumeBelowUMinClimbsBackWithinTheRateBound) {
   const double period = 1e-3;
+  // The weights the 0.1004 rad/s above were measured with (the defaults before docs/velocity.md).
+  cfg_.ocp.effort = EffortTerm::kAbsolute;
+  cfg_.ocp.q_rate = cfg_.ocp.q_rate_terminal = Vec3(2.0, 2.0, 2.0);
+  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
+                                       safety_, *traj_);
   RateChecker rate{cfg_.ocp, period};
   ASSERT_NO_FATAL_FAILURE(run_with_a_decel_window(20, &rate));
   double lowest = 1e300;
