@@ -103,7 +103,7 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
     const auto start = Clock::now();
     in.pose = estimator.estimate(t_now);
     in.slip = estimator.model_slip();
-    if (alignment.wait(in.pose(2), trajectory.sample(traj_t).pose(2))) {
+    if (alignment.waiting() && alignment.wait(in.pose(2), trajectory.sample(traj_t).pose(2))) {
       if (config.sim.duration_s <= 0.0) ++waited_cycles;
       ++res.align_wait_cycles;
     } else {
