@@ -89,6 +89,7 @@ void read(Section& s, EstimatorParams* p) {
   s.number("max_odometry_gap_s", &p->max_odometry_gap_s);
   s.number("position_noise_m", &p->position_noise_m);
   s.number("heading_noise_rad", &p->heading_noise_rad);
+  s.boolean("adapt_fix_noise", &p->adapt_fix_noise);
   s.number("speed_noise_m_per_sqrt_s", &p->speed_noise_m_per_sqrt_s);
   s.number("yaw_rate_noise_rad_per_sqrt_s", &p->yaw_rate_noise_rad_per_sqrt_s);
   s.number("gate_chi2", &p->gate_chi2);

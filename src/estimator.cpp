@@ -52,10 +52,10 @@ Estimator::Estimator(const PlatformParams& platform, const EstimatorParams& para
   if (!params_.IsValid(&error)) throw std::invalid_argument(error);
   // One sample per wheel period over the history, plus the sample at either end.
   ring_.resize(static_cast<size_t>(std::ceil(params_.history_s * params_.wheel_rate_hz)) + 2);
-  R_ = Eigen::Vector3d(params_.position_noise_m, params_.position_noise_m,
-                       params_.heading_noise_rad).array().square().matrix().asDiagonal();
+  R_floor_ = Eigen::Vector2d(params_.position_noise_m, params_.heading_noise_rad).array().square();
   P0_.setZero();
-  P0_.topLeftCorner<3, 3>() = R_;
+  P0_.topLeftCorner<3, 3>() =
+      Eigen::Vector3d(R_floor_[0], R_floor_[0], R_floor_[1]).asDiagonal();
   if (params_.adapt) {
     P0_(3, 3) = SlipLimits::kRadiusScaleStd * SlipLimits::kRadiusScaleStd;
     P0_(4, 4) = SlipLimits::kIcrStd * SlipLimits::kIcrStd;
@@ -68,6 +68,8 @@ void Estimator::reset() {
   head_ = count_ = 0;
   has_fix_ = false;
   fix_t_ = cur_t_ = 0.0;
+  R_ = P0_.topLeftCorner<3, 3>();
+  noise_mean_ = R_floor_;
   const ModelSlip nominal;
   s_ << 0.0, 0.0, 0.0, nominal.radius_scale, nominal.icr_expansion, nominal.lateral_slip_gain;
   P_ = P0_;
@@ -79,6 +81,7 @@ void Estimator::reset() {
   fixes_older_than_history_ = fixes_used_ = fixes_rejected_ = gate_resets_ = 0;
   rejected_in_row_ = 0;
   last_chi2_ = 0.0;
+  has_prev_fix_ = false;
 }
 
 Estimator::Sample& Estimator::at(int k) {
@@ -224,6 +227,32 @@ void Estimator::init_at_fix(const Pose& fix) {
   P_.bottomLeftCorner<3, 3>().setZero();
 }
 
+void Estimator::learn_fix_noise(double tc, const Pose& z, const Pose& x) {
+  const double gap_s = tc - prev_fix_t_;
+  if (!params_.adapt_fix_noise || !has_prev_fix_ || !(gap_s > 0.0) ||
+      gap_s > FixNoiseLearning::kMaxGapS)
+    return;
+  // The fixes' displacement minus the odometry's (FixNoiseLearning): twice the fix noise.
+  Eigen::Vector3d d = (z - prev_fix_z_) - (x - prev_fix_state_);
+  d[2] = wrap_angle(d[2]);
+  const double clip = FixNoiseLearning::kClip;
+  const Eigen::Vector2d e(std::min(0.25 * d.head<2>().squaredNorm(), clip * R_(0, 0)),
+                          std::min(0.5 * d[2] * d[2], clip * R_(2, 2)));
+  noise_mean_ += FixNoiseLearning::kRate * (e - noise_mean_);
+  Eigen::Vector2d r = R_floor_;
+  for (int i = 0; i < 2; ++i) {
+    if (noise_mean_[i] > FixNoiseLearning::kEngage * R_floor_[i]) r[i] = noise_mean_[i];
+  }
+  R_.diagonal() << r[0], r[0], r[1];
+}
+
+void Estimator::remember_fix(double tc, const Pose& z, const Pose& x) {
+  has_prev_fix_ = true;
+  prev_fix_t_ = tc;
+  prev_fix_z_ = z;
+  prev_fix_state_ = x;
+}
+
 bool Estimator::add_pose(double capture_t_s, const Pose& pose) {
   if (!std::isfinite(capture_t_s) || !pose.allFinite()) return false;
   if (has_fix_ && !(capture_t_s > fix_t_)) return false;  // older or repeated fix
@@ -255,10 +284,12 @@ bool Estimator::add_pose(double capture_t_s, const Pose& pose) {
     propagate(&s, &P, from, tc);
     z.z() = unwrap_near(z.z(), s[2]);  // keep alpha continuous
     Eigen::Vector3d y = z - s.head<3>();
+    learn_fix_noise(tc, z, s.head<3>());  // before the gate: a too small R would hide the noise
     const Eigen::Matrix3d S = P.topLeftCorner<3, 3>() + R_;
     const Eigen::Matrix3d S_inv = S.inverse();
     last_chi2_ = y.dot(S_inv * y);
     const bool gated = !(last_chi2_ <= params_.gate_chi2);
+    remember_fix(tc, z, s.head<3>());  // the prior; replaced by the posterior if the fix is used
     if (gated) {
       ++fixes_rejected_;
       if (++rejected_in_row_ < params_.max_rejected_in_row) return false;  // state unchanged
@@ -281,6 +312,7 @@ bool Estimator::add_pose(double capture_t_s, const Pose& pose) {
   }
   rejected_in_row_ = 0;
   ++fixes_used_;
+  remember_fix(tc, z, s_.head<3>());
   has_fix_ = true;
   fix_t_ = tc;
   fix_s_ = s_;

@@ -151,6 +151,7 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
   }
   res.slip = estimator.model_slip();
   res.pose_std = estimator.covariance().diagonal().head<3>().cwiseSqrt();
+  res.fix_noise_std = estimator.fix_noise_std();
   res.fixes_used = estimator.fixes_used();
   res.fixes_rejected = estimator.fixes_rejected();
   return res;

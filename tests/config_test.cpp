@@ -105,6 +105,7 @@ FieldText fields(const AppConfig& c) {
   put("estimator.max_odometry_gap_s", c.estimator.max_odometry_gap_s);
   put("estimator.position_noise_m", c.estimator.position_noise_m);
   put("estimator.heading_noise_rad", c.estimator.heading_noise_rad);
+  put("estimator.adapt_fix_noise", c.estimator.adapt_fix_noise);
   put("estimator.speed_noise_m_per_sqrt_s", c.estimator.speed_noise_m_per_sqrt_s);
   put("estimator.yaw_rate_noise_rad_per_sqrt_s", c.estimator.yaw_rate_noise_rad_per_sqrt_s);
   put("estimator.gate_chi2", c.estimator.gate_chi2);
@@ -401,6 +402,7 @@ estimator:
   max_odometry_gap_s: 0.1
   position_noise_m: 0.02
   heading_noise_rad: 0.005
+  adapt_fix_noise: false
   speed_noise_m_per_sqrt_s: 0.01
   yaw_rate_noise_rad_per_sqrt_s: 0.004
   gate_chi2: 20.0
@@ -644,6 +646,7 @@ simulator:
   EXPECT_EQ(s.auth.key_file, "/run/skid/sim.key");
   EXPECT_EQ(c.estimator.position_noise_m, 0.02);
   EXPECT_EQ(c.estimator.heading_noise_rad, 0.005);
+  EXPECT_EQ(c.estimator.adapt_fix_noise, false);
   EXPECT_EQ(c.estimator.speed_noise_m_per_sqrt_s, 0.01);
   EXPECT_EQ(c.estimator.yaw_rate_noise_rad_per_sqrt_s, 0.004);
   EXPECT_EQ(c.estimator.gate_chi2, 20.0);

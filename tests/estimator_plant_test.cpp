@@ -94,6 +94,7 @@ TEST(EstimatorOnPlant, TheNoiseModelFiltersTheFixNoise) {
   // the paper's scheme) against the plant's documented VSLAM noise (the defaults).
   EstimatorParams trusting = ExactFixes();
   trusting.gate_chi2 = 1e12;  // no gating: 1 mm is far below the real 10 mm
+  trusting.adapt_fix_noise = false;  // and it keeps trusting them (else it learns the 10 mm)
   const Errors full = RunOnPlant(0.1, 6, true, trusting);
   const Errors low = RunOnPlant(0.1, 6, true);
   std::printf("noisy fixes, latency 100 ms: RMS %.2f mm following each fix, %.2f mm filtered "
@@ -174,6 +175,97 @@ TEST(EstimatorOnPlant, AdaptOffKeepsTheNominalModel) {
   const Adapted a = AdaptOnMismatchedPlant(false, 1);
   EXPECT_EQ(a.model, ModelSlip());
   EXPECT_EQ(a.filter, ModelSlip());
+}
+
+}  // namespace
+}  // namespace skid
+
+namespace skid {
+namespace {
+
+struct NoiseRun {
+  double rms_m = 0.0;  // compensated position error after the first 10 s
+  Eigen::Vector2d fix_noise = Eigen::Vector2d::Zero();  // in use at the end [m, rad]
+  long used = 0, rejected = 0;
+};
+
+// 60 s on the curving command of the tests above with the given plant and estimator.
+NoiseRun RunNoisy(const PlantParams& pp, const EstimatorParams& ep) {
+  Plant plant(pp, Pose(0.0, 0.0, 0.3));
+  Estimator est{PlatformParams(), ep};
+  NoiseRun r;
+  double se = 0.0;
+  long n = 0;
+  for (int k = 0; k < 60000; ++k) {
+    const double t = plant.time_s();
+    plant.set_command(WheelSpeeds(0.5 + 0.25 * std::sin(0.5 * t), 0.35 - 0.2 * std::sin(0.3 * t)));
+    plant.step();
+    const auto m = plant.measure_wheel_speeds();
+    est.add_wheel_speeds(plant.time_s(), WheelSpeeds(0.5 * (m[1] + m[2]), 0.5 * (m[0] + m[3])));
+    VslamFix f;
+    while (plant.poll_vslam(&f)) est.add_pose(f.capture_time_s, f.pose);
+    if (plant.time_s() < 10.0) continue;
+    se += (est.estimate(plant.time_s()).head<2>() - plant.true_pose().head<2>()).squaredNorm();
+    ++n;
+  }
+  r.rms_m = std::sqrt(se / n);
+  r.fix_noise = est.fix_noise_std();
+  r.used = est.fixes_used();
+  r.rejected = est.fixes_rejected();
+  return r;
+}
+
+// A VSLAM three times noisier than configured (the random plants' 3 cm against the 1 cm
+// default): the filter learns the noise, stops gating good fixes and filters as well as one told
+// the noise.
+TEST(EstimatorFixNoise, LearnsTheNoiseOfANoisierVslam) {
+  PlantParams pp;
+  pp.vslam_position_noise_m = 0.03;
+  pp.vslam_latency_s = 0.1;
+  EstimatorParams fixed;  // the 1 cm default, not learnt
+  fixed.adapt_fix_noise = false;
+  EstimatorParams told = fixed;
+  told.position_noise_m = 0.03;
+  for (uint64_t seed : {1, 2, 3}) {
+    pp.seed = seed;
+    const NoiseRun learnt = RunNoisy(pp, EstimatorParams());
+    const NoiseRun f = RunNoisy(pp, fixed), t = RunNoisy(pp, told);
+    std::printf("seed %d, 3 cm fixes: learnt %.2f cm / %.2f mrad, RMS %.2f mm, rejected %ld of "
+                "%ld; fixed 1 cm: RMS %.2f mm, rejected %ld; told 3 cm: RMS %.2f mm\n",
+                static_cast<int>(seed), 100 * learnt.fix_noise[0], 1e3 * learnt.fix_noise[1],
+                1e3 * learnt.rms_m, learnt.rejected, learnt.used + learnt.rejected, 1e3 * f.rms_m,
+                f.rejected, 1e3 * t.rms_m);
+    // Measured, seeds 1-3: learnt 2.85-3.08 cm, 10-15 of ~1170 fixes rejected (fixed 1 cm:
+    // 493-519), RMS 0.97-1.05 times the told filter's, about half the fixed one's. Bounds: the
+    // learnt noise within 5 mm (3x), 40 rejections, 1.2 times the told RMS.
+    EXPECT_NEAR(learnt.fix_noise[0], 0.03, 0.005) << seed;
+    EXPECT_EQ(learnt.fix_noise[1], EstimatorParams().heading_noise_rad) << seed;  // as configured
+    EXPECT_LT(learnt.rejected, 40) << seed;
+    EXPECT_LT(learnt.rms_m, 1.2 * t.rms_m) << seed;
+    EXPECT_LT(learnt.rms_m, f.rms_m) << seed;
+  }
+}
+
+// The fix noise is measured from fix to fix, so a wrong odometry model (the mismatched plant,
+// adaptation off: radius 5 % and ICR expansion 50 % off) is not taken for noise: the noise in
+// use stays at the configured VSLAM noise instead of growing with the drift.
+TEST(EstimatorFixNoise, AWrongOdometryModelIsNotTakenForFixNoise) {
+  PlantParams pp;
+  pp.wheel_radius_m = 0.48;
+  pp.icr_expansion = 1.5;
+  pp.lateral_slip_gain = 0.15;
+  EstimatorParams ep;
+  ep.adapt = false;
+  for (uint64_t seed : {1, 2, 3}) {
+    pp.seed = seed;
+    const NoiseRun r = RunNoisy(pp, ep);
+    std::printf("seed %d, adapt off on the mismatched plant: fix noise %.2f cm / %.2f mrad\n",
+                static_cast<int>(seed), 100 * r.fix_noise[0], 1e3 * r.fix_noise[1]);
+    EXPECT_EQ(r.fix_noise[0], ep.position_noise_m) << seed;
+    // Measured: 1.00 cm / 3.00 mrad (the floor) on seeds 1-3. The heading sees the yaw-rate error
+    // of one fix period (up to ~2.6 mrad here against 4.2 of two fixes' noise): at most 1.3x.
+    EXPECT_LE(r.fix_noise[1], 1.3 * ep.heading_noise_rad) << seed;
+  }
 }
 
 }  // namespace

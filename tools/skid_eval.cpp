@@ -196,15 +196,17 @@ void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid:
   }
   std::printf("paper (real platform): circle 5.42/5.45 cm, 1.4/1.8 mm/s; lemniscate 4.97/5.93 cm,"
               " 3.5/4.2 mm/s; repeated 5.00/6.20 cm, 3.8/5.0 mm/s (avg/RMS)\n");
-  std::printf("\nEstimator at the end (slip given to the model; pose std from the covariance):\n");
-  std::printf("%-18s %8s %8s %8s | %8s %8s | %8s %8s\n", "trajectory", "radius", "icr", "lateral",
-              "std xy", "std hdg", "fixes", "rejected");
-  std::printf("%-18s %8s %8s %8s | %8s %8s | %8s %8s\n", "", "[scale]", "[chi]", "[s/rad]", "[mm]",
-              "[mrad]", "", "");
+  std::printf("\nEstimator at the end (slip given to the model; pose std from the covariance;"
+              " the fix noise in use):\n");
+  std::printf("%-18s %8s %8s %8s | %8s %8s | %8s %8s | %8s %8s\n", "trajectory", "radius", "icr",
+              "lateral", "std xy", "std hdg", "fix xy", "fix hdg", "fixes", "rejected");
+  std::printf("%-18s %8s %8s %8s | %8s %8s | %8s %8s | %8s %8s\n", "", "[scale]", "[chi]",
+              "[s/rad]", "[mm]", "[mrad]", "[mm]", "[mrad]", "", "");
   for (const auto& r : results) {
-    std::printf("%-18s %8.4f %8.3f %8.3f | %8.2f %8.2f | %8ld %8ld\n", r.name.c_str(),
-                r.slip.radius_scale, r.slip.icr_expansion, r.slip.lateral_slip_gain,
-                1000 * r.pose_std.head<2>().norm(), 1000 * r.pose_std[2], r.fixes_used,
+    std::printf("%-18s %8.4f %8.3f %8.3f | %8.2f %8.2f | %8.2f %8.2f | %8ld %8ld\n",
+                r.name.c_str(), r.slip.radius_scale, r.slip.icr_expansion,
+                r.slip.lateral_slip_gain, 1000 * r.pose_std.head<2>().norm(), 1000 * r.pose_std[2],
+                1000 * r.fix_noise_std[0], 1000 * r.fix_noise_std[1], r.fixes_used,
                 r.fixes_rejected);
   }
   std::printf("\nController cycle time (estimate + reference + warm start + solve), solver %s",
@@ -259,6 +261,7 @@ skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
                           {"icr_expansion", r.slip.icr_expansion},
                           {"lateral_slip_gain", r.slip.lateral_slip_gain},
                           {"pose_std", {r.pose_std[0], r.pose_std[1], r.pose_std[2]}},
+                          {"fix_noise_std", {r.fix_noise_std[0], r.fix_noise_std[1]}},
                           {"fixes_used", r.fixes_used}, {"fixes_rejected", r.fixes_rejected}};
     trajectories.push_back(t);
   }

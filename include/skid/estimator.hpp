@@ -4,6 +4,7 @@
 // the noise defaults and the measurements behind them. Fixed-capacity buffers, no allocation after
 // construction.
 #pragma once
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,9 @@ struct EstimatorParams {
   // Measurement noise of a VSLAM fix (std): the simulated plant's documented VSLAM noise.
   double position_noise_m = 0.01;
   double heading_noise_rad = 0.003;
+  // Learn the fix noise from the innovations (FixNoiseLearning): the two values above are then
+  // the floor, raised while the fixes are clearly noisier. false: the configured values, fixed.
+  bool adapt_fix_noise = true;
   // Process noise: white body-velocity and yaw-rate errors the odometry model misses (density,
   // std over one second). docs/estimation.md: chosen by closed-loop measurement.
   double speed_noise_m_per_sqrt_s = 0.002;
@@ -50,6 +54,23 @@ struct SlipLimits {
   static constexpr double kLateralRatePerS = 0.02;
   // Prior std of the slip states (the filter starts at the nominal ModelSlip).
   static constexpr double kRadiusScaleStd = 0.05, kIcrStd = 0.4, kLateralStd = 0.1;
+};
+
+// The fix noise learnt from the fixes (docs/estimation.md, "Fix noise"). Per fix, the
+// displacement since the previous fix minus the odometry's displacement over the same interval
+// (the filter's prediction between the two capture times): d = n_k - n_(k-1) + the odometry's
+// error over one fix period, so E[|d_xy|^2] / 4 and E[d_alpha^2] / 2 are the fix noise variances
+// (the odometry's error over 50 ms, below 1 mm and 1.5 mrad even with the slip unknown, is left
+// in). Unlike the innovation, d does not grow with a drifting or mis-modelled odometry, so the
+// filter does not mistake its own model error for noise. The running mean over about 1 / kRate
+// fixes replaces the configured R once it exceeds kEngage times it (the configured value is the
+// floor). Each sample is clipped at kClip times the noise in use, so one outlier (two samples)
+// moves the mean by at most 2 kRate kClip = 0.18 of R: below kEngage, R unchanged.
+struct FixNoiseLearning {
+  static constexpr double kRate = 0.01;    // ~100 fixes, 5 s at 20 Hz
+  static constexpr double kEngage = 1.5;   // >= 4 std of the mean above the floor if consistent
+  static constexpr double kClip = 9.0;     // P(consistent sample clipped): e^-9 (position)
+  static constexpr double kMaxGapS = 0.2;  // longer between fixes: the odometry's error counts
 };
 
 // Before the first accepted fix has_pose() is false and estimate() returns the zero pose (nothing
@@ -100,6 +121,11 @@ class Estimator {
   long gate_resets() const { return gate_resets_; }
   // Squared Mahalanobis distance of the last fix's innovation (gated or not).
   double last_innovation_chi2() const { return last_chi2_; }
+  // The fix noise in use [position m, heading rad] (std): the configured values or, with
+  // adapt_fix_noise, the larger noise learnt from the fixes (FixNoiseLearning).
+  Eigen::Vector2d fix_noise_std() const {
+    return Eigen::Vector2d(std::sqrt(R_(0, 0)), std::sqrt(R_(2, 2)));
+  }
   int capacity() const { return static_cast<int>(ring_.size()); }
   void reset();
 
@@ -128,7 +154,13 @@ class Estimator {
   int rejected_in_row_ = 0;
   double last_chi2_ = 0.0;
   Covariance P0_;             // initial covariance (slip prior; the pose part set at the first fix)
-  Eigen::Matrix3d R_;         // fix measurement covariance
+  Eigen::Matrix3d R_;         // fix measurement covariance in use
+  Eigen::Vector2d R_floor_;   // configured position and heading variance
+  Eigen::Vector2d noise_mean_;  // running mean of the noise samples (FixNoiseLearning)
+  bool has_prev_fix_ = false;   // the previous fix (used or not) for FixNoiseLearning:
+  double prev_fix_t_ = 0.0;     // its capture time,
+  Pose prev_fix_z_;             // the fix (heading unwrapped)
+  Pose prev_fix_state_;         // and the filter's pose at that time (after its update, if used)
 
   Sample& at(int k);  // k = 0: oldest
   const Sample& at(int k) const;
@@ -139,6 +171,9 @@ class Estimator {
   // Mean and covariance from (s, P) at from_s to to_s through the recorded samples.
   void propagate(State* s, Covariance* P, double from_s, double to_s) const;
   void init_at_fix(const Pose& fix);
+  // z: this fix (unwrapped) captured at tc, x: the filter's pose predicted to tc.
+  void learn_fix_noise(double tc, const Pose& z, const Pose& x);
+  void remember_fix(double tc, const Pose& z, const Pose& x);
   void bound_slip(State* s, Covariance* P) const;
   void update_slip_output(double dt_s);
 };

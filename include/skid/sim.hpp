@@ -51,9 +51,11 @@ struct ClosedLoopResult {
   double qp_max_res_primal = 0.0;
   double qp_max_mu = 0.0;
   // Estimator at the end of the run (docs/estimation.md): slip handed to the model, pose std
-  // [m, m, rad] from the covariance, fixes used and rejected by the gate.
+  // [m, m, rad] from the covariance, the fix noise in use [m, rad] (Estimator::fix_noise_std),
+  // fixes used and rejected by the gate.
   ModelSlip slip;
   Vec3 pose_std = Vec3::Zero();
+  Vec2 fix_noise_std = Vec2::Zero();
   long fixes_used = 0, fixes_rejected = 0;
 };
 

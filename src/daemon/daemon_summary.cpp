@@ -82,6 +82,8 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.model_slip = est.model_slip();
   s.pose_std_m = std::sqrt(est.covariance()(0, 0) + est.covariance()(1, 1));
   s.heading_std_rad = std::sqrt(est.covariance()(2, 2));
+  s.fix_noise_m = est.fix_noise_std()[0];
+  s.fix_noise_rad = est.fix_noise_std()[1];
   s.fixes_used = est.fixes_used();
   s.fixes_rejected = est.fixes_rejected();
   s.gate_resets = est.gate_resets();
@@ -173,6 +175,7 @@ Json to_json(const DaemonSummary& s) {
                         {"icr_expansion", s.model_slip.icr_expansion},
                         {"lateral_slip_gain", s.model_slip.lateral_slip_gain},
                         {"pose_std_m", s.pose_std_m}, {"heading_std_rad", s.heading_std_rad},
+                        {"fix_noise_m", s.fix_noise_m}, {"fix_noise_rad", s.fix_noise_rad},
                         {"fixes_used", s.fixes_used}, {"fixes_rejected", s.fixes_rejected},
                         {"gate_resets", s.gate_resets}};
   j["commands_sent"] = s.commands_sent;

@@ -55,9 +55,11 @@ struct DaemonSummary {
   double reference_excess_max_rad_s = 0.0;
   double slip_max_rad_s = 0.0, slip_avg_rad_s = 0.0;
   // The estimator at the end (docs/estimation.md): slip given to the model, pose std from the
-  // covariance, fixes used / rejected by the gate / gate restarts.
+  // covariance, the fix noise in use (Estimator::fix_noise_std), fixes used / rejected by the
+  // gate / gate restarts.
   ModelSlip model_slip;
   double pose_std_m = 0.0, heading_std_rad = 0.0;
+  double fix_noise_m = 0.0, fix_noise_rad = 0.0;
   long fixes_used = 0, fixes_rejected = 0, gate_resets = 0;
   long commands_sent = 0, send_errors = 0;
   long max_send_failures_in_row = 0;
