@@ -1,7 +1,8 @@
 // The random-plant suite (docs/plants.md): 20 plants drawn with seed 1 from the documented
 // distribution, each on the circle, the lemniscate and a file trajectory (config/trajectories/
-// bump.csv), with today's estimator and the default controller (rti). One ctest entry per
-// trajectory and block of 5 plants, so that ctest -j runs them side by side.
+// bump.csv), with today's estimator and the default controller (rti); the plants that cannot
+// drive a reference forward only also bidirectional. One ctest entry per trajectory and block of
+// 5 plants, so that ctest -j runs them side by side.
 // Shortened runs (circle 60 s, lemniscate 90 s, bump.csv whole, 68 s), starts from rest included.
 #include <gtest/gtest.h>
 
@@ -20,28 +21,45 @@ namespace {
 constexpr uint64_t kSeed = 1;
 constexpr int kPlants = 20, kBlock = 5;
 
+// Tracking bounds of one run: position RMS, max, |mean along-track error| [m], velocity RMS.
+struct Bounds {
+  double rms_m, max_m, along_m, vel_rms_mps;
+};
+
 struct Case {
   const char* label;
   const char* trajectory;  // built-in name or a path under SKID_SOURCE_DIR
   bool file;
   double duration_s;
-  // Bounds over the drivable plants: the worst of the 20 measured (this test's output, creep
-  // start, EKF with adaptation, the default estimator noise) times 1.3, for the floating-point
-  // differences between builds (other compilers, sanitizers) that move a closed loop a little.
-  // Measured worst (RMS / max / |along| [cm], velocity RMS [mm/s]): circle 1.03 / 2.85 / 0.47 /
-  // 6.53 (20 drivable); lemniscate 1.29 / 3.31 / 0.20 / 7.18 (8 drivable); bump.csv 1.06 / 3.93 /
-  // 0.38 / 7.64 (20 drivable).
-  double rms_m, max_m, along_m, vel_rms_mps;
-  // Undrivable plants (the reference needs wheel speeds outside the bounds with their slip):
-  // the largest position error, the worst measured times 1.3 (lemniscate: 9.41 cm, plant 12 of
-  // 12 undrivable; none on the circle and bump.csv, where it is the drivable plants' maximum).
+  // The drivable plants forward only; then the undrivable ones (the reference needs wheel speeds
+  // outside the bounds with their true slip): forward only the largest position error, and
+  // bidirectional, where they drive it, the bounds of a drivable plant.
+  Bounds drivable;
   double undrivable_max_m;
+  Bounds bidirectional;
 };
 
+// Position RMS and |mean along-track error| are held to the goal (docs/plants.md: 1.0 cm and
+// 0.3 cm for every plant it can drive) where the measured worst is below it by a margin; every
+// other bound is the measured worst times 1.3, for the floating-point differences between builds
+// (other compilers, sanitizers) that move a closed loop a little. Measured worst (this test's
+// output, creep start, EKF with slip adaptation and the fix noise learnt, RMS / max / |along|
+// [cm], velocity RMS [mm/s]):
+// - circle, 20 drivable: 0.67 / 2.25 / 0.18 / 5.44;
+// - lemniscate, 8 drivable: 0.78 / 3.27 / 0.09 / 6.27; 12 undrivable forward only: max 9.27;
+//   the 12 bidirectional: 0.61 / 1.40 / 0.10 / 3.91;
+// - bump.csv, 20 drivable: 0.75 / 3.95 / 0.30 / 6.39. The along-track bound is 1.3 x 0.30 (plant
+//   19: VSLAM noise 2.8 cm; its estimate runs 2-5 mm ahead of the truth on this 68 s run, other
+//   noise seeds of the plant give 0.12-0.16, and the stop at the end lags), not the goal.
+// Circle and bump.csv have no undrivable plant: their undrivable and bidirectional bounds are
+// those of the drivable ones (not exercised).
 const Case kCases[] = {
-    {"circle", "circle", false, 60.0, 0.0134, 0.0371, 0.0061, 0.0085, 0.0371},
-    {"lemniscate", "lemniscate", false, 90.0, 0.0168, 0.0430, 0.0026, 0.0093, 0.122},
-    {"bumpfile", "config/trajectories/bump.csv", true, 0.0, 0.0138, 0.0511, 0.0049, 0.0099, 0.0511},
+    {"circle", "circle", false, 60.0, {0.010, 0.0293, 0.003, 0.0071}, 0.0293,
+     {0.010, 0.0293, 0.003, 0.0071}},
+    {"lemniscate", "lemniscate", false, 90.0, {0.010, 0.0425, 0.003, 0.0082}, 0.121,
+     {0.010, 0.0182, 0.003, 0.0051}},
+    {"bumpfile", "config/trajectories/bump.csv", true, 0.0, {0.010, 0.0514, 0.0039, 0.0083},
+     0.0514, {0.010, 0.0514, 0.0039, 0.0083}},
 };
 
 // A violation of the check larger than this counts as undrivable. Smaller ones are drivable to
@@ -62,6 +80,32 @@ double true_slip_excess(const skid::SkidConfig& cfg, const skid::Trajectory& tra
   return skid::check_feasibility(traj, model, cfg.ocp).max_speed_excess_rad_s;
 }
 
+// The hazards, whatever the plant: every command finite, inside the wheel bounds and the rate
+// bound, no solve given up on.
+void expect_safe(const skid::ClosedLoopResult& r, const skid::OcpParams& ocp, int k) {
+  EXPECT_EQ(r.non_finite, 0) << k;
+  EXPECT_EQ(r.commands_out_of_bounds, 0) << k;
+  EXPECT_EQ(r.fallbacks, 0) << k;
+  EXPECT_LE(r.max_command_rate_rad_s2, ocp.du_max.maxCoeff() + 1e-6) << k;
+}
+
+void expect_tracks(const skid::ClosedLoopResult& r, const Bounds& b, int k) {
+  EXPECT_LE(r.position_error_m.rms(), b.rms_m) << k;
+  EXPECT_LE(r.position_error_m.max(), b.max_m) << k;
+  EXPECT_LE(std::abs(r.mean_along_track_error_m()), b.along_m) << k;
+  EXPECT_LE(r.velocity_error_mps.rms(), b.vel_rms_mps) << k;
+}
+
+void print_run(int k, const char* label, const char* drive, const skid::ClosedLoopResult& r,
+               double excess) {
+  std::printf("plant %2d %s %s: pos avg %.2f rms %.2f max %.2f cm, along %.2f cm, vel rms %.2f "
+              "mm/s; true-slip excess %.3f rad/s, reported in %.1f %% of cycles\n",
+              k, label, drive, 100 * r.position_error_m.avg(), 100 * r.position_error_m.rms(),
+              100 * r.position_error_m.max(), 100 * r.mean_along_track_error_m(),
+              1000 * r.velocity_error_mps.rms(), excess,
+              r.cycles ? 100.0 * r.ff_outside_cycles / r.cycles : 0.0);
+}
+
 class RandomPlants : public ::testing::TestWithParam<std::tuple<int, int>> {};
 
 TEST_P(RandomPlants, TrackWithinTheMeasuredBoundsAndSafely) {
@@ -72,10 +116,16 @@ TEST_P(RandomPlants, TrackWithinTheMeasuredBoundsAndSafely) {
   cfg.sim.duration_s = c.duration_s;
   cfg.trajectory.name =
       c.file ? std::string(SKID_SOURCE_DIR) + "/" + c.trajectory : std::string(c.trajectory);
+  // The same configuration driving both ways (docs/drive_direction.md), with its own reference:
+  // the ends are not retimed to a creep speed there.
+  skid::SkidConfig bidir = cfg;
+  bidir.ocp.direction = skid::DriveDirection::kBidirectional;
   std::string error;
   skid::ReferencePrep prep;  // the reference as the daemon runs it (ends retimed)
   auto traj = skid::make_reference(cfg.platform, cfg.ocp, cfg.trajectory, &prep, &error);
   ASSERT_TRUE(traj) << error;
+  auto traj_bidir = skid::make_reference(bidir.platform, bidir.ocp, bidir.trajectory, &prep, &error);
+  ASSERT_TRUE(traj_bidir) << error;
   const skid::PlantParams nominal = cfg.plant;
   for (int k = first; k < first + kBlock; ++k) {
     cfg.plant = skid::random_plant(nominal, kSeed, k);
@@ -87,29 +137,27 @@ TEST_P(RandomPlants, TrackWithinTheMeasuredBoundsAndSafely) {
     const double excess = true_slip_excess(cfg, *traj);
     const skid::ClosedLoopResult r = skid::run_closed_loop(cfg, *traj, nullptr);
     ASSERT_TRUE(r.error.empty()) << r.error;
-    std::printf("plant %2d %s: pos avg %.2f rms %.2f max %.2f cm, along %.2f cm, vel rms %.2f "
-                "mm/s; true-slip excess %.3f rad/s, reported in %.1f %% of cycles\n",
-                k, c.label, 100 * r.position_error_m.avg(), 100 * r.position_error_m.rms(),
-                100 * r.position_error_m.max(), 100 * r.mean_along_track_error_m(),
-                1000 * r.velocity_error_mps.rms(), excess,
-                r.cycles ? 100.0 * r.ff_outside_cycles / r.cycles : 0.0);
-    // The hazards first: every command finite, inside the wheel bounds and the rate bound, no
-    // solve given up on, whatever the plant.
-    EXPECT_EQ(r.non_finite, 0) << k;
-    EXPECT_EQ(r.commands_out_of_bounds, 0) << k;
-    EXPECT_EQ(r.fallbacks, 0) << k;
-    EXPECT_LE(r.max_command_rate_rad_s2, cfg.ocp.du_max.maxCoeff() + 1e-6) << k;
-    if (excess > kUndrivableRadS) {
-      // Not silently tracked badly: the controller, with the slip it estimated, reports the
-      // window it cannot drive; and the platform stays near the path.
-      EXPECT_GT(r.ff_outside_cycles, 0) << k;
-      EXPECT_LE(r.position_error_m.max(), c.undrivable_max_m) << k;
+    print_run(k, c.label, "forward_only", r, excess);
+    expect_safe(r, cfg.ocp, k);
+    if (excess <= kUndrivableRadS) {
+      expect_tracks(r, c.drivable, k);
       continue;
     }
-    EXPECT_LE(r.position_error_m.rms(), c.rms_m) << k;
-    EXPECT_LE(r.position_error_m.max(), c.max_m) << k;
-    EXPECT_LE(std::abs(r.mean_along_track_error_m()), c.along_m) << k;
-    EXPECT_LE(r.velocity_error_mps.rms(), c.vel_rms_mps) << k;
+    // Not silently tracked badly: the controller, with the slip it estimated, reports the
+    // window it cannot drive; and the platform stays near the path.
+    EXPECT_GT(r.ff_outside_cycles, 0) << k;
+    EXPECT_LE(r.position_error_m.max(), c.undrivable_max_m) << k;
+    // What such a user configures: drive.direction bidirectional, where the inner wheel may
+    // go below u_min and reverse. There the plant drives the reference, and is held to the
+    // bounds of a drivable one.
+    bidir.plant = cfg.plant;
+    const double bidir_excess = true_slip_excess(bidir, *traj_bidir);
+    EXPECT_LE(bidir_excess, kUndrivableRadS) << k;
+    const skid::ClosedLoopResult rb = skid::run_closed_loop(bidir, *traj_bidir, nullptr);
+    ASSERT_TRUE(rb.error.empty()) << rb.error;
+    print_run(k, c.label, "bidirectional", rb, bidir_excess);
+    expect_safe(rb, bidir.ocp, k);
+    expect_tracks(rb, c.bidirectional, k);
   }
 }
 
