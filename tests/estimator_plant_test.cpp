@@ -111,6 +111,18 @@ TEST(EstimatorOnPlant, TheNoiseModelFiltersTheFixNoise) {
 namespace skid {
 namespace {
 
+// One plant cycle on a curving command inside the controller's bounds, its wheel speeds and
+// fixes given to the estimator.
+void StepCurving(Plant* plant, Estimator* est) {
+  const double t = plant->time_s();
+  plant->set_command(WheelSpeeds(0.5 + 0.25 * std::sin(0.5 * t), 0.35 - 0.2 * std::sin(0.3 * t)));
+  plant->step();
+  const auto m = plant->measure_wheel_speeds();
+  est->add_wheel_speeds(plant->time_s(), WheelSpeeds(0.5 * (m[1] + m[2]), 0.5 * (m[0] + m[3])));
+  VslamFix f;
+  while (plant->poll_vslam(&f)) est->add_pose(f.capture_time_s, f.pose);
+}
+
 struct Adapted {
   ModelSlip filter, model;
   double max_step[3] = {0, 0, 0};  // largest change of model_slip() between wheel samples
@@ -131,13 +143,7 @@ Adapted AdaptOnMismatchedPlant(bool adapt, uint64_t seed) {
   Adapted a;
   ModelSlip prev = est.model_slip();
   for (int k = 0; k < 90000; ++k) {
-    const double t = plant.time_s();
-    plant.set_command(WheelSpeeds(0.5 + 0.25 * std::sin(0.5 * t), 0.35 - 0.2 * std::sin(0.3 * t)));
-    plant.step();
-    const auto m = plant.measure_wheel_speeds();
-    est.add_wheel_speeds(plant.time_s(), WheelSpeeds(0.5 * (m[1] + m[2]), 0.5 * (m[0] + m[3])));
-    VslamFix f;
-    while (plant.poll_vslam(&f)) est.add_pose(f.capture_time_s, f.pose);
+    StepCurving(&plant, &est);
     const ModelSlip s = est.model_slip();
     a.max_step[0] = std::max(a.max_step[0], std::abs(s.radius_scale - prev.radius_scale));
     a.max_step[1] = std::max(a.max_step[1], std::abs(s.icr_expansion - prev.icr_expansion));
@@ -189,7 +195,7 @@ struct NoiseRun {
   long used = 0, rejected = 0;
 };
 
-// 60 s on the curving command of the tests above with the given plant and estimator.
+// 60 s on the curving command (StepCurving) with the given plant and estimator.
 NoiseRun RunNoisy(const PlantParams& pp, const EstimatorParams& ep) {
   Plant plant(pp, Pose(0.0, 0.0, 0.3));
   Estimator est{PlatformParams(), ep};
@@ -197,13 +203,7 @@ NoiseRun RunNoisy(const PlantParams& pp, const EstimatorParams& ep) {
   double se = 0.0;
   long n = 0;
   for (int k = 0; k < 60000; ++k) {
-    const double t = plant.time_s();
-    plant.set_command(WheelSpeeds(0.5 + 0.25 * std::sin(0.5 * t), 0.35 - 0.2 * std::sin(0.3 * t)));
-    plant.step();
-    const auto m = plant.measure_wheel_speeds();
-    est.add_wheel_speeds(plant.time_s(), WheelSpeeds(0.5 * (m[1] + m[2]), 0.5 * (m[0] + m[3])));
-    VslamFix f;
-    while (plant.poll_vslam(&f)) est.add_pose(f.capture_time_s, f.pose);
+    StepCurving(&plant, &est);
     if (plant.time_s() < 10.0) continue;
     se += (est.estimate(plant.time_s()).head<2>() - plant.true_pose().head<2>()).squaredNorm();
     ++n;
