@@ -81,10 +81,11 @@ estimator:
   # EKF on SE(2), wheel odometry as input, delayed VSLAM fixes by replay (docs/estimation.md).
   position_noise_m: 0.01       # VSLAM fix std (the simulated plant's documented VSLAM noise)
   heading_noise_rad: 0.003     # VSLAM heading std
-  adapt_fix_noise: true        # learn the fix noise from the innovations: the two values above are
-                               # the floor, raised while the fixes are noisier (a 2.9 cm VSLAM
-                               # with the 1 cm floor: 40 % of fixes gated, 0.89 cm RMS on the
-                               # circle; learnt: 0.59; docs/estimation.md, "Fix noise")
+  adapt_fix_noise: true        # learn the fix noise (fix-to-fix displacement against odometry):
+                               # the two values above are the floor, raised while the fixes are
+                               # noisier (a 2.9 cm VSLAM with the 1 cm floor: 40 % of fixes gated,
+                               # 0.89 cm RMS on the circle; learnt: 0.56; docs/estimation.md,
+                               # "Fix noise") | false: the two values, fixed
   speed_noise_m_per_sqrt_s: 0.002       # body-velocity error the odometry misses (density)
   yaw_rate_noise_rad_per_sqrt_s: 0.001  # yaw-rate error the odometry misses (density)
   gate_chi2: 16.27             # innovation gate, 3 dof: 0.1 % of consistent fixes rejected

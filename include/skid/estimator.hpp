@@ -22,8 +22,9 @@ struct EstimatorParams {
   // Measurement noise of a VSLAM fix (std): the simulated plant's documented VSLAM noise.
   double position_noise_m = 0.01;
   double heading_noise_rad = 0.003;
-  // Learn the fix noise from the innovations (FixNoiseLearning): the two values above are then
-  // the floor, raised while the fixes are clearly noisier. false: the configured values, fixed.
+  // Learn the fix noise from the fixes (FixNoiseLearning: fix-to-fix displacement against the
+  // odometry): the two values above are then the floor, raised while the fixes are clearly
+  // noisier. false: the configured values, fixed.
   bool adapt_fix_noise = true;
   // Process noise: white body-velocity and yaw-rate errors the odometry model misses (density,
   // std over one second). docs/estimation.md: chosen by closed-loop measurement.
