@@ -138,7 +138,7 @@ ControllerOutput Controller::step(const ControllerInput& in) {
   // Without a valid wheel-speed measurement the rate bound applies to the last command.
   const WheelSpeeds u_ref = input_.u0.allFinite() ? input_.u0 : last_command_;
   const double dt = ocp_.stage_dt_s;
-  u = clamp(u, u_ref + dt * ocp_.du_min, u_ref + dt * ocp_.du_max);
+  u = ocp_.rate_limited(u, u_ref, dt);
   u = clamp(u, ocp_.u_lower(), ocp_.u_max);
   if (!u.allFinite()) u = ocp_.u_min;
   out.command = u;
