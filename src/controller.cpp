@@ -37,7 +37,7 @@ Controller::Controller(const PlatformParams& platform, const OcpParams& ocp,
                        const SolverParams& solver, const Trajectory& trajectory,
                        std::unique_ptr<Solver> solver_backend)
     : model_(platform), ocp_(ocp), solver_params_(solver), trajectory_(trajectory),
-      solver_(std::move(solver_backend)) {
+      floor_(trajectory, model_, ocp), solver_(std::move(solver_backend)) {
   input_.ref.resize(ocp_.horizon);
   fallback_plan_.resize(ocp_.horizon);
   last_command_ = ocp_.u_min;
@@ -49,7 +49,7 @@ WheelSpeeds Controller::feed_forward(double t_s) const {
   const ReferenceSample s = trajectory_.sample(t_s);
   const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
   if (!u.allFinite()) return ocp_.u_min;
-  return clamp(u, ocp_.u_lower(), ocp_.u_max);
+  return clamp(u, floor_.at(t_s), ocp_.u_max);
 }
 
 void Controller::fill_input(const ControllerInput& in) {
@@ -59,14 +59,17 @@ void Controller::fill_input(const ControllerInput& in) {
   input_.slip = in.slip.usable() ? in.slip : ModelSlip();
   model_.set_slip(input_.slip);
   for (int k = 0; k <= N; ++k) {
-    const ReferenceSample s = trajectory_.sample(in.time_s + k * ocp_.stage_dt_s);
+    const double t_k = in.time_s + k * ocp_.stage_dt_s;
+    const ReferenceSample s = trajectory_.sample(t_k);
+    const WheelSpeeds lo = floor_.at(t_k);
+    input_.ref.u_lo[k] = lo;
     input_.ref.pose[k] = s.pose;
     // With lateral slip the platform crabs: it follows the path tangent with its heading turned
     // by -atan(kl w) (docs/estimation.md), so that is the heading to track.
     input_.ref.pose[k][2] -= std::atan(input_.slip.lateral_slip_gain * s.yaw_rate_radps);
     input_.ref.rate[k] = s.rate;
     const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
-    input_.ref.u_ff[k] = u.allFinite() ? clamp(u, ocp_.u_lower(), ocp_.u_max) : ocp_.u_min;
+    input_.ref.u_ff[k] = u.allFinite() ? clamp(u, lo, ocp_.u_max) : ocp_.u_min;
     // Counted as the load-time check counts (skid/feasibility.hpp): the lower bound only where
     // it counts (forward only: leaving and reaching rest pass below u_min by design).
     const double dv_mps2 = k > 0 ? std::abs(s.speed_mps - prev_speed_mps) / ocp_.stage_dt_s
@@ -75,7 +78,7 @@ void Controller::fill_input(const ControllerInput& in) {
     if (u.allFinite()) {
       double e = (u - ocp_.u_max).cwiseMax(0.0).maxCoeff();
       if (lower_speed_bound_counts(u, dv_mps2, ocp_))
-        e = std::max(e, (ocp_.u_lower() - u).cwiseMax(0.0).maxCoeff());
+        e = std::max(e, (lo - u).cwiseMax(0.0).maxCoeff());
       excess = std::max(excess, e);
     }
   }
@@ -85,7 +88,7 @@ void Controller::fill_input(const ControllerInput& in) {
   if (std::isfinite(in.pose[2]) && std::isfinite(input_.ref.pose[0][2]))
     input_.x0[2] = unwrap_near(in.pose[2], input_.ref.pose[0][2]);
   // Projected, so that the pinned u_0 is consistent with the bounds of the other stages.
-  input_.u0 = in.wheel_speeds.allFinite() ? clamp(in.wheel_speeds, ocp_.u_lower(), ocp_.u_max)
+  input_.u0 = in.wheel_speeds.allFinite() ? clamp(in.wheel_speeds, input_.ref.u_lo[0], ocp_.u_max)
                                           : in.wheel_speeds;
 }
 
@@ -139,7 +142,8 @@ ControllerOutput Controller::step(const ControllerInput& in) {
   const WheelSpeeds u_ref = input_.u0.allFinite() ? input_.u0 : last_command_;
   const double dt = ocp_.stage_dt_s;
   u = ocp_.rate_limited(u, u_ref, dt);
-  u = clamp(u, ocp_.u_lower(), ocp_.u_max);
+  out.command_floor = input_.ref.u_lo[1];  // the stage u*_1 belongs to
+  u = clamp(u, out.command_floor, ocp_.u_max);
   if (!u.allFinite()) u = ocp_.u_min;
   out.command = u;
   last_command_ = u;
@@ -156,14 +160,27 @@ WheelSpeeds CommandPlan::sample(double t_s) const {
   return (1.0 - w) * u[static_cast<std::size_t>(k)] + w * u[static_cast<std::size_t>(k + 1)];
 }
 
+WheelSpeeds CommandPlan::sample_floor(double t_s) const {
+  if (size <= 0) return WheelSpeeds::Constant(std::nan(""));
+  const double s = stage_dt_s > 0.0 ? (t_s - t0_s) / stage_dt_s : 0.0;
+  if (!(s > 0.0)) return floor[0];
+  if (s >= size - 1) return floor[static_cast<std::size_t>(size - 1)];
+  const int k = static_cast<int>(s);
+  const double w = s - k;
+  return (1.0 - w) * floor[static_cast<std::size_t>(k)] + w * floor[static_cast<std::size_t>(k + 1)];
+}
+
 void Controller::command_plan(double t0_s, CommandPlan* out) const {
   const int n = static_cast<int>(fallback_plan_.u.size());
   out->t0_s = t0_s;
   out->stage_dt_s = ocp_.stage_dt_s;
   out->size = std::min(std::max(n - 1, 1), CommandPlan::kMaxCommands);
   for (int k = 0; k < out->size; ++k) {
-    const WheelSpeeds& u = fallback_plan_.u[static_cast<std::size_t>(std::min(k + 1, n - 1))];
-    out->u[static_cast<std::size_t>(k)] = clamp(u, ocp_.u_lower(), ocp_.u_max);
+    const int stage = std::min(k + 1, n - 1);
+    const WheelSpeeds& u = fallback_plan_.u[static_cast<std::size_t>(stage)];
+    const WheelSpeeds lo = floor_.at(last_time_s_ + stage * ocp_.stage_dt_s);
+    out->floor[static_cast<std::size_t>(k)] = lo;
+    out->u[static_cast<std::size_t>(k)] = clamp(u, lo, ocp_.u_max);
   }
 }
 

@@ -66,6 +66,7 @@ void ReferenceWindow::resize(int horizon) {
   pose.assign(horizon + 1, Pose::Zero());
   rate.assign(horizon + 1, Vec3::Zero());
   u_ff.assign(horizon + 1, WheelSpeeds::Zero());
+  u_lo.assign(horizon + 1, WheelSpeeds::Constant(std::numeric_limits<double>::quiet_NaN()));
 }
 
 void Plan::resize(int horizon) {
@@ -132,6 +133,8 @@ void MultipleShootingNlp::set_input(const OcpInput& in) {
     in_.ref.pose[k] = r.pose[std::min<size_t>(k, r.pose.size() - 1)];
     in_.ref.rate[k] = r.rate[std::min<size_t>(k, r.rate.size() - 1)];
     in_.ref.u_ff[k] = r.u_ff[std::min<size_t>(k, r.u_ff.size() - 1)];
+    in_.ref.u_lo[k] = r.u_lo.empty() ? WheelSpeeds::Constant(std::nan(""))
+                                     : r.u_lo[std::min<size_t>(k, r.u_lo.size() - 1)];
   }
 }
 
@@ -147,7 +150,7 @@ void MultipleShootingNlp::bounds(double* z_lo, double* z_hi, double* g_lo, doubl
     for (int i = 0; i < 2; ++i) {
       // u_0 likewise: a bound active together with the equality would break LICQ when the
       // measured speed sits on u_min (the platform at rest, projected).
-      z_lo[u_index(k) + i] = k == 0 ? -inf : params_.u_lower()[i];
+      z_lo[u_index(k) + i] = k == 0 ? -inf : params_.stage_lower(in_.ref.u_lo[k])[i];
       z_hi[u_index(k) + i] = k == 0 ? inf : params_.u_max[i];
     }
   }

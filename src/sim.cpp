@@ -137,10 +137,14 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
     res.qp_max_res_stationarity = std::max(res.qp_max_res_stationarity, out.solve.qp.res_stationarity);
     res.qp_max_res_primal = std::max(res.qp_max_res_primal, out.solve.qp.res_primal);
     res.qp_max_mu = std::max(res.qp_max_mu, out.solve.qp.mu);
+    // The bounds: u_lower, or its release for a stop at rest (skid/wheel_floor.hpp) at u*_1's
+    // stage (the command) and at stage 0 (the measured speeds, projected as the controller does).
+    const WheelSpeeds lo1 = controller.wheel_floor().at(traj_t + ocp.stage_dt_s);
+    const WheelSpeeds lo0 = controller.wheel_floor().at(traj_t);
     for (int i = 0; i < 2; ++i) {
-      if (out.command(i) < ocp.u_lower()(i) - 1e-9 || out.command(i) > ocp.u_max(i) + 1e-9)
+      if (out.command(i) < lo1(i) - 1e-9 || out.command(i) > ocp.u_max(i) + 1e-9)
         ++res.commands_out_of_bounds;
-      const double u0 = std::clamp(measured(i), ocp.u_lower()(i), ocp.u_max(i));
+      const double u0 = std::clamp(measured(i), lo0(i), ocp.u_max(i));
       res.max_command_rate_rad_s2 =
           std::max(res.max_command_rate_rad_s2, std::abs(u1(i) - u0) / ocp.stage_dt_s);
     }

@@ -65,21 +65,21 @@ constexpr double SKID_LEMNISCATE_RMS_M = 0.012;
 constexpr double SKID_MULTI_RMS_M = 0.009;
 constexpr double SKID_VELOCITY_RMS_MPS = 0.011;
 
-// The default settings (effort deviation, q_rate [20, 20, 2]) on the default plant, velocity RMS
-// |true speed - reference speed| over the whole run and after the start transient
-// (ClosedLoopResult::kSettleS); measured (README "Measured", seed 1) circle 3.16 / 2.67, lemniscate
-// 2.50 / 2.18, repeated lemniscates 1.90 / 1.75 mm/s (before, effort absolute and q_rate 2:
-// 3.66 / 3.21, 3.08 / 2.80, 2.57 / 2.45); bound 1.15 x measured: plant seeds 2-4 gave up to 6 %
-// more (floating-point differences between builds move a closed loop like another seed). The
-// settled figure includes the stop at rest, which forward only cannot follow below u_min (72 % of
-// its sum of squares on the circle, docs/velocity.md).
+// The default settings (effort deviation, q_rate [20, 20, 2], the wheel floor released for the
+// stop at rest) on the default plant, velocity RMS |true speed - reference speed| over the whole
+// run and after the start transient (ClosedLoopResult::kSettleS); measured (README "Measured",
+// seed 1) circle 2.35 / 1.54, lemniscate 1.97 / 1.50, repeated lemniscates 1.65 / 1.47 mm/s
+// (before the release, u_min to the end: 3.16 / 2.67, 2.50 / 2.18, 1.90 / 1.75; docs/velocity.md);
+// bound 1.15 x measured: other plant seeds move it by a few per cent (floating-point differences
+// between builds move a closed loop like another seed). The goal, 2 mm/s after 10 s and
+// 4 mm/s whole, is asserted on top.
 struct VelocityBound {
   double whole_mps, settled_mps;
 };
 VelocityBound default_velocity_bound(const std::string& trajectory) {
-  if (trajectory == "circle") return {1.15 * 0.00316, 1.15 * 0.00267};
-  if (trajectory == "lemniscate") return {1.15 * 0.00250, 1.15 * 0.00218};
-  return {1.15 * 0.00190, 1.15 * 0.00175};
+  if (trajectory == "circle") return {1.15 * 0.00235, 1.15 * 0.00154};
+  if (trajectory == "lemniscate") return {1.15 * 0.00197, 1.15 * 0.00150};
+  return {1.15 * 0.00165, 1.15 * 0.00147};
 }
 
 }  // namespace
@@ -128,6 +128,8 @@ TEST_P(RtiFullLap, TracksWithBothEffortTermsAndDeviationIsNotWorse) {
   const VelocityBound v = default_velocity_bound(name);
   EXPECT_LE(d.velocity_error_mps.rms(), v.whole_mps);
   EXPECT_LE(d.velocity_error_settled_mps.rms(), v.settled_mps);
+  EXPECT_LE(d.velocity_error_mps.rms(), 0.004);
+  EXPECT_LE(d.velocity_error_settled_mps.rms(), 0.002);
 }
 
 INSTANTIATE_TEST_SUITE_P(Trajectories, RtiFullLap,

@@ -8,6 +8,7 @@
 #include "skid/ocp.hpp"
 #include "skid/solver.hpp"
 #include "skid/trajectory.hpp"
+#include "skid/wheel_floor.hpp"
 
 namespace skid {
 
@@ -19,7 +20,10 @@ struct ControllerInput {
 };
 
 struct ControllerOutput {
-  WheelSpeeds command = WheelSpeeds::Zero();  // u*_1, clamped to [u_min, u_max]
+  WheelSpeeds command = WheelSpeeds::Zero();  // u*_1, clamped to [command_floor, u_max]
+  // The lower wheel bound the command was held to: u_lower, released where the reference comes
+  // to rest (skid/wheel_floor.hpp). The daemon's own clamp uses the same.
+  WheelSpeeds command_floor = WheelSpeeds::Zero();
   bool fallback = false;          // this step used the previous shifted plan
   SolveSummary solve;
   long fallbacks_total = 0;
@@ -34,7 +38,7 @@ struct ControllerOutput {
 
 // A plan as a time-stamped command sequence, for a command cycle that runs apart from the solve
 // (solver.threading: async, docs/daemon.md): command k is the plan's u*_{k+1}, clamped to
-// [u_lower(), u_max] (bidirectional: [-u_max, u_max]), due at t0_s + k * stage_dt_s, so that at t0_s it is the command a synchronous
+// [floor_k, u_max] (WheelFloor: u_lower, released towards a rest), due at t0_s + k * stage_dt_s, so that at t0_s it is the command a synchronous
 // step sends. Between two the command is interpolated linearly; before t0_s it is the first,
 // after the last the last. Fixed capacity: copies never allocate.
 struct CommandPlan {
@@ -43,7 +47,9 @@ struct CommandPlan {
   double stage_dt_s = 0.1;
   int size = 0;  // 0: no plan
   std::array<WheelSpeeds, kMaxCommands> u{};
+  std::array<WheelSpeeds, kMaxCommands> floor{};  // command k's lower bound (WheelFloor)
   WheelSpeeds sample(double t_s) const;
+  WheelSpeeds sample_floor(double t_s) const;  // the floors, interpolated as sample() does
 };
 
 class Controller {
@@ -74,8 +80,9 @@ class Controller {
   const Plan& solver_plan() const { return solver_->plan(); }
   const Model& model() const { return model_; }
   const OcpParams& ocp() const { return ocp_; }
-  // Feed-forward wheel speeds of the reference at time t.
+  // Feed-forward wheel speeds of the reference at time t, within [wheel_floor().at(t), u_max].
   WheelSpeeds feed_forward(double t_s) const;
+  const WheelFloor& wheel_floor() const { return floor_; }
 
  private:
   Controller(const PlatformParams& platform, const OcpParams& ocp, const SolverParams& solver,
@@ -85,6 +92,7 @@ class Controller {
   OcpParams ocp_;
   SolverParams solver_params_;
   const Trajectory& trajectory_;
+  WheelFloor floor_;  // the stages' lower wheel bound along trajectory_
   std::unique_ptr<Solver> solver_;  // never null
   OcpInput input_;
   Plan fallback_plan_;

@@ -48,6 +48,12 @@ struct OcpParams {
   // The wheel-speed lower bound every part uses (OCP bounds, controller and daemon clamps,
   // feasibility): u_min forward only, -u_max bidirectional.
   Vec2 u_lower() const { return direction == DriveDirection::kBidirectional ? Vec2(-u_max) : u_min; }
+  // A stage's lower wheel bound from the reference window's floor (ReferenceWindow::u_lo,
+  // skid/wheel_floor.hpp): kept within [min(0, u_lower), u_lower]; a non-finite floor is u_lower.
+  Vec2 stage_lower(const Vec2& floor) const {
+    const Vec2 lo = u_lower();
+    return floor.allFinite() ? Vec2(floor.cwiseMax(lo.cwiseMin(0.0)).cwiseMin(lo)) : lo;
+  }
   // The sent stream's rate bound (docs/safety.md, "Rate limit"): u moved at most dt_s * du from
   // the previous command `from`. The NLP bounds u_1 against the measured u_0 over one stage only,
   // which re-anchored every control period lets the stream run faster than du.
@@ -65,6 +71,9 @@ struct ReferenceWindow {
   std::vector<Pose> pose;         // N + 1
   std::vector<Vec3> rate;         // N + 1
   std::vector<WheelSpeeds> u_ff;  // N + 1, feed-forward wheel speeds
+  // N + 1, the lower wheel bound of stage k (WheelFloor: u_lower, released where the reference
+  // comes to rest); NaN (resize's default) is u_lower (OcpParams::stage_lower).
+  std::vector<WheelSpeeds> u_lo;
   void resize(int horizon);
 };
 

@@ -303,6 +303,8 @@ CycleResult DaemonCore::cycle(double now_s) {
   if (catch_up && traj_t_ < traj_.duration_s()) traj_t_ = std::min(traj_t_ + dt, traj_.duration_s());
 
   WheelSpeeds cmd = WheelSpeeds::Zero();
+  // The RUN clamp's lower bound: u_lower, or the controller's where the reference comes to rest.
+  WheelSpeeds cmd_floor = ocp_.u_lower();
   switch (state_) {
     case State::kWaitData:
     case State::kStop: {
@@ -365,6 +367,7 @@ CycleResult DaemonCore::cycle(double now_s) {
       if (out.ff_excess_rad_s > CoreCounters::kReferenceExcessRadS) ++c_.reference_outside_cycles;
       c_.reference_excess_max_rad_s = std::max(c_.reference_excess_max_rad_s, out.ff_excess_rad_s);
       cmd = out.command;
+      cmd_floor = ocp_.stage_lower(out.command_floor);
       if (!std::isfinite(cmd(0)) || !std::isfinite(cmd(1))) cmd = last_cmd_;  // never sent
       if (r.fallback) {
         ++c_.fallbacks;
@@ -405,7 +408,7 @@ CycleResult DaemonCore::cycle(double now_s) {
     // In RUN into the bounds box first, then the rate bound: from a last command inside the box
     // the result stays inside it; from one below the lower bound (a DECEL for late wheel speeds
     // ramped there) the stream climbs back at the rate bound instead of stepping up to it.
-    if (state_ == State::kRun) cmd = cmd.cwiseMax(ocp_.u_lower()).cwiseMin(ocp_.u_max);
+    if (state_ == State::kRun) cmd = cmd.cwiseMax(cmd_floor).cwiseMin(ocp_.u_max);
     cmd = rate_limited(cmd, last_cmd_, dt_since_cmd);
   }
   last_sent_run_ = sends_run;

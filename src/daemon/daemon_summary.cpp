@@ -74,6 +74,11 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.odometry_cycles = cc.odometry_cycles;
   s.reference_outside_cycles = cc.reference_outside_cycles;
   s.reference_excess_max_rad_s = cc.reference_excess_max_rad_s;
+  if (core.ok(nullptr)) {
+    const WheelFloor& f = core.controller().wheel_floor();
+    for (const WheelFloor::Rest& r : f.rests())
+      s.floor_releases.push_back({f.release_begin_s(r), f.release_end_s(r)});
+  }
   s.fallbacks = cc.fallbacks;
   s.non_finite_estimates = cc.non_finite_estimates;
   s.slip_max_rad_s = cc.max_slip_rad_s;
@@ -140,6 +145,7 @@ Json to_json(const DaemonSummary& s) {
                       {"delay_us", json_latency(a.delay_us)}};
   }
   j["trajectory"] = s.trajectory;
+  j["trajectory_duration_s"] = s.trajectory_duration_s;
   j["control_rate_hz"] = s.control_rate_hz;
   j["start_monotonic_ns"] = s.start_monotonic_ns;
   j["cycles"] = s.cycles;
@@ -168,6 +174,11 @@ Json to_json(const DaemonSummary& s) {
   j["odometry_cycles"] = s.odometry_cycles;
   j["reference_outside_bounds"] = Json{{"cycles", s.reference_outside_cycles},
                                        {"max_excess_rad_s", s.reference_excess_max_rad_s}};
+  // null: to the end of the path (the rest lasts).
+  Json releases = Json::array();
+  for (const auto& r : s.floor_releases)
+    releases.push_back(Json::array({r[0], std::isfinite(r[1]) ? Json(r[1]) : Json(nullptr)}));
+  j["wheel_floor_releases_s"] = releases;
   j["fallbacks"] = s.fallbacks;
   j["non_finite_estimates"] = s.non_finite_estimates;
   j["slip_rad_s"] = Json{{"max", s.slip_max_rad_s}, {"avg", s.slip_avg_rad_s}};

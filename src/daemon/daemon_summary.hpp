@@ -1,6 +1,7 @@
 // skid-nmpcd's run summary (--summary-json; fields in docs/daemon.md, "Summary"): collected
 // from the loop, the core and the intake after the loop has stopped, written as JSON.
 #pragma once
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -25,6 +26,7 @@ Json to_json(const GateSummary& g);
 
 struct DaemonSummary {
   std::string solver_backend, trajectory;
+  double trajectory_duration_s = 0.0;
   std::string solver_threading = "sync";  // solver.threading
   // solver.threading: async only (docs/daemon.md, "Solver threading").
   struct Async {
@@ -53,6 +55,9 @@ struct DaemonSummary {
   long run_cycles = 0, odometry_cycles = 0, fallbacks = 0, non_finite_estimates = 0;
   long reference_outside_cycles = 0;  // CoreCounters: the reference undrivable with the slip
   double reference_excess_max_rad_s = 0.0;
+  // Trajectory-time stretches [begin, end] where the lower wheel bound is released towards a
+  // rest (skid/wheel_floor.hpp); end +inf: to the end of the path.
+  std::vector<std::array<double, 2>> floor_releases;
   double slip_max_rad_s = 0.0, slip_avg_rad_s = 0.0;
   // The estimator at the end (docs/estimation.md): slip given to the model, pose std from the
   // covariance, the fix noise in use (Estimator::fix_noise_std), fixes used / rejected by the

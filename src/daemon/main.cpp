@@ -4,6 +4,8 @@
 // own thread (control_loop.hpp), the status side on this one (status.hpp) and the summary
 // (daemon_summary.hpp).
 #include <boost/asio/io_context.hpp>
+#include <cmath>
+#include <cstdio>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -168,6 +170,19 @@ int main(int argc, char** argv) {
     std::istringstream lines(reference_prep_text(prep, "  "));
     for (std::string line; std::getline(lines, line);) log(LogLevel::kInfo, "%s", line.c_str());
   }
+  // Forward only: where u_min gives way so the platform follows the reference to rest.
+  if (core.ok(nullptr)) {
+    const WheelFloor& floor = core.controller().wheel_floor();
+    for (const WheelFloor::Rest& r : floor.rests()) {
+      const double end = floor.release_end_s(r);
+      char until[32] = "the end";
+      if (std::isfinite(end)) std::snprintf(until, sizeof until, "%.2f s", end);
+      log(LogLevel::kInfo,
+          "wheel floor: u_min released for a stop at rest, trajectory time %.2f s to %s "
+          "(the reference at rest from %.2f s; docs/velocity.md)",
+          floor.release_begin_s(r), until, r.begin_s);
+    }
+  }
   log(LogLevel::kInfo, "datagram authentication %s", auth_key.enabled()
       ? ("on (HMAC-SHA256, key " + d.auth.key_file + "): unsigned datagrams are rejected").c_str()
       : "off");
@@ -186,6 +201,7 @@ int main(int argc, char** argv) {
   s.solver_backend = backend;
   s.solver_threading = threading;
   s.trajectory = trajectory->name();
+  s.trajectory_duration_s = trajectory->duration_s();
   s.control_rate_hz = d.control_rate_hz;
   log(LogLevel::kInfo,
       "stopped (%s): %ld cycles, %ld overruns, cycle median %.0f us p99 %.0f us max %.0f us, "

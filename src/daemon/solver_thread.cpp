@@ -63,7 +63,9 @@ ControllerOutput AsyncCommandSide::command(double now_s, const ControllerInput& 
   start_plan_cycles_ += m == nullptr;
 
   ControllerOutput out;
-  out.command = plan.sample(now_s).cwiseMax(ocp_.u_lower()).cwiseMin(ocp_.u_max);
+  // The floor of the plan's stage at now (skid/wheel_floor.hpp), sampled as the command is.
+  out.command_floor = ocp_.stage_lower(plan.sample_floor(now_s));
+  out.command = plan.sample(now_s).cwiseMax(out.command_floor).cwiseMin(ocp_.u_max);
   // Too old: the existing fallback (this plan, shifted, is the last accepted one), counted
   // towards daemon.max_consecutive_failures by the core, which then decelerates.
   out.fallback = !(age_s <= o_.max_plan_age_s);

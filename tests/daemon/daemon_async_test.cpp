@@ -23,10 +23,11 @@ constexpr double kDt = 1.0 / kRate;
 
 class AsyncTest : public ::testing::TestWithParam<SolverBackend> {
  protected:
-  void make(SolverBackend backend) {
+  // ramp_s 0 keeps CircleParams' default 8 s: a stop at rest within the acceleration bound.
+  void make(SolverBackend backend, double laps = 0.02, double ramp_s = 1.5) {
     CircleParams cp;
-    cp.laps = 0.02;
-    cp.ramp_s = 1.5;
+    cp.laps = laps;
+    if (ramp_s > 0.0) cp.ramp_s = ramp_s;
     traj_ = make_circle(cp);
     cfg_.solver.backend = backend;
     cfg_.solver.threading = SolverThreading::kAsync;
@@ -122,6 +123,39 @@ TEST_P(AsyncTest, CommandIsTheNewestPlanSampledAtTheCurrentTime) {
   EXPECT_EQ(async_->worker.failed_solves(), 0);
   EXPECT_EQ(async_->worker.adopted_starts(), 1);
   EXPECT_EQ(async_->command.stale_cycles(), 0);
+}
+
+// The stop at rest at the end of the path: the plan's floor is released there
+// (skid/wheel_floor.hpp) and the command side clamps to the plan's sampled floor, not u_min, so
+// the stream follows the reference below u_min towards rest; never below the floor, nor below
+// u_min before the release.
+TEST_P(AsyncTest, CommandsFollowTheReferenceToRestAtTheEndOfThePath) {
+  make(GetParam(), 0.06, 0.0);
+  start();
+  const WheelFloor& floor = core_->controller().wheel_floor();
+  ASSERT_EQ(floor.rests().size(), 1u);
+  const double release_s = floor.release_begin_s(floor.rests()[0]);
+  int released = 0, run = 0;
+  WheelSpeeds last = WheelSpeeds::Zero();
+  for (int i = 0; i < static_cast<int>((traj_->duration_s() + 2.0) * kRate); ++i) {
+    if (i % 2 == 0) solve(0.004);
+    const CycleResult r = cycle();
+    if (r.state != State::kRun) break;
+    ++run;
+    // The plan samples between stages: the floor is the lowest of the stages around u*_1's.
+    const double t = r.trajectory_time_s + cfg_.ocp.stage_dt_s;
+    const WheelSpeeds lo = floor.at(t - cfg_.ocp.stage_dt_s).cwiseMin(floor.at(t + cfg_.ocp.stage_dt_s));
+    EXPECT_TRUE((r.command.array() >= lo.array() - 1e-12).all()) << "cycle " << i;
+    if (t + cfg_.ocp.stage_dt_s < release_s) {
+      EXPECT_TRUE((r.command.array() >= cfg_.ocp.u_min.array() - 1e-12).all()) << "cycle " << i;
+    }
+    released += r.command.maxCoeff() < cfg_.ocp.u_min.minCoeff() - 1e-6;
+    last = r.command;
+  }
+  EXPECT_GT(run, 1000);
+  EXPECT_GT(released, 10);
+  EXPECT_LT(last.maxCoeff(), 0.5 * cfg_.ocp.u_min.minCoeff()) << "the last RUN command";
+  EXPECT_EQ(core_->state(), State::kDecel);
 }
 
 // The first solve of every start (and of a recovery) is a single real-time iteration from the

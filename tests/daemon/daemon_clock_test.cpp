@@ -28,7 +28,7 @@ struct FaultRun {
   double lag_before_s = 0.0;   // schedule lag just before the fault
   double max_rate_excess = 0.0;  // largest |du| beyond du * period over consecutive RUN commands
   long rate_pairs = 0;
-  bool below_u_min = false;      // a RUN-state command outside [u_min, u_max]
+  bool below_u_min = false;      // a RUN-state command outside [floor, u_max] (u_min but at a stop)
   std::vector<double> error_m;   // true position against the command's reference, RUN cycles
 };
 
@@ -81,9 +81,13 @@ class ClockTest : public ::testing::Test {
                                             cfg_.ocp.du_min(s) * kPeriod - d});
           }
         }
-        if (r.state == State::kRun)
+        if (r.state == State::kRun) {
+          // u_min, or its release for the stop at rest (skid/wheel_floor.hpp) at u*_1's stage.
+          const WheelSpeeds lo =
+              core.controller().wheel_floor().at(r.trajectory_time_s + cfg_.ocp.stage_dt_s);
           for (int s = 0; s < 2; ++s)
-            out.below_u_min |= r.command(s) < cfg_.ocp.u_min(s) - 1e-9 || r.command(s) > cfg_.ocp.u_max(s) + 1e-9;
+            out.below_u_min |= r.command(s) < lo(s) - 1e-9 || r.command(s) > cfg_.ocp.u_max(s) + 1e-9;
+        }
         prev = r.command;
         have_prev = true;
       } else {

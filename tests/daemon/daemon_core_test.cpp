@@ -10,6 +10,7 @@
 #include "daemon_feed.hpp"
 #include "daemon_io.hpp"
 #include "skid/config.hpp"
+#include "skid/wheel_floor.hpp"
 
 namespace skid {
 namespace {
@@ -335,21 +336,44 @@ TEST_F(CoreTest, EndOfTrajectoryRampIsExactlyTheDecelerationRate) {
   EXPECT_GT(decel_steps_to_the_end(), 1);
 }
 
-// Every RUN command after the start-up cycle lies in [u_min, u_max] (the controller's box).
-TEST_F(CoreTest, RunCommandsStayWithinTheWheelSpeedBounds) {
+// Every RUN command after the start-up cycle lies in [floor, u_max] (the controller's box): the
+// floor is u_min until it is released for the stop at rest at the end of the path
+// (skid/wheel_floor.hpp); there the commands follow the reference below u_min towards rest.
+TEST_F(CoreTest, RunCommandsStayWithinTheWheelSpeedBoundsAndFollowTheReferenceToRest) {
+  // The default 8 s ramps: a stop within the acceleration bound (the fixture's 1.5 s is not).
+  core_.reset();
+  CircleParams cp;
+  cp.laps = 0.06;
+  traj_ = make_circle(cp);
+  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
+                                       safety_, *traj_);
   start();
-  const int max_steps = static_cast<int>(traj_->duration_s() * kRate);
-  int run = 0;
+  const WheelFloor& floor = core_->controller().wheel_floor();
+  ASSERT_EQ(floor.rests().size(), 1u);
+  const double release_s = floor.release_begin_s(floor.rests()[0]);
+  const int max_steps = static_cast<int>((traj_->duration_s() + 2.0) * kRate);
+  int run = 0, released = 0;
+  WheelSpeeds last = WheelSpeeds::Zero();
   for (int i = 0; i < max_steps; ++i) {
     const CycleResult r = step();
     if (r.state != State::kRun) break;
     ++run;
+    // The command belongs to the plan's stage 1, one stage after the trajectory time.
+    const WheelSpeeds lo = floor.at(r.trajectory_time_s + cfg_.ocp.stage_dt_s);
     for (int s = 0; s < 2; ++s) {
-      EXPECT_GE(r.command(s), cfg_.ocp.u_min(s) - 1e-9) << "cycle " << i;
+      EXPECT_GE(r.command(s), lo(s) - 1e-9) << "cycle " << i;
+      if (r.trajectory_time_s + cfg_.ocp.stage_dt_s < release_s) {
+        EXPECT_GE(r.command(s), cfg_.ocp.u_min(s) - 1e-9) << "cycle " << i;
+      }
       EXPECT_LE(r.command(s), cfg_.ocp.u_max(s) + 1e-9) << "cycle " << i;
     }
+    released += r.command.maxCoeff() < cfg_.ocp.u_min.minCoeff() - 1e-6;
+    last = r.command;
   }
   EXPECT_GT(run, 100);
+  EXPECT_GT(released, 10);  // not vacuous: the release reached the wire
+  EXPECT_LT(last.maxCoeff(), 0.5 * cfg_.ocp.u_min.minCoeff()) << "the last RUN command";
+  EXPECT_EQ(core_->state(), State::kDecel);  // the end of the path, then the ramp to 0
 }
 
 // The cycle that enters RUN sends a command from the measured speeds, never below u_min.

@@ -98,6 +98,7 @@ class IpoptSolver final : public Solver {
   void set_int(const char* k, int v);
   double violation(const std::vector<double>& x);
   void consistent_bound_duals(double mu);
+  void refresh_stage_floors();
 
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
   Ipopt::SmartPtr<Ipopt::TNLP> tnlp_;
@@ -344,6 +345,28 @@ double IpoptSolver::violation(const std::vector<double>& x) {
   return v;
 }
 
+// The stages' lower wheel bounds move with the reference window (ReferenceWindow::u_lo,
+// skid/wheel_floor.hpp). Where one moved, the warm start is kept interior and its multiplier put
+// back on the central path at the new slack: a multiplier of an active u_min is wrong for a
+// released floor 0.1 rad/s lower. No allocation.
+void IpoptSolver::refresh_stage_floors() {
+  const OcpInput& in = nlp.input();
+  for (int k = 1; k < nlp.horizon(); ++k) {
+    const Vec2 lo = nlp.params().stage_lower(in.ref.u_lo[k]);
+    for (int i = 0; i < 2; ++i) {
+      const int j = MultipleShootingNlp::u_index(k) + i;
+      bool moved = lo[i] != zlo[j];
+      zlo[j] = lo[i];
+      const double inside = lo[i] + std::min(1e-6, 1e-3 * (zhi[j] - lo[i]));
+      if (z[j] < inside) {  // also a shifted tail extrapolated below its floor
+        z[j] = inside;
+        moved = true;
+      }
+      if (moved && have_duals_) zl[j] = kWarmMu / std::max(z[j] - lo[i], 1e-9);
+    }
+  }
+}
+
 // Bound multipliers on the central path for barrier parameter mu: z = mu / slack.
 void IpoptSolver::consistent_bound_duals(double mu) {
   for (int i = 0; i < n; ++i) {
@@ -372,6 +395,7 @@ SolveSummary IpoptSolver::solve(const OcpInput& in, bool converge) {
     return s;
   }
   nlp.set_input(in);
+  refresh_stage_floors();
   set_mode(!have_duals_ ? Mode::kCold : (converge ? Mode::kConverge : Mode::kRealTime));
   have_candidate = false;
   iter_count = 0;
@@ -434,7 +458,9 @@ void IpoptSolver::shift(double shift_s) {
                 nu = WheelSpeeds::RowsAtCompileTime;
   shift_blocks(z.data(), Nlp::x_index(0), stride, nx, N + 1, q, true);
   const OcpParams& o = nlp.params();
-  const Vec2 u_lo = o.u_lower();
+  // The lowest floor a stage can have (OcpParams::stage_lower): the next solve's bounds are
+  // those of the next window (refresh_stage_floors).
+  const Vec2 u_lo = o.u_lower().cwiseMin(0.0);
   shift_blocks(z.data(), Nlp::u_index(0), stride, nu, N, q, true, u_lo.data(), o.u_max.data());
   for (auto* v : {&zl, &zu}) {
     shift_blocks(v->data(), Nlp::x_index(0), stride, nx, N + 1, q, false);

@@ -26,6 +26,7 @@ namespace {
 
 using Qp = rti::RateQp;
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 class RtiSolver final : public Solver {
  public:
@@ -35,6 +36,7 @@ class RtiSolver final : public Solver {
     plan_.resize(n_);
     trial_.resize(n_);
     ref_.resize(n_);
+    for (auto& lo : ref_.u_lo) lo = ocp.u_lower();
     xn_.resize(n_);
     A_.resize(n_);
     B_.resize(n_);
@@ -171,6 +173,9 @@ class RtiSolver final : public Solver {
       ref_.rate[k] = r.rate[std::min<size_t>(k, r.rate.size() - 1)];
       ref_.u_ff[k] = r.u_ff[std::min<size_t>(k, r.u_ff.size() - 1)];
       ok = ok && ref_.pose[k].allFinite() && ref_.rate[k].allFinite() && ref_.u_ff[k].allFinite();
+      // The stage's lower wheel bound (skid/wheel_floor.hpp), from here on in ref_.u_lo.
+      ref_.u_lo[k] = ocp_.stage_lower(r.u_lo.empty() ? WheelSpeeds::Constant(kNaN)
+                                                     : r.u_lo[std::min<size_t>(k, r.u_lo.size() - 1)]);
     }
     return ok;
   }
@@ -222,7 +227,7 @@ class RtiSolver final : public Solver {
         s.R.noalias() = Ju.transpose() * Ju;
         s.qx.noalias() = Jx.transpose() * r_[k];
         s.r.noalias() = Ju.transpose() * r_[k];
-        s.u_lo = ocp_.u_lower() - plan_.u[k];
+        s.u_lo = ref_.u_lo[k] - plan_.u[k];
         s.u_hi = ocp_.u_max - plan_.u[k];
         const Vec2 rate = (plan_.u[k] - plan_.u[k - 1]) / ocp_.stage_dt_s;
         s.rate_lo = ocp_.du_min - rate;
@@ -288,7 +293,7 @@ class RtiSolver final : public Solver {
       if (j < n_ - 1) {
         const Vec2 du = a * qp_.point(j).u;
         // The interior point keeps the bounds; the clamp only removes rounding.
-        plan_.u[j + 1] = (plan_.u[j + 1] + du).cwiseMax(ocp_.u_lower()).cwiseMin(ocp_.u_max);
+        plan_.u[j + 1] = (plan_.u[j + 1] + du).cwiseMax(ref_.u_lo[j + 1]).cwiseMin(ocp_.u_max);
         dz = std::max(dz, du.lpNorm<Eigen::Infinity>());
       }
     }
@@ -321,7 +326,7 @@ class RtiSolver final : public Solver {
           c += 0.5 * r.squaredNorm();
         }
         v = std::max(v, (plan_.u[k] - ocp_.u_max).maxCoeff());
-        v = std::max(v, (ocp_.u_lower() - plan_.u[k]).maxCoeff());
+        v = std::max(v, (ref_.u_lo[k] - plan_.u[k]).maxCoeff());
         const Pose xn = model_.step(ocp_.integrator, plan_.x[k], plan_.u[k], ocp_.stage_dt_s);
         v = std::max(v, (xn - plan_.x[k + 1]).lpNorm<Eigen::Infinity>());
       }
