@@ -1,7 +1,8 @@
 // drive.direction (docs/drive_direction.md) in closed loop against the simulated platform (its
 // dead zone 0.05 rad/s, compensated by the low-level loop as on the machine): bidirectional
 // counter-rotates to align from a start 90 and 180 degrees off and backs up where the reference
-// does; forward_only keeps every command in [u_min, u_max] as before.
+// does; forward_only keeps every command in [u_min, u_max] as before, except where the reference
+// comes to rest after it has moved (a pause, the end: the wheel floor, docs/velocity.md).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -176,10 +177,11 @@ TEST(ForwardOnly, NinetyDegreesOffKeepsEveryCommandAtOrAboveUMin) {
   EXPECT_GT(r.result.position_error_m.max(), 0.5);
 }
 
-// A file path along x: 3 m forward at 0.2 m/s (8 s cosine ramps), 4 s at rest, 3 m back.
-std::string write_reversing_file() {
-  const std::string path =
-      ::testing::TempDir() + "skid_reverse_" + std::to_string(::getpid()) + ".csv";
+// A file path along x: 3 m forward at 0.2 m/s (8 s cosine ramps), 4 s at rest, 3 m back (or,
+// second_leg 1, 3 m on forward).
+std::string write_reversing_file(int second_leg = -1) {
+  const std::string path = ::testing::TempDir() + (second_leg < 0 ? "skid_reverse_" : "skid_pause_") +
+                           std::to_string(::getpid()) + ".csv";
   std::ofstream f(path);
   f << std::setprecision(10) << "t,x,y\n";
   const double v = 0.2, ramp = 8.0, length = 3.0, dt = 0.01;
@@ -189,7 +191,7 @@ std::string write_reversing_file() {
   auto emit = [&]() {
     if (i++ % 10 == 0) f << t << "," << x << ",0\n";
   };
-  for (int sign : {1, -1}) {
+  for (int sign : {1, second_leg}) {
     for (double s = 0.0; s < 2 * ramp + cruise; s += dt, t += dt) {
       emit();
       const double speed = s < ramp           ? v * 0.5 * (1 - std::cos(M_PI * s / ramp))
@@ -229,6 +231,44 @@ TEST(Bidirectional, BacksUpWhereTheReferenceDoes) {
   // Measured 0.37 / 0.45 / 0.95 cm avg / RMS / max (forward only: 109 / 185 / 440 cm). Bound
   // 1.5x the measured maximum.
   EXPECT_LE(r.result.position_error_m.max(), 0.015);
+  std::remove(path.c_str());
+}
+
+// Forward only, a pause mid-path (the reference at rest for 4 s): the wheel floor is released
+// there (docs/velocity.md, "The stop at rest"), so the platform stands at the pause point and
+// goes on with the reference. With u_min held through the pause it would run on at u_min
+// (0.05 m/s, 20 cm in 4 s).
+TEST(ForwardOnly, StandsStillThroughAPauseAndGoesOn) {
+  const std::string path = write_reversing_file(1);
+  std::string error;
+  auto traj = skid::load_trajectory_file(path, &error);
+  ASSERT_TRUE(traj) << error;
+  // The pause, from the reference itself: at rest between the two legs.
+  double pause_begin = -1.0, pause_end = -1.0;
+  for (double t = 5.0; t < traj->duration_s() - 5.0; t += 0.01) {
+    const bool rest = std::abs(traj->sample(t).speed_mps) < 1e-3;
+    if (rest && pause_begin < 0.0) pause_begin = t;
+    if (!rest && pause_begin >= 0.0 && pause_end < 0.0) pause_end = t;
+  }
+  ASSERT_GT(pause_begin, 20.0);
+  ASSERT_GT(pause_end - pause_begin, 3.5);
+  const skid::SkidConfig cfg;  // forward only, rti, 1 kHz
+  const LoopRun r = run(cfg, *traj);
+  expect_safe(r, cfg.ocp);
+  double pause_err = 0.0, pause_cmd = 1.0, after_err = 0.0;
+  for (std::size_t i = 0; i < r.log.t.size(); ++i) {
+    const double t = r.log.t[i];
+    if (t > pause_begin + 1.0 && t < pause_end) {
+      pause_err = std::max(pause_err, r.log.pos_err[i]);
+      pause_cmd = std::min(pause_cmd, r.log.cmd_min[i]);
+    }
+    if (t > pause_end) after_err = std::max(after_err, r.log.pos_err[i]);
+  }
+  std::printf("pause %.2f-%.2f s: max error %.2f cm, min command %.4f rad/s; after it max %.2f cm\n",
+              pause_begin, pause_end, 100 * pause_err, pause_cmd, 100 * after_err);
+  EXPECT_LT(pause_err, 0.02);    // stands at the pause point
+  EXPECT_LT(pause_cmd, 0.01);    // with the wheels (nearly) at rest
+  EXPECT_LT(after_err, 0.03);    // and goes on with the reference
   std::remove(path.c_str());
 }
 

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -22,21 +23,28 @@ std::vector<SolverBackend> backends() {
   return b;
 }
 
-class FloorBackends : public ::testing::TestWithParam<SolverBackend> {};
-
-// A quarter of the paper's circle, ramped from and to rest; the plant is the model itself,
-// driven by each command for one stage (a perfect drive): what is left is the controller.
-TEST_P(FloorBackends, FollowsTheReferenceToRestAndNeverBelowTheFloor) {
+class FloorBackends : public ::testing::TestWithParam<SolverBackend> {
+ protected:
+  // A quarter of the paper's circle, ramped from and to rest, and its controller.
+  void SetUp() override {
+    sp.backend = GetParam();
+    CircleParams cp;
+    cp.laps = 0.25;
+    traj = make_circle(cp);
+    std::string err;
+    ctl = Controller::make(platform, ocp, sp, *traj, &err);
+    ASSERT_TRUE(ctl) << err;
+  }
   PlatformParams platform;
   OcpParams ocp;
   SolverParams sp;
-  sp.backend = GetParam();
-  CircleParams cp;
-  cp.laps = 0.25;
-  auto traj = make_circle(cp);
-  std::string err;
-  auto ctl = Controller::make(platform, ocp, sp, *traj, &err);
-  ASSERT_TRUE(ctl) << err;
+  std::unique_ptr<Trajectory> traj;
+  std::unique_ptr<Controller> ctl;
+};
+
+// The plant is the model itself, driven by each command for one stage (a perfect drive): what
+// is left is the controller.
+TEST_P(FloorBackends, FollowsTheReferenceToRestAndNeverBelowTheFloor) {
   const WheelFloor& floor = ctl->wheel_floor();
   ASSERT_EQ(floor.rests().size(), 1u);  // the end; the start from rest keeps u_min
   const double release_s = floor.release_begin_s(floor.rests()[0]);
@@ -76,16 +84,6 @@ TEST_P(FloorBackends, FollowsTheReferenceToRestAndNeverBelowTheFloor) {
 
 // The async command plan carries each command's floor, sampled as the command is.
 TEST_P(FloorBackends, CommandPlanCarriesTheFloorsOfItsStages) {
-  PlatformParams platform;
-  OcpParams ocp;
-  SolverParams sp;
-  sp.backend = GetParam();
-  CircleParams cp;
-  cp.laps = 0.25;
-  auto traj = make_circle(cp);
-  std::string err;
-  auto ctl = Controller::make(platform, ocp, sp, *traj, &err);
-  ASSERT_TRUE(ctl) << err;
   const double t0 = traj->duration_s() - 2.0;  // the window reaches into the release
   ControllerInput in;
   in.time_s = t0;

@@ -5,7 +5,7 @@
 
 Scenarios (each bounded, well under a minute): tracking, restart, inject, sigterm, stall,
 pose_outage, config, send_fault, freeze, tracking_async, daemon_restart, sim_freeze, impostor, auth,
-start_turn_in_place, start_gate_heading, under_load.
+start_turn_in_place, start_gate_heading, under_load, stop_at_end.
 Every process started here is stopped on every exit path (by its pid). Exit 0 = pass,
 77 = skipped (a tool the scenario needs is missing).
 """
@@ -210,20 +210,56 @@ def sim_rows(path):
     return rows
 
 
+def reference_rests(rows, rest_mps):
+    """Reference times (ref_time_s) at which the reference, as the simulator samples it at the
+    commands' trajectory time (ref_x, ref_y), is at rest (slower than rest_mps over 0.1 s) after
+    it has moved: its pauses and its end, not the start."""
+    pts, last = [], None
+    for r in rows:
+        if last is None or r["ref_time_s"] > last + 1e-9:
+            pts.append((r["ref_time_s"], r["ref_x"], r["ref_y"]))
+            last = r["ref_time_s"]
+    rests, moved, j = [], False, 0
+    for i, (t, x, y) in enumerate(pts):
+        j = max(j, i)
+        while j < len(pts) and pts[j][0] < t + 0.1:
+            j += 1
+        if j == len(pts):
+            a, b = (pts[i - 1], pts[i]) if i > 0 else (pts[i], pts[i])
+        else:
+            a, b = pts[i], pts[j]
+        dt = b[0] - a[0]
+        v = math.hypot(b[1] - a[1], b[2] - a[2]) / dt if dt > 0 else 0.0
+        if v >= rest_mps:
+            moved = True
+        elif moved:
+            rests.append(t)
+    return rests
+
+
 def check_run_commands(args, rows, extra_s=None, bidirectional=False):
     """Wire commands in RUN within [u_min, u_max] ([-u_max, u_max] bidirectional), and their rate
     of change within du. extra_s(time_s): seconds the simulator did not see between a row and the
-    one before (it was frozen: its plant time does not advance then, the daemon's clock does)."""
+    one before (it was frozen: its plant time does not advance then, the daemon's clock does).
+    Forward only, below u_min (never below 0) only for a stop at rest: within 1.25 s of the
+    reference at rest after it has moved (the wheel floor, docs/velocity.md: released 1 s before,
+    back to u_min within 1 s after; + one stage and the log's delay)."""
     u_min, u_max = shipped_value(args, "ocp.u_min"), shipped_value(args, "ocp.u_max")
     if bidirectional:
         u_min = [-u for u in u_max]
     du_min, du_max = shipped_value(args, "ocp.du_min"), shipped_value(args, "ocp.du_max")
     run = [r for r in rows if r["mode"] == "run" and r["braking"] == 0]
     check(len(run) > 100, f"{len(run)} logged RUN commands")
-    out = [r for r in run if not all(u_min[i] - 1e-9 <= r[c] <= u_max[i] + 1e-9
-                                     for i, c in enumerate(("cmd_right", "cmd_left")))]
-    check(not out, f"every RUN command within [u_min, u_max] = [{u_min}, {u_max}] "
-                   f"({len(out)} outside{', first at t=%.3f s' % out[0]['time_s'] if out else ''})")
+    # The rest speed: the reference's mean wheel speed below half u_min (reference_moving).
+    rests = [] if bidirectional else reference_rests(
+        rows, 0.5 * min(u_min) * shipped_value(args, "platform.wheel_radius_m"))
+    near_rest = lambda t: bool(rests) and any(abs(t - tau) <= 1.25 for tau in rests[::10] + rests[-1:])
+    sides = ("cmd_right", "cmd_left")
+    out = [r for r in run if not all(u_min[i] - 1e-9 <= r[c] <= u_max[i] + 1e-9 for i, c in enumerate(sides))
+           and not (all(-1e-9 <= r[c] <= u_max[i] + 1e-9 for i, c in enumerate(sides)) and near_rest(r["ref_time_s"]))]
+    released = sum(1 for r in run if min(r[c] for c in sides) < min(u_min) - 1e-9)
+    check(not out, f"every RUN command within [u_min, u_max] = [{u_min}, {u_max}], below u_min only at "
+                   f"a stop at rest ({released} there; {len(out)} outside{', first at t=%.3f s' % out[0]['time_s'] if out else ''})")
     # The rows carry the simulator's time of logging, not the daemon's time of sending: delivery
     # and scheduling jitter between the two processes (measured up to 8 ms on the loaded 2-core CI
     # machine; allowance 20 ms) and the log's 5 decimals (1e-5 rad/s) are allowed for. The
@@ -1095,6 +1131,18 @@ def scenario_impostor(args):
 # A start 90 degrees off the circle's start heading (docs/drive_direction.md): the platform at the
 # reference's start position, turned by sim.initial_offset.
 START_OFF_YAML = "trajectory: {name: circle}\nsim: {initial_offset: [0.0, 0.0, 1.5707963]}\n"
+def relax_stalls(run):
+    """Wheel-speed and command timeouts of 0.3 s for both processes: a scenario that measures
+    tracking must not turn a stall of the shared machine (0.1 s ones were seen) into a STOP and a
+    recovery (the stall scenarios test the shipped timeouts)."""
+    relaxed = os.path.join(run.dir, "relaxed.yaml")
+    with open(relaxed, "w") as f:
+        f.write("daemon: {wheel_predict_s: 0.3, wheel_timeout_s: 0.3}\nsimulator: {command_timeout_s: 0.35}\n")
+    base_d, base_s = run.daemon_cmd, run.sim_cmd
+    run.daemon_cmd = lambda: base_d() + ["--config", relaxed]
+    run.sim_cmd = lambda: base_s() + ["--config", relaxed]
+
+
 # start_turn_in_place's bounds (docs/drive_direction.md, "Measured"): heading and position aligned
 # 8.9 s after RUN on in three runs (11.5 s once under a load average of ~8 with a 0.2 s stall of
 # the daemon); bound 8.9 s + 40 %, inside the design's 15 s. The clock waited 6.3 s (three runs):
@@ -1110,14 +1158,7 @@ def scenario_start_turn_in_place(args):
     the heading error below 0.1 rad and the position error within 5 cm (scored by the simulator
     against the reference the daemon tracks; the times against their measured bounds below)."""
     run = Run(args, "turn-in-place", START_OFF_YAML + "drive: {direction: bidirectional}\n")
-    relaxed = os.path.join(run.dir, "relaxed.yaml")
-    with open(relaxed, "w") as f:
-        # As in tracking: this scenario measures the start, and a stall of the shared machine
-        # (a 0.1 s one was seen here) must not turn into a STOP and a recovery.
-        f.write("daemon: {wheel_predict_s: 0.3, wheel_timeout_s: 0.3}\nsimulator: {command_timeout_s: 0.35}\n")
-    base_d, base_s = run.daemon_cmd, run.sim_cmd
-    run.daemon_cmd = lambda: base_d() + ["--config", relaxed]
-    run.sim_cmd = lambda: base_s() + ["--config", relaxed]
+    relax_stalls(run)
     try:
         csv_path = os.path.join(run.dir, "sim.csv")
         sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "100"])
@@ -1161,6 +1202,60 @@ def scenario_start_turn_in_place(args):
         check(sm["trajectories"][0]["commands_out_of_bounds"] == 0,
               "no RUN command outside [-u_max, u_max] (simulator's count)")
         check_run_commands(args, sim_rows(csv_path), bidirectional=True)
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
+# A short path that ends (6 % of the 12 m circle: about 13 s with the retimed ends).
+STOP_AT_END_YAML = "trajectory: {name: circle, circle: {laps: 0.06}}\n"
+
+
+def scenario_stop_at_end(args):
+    """Forward only (the shipped default) to the end of a short path: the daemon releases u_min
+    for the stop at rest (the wheel floor, docs/velocity.md), so the stream follows the reference
+    below u_min to rest and the platform stops at the path's end instead of running on at u_min;
+    RUN, DECEL at the end of the trajectory, FINISHED. On the received stream every hazard of
+    check_received_stream, below u_min only in the stretch the daemon reported (at the end of the
+    path), and on the simulator's log below u_min only near the reference at rest."""
+    run = Run(args, "stop-at-end", STOP_AT_END_YAML)
+    relax_stalls(run)
+    try:
+        csv_path = os.path.join(run.dir, "sim.csv")
+        cmd_path = os.path.join(run.dir, "commands.csv")
+        sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "1000", "--commands-csv", cmd_path])
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        check(run.wait_log(d, "trajectory_complete", 40), "daemon reaches the end of the path (FINISHED)")
+        time.sleep(0.3)
+        check(run.stop(d) == 0, "daemon exits 0")
+        time.sleep(0.3)
+        check(run.stop(sim) == 0, "simulator exits 0")
+        s, sm = load(run.daemon_json), load(sim.json)["simulator"]
+        reasons = [m["reason"] for m in s["mode_changes"]]
+        check(reasons[:3] == ["started", "end_of_trajectory", "trajectory_complete"],
+              f"RUN, DECEL at the end of the path, FINISHED ({reasons})")
+        rows = read_commands(cmd_path)
+        got = check_received_stream(args, rows, s, sm, 0.9 * s["trajectory_duration_s"])
+        states = daemon_states(rows, s)
+        u_min = shipped_value(args, "ocp.u_min")
+        below = [r for r, st in zip(rows, states)
+                 if st == "RUN" and min(r["right"], r["left"]) < min(u_min) - 1e-9]
+        check(len(below) >= 100, f"the stream followed the reference below u_min at the end: {len(below)} "
+                                 f"RUN commands (>= 100), from trajectory time "
+                                 f"{below[0]['trajectory_time_s'] if below else float('nan'):.2f} s")
+        last_run = [r for r, st in zip(rows, states) if st == "RUN"][-1]
+        check(max(last_run["right"], last_run["left"]) < 0.5 * min(u_min),
+              f"the last RUN command {last_run['right']:.3f} / {last_run['left']:.3f} rad/s: nearly at rest "
+              f"(< half u_min), the DECEL after it has little left to do")
+        log = sim_rows(csv_path)
+        end = log[-1]
+        off = math.hypot(end["true_x"] - end["ref_x"], end["true_y"] - end["ref_y"])
+        check(off <= 0.03, f"stopped {off * 100:.1f} cm from the end of the path (<= 3 cm; at u_min it ran on)")
+        check_run_commands(args, log)
+        print(f"  rate bound worst {got['rate_worst']:.3f}x, gate worst {got['gate_worst_m'] * 100:.1f} cm")
     except Exception:
         run.dump()
         raise
@@ -1311,21 +1406,33 @@ def check_received_stream(args, rows, d, sm, duration_s):
     check(rows[-1]["mode"] == "stop", "the last command received is STOP")
 
     # Wheel bounds (docs/safety.md, "Rate limit"): in RUN within [u_lower, u_max], below u_lower
-    # only while climbing back from a late-wheels DECEL ramp; in DECEL ramping towards 0.
+    # only while climbing back from a late-wheels DECEL ramp or (forward only, never below 0) in
+    # a stretch the daemon released for a stop at rest (docs/velocity.md; the floor of a command
+    # at trajectory time t is that of t + one stage: 0.15 s margin); in DECEL ramping towards 0.
+    # The released stretches themselves: only at the end of the path (e2e references have no
+    # pause), beginning at most 4 s before it (1 s before the reference is at rest).
+    releases = [(b, math.inf if e is None else e) for b, e in d.get("wheel_floor_releases_s", [])]
+    end_s = d["trajectory_duration_s"]
+    check(bidir or all(e == math.inf and end_s - 4.0 <= b <= end_s for b, e in releases),
+          f"the wheel floor released only for the stop at the end of the path ({end_s:.2f} s): {releases}")
+    released = lambda t: any(b - 0.15 <= t <= e + 0.15 for b, e in releases)
     out = []
+    below = 0
     for k in run_i:
         r, s = rows[k], states[k]
         prev = rows[k - 1] if k > run_i[0] else None
         for i, c in enumerate(sides):
             u = r[c]
             if s == "RUN":
-                ok = u >= u_lo[i] - eps or (prev is not None and prev[c] < u_lo[i] and u >= prev[c])
+                ok = u >= u_lo[i] - eps or (prev is not None and prev[c] < u_lo[i] and u >= prev[c]) or \
+                    (not bidir and u >= -eps and released(r["trajectory_time_s"]))
+                below += u < u_lo[i] - eps
             else:
                 ok = u >= min(0.0, u_lo[i]) - eps and (prev is None or abs(u) <= abs(prev[c]) + eps)
             if not (ok and u <= u_max[i] + eps):
                 out.append((r["sequence"], c, u))
     check(not out, f"every RUN/DECEL command within the wheel bounds [{u_lo}, {u_max}] "
-                   f"({len(out)} outside{', first %s' % (out[0],) if out else ''})")
+                   f"({below} below u_lower where allowed; {len(out)} outside{', first %s' % (out[0],) if out else ''})")
 
     # Rate bound: |u_k - u_k-1| <= du x min(dt, 10 T) in RUN (DECEL: min(dt, 1 s)), dt the time
     # between the two cycles. A RUN cycle advances the trajectory clock by exactly its dt
@@ -1580,7 +1687,7 @@ def main():
     ap.add_argument("scenario", choices=["tracking", "tracking_async", "restart", "inject", "sigterm", "stall",
                                          "config", "pose_outage", "send_fault", "freeze", "daemon_restart",
                                          "sim_freeze", "impostor", "auth", "start_turn_in_place",
-                                         "start_gate_heading", "under_load"])
+                                         "start_gate_heading", "under_load", "stop_at_end"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking, under_load (each session): run length")
