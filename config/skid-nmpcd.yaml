@@ -36,8 +36,9 @@ ocp:
                                # the wheels towards 0, the platform lags; use it with q_rate
                                # [2, 2, 2]: 0.39 cm, with [20, 20, 2] 0.47 cm; docs/velocity.md)
   u_min: [0.1, 0.1]            # [right, left] rad/s (paper: forward only, away from the dead zone;
-                               # 0 from 1 s before a rest after the path has moved, a pause or
-                               # the end, so the platform stops with it: docs/velocity.md)
+                               # 0 where the reference slows below it to a rest after it has
+                               # moved, a pause or the end, so the platform stops with it:
+                               # docs/velocity.md)
   u_max: [0.8, 0.8]            # rad/s (paper)
   du_min: [-0.2, -0.2]         # rad/s^2 (paper)
   du_max: [0.2, 0.2]           # rad/s^2 (paper)

@@ -144,7 +144,7 @@ ControllerOutput Controller::step(const ControllerInput& in) {
   u = ocp_.rate_limited(u, u_ref, dt);
   out.command_floor = input_.ref.u_lo[1];  // the stage u*_1 belongs to
   u = clamp(u, out.command_floor, ocp_.u_max);
-  if (!u.allFinite()) u = ocp_.u_min;
+  if (!u.allFinite()) u = out.command_floor;  // u_min, or 0 at a stop at rest
   out.command = u;
   last_command_ = u;
   return out;

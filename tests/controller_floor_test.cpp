@@ -63,8 +63,13 @@ TEST_P(FloorBackends, FollowsTheReferenceToRestAndNeverBelowTheFloor) {
     const ControllerOutput out = ctl->step(in);
     ASSERT_TRUE(out.command.allFinite()) << "t=" << t;
     EXPECT_EQ(out.command_floor, floor.at(t + dt)) << "t=" << t;  // the floor of u*_1's stage
+    // The backend's own plan: every stage within its floor (the bound of the NLP, not a clamp).
+    const Plan& plan = ctl->solver_plan();
+    for (int k = 1; k < ocp.horizon; ++k) {
+      const WheelSpeeds lo = ocp.stage_lower(floor.at(t + k * dt));
+      EXPECT_GE((plan.u[static_cast<size_t>(k)] - lo).minCoeff(), -1e-6) << "t=" << t << " stage " << k;
+    }
     for (int i = 0; i < 2; ++i) {
-      EXPECT_GE(out.command(i), out.command_floor(i) - 1e-12) << "t=" << t;
       EXPECT_LE(out.command(i), ocp.u_max(i) + 1e-12) << "t=" << t;
       if (t + dt < release_s) {
         EXPECT_GE(out.command(i), ocp.u_min(i) - 1e-12) << "t=" << t;
@@ -84,7 +89,8 @@ TEST_P(FloorBackends, FollowsTheReferenceToRestAndNeverBelowTheFloor) {
 
 // The async command plan carries each command's floor, sampled as the command is.
 TEST_P(FloorBackends, CommandPlanCarriesTheFloorsOfItsStages) {
-  const double t0 = traj->duration_s() - 2.0;  // the window reaches into the release
+  // The window (3 s) across the start of the release: floors u_min first, then 0.
+  const double t0 = ctl->wheel_floor().release_begin_s(ctl->wheel_floor().rests()[0]) - 1.0;
   ControllerInput in;
   in.time_s = t0;
   in.pose = traj->sample(t0).pose;
@@ -93,15 +99,20 @@ TEST_P(FloorBackends, CommandPlanCarriesTheFloorsOfItsStages) {
   CommandPlan plan;
   ctl->command_plan(100.0, &plan);
   ASSERT_GT(plan.size, 20);
-  bool released = false;
+  int released = 0, step_k = -1;
   for (int k = 0; k < plan.size; ++k) {
     const WheelSpeeds lo = ctl->wheel_floor().at(t0 + (k + 1) * ocp.stage_dt_s);
     EXPECT_EQ(plan.floor[static_cast<size_t>(k)], lo) << k;
-    EXPECT_GE(plan.u[static_cast<size_t>(k)].minCoeff(), lo.minCoeff() - 1e-12) << k;
-    released |= lo.maxCoeff() == 0.0;
+    released += lo.maxCoeff() == 0.0;
+    if (k > 0 && plan.floor[static_cast<size_t>(k)] != plan.floor[static_cast<size_t>(k - 1)]) step_k = k;
   }
-  EXPECT_TRUE(released);
-  EXPECT_EQ(plan.sample_floor(100.05), 0.5 * (plan.floor[0] + plan.floor[1]));
+  EXPECT_GT(released, 0);
+  EXPECT_LT(released, plan.size);
+  ASSERT_GT(step_k, 0);
+  // Between the last u_min command and the first released one the floor is interpolated as the
+  // command is: half-way, half of u_min.
+  const double mid = 100.0 + (step_k - 0.5) * ocp.stage_dt_s;
+  EXPECT_NEAR(plan.sample_floor(mid)(0), 0.5 * ocp.u_min(0), 1e-12);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, FloorBackends, ::testing::ValuesIn(backends()),

@@ -129,10 +129,11 @@ int main(int argc, char** argv) {
           oi.ref.pose[k] = s.pose;
           oi.ref.rate[k] = s.rate;
           oi.ref.u_ff[k] = c.feed_forward(in.time_s + k * ocp.stage_dt_s);
+          oi.ref.u_lo[k] = c.wheel_floor().at(in.time_s + k * ocp.stage_dt_s);  // as the controller's
         }
         oi.x0 = x;
         oi.x0[2] = unwrap_near(x[2], oi.ref.pose[0][2]);
-        oi.u0 = u.cwiseMax(ocp.u_min).cwiseMin(ocp.u_max);
+        oi.u0 = u.cwiseMax(oi.ref.u_lo[0]).cwiseMin(ocp.u_max);
         ref->reset(c.fallback_plan());
         const SolveSummary rs = ref->solve(oi, true);
         if (rs.usable())

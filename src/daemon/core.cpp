@@ -197,6 +197,12 @@ WheelSpeeds DaemonCore::ramp_down(double dt_s) const {
 // Sent commands change by at most du * T per control period T (docs/safety.md, "Rate limit"):
 // the NLP bounds u*_1 against the measured u_0 over one stage, which alone allows du * stage_dt
 // between two commands one period apart.
+// The lower wheel bound of the command at trajectory time t: that of the plan's stage 1, one
+// stage later (WheelFloor, skid/wheel_floor.hpp).
+WheelSpeeds DaemonCore::floor_at(double t_s) const {
+  return controller_->wheel_floor().at(t_s + ocp_.stage_dt_s);
+}
+
 WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& from,
                                      double dt_s) const {
   // The bound over the time since the last command, so a burst of late cycles after a stall
@@ -239,7 +245,9 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   const Plan& plan = controller_->fallback_plan();
   WheelSpeeds target = plan.u.size() > 1 ? plan.u[1] : plan.u[0];
   // Without a measurement from rest: projected, that is u_min forward only, 0 bidirectional.
-  const WheelSpeeds u_lo = ocp_.u_lower();
+  // A recovery during a stop at rest (docs/velocity.md) starts from the released floor, not
+  // from u_min: the reference is at rest there.
+  const WheelSpeeds u_lo = ever_ran_ ? floor_at(traj_t_) : ocp_.u_lower();
   WheelSpeeds from = wheels_.allFinite() ? wheels_ : WheelSpeeds::Zero();
   from = from.cwiseMax(u_lo).cwiseMin(ocp_.u_max);
   if (!target.allFinite()) target = from;
@@ -367,7 +375,9 @@ CycleResult DaemonCore::cycle(double now_s) {
       if (out.ff_excess_rad_s > CoreCounters::kReferenceExcessRadS) ++c_.reference_outside_cycles;
       c_.reference_excess_max_rad_s = std::max(c_.reference_excess_max_rad_s, out.ff_excess_rad_s);
       cmd = out.command;
-      cmd_floor = ocp_.stage_lower(out.command_floor);
+      // The controller's floor for its command, and never below the floor of the stage the
+      // command belongs to at this trajectory time: the clamp stays a guard of its own.
+      cmd_floor = ocp_.stage_lower(out.command_floor).cwiseMax(floor_at(traj_t_));
       if (!std::isfinite(cmd(0)) || !std::isfinite(cmd(1))) cmd = last_cmd_;  // never sent
       if (r.fallback) {
         ++c_.fallbacks;

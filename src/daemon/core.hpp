@@ -176,6 +176,7 @@ class DaemonCore {
   // time (then traj_t_ is set to it); otherwise fills r's gate fields.
   bool gate_passes(double now_s, CycleResult* r);
   void close_gate_hold(double now_s, bool passed);
+  WheelSpeeds floor_at(double t_s) const;
   WheelSpeeds rate_limited(const WheelSpeeds& u, const WheelSpeeds& from, double dt_s) const;
   WheelSpeeds ramp_down(double dt_s) const;
 

@@ -242,8 +242,9 @@ def check_run_commands(args, rows, extra_s=None, bidirectional=False):
     of change within du. extra_s(time_s): seconds the simulator did not see between a row and the
     one before (it was frozen: its plant time does not advance then, the daemon's clock does).
     Forward only, below u_min (never below 0) only for a stop at rest: within 1.25 s of the
-    reference at rest after it has moved (the wheel floor, docs/velocity.md: released 1 s before,
-    back to u_min within 1 s after; + one stage and the log's delay)."""
+    reference at rest after it has moved (the wheel floor, docs/velocity.md: released 0.5 s before
+    the reference falls below u_min, under 0.5 s before the rest on the retimed ends of these
+    references; back to u_min within 1 s after; + one stage and the log's delay)."""
     u_min, u_max = shipped_value(args, "ocp.u_min"), shipped_value(args, "ocp.u_max")
     if bidirectional:
         u_min = [-u for u in u_max]
@@ -1410,7 +1411,7 @@ def check_received_stream(args, rows, d, sm, duration_s):
     # a stretch the daemon released for a stop at rest (docs/velocity.md; the floor of a command
     # at trajectory time t is that of t + one stage: 0.15 s margin); in DECEL ramping towards 0.
     # The released stretches themselves: only at the end of the path (e2e references have no
-    # pause), beginning at most 4 s before it (1 s before the reference is at rest).
+    # pause), beginning at most 4 s before it (the retimed end slows below u_min under 1 s before).
     releases = [(b, math.inf if e is None else e) for b, e in d.get("wheel_floor_releases_s", [])]
     end_s = d["trajectory_duration_s"]
     check(bidir or all(e == math.inf and end_s - 4.0 <= b <= end_s for b, e in releases),
@@ -1470,19 +1471,22 @@ def check_received_stream(args, rows, d, sm, duration_s):
                         f"dt exact from the trajectory clock for {exact} pairs)")
 
     # The first RUN command: from the measured wheel speeds (the sample it names) projected onto
-    # the bounds, one period's rate bound towards the plan; never below u_lower.
+    # the bounds, one period's rate bound towards the plan; never below u_lower (a recovery in a
+    # released stretch: never below 0, the floor there).
     firsts = [k for k in run_i if k == 0 or rows[k - 1]["mode"] != "run"]
     for k in firsts:
         r = rows[k]
         meas = [r["measured_right"], r["measured_left"]]
         check(all(math.isfinite(m) for m in meas), f"first RUN command (seq {r['sequence']}): measured wheel speeds known")
+        recovery_at_rest = k != run_i[0] and not bidir and released(r["trajectory_time_s"])
         for i, c in enumerate(sides):
-            base = min(max(meas[i], u_lo[i]), u_max[i])
+            lo = 0.0 if recovery_at_rest else u_lo[i]
+            base = min(max(meas[i], lo), u_max[i])
             du = r[c] - base
             bound = (du_max[i] if du > 0 else -du_min[i]) * T + eps
-            check(abs(du) <= bound and r[c] >= u_lo[i] - eps,
+            check(abs(du) <= bound and r[c] >= lo - eps,
                   f"first RUN command {c} {r[c]:.6f} rad/s: within du x T of the measured {meas[i]:.6f} "
-                  f"projected to {base:.6f} (|{du:.2e}| <= {bound:.2e}), >= u_lower {u_lo[i]}")
+                  f"projected to {base:.6f} (|{du:.2e}| <= {bound:.2e}), >= the floor {lo}")
 
     # Start gate: RUN entered (the start, each recovery) only with the platform (ground truth)
     # within the gate's distance and heading of the reference it joins; and on the first stretch
