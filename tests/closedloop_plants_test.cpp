@@ -48,9 +48,9 @@ struct Case {
 // - circle, 20 drivable: 0.67 / 2.25 / 0.18 / 5.44;
 // - lemniscate, 8 drivable: 0.78 / 3.27 / 0.09 / 6.27; 12 undrivable forward only: max 9.27;
 //   the 12 bidirectional: 0.61 / 1.40 / 0.10 / 3.91;
-// - bump.csv, 20 drivable: 0.75 / 3.95 / 0.30 / 6.39. The along-track bound is 1.3 x 0.30 (plant
-//   19: VSLAM noise 2.8 cm; its estimate runs 2-5 mm ahead of the truth on this 68 s run, other
-//   noise seeds of the plant give 0.12-0.16, and the stop at the end lags), not the goal.
+// - bump.csv, 20 drivable: 0.75 / 3.95 / 0.30 / 6.39 before the wheel floor (docs/velocity.md);
+//   with it, commit 1bd535b: 0.64 / 2.31 / 0.24 (plant 19, whose stop at the end lagged) / 4.39,
+//   so its along-track bound is now the goal.
 // Circle and bump.csv have no undrivable plant: their undrivable and bidirectional bounds are
 // those of the drivable ones (not exercised).
 const Case kCases[] = {
@@ -58,8 +58,8 @@ const Case kCases[] = {
      {0.010, 0.0293, 0.003, 0.0071}},
     {"lemniscate", "lemniscate", false, 90.0, {0.010, 0.0425, 0.003, 0.0082}, 0.121,
      {0.010, 0.0182, 0.003, 0.0051}},
-    {"bumpfile", "config/trajectories/bump.csv", true, 0.0, {0.010, 0.0514, 0.0039, 0.0083},
-     0.0514, {0.010, 0.0514, 0.0039, 0.0083}},
+    {"bumpfile", "config/trajectories/bump.csv", true, 0.0, {0.010, 0.0514, 0.003, 0.0083},
+     0.0514, {0.010, 0.0514, 0.003, 0.0083}},
 };
 
 // A violation of the check larger than this counts as undrivable. Smaller ones are drivable to
