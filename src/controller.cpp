@@ -150,25 +150,23 @@ ControllerOutput Controller::step(const ControllerInput& in) {
   return out;
 }
 
-WheelSpeeds CommandPlan::sample(double t_s) const {
-  if (size <= 0) return WheelSpeeds::Constant(std::nan(""));
-  const double s = stage_dt_s > 0.0 ? (t_s - t0_s) / stage_dt_s : 0.0;
-  if (!(s > 0.0)) return u[0];  // also NaN
-  if (s >= size - 1) return u[static_cast<std::size_t>(size - 1)];
+namespace {
+// One of a plan's per-command sequences at t_s: linear between two commands, the first before
+// t0_s (also NaN), the last after the end.
+template <typename Seq>
+WheelSpeeds sample_at(const CommandPlan& p, const Seq& v, double t_s) {
+  if (p.size <= 0) return WheelSpeeds::Constant(std::nan(""));
+  const double s = p.stage_dt_s > 0.0 ? (t_s - p.t0_s) / p.stage_dt_s : 0.0;
+  if (!(s > 0.0)) return v[0];
+  if (s >= p.size - 1) return v[static_cast<std::size_t>(p.size - 1)];
   const int k = static_cast<int>(s);
   const double w = s - k;
-  return (1.0 - w) * u[static_cast<std::size_t>(k)] + w * u[static_cast<std::size_t>(k + 1)];
+  return (1.0 - w) * v[static_cast<std::size_t>(k)] + w * v[static_cast<std::size_t>(k + 1)];
 }
+}  // namespace
 
-WheelSpeeds CommandPlan::sample_floor(double t_s) const {
-  if (size <= 0) return WheelSpeeds::Constant(std::nan(""));
-  const double s = stage_dt_s > 0.0 ? (t_s - t0_s) / stage_dt_s : 0.0;
-  if (!(s > 0.0)) return floor[0];
-  if (s >= size - 1) return floor[static_cast<std::size_t>(size - 1)];
-  const int k = static_cast<int>(s);
-  const double w = s - k;
-  return (1.0 - w) * floor[static_cast<std::size_t>(k)] + w * floor[static_cast<std::size_t>(k + 1)];
-}
+WheelSpeeds CommandPlan::sample(double t_s) const { return sample_at(*this, u, t_s); }
+WheelSpeeds CommandPlan::sample_floor(double t_s) const { return sample_at(*this, floor, t_s); }
 
 void Controller::command_plan(double t0_s, CommandPlan* out) const {
   const int n = static_cast<int>(fallback_plan_.u.size());

@@ -64,13 +64,12 @@ WheelFloor::WheelFloor(const Trajectory& trajectory, const Model& model, const O
 }
 
 WheelSpeeds WheelFloor::at(double t_s) const {
-  double f = 1.0;  // fraction of u_lower
+  double f = 1.0;  // fraction of u_lower; a NaN t_s matches no stretch: the full bound
   for (const Rest& r : rests_) {
     if (t_s >= r.release_begin_s && t_s <= r.rise_begin_s) return lower_.cwiseMin(0.0);
     if (t_s > r.rise_begin_s && t_s < r.rise_begin_s + rise_s_)
       f = std::min(f, (t_s - r.rise_begin_s) / rise_s_);
   }
-  if (!(f >= 0.0)) f = 1.0;  // t_s NaN: the full bound
   return f * lower_;
 }
 

@@ -254,7 +254,8 @@ def check_run_commands(args, rows, extra_s=None, bidirectional=False):
     # The rest speed: the reference's mean wheel speed below half u_min (reference_moving).
     rests = [] if bidirectional else reference_rests(
         rows, 0.5 * min(u_min) * shipped_value(args, "platform.wheel_radius_m"))
-    near_rest = lambda t: bool(rests) and any(abs(t - tau) <= 1.25 for tau in rests[::10] + rests[-1:])
+    rest_pts = rests[::10] + rests[-1:]  # every 10th of the ~1 ms rows is dense enough for 1.25 s
+    near_rest = lambda t: any(abs(t - tau) <= 1.25 for tau in rest_pts)
     sides = ("cmd_right", "cmd_left")
     out = [r for r in run if not all(u_min[i] - 1e-9 <= r[c] <= u_max[i] + 1e-9 for i, c in enumerate(sides))
            and not (all(-1e-9 <= r[c] <= u_max[i] + 1e-9 for i, c in enumerate(sides)) and near_rest(r["ref_time_s"]))]
