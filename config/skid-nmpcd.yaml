@@ -140,6 +140,9 @@ trajectory:
                                # until the schedule is as fast, then the schedule, earlier by the
                                # time saved (start-up log); keep: as given (the platform runs
                                # ahead of the reference at u_min: the paper's start transient)
+  cruise_speed_mps: 0.25       # a geometric path's speed (a file without time stamps: CSV x,y or
+                               # x,y,alpha); slowed where its curvature needs it, ramped from and
+                               # to rest (docs/rescale.md, "Geometric paths")
 
 daemon:
   bind_address: 127.0.0.1      # local IPv4 address of the two input sockets
@@ -159,6 +162,12 @@ daemon:
   # Start gate and graded reaction to late wheel speeds (docs/safety.md).
   wheel_predict_s: 0.05        # wheel speeds late up to this: RUN on the plan's prediction; then
                                # DECEL until wheel_timeout_s, then STOP; >= wheel_timeout_s: no DECEL
+  # Off-path guard (docs/safety.md, "Off-path guard"): in RUN, farther than this from the reference
+  # being tracked for path_error_persist_s: DECEL and STOP with reason off_path, latched until a
+  # restart. Each limit >= the start gate's (a start it lets through is on the path).
+  max_path_error_m: 0.5
+  max_path_heading_error_rad: 0.6  # (34 deg) not while a bidirectional start turns in place
+  path_error_persist_s: 0.2    # beyond the limits this long in a row (one outlier fix never trips it)
   start:                       # RUN only near the reference it joins (first start, recovery, restart)
     max_position_error_m: 0.5  # else HOLD with reason start_position_error and the distance
     max_heading_error_rad: 0.35  # (20 deg) else HOLD with reason start_heading_error; with

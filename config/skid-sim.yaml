@@ -58,6 +58,7 @@ trajectory:
   multi_laps: 3
   rest_ends: creep                   # must match config/skid-nmpcd.yaml (retimes the start and
                                      # stop of a forward-only reference; see there)
+  cruise_speed_mps: 0.25             # must match config/skid-nmpcd.yaml (a geometric path's speed)
 
 sim:
   control_rate_hz: 1000.0            # in-process closed loop (skid-eval): controller cycle [Hz]

@@ -244,6 +244,8 @@ bool TrajectoryConfig::IsValid(std::string* error) const {
   if (!circle.IsValid(error) || !lemniscate.IsValid(error)) return false;
   Check m("trajectory", error);
   m.int_range("multi_laps", multi_laps, 1, 1000000);
+  // u_max 0.8 rad/s at the 0.5 m wheel radius is 0.4 m/s; 2 m/s leaves room for other platforms.
+  m.range("cruise_speed_mps", cruise_speed_mps, 0.0, 2.0, /*lo_open=*/true);
   return m.ok();
 }
 
@@ -254,7 +256,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectoryConfig& config, std:
     return nullptr;
   }
   if (const TrajectoryType* type = find_trajectory_type(config.name)) return type->make(config);
-  std::unique_ptr<Trajectory> file = load_trajectory_file(config.name, &e);
+  std::unique_ptr<Trajectory> file = load_trajectory_file(config.name, &e, config.cruise_speed_mps);
   if (!file && error) {
     *error = e + " (trajectory.name is a file path or one of " + trajectory_type_names() + ")";
   }

@@ -110,6 +110,19 @@ FeasibilityReport check_feasibility(const Trajectory& trajectory, const Model& m
     double& m = is_speed(v.bound) ? report.max_speed_excess_rad_s : report.max_accel_excess_rad_s2;
     m = std::max(m, v.excess());
   }
+  // The union of the stretches (sorted by their beginnings) over the duration.
+  double covered = 0.0, open_begin = 0.0, open_end = -1.0;
+  for (const FeasibilityViolation& v : report.violations) {
+    if (v.t_begin_s > open_end) {
+      if (open_end >= open_begin) covered += open_end - open_begin + step_s;
+      open_begin = v.t_begin_s;
+      open_end = v.t_end_s;
+    } else {
+      open_end = std::max(open_end, v.t_end_s);
+    }
+  }
+  if (open_end >= open_begin) covered += open_end - open_begin + step_s;
+  report.outside_share = duration > 0.0 ? std::min(1.0, covered / duration) : 0.0;
   return report;
 }
 

@@ -7,9 +7,12 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <Eigen/Dense>
 
 #include "skid/trajectory.hpp"
 #include "skid/text_file.hpp"
@@ -64,14 +67,82 @@ double near_mod_pi(double a, double near) {
   return near + (d - M_PI * std::round(d / M_PI));
 }
 
+// A path sampled every step_m of arc length, from a polyline given as arc length and positions
+// (arc non-decreasing): its tangent at arc length s from a least-squares cubic over a window of
+// arc length, in the manner of a Savitzky-Golay derivative (a circle's tangent exactly, a
+// changing curvature to fourth order).
+class PathByArc {
+ public:
+  PathByArc(const std::vector<double>& arc, const std::vector<double>& x,
+            const std::vector<double>& y, double step_m)
+      : step_m_(step_m) {
+    const double length_m = arc.back();
+    const size_t n = static_cast<size_t>(std::floor(length_m / step_m_)) + 1;
+    size_t j = 0;
+    for (size_t k = 0; k < n; ++k) {
+      const double s = static_cast<double>(k) * step_m_;
+      while (j + 1 < arc.size() && arc[j + 1] < s) ++j;
+      const size_t j1 = std::min(j + 1, arc.size() - 1);
+      const double d = arc[j1] - arc[j], f = d > 0.0 ? std::clamp((s - arc[j]) / d, 0.0, 1.0) : 0.0;
+      s_.push_back(s);
+      x_.push_back(x[j] + f * (x[j1] - x[j]));
+      y_.push_back(y[j] + f * (y[j1] - y[j]));
+    }
+    if (length_m > s_.back()) {  // the end itself
+      s_.push_back(length_m);
+      x_.push_back(x.back());
+      y_.push_back(y.back());
+    }
+  }
+
+  // Direction of increasing arc length at s, fitted over [lo, hi]; NaN when the window holds
+  // too little path to say (fewer than two samples apart).
+  double tangent(double s, double lo, double hi) const {
+    Eigen::Matrix4d m = Eigen::Matrix4d::Zero();
+    Eigen::Vector4d rx = Eigen::Vector4d::Zero(), ry = Eigen::Vector4d::Zero();
+    const double scale = std::max(hi - lo, 1e-9);  // conditioning: sigma in window units
+    size_t k = static_cast<size_t>(std::max(0.0, std::floor(lo / step_m_)));
+    long used = 0;
+    for (; k < s_.size() && s_[k] <= hi + 1e-12; ++k) {
+      if (s_[k] < lo - 1e-12) continue;
+      const double q = (s_[k] - s) / scale;
+      // Weights falling smoothly to 0 at the window's edges: as the window slides, samples enter
+      // and leave without a step in the fit, so the heading's slope (the yaw rate) is smooth.
+      const double r = (s_[k] - 0.5 * (lo + hi)) / (0.5 * scale);
+      const double w = (1.0 - r * r) * (1.0 - r * r);
+      if (!(w > 0.0)) continue;
+      const Eigen::Vector4d e(1.0, q, q * q, q * q * q);
+      m += w * e * e.transpose();
+      rx += w * e * x_[k];
+      ry += w * e * y_[k];
+      ++used;
+    }
+    if (used < 2) return std::numeric_limits<double>::quiet_NaN();
+    // Fewer samples than coefficients: the fit's degree drops to what they determine.
+    const int degree = static_cast<int>(std::min<long>(3, used - 1));
+    const auto mm = m.topLeftCorner(degree + 1, degree + 1);
+    const Eigen::VectorXd bx = mm.ldlt().solve(rx.head(degree + 1));
+    const Eigen::VectorXd by = mm.ldlt().solve(ry.head(degree + 1));
+    if (!(bx.allFinite() && by.allFinite()) || (bx(1) == 0.0 && by(1) == 0.0))
+      return std::numeric_limits<double>::quiet_NaN();
+    return std::atan2(by(1), bx(1));
+  }
+
+ private:
+  double step_m_;
+  std::vector<double> s_, x_, y_;
+};
+
 struct Rows {
   std::vector<double> t, x, y, alpha;  // alpha empty when the file has none
   bool oriented = false;  // TUM: some quaternion is not the identity
+  bool timed = true;      // false: a geometric path, t from the arc length at the cruise speed
 };
 
 class SplineTrajectory final : public Trajectory {
  public:
-  SplineTrajectory(const Rows& rows, std::string name) : name_(std::move(name)) {
+  SplineTrajectory(const Rows& rows, std::string name)
+      : name_(std::move(name)), timed_(rows.timed) {
     const double t0 = rows.t.front();
     for (double t : rows.t) t_.push_back(t - t0);  // the file starts at t = 0
     px_ = rows.x;
@@ -105,7 +176,7 @@ class SplineTrajectory final : public Trajectory {
       double add;
       alpha_.eval(i, h, b, &alpha, &alphad, &add);
     } else {
-      heading_from_motion(i, b, xd, yd, xdd, ydd, &alpha, &alphad);
+      heading_from_motion(i, b, &alpha, &alphad);
     }
     ReferenceSample r;
     r.pose = Pose(px, py, alpha);
@@ -118,9 +189,14 @@ class SplineTrajectory final : public Trajectory {
   }
   double duration_s() const override { return t_.back(); }
   const std::string& name() const override { return name_; }
+  bool timed() const override { return timed_; }
 
  private:
   static constexpr int kSub = 8;  // heading reference points per knot interval
+  // The geometry's length scale: about half the platform's length (3.7 m), so noise of a
+  // centimetre in the logged positions tilts the fitted tangent by well under 0.01 rad.
+  static constexpr double kHeadingFit_m = 2.0;
+  static constexpr double kMinMotion_m = 1e-3;  // shorter motions are not motions of their own
 
   void locate(double t, size_t* i, double* h, double* b) const {
     const auto it = std::upper_bound(t_.begin(), t_.end(), t);
@@ -131,83 +207,96 @@ class SplineTrajectory final : public Trajectory {
     *b = (t - t_[k - 1]) / *h;
   }
 
-  // Heading = direction of motion of the spline, taken modulo pi: where the motion reverses (a
-  // file that backs up, or the spline overshooting around a stop) the heading stays continuous
-  // and the signed speed goes negative instead of the heading flipping by pi. A coarse table of
-  // the heading (kSub points per interval) picks the branch at query time.
-  // Where the path is not moving (a standstill in the data, or the spline nearly at rest) the
-  // derivative says nothing: a natural spline rings around repeated rows and may even move
-  // backwards, so its direction there can be anything. The heading at rest is the direction of
-  // the next motion (the chord to the first row that has moved away), or of the last motion at
-  // the end. The chord at the start fixes which way is forward: the platform starts facing the
-  // way the path leaves, whatever the spline does at zero speed.
+  // Heading = direction of motion along the path's geometry, taken modulo pi: where the motion
+  // reverses (a file that backs up) the heading stays continuous and the signed speed goes
+  // negative instead of the heading flipping by pi. The derivative of the spline is not used:
+  // where the path is slow a logged position's last digit, or a natural spline ringing around
+  // repeated rows, points it anywhere. The heading is the tangent of a cubic fitted over
+  // kHeadingFit_m of arc length (docs/trajectories.md, "Heading"), the window centred where it
+  // can be, and never across a rest or a reversal: the path splits into motions there, and a
+  // window near a motion's end shifts inside it. So a start heads the coming metres, a pause the
+  // next motion, the end the last one, and the start fixes which way is forward.
+  // The heading lives on a grid of kSub points per knot interval, a natural spline through them
+  // (the yaw rate is its derivative).
   void build_heading_table() {
-    const size_t n = t_.size(), n_int = n - 1;
+    const size_t n_int = t_.size() - 1, n_grid = n_int * kSub + 1;
+    std::vector<double> gx(n_grid), gy(n_grid), vx(n_grid), vy(n_grid), speed(n_grid), arc(n_grid);
+    grid_t_.assign(n_grid, 0.0);
+    for (size_t g = 0; g < n_grid; ++g) {
+      const size_t i = std::min(g / kSub, n_int - 1);
+      const double h = t_[i + 1] - t_[i], b = static_cast<double>(g - i * kSub) / kSub;
+      double dd;
+      x_.eval(i, h, b, &gx[g], &vx[g], &dd);
+      y_.eval(i, h, b, &gy[g], &vy[g], &dd);
+      grid_t_[g] = t_[i] + b * h;
+      speed[g] = std::hypot(vx[g], vy[g]);
+      arc[g] = g == 0 ? 0.0 : arc[g - 1] + std::hypot(gx[g] - gx[g - 1], gy[g] - gy[g - 1]);
+    }
+    // At rest: the rows do not move (repeated rows, whatever the spline rings in between), or
+    // the spline nearly stands still.
     double extent = 0.0;
-    for (size_t k = 1; k < n; ++k)
+    for (size_t k = 1; k < t_.size(); ++k)
       extent = std::max(extent, std::hypot(px_[k] - px_[0], py_[k] - py_[0]));
-    // Rows closer than this count as one standstill; the chord that gives the direction of
-    // motion is at least move_m long (short chords point wherever the logged noise does).
-    const double rest_m = 1e-6 * extent, move_m = 1e-3 * extent;
-    rest_.assign(n_int, false);
-    for (size_t i = 0; i < n_int; ++i)
-      rest_[i] = std::hypot(px_[i + 1] - px_[i], py_[i + 1] - py_[i]) <= rest_m;
-    // Direction of the motion next after row k (or the last one before it, at the end).
-    auto motion_dir = [&](size_t k) {
-      for (size_t j = k + 1; j < n; ++j)
-        if (std::hypot(px_[j] - px_[k], py_[j] - py_[k]) > move_m)
-          return std::atan2(py_[j] - py_[k], px_[j] - px_[k]);
-      for (size_t j = k; j-- > 0;)
-        if (std::hypot(px_[k] - px_[j], py_[k] - py_[j]) > move_m)
-          return std::atan2(py_[k] - py_[j], px_[k] - px_[j]);
-      return 0.0;  // the path never moves
-    };
-    std::vector<double> raw(n_int * kSub + 1), speed(raw.size());
-    for (size_t g = 0; g < raw.size(); ++g) {
-      const size_t i = std::min(g / kSub, n_int - 1);
-      const double b = static_cast<double>(g - i * kSub) / kSub;
-      double v, xd, yd, dd;
-      x_.eval(i, t_[i + 1] - t_[i], b, &v, &xd, &dd);
-      y_.eval(i, t_[i + 1] - t_[i], b, &v, &yd, &dd);
-      raw[g] = std::atan2(yd, xd);
-      speed[g] = std::hypot(xd, yd);
-    }
     const double vmax = *std::max_element(speed.begin(), speed.end());
-    rest_speed_mps_ = 1e-3 * vmax;
-    table_.assign(raw.size(), 0.0);
-    double last = motion_dir(0);  // forward = the way the path leaves its start
-    for (size_t g = 0; g < raw.size(); ++g) {
+    std::vector<bool> rest(n_grid);
+    for (size_t g = 0; g < n_grid; ++g) {
       const size_t i = std::min(g / kSub, n_int - 1);
-      if (rest_[i]) {
-        last = g == 0 ? last : near_mod_pi(motion_dir(i), last);
-      } else if (speed[g] > rest_speed_mps_) {
-        last = near_mod_pi(raw[g], last);
-      }
-      table_[g] = last;
+      rest[g] = speed[g] <= 1e-3 * vmax ||
+                std::hypot(px_[i + 1] - px_[i], py_[i + 1] - py_[i]) <= 1e-6 * extent;
     }
+    // Motions: a new one begins where the path comes to rest (the rest belongs to the motion
+    // that leaves it) or reverses without resting; one shorter than kMinMotion_m (the spline
+    // ringing around a stop) joins the next, or the last one before it at the end.
+    std::vector<size_t> first{0};
+    for (size_t g = 1; g < n_grid; ++g) {
+      const bool enters_rest = rest[g] && !rest[g - 1];
+      const bool reverses = !rest[g] && !rest[g - 1] && vx[g] * vx[g - 1] + vy[g] * vy[g - 1] < 0.0;
+      if (enters_rest || reverses) first.push_back(g);
+    }
+    first.push_back(n_grid);
+    for (size_t m = 0; m + 2 < first.size();) {  // [first[m], first[m + 1]) and a next one
+      if (arc[first[m + 1] - 1] - arc[first[m]] < kMinMotion_m) first.erase(first.begin() + m + 1);
+      else ++m;
+    }
+    if (first.size() > 2 && arc[n_grid - 1] - arc[first[first.size() - 2]] < kMinMotion_m)
+      first.erase(first.end() - 2);
+    const PathByArc path(arc, gx, gy, kHeadingFit_m / 32.0);
+    table_.assign(n_grid, std::numeric_limits<double>::quiet_NaN());
+    for (size_t m = 0; m + 1 < first.size(); ++m) {
+      const double a = arc[first[m]], b = arc[first[m + 1] - 1];
+      for (size_t g = first[m]; g < first[m + 1]; ++g) {
+        double lo = std::clamp(arc[g] - 0.5 * kHeadingFit_m, a, std::max(a, b - kHeadingFit_m));
+        table_[g] = path.tangent(arc[g], lo, std::min(b, lo + kHeadingFit_m));
+      }
+    }
+    // A motion too short to say (the final rest) keeps the heading before it; the start, if the
+    // first motion is, the first one known after it; a path that never moves heads 0.
+    double known = 0.0;
+    for (size_t g = 0; g < n_grid; ++g)
+      if (std::isfinite(table_[g])) { known = table_[g]; break; }
+    table_[0] = std::isfinite(table_[0]) ? table_[0] : known;
+    for (size_t g = 1; g < n_grid; ++g)
+      table_[g] = std::isfinite(table_[g]) ? near_mod_pi(table_[g], table_[g - 1]) : table_[g - 1];
+    heading_ = NaturalSpline(grid_t_, table_);  // C2 between the grid points, as the positions
   }
 
-  void heading_from_motion(size_t i, double b, double xd, double yd, double xdd, double ydd,
-                           double* alpha, double* alphad) const {
-    const size_t g = std::min(i * kSub + static_cast<size_t>(b * kSub), table_.size() - 1);
-    const double v2 = xd * xd + yd * yd;
-    if (!rest_[i] && v2 > rest_speed_mps_ * rest_speed_mps_ && v2 > 0.0) {
-      *alpha = near_mod_pi(std::atan2(yd, xd), table_[g]);
-      *alphad = (xd * ydd - yd * xdd) / v2;
-    } else {
-      *alpha = table_[g];
-      *alphad = 0.0;
-    }
+  void heading_from_motion(size_t i, double b, double* alpha, double* alphad) const {
+    const double fg = (static_cast<double>(i) + b) * kSub;
+    const size_t g = std::min(static_cast<size_t>(fg), table_.size() - 2);
+    const double h = grid_t_[g + 1] - grid_t_[g];
+    const double f = std::clamp(fg - static_cast<double>(g), 0.0, 1.0);
+    double add;
+    heading_.eval(g, h, f, alpha, alphad, &add);
   }
 
   std::string name_;
+  bool timed_ = true;
   std::vector<double> t_;
-  NaturalSpline x_, y_, alpha_;
+  NaturalSpline x_, y_, alpha_, heading_;
   bool has_alpha_ = false;
   std::vector<double> px_, py_;  // the rows' positions
-  std::vector<bool> rest_;       // per knot interval: the rows do not move
-  std::vector<double> table_;
-  double rest_speed_mps_ = 0.0;
+  std::vector<double> table_;   // heading on the grid (kSub points per knot interval)
+  std::vector<double> grid_t_;  // the grid's times
 };
 
 // ---- parsing ------------------------------------------------------------------------------
@@ -252,10 +341,17 @@ bool parse_number(const std::string& tok, double* v) {
 
 class Parser {
  public:
+  static constexpr double kRepeatM = 1e-6;  // a path's point this close to the last is a repeat
+
   explicit Parser(const std::string& path) : path_(path) {}
 
   bool fail(int line, const std::string& msg, std::string* error) const {
     if (error) *error = path_ + ":" + std::to_string(line) + ": " + msg;
+    return false;
+  }
+
+  bool fail_text(const std::string& msg, std::string* error) const {
+    if (error) *error = path_ + ": " + msg;
     return false;
   }
 
@@ -280,7 +376,7 @@ class Parser {
   }
 
   bool parse(std::istream& in, Rows* rows, std::string* error) const {
-    enum class Format { kUnknown, kCsv, kCsvAlpha, kTum } fmt = Format::kUnknown;
+    enum class Format { kUnknown, kCsv, kCsvAlpha, kPath, kPathAlpha, kTum } fmt = Format::kUnknown;
     std::string raw;
     int line = 0;
     std::vector<double> v;
@@ -298,8 +394,14 @@ class Parser {
             fmt = Format::kCsv;
           } else if (toks == std::vector<std::string>{"t", "x", "y", "alpha"}) {
             fmt = Format::kCsvAlpha;
+          } else if (toks == std::vector<std::string>{"x", "y"}) {
+            fmt = Format::kPath;
+          } else if (toks == std::vector<std::string>{"x", "y", "alpha"}) {
+            fmt = Format::kPathAlpha;
           } else {
-            return fail(line, "expected the CSV header 't,x,y' or 't,x,y,alpha', got '" + s + "'",
+            return fail(line,
+                        "expected the CSV header 't,x,y', 't,x,y,alpha' (a trajectory) or 'x,y', "
+                        "'x,y,alpha' (a path), got '" + s + "'",
                         error);
           }
           continue;
@@ -323,13 +425,35 @@ class Parser {
         rows->oriented = rows->oriented || qx != 0.0 || qy != 0.0 || qz != 0.0;
         // Yaw about world z; this form does not need a unit quaternion.
         a = std::atan2(2.0 * (qw * qz + qx * qy), qw * qw + qx * qx - qy * qy - qz * qz);
+      } else if (fmt == Format::kPath || fmt == Format::kPathAlpha) {
+        const size_t n = fmt == Format::kPathAlpha ? 3 : 2;
+        if (!row(split_csv(s), n, line, &v, error)) return false;
+        x = v[0], y = v[1];
+        if (n == 3) a = v[2];
+        // Time along the path; the cruise speed scales it after parsing. A repeated point (a
+        // planner's path often has them) adds nothing and is dropped; repeated with another
+        // heading it is a turn in place, which a path's schedule does not time.
+        const double step_m =
+            rows->t.empty() ? 1.0 : std::hypot(x - rows->x.back(), y - rows->y.back());
+        if (step_m <= kRepeatM) {
+          if (n == 3 && std::abs(wrap_angle(a - rows->alpha.back())) > 1e-6)
+            return fail(line,
+                        "a turn in place (the point repeats the previous one with another "
+                        "heading) cannot be timed in a path; give a timed trajectory",
+                        error);
+          continue;
+        }
+        t = rows->t.empty() ? 0.0 : rows->t.back() + step_m;
       } else {
         const size_t n = fmt == Format::kCsvAlpha ? 4 : 3;
         if (!row(split_csv(s), n, line, &v, error)) return false;
         t = v[0], x = v[1], y = v[2];
         if (n == 4) a = v[3];
       }
-      if (!rows->t.empty() && !(t > rows->t.back())) {
+      // TUM rows whose time stamps are all equal carry no timing: a path (checked at the end).
+      const bool tum_untimed_so_far = fmt == Format::kTum && !rows->t.empty() &&
+                                      t == rows->t.front() && rows->t.back() == rows->t.front();
+      if (!rows->t.empty() && !(t > rows->t.back()) && !tum_untimed_so_far) {
         std::ostringstream m;
         m.precision(17);
         m << "time " << t << " does not increase (previous row: " << rows->t.back()
@@ -339,7 +463,30 @@ class Parser {
       rows->t.push_back(t);
       rows->x.push_back(x);
       rows->y.push_back(y);
-      if (fmt != Format::kCsv) rows->alpha.push_back(a);
+      if (fmt != Format::kCsv && fmt != Format::kPath) rows->alpha.push_back(a);
+    }
+    rows->timed = fmt != Format::kPath && fmt != Format::kPathAlpha;
+    if (fmt == Format::kTum && rows->t.size() > 1 && rows->t.back() != rows->t.front()) {
+      // Equal leading time stamps were let through in case every stamp is equal; they are not.
+      for (size_t i = 1; i < rows->t.size(); ++i)
+        if (!(rows->t[i] > rows->t[i - 1]))
+          return fail_text("row " + std::to_string(i + 1) + ": time " + std::to_string(rows->t[i]) +
+                               " does not increase (previous row: " + std::to_string(rows->t[i - 1]) +
+                               "); times must strictly increase",
+                           error);
+    }
+    if (fmt == Format::kTum && rows->t.size() > 1 && rows->t.back() == rows->t.front()) {
+      // Arc length as the path's time, as for CSV `x,y`.
+      rows->timed = false;
+      rows->t[0] = 0.0;
+      for (size_t i = 1; i < rows->t.size(); ++i) {
+        rows->t[i] = rows->t[i - 1] + std::hypot(rows->x[i] - rows->x[i - 1], rows->y[i] - rows->y[i - 1]);
+        if (!(rows->t[i] > rows->t[i - 1]))
+          return fail_text("row " + std::to_string(i + 1) +
+                               " repeats the previous position; a path's points must be distinct "
+                               "(the time stamps are all equal, so the file is read as a path)",
+                           error);
+      }
     }
     if (in.bad()) {  // e.g. a directory
       if (error) *error = "cannot read trajectory file '" + path_ + "': " + std::strerror(errno);
@@ -366,7 +513,8 @@ class Parser {
 
 }  // namespace
 
-std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error) {
+std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error,
+                                                 double cruise_speed_mps) {
   // Only a regular file of bounded size: a FIFO or /dev/zero is refused unread.
   std::string text, e;
   if (read_text_file(path, kMaxTrajectoryFileBytes, &text, &e) != TextFileError::kNone) {
@@ -376,6 +524,13 @@ std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::s
   std::istringstream in(text);
   Rows rows;
   if (!Parser(path).parse(in, &rows, error)) return nullptr;
+  if (!rows.timed) {
+    if (!(cruise_speed_mps > 0.0) || !std::isfinite(cruise_speed_mps)) {
+      if (error) *error = path + ": a path needs trajectory.cruise_speed_mps > 0";
+      return nullptr;
+    }
+    for (double& t : rows.t) t /= cruise_speed_mps;  // arc length -> time at the cruise speed
+  }
   return std::make_unique<SplineTrajectory>(rows, path);
 }
 

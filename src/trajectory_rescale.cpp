@@ -205,13 +205,18 @@ std::string rescale_text(const RescaleReport& report) {
 
 bool prepare_reference(std::unique_ptr<Trajectory>* trajectory, const PlatformParams& platform,
                        const OcpParams& ocp, const TrajectoryConfig& config, ReferencePrep* prep,
-                       std::string* error) {
+                       std::string* error, const PlatformStart& start) {
   *prep = ReferencePrep{};
-  if (!check_reference(**trajectory, platform, ocp, config.feasibility, &prep->feasibility, error))
-    return false;
   const Model model(platform);
+  // A geometric path's schedule is ours to make: fitted within the bounds whatever the policy,
+  // which then judges what fitting could not fix.
+  const bool path = !(*trajectory)->timed();
+  *trajectory = ramp_moving_ends(std::move(*trajectory), model, ocp, start, &prep->ramp);
+  const FeasibilityPolicy first = path ? FeasibilityPolicy::kWarn : config.feasibility;
+  if (!check_reference(**trajectory, platform, ocp, first, &prep->feasibility, error))
+    return false;
   bool changed = false;
-  if (config.feasibility == FeasibilityPolicy::kRescale && !prep->feasibility.feasible()) {
+  if ((path || config.feasibility == FeasibilityPolicy::kRescale) && !prep->feasibility.feasible()) {
     *trajectory = rescale_trajectory(std::move(*trajectory), model, ocp, &prep->rescale);
     changed = true;
   }
@@ -220,6 +225,9 @@ bool prepare_reference(std::unique_ptr<Trajectory>* trajectory, const PlatformPa
     changed = changed || prep->creep.retimed();
   }
   if (changed) prep->feasibility = check_feasibility(**trajectory, model, ocp);
+  if (path && config.feasibility == FeasibilityPolicy::kReject)
+    return check_reference(**trajectory, platform, ocp, config.feasibility, &prep->feasibility,
+                           error);
   return true;
 }
 
@@ -242,11 +250,15 @@ std::unique_ptr<Trajectory> make_reference(const PlatformParams& platform, const
 
 std::string reference_prep_text(const ReferencePrep& prep, const std::string& prefix) {
   std::string text;
+  if (prep.ramp.ramped()) text += ramp_text(prep.ramp);
   if (prep.rescale.rescaled()) text += rescale_text(prep.rescale);
   if (prep.creep.retimed()) text += creep_text(prep.creep);
   if (!prep.feasibility.feasible()) {
+    char share[96];
+    std::snprintf(share, sizeof share, " for %.0f %% of its duration",
+                  100.0 * prep.feasibility.outside_share);
     text += std::string("outside the wheel bounds") +
-            (prep.rescale.rescaled() ? " after rescaling" : "") + ":\n";
+            (prep.rescale.rescaled() ? " after rescaling" : "") + share + ":\n";
     text += feasibility_text(prep.feasibility);
   }
   std::string out;

@@ -154,6 +154,7 @@ FieldText fields(const AppConfig& c) {
   put("trajectory.multi_laps", c.trajectory.multi_laps);
   put("trajectory.feasibility", c.trajectory.feasibility);
   put("trajectory.rest_ends", c.trajectory.rest_ends);
+  put("trajectory.cruise_speed_mps", c.trajectory.cruise_speed_mps);
   put("daemon.bind_address", c.daemon.bind_address);
   put("daemon.pose_port", c.daemon.pose_port);
   put("daemon.wheel_port", c.daemon.wheel_port);
@@ -168,6 +169,9 @@ FieldText fields(const AppConfig& c) {
   put("daemon.recovery_hold_s", c.daemon.recovery_hold_s);
   put("daemon.decel_rad_s2", c.daemon.decel_rad_s2);
   put("daemon.wheel_predict_s", c.daemon.wheel_predict_s);
+  put("daemon.max_path_error_m", c.daemon.max_path_error_m);
+  put("daemon.max_path_heading_error_rad", c.daemon.max_path_heading_error_rad);
+  put("daemon.path_error_persist_s", c.daemon.path_error_persist_s);
   put("daemon.start.max_position_error_m", c.daemon.start.max_position_error_m);
   put("daemon.start.max_heading_error_rad", c.daemon.start.max_heading_error_rad);
   put("daemon.start.join", c.daemon.start.join);
@@ -447,6 +451,7 @@ trajectory:
   multi_laps: 4
   feasibility: reject
   rest_ends: keep
+  cruise_speed_mps: 0.3
 daemon:
   bind_address: 0.0.0.0
   pose_port: 5001
@@ -462,6 +467,9 @@ daemon:
   recovery_hold_s: 0.7
   decel_rad_s2: 0.1
   wheel_predict_s: 0.02
+  max_path_error_m: 0.7
+  max_path_heading_error_rad: 0.8
+  path_error_persist_s: 0.3
   start: {max_position_error_m: 0.4, max_heading_error_rad: 0.3, join: nearest}
   recovery: {clock: catch_up}
   sequence_restart_timeout_s: 0.8
@@ -588,6 +596,7 @@ simulator:
   EXPECT_EQ(t.multi_laps, 4);
   EXPECT_EQ(t.feasibility, FeasibilityPolicy::kReject);
   EXPECT_EQ(t.rest_ends, RestEnds::kKeep);
+  EXPECT_EQ(t.cruise_speed_mps, 0.3);
 
   const DaemonParams& d = c.daemon;
   EXPECT_EQ(d.bind_address, "0.0.0.0");

@@ -519,6 +519,55 @@ TEST(TrajectoryHeadingAtRest, PauseHeadsTheNextMotionAndTheEndTheLast) {
   std::remove(path.c_str());
 }
 
+// A path as a real vehicle logs it: positions at 0.1 mm resolution, a start from rest ramped
+// over ramp_s onto a circle of radius_m, cruise, and a ramp to rest (docs/trajectories.md,
+// "Heading"). Near zero speed the derivative of the spline points wherever the last digit steps;
+// the heading from the geometry stays on the circle's tangent through the ramps and the rests.
+TEST(TrajectoryHeadingAtRest, LoggedResolutionKeepsTheTangentThroughTheRamps) {
+  for (double radius_m : {6.0, 1e9}) {  // a curving start and a straight one
+    for (double dir : {0.4, -2.5}) {
+      const double v = 0.25, ramp_s = 10.0, cruise_s = 30.0, dt = 0.1;
+      const double total_s = 2.0 + ramp_s + cruise_s + ramp_s + 2.0;
+      // Arc length: smoothstep speed up, cruise, smoothstep speed down.
+      auto arc = [&](double t) {
+        t = std::clamp(t - 2.0, 0.0, 2.0 * ramp_s + cruise_s);
+        auto ramp_arc = [&](double u) {  // integral of v * smoothstep over [0, u * ramp_s]
+          return v * ramp_s * (u * u * u - 0.5 * u * u * u * u);
+        };
+        if (t < ramp_s) return ramp_arc(t / ramp_s);
+        const double a1 = ramp_arc(1.0);
+        if (t < ramp_s + cruise_s) return a1 + v * (t - ramp_s);
+        return a1 + v * cruise_s + (a1 - ramp_arc(1.0 - (t - ramp_s - cruise_s) / ramp_s));
+      };
+      auto pose_at = [&](double s) {
+        const double th = dir + s / radius_m;
+        return Vec3(radius_m * (std::sin(th) - std::sin(dir)),
+                    -radius_m * (std::cos(th) - std::cos(dir)), th);
+      };
+      std::ostringstream o;
+      o << "t,x,y\n" << std::fixed;
+      for (int i = 0; i * dt <= total_s + 1e-9; ++i) {
+        const Vec3 p = pose_at(arc(i * dt));
+        o << std::setprecision(1) << i * dt << "," << std::setprecision(4) << p(0) << "," << p(1)
+          << "\n";
+      }
+      const std::string path = write_file("logged.csv", o.str());
+      std::string err;
+      auto tr = load_trajectory_file(path, &err);
+      ASSERT_TRUE(tr) << err;
+      double worst = 0.0, worst_t = 0.0;
+      for (double t = -1.0; t <= total_s + 1.0; t += 0.05) {
+        const double e = angle_error(tr->sample(t).pose(2), pose_at(arc(t))(2));
+        if (e > worst) worst = e, worst_t = t;
+      }
+      std::cout << "[measured] logged path radius " << radius_m << " dir " << dir
+                << ": largest heading error " << worst << " rad at t = " << worst_t << " s\n";
+      EXPECT_LT(worst, 0.01) << "radius " << radius_m << " dir " << dir << " t " << worst_t;
+      std::remove(path.c_str());
+    }
+  }
+}
+
 TEST(TrajectoryHeadingAtRest, TumOrientationIsKeptWhenTheFileHasOne) {
   // A TUM file whose quaternions are not all identity carries a measured heading: used as is.
   const std::string path = write_file(

@@ -35,6 +35,10 @@ struct FeasibilityReport {
   bool feasible() const { return violations.empty(); }
   // Largest excess over the speed bounds [rad/s] and the acceleration bounds [rad/s^2].
   double max_speed_excess_rad_s = 0.0, max_accel_excess_rad_s2 = 0.0;
+  // Share of the duration inside some violation (the union of the stretches), 0..1: a reference
+  // outside the bounds for much of its length is one the platform leaves (the off-path guard
+  // stops it, docs/safety.md).
+  double outside_share = 0.0;
 };
 
 // The rules of every check of a reference sample's feed-forward wheel speeds u against the
@@ -139,21 +143,56 @@ std::unique_ptr<Trajectory> creep_rest_ends(std::unique_ptr<Trajectory> original
 // "ends not retimed" or one line per retimed end, then the total.
 std::string creep_text(const CreepReport& report);
 
+// The platform's state where a reference begins (docs/rescale.md, "Starting at speed"): the
+// preparation fits the reference's start to it. A process that starts from HOLD (skid-nmpcd at
+// start-up, skid-eval's plant) starts at rest.
+struct PlatformStart {
+  double speed_mps = 0.0;  // along the heading, signed
+};
+
+// What ramp_moving_ends did (speeds signed, along the heading).
+struct RampReport {
+  bool start = false, end = false;   // which end was ramped
+  bool too_short = false;            // both ramps do not fit: left as it is (warned)
+  double start_speed_mps = 0.0;      // the original's speed at its start
+  double from_speed_mps = 0.0;       // the platform's, where the ramp starts
+  double end_speed_mps = 0.0;        // the original's speed at its end
+  double start_ramp_s = 0.0, end_ramp_s = 0.0;
+  double added_s = 0.0;              // new duration minus old
+  bool ramped() const { return start || end || too_short; }
+};
+
+// A reference that starts faster than the platform moves (start.speed_mps) begins with a ramp
+// from the platform's speed to its own at 90 % of the wheel acceleration bound (its wheel
+// speeds at the start through the model), the rest of the schedule later by what the ramp
+// loses; one that ends moving comes to rest the same way. Only the schedule changes (a time
+// map): the path and its heading are the original's. Returned unchanged when both ends already
+// match (a start from rest, a platform already at the speed) or when the ramps do not fit in
+// the original (report->too_short). The result owns `original`; its name is the original's.
+std::unique_ptr<Trajectory> ramp_moving_ends(std::unique_ptr<Trajectory> original,
+                                             const Model& model, const OcpParams& ocp,
+                                             const PlatformStart& start, RampReport* report);
+
+// "ends not ramped" or one line per ramped end, then the total.
+std::string ramp_text(const RampReport& report);
+
 // What prepare_reference did to a reference.
 struct ReferencePrep {
-  FeasibilityReport feasibility;  // of the reference the run uses (after rescale and creep)
+  FeasibilityReport feasibility;  // of the reference the run uses (after ramp, rescale, creep)
+  RampReport ramp;
   RescaleReport rescale;
   CreepReport creep;
 };
 
+// The moving ends ramped to the platform's state (ramp_moving_ends, with `start`); then
 // check_reference with config.feasibility; under kRescale, when the check fails, *trajectory
 // replaced by rescale_trajectory's result; then under config.rest_ends == kCreep by
 // creep_rest_ends' (forward only); prep->feasibility the check of the final reference (what
-// neither could fix, warned). True to go on. Every process that runs the reference (daemon,
+// none could fix, warned). True to go on. Every process that runs the reference (daemon,
 // simulator, replay, skid-eval) calls this, so that they share one schedule.
 bool prepare_reference(std::unique_ptr<Trajectory>* trajectory, const PlatformParams& platform,
                        const OcpParams& ocp, const TrajectoryConfig& config, ReferencePrep* prep,
-                       std::string* error);
+                       std::string* error, const PlatformStart& start = PlatformStart{});
 
 // A process that follows the daemon's schedule (the simulator, replay): prepare_reference
 // without refusing (under feasibility: reject the daemon reports the refusal itself).

@@ -22,6 +22,10 @@ class Trajectory {
   virtual ReferenceSample sample(double t_s) const = 0;
   virtual double duration_s() const = 0;
   virtual const std::string& name() const = 0;
+  // False for a geometric path (a file without usable time stamps): its schedule, made at load
+  // from trajectory.cruise_speed_mps, is the preparation's to fit within the wheel bounds
+  // (prepare_reference rescales it whatever trajectory.feasibility says).
+  virtual bool timed() const { return true; }
 };
 
 struct CircleParams {
@@ -80,6 +84,9 @@ struct TrajectoryConfig {
   int multi_laps = 3;                // laps of "multi-lemniscate"
   FeasibilityPolicy feasibility = FeasibilityPolicy::kWarn;
   RestEnds rest_ends = RestEnds::kCreep;
+  // A geometric path's speed (a file without time stamps: CSV `x,y[,alpha]`, or TUM whose time
+  // stamps are all equal), slowed where its curvature needs it and ramped from and to rest.
+  double cruise_speed_mps = 0.25;
   // Every built-in type's parameters (also those of types not named, as the config file sets
   // them all); keys "trajectory.*".
   bool IsValid(std::string* error) const;
@@ -92,6 +99,7 @@ struct TrajectoryConfig {
     f("multi_laps", &multi_laps);
     f("feasibility", &feasibility);
     f("rest_ends", &rest_ends);
+    f("cruise_speed_mps", &cruise_speed_mps);
   }
 };
 
@@ -100,10 +108,15 @@ std::unique_ptr<Trajectory> make_circle(const CircleParams& p);
 std::unique_ptr<Trajectory> make_lemniscate(const LemniscateParams& p);
 // Loads CSV (`t,x,y` or `t,x,y,alpha`) or TUM (`t tx ty tz qx qy qz qw`, `#` comments) and
 // interpolates it smoothly (C2). Without a heading (CSV `t,x,y`, or TUM with only identity
-// quaternions) the heading is the direction of motion, and where the path is at rest (start,
-// pauses, end) the direction of the next motion (the last one at the end).
+// quaternions) the heading is the direction of motion, and where the path is slow (start,
+// pauses, end) the tangent of the path's geometry on the side of the motion
+// (docs/trajectories.md, "Heading").
+// A geometric path (CSV `x,y` or `x,y,alpha`, or TUM whose time stamps are all equal) is timed
+// at cruise_speed_mps along its arc length (Trajectory::timed() false; prepare_reference ramps
+// its ends and fits it within the wheel bounds).
 // On failure returns nullptr and sets *error (naming the line).
-std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error);
+std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error,
+                                                 double cruise_speed_mps = 0.25);
 
 // A built-in trajectory type: its name in config files and on command lines, how to build it
 // from the config, and how to lengthen the config so that it lasts at least duration_s (more

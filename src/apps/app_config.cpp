@@ -60,6 +60,9 @@ void read(Section& s, DaemonParams* p) {
   s.number("recovery_hold_s", &p->recovery_hold_s);
   s.number("decel_rad_s2", &p->decel_rad_s2);
   s.number("wheel_predict_s", &p->wheel_predict_s);
+  s.number("max_path_error_m", &p->max_path_error_m);
+  s.number("max_path_heading_error_rad", &p->max_path_heading_error_rad);
+  s.number("path_error_persist_s", &p->path_error_persist_s);
   read_sub(s, "start", &p->start);
   read_sub(s, "recovery", &p->recovery);
   s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
@@ -239,6 +242,21 @@ bool SafetyParams::IsValid(std::string* error) const {
   c.range("wheel_predict_s", wheel_predict_s, 0.0, 60.0);
   c.range("start.max_position_error_m", start.max_position_error_m, 0.0, 100.0, /*lo_open=*/true);
   c.range("start.max_heading_error_rad", start.max_heading_error_rad, 0.0, 3.14159265358979, true);
+  // The guard must leave room for the start gate's own limit (a rejoin at the gate's edge is
+  // on the path) and stop a 6 t platform within metres, not tens of metres.
+  c.range("max_path_error_m", max_path_error_m, 0.0, 5.0, /*lo_open=*/true);
+  c.range("max_path_heading_error_rad", max_path_heading_error_rad, 0.0, 3.14159265358979, true);
+  c.range("path_error_persist_s", path_error_persist_s, 0.0, 2.0);
+  if (c.ok()) {
+    c.require("max_path_error_m", max_path_error_m >= start.max_position_error_m,
+              ">= start.max_position_error_m (" + number_text(start.max_position_error_m) +
+                  "): a start the gate lets through must not trip the guard",
+              max_path_error_m);
+    c.require("max_path_heading_error_rad", max_path_heading_error_rad >= start.max_heading_error_rad,
+              ">= start.max_heading_error_rad (" + number_text(start.max_heading_error_rad) +
+                  "): a start the gate lets through must not trip the guard",
+              max_path_heading_error_rad);
+  }
   if (c.ok()) {
     // K failed solves in a row are commanded from a stale plan: at most 1 s of them.
     const double fail_s = max_consecutive_failures / control_rate_hz;

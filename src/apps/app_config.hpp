@@ -89,6 +89,13 @@ struct SafetyParams {
   // wheel_timeout_s, then STOP. wheel_predict_s >= wheel_timeout_s: no DECEL window (STOP at
   // wheel_timeout_s, as before the graded reaction).
   double wheel_predict_s = 0.05;
+  // Off-path guard (docs/safety.md, "Off-path guard"): in RUN, the estimate farther than this
+  // from the reference being tracked, or its heading farther off (not while a bidirectional
+  // start turns in place), for path_error_persist_s in a row: DECEL and STOP with reason
+  // off_path, latched until the process restarts.
+  double max_path_error_m = 0.5;
+  double max_path_heading_error_rad = 0.6;
+  double path_error_persist_s = 0.2;  // one outlier fix (50 ms apart at 20 Hz) never trips it
   StartParams start;                  // YAML subsection daemon.start
   RecoveryParams recovery;            // YAML subsection daemon.recovery
   // Keys without a section prefix ("wheel_timeout_s: must be ...").

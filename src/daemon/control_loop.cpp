@@ -97,6 +97,8 @@ void ControlLoop::push_events(const CycleResult& r, int64_t t2, int64_t t3) {
     e.to = r.change.to;
     e.reason = r.change.reason;
     e.traj_t_s = r.trajectory_time_s;
+    e.path_error_m = r.change.path_error_m;
+    e.path_heading_error_rad = r.change.path_heading_error_rad;
     events_.push(e);
   }
   if (t3 >= next_status_ns_) {

@@ -40,6 +40,8 @@ struct Event {
   int send_errno = 0;        // errno of the newest failed send
   bool send_fault = false;   // max_send_failures in a row happened (latched)
   double error_m = 0.0;      // tracking error (position) of the newest cycle
+  // kModeChange: the off-path guard's errors at the trip (NaN for other reasons).
+  double path_error_m = 0.0, path_heading_error_rad = 0.0;
   double stall_s = 0.0;      // kStall: time between the two cycle starts
   GateHold gate;             // kStatus: the start gate's current (open) or latest hold
 };

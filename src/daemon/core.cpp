@@ -116,6 +116,28 @@ bool DaemonCore::gate_passes(double now_s, CycleResult* r) {
   return true;
 }
 
+bool DaemonCore::leaves_path(double now_s, const Pose& pose, bool aligning, CycleResult* r) {
+  if (!finite3(pose)) return false;  // counted towards K consecutive failures instead
+  const Pose ref = traj_.sample(traj_t_).pose;
+  const double pos_err = std::hypot(pose(0) - ref(0), pose(1) - ref(1));
+  // While a bidirectional start turns in place the heading is off by design (StartAlignment).
+  const double head_err = aligning ? 0.0 : std::abs(wrapped(pose(2) - ref(2)));
+  c_.path_error_max_m = std::max(c_.path_error_max_m, pos_err);
+  c_.path_heading_error_max_rad = std::max(c_.path_heading_error_max_rad, head_err);
+  if (pos_err <= p_.max_path_error_m && head_err <= p_.max_path_heading_error_rad) {
+    off_path_since_s_ = -1.0;
+    return false;
+  }
+  if (off_path_since_s_ < 0.0) off_path_since_s_ = now_s;
+  if (now_s - off_path_since_s_ < p_.path_error_persist_s) return false;
+  ++c_.off_path_trips;
+  c_.off_path_error_m = pos_err;
+  c_.off_path_heading_error_rad = head_err;
+  latched_stop_ = "off_path";
+  set_state(now_s, State::kDecel, "off_path", r, pos_err, head_err);
+  return true;
+}
+
 // Forward only, a platform far off the reference heading must loop round to align (metres off
 // the path); bidirectional it turns in place, so only the position limit applies
 // (docs/drive_direction.md).
@@ -163,10 +185,12 @@ void DaemonCore::request_stop(double now_s, const char* reason) {
   }
 }
 
-void DaemonCore::set_state(double now_s, State s, const char* reason, CycleResult* r) {
+void DaemonCore::set_state(double now_s, State s, const char* reason, CycleResult* r,
+                           double path_error_m, double path_heading_error_rad) {
   if (s == state_) return;
-  ModeChange m{now_s, state_, s, reason, traj_t_,
-               have_wheels_ ? now_s - wheel_rx_s_ : std::numeric_limits<double>::quiet_NaN()};
+  ModeChange m{now_s,   state_, s, reason, traj_t_,
+               have_wheels_ ? now_s - wheel_rx_s_ : std::numeric_limits<double>::quiet_NaN(),
+               path_error_m, path_heading_error_rad};
   if (changes_.size() < changes_.capacity())
     changes_.push_back(m);
   else
@@ -237,6 +261,7 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
     return false;
   }
   set_state(now_s, State::kRun, ever_ran_ ? "recovered" : "started", r);
+  off_path_since_s_ = -1.0;
   alignment_.begin(ocp_);
   if (async_) async_->begin(now_s, in, *controller_);
   // The first command moves from the measured wheel speeds towards the converged plan's u_1
@@ -316,7 +341,7 @@ CycleResult DaemonCore::cycle(double now_s) {
   switch (state_) {
     case State::kWaitData:
     case State::kStop: {
-      if (stop_requested_) break;
+      if (stop_requested_ || latched_stop_) break;
       if (wheels_fresh && pose_age_s <= p_.pose_timeout_s && estimator_.has_pose()) {
         if (fresh_since_s_ < 0.0) fresh_since_s_ = now_s;
         const double hold = ever_ran_ ? p_.recovery_hold_s : 0.0;
@@ -349,6 +374,10 @@ CycleResult DaemonCore::cycle(double now_s) {
       }
       if (pose_age_s > p_.pose_timeout_s + p_.odometry_limit_s) {
         set_state(now_s, State::kDecel, "pose_timeout", &r);
+        cmd = ramp_down(dt);
+        break;
+      }
+      if (leaves_path(now_s, pose, r.aligning, &r)) {
         cmd = ramp_down(dt);
         break;
       }
@@ -403,9 +432,10 @@ CycleResult DaemonCore::cycle(double now_s) {
         set_state(now_s, State::kRun, "wheel_speeds_resumed", &r);
         break;
       }
-      if (cmd(0) == 0.0 && cmd(1) == 0.0)
-        set_state(now_s, finish_after_decel_ ? State::kFinished : State::kStop,
-                  finish_after_decel_ ? "trajectory_complete" : "decelerated", &r);
+      if (cmd(0) == 0.0 && cmd(1) == 0.0) {
+        if (finish_after_decel_) set_state(now_s, State::kFinished, "trajectory_complete", &r);
+        else set_state(now_s, State::kStop, latched_stop_ ? latched_stop_ : "decelerated", &r);
+      }
       break;
     }
     case State::kFinished:

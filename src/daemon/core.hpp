@@ -4,6 +4,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -43,6 +44,10 @@ struct ModeChange {
   // Age of the newest wheel sample at the decision (its receive time on the daemon clock;
   // NaN before the first one): a STOP's latency from the last datagram (docs/safety.md).
   double wheel_age_s = 0.0;
+  // The off-path guard's errors against the reference being tracked (docs/safety.md, "Off-path
+  // guard"); NaN for every other reason.
+  double path_error_m = std::numeric_limits<double>::quiet_NaN();
+  double path_heading_error_rad = std::numeric_limits<double>::quiet_NaN();
 };
 
 // One stretch of cycles the start gate refused (docs/safety.md, "Start gate"), from its first
@@ -130,6 +135,12 @@ struct CoreCounters {
   // Schedule lag (docs/safety.md, "Recovery and the trajectory clock"): daemon time since the
   // first RUN command minus the trajectory time, latest and largest; 0 before the first RUN.
   double schedule_lag_s = 0.0, schedule_lag_max_s = 0.0;
+  // Off-path guard (docs/safety.md, "Off-path guard"): the largest errors of the estimate
+  // against the reference being tracked over all RUN cycles (the margin to the guard's limits),
+  // and the errors at the trip (0 when it never tripped).
+  double path_error_max_m = 0.0, path_heading_error_max_rad = 0.0;
+  long off_path_trips = 0;
+  double off_path_error_m = 0.0, off_path_heading_error_rad = 0.0;
 };
 
 class DaemonCore {
@@ -170,12 +181,17 @@ class DaemonCore {
   bool finished() const { return state_ == State::kFinished; }
 
  private:
-  void set_state(double now_s, State s, const char* reason, CycleResult* r);
+  void set_state(double now_s, State s, const char* reason, CycleResult* r,
+                 double path_error_m = std::numeric_limits<double>::quiet_NaN(),
+                 double path_heading_error_rad = std::numeric_limits<double>::quiet_NaN());
   bool start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd);
   // The start gate: true when the measured pose is close enough to the reference at the join
   // time (then traj_t_ is set to it); otherwise fills r's gate fields.
   bool gate_passes(double now_s, CycleResult* r);
   void close_gate_hold(double now_s, bool passed);
+  // The off-path guard: true once the estimate has been beyond the path limits for
+  // path_error_persist_s in a row (then it latches the stop and enters DECEL).
+  bool leaves_path(double now_s, const Pose& pose, bool aligning, CycleResult* r);
   WheelSpeeds floor_at(double t_s) const;
   WheelSpeeds rate_limited(const WheelSpeeds& u, const WheelSpeeds& from, double dt_s) const;
   WheelSpeeds ramp_down(double dt_s) const;
@@ -212,6 +228,9 @@ class DaemonCore {
   bool skip_dt_ = false;
   StartAlignment alignment_;  // begun at each start_run
   bool stop_requested_ = false;
+  // A reason that ends this DECEL in STOP and keeps the core there (off_path) until a restart.
+  const char* latched_stop_ = nullptr;
+  double off_path_since_s_ = -1.0;  // first cycle of the current stretch beyond the path limits
   long consecutive_failures_ = 0;
   CoreCounters c_;
   std::vector<ModeChange> changes_;  // reserved at construction, never grows past it

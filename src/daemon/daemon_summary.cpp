@@ -108,6 +108,11 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.trajectory_time_s = core.trajectory_time_s();
   s.schedule_lag_s = cc.schedule_lag_s;
   s.schedule_lag_max_s = cc.schedule_lag_max_s;
+  s.path_error_max_m = cc.path_error_max_m;
+  s.path_heading_error_max_rad = cc.path_heading_error_max_rad;
+  s.off_path_trips = cc.off_path_trips;
+  s.off_path_error_m = cc.off_path_error_m;
+  s.off_path_heading_error_rad = cc.off_path_heading_error_rad;
   s.gate = gate_summary(core);
   s.final_state = to_string(core.state());
   s.exit_reason = stop_signal() ? "signal" : "duration";
@@ -203,16 +208,27 @@ Json to_json(const DaemonSummary& s) {
   j["trajectory_time_s"] = s.trajectory_time_s;
   j["schedule_lag_s"] = Json{{"final", s.schedule_lag_s}, {"max", s.schedule_lag_max_s}};
   j["gate"] = to_json(s.gate);
+  j["path_guard"] = Json{{"error_max_m", s.path_error_max_m},
+                         {"heading_error_max_rad", s.path_heading_error_max_rad},
+                         {"trips", s.off_path_trips},
+                         {"trip_error_m", s.off_path_error_m},
+                         {"trip_heading_error_rad", s.off_path_heading_error_rad}};
   j["final_state"] = s.final_state;
   j["exit_reason"] = s.exit_reason;
   j["queue_dropped"] = s.queue_dropped;
   j["mode_changes_dropped"] = s.mode_changes_dropped;
   Json changes = Json::array();
-  for (const ModeChange& m : s.mode_changes)
-    changes.push_back(Json{{"time_s", m.time_s}, {"from", to_string(m.from)},
-                           {"to", to_string(m.to)}, {"reason", m.reason},
-                           {"trajectory_time_s", m.trajectory_time_s},
-                           {"wheel_age_s", m.wheel_age_s}});
+  for (const ModeChange& m : s.mode_changes) {
+    Json c{{"time_s", m.time_s}, {"from", to_string(m.from)},
+           {"to", to_string(m.to)}, {"reason", m.reason},
+           {"trajectory_time_s", m.trajectory_time_s},
+           {"wheel_age_s", m.wheel_age_s}};
+    if (std::isfinite(m.path_error_m)) {
+      c["path_error_m"] = m.path_error_m;
+      c["path_heading_error_rad"] = m.path_heading_error_rad;
+    }
+    changes.push_back(c);
+  }
   j["mode_changes"] = changes;
   return j;
 }

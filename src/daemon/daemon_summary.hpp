@@ -77,6 +77,10 @@ struct DaemonSummary {
   bool stop_sent = false;
   double trajectory_time_s = 0.0;
   double schedule_lag_s = 0.0, schedule_lag_max_s = 0.0;  // CoreCounters
+  // Off-path guard (CoreCounters; docs/safety.md, "Off-path guard").
+  double path_error_max_m = 0.0, path_heading_error_max_rad = 0.0;
+  long off_path_trips = 0;
+  double off_path_error_m = 0.0, off_path_heading_error_rad = 0.0;
   GateSummary gate;
   std::string final_state;
   std::string exit_reason;  // "signal" or "duration"

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <thread>
 
@@ -20,8 +21,15 @@ class EventLog {
   void operator()(const Event& e) {
     switch (e.kind) {
       case EventKind::kModeChange:
-        log_(LogLevel::kInfo, "mode %s -> %s at %.3f s (%s), trajectory time %.3f s",
-             to_string(e.from), to_string(e.to), e.time_s, e.reason, e.traj_t_s);
+        if (std::isfinite(e.path_error_m))
+          log_(LogLevel::kWarn,
+               "mode %s -> %s at %.3f s (%s: %.3f m, %.3f rad from the reference), trajectory "
+               "time %.3f s",
+               to_string(e.from), to_string(e.to), e.time_s, e.reason, e.path_error_m,
+               e.path_heading_error_rad, e.traj_t_s);
+        else
+          log_(LogLevel::kInfo, "mode %s -> %s at %.3f s (%s), trajectory time %.3f s",
+               to_string(e.from), to_string(e.to), e.time_s, e.reason, e.traj_t_s);
         if (!fault_) sd_notifyf(0, "STATUS=%s (%s)", to_string(e.to), e.reason);
         break;
       case EventKind::kInitSolve:

@@ -413,6 +413,9 @@ TEST_F(CoreTest, InfeasibleQpsInARowDecelerate) {
   double x_hi = -1e300;
   for (double t = 0.0; t <= traj_->duration_s(); t += 0.01) x_hi = std::max(x_hi, traj_->sample(t).pose(0));
   cfg_.ocp.x_max(0) = x_hi + 0.3;
+  // The fed pose is 1.3 m off the reference (so the state bound makes every QP infeasible): the
+  // off-path guard (its own tests: daemon_path_guard_test) is opened to reach the K failures.
+  safety_.max_path_error_m = 100.0;
   core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
                                        safety_, *traj_);
   std::string err;

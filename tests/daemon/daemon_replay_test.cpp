@@ -123,6 +123,7 @@ AppConfig replay_config() {
   // The captured platform stands at the origin heading 0; the default trajectory starts there
   // with another heading: the start gate (tested in daemon_core_test) is opened for the replay.
   c.daemon.start.max_heading_error_rad = 3.14159;
+  c.daemon.max_path_heading_error_rad = 3.14159;  // the off-path guard's heading limit with it
   return c;
 }
 
@@ -189,7 +190,7 @@ TEST(Replay, TheToolPrintsCountsAndExitsZero) {
   const std::string path = tmp_path("replay_tool.pcap");
   const Written w = write_capture(path, 1.0);
   const std::string cfg = tmp_path("replay_tool.yaml");
-  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, start: {max_heading_error_rad: 3.14159}}\n";
+  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, max_path_heading_error_rad: 3.14159, start: {max_heading_error_rad: 3.14159}}\n";
   const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + path + " --config " + cfg +
                           " --print-every-s 0.5 2>&1";
   std::FILE* p = popen(cmd.c_str(), "r");
@@ -209,7 +210,7 @@ TEST(Replay, TheToolPrintsCountsAndExitsZero) {
 // skid-replay as a process: exit code and stdout + stderr.
 int run_replay_tool(const std::string& pcap, const std::string& flags, std::string* out) {
   const std::string cfg = tmp_path("replay_tool_cfg.yaml");
-  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, start: {max_heading_error_rad: 3.14159}}\n";
+  std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, max_path_heading_error_rad: 3.14159, start: {max_heading_error_rad: 3.14159}}\n";
   const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + pcap + " --config " + cfg +
                           " --print-every-s 0 " + flags + " 2>&1";
   std::FILE* f = popen(cmd.c_str(), "r");
