@@ -142,7 +142,7 @@ trajectory:
                                # ahead of the reference at u_min: the paper's start transient)
   cruise_speed_mps: 0.25       # a geometric path's speed (a file without time stamps: CSV x,y or
                                # x,y,alpha); slowed where its curvature needs it, ramped from and
-                               # to rest (docs/rescale.md, "Geometric paths")
+                               # to rest (docs/references.md, "Geometric paths")
 
 daemon:
   bind_address: 127.0.0.1      # local IPv4 address of the two input sockets

@@ -212,7 +212,7 @@ class SplineTrajectory final : public Trajectory {
   // negative instead of the heading flipping by pi. The derivative of the spline is not used:
   // where the path is slow a logged position's last digit, or a natural spline ringing around
   // repeated rows, points it anywhere. The heading is the tangent of a cubic fitted over
-  // kHeadingFit_m of arc length (docs/trajectories.md, "Heading"), the window centred where it
+  // kHeadingFit_m of arc length (docs/references.md, "Heading"), the window centred where it
   // can be, and never across a rest or a reversal: the path splits into motions there, and a
   // window near a motion's end shifts inside it. So a start heads the coming metres, a pause the
   // next motion, the end the last one, and the start fixes which way is forward.

@@ -1,4 +1,4 @@
-// Ends that the platform can follow (docs/rescale.md, "Starting at speed" and "Geometric paths"):
+// Ends that the platform can follow (docs/references.md, "Ends" and "Geometric paths"):
 // a reference that starts faster than the platform moves, or ends moving, is ramped there at the
 // wheel acceleration bound. The hazards asserted: the ramped reference starts at the platform's
 // speed and ends at rest, never asks a wheel for more than the acceleration bound, and is the same
@@ -143,6 +143,25 @@ TEST(RampMovingEnds, TooShortToRampIsReportedAndLeft) {
   EXPECT_FALSE(r.report.start);
   EXPECT_EQ(r.ramped.get() != nullptr, true);
   EXPECT_NE(ramp_text(r.report).find("too short"), std::string::npos);
+}
+
+// A log that stands still for 3 s before it moves and after it stops: forward only the platform
+// cannot stand in RUN (its wheels stay at u_min), so the standstill is dropped and the reference
+// starts where the motion does; a smooth ramp from rest (the built-ins) is motion, kept.
+TEST(RampMovingEnds, AStandstillAtTheEndsIsDropped) {
+  std::ostringstream o;
+  o << "t,x,y\n";
+  for (int i = 0; i <= 260; ++i) {
+    const double t = i * 0.1, u = std::clamp((t - 3.0) / 20.0, 0.0, 1.0);
+    o << t << "," << 5.0 * u * u * (3.0 - 2.0 * u) << ",0\n";
+  }
+  const Ramped r = ramp(o.str(), "still.csv");
+  EXPECT_NEAR(r.report.lead_still_s, 3.0, 0.8);  // the first millimetre of the ramp too
+  EXPECT_NEAR(r.report.trail_still_s, 3.0, 0.8);
+  EXPECT_GT(r.ramped->sample(1.0).pose(0), 1e-3);
+  EXPECT_NEAR(r.ramped->duration_s(), r.original->duration_s() + r.report.added_s, 1e-9);
+  EXPECT_NEAR(r.ramped->sample(r.ramped->duration_s()).pose(0), 5.0, 1e-3);
+  EXPECT_NE(ramp_text(r.report).find("standstill dropped"), std::string::npos);
 }
 
 // prepare_reference ramps (before the feasibility check, so a reject policy judges the ramped

@@ -520,7 +520,7 @@ TEST(TrajectoryHeadingAtRest, PauseHeadsTheNextMotionAndTheEndTheLast) {
 }
 
 // A path as a real vehicle logs it: positions at 0.1 mm resolution, a start from rest ramped
-// over ramp_s onto a circle of radius_m, cruise, and a ramp to rest (docs/trajectories.md,
+// over ramp_s onto a circle of radius_m, cruise, and a ramp to rest (docs/references.md,
 // "Heading"). Near zero speed the derivative of the spline points wherever the last digit steps;
 // the heading from the geometry stays on the circle's tangent through the ramps and the rests.
 TEST(TrajectoryHeadingAtRest, LoggedResolutionKeepsTheTangentThroughTheRamps) {

@@ -143,7 +143,7 @@ std::unique_ptr<Trajectory> creep_rest_ends(std::unique_ptr<Trajectory> original
 // "ends not retimed" or one line per retimed end, then the total.
 std::string creep_text(const CreepReport& report);
 
-// The platform's state where a reference begins (docs/rescale.md, "Starting at speed"): the
+// The platform's state where a reference begins (docs/references.md, "Ends"): the
 // preparation fits the reference's start to it. A process that starts from HOLD (skid-nmpcd at
 // start-up, skid-eval's plant) starts at rest.
 struct PlatformStart {
@@ -158,11 +158,14 @@ struct RampReport {
   double from_speed_mps = 0.0;       // the platform's, where the ramp starts
   double end_speed_mps = 0.0;        // the original's speed at its end
   double start_ramp_s = 0.0, end_ramp_s = 0.0;
+  double lead_still_s = 0.0, trail_still_s = 0.0;  // standstill dropped at the start, the end
   double added_s = 0.0;              // new duration minus old
-  bool ramped() const { return start || end || too_short; }
+  bool ramped() const { return start || end || too_short || lead_still_s > 0.0 || trail_still_s > 0.0; }
 };
 
-// A reference that starts faster than the platform moves (start.speed_mps) begins with a ramp
+// A standstill at either end of the reference (within 1 mm and 1 mrad of the end pose) is
+// dropped: the platform waits in HOLD or at the end anyway, and forward only it cannot stand in
+// RUN. A reference that starts faster than the platform moves (start.speed_mps) begins with a ramp
 // from the platform's speed to its own at 90 % of the wheel acceleration bound (its wheel
 // speeds at the start through the model), the rest of the schedule later by what the ramp
 // loses; one that ends moving comes to rest the same way. Only the schedule changes (a time

@@ -110,7 +110,7 @@ std::unique_ptr<Trajectory> make_lemniscate(const LemniscateParams& p);
 // interpolates it smoothly (C2). Without a heading (CSV `t,x,y`, or TUM with only identity
 // quaternions) the heading is the direction of motion, and where the path is slow (start,
 // pauses, end) the tangent of the path's geometry on the side of the motion
-// (docs/trajectories.md, "Heading").
+// (docs/references.md, "Heading").
 // A geometric path (CSV `x,y` or `x,y,alpha`, or TUM whose time stamps are all equal) is timed
 // at cruise_speed_mps along its arc length (Trajectory::timed() false; prepare_reference ramps
 // its ends and fits it within the wheel bounds).

@@ -15,6 +15,11 @@ bool finite4(const std::array<double, 4>& w) {
 }
 constexpr double kNever = -1e300;
 constexpr double kJoinStep_s = 0.01;  // join nearest: resolution of the search along the path
+// A recovery rejoins within this much path ahead of the paused point: about twice the distance a
+// DECEL ramp rolls from u_max (0.8 rad/s at 0.2 rad/s^2, r 0.5 m: 0.8 m), never a later pass of
+// the path near the same place (the lemniscate's crossing).
+constexpr double kRejoinSearch_m = 2.0;
+constexpr double kRampAccelShare = 0.7;  // of the wheel acceleration bound: room for the feedback
 constexpr double kPi = 3.14159265358979323846;
 double wrapped(double a) { return std::remainder(a, 2.0 * kPi); }
 }  // namespace
@@ -51,35 +56,49 @@ DaemonCore::DaemonCore(const PlatformParams& platform, const OcpParams& ocp,
       ocp_(ocp),
       traj_(trajectory),
       estimator_(platform, estimator),
+      model_(platform),
       controller_(Controller::make(platform, ocp, solver, trajectory, &error_)) {
   changes_.reserve(4096);
   gate_holds_.reserve(256);
-  if (p_.start.join == StartJoin::kNearest) {
-    const long n = static_cast<long>(std::floor(traj_.duration_s() / kJoinStep_s)) + 1;
-    join_table_.reserve(static_cast<size_t>(std::max(1L, n)));
-    for (long i = 0; i < n; ++i) {
-      const Pose q = traj_.sample(i * kJoinStep_s).pose;
-      join_table_.emplace_back(q(0), q(1));
-    }
+  // Reference positions every kJoinStep_s and the path length to each (built once): the first
+  // start's join nearest and every recovery's rejoin search along the path.
+  const long n = static_cast<long>(std::floor(traj_.duration_s() / kJoinStep_s)) + 1;
+  join_table_.reserve(static_cast<size_t>(std::max(1L, n)));
+  join_arc_m_.reserve(static_cast<size_t>(std::max(1L, n)));
+  for (long i = 0; i < n; ++i) {
+    const Pose q = traj_.sample(i * kJoinStep_s).pose;
+    join_arc_m_.push_back(i == 0 ? 0.0 : join_arc_m_.back() + (Eigen::Vector2d(q(0), q(1)) - join_table_.back()).norm());
+    join_table_.emplace_back(q(0), q(1));
   }
+}
+
+// The trajectory time a start joins (docs/safety.md, "Start gate" and "Recovery and the trajectory
+// clock"): the first start at the configured join; a recovery on the pause clock at the reference
+// point nearest the platform within kRejoinSearch_m of path ahead of where the clock paused
+// (never behind it: forward only the platform cannot back up to it), so a platform that rolled on
+// through its DECEL ramp rejoins beside itself; on the catch_up clock the schedule's point.
+double DaemonCore::join_time_s(const Pose& pose) const {
+  const bool rejoin = ever_ran_ && p_.recovery.clock == RecoveryClock::kPause;
+  const bool nearest = !ever_ran_ ? p_.start.join == StartJoin::kNearest
+                                  : rejoin || p_.start.join == StartJoin::kNearest;
+  if (!nearest || join_table_.empty()) return traj_t_;
+  const size_t first = ever_ran_ ? static_cast<size_t>(std::ceil(traj_t_ / kJoinStep_s)) : 0;
+  if (first >= join_table_.size()) return traj_t_;
+  const double arc_limit = rejoin ? join_arc_m_[first] + kRejoinSearch_m : 1e300;
+  double best = 1e300;
+  size_t best_i = first;
+  const Eigen::Vector2d p(pose(0), pose(1));
+  for (size_t i = first; i < join_table_.size() && join_arc_m_[i] <= arc_limit; ++i) {
+    const double d = (join_table_[i] - p).squaredNorm();
+    if (d < best) { best = d; best_i = i; }
+  }
+  return std::max(traj_t_, best_i * kJoinStep_s);
 }
 
 bool DaemonCore::gate_passes(double now_s, CycleResult* r) {
   const Pose pose = estimator_.estimate(now_s);
   if (!finite3(pose)) return true;  // start_run refuses it and counts it
-  double t_join = traj_t_;
-  if (p_.start.join == StartJoin::kNearest && !join_table_.empty()) {
-    // Along the whole trajectory on a first start; after a recovery only forward (monotone).
-    const size_t first = ever_ran_ ? static_cast<size_t>(std::ceil(traj_t_ / kJoinStep_s)) : 0;
-    double best = 1e300;
-    size_t best_i = first;
-    const Eigen::Vector2d p(pose(0), pose(1));
-    for (size_t i = first; i < join_table_.size(); ++i) {
-      const double d = (join_table_[i] - p).squaredNorm();
-      if (d < best) { best = d; best_i = i; }
-    }
-    if (first < join_table_.size()) t_join = std::max(traj_t_, best_i * kJoinStep_s);
-  }
+  const double t_join = join_time_s(pose);
   const Pose ref = traj_.sample(t_join).pose;
   const double pos_err = std::hypot(pose(0) - ref(0), pose(1) - ref(1));
   const double head_err = std::abs(wrapped(pose(2) - ref(2)));
@@ -112,6 +131,7 @@ bool DaemonCore::gate_passes(double now_s, CycleResult* r) {
     return false;
   }
   close_gate_hold(now_s, /*passed=*/true);
+  if (ever_ran_) c_.rejoin_advance_s += t_join - traj_t_;
   traj_t_ = t_join;
   return true;
 }
@@ -238,6 +258,38 @@ WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& fr
   return ocp_.rate_limited(u, from, T);
 }
 
+// After a recovery on the pause clock the reference resumes where the platform is, but at its
+// own speed while the platform is at rest or slowed (docs/safety.md, "Recovery and the trajectory
+// clock"): the clock itself ramps, from the platform's measured speed as a share of the
+// reference's to 1 at 90 % of the wheel acceleration bound, as the prepared ends of a reference
+// do (skid/feasibility.hpp, ramp_moving_ends). The catch_up clock keeps its schedule instead.
+void DaemonCore::begin_clock_ramp() {
+  clock_rate_ = 1.0;
+  clock_rate_per_s_ = 0.0;
+  if (p_.recovery.clock != RecoveryClock::kPause) return;
+  const ReferenceSample ref = traj_.sample(traj_t_);
+  if (!(std::abs(ref.speed_mps) > 0.01)) return;  // at rest or nearly: nothing to ramp
+  const WheelSpeeds u = model_.wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
+  double k = 1e300;
+  for (int i = 0; i < 2; ++i)
+    if (std::abs(u(i)) > 0.0)
+      k = std::min(k, kRampAccelShare * std::min(ocp_.du_max(i), -ocp_.du_min(i)) / std::abs(u(i)));
+  const double v = wheels_.allFinite() ? model_.twist(wheels_)(0) : 0.0;
+  clock_rate_ = std::clamp(v / ref.speed_mps, 0.0, 1.0);
+  // Forward only the wheels never go below u_min: the ramp starts where the slower wheel of the
+  // reference's turn is at u_min (the creep speed of skid/feasibility.hpp), or the platform runs
+  // ahead of a reference that is slower than it can drive.
+  if (ocp_.direction == DriveDirection::kForwardOnly && u.minCoeff() > 0.0)
+    clock_rate_ = std::max(clock_rate_, std::min(1.0, (ocp_.u_min.array() / u.array()).maxCoeff()));
+  clock_rate_per_s_ = k < 1e300 ? k : 0.0;
+  if (clock_rate_per_s_ <= 0.0 || clock_rate_ >= 1.0) {
+    clock_rate_ = 1.0;
+    return;
+  }
+  ++c_.clock_ramps;
+  c_.clock_ramp_lost_s += (1.0 - clock_rate_) * (1.0 - clock_rate_) / (2.0 * clock_rate_per_s_);
+}
+
 bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd) {
   ControllerInput in;
   in.time_s = traj_t_;
@@ -262,6 +314,7 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   }
   set_state(now_s, State::kRun, ever_ran_ ? "recovered" : "started", r);
   off_path_since_s_ = -1.0;
+  if (ever_ran_) begin_clock_ramp();
   alignment_.begin(ocp_);
   if (async_) async_->begin(now_s, in, *controller_);
   // The first command moves from the measured wheel speeds towards the converged plan's u_1
@@ -364,8 +417,12 @@ CycleResult DaemonCore::cycle(double now_s) {
       }
       const Pose pose = estimator_.estimate(now_s);
       r.aligning = alignment_.waiting() && alignment_.wait(pose(2), traj_.sample(traj_t_).pose(2));
-      if (r.aligning) ++c_.align_wait_cycles;
-      else if (!catch_up) traj_t_ += dt;
+      if (r.aligning) {
+        ++c_.align_wait_cycles;
+      } else if (!catch_up) {
+        traj_t_ += dt * clock_rate_;
+        clock_rate_ = std::min(1.0, clock_rate_ + clock_rate_per_s_ * dt);
+      }
       if (traj_t_ >= traj_.duration_s()) {
         finish_after_decel_ = true;
         set_state(now_s, State::kDecel, "end_of_trajectory", &r);
@@ -430,6 +487,7 @@ CycleResult DaemonCore::cycle(double now_s) {
       // to RUN from the ramp's speed (rate-limited; the plan and the pose never stopped).
       if (decel_for_late_wheels_ && !wheels_late) {
         set_state(now_s, State::kRun, "wheel_speeds_resumed", &r);
+        begin_clock_ramp();
         break;
       }
       if (cmd(0) == 0.0 && cmd(1) == 0.0) {

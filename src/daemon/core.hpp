@@ -13,6 +13,7 @@
 #include "skid/controller.hpp"
 #include "skid/enum_names.hpp"
 #include "skid/estimator.hpp"
+#include "skid/model.hpp"
 #include "skid/protocol.hpp"
 #include "skid/start_alignment.hpp"
 #include "skid/trajectory.hpp"
@@ -141,6 +142,11 @@ struct CoreCounters {
   double path_error_max_m = 0.0, path_heading_error_max_rad = 0.0;
   long off_path_trips = 0;
   double off_path_error_m = 0.0, off_path_heading_error_rad = 0.0;
+  // Recovery (docs/safety.md, "Recovery and the trajectory clock"): recoveries whose trajectory
+  // clock ramped from the platform's speed, the trajectory time the ramps cost (the schedule lag
+  // they add), and how far the rejoins moved the trajectory time ahead of the paused point.
+  long clock_ramps = 0;
+  double clock_ramp_lost_s = 0.0, rejoin_advance_s = 0.0;
 };
 
 class DaemonCore {
@@ -188,6 +194,10 @@ class DaemonCore {
   // The start gate: true when the measured pose is close enough to the reference at the join
   // time (then traj_t_ is set to it); otherwise fills r's gate fields.
   bool gate_passes(double now_s, CycleResult* r);
+  // The trajectory time a start at `pose` joins (the start gate compares against it).
+  double join_time_s(const Pose& pose) const;
+  // RUN resumes after a recovery: the trajectory clock ramps from the platform's speed.
+  void begin_clock_ramp();
   void close_gate_hold(double now_s, bool passed);
   // The off-path guard: true once the estimate has been beyond the path limits for
   // path_error_persist_s in a row (then it latches the stop and enters DECEL).
@@ -200,6 +210,7 @@ class DaemonCore {
   OcpParams ocp_;
   const Trajectory& traj_;
   Estimator estimator_;
+  Model model_;  // the nominal model: the clock ramp's wheel speeds
   std::string error_;                       // why there is no controller
   std::unique_ptr<Controller> controller_;  // null when the settings are invalid
   AsyncPlanner* async_ = nullptr;
@@ -215,8 +226,11 @@ class DaemonCore {
   WheelSpeeds wheels_ = WheelSpeeds::Zero();
   WheelSpeeds last_cmd_ = WheelSpeeds::Zero();
   bool last_sent_run_ = false;  // last_cmd_ was a RUN command: the next one is rate-limited
-  // join nearest: reference positions every kJoinStep_s along the trajectory (built once).
+  // Reference positions every kJoinStep_s along the trajectory (built once): join and rejoin.
   std::vector<Eigen::Vector2d> join_table_;
+  std::vector<double> join_arc_m_;  // path length from the start to each join_table_ entry
+  // The trajectory clock's rate after a recovery (1 but while it ramps) and its growth per second.
+  double clock_rate_ = 1.0, clock_rate_per_s_ = 0.0;
   double last_cycle_s_ = 0.0;
   bool first_cycle_ = true;
   double traj_t_ = 0.0;

@@ -30,6 +30,8 @@ struct FaultRun {
   long rate_pairs = 0;
   bool below_u_min = false;      // a RUN-state command outside [floor, u_max] (u_min but at a stop)
   std::vector<double> error_m;   // true position against the command's reference, RUN cycles
+  double max_error_after_recovery_m = 0.0;  // ... its largest from the recovered RUN on
+  double error_5s_after_recovery_m = -1.0;  // ... 5 s after it (-1: the run ended before)
 };
 
 class ClockTest : public ::testing::Test {
@@ -52,7 +54,7 @@ class ClockTest : public ::testing::Test {
     Plant plant(cfg_.plant, traj_->sample(0.0).pose);
     FaultRun out;
     uint32_t seq = 0, pose_seq = 0;
-    double started_at = -1.0;
+    double started_at = -1.0, recovered_at = -1.0;
     bool have_prev = false;
     WheelSpeeds prev = WheelSpeeds::Zero();
     for (long k = 0;; ++k) {
@@ -93,14 +95,22 @@ class ClockTest : public ::testing::Test {
       } else {
         have_prev = false;
       }
+      if (r.mode_changed && std::string(r.change.reason) == "recovered") recovered_at = now;
       if (r.state == State::kRun) {
         const Pose ref = traj_->sample(r.trajectory_time_s).pose;
-        out.error_m.push_back(std::hypot(plant.true_pose()(0) - ref(0), plant.true_pose()(1) - ref(1)));
+        const double e = std::hypot(plant.true_pose()(0) - ref(0), plant.true_pose()(1) - ref(1));
+        out.error_m.push_back(e);
+        if (recovered_at >= 0.0) {
+          out.max_error_after_recovery_m = std::max(out.max_error_after_recovery_m, e);
+          if (out.error_5s_after_recovery_m < 0.0 && now - recovered_at >= 5.0)
+            out.error_5s_after_recovery_m = e;
+        }
       }
       plant.set_command(wire_mode(r.state) == protocol::CommandMode::kRun ? r.command : WheelSpeeds::Zero());
       plant.step();
     }
     lag_after_s_ = core.counters().schedule_lag_s;
+    counters_ = core.counters();
     final_state_ = core.state();
     gate_reason_ = core.counters().gate_last_reason;
     changes_ = core.mode_changes();
@@ -126,6 +136,7 @@ class ClockTest : public ::testing::Test {
   SafetyParams safety_;
   std::unique_ptr<Trajectory> traj_;
   double lag_after_s_ = 0.0;
+  CoreCounters counters_;
   State final_state_ = State::kWaitData;
   const char* gate_reason_ = nullptr;
   std::vector<ModeChange> changes_;
@@ -134,19 +145,32 @@ class ClockTest : public ::testing::Test {
 // A 0.5 s wheel-speed fault at cruise speed: predict, DECEL, STOP, recovery after
 // recovery_hold_s of fresh data, RUN again.
 TEST_F(ClockTest, PauseFallsBehindTheScheduleByThePausedTime) {
-  const FaultRun r = run(RecoveryClock::kPause, 3.0, 0.5, 4.0);
+  const FaultRun r = run(RecoveryClock::kPause, 3.0, 0.5, 7.0);
   ASSERT_TRUE(recovered());
   EXPECT_EQ(final_state_, State::kRun);
   const double paused = paused_s();
   // The fault (0.5 s) less the predicted 50 ms, plus the recovery hold: the trajectory clock
-  // stood still that long, so the lag grew by exactly that (to rounding of the period sums).
+  // stood still that long.
   EXPECT_GE(paused, 0.5 - safety_.wheel_predict_s + safety_.recovery_hold_s - 2 * kPeriod);
-  // Also lost: the cycle that entered DECEL and the recovery's start-up solve cycle.
-  EXPECT_NEAR(lag_after_s_ - r.lag_before_s, paused + 2 * kPeriod, 1e-6);
+  // The lag grew by that, the cycle that entered DECEL and the recovery's start-up solve cycle,
+  // and what the clock's ramp from rest cost, less what the rejoin beside the platform gained
+  // (to the ramp's discretisation: a period's worth).
+  EXPECT_EQ(counters_.clock_ramps, 1);
+  EXPECT_GT(counters_.clock_ramp_lost_s, 0.5);
+  EXPECT_GE(counters_.rejoin_advance_s, 0.0);
+  EXPECT_NEAR(lag_after_s_ - r.lag_before_s,
+              paused + 2 * kPeriod + counters_.clock_ramp_lost_s - counters_.rejoin_advance_s,
+              2 * kPeriod);
   EXPECT_GE(lag_after_s_, 0.5);
   EXPECT_LE(r.max_rate_excess, 1e-9) << "over " << r.rate_pairs << " pairs";
   EXPECT_GT(r.rate_pairs, 5000);
   EXPECT_FALSE(r.below_u_min);
+  // The transient is bounded: the reference resumes beside the platform, its clock ramping from
+  // the platform's speed (docs/safety.md, "Recovery and the trajectory clock"; measured 3.5 cm
+  // at most and 2.3 cm 5 s after the recovery: the STOP restarts the estimator, slip included).
+  EXPECT_LE(r.max_error_after_recovery_m, 0.05);
+  EXPECT_GE(r.error_5s_after_recovery_m, 0.0);
+  EXPECT_LE(r.error_5s_after_recovery_m, 0.03);
 }
 
 TEST_F(ClockTest, CatchUpKeepsTheScheduleAndCatchesUpWithinTheBounds) {

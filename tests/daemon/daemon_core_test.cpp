@@ -483,15 +483,26 @@ class GateTest : public CoreTest {
   }
   // Sensors of a platform standing (or driving) at the reference time t, offset in x.
   CycleResult step_at(double t_ref, double dx_m, double period_s, bool wheels = true,
-                      double dheading_rad = 0.0) {
+                      double dheading_rad = 0.0, double dy_m = 0.0) {
     const ReferenceSample ref = traj_->sample(t_ref);
     const WheelSpeeds u = Model(cfg_.platform).wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
     if (wheels) core_->on_wheels(now_, {u(1), u(0), u(0), u(1)}, wheel_seq_++);
     if (pose_phase_++ % 5 == 0)
-      core_->on_pose(now_, now_, ref.pose + Pose(dx_m, 0.0, dheading_rad), pose_seq_++);
+      core_->on_pose(now_, now_, ref.pose + Pose(dx_m, dy_m, dheading_rad), pose_seq_++);
     const CycleResult r = core_->cycle(now_);
     now_ += period_s;
     return r;
+  }
+  // A fresh core at kRate, started on the reference, 100 cycles of RUN, then STOP by 10 cycles
+  // without wheel speeds; *t_stop is the trajectory time it stopped at.
+  void stop_after_a_start(double* t_stop) {
+    remake(kRate);
+    for (int i = 0; i < 20 && core_->state() != State::kRun; ++i) step_at(0.0, 0.0, kDt);
+    ASSERT_EQ(core_->state(), State::kRun);
+    for (int i = 0; i < 100; ++i) step_at(core_->trajectory_time_s(), 0.0, kDt);
+    for (int i = 0; i < 10; ++i) step_at(core_->trajectory_time_s(), 0.0, kDt, /*wheels=*/false);
+    ASSERT_EQ(core_->state(), State::kStop);
+    *t_stop = core_->trajectory_time_s();
   }
   // 1 kHz with wheel_predict_s 10 ms and wheel_timeout_s 40 ms (a DECEL window of 30 ms): n
   // cycles on the reference from the start, in RUN at the end.
@@ -688,17 +699,13 @@ TEST_F(GateTest, LateWheelSpeedDecelPausesTheTrajectoryTime) {
 // The start gate applies to every recovery from STOP (docs/safety.md, "Start gate"): a platform
 // moved 2 m while stopped stays in STOP with fresh data, and RUNs when it is back.
 TEST_F(GateTest, RecoveryAwayFromTheReferenceHolds) {
-  remake(kRate);
-  for (int i = 0; i < 20 && core_->state() != State::kRun; ++i) step_at(0.0, 0.0, kDt);
-  ASSERT_EQ(core_->state(), State::kRun);
-  for (int i = 0; i < 100; ++i) step_at(core_->trajectory_time_s(), 0.0, kDt);
-  for (int i = 0; i < 10; ++i) step_at(core_->trajectory_time_s(), 0.0, kDt, /*wheels=*/false);
-  ASSERT_EQ(core_->state(), State::kStop);
-  const double t_stop = core_->trajectory_time_s();
-  // Fresh data for 10 x recovery_hold_s, the platform 2 m beside the reference.
+  double t_stop = 0.0;
+  ASSERT_NO_FATAL_FAILURE(stop_after_a_start(&t_stop));
+  // Fresh data for 10 x recovery_hold_s, the platform 2 m beside the reference (y: the circle
+  // leaves the origin along x; 2 m along the path ahead it would rejoin, docs/safety.md).
   const int n = static_cast<int>(10 * safety_.recovery_hold_s * kRate);
   for (int i = 0; i < n; ++i) {
-    const CycleResult r = step_at(t_stop, 2.0, kDt);
+    const CycleResult r = step_at(t_stop, 0.0, kDt, true, 0.0, 2.0);
     ASSERT_EQ(r.state, State::kStop) << "cycle " << i;
     EXPECT_EQ(r.command.norm(), 0.0);
   }
@@ -710,6 +717,38 @@ TEST_F(GateTest, RecoveryAwayFromTheReferenceHolds) {
   for (int i = 0; i < 400 && r.state != State::kRun; ++i) r = step_at(t_stop, 0.0, kDt);
   ASSERT_EQ(r.state, State::kRun);
   EXPECT_STREQ(r.change.reason, "recovered");
+}
+
+// A recovery on the pause clock rejoins the reference point nearest the platform within 2 m of
+// path ahead of the paused point (docs/safety.md, "Recovery and the trajectory clock"): a platform
+// that rolled on 0.8 m along the path joins beside itself, not 0.8 m behind (forward only it
+// would have to loop round to reach that); 3 m on it is beyond the search and the gate holds.
+TEST_F(GateTest, RecoveryRejoinsBesideThePlatformAheadOnThePath) {
+  for (double ahead_m : {0.8, 3.0}) {
+    double t_stop = 0.0;
+    ASSERT_NO_FATAL_FAILURE(stop_after_a_start(&t_stop));
+    // The reference time ahead_m further along the path (the circle leaves at speed).
+    double t_ahead = t_stop, walked = 0.0;
+    for (Vec2 last = traj_->sample(t_stop).pose.head<2>(); walked < ahead_m; t_ahead += 1e-3) {
+      const Vec2 q = traj_->sample(t_ahead).pose.head<2>();
+      walked += (q - last).norm();
+      last = q;
+    }
+    CycleResult r;
+    const int n = static_cast<int>(10 * safety_.recovery_hold_s * kRate);
+    for (int i = 0; i < n && r.state != State::kRun; ++i) r = step_at(t_ahead, 0.0, kDt);
+    if (ahead_m < 2.0) {
+      ASSERT_EQ(r.state, State::kRun) << ahead_m;
+      EXPECT_STREQ(r.change.reason, "recovered");
+      // Beside the platform, within the odometry's drift between the fixes (the fed wheel
+      // speeds are the reference's, 0.25 m/s: 0.2 s of trajectory time is 5 cm).
+      EXPECT_NEAR(core_->trajectory_time_s(), t_ahead, 0.2) << "rejoined beside the platform";
+      EXPECT_GT(core_->trajectory_time_s(), t_stop + 0.5 * (t_ahead - t_stop));
+    } else {
+      EXPECT_EQ(r.state, State::kStop) << ahead_m;
+      EXPECT_STREQ(core_->counters().gate_last_reason, "start_position_error");
+    }
+  }
 }
 
 // Late wheel speeds are replaced by the plan's prediction, the last sent command (docs/safety.md,

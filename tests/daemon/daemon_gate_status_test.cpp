@@ -58,15 +58,16 @@ class GateStatusTest : public ::testing::Test {
     ASSERT_TRUE(core_->ok(&err)) << err;
   }
   // One cycle with perfect sensors: the platform at the reference pose of trajectory time t_ref
-  // moved by dx_m along x and turned by dheading_rad, its wheels at the reference's speeds
-  // (none when !wheels); a pose every 5th cycle.
-  CycleResult cycle(double t_ref, double dx_m, double dheading_rad, bool wheels = true) {
+  // moved by dx_m along x (dy_m along y) and turned by dheading_rad, its wheels at the
+  // reference's speeds (none when !wheels); a pose every 5th cycle.
+  CycleResult cycle(double t_ref, double dx_m, double dheading_rad, bool wheels = true,
+                    double dy_m = 0.0) {
     const ReferenceSample ref = traj_->sample(t_ref);
     if (wheels) {
       const WheelSpeeds u = Model(cfg_.platform).wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
       core_->on_wheels(now_, {u(1), u(0), u(0), u(1)}, wheel_seq_++);
     }
-    if (n_++ % 5 == 0) core_->on_pose(now_, now_, ref.pose + Pose(dx_m, 0.0, dheading_rad), pose_seq_++);
+    if (n_++ % 5 == 0) core_->on_pose(now_, now_, ref.pose + Pose(dx_m, dy_m, dheading_rad), pose_seq_++);
     const CycleResult r = core_->cycle(now_);
     now_ += kDt;
     return r;
@@ -181,14 +182,17 @@ TEST_F(GateStatusTest, RecoveryAwayFromTheReferenceIsShownInStop) {
   for (int i = 0; i < 10; ++i) cycle(core_->trajectory_time_s(), 0.0, 0.0, /*wheels=*/false);
   ASSERT_EQ(core_->state(), State::kStop);
   const double t_stop = core_->trajectory_time_s();
-  const double dx = 2.0;
+  // 2 m beside the path (y; the circle leaves the origin along x): a recovery rejoins the
+  // nearest point of the path ahead (docs/safety.md), 2 m along it would be on the path.
+  const double dy = 2.0;
   // 10 x recovery_hold_s: the estimator first rejects the fixes 2 m from its estimate as
   // outliers (the pose is stale meanwhile, no gate is evaluated), then restarts on them.
   const int n = static_cast<int>(10 * safety_.recovery_hold_s * kRate);
-  for (int i = 0; i < n; ++i) ASSERT_EQ(cycle(t_stop, dx, 0.0).state, State::kStop) << i;
+  for (int i = 0; i < n; ++i)
+    ASSERT_EQ(cycle(t_stop, 0.0, 0.0, true, dy).state, State::kStop) << i;
   // The estimate runs on odometry between the fixes (the reference's wheel speeds at t_stop):
   // measured 2.039 m in daemon_core_test's RecoveryAwayFromTheReferenceHolds; 0.1 m allows 2.5x.
-  expect_held("STOP", "start_position_error", "m", dx, 0.1, safety_.start.max_position_error_m,
+  expect_held("STOP", "start_position_error", "m", dy, 0.1, safety_.start.max_position_error_m,
               -1.0);
   CycleResult r;
   for (int i = 0; i < 400 && r.state != State::kRun; ++i) r = cycle(t_stop, 0.0, 0.0);
