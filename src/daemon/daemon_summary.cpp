@@ -113,6 +113,9 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.off_path_trips = cc.off_path_trips;
   s.off_path_error_m = cc.off_path_error_m;
   s.off_path_heading_error_rad = cc.off_path_heading_error_rad;
+  s.clock_ramps = cc.clock_ramps;
+  s.clock_ramp_lost_s = cc.clock_ramp_lost_s;
+  s.rejoin_advance_s = cc.rejoin_advance_s;
   s.gate = gate_summary(core);
   s.final_state = to_string(core.state());
   s.exit_reason = stop_signal() ? "signal" : "duration";
@@ -213,6 +216,9 @@ Json to_json(const DaemonSummary& s) {
                          {"trips", s.off_path_trips},
                          {"trip_error_m", s.off_path_error_m},
                          {"trip_heading_error_rad", s.off_path_heading_error_rad}};
+  j["recovery"] = Json{{"clock_ramps", s.clock_ramps},
+                       {"clock_ramp_lost_s", s.clock_ramp_lost_s},
+                       {"rejoin_advance_s", s.rejoin_advance_s}};
   j["final_state"] = s.final_state;
   j["exit_reason"] = s.exit_reason;
   j["queue_dropped"] = s.queue_dropped;

@@ -81,6 +81,10 @@ struct DaemonSummary {
   double path_error_max_m = 0.0, path_heading_error_max_rad = 0.0;
   long off_path_trips = 0;
   double off_path_error_m = 0.0, off_path_heading_error_rad = 0.0;
+  // Recoveries' rejoin and clock ramp (CoreCounters; docs/safety.md, "Recovery and the
+  // trajectory clock").
+  long clock_ramps = 0;
+  double clock_ramp_lost_s = 0.0, rejoin_advance_s = 0.0;
   GateSummary gate;
   std::string final_state;
   std::string exit_reason;  // "signal" or "duration"
