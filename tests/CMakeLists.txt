@@ -62,7 +62,13 @@ function(skid_daemon_gtest src)
   endif()
   target_compile_definitions(${name} PRIVATE SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       SKID_BINARY_DIR="${PROJECT_BINARY_DIR}" SKID_WITH_IPOPT=$<BOOL:${SKID_WITH_IPOPT}>)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon)
+  # The daemon's core in closed loop with the simulated plant (*_closedloop_test) runs whole
+  # trajectories: labelled closedloop too, so the sanitizer and no-Ipopt runs leave it out.
+  set(labels daemon)
+  if(name MATCHES "_closedloop_test$")
+    list(APPEND labels closedloop)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
 endfunction()
 
 # A test group that cannot be built in this configuration is never silently missing: it is
