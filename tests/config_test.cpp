@@ -17,6 +17,7 @@
 #include <type_traits>
 #include <vector>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -696,6 +697,40 @@ TEST(Config, UnknownKeysNameTheFullKey) {
             "unknown key 'trajectory.circle.radius_m'");
   EXPECT_TRUE(contains(apply_error("simulator: {pose_prt: 1}"), "'simulator.pose_prt'"));
   EXPECT_EQ(apply_error("ocp:\n  horizon: 30\n  horizon: 40\n"), "duplicate key 'ocp.horizon'");
+}
+
+// Every section rejects a key it does not know, naming its full path: the sections are the
+// mappings of the shipped files (which list every key: ConfigKeys.*) and every prefix of a field's
+// path, so a new section is covered without a new case. A mapping that is one field (a map of
+// free names: solver.ipopt.options) is a value, not a section.
+TEST(Config, EverySectionRejectsAnUnknownKey) {
+  const std::set<std::string> leaves = field_keys();
+  std::set<std::string> sections = {""};
+  std::function<void(const YAML::Node&, const std::string&)> walk = [&](const YAML::Node& n,
+                                                                        const std::string& path) {
+    sections.insert(path);
+    for (const auto& kv : n) {
+      const std::string key = (path.empty() ? "" : path + ".") + kv.first.as<std::string>();
+      if (kv.second.IsMap() && !leaves.count(key)) walk(kv.second, key);
+    }
+  };
+  walk(YAML::LoadFile(kSource + "/config/skid-nmpcd.yaml"), "");
+  walk(YAML::LoadFile(kSource + "/config/skid-sim.yaml"), "");
+  for (const std::string& key : leaves)
+    for (std::size_t dot = key.find('.'); dot != std::string::npos; dot = key.find('.', dot + 1))
+      sections.insert(key.substr(0, dot));
+  EXPECT_GT(sections.size(), 20u);  // the root, 10 top-level sections and their subsections
+  const std::string unknown = "zz_not_a_key";  // far from every key: no "did you mean"
+  for (const std::string& section : sections) {
+    // section "a.b" -> "a: {b: {zz_not_a_key: 1}}"
+    std::string yaml = unknown + ": 1";
+    std::vector<std::string> parts;
+    std::istringstream names(section);
+    for (std::string part; std::getline(names, part, '.');) parts.push_back(part);
+    for (auto it = parts.rbegin(); it != parts.rend(); ++it) yaml = *it + ": {" + yaml + "}";
+    const std::string path = section.empty() ? unknown : section + "." + unknown;
+    EXPECT_EQ(apply_error(yaml), "unknown key '" + path + "'") << yaml;
+  }
 }
 
 // Keys that moved into solver.rti / solver.ipopt name their new place.

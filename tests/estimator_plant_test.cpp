@@ -177,6 +177,54 @@ TEST(EstimatorOnPlant, AdaptationRecoversTheSlipOfAMismatchedPlant) {
   }
 }
 
+// Each slip state the filter keeps bounded (SlipLimits, docs/estimation.md) on a plant beyond
+// one of its bounds: every estimate it reports (the state, filter_slip(), model_slip()) stays
+// inside every bound at every wheel sample, and the pushed one reaches its bound (the plant is
+// beyond it, the clamp holds it there). The ICR expansion's lower bound 0.8 is below any plant
+// (PlantParams: >= 1), so no plant pushes it.
+TEST(EstimatorOnPlant, EveryEstimateStaysInsideItsBoundsOnPlantsBeyondThem) {
+  struct Bound { const char* name; int state; double lo, hi; double ModelSlip::*field; };
+  const Bound bounds[] = {
+      {"radius scale", 3, SlipLimits::kRadiusScaleMin, SlipLimits::kRadiusScaleMax, &ModelSlip::radius_scale},
+      {"ICR expansion", 4, SlipLimits::kIcrMin, SlipLimits::kIcrMax, &ModelSlip::icr_expansion},
+      {"lateral slip", 5, SlipLimits::kLateralMin, SlipLimits::kLateralMax, &ModelSlip::lateral_slip_gain},
+  };
+  struct Case { const char* name; int pushed; bool upper; void (*beyond)(PlantParams*); };
+  const Case cases[] = {
+      {"wheel radius 0.625 m", 0, true, [](PlantParams* p) { p->wheel_radius_m = 0.625; }},  // sv 1.24
+      {"wheel radius 0.375 m", 0, false, [](PlantParams* p) { p->wheel_radius_m = 0.375; }},  // sv 0.74
+      {"ICR expansion 3.0", 1, true, [](PlantParams* p) { p->icr_expansion = 3.0; }},
+      {"lateral slip 0.6", 2, true, [](PlantParams* p) { p->lateral_slip_gain = 0.6; }},
+      {"lateral slip -0.3", 2, false, [](PlantParams* p) { p->lateral_slip_gain = -0.3; }},
+  };
+  for (const Case& c : cases) {
+    PlantParams pp;
+    c.beyond(&pp);
+    Plant plant(pp, Pose(0.0, 0.0, 0.3));
+    Estimator est{PlatformParams(), EstimatorParams()};
+    double closest = 1e9;  // of the pushed estimate (state) to its bound, over the run
+    long outside = 0;
+    for (int k = 0; k < 60000; ++k) {  // 60 s
+      StepCurving(&plant, &est);
+      const ModelSlip filter = est.filter_slip(), model = est.model_slip();
+      for (const Bound& b : bounds) {
+        for (const double v : {est.state()[b.state], filter.*b.field, model.*b.field}) {
+          if (!(v >= b.lo && v <= b.hi)) {
+            if (outside++ < 5) ADD_FAILURE() << c.name << ": " << b.name << " " << v << " outside ["
+                                             << b.lo << ", " << b.hi << "] at " << plant.time_s() << " s";
+          }
+        }
+      }
+      const Bound& p = bounds[c.pushed];
+      closest = std::min(closest, std::abs(est.state()[p.state] - (c.upper ? p.hi : p.lo)));
+    }
+    std::printf("[measured] %s: %s estimate within %.2e of its bound; %ld samples outside\n",
+                c.name, bounds[c.pushed].name, closest, outside);
+    EXPECT_EQ(outside, 0) << c.name;
+    EXPECT_LT(closest, 1e-9) << c.name << ": the plant does not push the estimate to its bound";
+  }
+}
+
 TEST(EstimatorOnPlant, AdaptOffKeepsTheNominalModel) {
   const Adapted a = AdaptOnMismatchedPlant(false, 1);
   EXPECT_EQ(a.model, ModelSlip());

@@ -324,25 +324,34 @@ enum class Fmt { kCsv, kCsvAlpha, kTum };
 
 // Writes `truth` sampled every dt_s over its duration; TUM gets a large time offset and a yaw
 // quaternion, the alpha CSV gets alpha wrapped to (-pi, pi] (the loader must unwrap it).
-std::string write_sampled(const Trajectory& truth, double dt_s, Fmt fmt, const std::string& name) {
-  std::ostringstream o;
+constexpr Fmt kFormats[] = {Fmt::kCsv, Fmt::kCsvAlpha, Fmt::kTum};
+
+// A file's header, then one row per pose in the format.
+void write_header(Fmt fmt, std::ostream& o) {
   o << std::setprecision(17);
   if (fmt == Fmt::kCsv) o << "t,x,y\n";
   if (fmt == Fmt::kCsvAlpha) o << "# a comment before the header\nt,x,y,alpha\n";
   if (fmt == Fmt::kTum) o << "# timestamp tx ty tz qx qy qz qw\n";
+}
+void write_row(Fmt fmt, double t, const Pose& p, std::ostream& o) {
+  if (fmt == Fmt::kTum) {
+    o << t << " " << p(0) << " " << p(1) << " 0.3 0 0 " << std::sin(0.5 * p(2)) << " "
+      << std::cos(0.5 * p(2)) << "\n";
+  } else {
+    o << t << "," << p(0) << "," << p(1);
+    if (fmt == Fmt::kCsvAlpha) o << "," << wrap_angle(p(2));
+    o << "\n";
+  }
+}
+
+std::string write_sampled(const Trajectory& truth, double dt_s, Fmt fmt, const std::string& name) {
+  std::ostringstream o;
+  write_header(fmt, o);
   const double t_offset = fmt == Fmt::kTum ? 1.7e9 : 5.0;  // loader shifts to t = 0
   const int n = static_cast<int>(std::round(truth.duration_s() / dt_s));
   for (int i = 0; i <= n; ++i) {
     const double t = i * truth.duration_s() / n;
-    const Pose p = truth.sample(t).pose;
-    if (fmt == Fmt::kTum) {
-      o << t + t_offset << " " << p(0) << " " << p(1) << " 0.3 0 0 " << std::sin(0.5 * p(2)) << " "
-        << std::cos(0.5 * p(2)) << "\n";
-    } else {
-      o << t + t_offset << "," << p(0) << "," << p(1);
-      if (fmt == Fmt::kCsvAlpha) o << "," << wrap_angle(p(2));
-      o << "\n";
-    }
+    write_row(fmt, t + t_offset, truth.sample(t).pose, o);
   }
   return write_file(name, o.str());
 }
@@ -586,6 +595,30 @@ TEST(TrajectoryFile, ErrorsNameFileAndLine) {
   // A directory is not a file either.
   EXPECT_EQ(load_trajectory_file(::testing::TempDir(), &err), nullptr);
   EXPECT_NE(err.find(::testing::TempDir()), std::string::npos) << err;
+}
+
+// Every format rejects a time that does not strictly increase, equal or backwards, on the row
+// that has it: "times must strictly increase" (load_trajectory_file in every format).
+TEST(TrajectoryFile, EveryFormatRejectsNonIncreasingTime) {
+  for (const Fmt fmt : kFormats) {
+    for (const double t2 : {1.0, 0.5}) {  // after 0, 1: equal, then backwards
+      std::ostringstream header, o;
+      write_header(fmt, header);
+      const std::string head = header.str();
+      o << head << std::setprecision(17);
+      const double times[] = {0.0, 1.0, t2, 3.0, 4.0};
+      for (int i = 0; i < 5; ++i) write_row(fmt, times[i], Pose(i, 0.1 * i, 0.2 * i), o);
+      const std::string path = write_file("order.traj", o.str());
+      const long header_lines = std::count(head.begin(), head.end(), '\n');
+      std::string err;
+      EXPECT_EQ(load_trajectory_file(path, &err), nullptr) << static_cast<int>(fmt) << " t " << t2;
+      std::ostringstream want;
+      want << path << ":" << header_lines + 3 << ": time " << t2 << " does not increase";
+      EXPECT_NE(err.find(want.str()), std::string::npos)
+          << static_cast<int>(fmt) << ": got '" << err << "', want '" << want.str() << "'";
+      std::remove(path.c_str());
+    }
+  }
 }
 
 TEST(TrajectoryFile, CrlfAndWhitespaceAccepted) {

@@ -223,14 +223,21 @@ int run_replay_tool(const std::string& pcap, const std::string& flags, std::stri
 // matched by its input pair and agrees exactly (same code, same inputs); a perturbed one shows
 // up as the max difference, a second command of a pair is not compared, an unknown pair is
 // unmatched, and the tool's threshold check fails on the perturbation.
-TEST(Replay, RecordedCommandsAreMatchedByTheirInputs) {
-  const std::string plain = tmp_path("replay_plain.pcap");
+// The commands the replay computes for the 2 s capture without recorded ones (written to `plain`).
+std::vector<protocol::WheelCommandMessage> replayed_commands(const std::string& plain, ReplayResult* r0) {
   const std::vector<protocol::WheelCommandMessage> none;
   write_capture(plain, 2.0, &none);
   std::vector<protocol::WheelCommandMessage> cmds;
   ReplayOptions o;
   o.commands = &cmds;
-  const ReplayResult r0 = replay_pcap(plain, replay_config(), o);
+  *r0 = replay_pcap(plain, replay_config(), o);
+  return cmds;
+}
+
+TEST(Replay, RecordedCommandsAreMatchedByTheirInputs) {
+  const std::string plain = tmp_path("replay_plain.pcap");
+  ReplayResult r0;
+  const std::vector<protocol::WheelCommandMessage> cmds = replayed_commands(plain, &r0);
   ASSERT_TRUE(r0.error.empty()) << r0.error;
   ASSERT_EQ(static_cast<long>(cmds.size()), r0.cycles);
   EXPECT_EQ(r0.command_match.matched, 0);
@@ -312,6 +319,53 @@ TEST(Replay, RecordedCommandsAreMatchedByTheirInputs) {
   out.clear();
   EXPECT_EQ(tool(plain, "--max-command-diff-rad-s 1", &out), kExitSoftware) << out;  // nothing to compare
   EXPECT_NE(out.find("no recorded command matched"), std::string::npos) << out;
+}
+
+// Every field the comparison reads (docs/daemon.md, "skid-replay"), perturbed in one RUN command
+// in turn: each shows up in its own figure and in no other, so a comparison that reads one field
+// twice or skips one fails here. The speeds are compared as |replayed - recorded| per side, the
+// mode as a mismatch, the input pair (pose_sequence, wheel_sequence) is the key: a changed one is
+// unmatched. The trajectory time is not compared (the same inputs at the same time give it).
+TEST(Replay, EveryComparedFieldIsReportedWhenPerturbed) {
+  const std::string plain = tmp_path("replay_fields_plain.pcap");
+  ReplayResult r0;
+  const std::vector<protocol::WheelCommandMessage> cmds = replayed_commands(plain, &r0);
+  ASSERT_TRUE(r0.error.empty()) << r0.error;
+  std::size_t i = cmds.size() / 2;
+  while (i < cmds.size() && cmds[i].mode != protocol::CommandMode::kRun) ++i;
+  ASSERT_LT(i, cmds.size());
+  constexpr double kOff = 0.01;  // rad/s
+  struct Field {
+    const char* name;
+    std::function<void(protocol::WheelCommandMessage*)> perturb;
+    // What the comparison reports: speed differences per side, mode mismatches, unmatched.
+    double right, left;
+    long mode_mismatches, unmatched;
+  };
+  const std::vector<Field> fields = {
+      {"right_rad_s", [](auto* m) { m->right_rad_s += kOff; }, kOff, 0.0, 0, 0},
+      {"left_rad_s", [](auto* m) { m->left_rad_s -= kOff; }, 0.0, kOff, 0, 0},
+      {"mode HOLD", [](auto* m) { m->mode = protocol::CommandMode::kHold; }, 0.0, 0.0, 1, 0},
+      {"mode STOP", [](auto* m) { m->mode = protocol::CommandMode::kStop; }, 0.0, 0.0, 1, 0},
+      {"pose_sequence", [](auto* m) { m->pose_sequence += 1000000; }, 0.0, 0.0, 0, 1},
+      {"wheel_sequence", [](auto* m) { m->wheel_sequence += 1000000; }, 0.0, 0.0, 0, 1},
+  };
+  for (const Field& f : fields) {
+    std::vector<protocol::WheelCommandMessage> rec = cmds;
+    f.perturb(&rec[i]);
+    const std::string path = tmp_path("replay_field.pcap");
+    write_capture(path, 2.0, &rec);
+    const ReplayResult r = replay_pcap(path, replay_config(), ReplayOptions());
+    ASSERT_TRUE(r.error.empty()) << f.name << ": " << r.error;
+    const CommandComparison& c = r.command_match;
+    EXPECT_NEAR(c.max_right_rad_s, f.right, 1e-9) << f.name;
+    EXPECT_NEAR(c.max_left_rad_s, f.left, 1e-9) << f.name;
+    EXPECT_EQ(c.mode_mismatches, f.mode_mismatches) << f.name;
+    EXPECT_EQ(c.unmatched, f.unmatched) << f.name;
+    EXPECT_EQ(c.matched, static_cast<long>(cmds.size()) - f.unmatched) << f.name;
+    std::remove(path.c_str());
+  }
+  std::remove(plain.c_str());
 }
 
 // A capture clock that jumps a year forward after 1 s (an NTP step on the capturing host): the
