@@ -205,18 +205,38 @@ TEST(RoundTrip, RandomValuesAreBitExact) {
 
 // --- rejections -------------------------------------------------------------------------------
 
-TEST(Reject, EveryFlippedBitIsCaughtByTheCrcOrAnEarlierCheck) {
-  Buffer b{};
-  const std::size_t n = encode(sample_pose(), b.data(), b.size());
-  for (std::size_t byte = 0; byte < n; ++byte) {
-    for (int bit = 0; bit < 8; ++bit) {
-      Buffer c = b;
-      c[byte] ^= static_cast<std::uint8_t>(1u << bit);
-      PoseMessage out;
-      const RejectReason r = decode(c.data(), n, &out);
-      EXPECT_NE(r, RejectReason::kNone) << "byte " << byte << " bit " << bit;
-      if (byte >= 8) {
-        EXPECT_EQ(r, RejectReason::kBadCrc) << "byte " << byte << " bit " << bit;
+// Every message type, plain and signed: each flipped bit of a datagram sent with its CRC left as
+// it was is rejected, after the header's first 8 bytes (magic, version, type) by the CRC, and
+// the output is left untouched (docs/protocol.md, the CRC covers every byte before it).
+template <typename M> M sample();
+template <> PoseMessage sample<PoseMessage>() { return sample_pose(); }
+template <> WheelSpeedsMessage sample<WheelSpeedsMessage>() { return sample_wheels(); }
+template <> WheelCommandMessage sample<WheelCommandMessage>() { return sample_command(); }
+
+template <typename M>
+class EveryMessage : public ::testing::Test {};
+using MessageTypes = ::testing::Types<PoseMessage, WheelSpeedsMessage, WheelCommandMessage>;
+TYPED_TEST_SUITE(EveryMessage, MessageTypes);
+
+TYPED_TEST(EveryMessage, EveryFlippedBitIsCaughtByTheCrcOrAnEarlierCheck) {
+  const AuthKey key = test_key(5);
+  for (const AuthKey* k : {static_cast<const AuthKey*>(nullptr), &key}) {
+    Buffer b{};
+    const std::size_t n = encode(sample<TypeParam>(), b.data(), b.size(), k);
+    TypeParam out;
+    ASSERT_EQ(decode(b.data(), n, &out, Limits(), k), RejectReason::kNone);
+    for (std::size_t byte = 0; byte < n; ++byte) {
+      for (int bit = 0; bit < 8; ++bit) {
+        Buffer c = b;
+        c[byte] ^= static_cast<std::uint8_t>(1u << bit);
+        TypeParam untouched;
+        untouched.sequence = 555;
+        const RejectReason r = decode(c.data(), n, &untouched, Limits(), k);
+        EXPECT_NE(r, RejectReason::kNone) << "signed " << (k != nullptr) << " byte " << byte << " bit " << bit;
+        if (byte >= 8) {
+          EXPECT_EQ(r, RejectReason::kBadCrc) << "signed " << (k != nullptr) << " byte " << byte << " bit " << bit;
+        }
+        EXPECT_EQ(untouched.sequence, 555u);
       }
     }
   }

@@ -78,4 +78,67 @@ TEST(RtiObjective, ExactWhenConvergedPredictedInRealTimeSteps) {
               worst_defect_gap);
 }
 
+// The converged plan minimises the NLP's whole cost (MultipleShootingNlp::cost: the stages and
+// the terminal term, skid/ocp.hpp), a reference that needs no other solver: along every
+// control u_k (k >= 1) that no bound or rate constraint holds, the cost with the states
+// re-simulated from x_1 (the plan stays continuous) has zero slope. A backend that optimises
+// another cost (a dropped or mis-weighted term) converges to a plan with a slope there.
+TEST(RtiObjective, ConvergedPlanIsStationaryForTheWholeCost) {
+  Model model{PlatformParams{}};
+  OcpParams ocp;
+  SolverParams sp;
+  std::string err;
+  auto rti = make_rti_solver(model, ocp, sp, &err);
+  ASSERT_TRUE(rti) << err;
+  MultipleShootingNlp nlp(model, ocp);
+  const int nz = nlp.num_variables(), ng = nlp.num_constraints();
+  std::vector<double> z(nz), z_lo(nz), z_hi(nz), g(ng), g_lo(ng), g_hi(ng);
+  // The cost of plan p's controls, its states re-simulated from x_1 (multiple shooting's
+  // continuity holds exactly).
+  auto cost = [&](Plan p) {
+    for (int k = 1; k < ocp.horizon; ++k) p.x[k + 1] = model.step(ocp.integrator, p.x[k], p.u[k], ocp.stage_dt_s);
+    nlp.plan_to_z(p, z.data());
+    return nlp.cost(z.data());
+  };
+  std::mt19937 rng(11);
+  constexpr double kH = 1e-5;      // central-difference step [rad/s]
+  constexpr double kMargin = 1e-3; // a control this far inside its bounds (and rates) is free
+  double worst = 0.0;
+  int free_controls = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    const OcpInput in = test::random_arc_input(model, ocp, &rng);
+    ASSERT_EQ(rti->solve(in, true).status, SolveStatus::kConverged) << trial;
+    const Plan plan = rti->plan();
+    nlp.set_input(in);
+    nlp.bounds(z_lo.data(), z_hi.data(), g_lo.data(), g_hi.data());
+    nlp.plan_to_z(plan, z.data());
+    nlp.constraints(z.data(), g.data());
+    const double j0 = cost(plan);
+    auto inside = [&](double v, double lo, double hi, double m) { return v > lo + m && v < hi - m; };
+    for (int k = 1; k < ocp.horizon; ++k) {
+      for (int i = 0; i < 2; ++i) {
+        const int zi = MultipleShootingNlp::u_index(k) + i;
+        bool free = inside(z[zi], z_lo[zi], z_hi[zi], kMargin);
+        for (const int rk : {k - 1, k}) {  // the rates into and out of u_k
+          if (rk >= ocp.horizon - 1) continue;
+          const int gi = nlp.rate_row(rk) + i;
+          free = free && inside(g[gi], g_lo[gi], g_hi[gi], kMargin / ocp.stage_dt_s);
+        }
+        if (!free) continue;
+        Plan up = plan, down = plan;
+        up.u[k](i) += kH;
+        down.u[k](i) -= kH;
+        const double slope = (cost(up) - cost(down)) / (2.0 * kH);
+        worst = std::max(worst, std::abs(slope) / (1.0 + j0));
+        ++free_controls;
+      }
+    }
+  }
+  std::printf("[measured] %d free controls, worst slope of the whole cost %.3g (relative)\n",
+              free_controls, worst);
+  EXPECT_GT(free_controls, 50);  // measured 74 of 290: most controls sit on a bound or rate
+  // Measured: SLOPE_MEASURED (converged to tol 1e-6); with the terminal term dropped FAULT_SLOPE.
+  EXPECT_LT(worst, 1e-3);
+}
+
 }  // namespace

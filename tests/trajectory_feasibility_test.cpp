@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "skid/feasibility.hpp"
+#include "skid/names.hpp"
 #include "tight_turns.hpp"
 
 namespace skid {
@@ -85,6 +86,32 @@ TEST(Feasibility, PolicyWarnGoesOnRejectFailsNamingTheKey) {
   first.pop_back();
   EXPECT_NE(err.find(first + " (and " + std::to_string(rep.violations.size() - 1) + " more)"),
             std::string::npos) << err;
+  std::remove(file.path.c_str());
+}
+
+// Every policy of trajectory.feasibility where a run gets its reference (make_reference, as
+// skid-nmpcd and skid-eval do): only reject refuses the tight turns, naming the key; warn and
+// rescale go on with the report; a reference within the bounds passes every policy.
+TEST(Feasibility, EveryPolicyWhereARunGetsItsReference) {
+  const TightTurns file = write_tight_turns();
+  for (const auto& entry : EnumNames<FeasibilityPolicy>::kTable) {
+    for (const bool tight : {true, false}) {
+      TrajectoryConfig tc;
+      tc.name = tight ? file.path : "lemniscate";
+      tc.feasibility = entry.value;
+      ReferencePrep prep;
+      std::string err;
+      const std::unique_ptr<Trajectory> t = make_reference(PlatformParams{}, OcpParams{}, tc, &prep, &err);
+      const bool refuse = tight && entry.value == FeasibilityPolicy::kReject;
+      EXPECT_EQ(t == nullptr, refuse) << entry.name << " on " << tc.name << ": " << err;
+      if (refuse) {
+        EXPECT_EQ(err.rfind("trajectory.feasibility: reject: '" + file.path + "'", 0), 0u) << err;
+      } else if (t) {
+        // Forward only, the tight turns stay below u_min under rescale too: reported either way.
+        EXPECT_EQ(prep.feasibility.feasible(), !tight) << entry.name;
+      }
+    }
+  }
   std::remove(file.path.c_str());
 }
 
