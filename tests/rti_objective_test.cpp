@@ -137,8 +137,9 @@ TEST(RtiObjective, ConvergedPlanIsStationaryForTheWholeCost) {
   std::printf("[measured] %d free controls, worst slope of the whole cost %.3g (relative)\n",
               free_controls, worst);
   EXPECT_GT(free_controls, 50);  // measured 74 of 290: most controls sit on a bound or rate
-  // Measured: SLOPE_MEASURED (converged to tol 1e-6); with the terminal term dropped FAULT_SLOPE.
-  EXPECT_LT(worst, 1e-3);
+  // Measured: 1.4e-7 (converged to tol 1e-6); 1.5e-2 with the terminal term dropped from the QP
+  // (the plan then minimises the stages' cost only). The bound sits between, 100x from each.
+  EXPECT_LT(worst, 1e-4);
 }
 
 }  // namespace
