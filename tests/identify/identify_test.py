@@ -25,6 +25,10 @@ CASES = {
                                  "drive_dead_zone_rad_s=0.08", "vslam_position_noise_m=0.02"]),
     # The default plant with its PI wheel loop: the drive fit sees the closed loop.
     "closed_loop": (3, []),
+    # A large lateral slip seen through precise fixes (docs/identification.md: it needs both to
+    # be identifiable): its value, sign included, is recovered, not only an interval around it.
+    "lateral": (4, OPEN_LOOP + ["lateral_slip_gain=0.4", "vslam_position_noise_m=0.002",
+                                "vslam_heading_noise_rad=0.0005"]),
 }
 
 
@@ -76,6 +80,10 @@ def main():
     # The lateral slip is weakly identifiable from 1 s windows of 1-2 cm fixes (CI +-0.1..0.4):
     # the truth must lie inside the tool's own 95 % interval.
     near("lateral_slip_gain", est["lateral_slip_gain"][1], "inside the 95 % interval")
+    if a.case == "lateral":
+        # Measured |error| 0.006 / 0.002 / 0.001 (seeds 4-6, interval +-0.02); bound 0.02 (3x).
+        # With the model's lateral speed of the wrong sign the fit gives -0.406.
+        near("lateral_slip_gain", 0.02, "0.02, 3x measured")
     if a.case == "closed_loop":
         # The PI loop (kp 2, ki 8) makes the response faster than the drive's 0.15 s: without
         # the integrator tau / (1 + kp) = 0.05 s; measured 0.028 s. Its dead-zone compensation
