@@ -2,9 +2,11 @@
 // every millisecond the plant steps, its wheel speeds and due VSLAM fixes go into the core as the
 // intake would hand them over, and the core's command goes back to the plant. Unlike skid-eval's
 // loop (src/sim.cpp) this is the code skid-nmpcd runs: the mode logic, the start gate, the rate
-// limit and the estimator's slip handed to the controller (docs/estimation.md, "Slip adaptation").
+// limit and the estimator's slip handed to the controller (docs/estimation.md, "Offset-free
+// tracking").
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
