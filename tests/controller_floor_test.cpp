@@ -115,6 +115,36 @@ TEST_P(FloorBackends, CommandPlanCarriesTheFloorsOfItsStages) {
   EXPECT_NEAR(plan.sample_floor(mid)(0), 0.5 * ocp.u_min(0), 1e-12);
 }
 
+// The window's feed-forward (the guess of a start-up solve, and its fallback when the solve
+// fails) is the inverse kinematics clamped to each stage's bounds, as feed_forward() says
+// (skid/controller.hpp): on a circle too fast for u_max, a start-up solve from a non-finite pose
+// (it fails: the guess stays the fallback plan) leaves every control after u_0 equal to
+// feed_forward() at its stage and inside [floor, u_max].
+TEST_P(FloorBackends, FeedForwardOfTheWindowIsInsideTheBounds) {
+  CircleParams cp;
+  cp.laps = 0.25;
+  cp.speed_mps = 0.6;  // 1.2 rad/s wheels on the straight-ish arc: beyond u_max 0.8
+  const std::unique_ptr<Trajectory> fast = make_circle(cp);
+  std::string err;
+  const std::unique_ptr<Controller> c = Controller::make(platform, ocp, sp, *fast, &err);
+  ASSERT_TRUE(c) << err;
+  ControllerInput in;
+  in.time_s = 0.5 * fast->duration_s();
+  in.pose = Pose(std::nan(""), 0.0, 0.0);
+  in.wheel_speeds = ocp.u_max;
+  EXPECT_FALSE(c->initialise(in).usable());
+  const Plan& p = c->fallback_plan();
+  int at_u_max = 0;
+  for (int k = 1; k < ocp.horizon; ++k) {
+    const double t_k = in.time_s + k * ocp.stage_dt_s;
+    EXPECT_EQ(p.u[k], c->feed_forward(t_k)) << "stage " << k;
+    EXPECT_TRUE((p.u[k].array() <= ocp.u_max.array()).all()) << "stage " << k << ": " << p.u[k].transpose();
+    EXPECT_TRUE((p.u[k].array() >= c->wheel_floor().at(t_k).array()).all()) << "stage " << k;
+    at_u_max += (p.u[k].array() == ocp.u_max.array()).any();
+  }
+  EXPECT_GT(at_u_max, 0);  // the reference is beyond u_max there: the clamp acts
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, FloorBackends, ::testing::ValuesIn(backends()),
                          [](const ::testing::TestParamInfo<SolverBackend>& i) {
                            return std::string(i.param == SolverBackend::kRti ? "rti" : "ipopt");
