@@ -157,6 +157,21 @@ TEST_F(PathGuard, TripsOnlyAfterThePersistenceTime) {
   EXPECT_LE(trip->time_s - start->time_s, safety_.path_error_persist_s + 2 * kPeriod);
 }
 
+// The heading alone trips it: a limit below the tracking's heading error, the position limit
+// as shipped (the position never reaches it).
+TEST_F(PathGuard, TripsOnTheHeadingAlone) {
+  CircleParams cp;
+  cp.laps = 0.15;
+  cp.ramp_s = 1.5;
+  const auto traj = make_circle(cp);
+  safety_.max_path_heading_error_rad = 1e-5;
+  const GuardRun g = run(*traj, 5.0);
+  const ModeChange* trip = find(g, State::kDecel, "off_path");
+  ASSERT_NE(trip, nullptr);
+  EXPECT_LT(trip->path_error_m, safety_.max_path_error_m);
+  EXPECT_GT(trip->path_heading_error_rad, safety_.max_path_heading_error_rad);
+}
+
 TEST(PathGuardConfig, LimitsBelowTheStartGateAreRefused) {
   SafetyParams p;
   std::string err;
