@@ -80,6 +80,8 @@ void Estimator::reset() {
   slip_out_ = nominal;
   fixes_older_than_history_ = fixes_used_ = fixes_rejected_ = gate_resets_ = 0;
   rejected_in_row_ = 0;
+  longest_gated_run_ = 0;
+  longest_gated_run_s_ = 0.0;
   last_chi2_ = 0.0;
   has_prev_fix_ = false;
 }
@@ -292,6 +294,8 @@ bool Estimator::add_pose(double capture_t_s, const Pose& pose) {
     remember_fix(tc, z, s.head<3>());  // the prior; replaced by the posterior if the fix is used
     if (gated) {
       ++fixes_rejected_;
+      longest_gated_run_ = std::max<long>(longest_gated_run_, rejected_in_row_ + 1);
+      longest_gated_run_s_ = std::max(longest_gated_run_s_, tc - fix_t_);
       if (++rejected_in_row_ < params_.max_rejected_in_row) return false;  // state unchanged
     }
     s_ = s;

@@ -120,6 +120,13 @@ class Estimator {
   long fixes_rejected() const { return fixes_rejected_; }
   // Restarts of the pose at a fix after max_rejected_in_row rejections in a row.
   long gate_resets() const { return gate_resets_; }
+  // The longest run of gated fixes in a row since construction or reset() (a gate restart ends
+  // a run too), and the longest time the gate kept the filter on odometry alone: the capture
+  // time of a gated fix minus that of the newest used fix before it. Consistent fixes are gated
+  // one in a thousand (gate_chi2), so long runs mean a biased or jumping VSLAM
+  // (docs/estimation.md).
+  long longest_gated_run() const { return longest_gated_run_; }
+  double longest_gated_run_s() const { return longest_gated_run_s_; }
   // Squared Mahalanobis distance of the last fix's innovation (gated or not).
   double last_innovation_chi2() const { return last_chi2_; }
   // The fix noise in use [position m, heading rad] (std): the configured values or, with
@@ -153,6 +160,8 @@ class Estimator {
   ModelSlip slip_out_;
   long fixes_older_than_history_ = 0, fixes_used_ = 0, fixes_rejected_ = 0, gate_resets_ = 0;
   int rejected_in_row_ = 0;
+  long longest_gated_run_ = 0;
+  double longest_gated_run_s_ = 0.0;
   double last_chi2_ = 0.0;
   Covariance P0_;             // initial covariance (slip prior; the pose part set at the first fix)
   Eigen::Matrix3d R_;         // fix measurement covariance in use

@@ -118,6 +118,7 @@ void ControlLoop::push_events(const CycleResult& r, int64_t t2, int64_t t3) {
     e.send_errno = io_.wheel->last_send_errno();
     e.send_fault = stats_.send_fault;
     e.gate = core_->gate_hold();
+    e.estimator = core_->estimator_report();
     if (trajectory_ && core_->estimator().has_pose() && r.state != State::kWaitData) {
       // Once per status interval: the estimated position against the reference of this command.
       const Pose est = core_->estimator().estimate(daemon_s(t3));

@@ -42,6 +42,7 @@ struct Event {
   double error_m = 0.0;      // tracking error (position) of the newest cycle
   double stall_s = 0.0;      // kStall: time between the two cycle starts
   GateHold gate;             // kStatus: the start gate's current (open) or latest hold
+  EstimatorReport estimator; // kStatus: the estimator over the run (DaemonCore::estimator_report)
 };
 using EventQueue = SpscQueue<Event, 1024>;
 

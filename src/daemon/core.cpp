@@ -177,11 +177,42 @@ void DaemonCore::set_state(double now_s, State s, const char* reason, CycleResul
   decel_for_late_wheels_ = false;  // set again by the caller that enters DECEL for late wheels
   if (s == State::kStop) {
     // Whatever comes back (maybe a restarted simulator) starts from a fresh fix.
+    retire_estimator();
     estimator_.reset();
     have_pose_ = false;
     pose_rx_s_ = kNever;
     fresh_since_s_ = -1.0;
   }
+}
+
+void DaemonCore::retire_estimator() {
+  const EstimatorReport live = estimator_report();
+  done_ = live;
+  // The counters of the live filter are in `live` now; the next filter adds its own to them.
+  if (estimator_.has_pose()) ++done_.restarts;
+}
+
+EstimatorReport DaemonCore::estimator_report() const {
+  EstimatorReport r = done_;
+  const Estimator& e = estimator_;
+  r.fixes_used += e.fixes_used();
+  r.fixes_rejected += e.fixes_rejected();
+  r.gate_resets += e.gate_resets();
+  r.longest_gated_run = std::max(r.longest_gated_run, e.longest_gated_run());
+  r.longest_gated_run_s = std::max(r.longest_gated_run_s, e.longest_gated_run_s());
+  r.odometry_s = static_cast<double>(c_.odometry_cycles) / p_.control_rate_hz;
+  // The values of the live filter once it has a pose; before any filter had one, the initial
+  // values it holds; in between (after a restart) those of the filter before.
+  if (e.has_pose() || !done_.has_pose) {
+    r.has_pose = e.has_pose();
+    r.model_slip = e.model_slip();
+    r.filter_slip = e.filter_slip();
+    r.pose_std_m = std::sqrt(e.covariance()(0, 0) + e.covariance()(1, 1));
+    r.heading_std_rad = std::sqrt(e.covariance()(2, 2));
+    r.fix_noise_m = e.fix_noise_std()[0];
+    r.fix_noise_rad = e.fix_noise_std()[1];
+  }
+  return r;
 }
 
 WheelSpeeds DaemonCore::ramp_down(double dt_s) const {

@@ -132,6 +132,24 @@ struct CoreCounters {
   double schedule_lag_s = 0.0, schedule_lag_max_s = 0.0;
 };
 
+// The estimator as the summary and STATUS report it (docs/daemon.md, "Summary"): plain data, so
+// the loop can copy it into its status record. The estimator restarts at every STOP (a fresh fix
+// after a restart), the final STOP at exit included, so the core keeps this record across those
+// restarts: the counters add up over the run, the values are those of the newest filter that
+// had a pose.
+struct EstimatorReport {
+  bool has_pose = false;         // some filter had a pose this run (else the values are initial)
+  ModelSlip model_slip;          // the slip given to the controller's model (rate-limited)
+  ModelSlip filter_slip;         // the filter's slip states (bounded, not rate-limited)
+  double pose_std_m = 0.0, heading_std_rad = 0.0;  // from the covariance
+  double fix_noise_m = 0.0, fix_noise_rad = 0.0;   // Estimator::fix_noise_std: configured or learnt
+  long fixes_used = 0, fixes_rejected = 0, gate_resets = 0;
+  long longest_gated_run = 0;       // fixes rejected in a row, the most
+  double longest_gated_run_s = 0.0; // the longest the gate kept the filter without a fix
+  double odometry_s = 0.0;          // RUN time on odometry alone (CoreCounters::odometry_cycles)
+  long restarts = 0;                // filters restarted at a STOP after they had a pose
+};
+
 class DaemonCore {
  public:
   DaemonCore(const PlatformParams& platform, const OcpParams& ocp, const SolverParams& solver,
@@ -165,7 +183,11 @@ class DaemonCore {
   double max_heading_error_rad() const;
   long mode_changes_dropped() const { return changes_dropped_; }
   const Controller& controller() const { return *controller_; }  // when ok()
+  // The live filter: it restarts at every STOP, so its counters start again there.
   const Estimator& estimator() const { return estimator_; }
+  // Over the whole run, current at any time, after the final STOP too (EstimatorReport).
+  // Allocation-free: the loop copies it into its status records.
+  EstimatorReport estimator_report() const;
   double trajectory_time_s() const { return traj_t_; }
   bool finished() const { return state_ == State::kFinished; }
 
@@ -214,6 +236,9 @@ class DaemonCore {
   bool stop_requested_ = false;
   long consecutive_failures_ = 0;
   CoreCounters c_;
+  // Folds the live filter into done_ before it restarts (estimator_report()).
+  void retire_estimator();
+  EstimatorReport done_;  // counters of the restarted filters, values of the newest one with a pose
   std::vector<ModeChange> changes_;  // reserved at construction, never grows past it
   long changes_dropped_ = 0;
   GateHold gate_;

@@ -40,34 +40,11 @@ Json to_json(const GateSummary& g) {
               {"holds_dropped", g.holds_dropped}};
 }
 
-DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, const PacketIntake& intake,
-                           const LoopSockets& io) {
-  DaemonSummary s;
-  const LoopStats& st = loop.stats();
+void add_core(const DaemonCore& core, DaemonSummary* out) {
+  DaemonSummary& s = *out;
   const CoreCounters& cc = core.counters();
-  s.start_monotonic_ns = loop.start_ns();
-  s.cycles = st.cycles;
-  s.overruns = loop.timer().overruns();
-  s.skipped_deadlines = loop.timer().skipped();
-  s.cycles_over_1ms = st.cycles_over_1ms;
-  s.cycle_time_us = summarize(st.cycle);
-  s.share_under_1ms = st.cycle.share_under(1000.0);
-  s.phase_time_us = {summarize(st.receive), summarize(st.logic), summarize(st.solve),
-                     summarize(st.send), summarize(st.outside_solver), summarize(st.wake_latency)};
-  s.cycle_time_cdf = json_cdf(st.cycle);
-  s.wake_latency_cdf = json_cdf(st.wake_latency);
   s.init_solves = cc.init_solves;
   s.init_failures = cc.init_failures;
-  s.init_solve_time_us_max = st.init_solve_us_max;
-  s.pose_packets = intake.pose_counts();
-  s.wheel_packets = intake.wheel_counts();
-  s.pose_packets.count[static_cast<int>(protocol::RejectReason::kForeignSender)] += io.pose->foreign_dropped();
-  s.wheel_packets.count[static_cast<int>(protocol::RejectReason::kForeignSender)] += io.wheel->foreign_dropped();
-  s.low_quality_poses = intake.low_quality_poses();
-  s.pose_lost = intake.pose_filter().lost();
-  s.pose_restarts = intake.pose_filter().restarts();
-  s.wheel_lost = intake.wheel_filter().lost();
-  s.wheel_restarts = intake.wheel_filter().restarts();
   s.pose_backlog_dropped = cc.pose_backlog_dropped;
   s.wheel_backlog_dropped = cc.wheel_backlog_dropped;
   s.run_cycles = cc.run_cycles;
@@ -83,15 +60,42 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.non_finite_estimates = cc.non_finite_estimates;
   s.slip_max_rad_s = cc.max_slip_rad_s;
   s.slip_avg_rad_s = cc.slip_count ? cc.slip_sum_rad_s / cc.slip_count : 0.0;
-  const Estimator& est = core.estimator();
-  s.model_slip = est.model_slip();
-  s.pose_std_m = std::sqrt(est.covariance()(0, 0) + est.covariance()(1, 1));
-  s.heading_std_rad = std::sqrt(est.covariance()(2, 2));
-  s.fix_noise_m = est.fix_noise_std()[0];
-  s.fix_noise_rad = est.fix_noise_std()[1];
-  s.fixes_used = est.fixes_used();
-  s.fixes_rejected = est.fixes_rejected();
-  s.gate_resets = est.gate_resets();
+  s.estimator = core.estimator_report();
+  s.trajectory_time_s = core.trajectory_time_s();
+  s.schedule_lag_s = cc.schedule_lag_s;
+  s.schedule_lag_max_s = cc.schedule_lag_max_s;
+  s.gate = gate_summary(core);
+  s.final_state = to_string(core.state());
+  s.mode_changes_dropped = core.mode_changes_dropped();
+  s.mode_changes = core.mode_changes();
+}
+
+DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, const PacketIntake& intake,
+                           const LoopSockets& io) {
+  DaemonSummary s;
+  add_core(core, &s);
+  const LoopStats& st = loop.stats();
+  s.start_monotonic_ns = loop.start_ns();
+  s.cycles = st.cycles;
+  s.overruns = loop.timer().overruns();
+  s.skipped_deadlines = loop.timer().skipped();
+  s.cycles_over_1ms = st.cycles_over_1ms;
+  s.cycle_time_us = summarize(st.cycle);
+  s.share_under_1ms = st.cycle.share_under(1000.0);
+  s.phase_time_us = {summarize(st.receive), summarize(st.logic), summarize(st.solve),
+                     summarize(st.send), summarize(st.outside_solver), summarize(st.wake_latency)};
+  s.cycle_time_cdf = json_cdf(st.cycle);
+  s.wake_latency_cdf = json_cdf(st.wake_latency);
+  s.init_solve_time_us_max = st.init_solve_us_max;
+  s.pose_packets = intake.pose_counts();
+  s.wheel_packets = intake.wheel_counts();
+  s.pose_packets.count[static_cast<int>(protocol::RejectReason::kForeignSender)] += io.pose->foreign_dropped();
+  s.wheel_packets.count[static_cast<int>(protocol::RejectReason::kForeignSender)] += io.wheel->foreign_dropped();
+  s.low_quality_poses = intake.low_quality_poses();
+  s.pose_lost = intake.pose_filter().lost();
+  s.pose_restarts = intake.pose_filter().restarts();
+  s.wheel_lost = intake.wheel_filter().lost();
+  s.wheel_restarts = intake.wheel_filter().restarts();
   s.commands_sent = st.commands_sent;
   s.send_errors = st.send_errors;
   s.max_send_failures_in_row = st.max_send_failures_in_row;
@@ -105,15 +109,8 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
   s.pose_receive_buffer_bytes = io.pose->receive_buffer_granted();
   s.wheel_receive_buffer_bytes = io.wheel->receive_buffer_granted();
   s.stop_sent = st.stop_sent;
-  s.trajectory_time_s = core.trajectory_time_s();
-  s.schedule_lag_s = cc.schedule_lag_s;
-  s.schedule_lag_max_s = cc.schedule_lag_max_s;
-  s.gate = gate_summary(core);
-  s.final_state = to_string(core.state());
   s.exit_reason = stop_signal() ? "signal" : "duration";
   s.queue_dropped = loop.events().dropped();
-  s.mode_changes_dropped = core.mode_changes_dropped();
-  s.mode_changes = core.mode_changes();
   if (const AsyncSolver* a = loop.async()) {
     s.has_async = true;
     s.async.solves = a->worker.solves();
@@ -128,6 +125,24 @@ DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, cons
     s.async.delay_us = summarize(a->worker.delay_us());
   }
   return s;
+}
+
+Json to_json(const EstimatorReport& e) {
+  const auto slip = [](const ModelSlip& m) {
+    return Json{{"radius_scale", m.radius_scale}, {"icr_expansion", m.icr_expansion},
+                {"lateral_slip_gain", m.lateral_slip_gain}};
+  };
+  return Json{{"has_pose", e.has_pose},
+              {"radius_scale", e.model_slip.radius_scale},
+              {"icr_expansion", e.model_slip.icr_expansion},
+              {"lateral_slip_gain", e.model_slip.lateral_slip_gain},
+              {"filter_slip", slip(e.filter_slip)},
+              {"pose_std_m", e.pose_std_m}, {"heading_std_rad", e.heading_std_rad},
+              {"fix_noise_m", e.fix_noise_m}, {"fix_noise_rad", e.fix_noise_rad},
+              {"fixes_used", e.fixes_used}, {"fixes_rejected", e.fixes_rejected},
+              {"gate_resets", e.gate_resets}, {"longest_gated_run", e.longest_gated_run},
+              {"longest_gated_run_s", e.longest_gated_run_s}, {"odometry_s", e.odometry_s},
+              {"restarts", e.restarts}};
 }
 
 Json to_json(const DaemonSummary& s) {
@@ -182,13 +197,7 @@ Json to_json(const DaemonSummary& s) {
   j["fallbacks"] = s.fallbacks;
   j["non_finite_estimates"] = s.non_finite_estimates;
   j["slip_rad_s"] = Json{{"max", s.slip_max_rad_s}, {"avg", s.slip_avg_rad_s}};
-  j["estimator"] = Json{{"radius_scale", s.model_slip.radius_scale},
-                        {"icr_expansion", s.model_slip.icr_expansion},
-                        {"lateral_slip_gain", s.model_slip.lateral_slip_gain},
-                        {"pose_std_m", s.pose_std_m}, {"heading_std_rad", s.heading_std_rad},
-                        {"fix_noise_m", s.fix_noise_m}, {"fix_noise_rad", s.fix_noise_rad},
-                        {"fixes_used", s.fixes_used}, {"fixes_rejected", s.fixes_rejected},
-                        {"gate_resets", s.gate_resets}};
+  j["estimator"] = to_json(s.estimator);
   j["commands_sent"] = s.commands_sent;
   j["send_errors"] = s.send_errors;
   j["max_send_failures_in_row"] = s.max_send_failures_in_row;

@@ -59,13 +59,9 @@ struct DaemonSummary {
   // rest (skid/wheel_floor.hpp); end +inf: to the end of the path.
   std::vector<std::array<double, 2>> floor_releases;
   double slip_max_rad_s = 0.0, slip_avg_rad_s = 0.0;
-  // The estimator at the end (docs/estimation.md): slip given to the model, pose std from the
-  // covariance, the fix noise in use (Estimator::fix_noise_std), fixes used / rejected by the
-  // gate / gate restarts.
-  ModelSlip model_slip;
-  double pose_std_m = 0.0, heading_std_rad = 0.0;
-  double fix_noise_m = 0.0, fix_noise_rad = 0.0;
-  long fixes_used = 0, fixes_rejected = 0, gate_resets = 0;
+  // The estimator over the run (EstimatorReport, docs/estimation.md): the slip and fix noise of
+  // the newest filter that had a pose, the counters over all of them.
+  EstimatorReport estimator;
   long commands_sent = 0, send_errors = 0;
   long max_send_failures_in_row = 0;
   bool send_fault = false;  // daemon.max_send_failures in a row (docs/daemon.md, "Health")
@@ -84,9 +80,14 @@ struct DaemonSummary {
   std::vector<ModeChange> mode_changes;
 };
 
+// The core's part of the summary (counters, gate, estimator, modes, trajectory time): after the
+// loop's final STOP, as make_summary calls it.
+void add_core(const DaemonCore& core, DaemonSummary* s);
 // After loop.done(). `io` are the loop's sockets (their foreign-sender counts).
 DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, const PacketIntake& intake,
                            const LoopSockets& io);
 Json to_json(const DaemonSummary& s);
+// The summary's `estimator` object (docs/daemon.md, "Summary").
+Json to_json(const EstimatorReport& e);
 
 }  // namespace skid

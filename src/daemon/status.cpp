@@ -56,11 +56,12 @@ class EventLog {
   void status(const Event& e) {
     log_(LogLevel::kDebug,
          "%s t=%.1f s error %.3f m cycles %ld overruns %ld p99 %.0f us fallbacks %ld rejected pose "
-         "%llu wheel %llu (bad_auth %llu) foreign %ld send errors %ld",
+         "%llu wheel %llu (bad_auth %llu) foreign %ld send errors %ld %s",
          mode_text(e.to, e.gate).c_str(), e.traj_t_s, e.error_m, e.cycles, e.overruns,
          e.cycle_p99_us, e.fallbacks, static_cast<unsigned long long>(e.pose_rejected),
          static_cast<unsigned long long>(e.wheel_rejected),
-         static_cast<unsigned long long>(e.bad_auth), e.foreign, e.send_errors);
+         static_cast<unsigned long long>(e.bad_auth), e.foreign, e.send_errors,
+         estimator_text(e.estimator).c_str());
     sd_notifyf(0, "STATUS=%s", status_text(e).c_str());
     gate(e.gate);
     if (e.overruns > last_overruns_ && throttle_ok(e.time_s, &last_overrun_warn_s_)) {

@@ -24,6 +24,17 @@ std::string mode_text(State state, const GateHold& g) {
   return std::string(mode) + " (" + gate_text(g) + buf;
 }
 
+std::string estimator_text(const EstimatorReport& e) {
+  char buf[192];
+  std::snprintf(buf, sizeof buf,
+                "fixes %ld gated %ld (%ld in a row, %.2f s) odometry %.2f s slip %.3f %.3f %.3f "
+                "fix noise %.4f m %.4f rad",
+                e.fixes_used, e.fixes_rejected, e.longest_gated_run, e.longest_gated_run_s,
+                e.odometry_s, e.model_slip.radius_scale, e.model_slip.icr_expansion,
+                e.model_slip.lateral_slip_gain, e.fix_noise_m, e.fix_noise_rad);
+  return buf;
+}
+
 std::string status_text(const Event& e) {
   const unsigned long long rejected = e.pose_rejected + e.wheel_rejected;
   char buf[256];
@@ -31,7 +42,8 @@ std::string status_text(const Event& e) {
                 " t=%.1f s error %.3f m overruns %ld rejected %llu (bad_auth %llu) send errors %ld",
                 e.traj_t_s, e.error_m, e.overruns, rejected,
                 static_cast<unsigned long long>(e.bad_auth), e.send_errors);
-  return (e.send_fault ? "FAULT (send) " : "") + mode_text(e.to, e.gate) + buf;
+  return (e.send_fault ? "FAULT (send) " : "") + mode_text(e.to, e.gate) + buf + " " +
+         estimator_text(e.estimator);
 }
 
 }  // namespace skid

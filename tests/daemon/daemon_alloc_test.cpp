@@ -65,14 +65,17 @@ class AllocTest : public ::testing::Test {
     for (int i = 0; i < 30 && core_->state() != State::kRun; ++i) cycle(true, false);
     ASSERT_EQ(core_->state(), State::kRun);
     for (int i = 0; i < 20; ++i) cycle(i % 5 == 0, false);  // warm-up
-    long fallbacks = 0, not_run = 0;
+    long fallbacks = 0, not_run = 0, fixes = 0;
     test::AllocationScope scope;
     for (int i = 0; i < 300; ++i) {
       const CycleResult r = cycle(i % 5 == 0, i % 7 == 0);
       not_run += r.state != State::kRun;
       fallbacks += r.fallback;
+      // The loop copies the estimator's report into each status record.
+      fixes = core_->estimator_report().fixes_used;
     }
     EXPECT_EQ(scope.count(), 0) << "allocations in 300 control cycles";
+    EXPECT_GT(fixes, 0);
     EXPECT_EQ(not_run, 0);
     EXPECT_EQ(fallbacks, 0);
   }

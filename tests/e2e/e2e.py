@@ -313,6 +313,18 @@ def scenario_tracking(args, threading="sync"):
     reasons = [m["reason"] for m in d["mode_changes"]]
     check(reasons == ["started", "signal"], f"modes: started, then STOP on SIGTERM only ({reasons})")
     check(d["stop_sent"] and sm["last_command_mode"] == "stop", "STOP was the last command the simulator got")
+    # The estimator block after the final STOP (which restarts the filter) is the run's: the fixes
+    # of 20 Hz VSLAM over the run, the ICR expansion moved from the nominal 1.0 towards the
+    # simulated plant's 1.1 (config/skid-sim.yaml), the one restart at the STOP.
+    e = d["estimator"]
+    check(e["has_pose"] and e["fixes_used"] >= 0.5 * 20 * args.duration_s and e["restarts"] == 1,
+          f"daemon summary estimator: {e['fixes_used']} fixes used, {e['fixes_rejected']} gated "
+          f"(longest run {e['longest_gated_run']}, {e['longest_gated_run_s']:.2f} s), "
+          f"{e['restarts']} restart, odometry {e['odometry_s']:.2f} s")
+    check(e["icr_expansion"] > 1.03 and e["pose_std_m"] > 0.0,
+          f"daemon summary estimator: ICR expansion {e['icr_expansion']:.4f} (nominal 1, plant 1.1), "
+          f"radius scale {e['radius_scale']:.4f}, fix noise {e['fix_noise_m']:.4f} m, "
+          f"pose std {e['pose_std_m']:.4f} m")
     # Every deadline is either served or counted as skipped (overruns are never hidden): over the
     # daemon's run, cycles + skipped deadlines = elapsed time x rate, less the start-up solve.
     rate = d["control_rate_hz"]
