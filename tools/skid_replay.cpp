@@ -7,6 +7,8 @@
 //   skid-replay run.pcap [--config FILE]... [--print-every-s 0.5] [--commands-csv out.csv]
 //               [--max-command-diff-rad-s 0.05]   (exit 70 beyond it, or when nothing matched)
 //               [--max-gap-s 5]   (longer jumps of the capture clock are re-anchored)
+//               [--stall-gap-s 0.03 --stall-settle-s 0.5]   (stalls of the recorded loop)
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -42,6 +44,16 @@ int main(int argc, char** argv) {
                  "step, counted and reported) instead of stepped through")
       ->check(bounded(0.001, 86400.0))
       ->capture_default_str();
+  app.add_option("--stall-gap-s", opt.stall_gap_s,
+                 "a gap longer than this between two recorded commands is a stall of the recorded "
+                 "loop: the commands from it to --stall-settle-s after it are compared apart and "
+                 "never fail the check")
+      ->check(bounded(1e-6, 86400.0))
+      ->capture_default_str();
+  app.add_option("--stall-settle-s", opt.stall_settle_s,
+                 "how long after a stall of the recorded loop its commands are compared apart")
+      ->check(bounded(0.0, 86400.0))
+      ->capture_default_str();
   app.add_option("--summary-json", summary_path, "counts as JSON");
   double max_diff_rad_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no check
   app.add_option("--max-command-diff-rad-s", max_diff_rad_s,
@@ -55,7 +67,8 @@ int main(int argc, char** argv) {
                       "unsupported link type or no datagram of the pose and wheel-speed streams"},
        {kExitNoInput, "the capture or a --config file is missing, a directory or unreadable"},
        {kExitSoftware, "regression check failed: a command difference beyond "
-                       "--max-command-diff-rad-s, or no recorded command matched"},
+                       "--max-command-diff-rad-s outside the stalls of the recorded loop, or no "
+                       "recorded command matched"},
        {kExitCantCreate, "--commands-csv or --summary-json cannot be written"},
        {kExitConfig, "invalid configuration (the message names the key)"}},
       "without --config: " + std::string(kSystemConfigDir) +
@@ -104,6 +117,13 @@ int main(int argc, char** argv) {
               "%ld RUN pairs: |right diff| max %.3g rms %.3g, |left diff| max %.3g rms %.3g rad/s\n",
               c.matched, c.pairs, c.unmatched, c.mode_mismatches, c.run_pairs, c.max_right_rad_s,
               c.rms_right_rad_s, c.max_left_rad_s, c.rms_left_rad_s);
+  double longest_stall_s = 0.0;
+  for (const RecordedStall& st : r.stalls) longest_stall_s = std::max(longest_stall_s, st.gap_s());
+  std::printf("stalls of the recorded loop: %zu (gaps > %g s in its command stream, longest %.3g s); "
+              "compared apart, %g s after each: %ld input pairs, %ld mode mismatches, %ld RUN pairs, "
+              "|diff| max %.3g rad/s\n",
+              r.stalls.size(), opt.stall_gap_s, longest_stall_s, opt.stall_settle_s, c.stall_pairs,
+              c.stall_mode_mismatches, c.stall_run_pairs, c.stall_max_rad_s);
   for (const ModeChange& m : r.mode_changes)
     std::printf("mode %s -> %s at %.3f s (%s)\n", to_string(m.from), to_string(m.to), m.time_s, m.reason);
   std::fflush(stdout);

@@ -198,6 +198,7 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
   std::unordered_map<uint64_t, Cmd> replayed_first;
   struct Recorded {
     Cmd first;
+    double t = 0.0;  // packet time of the first
     long count = 0;
   };
   std::unordered_map<uint64_t, Recorded> recorded;
@@ -233,6 +234,8 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
                    to_string(r.change.to), r.change.reason);
   };
 
+  bool have_recorded = false;
+  double last_recorded_s = 0.0;  // packet time of the newest recorded command
   pcap_pkthdr* h = nullptr;
   const u_char* frame = nullptr;
   bool first = true;
@@ -294,9 +297,15 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
         if (m.mode == protocol::CommandMode::kRun) ++res.recorded_run;
         else if (m.mode == protocol::CommandMode::kStop) ++res.recorded_stop;
         else ++res.recorded_hold;
+        // The daemon sends a command every cycle: a longer silence is a stall of its loop.
+        if (have_recorded && t - last_recorded_s > opt.stall_gap_s)
+          res.stalls.push_back({last_recorded_s, t});
+        have_recorded = true;
+        last_recorded_s = t;
         Recorded& rec = recorded[pair_key(m.pose_sequence, m.wheel_sequence)];
         if (rec.count++ == 0) {
           rec.first = Cmd{m.mode, m.right_rad_s, m.left_rad_s};
+          rec.t = t;
           recorded_order.push_back(pair_key(m.pose_sequence, m.wheel_sequence));
         }
       }
@@ -313,6 +322,12 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
   res.duration_s = t;
 
   CommandComparison& c = res.command_match;
+  // In a stall or its settling time: the newest stall that began at or before t covers it.
+  const auto after_stall = [&](double t_s) {
+    const auto it = std::upper_bound(res.stalls.begin(), res.stalls.end(), t_s,
+                                     [](double v, const RecordedStall& st) { return v < st.start_s; });
+    return it != res.stalls.begin() && t_s <= std::prev(it)->end_s + opt.stall_settle_s;
+  };
   double sq_right = 0.0, sq_left = 0.0;
   for (uint64_t key : recorded_order) {
     const Recorded& rec = recorded[key];
@@ -322,16 +337,27 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
       continue;
     }
     c.matched += rec.count;
-    ++c.pairs;
     const Cmd& a = it->second;
     const Cmd& b = rec.first;
+    const bool run = a.mode == protocol::CommandMode::kRun;  // speeds are 0 on the wire otherwise
+    const double dr = std::fabs(a.right_rad_s - b.right_rad_s), dl = std::fabs(a.left_rad_s - b.left_rad_s);
+    if (after_stall(rec.t)) {
+      ++c.stall_pairs;
+      if (a.mode != b.mode) {
+        ++c.stall_mode_mismatches;
+      } else if (run) {
+        ++c.stall_run_pairs;
+        c.stall_max_rad_s = std::max({c.stall_max_rad_s, dr, dl});
+      }
+      continue;
+    }
+    ++c.pairs;
     if (a.mode != b.mode) {
       ++c.mode_mismatches;
       continue;
     }
-    if (a.mode != protocol::CommandMode::kRun) continue;  // speeds are 0 on the wire
+    if (!run) continue;
     ++c.run_pairs;
-    const double dr = std::fabs(a.right_rad_s - b.right_rad_s), dl = std::fabs(a.left_rad_s - b.left_rad_s);
     c.max_right_rad_s = std::max(c.max_right_rad_s, dr);
     c.max_left_rad_s = std::max(c.max_left_rad_s, dl);
     sq_right += dr * dr;
@@ -376,7 +402,15 @@ Json to_json(const ReplayResult& r) {
   j["command_match"] = Json{{"matched", c.matched}, {"unmatched", c.unmatched}, {"pairs", c.pairs},
                             {"mode_mismatches", c.mode_mismatches}, {"run_pairs", c.run_pairs},
                             {"right_diff_rad_s", {{"max", c.max_right_rad_s}, {"rms", c.rms_right_rad_s}}},
-                            {"left_diff_rad_s", {{"max", c.max_left_rad_s}, {"rms", c.rms_left_rad_s}}}};
+                            {"left_diff_rad_s", {{"max", c.max_left_rad_s}, {"rms", c.rms_left_rad_s}}},
+                            {"stall_pairs", c.stall_pairs},
+                            {"stall_mode_mismatches", c.stall_mode_mismatches},
+                            {"stall_run_pairs", c.stall_run_pairs},
+                            {"stall_max_diff_rad_s", c.stall_max_rad_s}};
+  Json stalls = Json::array();
+  for (const RecordedStall& st : r.stalls)
+    stalls.push_back(Json{{"start_s", st.start_s}, {"end_s", st.end_s}, {"gap_s", st.gap_s()}});
+  j["recorded_stalls"] = stalls;
   return j;
 }
 
@@ -417,6 +451,17 @@ std::vector<std::string> replay_warnings(const ReplayResult& r, const AppConfig&
     w.push_back(std::to_string(r.reanchored_gaps) + " gaps in capture time longer than " +
                 n(options.max_gap_s) + " s re-anchored (" + n(r.skipped_gap_s) +
                 " s not stepped through): replayed as clock steps, one control period long");
+  }
+  if (!r.stalls.empty()) {
+    double longest_s = 0.0;
+    for (const RecordedStall& st : r.stalls) longest_s = std::max(longest_s, st.gap_s());
+    const CommandComparison& c = r.command_match;
+    w.push_back(std::to_string(r.stalls.size()) + " stalls of the recorded loop (gaps in its command "
+                "stream longer than " + n(options.stall_gap_s) + " s, the longest " + n(longest_s) +
+                " s): " + std::to_string(c.stall_pairs) + " input pairs within " +
+                n(options.stall_settle_s) + " s after them compared apart (" +
+                std::to_string(c.stall_mode_mismatches) + " mode mismatches, max difference " +
+                n(c.stall_max_rad_s) + " rad/s), not in the check");
   }
   return w;
 }

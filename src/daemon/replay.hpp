@@ -27,6 +27,14 @@ struct ReplayOptions {
   // monotonic, so a step of the capture clock is no time it lived through; a real silence that
   // long is reported (ReplayResult::reanchored_gaps) rather than re-run.
   double max_gap_s = 5.0;
+  // Stalls of the recorded loop (the recording machine did not run the daemon: a VM pause, a
+  // hog): a gap longer than stall_gap_s between two recorded commands (the daemon sends one every
+  // cycle). The recorded commands of the stall and of stall_settle_s after it differ from the
+  // replay's, which never stalled (the first cycle after a stall has a long time step, a
+  // backlog of inputs, the rate limit's catch-up), so they are compared apart
+  // (CommandComparison::stall_*) and never fail the check.
+  double stall_gap_s = 0.03;     // 30 periods at 1 kHz: far above loopback capture jitter
+  double stall_settle_s = 0.5;   // the controller's recovery from a 100 ms stall
   // Every replayed command as skid-nmpcd would send it (sequence: cycle index, sender_time_ns:
   // packet time), exact; for tests that write them into a capture.
   std::vector<protocol::WheelCommandMessage>* commands = nullptr;
@@ -47,6 +55,17 @@ struct CommandComparison {
   double max_right_rad_s = 0.0, max_left_rad_s = 0.0;  // max |replayed - recorded|
   double rms_right_rad_s = 0.0, rms_left_rad_s = 0.0;
   double max_abs_rad_s() const { return max_right_rad_s > max_left_rad_s ? max_right_rad_s : max_left_rad_s; }
+  // The pairs whose first recorded command falls in a stall of the recorded loop or within
+  // ReplayOptions::stall_settle_s after it: compared apart, in none of the numbers above.
+  long stall_pairs = 0, stall_mode_mismatches = 0, stall_run_pairs = 0;
+  double stall_max_rad_s = 0.0;  // max |replayed - recorded| over both sides
+};
+
+// A gap in the recorded command stream (ReplayOptions::stall_gap_s), in packet time: the last
+// recorded command before it and the first after it.
+struct RecordedStall {
+  double start_s = 0.0, end_s = 0.0;
+  double gap_s() const { return end_s - start_s; }
 };
 
 struct ReplayResult {
@@ -73,6 +92,7 @@ struct ReplayResult {
   protocol::RejectCounters pose, wheel, recorded_commands;
   long recorded_run = 0, recorded_stop = 0, recorded_hold = 0;
   CommandComparison command_match;
+  std::vector<RecordedStall> stalls;  // of the recorded loop, in order
   long cycles = 0, run_cycles = 0;
   long fallbacks = 0;
   double duration_s = 0.0;  // packet time covered
@@ -86,7 +106,7 @@ ReplayResult replay_pcap(const std::string& path, const AppConfig& config,
                          const ReplayOptions& options);
 // What a reader of the results must know, one line each: a capture cut short, an unsupported link
 // type, no UDP or no input-stream datagram, snaplen-cut frames, backwards timestamps,
-// re-anchored gaps. Empty for a clean capture.
+// re-anchored gaps, stalls of the recorded loop. Empty for a clean capture.
 std::vector<std::string> replay_warnings(const ReplayResult& r, const AppConfig& config,
                                          const ReplayOptions& options);
 // True when the results cannot stand for the capture (skid-replay exits 65): cut short, link type

@@ -116,6 +116,8 @@ const NumericFlag kNumericFlags[] = {
     {"skid-replay", "--max-duration-s", "-1"},
     {"skid-replay", "--max-gap-s", "0"},
     {"skid-replay", "--max-command-diff-rad-s", "-1"},
+    {"skid-replay", "--stall-gap-s", "0"},
+    {"skid-replay", "--stall-settle-s", "-1"},
     {"skid-eval", "--duration-s", "-1"},
     {"skid-eval", "--seed", "-3"},
     {"skid-eval", "--max-iter", "0"},

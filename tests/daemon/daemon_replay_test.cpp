@@ -314,6 +314,88 @@ TEST(Replay, RecordedCommandsAreMatchedByTheirInputs) {
   EXPECT_NE(out.find("no recorded command matched"), std::string::npos) << out;
 }
 
+// A capture of a recording machine that stalled twice for 100 ms: no recorded command in the
+// stalls, and the commands after each differ from the replay's (by 0.03 rad/s here, as the
+// daemon's do after its long first cycle). The stalls are found, those commands are compared
+// apart and the check passes; without stall detection the same capture fails, and a modified
+// command away from the stalls still fails.
+TEST(Replay, StallsOfTheRecordedLoopAreReportedApartFromDisagreements) {
+  const std::string plain = tmp_path("replay_stall_plain.pcap");
+  const std::vector<protocol::WheelCommandMessage> none;
+  write_capture(plain, 2.0, &none);
+  std::vector<protocol::WheelCommandMessage> cmds;
+  ReplayOptions o;
+  o.commands = &cmds;
+  ASSERT_TRUE(replay_pcap(plain, replay_config(), o).error.empty());
+  const double period_s = 0.005, stall_s = 0.1, settle_s = 0.2, off_rad_s = 0.03;
+  const double stall_at_s[2] = {0.8, 1.4};
+  std::vector<protocol::WheelCommandMessage> rec;
+  long perturbed = 0;
+  for (protocol::WheelCommandMessage m : cmds) {
+    const double t = m.sequence * period_s;
+    bool in_stall = false, after = false;
+    for (double a : stall_at_s) {
+      in_stall = in_stall || (t >= a && t < a + stall_s);
+      after = after || (t >= a + stall_s && t < a + stall_s + 0.5 * settle_s);
+    }
+    if (in_stall) continue;
+    if (after && m.mode == protocol::CommandMode::kRun) {
+      m.right_rad_s += off_rad_s;
+      ++perturbed;
+    }
+    rec.push_back(m);
+  }
+  ASSERT_GT(perturbed, 10) << "the commands after the stalls must be RUN";
+  const std::string stalled = tmp_path("replay_stalled.pcap");
+  write_capture(stalled, 2.0, &rec);
+  ReplayOptions so;
+  so.stall_settle_s = settle_s;
+  const ReplayResult r = replay_pcap(stalled, replay_config(), so);
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  ASSERT_EQ(r.stalls.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_NEAR(r.stalls[i].start_s, stall_at_s[i] - period_s, 0.001);
+    EXPECT_NEAR(r.stalls[i].gap_s(), stall_s + period_s, 0.001);
+  }
+  const CommandComparison& c = r.command_match;
+  EXPECT_EQ(c.unmatched, 0);
+  EXPECT_GE(c.stall_run_pairs, perturbed);
+  EXPECT_NEAR(c.stall_max_rad_s, off_rad_s, 1e-9);
+  EXPECT_EQ(c.stall_mode_mismatches, 0);
+  EXPECT_LE(c.max_abs_rad_s(), 1e-12) << "no disagreement outside the stalls";
+  EXPECT_EQ(c.matched, static_cast<long>(rec.size()));
+  // The unstalled capture of the same commands has no stall.
+  const std::string same = tmp_path("replay_stall_same.pcap");
+  write_capture(same, 2.0, &cmds);
+  EXPECT_TRUE(replay_pcap(same, replay_config(), so).stalls.empty());
+
+  std::string out;
+  const std::string settle = " --stall-settle-s " + std::to_string(settle_s);
+  EXPECT_EQ(run_replay_tool(stalled, "--max-command-diff-rad-s 0.005" + settle, &out), 0) << out;
+  EXPECT_NE(out.find("stalls of the recorded loop: 2 "), std::string::npos) << out;
+  EXPECT_NE(out.find("warning: 2 stalls of the recorded loop"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(run_replay_tool(stalled, "--max-command-diff-rad-s 0.005 --stall-gap-s 1000" + settle, &out),
+            kExitSoftware)
+      << "without stall detection the stalls fail the check\n" << out;
+  // A real disagreement between the two stalls' settling windows: still a failure.
+  std::vector<protocol::WheelCommandMessage> bad = rec;
+  std::size_t i = 0;
+  while (i < bad.size() && !(bad[i].sequence * period_s >= 1.15 &&
+                             bad[i].mode == protocol::CommandMode::kRun)) ++i;
+  ASSERT_LT(i, bad.size());
+  ASSERT_LT(bad[i].sequence * period_s, stall_at_s[1]);
+  bad[i].left_rad_s -= 0.01;
+  const std::string modified = tmp_path("replay_stalled_modified.pcap");
+  write_capture(modified, 2.0, &bad);
+  out.clear();
+  EXPECT_EQ(run_replay_tool(modified, "--max-command-diff-rad-s 0.005" + settle, &out), kExitSoftware) << out;
+  EXPECT_NE(out.find("exceeds --max-command-diff-rad-s"), std::string::npos) << out;
+  const ReplayResult rb = replay_pcap(modified, replay_config(), so);
+  EXPECT_NEAR(rb.command_match.max_left_rad_s, 0.01, 1e-9);
+  EXPECT_NEAR(rb.command_match.stall_max_rad_s, off_rad_s, 1e-9);
+}
+
 // A capture clock that jumps a year forward after 1 s (an NTP step on the capturing host): the
 // replay must not step 3e10 cycles through it (hours at 100 % CPU), and, the daemon's clock
 // being monotonic, the streams continue as one run. A jump under the bound is stepped through.
@@ -326,9 +408,11 @@ TEST(Replay, GapsLongerThanTheBoundAreReanchoredNotSteppedThrough) {
   std::vector<protocol::WheelCommandMessage> cmds;
   ReplayOptions o;
   o.commands = &cmds;
+  o.stall_gap_s = 0.2;  // this capture's recorded commands are 0.1 s apart: no stall
   const ReplayResult r = replay_pcap(path, replay_config(), o);
   ASSERT_TRUE(r.error.empty()) << r.error;
   EXPECT_EQ(r.reanchored_gaps, 1);
+  EXPECT_TRUE(r.stalls.empty());
   EXPECT_NEAR(r.skipped_gap_s, year_s, 1.0);
   EXPECT_NEAR(r.duration_s, 2.0, 0.01);
   EXPECT_NEAR(static_cast<double>(r.cycles), 2.0 * 200.0, 3.0);  // not a year of cycles
