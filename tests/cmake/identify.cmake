@@ -8,7 +8,7 @@ if(NOT SKID_SYS_PYTHON3 OR _skid_numpy_missing)
 else()
   add_executable(make_identify_log ${CMAKE_CURRENT_SOURCE_DIR}/identify/make_identify_log.cpp)
   target_link_libraries(make_identify_log PRIVATE skid_core pcap)
-  foreach(_case default mismatch closed_loop)
+  foreach(_case default mismatch closed_loop two_pairs same_port)
     add_test(NAME identify_${_case}
              COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/identify/identify_test.py
                      --case ${_case} --generator $<TARGET_FILE:make_identify_log>

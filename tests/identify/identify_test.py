@@ -9,6 +9,7 @@ measurement (seeds 1-3, this file's cases), with the margin written beside each.
 import argparse
 import json
 import os
+import struct
 import subprocess
 import sys
 
@@ -25,7 +26,15 @@ CASES = {
                                  "drive_dead_zone_rad_s=0.08", "vslam_position_noise_m=0.02"]),
     # The default plant with its PI wheel loop: the drive fit sees the closed loop.
     "closed_loop": (3, []),
+    # The default plant's capture merged with a second daemon / simulator pair's (the mismatched
+    # plant) on the ports 10 higher and other addresses: each pair is recovered by its ports.
+    "two_pairs": (1, OPEN_LOOP),
+    # The second pair on the same ports from other addresses: the mixed streams are warned
+    # about, and --senders recovers the first pair.
+    "same_port": (1, OPEN_LOOP),
 }
+# The second pair of two_pairs / same_port: the mismatched plant, another seed.
+SECOND = (5, CASES["mismatch"][1])
 
 
 def fail(msg):
@@ -35,6 +44,25 @@ def fail(msg):
 
 def run(cmd, **kw):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=600, **kw)
+
+
+def merge_pcaps(a, b, out):
+    """One capture of two (same header: make_identify_log writes both), records in time order."""
+    def records(path):
+        data = open(path, "rb").read()
+        recs, off = [], 24
+        while off + 16 <= len(data):
+            sec, frac, caplen, _ = struct.unpack_from("<IIII", data, off)
+            recs.append(((sec, frac), data[off:off + 16 + caplen]))
+            off += 16 + caplen
+        return data[:24], recs
+    head, ra = records(a)
+    head_b, rb = records(b)
+    assert head == head_b, "the two captures differ in their headers"
+    with open(out, "wb") as f:
+        f.write(head)
+        for _, r in sorted(ra + rb, key=lambda x: x[0]):
+            f.write(r)
 
 
 def main():
@@ -51,16 +79,51 @@ def main():
     if g.returncode != 0:
         return fail("generator: " + g.stderr)
     truth = json.loads(g.stdout)
-    out_json, out_yaml = os.path.join(a.work, "fit.json"), os.path.join(a.work, "platform.yaml")
-    r = run(["/usr/bin/python3", a.tool, pcap, "--json", out_json, "--yaml", out_yaml,
-             "--residuals-csv", os.path.join(a.work, "residuals.csv")])
-    print(r.stdout + r.stderr)
-    if r.returncode != 0:
-        return fail(f"skid-identify exited {r.returncode}")
-    est = {k: (v["estimate"], v["ci95"]) for k, v in json.load(open(out_json)).items()}
     errors = 0
 
-    def near(key, tol, what):
+    def expect(ok, what):
+        nonlocal errors
+        print(f"{what}: {'ok' if ok else 'FAIL'}")
+        errors += not ok
+
+    if a.case in ("two_pairs", "same_port"):
+        # The second pair: 10 ports higher (two_pairs) or on the same ports (same_port), from
+        # 127.0.0.11-13 instead of 127.0.0.1-3.
+        second = os.path.join(a.work, "second.pcap")
+        base = ["port_base=47611"] if a.case == "two_pairs" else []
+        g2 = run([a.generator, second, str(SECOND[0]), "180", "host_base=10"] + base + SECOND[1])
+        if g2.returncode != 0:
+            return fail("generator: " + g2.stderr)
+        truth2 = json.loads(g2.stdout)
+        merged = os.path.join(a.work, "merged.pcap")
+        merge_pcaps(pcap, second, merged)
+        pcap = merged
+
+    def identify(extra, tag):
+        """Runs skid-identify on the capture: (exit code, stdout + stderr, estimates or None)."""
+        out_json = os.path.join(a.work, f"fit{tag}.json")
+        r = run(["/usr/bin/python3", a.tool, pcap, "--json", out_json] + extra)
+        print(f"--- skid-identify {' '.join(extra)}\n" + r.stdout + r.stderr)
+        est = None
+        if r.returncode == 0:
+            est = {k: (v["estimate"], v["ci95"]) for k, v in json.load(open(out_json)).items()}
+        return r, est
+
+    out_yaml = os.path.join(a.work, "platform.yaml")
+    extra = ["--yaml", out_yaml, "--residuals-csv", os.path.join(a.work, "residuals.csv")]
+    if a.case == "same_port":
+        r, _ = identify([], "_mixed")
+        expect("warning: mixed streams: POSE to port 47601 from 2 senders" in r.stderr,
+               "same ports, two senders: the mixed-streams warning")
+        extra += ["--senders", "127.0.0.1,127.0.0.2,127.0.0.3"]
+    r, fit = identify(extra, "")
+    if r.returncode != 0:
+        return fail(f"skid-identify exited {r.returncode}")
+    expect("short log" not in r.stderr, "a 180 s log: no short-log warning")
+    expect("mixed streams" not in r.stderr, "one sender per stream: no mixed-streams warning")
+    est = fit
+
+    def near(key, tol, what, truth=truth):
         nonlocal errors
         v, ci = est[key]
         t = truth[key]
@@ -96,9 +159,50 @@ def main():
             errors += 1
             print(f"FAIL: {key} missing from the YAML")
 
+    if a.case == "two_pairs":
+        # The left-out pair is named, and selected by its ports it is recovered in turn.
+        expect("left out: POSE to other ports or from other senders: port 47611 from 127.0.0.13"
+               in r.stdout, "the second pair's POSE stream is reported as left out")
+        r2, est2 = identify(["--pose-port", "47611", "--wheel-port", "47612", "--command-port",
+                             "47613"], "_second")
+        expect(r2.returncode == 0 and "mixed streams" not in r2.stderr,
+               f"the second pair by its ports: exit {r2.returncode}")
+        if est2:
+            est = est2
+            # Its plant has 2 cm VSLAM noise like "mismatch": the same bounds.
+            near("effective_wheel_radius_m", 0.025 * truth2["effective_wheel_radius_m"],
+                 "second pair, 2.5 %", truth2)
+            near("icr_expansion", 0.03 * truth2["icr_expansion"], "second pair, 3 %", truth2)
+
     # Bad inputs: a capture cut mid-record still fits (with a warning); garbage is 65; a missing
     # file 66; an output in a missing folder 73, before any fitting.
     if a.case == "default":
+        # The fit beside the config's values: those of the --config given.
+        cfg = os.path.join(a.work, "config.yaml")
+        open(cfg, "w").write("platform: {wheel_radius_m: 0.51, half_track_m: 1.0, "
+                             "dead_zone_rad_s: 0.07}\ndaemon: {pose_port: 47601}\n")
+        out_json = os.path.join(a.work, "fit_config.json")
+        r = run(["/usr/bin/python3", a.tool, pcap, "--config", cfg, "--json", out_json])
+        shown = json.load(open(out_json)) if r.returncode == 0 else {}
+        expect(shown and shown["effective_wheel_radius_m"]["config"] == 0.51
+               and abs(shown["icr_expansion"]["config"] - 1.0 / 0.95) < 1e-12
+               and shown["drive_dead_zone_rad_s"]["config"] == 0.07
+               and shown["lateral_slip_gain"]["config"] is None,
+               "the config's platform values beside the fit")
+        expect(any(line.split()[:1] == ["effective_wheel_radius_m"] and line.split()[-1] == "0.51"
+                   for line in r.stdout.splitlines()), "the printed table has the config column")
+        # A 20 s log: the short-log warning (whatever the fit makes of it).
+        short = os.path.join(a.work, "short.pcap")
+        g = run([a.generator, short, str(seed), "20"] + params)
+        r = run(["/usr/bin/python3", a.tool, short])
+        print(r.stdout + r.stderr)
+        expect(g.returncode == 0 and "warning: short log: 20.0 s of wheel speeds" in r.stderr,
+               f"20 s log: the short-log warning (exit {r.returncode})")
+        bad_cfg = os.path.join(a.work, "bad_config.yaml")
+        open(bad_cfg, "w").write("daemon: {wheel_port: 70000}\n")
+        r = run(["/usr/bin/python3", a.tool, pcap, "--config", bad_cfg])
+        expect(r.returncode == 78 and "daemon.wheel_port" in r.stderr,
+               f"a port out of range in the config: exit {r.returncode} (78) naming the key")
         data = open(pcap, "rb").read()
         cut = os.path.join(a.work, "cut.pcap")
         open(cut, "wb").write(data[: len(data) * 2 // 3 + 7])

@@ -4,7 +4,10 @@
 // plant (src/plant.cpp) with the parameters given. skid-identify's tests fit that capture and
 // compare with the parameters printed here (the truth).
 //
-//   make_identify_log OUT.pcap SEED DURATION_S [key=value ...]   keys: the PlantParams below
+//   make_identify_log OUT.pcap SEED DURATION_S [key=value ...]   keys: the PlantParams below, and
+//   port_base (the pose port; wheel speeds and commands on the next two, default 47601) and
+//   host_base (the senders are 127.0.0.<host_base + 1, 2, 3> for daemon, plant and VSLAM,
+//   default 0): a second daemon / simulator pair on the same host
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -77,7 +80,10 @@ int main(int argc, char** argv) {
   const double duration_s = std::strtod(argv[3], nullptr);
   PlantParams p;
   p.seed = seed;
+  double port_base = 47601, host_base = 0;
   auto table = param_table(&p);
+  table["port_base"] = &port_base;
+  table["host_base"] = &host_base;
   for (int i = 4; i < argc; ++i) {
     const char* eq = std::strchr(argv[i], '=');
     auto it = eq ? table.find(std::string(argv[i], static_cast<std::size_t>(eq - argv[i]))) : table.end();
@@ -97,7 +103,10 @@ int main(int argc, char** argv) {
   skid::testing::PcapWriter cap(out);
   if (!cap.ok()) return 73;
   std::mt19937_64 g(seed ^ 0x5EED1DULL);
-  const uint32_t daemon_ip = 0x7F000001, plant_ip = 0x7F000002, vslam_ip = 0x7F000003;
+  const uint32_t host = 0x7F000000u + static_cast<uint32_t>(host_base);
+  const uint32_t daemon_ip = host + 1, plant_ip = host + 2, vslam_ip = host + 3;
+  const auto pose_port = static_cast<uint16_t>(port_base), wheel_port = static_cast<uint16_t>(port_base + 1),
+             command_port = static_cast<uint16_t>(port_base + 2);
   uint8_t buf[skid::protocol::kMaxMessageSize];
   uint32_t wseq = 0, pseq = 0, cseq = 0;
   double right = 0.0, left = 0.0, next_change_s = 2.0;
@@ -118,7 +127,7 @@ int main(int argc, char** argv) {
     cmd.pose_sequence = pseq;
     cmd.wheel_sequence = wseq;
     std::size_t n = skid::protocol::encode(cmd, buf, sizeof buf);
-    cap.add(t + 0.0002, daemon_ip, 47603, buf, n);  // the daemon sends 0.2 ms into its cycle
+    cap.add(t + 0.0002, daemon_ip, command_port, buf, n);  // the daemon sends 0.2 ms into its cycle
 
     plant.set_command(skid::WheelSpeeds(right, left));
     plant.step();
@@ -128,7 +137,7 @@ int main(int argc, char** argv) {
     w.sample_time_ns = w.sender_time_ns = static_cast<uint64_t>(std::llround(ts * 1e9));
     w.wheel_rad_s = plant.measure_wheel_speeds();
     n = skid::protocol::encode(w, buf, sizeof buf);
-    cap.add(ts + 0.0001, plant_ip, 47602, buf, n);
+    cap.add(ts + 0.0001, plant_ip, wheel_port, buf, n);
     skid::VslamFix fix;
     while (plant.poll_vslam(&fix)) {
       skid::protocol::PoseMessage pm;
@@ -139,7 +148,7 @@ int main(int argc, char** argv) {
       pm.y_m = fix.pose(1);
       pm.alpha_rad = fix.pose(2);
       n = skid::protocol::encode(pm, buf, sizeof buf);
-      cap.add(fix.delivery_time_s + 0.0003, vslam_ip, 47601, buf, n);
+      cap.add(fix.delivery_time_s + 0.0003, vslam_ip, pose_port, buf, n);
     }
   }
   cap.close();
