@@ -76,7 +76,8 @@ configure_file("${PROJECT_SOURCE_DIR}/tools/skid-identify" "${PROJECT_BINARY_DIR
                @ONLY)
 install(PROGRAMS "${PROJECT_BINARY_DIR}/bin/skid-identify" DESTINATION "${CMAKE_INSTALL_BINDIR}"
         COMPONENT Runtime)
-install(FILES "${PROJECT_SOURCE_DIR}/tools/codec/skid_wire.py" DESTINATION "${SKID_INSTALL_DATADIR}/codec"
+install(FILES "${PROJECT_SOURCE_DIR}/tools/codec/skid_wire.py"
+              "${PROJECT_SOURCE_DIR}/tools/codec/skid_capture.py" DESTINATION "${SKID_INSTALL_DATADIR}/codec"
         COMPONENT Runtime)
 if(SKID_HELP2MAN AND SKID_GZIP)  # its man page, like the compiled tools' (cmake/manpages.cmake)
   set(_page "${PROJECT_BINARY_DIR}/man/skid-identify.1")
