@@ -70,26 +70,34 @@ foreach(_exe skid-eval skid-nmpcd skid-sim skid-replay skid-bench)
     endif()
   endif()
 endforeach()
-# skid-identify (Python): configured with the version and where its codec is installed.
+# skid-identify and skid-record (Python): configured with the version and where their codec is
+# installed.
 set(SKID_CODEC_DIR "${CMAKE_INSTALL_FULL_DATADIR}/skid-nmpc/codec")
-configure_file("${PROJECT_SOURCE_DIR}/tools/skid-identify" "${PROJECT_BINARY_DIR}/bin/skid-identify"
-               @ONLY)
-install(PROGRAMS "${PROJECT_BINARY_DIR}/bin/skid-identify" DESTINATION "${CMAKE_INSTALL_BINDIR}"
-        COMPONENT Runtime)
+foreach(_py skid-identify skid-record)
+  configure_file("${PROJECT_SOURCE_DIR}/tools/${_py}" "${PROJECT_BINARY_DIR}/bin/${_py}" @ONLY)
+  install(PROGRAMS "${PROJECT_BINARY_DIR}/bin/${_py}" DESTINATION "${CMAKE_INSTALL_BINDIR}"
+          COMPONENT Runtime)
+endforeach()
 install(FILES "${PROJECT_SOURCE_DIR}/tools/codec/skid_wire.py"
               "${PROJECT_SOURCE_DIR}/tools/codec/skid_capture.py" DESTINATION "${SKID_INSTALL_DATADIR}/codec"
         COMPONENT Runtime)
-if(SKID_HELP2MAN AND SKID_GZIP)  # its man page, like the compiled tools' (cmake/manpages.cmake)
-  set(_page "${PROJECT_BINARY_DIR}/man/skid-identify.1")
-  add_custom_command(OUTPUT "${_page}.gz"
-    COMMAND "${CMAKE_COMMAND}" -E make_directory "${PROJECT_BINARY_DIR}/man"
-    COMMAND "${SKID_HELP2MAN}" --no-info --no-discard-stderr --section=1
-            "--name=fit the platform's model parameters to a capture of its UDP traffic"
-            "--output=${_page}" "${PROJECT_BINARY_DIR}/bin/skid-identify"
-    COMMAND "${SKID_GZIP}" -9nf "${_page}"
-    DEPENDS "${PROJECT_SOURCE_DIR}/tools/skid-identify" COMMENT "help2man skid-identify.1" VERBATIM)
-  add_custom_target(man_identify ALL DEPENDS "${_page}.gz")
-  install(FILES "${_page}.gz" DESTINATION "${CMAKE_INSTALL_MANDIR}/man1" COMPONENT Runtime)
+if(SKID_HELP2MAN AND SKID_GZIP)  # their man pages, like the compiled tools' (cmake/manpages.cmake)
+  foreach(_py identify record)
+    if(_py STREQUAL identify)
+      set(_what "fit the platform's model parameters to a capture of its UDP traffic")
+    else()
+      set(_what "teach a path by driving it: a timed trajectory from the pose stream")
+    endif()
+    set(_page "${PROJECT_BINARY_DIR}/man/skid-${_py}.1")
+    add_custom_command(OUTPUT "${_page}.gz"
+      COMMAND "${CMAKE_COMMAND}" -E make_directory "${PROJECT_BINARY_DIR}/man"
+      COMMAND "${SKID_HELP2MAN}" --no-info --no-discard-stderr --section=1 "--name=${_what}"
+              "--output=${_page}" "${PROJECT_BINARY_DIR}/bin/skid-${_py}"
+      COMMAND "${SKID_GZIP}" -9nf "${_page}"
+      DEPENDS "${PROJECT_SOURCE_DIR}/tools/skid-${_py}" COMMENT "help2man skid-${_py}.1" VERBATIM)
+    add_custom_target(man_${_py} ALL DEPENDS "${_page}.gz")
+    install(FILES "${_page}.gz" DESTINATION "${CMAKE_INSTALL_MANDIR}/man1" COMPONENT Runtime)
+  endforeach()
 endif()
 install(PROGRAMS "${PROJECT_SOURCE_DIR}/tools/plot_results.py"
         DESTINATION "${SKID_INSTALL_DATADIR}/tools" COMPONENT Runtime OPTIONAL)
