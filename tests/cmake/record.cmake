@@ -5,14 +5,14 @@ execute_process(COMMAND /usr/bin/python3 -c "import numpy" RESULT_VARIABLE _skid
                 OUTPUT_QUIET ERROR_QUIET)
 if(NOT SKID_SYS_PYTHON3 OR _skid_numpy_missing)
   skid_test_group_opted_out(record "/usr/bin/python3 with python3-numpy not installed")
-elseif(NOT TARGET skid-nmpcd)
-  skid_test_group_opted_out(record "SKID_BUILD_APPS=OFF: no skid-nmpcd to load the path")
+elseif(NOT TARGET skid-nmpcd OR NOT TARGET skid-eval)
+  skid_test_group_opted_out(record "SKID_BUILD_APPS=OFF: no skid-nmpcd / skid-eval for the path")
 else()
   foreach(_case capture live)
     add_test(NAME record_${_case}
              COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/record/record_test.py
                      --case ${_case} --tool ${PROJECT_SOURCE_DIR}/tools/skid-record
-                     --daemon $<TARGET_FILE:skid-nmpcd>
+                     --daemon $<TARGET_FILE:skid-nmpcd> --eval $<TARGET_FILE:skid-eval>
                      --work ${CMAKE_CURRENT_BINARY_DIR}/record_${_case})
     set_tests_properties(record_${_case} PROPERTIES LABELS record TIMEOUT 120)
   endforeach()

@@ -6,10 +6,12 @@ Debian's /usr/bin/python3 with python3-numpy. The drive: stand, 10 m straight ah
 20 Hz with 1 cm / 3 mrad noise and 60 ms latency, encoded with the reference codec
 (tools/codec/skid_wire.py). Case `capture`: a pcap of it, with a second platform's POSE stream on
 another port; the path file must lie on the true path, keep the stops (and so the reversal),
-keep the spacing, and load in the daemon (skid-nmpcd --check-config). Case `live`: a shorter
+keep the spacing, load in the daemon (skid-nmpcd --check-config) and be repeated in closed loop
+(skid-eval) within 1 cm RMS. Case `live`: a shorter
 drive sent over loopback UDP at its real rate while skid-record listens.
 """
 import argparse
+import json
 import math
 import os
 import random
@@ -32,7 +34,7 @@ def leg(kind, length_or_angle, speed, **kw):
     return dict(kind=kind, size=length_or_angle, speed=speed, **kw)
 
 
-ACCEL_MPS2 = 0.2  # a heavy machine's gentle start and stop
+ACCEL_MPS2 = 0.08  # a heavy machine's gentle start and stop: 0.16 rad/s^2 at the wheels, < du_max 0.2
 
 
 def profile(L, v):
@@ -137,6 +139,7 @@ def main():
     ap.add_argument("--case", required=True, choices=["capture", "live"])
     ap.add_argument("--tool", required=True)
     ap.add_argument("--daemon", required=True, help="skid-nmpcd, for --check-config of the path")
+    ap.add_argument("--eval", required=True, help="skid-eval, to repeat the path in closed loop")
     ap.add_argument("--work", required=True)
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
@@ -151,7 +154,7 @@ def main():
     if a.case == "capture":
         # Peak speeds within the default wheel bounds (u_max 0.8 rad/s: 0.4 m/s).
         legs = [leg("stand", 3.0, 0), leg("ahead", 10.0, 0.35), leg("stand", 3.0, 0),
-                leg("back", 5.0, 0.3), leg("stand", 2.0, 0), leg("arc", math.pi / 2, 0.35, radius=8.0),
+                leg("back", 5.0, 0.3), leg("stand", 2.0, 0), leg("arc", math.pi / 2, 0.3, radius=8.0),
                 leg("stand", 3.0, 0)]
         at, duration, stops, dense = drive(legs)
         ours = [(t, "127.0.0.3", 47601, d) for t, d in fixes(at, duration, 1)]
@@ -192,7 +195,7 @@ def main():
         return min(math.hypot(x - px, y - py) for px, py in dense) if dense else 0.0
     d = [dist(x, y) for _, x, y in rows]
     rms = math.sqrt(sum(v * v for v in d) / len(d))
-    # Measured (capture): RMS 2.4 mm, max 6.7 mm; bounds 2x.
+    # Measured: RMS 3.7 mm, max 7.2 mm from the capture, 2.3 / 4.1 mm live; bounds 5 and 14 mm.
     expect(rms <= 0.005 and max(d) <= 0.014,
            f"distance to the true path: RMS {rms * 1000:.2f} mm <= 5, max {max(d) * 1000:.2f} mm <= 14")
     # Spacing: no step longer than the spacing (plus the smoothing's wiggle).
@@ -220,6 +223,19 @@ def main():
                            text=True, timeout=120)
         print(c.stdout + c.stderr)
         expect(c.returncode == 0, f"skid-nmpcd --check-config loads the path (exit {c.returncode})")
+        # Repeated in closed loop (skid-eval: the default simulated plant, its slip unknown to
+        # the model, RTI at 1 kHz): the goal is 1 cm RMS against the recorded path; measured
+        # 0.58 cm RMS, 1.78 cm max.
+        js = os.path.join(a.work, "repeat.json")
+        e = subprocess.run([a.eval, "--trajectory", out, "--config", cfg, "--solver", "rti",
+                            "--summary-json", js], capture_output=True, text=True, timeout=300)
+        print(e.stdout[-1500:] + e.stderr[-1500:])
+        if e.returncode == 0:
+            pe = json.load(open(js))["trajectories"][0]["position_error_m"]
+            expect(pe["rms"] <= 0.01, f"repeated: position RMS {pe['rms'] * 100:.2f} cm <= 1 cm "
+                                      f"(max {pe['max'] * 100:.2f} cm)")
+        else:
+            expect(False, f"skid-eval on the path exits {e.returncode}")
         # Bad inputs: no POSE on the port is a data error, a bad flag a usage error.
         r = subprocess.run(["/usr/bin/python3", a.tool, "--capture", pcap, "--out", out,
                             "--pose-port", "47699"], capture_output=True, text=True, timeout=60)
