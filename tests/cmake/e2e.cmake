@@ -11,6 +11,12 @@ if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
                      --build-dir ${PROJECT_BINARY_DIR})
     set_tests_properties(e2e_${scenario} PROPERTIES TIMEOUT 90 RUN_SERIAL TRUE LABELS e2e)
   endforeach()
+  # Teach (skid-sim under a scripted drive, skid-record listening) and repeat (the daemon on the
+  # taught path): two runs of ~45 s.
+  add_test(NAME e2e_teach_repeat
+           COMMAND ${SKID_PYTHON} ${_e2e} teach_repeat --source-dir ${PROJECT_SOURCE_DIR}
+                   --build-dir ${PROJECT_BINARY_DIR})
+  set_tests_properties(e2e_teach_repeat PROPERTIES TIMEOUT 200 RUN_SERIAL TRUE LABELS e2e)
   # The whole loop under stress-ng (rti sync, and Ipopt async where built): ~55 s. Skipped (77)
   # without stress-ng; its own timeouts stop every process well inside TIMEOUT.
   add_test(NAME e2e_under_load

@@ -1230,6 +1230,74 @@ def scenario_start_turn_in_place(args):
 STOP_AT_END_YAML = "trajectory: {name: circle, circle: {laps: 0.06}}\n"
 
 
+def teach_command(t):
+    """The operator's teach drive as wheel speeds (right, left) [rad/s] at time t: stand, 2.2 m
+    straight ahead, stand, a left turn, stand (42 s); ramps of 0.15 rad/s^2, inside du_max."""
+    def ramp(t0, t1, a, b):
+        return a + (b - a) * min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+    if t < 15.0:
+        v = ramp(2.0, 5.0, 0.0, 0.45)
+        return v, v
+    if t < 18.0:
+        v = ramp(15.0, 18.0, 0.45, 0.0)
+        return v, v
+    if t < 36.0:
+        return ramp(21.0, 24.0, 0.0, 0.45), ramp(21.0, 24.0, 0.0, 0.3)
+    return ramp(36.0, 39.0, 0.45, 0.0), ramp(36.0, 39.0, 0.3, 0.0)
+
+
+TEACH_S = 42.0
+
+
+def scenario_teach_repeat(args):
+    """Teach and repeat (docs/daemon.md): skid-sim driven by a scripted command sequence (no
+    daemon) while skid-record listens on the pose port; then the daemon repeats the recorded path
+    on a fresh simulator, which scores its ground truth against it. Goal: RMS <= 1 cm."""
+    teach = Run(args, "teach")
+    path = os.path.join(teach.dir, "taught.csv")
+    try:
+        sim = teach.start_sim()
+        rec = teach.start([os.path.join(args.source_dir, "tools/skid-record"), "--listen",
+                           "--pose-port", str(teach.pose_port), "--duration-s", str(TEACH_S + 1.0),
+                           "--out", path], "record.log")
+        time.sleep(0.5)
+        tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        start, k = time.monotonic(), 0
+        while time.monotonic() - start < TEACH_S:  # 100 Hz, as a teleoperation link would
+            right, left = teach_command(time.monotonic() - start)
+            tx.sendto(skid_wire.encode_wheel_command(k, time.monotonic_ns(), right, left, skid_wire.RUN,
+                                                     0, 0), ("127.0.0.1", teach.cmd_port))
+            k += 1
+            time.sleep(0.01)
+        tx.close()
+        check(rec.wait(timeout=30) == 0, f"skid-record exits 0:\n{teach.log(rec)[-400:]}")
+        check(teach.stop(sim) == 0, "teach simulator exits 0")
+    finally:
+        teach.cleanup()
+    rows = [ln for ln in open(path).read().splitlines()[2:]]
+    check(len(rows) >= 20, f"the taught path: {len(rows)} rows ({teach.log(rec).strip().splitlines()[-1]})")
+
+    # Bidirectional: the platform can stand still in RUN where the taught path stands at its
+    # start (forward only, u_min > 0, it creeps ahead there; docs/daemon.md, "Teach and repeat").
+    run = Run(args, "repeat", f"trajectory: {{name: {path}}}\ndrive: {{direction: bidirectional}}\n")
+    relax_stalls(run)
+    try:
+        sim = run.start_sim(["--log-csv", os.path.join(run.dir, "sim.csv")])
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN on the taught path")
+        check(run.wait_log(d, "trajectory_complete", TEACH_S + 30), "daemon reaches the end of it (FINISHED)")
+        time.sleep(0.3)
+        check(run.stop(d) == 0, "daemon exits 0")
+        time.sleep(0.3)
+        check(run.stop(sim) == 0, "simulator exits 0")
+        t = load(sim.json)["trajectories"][0]
+        rms, mx = t["position_error_m"]["rms"], t["position_error_m"]["max"]
+        check(rms <= 0.01, f"repeat against the taught path: position RMS {rms * 100:.2f} cm <= 1 cm "
+                           f"(max {mx * 100:.2f} cm, ground truth of the simulator)")
+    finally:
+        run.cleanup()
+
+
 def scenario_stop_at_end(args):
     """Forward only (the shipped default) to the end of a short path: the daemon releases u_min
     for the stop at rest (the wheel floor, docs/velocity.md), so the stream follows the reference
@@ -1707,7 +1775,7 @@ def main():
     ap.add_argument("scenario", choices=["tracking", "tracking_async", "restart", "inject", "sigterm", "stall",
                                          "config", "pose_outage", "send_fault", "freeze", "daemon_restart",
                                          "sim_freeze", "impostor", "auth", "start_turn_in_place",
-                                         "start_gate_heading", "under_load", "stop_at_end"])
+                                         "start_gate_heading", "under_load", "stop_at_end", "teach_repeat"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking, under_load (each session): run length")

@@ -201,10 +201,17 @@ def main():
     # Spacing: no step longer than the spacing (plus the smoothing's wiggle).
     steps = [math.hypot(b[1] - a_[1], b[2] - a_[2]) for a_, b in zip(rows, rows[1:])]
     expect(max(steps) <= SPACING_M * 1.1, f"longest step {max(steps):.3f} m <= 1.1 x spacing")
-    # The stops: each true stop is a pair of rows at one position within 1 cm of it, held for
+    # The stops: each true stop is a run of rows at one position within 1 cm of it, held for
     # the stop less up to the stop window (0.5 s at either end).
-    held = [(a_[0], b[0], a_[1], a_[2]) for a_, b in zip(rows, rows[1:])
-            if a_[1] == b[1] and a_[2] == b[2]]
+    # Held: maximal runs of rows at one position (first time, last time, x, y).
+    held, i = [], 0
+    while i < len(rows):
+        j = i
+        while j + 1 < len(rows) and rows[j + 1][1:] == rows[i][1:]:
+            j += 1
+        if j > i:
+            held.append((rows[i][0], rows[j][0], rows[i][1], rows[i][2]))
+        i = j + 1
     for ts, te, x, y in stops:
         match = [h for h in held if math.hypot(h[2] - x, h[3] - y) <= 0.01]
         ok = len(match) == 1 and match[0][1] - match[0][0] >= (te - ts) - 1.0
@@ -225,7 +232,7 @@ def main():
         expect(c.returncode == 0, f"skid-nmpcd --check-config loads the path (exit {c.returncode})")
         # Repeated in closed loop (skid-eval: the default simulated plant, its slip unknown to
         # the model, RTI at 1 kHz): the goal is 1 cm RMS against the recorded path; measured
-        # 0.58 cm RMS, 1.78 cm max.
+        # 0.74 cm RMS, 3.52 cm max.
         js = os.path.join(a.work, "repeat.json")
         e = subprocess.run([a.eval, "--trajectory", out, "--config", cfg, "--solver", "rti",
                             "--summary-json", js], capture_output=True, text=True, timeout=300)
