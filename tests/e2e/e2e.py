@@ -184,8 +184,15 @@ class Notify:
 
 
 def load(path):
+    """A summary; a daemon's is also held to the off-path guard's hazard: no scenario here drives
+    off its path, so a trip is a false one (docs/safety.md, "Off-path guard")."""
     with open(path) as f:
-        return json.load(f)
+        d = json.load(f)
+    if isinstance(d, dict) and "path_guard" in d:
+        g = d["path_guard"]
+        check(g["trips"] == 0, f"no off_path trip (largest path error {g['error_max_m'] * 100:.1f} cm, "
+                               f"heading {g['heading_error_max_rad']:.3f} rad)")
+    return d
 
 
 def shipped_value(args, dotted):
