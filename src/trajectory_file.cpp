@@ -98,6 +98,27 @@ class PathByArc {
   // Direction of increasing arc length at s, fitted over [lo, hi]; NaN when the window holds
   // too little path to say (fewer than two samples apart).
   double tangent(double s, double lo, double hi) const {
+    Eigen::Vector2d p, d;
+    if (!fit(s, lo, hi, &p, &d) || (d(0) == 0.0 && d(1) == 0.0))
+      return std::numeric_limits<double>::quiet_NaN();
+    return std::atan2(d(1), d(0));
+  }
+
+  // The position at s of a weighted straight line over [lo, hi] (a local linear fit: it rounds a
+  // corner over the window, where the cubic of the heading would follow it); false (and *p
+  // unchanged) when the window cannot say.
+  bool position(double s, double lo, double hi, Eigen::Vector2d* p) const {
+    Eigen::Vector2d q, d;
+    if (!fit(s, lo, hi, &q, &d, /*max_degree=*/1)) return false;
+    *p = q;
+    return true;
+  }
+
+ private:
+  // The weighted polynomial (cubic unless max_degree says less) at s: its value *p and its
+  // slope *d (per window length).
+  bool fit(double s, double lo, double hi, Eigen::Vector2d* p, Eigen::Vector2d* d,
+           int max_degree = 3) const {
     Eigen::Matrix4d m = Eigen::Matrix4d::Zero();
     Eigen::Vector4d rx = Eigen::Vector4d::Zero(), ry = Eigen::Vector4d::Zero();
     const double scale = std::max(hi - lo, 1e-9);  // conditioning: sigma in window units
@@ -117,18 +138,18 @@ class PathByArc {
       ry += w * e * y_[k];
       ++used;
     }
-    if (used < 2) return std::numeric_limits<double>::quiet_NaN();
+    if (used < 2) return false;
     // Fewer samples than coefficients: the fit's degree drops to what they determine.
-    const int degree = static_cast<int>(std::min<long>(3, used - 1));
+    const int degree = static_cast<int>(std::min<long>(max_degree, used - 1));
     const auto mm = m.topLeftCorner(degree + 1, degree + 1);
     const Eigen::VectorXd bx = mm.ldlt().solve(rx.head(degree + 1));
     const Eigen::VectorXd by = mm.ldlt().solve(ry.head(degree + 1));
-    if (!(bx.allFinite() && by.allFinite()) || (bx(1) == 0.0 && by(1) == 0.0))
-      return std::numeric_limits<double>::quiet_NaN();
-    return std::atan2(by(1), bx(1));
+    if (!(bx.allFinite() && by.allFinite())) return false;
+    *p = Eigen::Vector2d(bx(0), by(0));
+    *d = Eigen::Vector2d(bx(1), by(1));
+    return true;
   }
 
- private:
   double step_m_;
   std::vector<double> s_, x_, y_;
 };
@@ -511,6 +532,52 @@ class Parser {
   std::string path_;
 };
 
+// A geometric path's points (planner output: a polyline with corners) smoothed so that the
+// positions and the heading describe one curve (docs/references.md, "Geometric paths"): each
+// point moves to a weighted straight line fitted over kPathSmoothM of path around it, twice the
+// heading's fit, so that the heading's cubic follows the smoothed curve's turns; never across a
+// reversal (a cusp: consecutive steps more than 90 degrees apart), whose points and the path's
+// ends stay where they are. rows->t is arc length on entry and on return.
+constexpr double kPathSmoothM = 4.0;
+void smooth_path(Rows* rows) {
+  const size_t n = rows->t.size();
+  if (n < 4) return;
+  std::vector<size_t> pinned{0};
+  for (size_t i = 1; i + 1 < n; ++i) {
+    const double ax = rows->x[i] - rows->x[i - 1], ay = rows->y[i] - rows->y[i - 1];
+    const double bx = rows->x[i + 1] - rows->x[i], by = rows->y[i + 1] - rows->y[i];
+    if (ax * bx + ay * by < 0.0) pinned.push_back(i);
+  }
+  pinned.push_back(n - 1);
+  const PathByArc path(rows->t, rows->x, rows->y, kPathSmoothM / 32.0);
+  std::vector<double> x = rows->x, y = rows->y;
+  for (size_t m = 0; m + 1 < pinned.size(); ++m) {
+    const double a = rows->t[pinned[m]], b = rows->t[pinned[m + 1]];
+    for (size_t i = pinned[m] + 1; i < pinned[m + 1]; ++i) {
+      const double lo = std::clamp(rows->t[i] - 0.5 * kPathSmoothM, a, std::max(a, b - kPathSmoothM));
+      Eigen::Vector2d p(rows->x[i], rows->y[i]);
+      if (path.position(rows->t[i], lo, std::min(b, lo + kPathSmoothM), &p)) {
+        x[i] = p(0);
+        y[i] = p(1);
+      }
+    }
+  }
+  // The smoothed points, a repeat (a corner drawn in) dropped, timed by their own arc length.
+  Rows out;
+  out.alpha.clear();
+  for (size_t i = 0; i < n; ++i) {
+    const double step = i == 0 ? 1.0 : std::hypot(x[i] - out.x.back(), y[i] - out.y.back());
+    if (i > 0 && step <= Parser::kRepeatM) continue;
+    out.t.push_back(i == 0 ? 0.0 : out.t.back() + step);
+    out.x.push_back(x[i]);
+    out.y.push_back(y[i]);
+    if (!rows->alpha.empty()) out.alpha.push_back(rows->alpha[i]);
+  }
+  out.oriented = rows->oriented;
+  out.timed = rows->timed;
+  if (out.t.size() >= 4) *rows = out;
+}
+
 }  // namespace
 
 std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error,
@@ -525,6 +592,7 @@ std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::s
   Rows rows;
   if (!Parser(path).parse(in, &rows, error)) return nullptr;
   if (!rows.timed) {
+    smooth_path(&rows);
     if (!(cruise_speed_mps > 0.0) || !std::isfinite(cruise_speed_mps)) {
       if (error) *error = path + ": a path needs trajectory.cruise_speed_mps > 0";
       return nullptr;

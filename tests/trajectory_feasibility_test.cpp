@@ -67,6 +67,37 @@ TEST(Feasibility, TightTurnsAreReportedAtTheirTimes) {
   std::remove(file.path.c_str());
 }
 
+// The share of the duration outside the bounds (docs/references.md, "The feasibility report's
+// share"): the union of the stretches, so two wheels outside over the same turn count once; the
+// two turns of the tight-turns file are each a few seconds of a ~100 s reference; a feasible
+// reference has none, and the start-up report says the share.
+TEST(Feasibility, TheShareOutsideIsTheUnionOfTheStretches) {
+  const TightTurns file = write_tight_turns();
+  std::string err;
+  auto tr = load_trajectory_file(file.path, &err);
+  ASSERT_TRUE(tr) << err;
+  const FeasibilityReport rep = check_feasibility(*tr, Model(PlatformParams{}), OcpParams{});
+  ASSERT_FALSE(rep.feasible());
+  double sum = 0.0, longest = 0.0;
+  for (const FeasibilityViolation& v : rep.violations) {
+    sum += v.t_end_s - v.t_begin_s + rep.step_s;
+    longest = std::max(longest, v.t_end_s - v.t_begin_s + rep.step_s);
+  }
+  const double d = tr->duration_s();
+  EXPECT_GE(rep.outside_share, longest / d - 1e-12);
+  EXPECT_LE(rep.outside_share, sum / d + 1e-12);
+  EXPECT_LT(rep.outside_share, 0.5);
+  // Both turns: at least the two turns' inner-wheel stretches, which do not overlap.
+  EXPECT_GE(rep.outside_share, (file.arc_end_s[0] - file.arc_begin_s[0] + file.arc_end_s[1] -
+                                file.arc_begin_s[1]) / d * 0.5);
+  auto circle = make_trajectory("circle", &err);
+  ASSERT_TRUE(circle) << err;
+  EXPECT_EQ(check_feasibility(*circle, Model(PlatformParams{}), OcpParams{}).outside_share, 0.0);
+  ReferencePrep prep;
+  prep.feasibility = rep;
+  EXPECT_NE(reference_prep_text(prep, "").find(" % of its duration"), std::string::npos);
+}
+
 TEST(Feasibility, PolicyWarnGoesOnRejectFailsNamingTheKey) {
   const TightTurns file = write_tight_turns();
   std::string err;

@@ -247,6 +247,35 @@ TEST(GeometricPath, ScheduledRestToRestWithinTheBounds) {
   }
 }
 
+// A planner's polyline with a sharp corner (points every 5 cm, 90 degrees at (5, 0)): the points
+// are smoothed at the heading's scale, so the reference moves where it heads (a skid-steer
+// platform cannot move sideways), the ends stay where they are, and the corner is rounded by
+// well under a metre.
+TEST(GeometricPath, ACornerIsRoundedSoThePathMovesWhereItHeads) {
+  std::vector<Vec2> pts;
+  for (int i = 0; i <= 100; ++i) pts.emplace_back(0.05 * i, 0.0);
+  for (int i = 1; i <= 100; ++i) pts.emplace_back(5.0, 0.05 * i);
+  const std::string path = write_file("corner90.csv", path_csv(pts));
+  std::string err;
+  auto t = load_trajectory_file(path, &err, 0.25);
+  std::remove(path.c_str());
+  ASSERT_TRUE(t) << err;
+  double worst_slip = 0.0, worst_cut = 0.0;
+  for (double s = 0.05; s < t->duration_s(); s += 0.05) {
+    const ReferenceSample r = t->sample(s);
+    const double v = r.rate.head<2>().norm();
+    if (v < 0.01) continue;
+    const double lateral = -r.rate(0) * std::sin(r.pose(2)) + r.rate(1) * std::cos(r.pose(2));
+    worst_slip = std::max(worst_slip, std::abs(lateral) / v);
+    worst_cut = std::max(worst_cut, std::min(std::abs(r.pose(1)), std::abs(5.0 - r.pose(0))));
+  }
+  std::printf("corner: sideways share of the velocity %.4f, corner cut %.3f m\n", worst_slip, worst_cut);
+  EXPECT_LT(worst_slip, 0.02);
+  EXPECT_LT(worst_cut, 0.6);
+  EXPECT_LT((t->sample(0.0).pose.head<2>() - Vec2(0.0, 0.0)).norm(), 1e-9);
+  EXPECT_LT((t->sample(t->duration_s()).pose.head<2>() - Vec2(5.0, 5.0)).norm(), 1e-9);
+}
+
 // A planner's path repeats points (a Nav2 path often does): a repeat is dropped. A repeat with
 // another heading is a turn in place, which a path cannot time: refused, naming the line.
 TEST(GeometricPath, RepeatsAreDroppedTurnsInPlaceAndAZeroCruiseSpeedRefused) {

@@ -289,15 +289,16 @@ WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& fr
   return ocp_.rate_limited(u, from, T);
 }
 
-// After a recovery on the pause clock the reference resumes where the platform is, but at its
-// own speed while the platform is at rest or slowed (docs/safety.md, "Recovery and the trajectory
-// clock"): the clock itself ramps, from the platform's measured speed as a share of the
-// reference's to 1 at 90 % of the wheel acceleration bound, as the prepared ends of a reference
-// do (skid/feasibility.hpp, ramp_moving_ends). The catch_up clock keeps its schedule instead.
+// A start that joins a moving reference (a first start with join: nearest in mid-trajectory, a
+// recovery on the pause clock) puts the reference beside the platform, but at its own speed while
+// the platform is at rest or slowed (docs/safety.md, "Recovery and the trajectory clock"): the
+// clock itself ramps, from the platform's measured speed as a share of the reference's to 1 at
+// kRampAccelShare of the wheel acceleration bound, as the prepared ends of a reference do
+// (skid/feasibility.hpp, ramp_moving_ends). A recovery on the catch_up clock keeps its schedule.
 void DaemonCore::begin_clock_ramp() {
   clock_rate_ = 1.0;
   clock_rate_per_s_ = 0.0;
-  if (p_.recovery.clock != RecoveryClock::kPause) return;
+  if (ever_ran_ && p_.recovery.clock != RecoveryClock::kPause) return;
   const ReferenceSample ref = traj_.sample(traj_t_);
   if (!(std::abs(ref.speed_mps) > 0.01)) return;  // at rest or nearly: nothing to ramp
   const WheelSpeeds u = model_.wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
@@ -345,7 +346,7 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   }
   set_state(now_s, State::kRun, ever_ran_ ? "recovered" : "started", r);
   off_path_since_s_ = -1.0;
-  if (ever_ran_) begin_clock_ramp();
+  begin_clock_ramp();
   alignment_.begin(ocp_);
   if (async_) async_->begin(now_s, in, *controller_);
   // The first command moves from the measured wheel speeds towards the converged plan's u_1
@@ -518,6 +519,7 @@ CycleResult DaemonCore::cycle(double now_s) {
       // to RUN from the ramp's speed (rate-limited; the plan and the pose never stopped).
       if (decel_for_late_wheels_ && !wheels_late) {
         set_state(now_s, State::kRun, "wheel_speeds_resumed", &r);
+        off_path_since_s_ = -1.0;  // persistence counts RUN time only
         begin_clock_ramp();
         break;
       }

@@ -162,7 +162,8 @@ int main(int argc, char** argv) {
         a.fifo_priority, a.cpu_affinity, a.max_plan_age_s, a.delay_quantile, a.max_delay_s);
   }
   // Before the loop starts (it never logs): where the reference leaves the wheel bounds.
-  if (prep.rescale.rescaled() || prep.creep.retimed() || !prep.feasibility.feasible()) {
+  if (prep.ramp.ramped() || prep.rescale.rescaled() || prep.creep.retimed() ||
+      !prep.feasibility.feasible()) {
     log(prep.rescale.rescaled() || !prep.feasibility.feasible() ? LogLevel::kWarn : LogLevel::kInfo,
         "trajectory %s (trajectory.feasibility: %s, rest_ends: %s), %.1f s:",
         trajectory->name().c_str(), enum_name(config.trajectory.feasibility),

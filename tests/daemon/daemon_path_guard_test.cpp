@@ -29,20 +29,23 @@ struct GuardRun {
   double max_true_error_m = 0.0;        // true position against the command's reference, RUN/DECEL
   double trip_wheel_speed_rad_s = 0.0;  // largest |command| at the trip
   long run_cycles_after_stop = 0;       // RUN on the wire after the first STOP
+  double first_run_trajectory_time_s = -1.0;
 };
 
 class PathGuard : public ::testing::Test {
  protected:
   void SetUp() override { safety_.control_rate_hz = 1.0 / kPeriod; }
 
-  GuardRun run(const Trajectory& traj, double duration_s) {
+  // The platform starts at rest at the reference pose of trajectory time start_s.
+  GuardRun run(const Trajectory& traj, double duration_s, double start_s = 0.0) {
     DaemonCore core(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator, safety_, traj);
     std::string err;
     EXPECT_TRUE(core.ok(&err)) << err;
-    Plant plant(cfg_.plant, traj.sample(0.0).pose);
+    Plant plant(cfg_.plant, traj.sample(start_s).pose);
     GuardRun out;
     uint32_t seq = 0, pose_seq = 0;
     bool stopped = false;
+    double first_run_t = -1.0;
     for (long k = 0; k < static_cast<long>(duration_s / kPeriod); ++k) {
       const double now = plant.time_s() + kClockOffset;
       core.on_wheels(now, plant.measure_wheel_speeds(), seq++);
@@ -50,6 +53,7 @@ class PathGuard : public ::testing::Test {
       while (plant.poll_vslam(&fix))
         core.on_pose(now, fix.capture_time_s + kClockOffset, fix.pose, pose_seq++);
       const CycleResult r = core.cycle(now);
+      if (first_run_t < 0.0 && r.state == State::kRun) first_run_t = r.trajectory_time_s;
       const bool run_on_wire = wire_mode(r.state) == protocol::CommandMode::kRun;
       if (r.mode_changed && std::strcmp(r.change.reason, "off_path") == 0 &&
           r.change.to == State::kDecel)
@@ -66,6 +70,7 @@ class PathGuard : public ::testing::Test {
       plant.step();
     }
     out.final_state = core.state();
+    out.first_run_trajectory_time_s = first_run_t;
     out.changes = core.mode_changes();
     out.counters = core.counters();
     return out;
@@ -170,6 +175,21 @@ TEST_F(PathGuard, TripsOnTheHeadingAlone) {
   ASSERT_NE(trip, nullptr);
   EXPECT_LT(trip->path_error_m, safety_.max_path_error_m);
   EXPECT_GT(trip->path_heading_error_rad, safety_.max_path_heading_error_rad);
+}
+
+// A first start in mid-trajectory (join: nearest, a process restarted beside its path): the
+// platform at rest beside a reference at cruise speed. The trajectory clock ramps from the
+// platform's speed (docs/safety.md), so the platform is not left behind: no trip, a bounded error.
+TEST_F(PathGuard, AStartInMidTrajectoryRampsTheClockAndStaysOnThePath) {
+  CircleParams cp;
+  cp.laps = 0.5;
+  const auto traj = make_circle(cp);
+  safety_.start.join = StartJoin::kNearest;
+  const GuardRun g = run(*traj, 25.0, 40.0);
+  ASSERT_GT(g.first_run_trajectory_time_s, 39.0);
+  EXPECT_EQ(g.counters.off_path_trips, 0);
+  EXPECT_EQ(g.counters.clock_ramps, 1);
+  EXPECT_LT(g.max_true_error_m, 0.10);
 }
 
 TEST(PathGuardConfig, LimitsBelowTheStartGateAreRefused) {
