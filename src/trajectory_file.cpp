@@ -537,7 +537,8 @@ class Parser {
 // point moves to a weighted straight line fitted over kPathSmoothM of path around it, twice the
 // heading's fit, so that the heading's cubic follows the smoothed curve's turns; never across a
 // reversal (a cusp: consecutive steps more than 90 degrees apart), whose points and the path's
-// ends stay where they are. rows->t is arc length on entry and on return.
+// ends stay where they are, the window narrowing towards them. rows->t is arc length on entry
+// and on return.
 constexpr double kPathSmoothM = 4.0;
 void smooth_path(Rows* rows) {
   const size_t n = rows->t.size();
@@ -554,9 +555,10 @@ void smooth_path(Rows* rows) {
   for (size_t m = 0; m + 1 < pinned.size(); ++m) {
     const double a = rows->t[pinned[m]], b = rows->t[pinned[m + 1]];
     for (size_t i = pinned[m] + 1; i < pinned[m + 1]; ++i) {
-      const double lo = std::clamp(rows->t[i] - 0.5 * kPathSmoothM, a, std::max(a, b - kPathSmoothM));
+      // Centred, and narrowing towards a pinned point, which the curve then reaches smoothly.
+      const double si = rows->t[i], half = std::min({0.5 * kPathSmoothM, si - a, b - si});
       Eigen::Vector2d p(rows->x[i], rows->y[i]);
-      if (path.position(rows->t[i], lo, std::min(b, lo + kPathSmoothM), &p)) {
+      if (half > 0.0 && path.position(si, si - half, si + half, &p)) {
         x[i] = p(0);
         y[i] = p(1);
       }

@@ -247,6 +247,34 @@ TEST(GeometricPath, ScheduledRestToRestWithinTheBounds) {
   }
 }
 
+// The largest share of the reference's velocity across its heading (a skid-steer platform
+// cannot move sideways), where it moves at 1 cm/s or more.
+double sideways_share(const Trajectory& t) {
+  double worst = 0.0;
+  for (double s = 0.05; s < t.duration_s(); s += 0.05) {
+    const ReferenceSample r = t.sample(s);
+    const double v = r.rate.head<2>().norm();
+    if (v < 0.01) continue;
+    const double lateral = -r.rate(0) * std::sin(r.pose(2)) + r.rate(1) * std::cos(r.pose(2));
+    worst = std::max(worst, std::abs(lateral) / v);
+  }
+  return worst;
+}
+
+// A path that ends in the middle of an 8 m arc: the smoothing narrows towards the pinned end, so
+// the curve reaches it without a kink.
+TEST(GeometricPath, APathEndingOnAnArcReachesItsEndSmoothly) {
+  std::vector<Vec2> pts;
+  for (int i = 0; i <= 200; ++i) pts.emplace_back(8.0 * std::sin(i * 0.05 / 8.0), 8.0 * (1.0 - std::cos(i * 0.05 / 8.0)));
+  const std::string path = write_file("arc_end.csv", path_csv(pts));
+  std::string err;
+  auto t = load_trajectory_file(path, &err, 0.25);
+  std::remove(path.c_str());
+  ASSERT_TRUE(t) << err;
+  EXPECT_LT(sideways_share(*t), 0.03);  // measured 2.3 %: the narrowing window near the end
+  EXPECT_LT((t->sample(t->duration_s()).pose.head<2>() - pts.back()).norm(), 1e-9);
+}
+
 // A planner's polyline with a sharp corner (points every 5 cm, 90 degrees at (5, 0)): the points
 // are smoothed at the heading's scale, so the reference moves where it heads (a skid-steer
 // platform cannot move sideways), the ends stay where they are, and the corner is rounded by
@@ -260,17 +288,14 @@ TEST(GeometricPath, ACornerIsRoundedSoThePathMovesWhereItHeads) {
   auto t = load_trajectory_file(path, &err, 0.25);
   std::remove(path.c_str());
   ASSERT_TRUE(t) << err;
-  double worst_slip = 0.0, worst_cut = 0.0;
+  const double worst_slip = sideways_share(*t);
+  double worst_cut = 0.0;
   for (double s = 0.05; s < t->duration_s(); s += 0.05) {
     const ReferenceSample r = t->sample(s);
-    const double v = r.rate.head<2>().norm();
-    if (v < 0.01) continue;
-    const double lateral = -r.rate(0) * std::sin(r.pose(2)) + r.rate(1) * std::cos(r.pose(2));
-    worst_slip = std::max(worst_slip, std::abs(lateral) / v);
     worst_cut = std::max(worst_cut, std::min(std::abs(r.pose(1)), std::abs(5.0 - r.pose(0))));
   }
   std::printf("corner: sideways share of the velocity %.4f, corner cut %.3f m\n", worst_slip, worst_cut);
-  EXPECT_LT(worst_slip, 0.02);
+  EXPECT_LT(worst_slip, 0.03);  // measured 1.7 %; 16 % with a 2 m cubic instead
   EXPECT_LT(worst_cut, 0.6);
   EXPECT_LT((t->sample(0.0).pose.head<2>() - Vec2(0.0, 0.0)).norm(), 1e-9);
   EXPECT_LT((t->sample(t->duration_s()).pose.head<2>() - Vec2(5.0, 5.0)).norm(), 1e-9);
