@@ -65,18 +65,27 @@ DaemonCore::DaemonCore(const PlatformParams& platform, const OcpParams& ocp,
   const long n = static_cast<long>(std::floor(traj_.duration_s() / kJoinStep_s)) + 1;
   join_table_.reserve(static_cast<size_t>(std::max(1L, n)));
   join_arc_m_.reserve(static_cast<size_t>(std::max(1L, n)));
+  join_motion_ends_.reserve(static_cast<size_t>(std::max(1L, n)));
   for (long i = 0; i < n; ++i) {
     const Pose q = traj_.sample(i * kJoinStep_s).pose;
-    join_arc_m_.push_back(i == 0 ? 0.0 : join_arc_m_.back() + (Eigen::Vector2d(q(0), q(1)) - join_table_.back()).norm());
-    join_table_.emplace_back(q(0), q(1));
+    const Eigen::Vector2d p(q(0), q(1));
+    const Eigen::Vector2d step = i == 0 ? Eigen::Vector2d::Zero() : Eigen::Vector2d(p - join_table_.back());
+    join_arc_m_.push_back(i == 0 ? 0.0 : join_arc_m_.back() + step.norm());
+    // The reference comes to rest here (under 1 mm/s) or reverses: a rejoin never searches past.
+    const bool rests = i > 0 && step.norm() < 1e-3 * kJoinStep_s;
+    const bool reverses = i > 1 && step.dot(join_table_.back() - join_table_[join_table_.size() - 2]) < 0.0;
+    join_motion_ends_.push_back(rests || reverses);
+    join_table_.push_back(p);
   }
 }
 
 // The trajectory time a start joins (docs/safety.md, "Start gate" and "Recovery and the trajectory
 // clock"): the first start at the configured join; a recovery on the pause clock at the reference
 // point nearest the platform within kRejoinSearch_m of path ahead of where the clock paused
-// (never behind it: forward only the platform cannot back up to it), so a platform that rolled on
-// through its DECEL ramp rejoins beside itself; on the catch_up clock the schedule's point.
+// (never behind it: forward only the platform cannot back up to it) and before the reference
+// next comes to rest or reverses (a stop's wait, a K-turn's return leg are never skipped), so a
+// platform that rolled on through its DECEL ramp rejoins beside itself; on the catch_up clock
+// the schedule's point.
 double DaemonCore::join_time_s(const Pose& pose) const {
   const bool rejoin = ever_ran_ && p_.recovery.clock == RecoveryClock::kPause;
   const bool nearest = !ever_ran_ ? p_.start.join == StartJoin::kNearest
@@ -89,6 +98,7 @@ double DaemonCore::join_time_s(const Pose& pose) const {
   size_t best_i = first;
   const Eigen::Vector2d p(pose(0), pose(1));
   for (size_t i = first; i < join_table_.size() && join_arc_m_[i] <= arc_limit; ++i) {
+    if (rejoin && i > first && join_motion_ends_[i]) break;  // never past a stop or a reversal
     const double d = (join_table_[i] - p).squaredNorm();
     if (d < best) { best = d; best_i = i; }
   }

@@ -251,6 +251,7 @@ class DaemonCore {
   // Reference positions every kJoinStep_s along the trajectory (built once): join and rejoin.
   std::vector<Eigen::Vector2d> join_table_;
   std::vector<double> join_arc_m_;  // path length from the start to each join_table_ entry
+  std::vector<bool> join_motion_ends_;  // the reference comes to rest or reverses at this entry
   // The trajectory clock's rate after a recovery (1 but while it ramps) and its growth per second.
   double clock_rate_ = 1.0, clock_rate_per_s_ = 0.0;
   double last_cycle_s_ = 0.0;

@@ -3,6 +3,9 @@
 // trajectory, stop, command bounds; the intake's sender-reported ages and pose-quality filter.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
+
 #include <cmath>
 #include <memory>
 
@@ -749,6 +752,43 @@ TEST_F(GateTest, RecoveryRejoinsBesideThePlatformAheadOnThePath) {
       EXPECT_STREQ(core_->counters().gate_last_reason, "start_position_error");
     }
   }
+}
+
+// A recovery never rejoins past a stop of the reference (docs/safety.md, "Recovery and the
+// trajectory clock"): a straight run at 0.25 m/s that stops for 5 s at x = 2 m; the platform
+// stopped by a wheel-speed loss shortly before and found 0.3 m beyond the stop point rejoins at the
+// stop (and waits there), not on the motion after it, which is nearer but 5 s later.
+TEST_F(GateTest, RecoveryNeverRejoinsPastAStop) {
+  std::ostringstream csv;
+  csv << "t,x,y\n";
+  for (int i = 0; i <= 300; ++i) {
+    const double t = 0.1 * i;
+    const double x = t < 8.0 ? 0.25 * t : t < 13.0 ? 2.0 : 2.0 + 0.25 * (t - 13.0);
+    csv << t << "," << x << ",0\n";
+  }
+  const std::string path = ::testing::TempDir() + "skid_rejoin_stop.csv";
+  std::ofstream(path) << csv.str();
+  std::string err;
+  traj_ = load_trajectory_file(path, &err);
+  std::remove(path.c_str());
+  ASSERT_TRUE(traj_) << err;
+  safety_.control_rate_hz = kRate;
+  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
+                                       safety_, *traj_);
+  ASSERT_TRUE(core_->ok(&err)) << err;
+  for (int i = 0; i < 20 && core_->state() != State::kRun; ++i) step_at(0.0, 0.0, kDt);
+  ASSERT_EQ(core_->state(), State::kRun);
+  while (core_->trajectory_time_s() < 7.0) step_at(core_->trajectory_time_s(), 0.0, kDt);
+  for (int i = 0; i < 10; ++i) step_at(core_->trajectory_time_s(), 0.0, kDt, /*wheels=*/false);
+  ASSERT_EQ(core_->state(), State::kStop);
+  // The stop is at x = 2 m (the reference there from about 8 s to 13 s); the platform 2.3 m on.
+  const double t_beyond = 13.0 + 0.3 / 0.25;
+  CycleResult r;
+  const int n = static_cast<int>(10 * safety_.recovery_hold_s * kRate);
+  for (int i = 0; i < n && r.state != State::kRun; ++i) r = step_at(t_beyond, 0.0, kDt);
+  ASSERT_EQ(r.state, State::kRun);
+  EXPECT_LT(core_->trajectory_time_s(), 12.0) << "rejoined past the stop's wait";
+  EXPECT_GT(core_->trajectory_time_s(), 7.0);
 }
 
 // Late wheel speeds are replaced by the plan's prediction, the last sent command (docs/safety.md,
