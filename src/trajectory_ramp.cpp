@@ -19,19 +19,6 @@ constexpr double kMovingMps = 0.01;   // an end faster than this (beyond the pla
 constexpr double kProbeS = 1e-6;      // samples just inside the ends: at 0 and at the end the
                                       // trajectories hold the pose at rest
 
-// The original's wheel speeds per unit of tau' at original time t: the ramp's rate bound.
-double ramp_rate_per_s(const Trajectory& original, const Model& model, const OcpParams& ocp,
-                       double t) {
-  const ReferenceSample r = original.sample(t);
-  const WheelSpeeds u = model.wheel_speeds(r.speed_mps, r.yaw_rate_radps);
-  double k = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < 2; ++i) {
-    const double du = kAccelMargin * std::min(ocp.du_max[i], -ocp.du_min[i]);
-    if (std::abs(u(i)) > 0.0) k = std::min(k, du / std::abs(u(i)));
-  }
-  return k;
-}
-
 // The original's standstill at an end: how long it stays within kStillM (and kStillRad) of its
 // end pose, searched every kStillStepS from that end; 0 when shorter than kMinStillS (a smooth
 // ramp from rest takes well under a second for its first millimetre: that is motion, not a wait).
@@ -109,6 +96,16 @@ class RampedEnds final : public Trajectory {
 
 }  // namespace
 
+double time_map_rate_per_s(const ReferenceSample& r, const Model& model, const OcpParams& ocp,
+                           double share) {
+  const WheelSpeeds u = model.wheel_speeds(r.speed_mps, r.yaw_rate_radps);
+  double k = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 2; ++i)
+    if (std::abs(u(i)) > 0.0)
+      k = std::min(k, share * std::min(ocp.du_max[i], -ocp.du_min[i]) / std::abs(u(i)));
+  return k;
+}
+
 std::unique_ptr<Trajectory> ramp_moving_ends(std::unique_ptr<Trajectory> original,
                                              const Model& model, const OcpParams& ocp,
                                              const PlatformStart& start, RampReport* report) {
@@ -132,8 +129,8 @@ std::unique_ptr<Trajectory> ramp_moving_ends(std::unique_ptr<Trajectory> origina
   const double r0 = std::abs(v0) > kMovingMps ? std::clamp(start.speed_mps / v0, 0.0, 1.0) : 1.0;
   const bool ramp_start = std::abs(v0) > kMovingMps && r0 < 1.0;
   const bool ramp_end = std::abs(v1) > kMovingMps;
-  double k_start = ramp_start ? ramp_rate_per_s(*original, model, ocp, a + kProbeS) : 0.0;
-  double k_end = ramp_end ? ramp_rate_per_s(*original, model, ocp, a + T - kProbeS) : 0.0;
+  double k_start = ramp_start ? time_map_rate_per_s(original->sample(a + kProbeS), model, ocp, kAccelMargin) : 0.0;
+  double k_end = ramp_end ? time_map_rate_per_s(original->sample(a + T - kProbeS), model, ocp, kAccelMargin) : 0.0;
   if (!std::isfinite(k_start)) k_start = 0.0;
   if (!std::isfinite(k_end)) k_end = 0.0;
   // Both ramps must fit in the original: the start's original time plus the end's.

@@ -141,7 +141,8 @@ TEST(RampMovingEnds, TooShortToRampIsReportedAndLeft) {
   const Ramped r = ramp(at_speed_csv(0.3, 0.5, 0.0), "short.csv");
   EXPECT_TRUE(r.report.too_short);
   EXPECT_FALSE(r.report.start);
-  EXPECT_EQ(r.ramped.get() != nullptr, true);
+  ASSERT_TRUE(r.ramped);
+  EXPECT_DOUBLE_EQ(r.ramped->duration_s(), r.original->duration_s());  // left as it is
   EXPECT_NE(ramp_text(r.report).find("too short"), std::string::npos);
 }
 

@@ -179,6 +179,12 @@ std::unique_ptr<Trajectory> ramp_moving_ends(std::unique_ptr<Trajectory> origina
 // "ends not ramped" or one line per ramped end, then the total.
 std::string ramp_text(const RampReport& report);
 
+// How fast a time map's rate tau' may grow [1/s] at reference sample r: the wheel speeds scale
+// with tau', so share of the smaller acceleration bound over the faster wheel's speed (through
+// the model). +inf at rest. The prepared ends' ramps and the daemon's clock ramp use it.
+double time_map_rate_per_s(const ReferenceSample& r, const Model& model, const OcpParams& ocp,
+                           double share);
+
 // What prepare_reference did to a reference.
 struct ReferencePrep {
   FeasibilityReport feasibility;  // of the reference the run uses (after ramp, rescale, creep)

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "skid/feasibility.hpp"
+
 namespace skid {
 
 namespace {
@@ -312,10 +314,7 @@ void DaemonCore::begin_clock_ramp() {
   const ReferenceSample ref = traj_.sample(traj_t_);
   if (!(std::abs(ref.speed_mps) > 0.01)) return;  // at rest or nearly: nothing to ramp
   const WheelSpeeds u = model_.wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
-  double k = 1e300;
-  for (int i = 0; i < 2; ++i)
-    if (std::abs(u(i)) > 0.0)
-      k = std::min(k, kRampAccelShare * std::min(ocp_.du_max(i), -ocp_.du_min(i)) / std::abs(u(i)));
+  const double k = time_map_rate_per_s(ref, model_, ocp_, kRampAccelShare);
   const double v = wheels_.allFinite() ? model_.twist(wheels_)(0) : 0.0;
   clock_rate_ = std::clamp(v / ref.speed_mps, 0.0, 1.0);
   // Forward only the wheels never go below u_min: the ramp starts where the slower wheel of the
@@ -323,7 +322,7 @@ void DaemonCore::begin_clock_ramp() {
   // ahead of a reference that is slower than it can drive.
   if (ocp_.direction == DriveDirection::kForwardOnly && u.minCoeff() > 0.0)
     clock_rate_ = std::max(clock_rate_, std::min(1.0, (ocp_.u_min.array() / u.array()).maxCoeff()));
-  clock_rate_per_s_ = k < 1e300 ? k : 0.0;
+  clock_rate_per_s_ = std::isfinite(k) ? k : 0.0;
   if (clock_rate_per_s_ <= 0.0 || clock_rate_ >= 1.0) {
     clock_rate_ = 1.0;
     return;
