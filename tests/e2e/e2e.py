@@ -109,10 +109,18 @@ class Run:
         return self.daemon
 
     def start_sim(self, extra=()):
+        """A simulator; its summary in .json, the commands it received in .commands (its own
+        --commands-csv unless extra names one)."""
         i = len(self.sims)
         js = os.path.join(self.dir, f"sim{i}.json")
-        p = self.start(self.sim_cmd() + ["--summary-json", js] + list(extra), f"sim{i}.log")
-        p.json = js
+        extra = list(extra)
+        if "--commands-csv" in extra:
+            cmds = extra[extra.index("--commands-csv") + 1]
+        else:
+            cmds = os.path.join(self.dir, f"commands{i}.csv")
+            extra += ["--commands-csv", cmds]
+        p = self.start(self.sim_cmd() + ["--summary-json", js] + extra, f"sim{i}.log")
+        p.json, p.commands = js, cmds
         self.sims.append(p)
         return p
 
@@ -244,10 +252,10 @@ def reference_rests(rows, rest_mps):
     return rests
 
 
-def check_run_commands(args, rows, extra_s=None, bidirectional=False):
-    """Wire commands in RUN within [u_min, u_max] ([-u_max, u_max] bidirectional), and their rate
-    of change within du. extra_s(time_s): seconds the simulator did not see between a row and the
-    one before (it was frozen: its plant time does not advance then, the daemon's clock does).
+def check_run_commands(args, rows, cmds, summaries, bidirectional=False):
+    """Wire commands in RUN within [u_min, u_max] ([-u_max, u_max] bidirectional) in the
+    simulator's log (rows), and their rate of change within du on the stream it received (cmds:
+    read_commands, with the daemon's summaries, one per daemon process; check_command_rates).
     Forward only, below u_min (never below 0) only for a stop at rest: within 1.25 s of the
     reference at rest after it has moved (the wheel floor, docs/velocity.md: released 0.5 s before
     the reference falls below u_min, under 0.5 s before the rest on the retimed ends of these
@@ -255,7 +263,6 @@ def check_run_commands(args, rows, extra_s=None, bidirectional=False):
     u_min, u_max = shipped_value(args, "ocp.u_min"), shipped_value(args, "ocp.u_max")
     if bidirectional:
         u_min = [-u for u in u_max]
-    du_min, du_max = shipped_value(args, "ocp.du_min"), shipped_value(args, "ocp.du_max")
     run = [r for r in rows if r["mode"] == "run" and r["braking"] == 0]
     check(len(run) > 100, f"{len(run)} logged RUN commands")
     # The rest speed: the reference's mean wheel speed below half u_min (reference_moving).
@@ -269,24 +276,8 @@ def check_run_commands(args, rows, extra_s=None, bidirectional=False):
     released = sum(1 for r in run if min(r[c] for c in sides) < min(u_min) - 1e-9)
     check(not out, f"every RUN command within [u_min, u_max] = [{u_min}, {u_max}], below u_min only at "
                    f"a stop at rest ({released} there; {len(out)} outside{', first at t=%.3f s' % out[0]['time_s'] if out else ''})")
-    # The rows carry the simulator's time of logging, not the daemon's time of sending: delivery
-    # and scheduling jitter between the two processes (measured up to 8 ms on the loaded 2-core CI
-    # machine; allowance 20 ms) and the log's 5 decimals (1e-5 rad/s) are allowed for. The
-    # defect this catches moved 0.02 rad/s per 1 ms cycle (100x the bound).
-    jitter_s, rounding = 0.02, 1e-5
-    worst = 0.0
-    for a, b in zip(run, run[1:]):
-        dt = b["time_s"] - a["time_s"]
-        if dt <= 0 or dt > 0.05:
-            continue  # not consecutive in RUN
-        for i, c in enumerate(("cmd_right", "cmd_left")):
-            du = b[c] - a[c]
-            extra = extra_s(b["time_s"]) if extra_s else 0.0
-            bound = (du_max[i] if du > 0 else -du_min[i]) * (dt + jitter_s + extra) + rounding
-            worst = max(worst, abs(du) / bound)
-    check(worst <= 1.0,
-          f"RUN command changes within du x (row interval + {jitter_s} s jitter) "
-          f"(worst {worst:.2f}x the bound over logged rows)")
+    check_command_rates(args, cmds, summaries,
+                        daemon_states(cmds, summaries[0]) if len(summaries) == 1 else None)
 
 
 # --- scenarios ------------------------------------------------------------------------------
@@ -303,7 +294,7 @@ def scenario_tracking(args, threading="sync"):
     js = os.path.join(out, "result.json")
     r = subprocess.run([os.path.join(args.source_dir, "tools/run-e2e"), "--build-dir", args.build_dir,
                         "--duration-s", str(args.duration_s), "--config", cfg, "--out-dir", out,
-                        "--json", js], timeout=args.duration_s + 40)
+                        "--json", js, "--log-commands"], timeout=args.duration_s + 40)
     check(r.returncode == 0, f"run-e2e exits 0 (got {r.returncode})")
     res = load(js)
     t, d, sm = res["trajectories"][0], res["daemon"], res["simulator"]
@@ -314,7 +305,8 @@ def scenario_tracking(args, threading="sync"):
     check(t["commands_out_of_bounds"] == 0, "no RUN command outside [0, u_max] (simulator's count)")
     with open(os.path.join(out, "sim.csv")) as f:
         header, rows = f.readline().strip().split(","), sum(1 for _ in f)
-    check_run_commands(args, sim_rows(os.path.join(out, "sim.csv")))
+    check_run_commands(args, sim_rows(os.path.join(out, "sim.csv")),
+                       read_commands(os.path.join(out, "commands.csv")), [d])
     check(header[:2] == ["time_s", "ref_time_s"] and "pos_err_m" in header and rows >= 50 * args.duration_s,
           f"--log-csv: {rows} rows of {len(header)} columns")
     reasons = [m["reason"] for m in d["mode_changes"]]
@@ -827,30 +819,32 @@ def scenario_pose_outage(args):
         check(s["odometry_cycles"] > 0, f"{s['odometry_cycles']} cycles on odometry before decelerating")
         decel_s = ch[2]["time_s"] - ch[1]["time_s"]
         check(0.05 < decel_s <= 0.8 / 0.2 + 0.2, f"deceleration took {decel_s:.2f} s (<= u_max / 0.2 rad/s^2)")
-        # The ramp on the wire, from the simulator's log of the commands it received (logged at
-        # 1 kHz while RUN commands arrive): the last rows before the log pauses for the STOP after
-        # the outage. Each side falls at decel_rad_s2 until 0, so the larger one is decel x (time
-        # left to the STOP); the speed before the ramp sets its duration.
+        # The ramp on the wire, from the commands the simulator received, on the daemon's clock
+        # (each command's sender time; the simulator's plant time jumps over a stall of its own):
+        # the RUN-mode commands before the STOP. Each side falls at decel_rad_s2 until 0, so the
+        # larger one is decel x (time left to the STOP); the speed before the ramp sets its duration.
         decel = shipped_value(args, "daemon.decel_rad_s2")
-        rows = sim_rows(csv_path)
-        stop_i = next(i + 1 for i in range(len(rows) - 1)
-                      if rows[i]["time_s"] > gap_at and rows[i + 1]["time_s"] - rows[i]["time_s"] > 0.05)
-        t_stop = rows[stop_i - 1]["time_s"] + 0.001
-        ramp = [r for r in rows[:stop_i] if r["time_s"] >= t_stop - decel_s + 0.02 and r["mode"] == "run"]
-        check(len(ramp) >= 10, f"{len(ramp)} logged DECEL commands")
+        start_ns = s["start_monotonic_ns"]
+        cmds = [dict(r, t=(r["sender_ns"] - start_ns) * 1e-9) for r in read_commands(sim.commands)]
+        t_decel0, t_stop = ch[1]["time_s"], ch[2]["time_s"]
+        ramp = [r for r in cmds if t_decel0 + 0.02 <= r["t"] < t_stop and r["mode"] == "run"]
+        check(len(ramp) >= 10, f"{len(ramp)} DECEL commands received")
         # Least-squares slope of the larger side over the ramp (robust to a stalled cycle, which
         # holds one command for its length on this shared machine).
-        ts = [r["time_s"] for r in ramp]
-        us = [max(r["cmd_right"], r["cmd_left"]) for r in ramp]
+        ts = [r["t"] for r in ramp]
+        us = [max(r["right"], r["left"]) for r in ramp]
         tm, um = sum(ts) / len(ts), sum(us) / len(us)
         slope = sum((t - tm) * (u - um) for t, u in zip(ts, us)) / sum((t - tm) ** 2 for t in ts)
         check(abs(-slope / decel - 1.0) <= 0.05,
               f"DECEL on the wire falls at {-slope:.4f} rad/s^2 (decel_rad_s2 {decel} +-5 %)")
-        below = max(decel * (t_stop - t) - u for t, u in zip(ts, us))
-        check(below <= decel * 0.01, f"never ahead of the ramp: at most {below:.4f} rad/s below decel x time "
-                                     f"to STOP (bound {decel * 0.01:.4f}: a cycle and the log phase)")
-        before = [r for r in rows[:stop_i] if r["time_s"] < t_stop - decel_s - 0.01 and r["mode"] == "run"]
-        start = max(before[-1]["cmd_right"], before[-1]["cmd_left"])
+        # A command is sent at the end of its cycle, up to the longest cycle after the time its
+        # ramp step was computed for; the STOP's cycle began at t_stop.
+        lag_s = s["cycle_time_us"]["max"] * 1e-6 + 1.0 / s["control_rate_hz"]
+        below = max(decel * (t_stop - t - lag_s) - u for t, u in zip(ts, us))
+        check(below <= 1e-9, f"never ahead of the ramp: at most {below:.2e} rad/s below decel x time to "
+                             f"STOP less a cycle ({lag_s * 1000:.1f} ms)")
+        before = [r for r in cmds if r["t"] < t_decel0 and r["mode"] == "run"]
+        start = max(before[-1]["right"], before[-1]["left"])
         check(abs(decel_s - start / decel) <= 0.05,
               f"deceleration took {decel_s:.3f} s = start speed {start:.3f} rad/s / {decel} rad/s^2 (+-0.05 s)")
         check(ch[3]["time_s"] - ch[2]["time_s"] > 0.3, "recovery waited for the hold time and the poses")
@@ -861,6 +855,7 @@ def scenario_pose_outage(args):
               f"DECEL {t_decel:.2f} s after RUN (outage at {gap_at} s of simulator time, expected ~{expect} s)")
         # Tighter, with the simulator's own start of RUN (plant time - trajectory time of its
         # log): the outage begins at trajectory time gap_at - that.
+        rows = sim_rows(csv_path)
         first_run = rows[0]["time_s"] - rows[0]["ref_time_s"]
         late = t_decel - (gap_at - first_run + 0.5 + 1.0)
         print(f"  DECEL {late * 1000:.0f} ms after outage start + pose_timeout_s + odometry_limit_s")
@@ -1007,7 +1002,9 @@ def scenario_daemon_restart(args):
               f"{len(b) / 1000:.1f} s (bounds 5 / 10 cm)")
         check(progress - t_join > 2.0,
               f"and along it: from reference time {t_join:.2f} s to {progress:.2f} s (> 2 s of the path)")
-        check_run_commands(args, rows)
+        # The SIGKILLed first daemon leaves no summary: its cycle times are taken as the later
+        # daemons' (same machine, same configuration).
+        check_run_commands(args, rows, read_commands(sim.commands), [s2, s3])
     except Exception:
         run.dump()
         raise
@@ -1024,7 +1021,6 @@ def scenario_sim_freeze(args):
     run = Run(args, "sim-freeze")
     try:
         csv_path = os.path.join(run.dir, "sim.csv")
-        sim_start = time.monotonic_ns()
         sim = run.start_sim(["--log-csv", csv_path, "--log-rate-hz", "1000"])
         d = run.start_daemon()
         check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
@@ -1079,17 +1075,7 @@ def scenario_sim_freeze(args):
         stray = [m for m in ch if m["to"] in ("STOP", "DECEL") and m["reason"] != "signal"
                  and not any(lo <= m["time_s"] <= hi for lo, hi in windows_s)]
         check(not stray, f"no DECEL or STOP outside the freezes ({stray})")
-        # The simulator's plant time stands still while it is frozen (it skips the missed
-        # steps), so the pair of logged commands around a freeze is one row interval apart in
-        # its log but the freeze apart on the daemon's clock: those pairs get the freeze's length
-        # added (the plant time of a freeze is its monotonic time less the simulator's start,
-        # known to within its start-up, and less the freezes before it; window +-0.5 s).
-        windows, before = [], 0.0
-        for freeze_s, a, _ in freezes:
-            windows.append(((a - sim_start) * 1e-9 - before, freeze_s))
-            before += freeze_s
-        extra = lambda t: sum(f for at, f in windows if abs(t - at) <= 0.5)
-        check_run_commands(args, sim_rows(csv_path), extra)
+        check_run_commands(args, sim_rows(csv_path), read_commands(sim.commands), [s])
     except Exception:
         run.dump()
         raise
@@ -1141,7 +1127,7 @@ def scenario_impostor(args):
         check(reasons == ["started", "signal"], f"no mode change ({reasons})")
         mx = sm["trajectories"][0]["position_error_m"]["max"]
         check(mx < 0.09, f"tracking intact (max error {mx:.3f} m; the impostor's pose is metres away)")
-        check_run_commands(args, sim_rows(csv_path))
+        check_run_commands(args, sim_rows(csv_path), read_commands(sim.commands), [s])
     except Exception:
         run.dump()
         raise
@@ -1225,7 +1211,7 @@ def scenario_start_turn_in_place(args):
               f"and that for the remaining {rows[-1]['time_s'] - t_aligned:.1f} s (>= 5 s)")
         check(sm["trajectories"][0]["commands_out_of_bounds"] == 0,
               "no RUN command outside [-u_max, u_max] (simulator's count)")
-        check_run_commands(args, sim_rows(csv_path), bidirectional=True)
+        check_run_commands(args, sim_rows(csv_path), read_commands(sim.commands), [s], bidirectional=True)
     except Exception:
         run.dump()
         raise
@@ -1346,7 +1332,7 @@ def scenario_stop_at_end(args):
         end = log[-1]
         off = math.hypot(end["true_x"] - end["ref_x"], end["true_y"] - end["ref_y"])
         check(off <= 0.03, f"stopped {off * 100:.1f} cm from the end of the path (<= 3 cm; at u_min it ran on)")
-        check_run_commands(args, log)
+        check_run_commands(args, log, rows, [s])
         print(f"  rate bound worst {got['rate_worst']:.3f}x, gate worst {got['gate_worst_m'] * 100:.1f} cm")
     except Exception:
         run.dump()
@@ -1459,6 +1445,57 @@ def daemon_states(rows, d):
     return out
 
 
+def check_command_rates(args, cmds, summaries, states=None):
+    """Rate bound on the stream the simulator received (skid-sim --commands-csv rows, read_commands):
+    |u_k - u_k-1| <= du x min(dt, 10 T) in RUN (DECEL: min(dt, 1 s)), dt the time between the two
+    cycles on the daemon's clock. The simulator's plant time is not that clock: after a stall of
+    the simulator it catches up with one burst of steps under the newest command, so its log shows
+    a command change one row apart that the daemon made over the stall.
+    A RUN cycle advances the trajectory clock by exactly its dt (recovery.clock pause, no clock
+    ramp in the run), so dt is the trajectory time difference there; elsewhere (the first cycle
+    after the start-up solve, DECEL, a ramped clock) dt <= the sender-time difference + the longest
+    cycle (the earlier command was sent that much after its cycle began; the start-up cycle: its
+    solve, + one period for the logic around it). summaries: the daemon summaries of the run (one
+    per daemon process); states: the daemon's state at each command (daemon_states), or None when
+    not known (several daemons): then each pair gets the DECEL cap. Returns (worst ratio, lost)."""
+    T = 1.0 / summaries[0]["control_rate_hz"]
+    du_min, du_max = shipped_value(args, "ocp.du_min"), shipped_value(args, "ocp.du_max")
+    sides, eps = ("right", "left"), 1e-12  # bit-exact setpoints (%.17g): the subtraction only
+    ramped = any(d.get("recovery", {}).get("clock_ramps", 0) for d in summaries)
+    exact_dt = states is not None and not ramped and shipped_value(args, "daemon.recovery.clock") == "pause"
+    slack_s = max(max(d["cycle_time_us"]["max"], d["init_solve_time_us_max"]) for d in summaries) * 1e-6 + T
+    run_i = [i for i, r in enumerate(cmds) if r["mode"] == "run"]
+    pairs = exact = gaps = 0
+    worst, worst_at = 0.0, None
+    for k in run_i[1:]:
+        a, b = cmds[k - 1], cmds[k]
+        s = states[k] if states is not None else "DECEL"
+        if a["mode"] != "run":
+            continue  # the first RUN command of a stretch: check_received_stream checks it
+        if b["sequence"] != (a["sequence"] + 1) % 2 ** 32:
+            gaps += 1  # a command lost in between: the pair is not consecutive on the wire
+            continue
+        pairs += 1
+        dtraj = b["trajectory_time_s"] - a["trajectory_time_s"]
+        if exact_dt and s == "RUN" and dtraj > 0.0:
+            dt = dtraj
+            exact += 1
+        else:
+            dt = (b["sender_ns"] - a["sender_ns"]) * 1e-9 + slack_s
+        t_eff = min(dt, 10.0 * T if s == "RUN" else 1.0)
+        for i, c in enumerate(sides):
+            du = b[c] - a[c]
+            bound = (du_max[i] if du > 0 else -du_min[i]) * t_eff + eps
+            if abs(du) / bound > worst:
+                worst, worst_at = abs(du) / bound, (b["sequence"], c, du, dt)
+    check(run_i and pairs >= 0.9 * len(run_i),
+          f"{pairs} consecutive pairs of RUN commands checked ({gaps} not consecutive: lost)")
+    check(worst <= 1.0, f"every RUN command within du x min(dt, 10 T) of the one before on the daemon's clock "
+                        f"(worst {worst:.3f}x the bound{' at %s' % (worst_at,) if worst > 1 else ''}; "
+                        f"dt exact from the trajectory clock for {exact} pairs)")
+    return worst, gaps
+
+
 def check_received_stream(args, rows, d, sm, duration_s):
     """The hazards of docs/safety.md on the stream the simulator received: every command finite,
     inside the wheel bounds, within the rate bound against the previous command (and the first
@@ -1526,40 +1563,7 @@ def check_received_stream(args, rows, d, sm, duration_s):
     check(not out, f"every RUN/DECEL command within the wheel bounds [{u_lo}, {u_max}] "
                    f"({below} below u_lower where allowed; {len(out)} outside{', first %s' % (out[0],) if out else ''})")
 
-    # Rate bound: |u_k - u_k-1| <= du x min(dt, 10 T) in RUN (DECEL: min(dt, 1 s)), dt the time
-    # between the two cycles. A RUN cycle advances the trajectory clock by exactly its dt
-    # (recovery.clock pause), so dt is the trajectory time difference there; elsewhere (the
-    # first cycle after the start-up solve, DECEL) dt <= the sender-time difference + the
-    # longest cycle (the earlier command was sent that much after its cycle began; the start-up
-    # cycle: its solve, + one period for the logic around it).
-    exact_dt = shipped_value(args, "daemon.recovery.clock") == "pause"
-    slack_s = max(d["cycle_time_us"]["max"], d["init_solve_time_us_max"]) * 1e-6 + T
-    pairs = exact = gaps = 0
-    worst, worst_at = 0.0, None
-    for k in run_i[1:]:
-        a, b, s = rows[k - 1], rows[k], states[k]
-        if a["mode"] != "run":
-            continue  # the first RUN command of a stretch: checked below
-        if b["sequence"] != (a["sequence"] + 1) % 2 ** 32:
-            gaps += 1  # a command lost in between: the pair is not consecutive on the wire
-            continue
-        pairs += 1
-        dtraj = b["trajectory_time_s"] - a["trajectory_time_s"]
-        if exact_dt and s == "RUN" and dtraj > 0.0:
-            dt = dtraj
-            exact += 1
-        else:
-            dt = (b["sender_ns"] - a["sender_ns"]) * 1e-9 + slack_s
-        t_eff = min(dt, 10.0 * T if s == "RUN" else 1.0)
-        for i, c in enumerate(sides):
-            du = b[c] - a[c]
-            bound = (du_max[i] if du > 0 else -du_min[i]) * t_eff + eps
-            if abs(du) / bound > worst:
-                worst, worst_at = abs(du) / bound, (b["sequence"], c, du, dt)
-    check(pairs >= 0.9 * len(run_i), f"{pairs} consecutive pairs of RUN commands checked ({gaps} not consecutive: lost)")
-    check(worst <= 1.0, f"every RUN command within du x min(dt, 10 T) of the one before "
-                        f"(worst {worst:.3f}x the bound{' at %s' % (worst_at,) if worst > 1 else ''}; "
-                        f"dt exact from the trajectory clock for {exact} pairs)")
+    worst, gaps = check_command_rates(args, rows, [d], states)
 
     # The first RUN command: from the measured wheel speeds (the sample it names) projected onto
     # the bounds, one period's rate bound towards the plan; never below u_lower (a recovery in a
