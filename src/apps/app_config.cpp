@@ -76,6 +76,20 @@ void read(Section& s, DaemonParams* p) {
   read_sub(s, "auth", &p->auth);
 }
 
+void read(Section& s, OperatorParams* p) {
+  s.boolean("enabled", &p->enabled);
+  s.text("listen", &p->listen);
+  s.number("lease_timeout_s", &p->lease_timeout_s);
+  s.enumeration("on_lease_lost", &p->on_lease_lost);
+  s.boolean("require_lease", &p->require_lease);
+  s.integer("max_points", &p->max_points);
+  s.text("tls_cert_file", &p->tls_cert_file);
+  s.text("tls_key_file", &p->tls_key_file);
+  s.text("token_file", &p->token_file);
+}
+
+void read(Section& s, MissionParams* p) { s.boolean("autostart", &p->autostart); }
+
 void read(Section& s, SimProcessParams* p) {
   s.text("bind_address", &p->bind_address);
   s.integer("command_port", &p->command_port);
@@ -157,6 +171,8 @@ class ProcessSections final : public ConfigExtension {
   void read(config_yaml::Section& root) override {
     read_sub(root, "daemon", &staged_->daemon);
     read_sub(root, "simulator", &staged_->simulator);
+    read_sub(root, "operator", &staged_->operator_interface);
+    read_sub(root, "mission", &staged_->mission);
   }
   bool validate(const SkidConfig& core, std::string* error) const override;
 
@@ -419,11 +435,13 @@ void check_async(Check& c, const SkidConfig& config, const DaemonParams& daemon)
 
 bool validate(const AppConfig& config, std::string* error) {
   return validate(static_cast<const SkidConfig&>(config), error) &&
-         validate_processes(config, config.daemon, config.simulator, error);
+         validate_processes(config, config.daemon, config.simulator, error) &&
+         validate(config.operator_interface, error, "operator");
 }
 
 bool ProcessSections::validate(const SkidConfig& core, std::string* error) const {
-  return validate_processes(core, staged_->daemon, staged_->simulator, error);
+  return validate_processes(core, staged_->daemon, staged_->simulator, error) &&
+         validate(staged_->operator_interface, error, "operator");
 }
 
 bool apply_config_yaml(const std::string& yaml_text, AppConfig* config, std::string* error) {

@@ -169,11 +169,40 @@ struct SimProcessParams {
   AuthParams auth;                 // YAML subsection simulator.auth (signs what it sends)
 };
 
+// --- operator interface (section "operator"; docs/operator.md) --------------------------------
+// What the daemon does when the commanding client's lease lapses during a mission.
+enum class LeaseLost { kPause, kStop, kContinue };
+template <>
+struct EnumNames<LeaseLost> {
+  static constexpr EnumName<LeaseLost> kTable[] = {
+      {LeaseLost::kPause, "pause"}, {LeaseLost::kStop, "stop"}, {LeaseLost::kContinue, "continue"}};
+};
+struct OperatorParams {
+  bool enabled = true;                   // false: no gRPC server (the start-up mission only)
+  std::string listen = "127.0.0.1:50051";  // HOST:PORT of the gRPC server
+  double lease_timeout_s = 2.0;          // a held lease not kept alive this long lapses
+  LeaseLost on_lease_lost = LeaseLost::kPause;
+  bool require_lease = false;            // true: Start only with a held lease (and its heartbeat)
+  int max_points = 100000;               // LoadMission: more points are refused
+  // TLS for a remote operator station (all three or none; files checked like daemon.auth's key)
+  std::string tls_cert_file, tls_key_file;
+  std::string token_file;                // non-empty: every call carries this token (metadata)
+};
+
+// --- missions (section "mission"; docs/operator.md, "Lifecycle") ------------------------------
+struct MissionParams {
+  // true: the start-up mission (trajectory.*) starts by itself once the data are fresh (the
+  // start gate still applies); false: it waits in HOLD for an operator's Start.
+  bool autostart = false;
+};
+
 // Everything one application file holds. Derives from SkidConfig so that the core's functions
 // (run_closed_loop, make_trajectory of config.trajectory, ...) take it as it is.
 struct AppConfig : SkidConfig {
   DaemonParams daemon;         // YAML section "daemon"
   SimProcessParams simulator;  // YAML section "simulator"
+  OperatorParams operator_interface;  // YAML section "operator"
+  MissionParams mission;       // YAML section "mission"
 };
 
 // Checks of the process sections (ports in [1, 65535], distinct input ports, dotted-quad IPv4
@@ -181,6 +210,7 @@ struct AppConfig : SkidConfig {
 bool validate(const DaemonParams& d, std::string* error, const std::string& prefix = "daemon");
 bool validate(const SimProcessParams& s, std::string* error,
               const std::string& prefix = "simulator");
+bool validate(const OperatorParams& o, std::string* error, const std::string& prefix = "operator");
 // True when `text` is a dotted-quad IPv4 address ("127.0.0.1").
 bool is_ipv4_address(const std::string& text);
 

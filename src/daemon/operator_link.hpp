@@ -1,0 +1,87 @@
+// The hand-over between the operator interface (gRPC threads, src/operator/) and the real-time
+// loop (docs/operator.md, "Missions and the loop"): requests go in through a lock-free queue and
+// are taken at the start of a cycle; each gets an acknowledgement back; missions the loop lets
+// go come back to be freed off the loop; the loop's state comes out as a snapshot in a triple
+// buffer. The loop side never blocks, waits or allocates; the interface side has one producer
+// at a time (it serialises its own threads).
+#pragma once
+#include <array>
+#include <cstdint>
+
+#include "core.hpp"
+#include "mission.hpp"
+#include "skid/triple_buffer.hpp"
+#include "spsc_queue.hpp"
+
+namespace skid {
+
+enum class OperatorCommand { kStart, kPause, kResume, kAbort };
+
+// A fixed-size copy of a short text (names, ids): plain data for the queues.
+struct ShortText {
+  std::array<char, 64> text{};
+  void set(const char* s);
+  const char* c_str() const { return text.data(); }
+};
+
+struct OperatorRequest {
+  uint64_t id = 0;
+  OperatorCommand command = OperatorCommand::kStart;
+  // kStart: a new mission (the loop takes it over; a refused one comes back through retired),
+  // or null: start the mission the loop already has.
+  Mission* mission = nullptr;
+  ShortText by;  // the client, for the mission's result ("aborted by ...")
+};
+
+struct OperatorAck {
+  uint64_t id = 0;
+  bool accepted = false;
+  const char* detail = "";  // static: why refused, or what the command did
+  State state = State::kWaitData;  // after the command
+};
+
+// A mission's end, for the log, the summary and Watch.
+struct MissionResult {
+  ShortText mission_id;
+  const char* outcome = "";  // completed | aborted | preempted | failed (static)
+  ShortText by;              // the client, or "daemon"
+  const char* detail = "";   // static: the failure's reason (off_path, ...), "" otherwise
+  double time_s = 0.0;       // daemon clock
+};
+
+// The loop's state for GetStatus and Watch, published every few cycles. Plain data.
+struct LoopSnapshot {
+  static constexpr int kMaxPlan = CommandPlan::kMaxCommands + 1;
+  static constexpr int kMaxResults = 8;
+  long sequence = 0;     // +1 per publish
+  double time_s = 0.0;   // daemon clock
+  State state = State::kWaitData;
+  const char* reason = "";       // of the latest mode change (static)
+  const char* hold_reason = "";  // why WAIT_DATA / STOP holds: "no mission", "waiting for start", ...
+  bool paused = false;
+  ShortText mission_id;          // empty: no mission
+  double trajectory_time_s = 0.0, duration_s = 0.0, length_m = 0.0, done_m = 0.0;
+  bool has_estimate = false;
+  Pose estimate = Pose::Zero();
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  Pose reference = Pose::Zero();
+  WheelSpeeds command = WheelSpeeds::Zero(), measured = WheelSpeeds::Zero();
+  WheelSpeeds u_lower = WheelSpeeds::Zero(), u_max = WheelSpeeds::Zero();
+  int plan_size = 0;
+  std::array<Pose, kMaxPlan> plan{};
+  long cycles = 0, overruns = 0, fallbacks = 0;
+  double cycle_p99_us = 0.0, cycle_max_us = 0.0;
+  GateHold gate;
+  EstimatorReport estimator;
+  int result_count = 0;  // valid entries of results, the latest first
+  std::array<MissionResult, kMaxResults> results{};
+};
+
+struct OperatorLink {
+  SpscQueue<OperatorRequest, 64> requests;  // interface -> loop
+  SpscQueue<OperatorAck, 64> acks;          // loop -> interface
+  SpscQueue<Mission*, 64> retired;          // loop -> interface: free these
+  TripleBuffer<LoopSnapshot> snapshot;      // loop -> interface
+};
+
+}  // namespace skid
