@@ -209,3 +209,20 @@ daemon:
                                # watchdog pings stop (systemd restarts the daemon)
   receive_buffer_bytes: 0      # SO_RCVBUF of each input socket; 0 = kernel default (the granted
                                # size is logged at start)
+
+mission:                       # the lifecycle (docs/operator.md, "Lifecycle")
+  autostart: false             # true: the start-up mission (trajectory.*) starts by itself once the
+                               # data are fresh; false: it waits in HOLD ("waiting for start") for
+                               # an operator's Start (skid-nmpcctl start): the packaged service never
+                               # moves the platform on its own
+
+operator:                      # the gRPC operator interface (docs/operator.md)
+  enabled: true                # false: no server; the start-up mission only (with autostart)
+  listen: 127.0.0.1:50051      # HOST:PORT; a remote operator station needs TLS and a token
+  lease_timeout_s: 2.0         # a held lease not kept alive this long lapses
+  on_lease_lost: pause         # pause | stop | continue: a mission started under a lease, when it lapses
+  require_lease: false         # true: Start only with a held lease (and so a heartbeat)
+  max_points: 100000           # LoadMission refuses more points
+  tls_cert_file: ""            # absolute paths; both or neither (TLS on the server)
+  tls_key_file: ""
+  token_file: ""               # absolute path; calls must carry "authorization: Bearer <token>"

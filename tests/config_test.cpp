@@ -194,6 +194,16 @@ FieldText fields(const AppConfig& c) {
   put("daemon.max_send_failures", c.daemon.max_send_failures);
   put("daemon.receive_buffer_bytes", c.daemon.receive_buffer_bytes);
   put("daemon.auth.key_file", c.daemon.auth.key_file);
+  put("mission.autostart", c.mission.autostart);
+  put("operator.enabled", c.operator_interface.enabled);
+  put("operator.listen", c.operator_interface.listen);
+  put("operator.lease_timeout_s", c.operator_interface.lease_timeout_s);
+  put("operator.on_lease_lost", c.operator_interface.on_lease_lost);
+  put("operator.require_lease", c.operator_interface.require_lease);
+  put("operator.max_points", c.operator_interface.max_points);
+  put("operator.tls_cert_file", c.operator_interface.tls_cert_file);
+  put("operator.tls_key_file", c.operator_interface.tls_key_file);
+  put("operator.token_file", c.operator_interface.token_file);
   put("simulator.bind_address", c.simulator.bind_address);
   put("simulator.command_port", c.simulator.command_port);
   put("simulator.pose_address", c.simulator.pose_address);
@@ -501,6 +511,18 @@ simulator:
   realtime: {fifo_priority: 70, cpu_affinity: 0, lock_memory: true}
   status: {interval_s: 3.0, log_level: warn, log_file: sim.log, warn_throttle_s: 2}
   auth: {key_file: /run/skid/sim.key}
+mission:
+  autostart: true
+operator:
+  enabled: false
+  listen: 0.0.0.0:50052
+  lease_timeout_s: 3.5
+  on_lease_lost: stop
+  require_lease: true
+  max_points: 5000
+  tls_cert_file: /etc/skid-nmpc/operator.crt
+  tls_key_file: /etc/skid-nmpc/operator.key
+  token_file: /etc/skid-nmpc/operator.token
 )";
   AppConfig c;
   ASSERT_EQ(apply_error(yaml, &c), "");

@@ -11,12 +11,12 @@
 namespace skid {
 
 ControlLoop::ControlLoop(const DaemonParams& d, DaemonCore* core, PacketIntake* intake,
-                         const LoopSockets& io, const Trajectory* trajectory, AsyncSolver* async)
+                         const LoopSockets& io, OperatorLink* link, AsyncSolver* async)
     : d_(d),
       core_(core),
       intake_(intake),
       io_(io),
-      trajectory_(trajectory),
+      link_(link),
       async_(async),
       start_ns_(rt::now_ns()),
       timer_(static_cast<int64_t>(1e9 / d.control_rate_hz + 0.5)),
@@ -115,19 +115,51 @@ void ControlLoop::push_events(const CycleResult& r, int64_t t2, int64_t t3) {
     e.wheel_rejected = intake_->wheel_counts().rejected();
     e.foreign = io_.pose->foreign_dropped() + io_.wheel->foreign_dropped();
     e.cycle_p99_us = stats_.cycle.percentile(0.99);
+    cycle_p99_us_ = e.cycle_p99_us;  // for the snapshots (a percentile walks the histogram)
     e.traj_t_s = r.trajectory_time_s;
     e.send_errors = stats_.send_errors;
     e.send_errno = io_.wheel->last_send_errno();
     e.send_fault = stats_.send_fault;
     e.gate = core_->gate_hold();
     e.estimator = core_->estimator_report();
-    if (trajectory_ && core_->estimator().has_pose() && r.state != State::kWaitData) {
+    if (core_->has_mission() && core_->estimator().has_pose() && r.state != State::kWaitData) {
       // Once per status interval: the estimated position against the reference of this command.
       const Pose est = core_->estimator().estimate(daemon_s(t3));
-      e.error_m = (est.head<2>() - trajectory_->sample(r.trajectory_time_s).pose.head<2>()).norm();
+      const Trajectory& traj = *core_->mission()->trajectory;
+      e.error_m = (est.head<2>() - traj.sample(r.trajectory_time_s).pose.head<2>()).norm();
     }
     events_.push(e);
   }
+}
+
+void ControlLoop::answer_operator(const CycleResult& r, int64_t t3) {
+  if (r.acked) {
+    link_->acks.push(r.ack);
+    Event e;
+    e.kind = EventKind::kOperator;
+    e.time_s = daemon_s(t3);
+    e.ack = r.ack;
+    events_.push(e);
+  }
+  for (Mission* m : r.retired)
+    if (m && !link_->retired.push(m)) ++missions_unreturned_;  // never freed on the loop
+  if (r.result_ready) {
+    Event e;
+    e.kind = EventKind::kMissionResult;
+    e.time_s = r.result.time_s;
+    e.result = r.result;
+    events_.push(e);
+  }
+  if (stats_.cycles % kSnapshotEvery != 0 && !r.mode_changed && !r.acked) return;
+  LoopSnapshot& s = link_->snapshot.back();
+  core_->fill_snapshot(daemon_s(t3), &s);
+  ++snapshot_sequence_;
+  s.sequence = snapshot_sequence_;
+  s.cycles = stats_.cycles;
+  s.overruns = timer_.overruns();
+  s.cycle_p99_us = cycle_p99_us_;
+  s.cycle_max_us = stats_.cycle.max_us();
+  link_->snapshot.publish();
 }
 
 void ControlLoop::run(double duration_s) {
@@ -164,6 +196,10 @@ void ControlLoop::run(double duration_s) {
     io_.wheel->drain([&](const uint8_t* p, std::size_t n, int64_t rx, const auto&) {
       intake_->wheel_packet(p, n, rx, daemon_s(rx));
     }, 1024);
+    if (link_ && !core_->request_pending()) {
+      OperatorRequest q;
+      if (link_->requests.pop(&q)) core_->take_request(q);
+    }
     const int64_t t1 = rt::now_ns();
     const CycleResult r = core_->cycle(daemon_s(t1));
     const int64_t t2 = rt::now_ns();
@@ -178,6 +214,7 @@ void ControlLoop::run(double duration_s) {
       record_times(r, deadline, t0, t1, t2, t3);
     }
     push_events(r, t2, t3);
+    if (link_) answer_operator(r, t3);
     heartbeat_.fetch_add(1, std::memory_order_relaxed);
     // After the trajectory the loop keeps sending STOP until told to exit: the low-level
     // controller keeps seeing a live command stream.

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core.hpp"
+#include "operator_link.hpp"
 #include "daemon_io.hpp"
 #include "rt.hpp"
 #include "solver_thread.hpp"
@@ -21,7 +22,7 @@
 
 namespace skid {
 
-enum class EventKind { kModeChange, kStatus, kInitSolve, kSendFault, kStall };
+enum class EventKind { kModeChange, kStatus, kInitSolve, kSendFault, kStall, kMissionResult, kOperator };
 // Plain data only: pushed by the real-time loop, so no strings.
 struct Event {
   EventKind kind = EventKind::kStatus;
@@ -45,6 +46,11 @@ struct Event {
   double stall_s = 0.0;      // kStall: time between the two cycle starts
   GateHold gate;             // kStatus: the start gate's current (open) or latest hold
   EstimatorReport estimator; // kStatus: the estimator over the run (DaemonCore::estimator_report)
+  MissionResult result;      // kMissionResult
+  // kOperator: a request the loop took, and its answer.
+  OperatorCommand command = OperatorCommand::kStart;
+  ShortText by;
+  OperatorAck ack;
 };
 using EventQueue = SpscQueue<Event, 1024>;
 
@@ -80,8 +86,12 @@ class ControlLoop {
   // `trajectory` (optional) gives the tracking error of the status records.
   // `async` (solver.threading: async; null: sync): run() starts its solver thread after the
   // loop's own real-time settings and stops it after the loop; `core` takes its commands from it.
+  // `link` (optional): the operator interface's hand-over (operator_link.hpp): one request per
+  // cycle taken before the core's cycle, its answer, the missions let go and a snapshot every
+  // kSnapshotEvery cycles given back.
   ControlLoop(const DaemonParams& d, DaemonCore* core, PacketIntake* intake, const LoopSockets& io,
-              const Trajectory* trajectory = nullptr, AsyncSolver* async = nullptr);
+              OperatorLink* link = nullptr, AsyncSolver* async = nullptr);
+  static constexpr long kSnapshotEvery = 10;
   ControlLoop(const ControlLoop&) = delete;
   ControlLoop& operator=(const ControlLoop&) = delete;
 
@@ -104,6 +114,7 @@ class ControlLoop {
   // After done().
   const LoopStats& stats() const { return stats_; }
   const AsyncSolver* async() const { return async_; }
+  long missions_unreturned() const { return missions_unreturned_; }
   long solver_overruns() const { return solver_overruns_; }
   const rt::PeriodicTimer& timer() const { return timer_; }
   int64_t start_ns() const { return start_ns_; }
@@ -115,13 +126,18 @@ class ControlLoop {
   void record_times(const CycleResult& r, int64_t deadline, int64_t t0, int64_t t1, int64_t t2,
                     int64_t t3);
   void push_events(const CycleResult& r, int64_t t2, int64_t t3);
+  // The operator link's side of a cycle: the request's answer, missions let go, the snapshot.
+  void answer_operator(const CycleResult& r, int64_t t3);
 
   const DaemonParams& d_;
   DaemonCore* core_;
   PacketIntake* intake_;
   LoopSockets io_;
-  const Trajectory* trajectory_;
+  OperatorLink* link_;
   AsyncSolver* async_;
+  long missions_unreturned_ = 0;
+  long snapshot_sequence_ = 0;
+  double cycle_p99_us_ = 0.0;  // at the latest status record  // retired missions the full queue could not take (leaked)
   long solver_overruns_ = 0;
   const int64_t start_ns_;
   rt::PeriodicTimer timer_;

@@ -16,7 +16,6 @@ bool finite4(const std::array<double, 4>& w) {
   return true;
 }
 constexpr double kNever = -1e300;
-constexpr double kJoinStep_s = 0.01;  // join nearest: resolution of the search along the path
 // A recovery rejoins within this much path ahead of the paused point: about twice the distance a
 // DECEL ramp rolls from u_max (0.8 rad/s at 0.2 rad/s^2, r 0.5 m: 0.8 m), never a later pass of
 // the path near the same place (the lemniscate's crossing).
@@ -54,32 +53,29 @@ protocol::WheelCommandMessage make_command(const CycleResult& r, uint32_t sequen
 DaemonCore::DaemonCore(const PlatformParams& platform, const OcpParams& ocp,
                        const SolverParams& solver, const EstimatorParams& estimator,
                        const SafetyParams& safety, const Trajectory& trajectory)
+    : DaemonCore(platform, ocp, solver, estimator, safety, nullptr) {
+  mission_ = make_mission(trajectory.name(), trajectory, platform, ocp, solver, &error_);
+  if (!mission_ && error_.empty()) error_ = "the controller could not be made";
+  armed_ = mission_ != nullptr;
+}
+
+DaemonCore::DaemonCore(const PlatformParams& platform, const OcpParams& ocp,
+                       const SolverParams& solver, const EstimatorParams& estimator,
+                       const SafetyParams& safety, std::unique_ptr<Mission> startup)
     : p_(safety),
       ocp_(ocp),
-      traj_(trajectory),
+      mission_(std::move(startup)),
       estimator_(platform, estimator),
-      model_(platform),
-      controller_(Controller::make(platform, ocp, solver, trajectory, &error_)) {
+      model_(platform) {
+  (void)solver;
   changes_.reserve(4096);
   gate_holds_.reserve(256);
-  // Reference positions every kJoinStep_s and the path length to each (built once): the first
-  // start's join nearest and every recovery's rejoin search along the path.
-  const long n = static_cast<long>(std::floor(traj_.duration_s() / kJoinStep_s)) + 1;
-  join_table_.reserve(static_cast<size_t>(std::max(1L, n)));
-  join_arc_m_.reserve(static_cast<size_t>(std::max(1L, n)));
-  join_motion_ends_.reserve(static_cast<size_t>(std::max(1L, n)));
-  for (long i = 0; i < n; ++i) {
-    const Pose q = traj_.sample(i * kJoinStep_s).pose;
-    const Eigen::Vector2d p(q(0), q(1));
-    const Eigen::Vector2d step = i == 0 ? Eigen::Vector2d::Zero() : Eigen::Vector2d(p - join_table_.back());
-    join_arc_m_.push_back(i == 0 ? 0.0 : join_arc_m_.back() + step.norm());
-    // The reference comes to rest here (under 1 mm/s) or reverses: a rejoin never searches past.
-    const bool rests = i > 0 && step.norm() < 1e-3 * kJoinStep_s;
-    const bool reverses = i > 1 && step.dot(join_table_.back() - join_table_[join_table_.size() - 2]) < 0.0;
-    join_motion_ends_.push_back(rests || reverses);
-    join_table_.push_back(p);
-  }
+  results_.reserve(256);
+  armed_ = mission_ != nullptr;
 }
+
+// A mission still waiting for the STOP of the one it preempts is the core's to free.
+DaemonCore::~DaemonCore() { delete pending_mission_; }
 
 // The trajectory time a start joins (docs/safety.md, "Start gate" and "Recovery and the trajectory
 // clock"): the first start at the configured join; a recovery on the pause clock at the reference
@@ -92,26 +88,27 @@ double DaemonCore::join_time_s(const Pose& pose) const {
   const bool rejoin = ever_ran_ && p_.recovery.clock == RecoveryClock::kPause;
   const bool nearest = !ever_ran_ ? p_.start.join == StartJoin::kNearest
                                   : rejoin || p_.start.join == StartJoin::kNearest;
-  if (!nearest || join_table_.empty()) return traj_t_;
-  const size_t first = ever_ran_ ? static_cast<size_t>(std::ceil(traj_t_ / kJoinStep_s)) : 0;
-  if (first >= join_table_.size()) return traj_t_;
-  const double arc_limit = rejoin ? join_arc_m_[first] + kRejoinSearch_m : 1e300;
+  const JoinTable& join = mission_->join;
+  if (!nearest || join.points.empty()) return traj_t_;
+  const size_t first = ever_ran_ ? static_cast<size_t>(std::ceil(traj_t_ / JoinTable::kStep_s)) : 0;
+  if (first >= join.points.size()) return traj_t_;
+  const double arc_limit = rejoin ? join.arc_m[first] + kRejoinSearch_m : 1e300;
   double best = 1e300;
   size_t best_i = first;
   const Eigen::Vector2d p(pose(0), pose(1));
-  for (size_t i = first; i < join_table_.size() && join_arc_m_[i] <= arc_limit; ++i) {
-    if (rejoin && i > first && join_motion_ends_[i]) break;  // never past a stop or a reversal
-    const double d = (join_table_[i] - p).squaredNorm();
+  for (size_t i = first; i < join.points.size() && join.arc_m[i] <= arc_limit; ++i) {
+    if (rejoin && i > first && join.motion_ends[i]) break;  // never past a stop or a reversal
+    const double d = (join.points[i] - p).squaredNorm();
     if (d < best) { best = d; best_i = i; }
   }
-  return std::max(traj_t_, best_i * kJoinStep_s);
+  return std::max(traj_t_, best_i * JoinTable::kStep_s);
 }
 
 bool DaemonCore::gate_passes(double now_s, CycleResult* r) {
   const Pose pose = estimator_.estimate(now_s);
   if (!finite3(pose)) return true;  // start_run refuses it and counts it
   const double t_join = join_time_s(pose);
-  const Pose ref = traj_.sample(t_join).pose;
+  const Pose ref = traj().sample(t_join).pose;
   const double pos_err = std::hypot(pose(0) - ref(0), pose(1) - ref(1));
   const double head_err = std::abs(wrapped(pose(2) - ref(2)));
   const bool forward_only = ocp_.direction == DriveDirection::kForwardOnly;
@@ -150,7 +147,7 @@ bool DaemonCore::gate_passes(double now_s, CycleResult* r) {
 
 bool DaemonCore::leaves_path(double now_s, const Pose& pose, bool aligning, CycleResult* r) {
   if (!finite3(pose)) return false;  // counted towards K consecutive failures instead
-  const Pose ref = traj_.sample(traj_t_).pose;
+  const Pose ref = traj().sample(traj_t_).pose;
   const double pos_err = std::hypot(pose(0) - ref(0), pose(1) - ref(1));
   // While a bidirectional start turns in place the heading is off by design (StartAlignment).
   const double head_err = aligning ? 0.0 : std::abs(wrapped(pose(2) - ref(2)));
@@ -165,8 +162,8 @@ bool DaemonCore::leaves_path(double now_s, const Pose& pose, bool aligning, Cycl
   ++c_.off_path_trips;
   c_.off_path_error_m = pos_err;
   c_.off_path_heading_error_rad = head_err;
-  latched_stop_ = "off_path";
-  set_state(now_s, State::kDecel, "off_path", r, pos_err, head_err);
+  latched_stop_ = kOffPath;
+  set_state(now_s, State::kDecel, kOffPath, r, pos_err, head_err);
   return true;
 }
 
@@ -209,11 +206,173 @@ void DaemonCore::on_wheels(double t_s, const std::array<double, 4>& w, uint32_t 
 }
 
 void DaemonCore::request_stop(double now_s, const char* reason) {
+  CycleResult dummy;
+  if (!stop_requested_ && moving()) {
+    ShortText by;
+    by.set("daemon");
+    end_mission(now_s, kAborted, by, reason, &dummy);
+  }
   stop_requested_ = true;
   close_gate_hold(now_s, /*passed=*/false);  // no gate is evaluated after a stop request
-  if (state_ != State::kStop && state_ != State::kFinished) {
-    CycleResult dummy;
-    set_state(now_s, State::kStop, reason, &dummy);
+  if (state_ != State::kStop && state_ != State::kFinished) set_state(now_s, State::kStop, reason, &dummy);
+}
+
+const char* DaemonCore::hold_reason() const {
+  if (moving()) return "";
+  if (stop_requested_) return "stop requested";
+  if (!mission_) return "no mission";
+  if (latched_stop_) return latched_stop_;
+  if (state_ == State::kFinished) return "mission complete";
+  if (!armed_) return "waiting for start";
+  if (gate_.open) return "start gate";
+  return "waiting for data";
+}
+
+// docs/operator.md, "Lifecycle": what each request does in each state. A refused request
+// changes nothing (a refused Start's mission goes back to be freed).
+void DaemonCore::handle_request(double now_s, CycleResult* r) {
+  pending_request_ = false;
+  const OperatorRequest& q = request_;
+  OperatorAck& a = r->ack;
+  r->acked = true;
+  a.id = q.id;
+  a.accepted = false;
+  const auto refuse = [&](const char* why) {
+    a.detail = why;
+    if (q.mission) r->retired[1] = q.mission;
+  };
+  switch (q.command) {
+    case OperatorCommand::kStart:
+      if (stop_requested_) refuse("the daemon is stopping");
+      else if (!q.mission && !mission_) refuse("no mission loaded");
+      else if (pending_mission_) refuse("a preemption is already waiting for its stop");
+      else if (moving() && !q.mission) refuse("the mission is already running");
+      else if (moving()) {
+        // Preemption: the running mission decelerates to STOP, then the new one starts there
+        // through the start gate (finish_stop).
+        pending_mission_ = q.mission;
+        stop_by_ = q.by;
+        latched_stop_ = kPreempted;
+        abort_at_stop_ = false;
+        if (state_ == State::kRun) set_state(now_s, State::kDecel, kPreempted, r);
+        a.accepted = true;
+        a.detail = "preempting: the running mission stops first, then the new one starts";
+      } else if (latched_stop_ == kPaused && !q.mission) {
+        refuse("the mission is paused: Resume it or Abort it");
+      } else {
+        if (q.mission && mission_ && ever_ran_ && state_ != State::kFinished)
+          end_mission(now_s, kPreempted, q.by, "", r);
+        install_mission(now_s, q.mission, r);
+        if (state_ != State::kWaitData) set_state(now_s, State::kWaitData, "start", r);
+        a.accepted = true;
+        a.detail = "started: RUN once the data are fresh and the start gate passes";
+      }
+      break;
+    case OperatorCommand::kPause:
+      if (!mission_ || state_ == State::kFinished || (!moving() && !armed_)) refuse("nothing to pause");
+      else if (latched_stop_ == kPaused) refuse("already paused");
+      else if (latched_stop_ || stop_requested_) refuse("the mission is already stopping");
+      else {
+        latched_stop_ = kPaused;
+        stop_by_ = q.by;
+        if (state_ == State::kRun) set_state(now_s, State::kDecel, kPaused, r);
+        a.accepted = true;
+        a.detail = "pausing: DECEL to STOP, the trajectory clock waits";
+      }
+      break;
+    case OperatorCommand::kResume:
+      if (latched_stop_ != kPaused) refuse("not paused");
+      else {
+        latched_stop_ = nullptr;
+        resuming_ = ever_ran_;
+        a.accepted = true;
+        a.detail = "resuming: RUN again through the start gate";
+      }
+      break;
+    case OperatorCommand::kAbort:
+      if (!mission_) {
+        refuse("no mission");
+        break;
+      }
+      stop_by_ = q.by;
+      if (pending_mission_) {
+        r->retired[1] = pending_mission_;
+        pending_mission_ = nullptr;
+      }
+      a.accepted = true;
+      if (moving()) {
+        latched_stop_ = kAborted;
+        abort_at_stop_ = true;
+        if (state_ == State::kRun) set_state(now_s, State::kDecel, kAborted, r);
+        a.detail = "aborting: DECEL to STOP, then the mission is cleared";
+      } else {
+        if (state_ != State::kFinished) end_mission(now_s, kAborted, q.by, "", r);
+        retire_mission(r);
+        a.detail = "aborted: the mission is cleared";
+      }
+      break;
+  }
+  a.state = state_;
+}
+
+void DaemonCore::install_mission(double now_s, Mission* m, CycleResult* r) {
+  (void)now_s;
+  if (m) {
+    if (mission_) r->retired[0] = mission_.release();
+    mission_.reset(m);
+  }
+  // The trajectory clock and everything tied to one run of a mission start again.
+  traj_t_ = 0.0;
+  ever_ran_ = false;
+  finish_after_decel_ = false;
+  first_run_s_ = 0.0;
+  clock_rate_ = 1.0;
+  clock_rate_per_s_ = 0.0;
+  off_path_since_s_ = -1.0;
+  fresh_since_s_ = -1.0;
+  consecutive_failures_ = 0;
+  resuming_ = false;
+  latched_stop_ = nullptr;
+  c_.schedule_lag_s = 0.0;
+  armed_ = true;
+}
+
+void DaemonCore::retire_mission(CycleResult* r) {
+  r->retired[0] = mission_.release();
+  traj_t_ = 0.0;
+  ever_ran_ = false;
+  armed_ = false;
+  latched_stop_ = nullptr;
+  abort_at_stop_ = false;
+}
+
+void DaemonCore::end_mission(double now_s, const char* outcome, const ShortText& by,
+                             const char* detail, CycleResult* r) {
+  if (!mission_) return;
+  MissionResult m;
+  m.mission_id.set(mission_->id.c_str());
+  m.outcome = outcome;
+  m.by = by;
+  m.detail = detail;
+  m.time_s = now_s;
+  if (results_.size() < results_.capacity())
+    results_.push_back(m);
+  else
+    ++results_dropped_;
+  r->result_ready = true;
+  r->result = m;
+}
+
+void DaemonCore::finish_stop(double now_s, CycleResult* r) {
+  if (abort_at_stop_) {
+    end_mission(now_s, kAborted, stop_by_, "", r);
+    retire_mission(r);
+  } else if (pending_mission_ && latched_stop_ == kPreempted) {
+    Mission* next = pending_mission_;
+    pending_mission_ = nullptr;
+    end_mission(now_s, kPreempted, stop_by_, "", r);
+    install_mission(now_s, next, r);
+    set_state(now_s, State::kWaitData, "start", r);
   }
 }
 
@@ -287,7 +446,7 @@ WheelSpeeds DaemonCore::ramp_down(double dt_s) const {
 // The lower wheel bound of the command at trajectory time t: that of the plan's stage 1, one
 // stage later (WheelFloor, skid/wheel_floor.hpp).
 WheelSpeeds DaemonCore::floor_at(double t_s) const {
-  return controller_->wheel_floor().at(t_s + ocp_.stage_dt_s);
+  return mission_->controller->wheel_floor().at(t_s + ocp_.stage_dt_s);
 }
 
 WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& from,
@@ -311,7 +470,7 @@ void DaemonCore::begin_clock_ramp() {
   clock_rate_ = 1.0;
   clock_rate_per_s_ = 0.0;
   if (ever_ran_ && p_.recovery.clock != RecoveryClock::kPause) return;
-  const ReferenceSample ref = traj_.sample(traj_t_);
+  const ReferenceSample ref = traj().sample(traj_t_);
   if (!(std::abs(ref.speed_mps) > 0.01)) return;  // at rest or nearly: nothing to ramp
   const WheelSpeeds u = model_.wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
   const double k = time_map_rate_per_s(ref, model_, ocp_, kRampAccelShare);
@@ -337,12 +496,12 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   in.pose = estimator_.estimate(now_s);
   in.slip = estimator_.model_slip();
   in.wheel_speeds = wheels_;
-  if (!controller_) return false;
+  if (!mission_) return false;
   if (!finite3(in.pose)) {
     ++c_.non_finite_estimates;
     return false;
   }
-  const SolveSummary s = controller_->initialise(in);
+  const SolveSummary s = mission_->controller->initialise(in);
   ++c_.init_solves;
   c_.init_solve_time_us_max = std::max(c_.init_solve_time_us_max, s.solve_time_us);
   r->initialised = true;
@@ -353,15 +512,16 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
     fresh_since_s_ = now_s;  // retry after another hold period
     return false;
   }
-  set_state(now_s, State::kRun, ever_ran_ ? "recovered" : "started", r);
+  set_state(now_s, State::kRun, !ever_ran_ ? "started" : resuming_ ? "resumed" : "recovered", r);
+  resuming_ = false;
   off_path_since_s_ = -1.0;
   begin_clock_ramp();
   alignment_.begin(ocp_);
-  if (async_) async_->begin(now_s, in, *controller_);
+  if (async_) async_->begin(now_s, in, *mission_->controller);
   // The first command moves from the measured wheel speeds towards the converged plan's u_1
   // within one period's rate bound, and never below the lower wheel bound (u_min forward only,
   // -u_max bidirectional: OcpParams::u_lower; docs/safety.md, "Rate limit").
-  const Plan& plan = controller_->fallback_plan();
+  const Plan& plan = mission_->controller->fallback_plan();
   WheelSpeeds target = plan.u.size() > 1 ? plan.u[1] : plan.u[0];
   // Without a measurement from rest: projected, that is u_min forward only, 0 bidirectional.
   // A recovery during a stop at rest (docs/velocity.md) starts from the released floor, not
@@ -392,6 +552,7 @@ CycleResult DaemonCore::cycle(double now_s) {
   first_cycle_ = false;
   last_cycle_s_ = now_s;
   ++c_.cycles;
+  if (pending_request_) handle_request(now_s, &r);
 
   // Move the newest samples into the estimator.
   if (pending_wheels_.valid) {
@@ -427,7 +588,7 @@ CycleResult DaemonCore::cycle(double now_s) {
   // Neither clock runs while a bidirectional start turns in place (StartAlignment).
   const bool catch_up = p_.recovery.clock == RecoveryClock::kCatchUp && ever_ran_ &&
                         state_ != State::kFinished && !alignment_.waiting();
-  if (catch_up && traj_t_ < traj_.duration_s()) traj_t_ = std::min(traj_t_ + dt, traj_.duration_s());
+  if (catch_up && mission_ && traj_t_ < traj().duration_s()) traj_t_ = std::min(traj_t_ + dt, traj().duration_s());
 
   WheelSpeeds cmd = WheelSpeeds::Zero();
   // The RUN clamp's lower bound: u_lower, or the controller's where the reference comes to rest.
@@ -435,6 +596,12 @@ CycleResult DaemonCore::cycle(double now_s) {
   switch (state_) {
     case State::kWaitData:
     case State::kStop: {
+      if (state_ == State::kStop) finish_stop(now_s, &r);
+      if (r.mode_changed) break;  // one mode change per cycle from a request: each one is seen
+      if (!mission_ || !armed_) {
+        fresh_since_s_ = -1.0;  // the recovery hold counts from the start
+        break;
+      }
       if (stop_requested_ || latched_stop_) break;
       if (wheels_fresh && pose_age_s <= p_.pose_timeout_s && estimator_.has_pose()) {
         if (fresh_since_s_ < 0.0) fresh_since_s_ = now_s;
@@ -457,14 +624,14 @@ CycleResult DaemonCore::cycle(double now_s) {
         break;
       }
       const Pose pose = estimator_.estimate(now_s);
-      r.aligning = alignment_.waiting() && alignment_.wait(pose(2), traj_.sample(traj_t_).pose(2));
+      r.aligning = alignment_.waiting() && alignment_.wait(pose(2), traj().sample(traj_t_).pose(2));
       if (r.aligning) {
         ++c_.align_wait_cycles;
       } else if (!catch_up) {
         traj_t_ += dt * clock_rate_;
         clock_rate_ = std::min(1.0, clock_rate_ + clock_rate_per_s_ * dt);
       }
-      if (traj_t_ >= traj_.duration_s()) {
+      if (traj_t_ >= traj().duration_s()) {
         finish_after_decel_ = true;
         set_state(now_s, State::kDecel, "end_of_trajectory", &r);
         cmd = ramp_down(dt);
@@ -495,7 +662,7 @@ CycleResult DaemonCore::cycle(double now_s) {
       // A non-finite estimate still goes to the controller: the solver refuses it (kNonFinite)
       // and the controller answers from its shifted fallback plan, which counts towards K.
       if (!finite3(in.pose)) ++c_.non_finite_estimates;
-      const ControllerOutput out = async_ ? async_->command(now_s, in) : controller_->step(in);
+      const ControllerOutput out = async_ ? async_->command(now_s, in) : mission_->controller->step(in);
       r.solved = true;
       r.solve = out.solve;
       r.fallback = out.fallback || !finite3(in.pose);
@@ -526,15 +693,24 @@ CycleResult DaemonCore::cycle(double now_s) {
       cmd = ramp_down(dt);
       // Decelerating only because the wheel speeds were late, and they are current again: back
       // to RUN from the ramp's speed (rate-limited; the plan and the pose never stopped).
-      if (decel_for_late_wheels_ && !wheels_late) {
+      if (decel_for_late_wheels_ && !wheels_late && !latched_stop_) {
         set_state(now_s, State::kRun, "wheel_speeds_resumed", &r);
         off_path_since_s_ = -1.0;  // persistence counts RUN time only
         begin_clock_ramp();
         break;
       }
       if (cmd(0) == 0.0 && cmd(1) == 0.0) {
-        if (finish_after_decel_) set_state(now_s, State::kFinished, "trajectory_complete", &r);
-        else set_state(now_s, State::kStop, latched_stop_ ? latched_stop_ : "decelerated", &r);
+        ShortText daemon;
+        daemon.set("daemon");
+        if (finish_after_decel_ && !abort_at_stop_ && !pending_mission_) {
+          set_state(now_s, State::kFinished, "trajectory_complete", &r);
+          end_mission(now_s, "completed", daemon, "", &r);
+          armed_ = false;
+          latched_stop_ = nullptr;
+        } else {
+          set_state(now_s, State::kStop, latched_stop_ ? latched_stop_ : "decelerated", &r);
+          if (latched_stop_ == kOffPath) end_mission(now_s, "failed", daemon, kOffPath, &r);
+        }
       }
       break;
     }

@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "app_config.hpp"
+#include "mission.hpp"
+#include "operator_request.hpp"
 #include "skid/controller.hpp"
 #include "skid/enum_names.hpp"
 #include "skid/estimator.hpp"
@@ -19,6 +21,8 @@
 #include "skid/trajectory.hpp"
 
 namespace skid {
+
+struct LoopSnapshot;  // operator_link.hpp
 
 // SafetyParams: src/apps/app_config.hpp (the "daemon" section holds it).
 
@@ -36,6 +40,14 @@ struct EnumNames<State> {  // logs and JSON summaries
 };
 const char* to_string(State s);
 protocol::CommandMode wire_mode(State s);
+
+// The answer to an operator request (docs/operator.md, "Lifecycle").
+struct OperatorAck {
+  uint64_t id = 0;
+  bool accepted = false;
+  const char* detail = "";  // static: why refused, or what the command did
+  State state = State::kWaitData;  // after the command
+};
 
 struct ModeChange {
   double time_s = 0.0;  // daemon clock
@@ -88,6 +100,15 @@ struct CycleResult {
   const char* gate_reason = nullptr;  // "start_position_error" | "start_heading_error" | null
   double gate_position_error_m = 0.0, gate_heading_error_rad = 0.0;
   double gate_join_time_s = 0.0;      // the trajectory time the gate compared against
+  // The operator request taken this cycle (DaemonCore::take_request): its answer.
+  bool acked = false;
+  OperatorAck ack;
+  // Missions the core let go this cycle (replaced, aborted, a refused start's): the loop hands
+  // them back to be freed off the loop. At most two (a refused one and the current one).
+  std::array<Mission*, 2> retired{};
+  // A mission ended this cycle (completed, aborted, preempted, failed).
+  bool result_ready = false;
+  MissionResult result;
 };
 
 // The WHEEL_COMMAND of a cycle, as skid-nmpcd sends it and skid-replay compares it: the state's
@@ -169,12 +190,29 @@ struct EstimatorReport {
 
 class DaemonCore {
  public:
+  // The start-up mission tracks `trajectory` (which must outlive the core); it starts by itself
+  // unless set_autostart(false).
   DaemonCore(const PlatformParams& platform, const OcpParams& ocp, const SolverParams& solver,
              const EstimatorParams& estimator, const SafetyParams& safety,
              const Trajectory& trajectory);
+  // `startup` may be null: no mission until an operator's Start brings one.
+  DaemonCore(const PlatformParams& platform, const OcpParams& ocp, const SolverParams& solver,
+             const EstimatorParams& estimator, const SafetyParams& safety,
+             std::unique_ptr<Mission> startup);
+  ~DaemonCore();
   bool ok(std::string* error) const {
-    if (!controller_ && error) *error = error_;
-    return controller_ != nullptr;
+    if (!error_.empty() && error) *error = error_;
+    return error_.empty();
+  }
+  // mission.autostart (docs/operator.md, "Lifecycle"): false, the start-up mission waits in HOLD
+  // for an operator's Start. Before the first cycle.
+  void set_autostart(bool autostart) { armed_ = autostart && mission_ != nullptr; }
+  // An operator request for the next cycle (one per cycle: the loop takes one from the queue
+  // when none is pending). Its answer comes in that cycle's CycleResult::ack.
+  bool request_pending() const { return pending_request_; }
+  void take_request(const OperatorRequest& request) {
+    request_ = request;
+    pending_request_ = true;
   }
 
   // Newest-sample buffers: a newer sample replaces an unused older one (counted as backlog).
@@ -199,7 +237,19 @@ class DaemonCore {
   // The heading limit of the start gate for the drive direction (docs/safety.md, "Start gate").
   double max_heading_error_rad() const;
   long mode_changes_dropped() const { return changes_dropped_; }
-  const Controller& controller() const { return *controller_; }  // when ok()
+  const Controller& controller() const { return *mission_->controller; }  // when has_mission()
+  bool has_mission() const { return mission_ != nullptr; }
+  const Mission* mission() const { return mission_.get(); }
+  // Why WAIT_DATA or STOP holds the platform: "no mission", "waiting for start", "paused",
+  // "aborted", "off_path", "waiting for data", "start gate", "stop requested"; "" when moving.
+  const char* hold_reason() const;
+  bool paused() const { return latched_stop_ == kPaused; }
+  // The core's part of the operator interface's snapshot (operator_link.hpp): mode, mission,
+  // progress, estimate, reference, plan. No allocation.
+  void fill_snapshot(double now_s, LoopSnapshot* s) const;
+  // The mission results so far, in order (reserved at construction).
+  const std::vector<MissionResult>& results() const { return results_; }
+  long results_dropped() const { return results_dropped_; }
   // The live filter: it restarts at every STOP, so its counters start again there.
   const Estimator& estimator() const { return estimator_; }
   // Over the whole run, current at any time, after the final STOP too (EstimatorReport).
@@ -227,14 +277,29 @@ class DaemonCore {
   WheelSpeeds floor_at(double t_s) const;
   WheelSpeeds rate_limited(const WheelSpeeds& u, const WheelSpeeds& from, double dt_s) const;
   WheelSpeeds ramp_down(double dt_s) const;
+  // Operator requests (docs/operator.md, "Lifecycle"), taken at the start of a cycle.
+  void handle_request(double now_s, CycleResult* r);
+  bool moving() const { return state_ == State::kRun || state_ == State::kDecel; }
+  // Swaps `m` in (the old one to r->retired) with the trajectory clock at its start, armed.
+  void install_mission(double now_s, Mission* m, CycleResult* r);
+  void retire_mission(CycleResult* r);
+  void end_mission(double now_s, const char* outcome, const ShortText& by, const char* detail,
+                   CycleResult* r);
+  // At STOP after DECEL: what an abort or a preemption left to do.
+  void finish_stop(double now_s, CycleResult* r);
+  const Trajectory& traj() const { return *mission_->trajectory; }
+
+  static constexpr const char* kPaused = "paused";
+  static constexpr const char* kAborted = "aborted";
+  static constexpr const char* kPreempted = "preempted";
+  static constexpr const char* kOffPath = "off_path";
 
   SafetyParams p_;
   OcpParams ocp_;
-  const Trajectory& traj_;
+  std::unique_ptr<Mission> mission_;  // null: no mission
   Estimator estimator_;
   Model model_;  // the nominal model: the clock ramp's wheel speeds
-  std::string error_;                       // why there is no controller
-  std::unique_ptr<Controller> controller_;  // null when the settings are invalid
+  std::string error_;  // why the start-up mission could not be made
   AsyncPlanner* async_ = nullptr;
   State state_ = State::kWaitData;
   // Newest samples not yet moved into the estimator.
@@ -248,10 +313,6 @@ class DaemonCore {
   WheelSpeeds wheels_ = WheelSpeeds::Zero();
   WheelSpeeds last_cmd_ = WheelSpeeds::Zero();
   bool last_sent_run_ = false;  // last_cmd_ was a RUN command: the next one is rate-limited
-  // Reference positions every kJoinStep_s along the trajectory (built once): join and rejoin.
-  std::vector<Eigen::Vector2d> join_table_;
-  std::vector<double> join_arc_m_;  // path length from the start to each join_table_ entry
-  std::vector<bool> join_motion_ends_;  // the reference comes to rest or reverses at this entry
   // The trajectory clock's rate after a recovery (1 but while it ramps) and its growth per second.
   double clock_rate_ = 1.0, clock_rate_per_s_ = 0.0;
   double last_cycle_s_ = 0.0;
@@ -269,6 +330,18 @@ class DaemonCore {
   const char* latched_stop_ = nullptr;
   double off_path_since_s_ = -1.0;  // first cycle of the current stretch beyond the path limits
   long consecutive_failures_ = 0;
+  // The lifecycle (docs/operator.md): armed_ lets WAIT_DATA / STOP start the mission; a Start
+  // that preempts a moving mission waits in pending_mission_ for the STOP; an Abort's mission is
+  // let go at its STOP.
+  bool armed_ = true;
+  bool resuming_ = false;        // the next start is a Resume ("resumed")
+  Mission* pending_mission_ = nullptr;
+  bool abort_at_stop_ = false;
+  ShortText stop_by_;            // who paused, aborted or preempted
+  bool pending_request_ = false;
+  OperatorRequest request_;
+  std::vector<MissionResult> results_;  // reserved at construction, never grows past it
+  long results_dropped_ = 0;
   CoreCounters c_;
   // Folds the live filter into done_ before it restarts (estimator_report()).
   void retire_estimator();

@@ -76,6 +76,8 @@ void add_core(const DaemonCore& core, DaemonSummary* out) {
   s.final_state = to_string(core.state());
   s.mode_changes_dropped = core.mode_changes_dropped();
   s.mode_changes = core.mode_changes();
+  s.missions = core.results();
+  s.missions_dropped = core.results_dropped();
 }
 
 DaemonSummary make_summary(const ControlLoop& loop, const DaemonCore& core, const PacketIntake& intake,
@@ -245,6 +247,12 @@ Json to_json(const DaemonSummary& s) {
     changes.push_back(c);
   }
   j["mode_changes"] = changes;
+  Json missions = Json::array();
+  for (const MissionResult& m : s.missions)
+    missions.push_back(Json{{"mission_id", m.mission_id.c_str()}, {"outcome", m.outcome},
+                            {"by", m.by.c_str()}, {"detail", m.detail}, {"time_s", m.time_s}});
+  j["missions"] = missions;
+  j["missions_dropped"] = s.missions_dropped;
   return j;
 }
 

@@ -86,6 +86,9 @@ struct DaemonSummary {
   std::string exit_reason;  // "signal" or "duration"
   long queue_dropped = 0, mode_changes_dropped = 0;
   std::vector<ModeChange> mode_changes;
+  // Each mission's end (docs/operator.md, "Lifecycle"), in order.
+  std::vector<MissionResult> missions;
+  long missions_dropped = 0;
 };
 
 // The core's part of the summary (counters, gate, estimator, modes, trajectory time): after the

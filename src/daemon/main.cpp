@@ -15,6 +15,8 @@
 #include "cli.hpp"
 #include "control_loop.hpp"
 #include "core.hpp"
+#include "mission.hpp"
+#include "operator_link.hpp"
 #include "daemon_io.hpp"
 #include "daemon_summary.hpp"
 #include "log.hpp"
@@ -90,13 +92,20 @@ int main(int argc, char** argv) {
   // Everything start-up runs, in the same order, so --check-config fails where start-up would.
   // A solver that rejects its options (an unknown Ipopt option) is a configuration error: 78,
   // which systemd's RestartPreventExitStatus does not retry.
-  DaemonCore core(config.platform, config.ocp, config.solver, config.estimator, safety,
-                  *trajectory);
-  if (!core.ok(&error)) {
+  // The start-up mission borrows the trajectory, which lives here to the end (the async
+  // solver's controller tracks it too).
+  std::unique_ptr<Mission> startup =
+      make_mission(trajectory->name(), *trajectory, config.platform, config.ocp, config.solver, &error);
+  if (!startup) {
     report("skid-nmpcd", "invalid configuration: controller could not be made: %s",
            error.c_str());
     return kExitConfig;
   }
+  startup->prep = prep;
+  const WheelFloor& startup_floor = startup->controller->wheel_floor();
+  DaemonCore core(config.platform, config.ocp, config.solver, config.estimator, safety,
+                  std::move(startup));
+  core.set_autostart(config.mission.autostart);
   // solver.threading: async: the solver side's own controller, made (and its options checked)
   // here like the core's (docs/daemon.md, "Solver threading").
   std::unique_ptr<AsyncSolver> async;
@@ -172,8 +181,8 @@ int main(int argc, char** argv) {
     for (std::string line; std::getline(lines, line);) log(LogLevel::kInfo, "%s", line.c_str());
   }
   // Forward only: where u_min gives way so the platform follows the reference to rest.
-  if (core.ok(nullptr)) {
-    const WheelFloor& floor = core.controller().wheel_floor();
+  {
+    const WheelFloor& floor = startup_floor;
     for (const WheelFloor::Rest& r : floor.rests()) {
       const double end = floor.release_end_s(r);
       char until[32] = "the end";
@@ -190,9 +199,13 @@ int main(int argc, char** argv) {
   log(LogLevel::kInfo, "receive buffers: pose %d bytes, wheel speeds %d bytes (asked %d, 0 = default)",
       pose_sock.receive_buffer_granted(), wheel_sock.receive_buffer_granted(), d.receive_buffer_bytes);
 
+  if (!config.mission.autostart)
+    log(LogLevel::kInfo, "mission %s loaded; HOLD until an operator's Start (mission.autostart: false)",
+        trajectory->name().c_str());
   PacketIntake intake(d, &core, auth_key);
-  // On the heap: the event queue and the histograms are too large for the stack.
-  const auto loop = std::make_unique<ControlLoop>(d, &core, &intake, sockets, trajectory.get(),
+  // On the heap: the event queue, the histograms and the snapshots are too large for the stack.
+  const auto link = std::make_unique<OperatorLink>();
+  const auto loop = std::make_unique<ControlLoop>(d, &core, &intake, sockets, link.get(),
                                                   async.get());
   std::thread loop_thread([&]() { loop->run(duration_s); });
   run_status(*loop, d.status, log);

@@ -10,44 +10,11 @@
 
 #include "core.hpp"
 #include "mission.hpp"
+#include "operator_request.hpp"
 #include "skid/triple_buffer.hpp"
 #include "spsc_queue.hpp"
 
 namespace skid {
-
-enum class OperatorCommand { kStart, kPause, kResume, kAbort };
-
-// A fixed-size copy of a short text (names, ids): plain data for the queues.
-struct ShortText {
-  std::array<char, 64> text{};
-  void set(const char* s);
-  const char* c_str() const { return text.data(); }
-};
-
-struct OperatorRequest {
-  uint64_t id = 0;
-  OperatorCommand command = OperatorCommand::kStart;
-  // kStart: a new mission (the loop takes it over; a refused one comes back through retired),
-  // or null: start the mission the loop already has.
-  Mission* mission = nullptr;
-  ShortText by;  // the client, for the mission's result ("aborted by ...")
-};
-
-struct OperatorAck {
-  uint64_t id = 0;
-  bool accepted = false;
-  const char* detail = "";  // static: why refused, or what the command did
-  State state = State::kWaitData;  // after the command
-};
-
-// A mission's end, for the log, the summary and Watch.
-struct MissionResult {
-  ShortText mission_id;
-  const char* outcome = "";  // completed | aborted | preempted | failed (static)
-  ShortText by;              // the client, or "daemon"
-  const char* detail = "";   // static: the failure's reason (off_path, ...), "" otherwise
-  double time_s = 0.0;       // daemon clock
-};
 
 // The loop's state for GetStatus and Watch, published every few cycles. Plain data.
 struct LoopSnapshot {

@@ -56,6 +56,16 @@ class EventLog {
       case EventKind::kStall:
         log_(LogLevel::kWarn, "stall at %.3f s: the loop did not run for %.3f s", e.time_s, e.stall_s);
         break;
+      case EventKind::kMissionResult:
+        log_(std::strcmp(e.result.outcome, "completed") == 0 ? LogLevel::kInfo : LogLevel::kWarn,
+             "mission %s %s at %.3f s (by %s%s%s)", e.result.mission_id.c_str(), e.result.outcome,
+             e.time_s, e.result.by.c_str(), *e.result.detail ? ": " : "", e.result.detail);
+        break;
+      case EventKind::kOperator:
+        log_(e.ack.accepted ? LogLevel::kInfo : LogLevel::kWarn, "operator request %llu %s at %.3f s: %s (%s)",
+             static_cast<unsigned long long>(e.ack.id), e.ack.accepted ? "accepted" : "refused", e.time_s,
+             e.ack.detail, to_string(e.ack.state));
+        break;
     }
   }
   bool ready() const { return ready_; }

@@ -5,11 +5,15 @@
 // (tests/support/alloc_counter.hpp: every operator new and the malloc family).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <memory>
+#include <vector>
 #include <string>
 
 #include "alloc_counter.hpp"
 #include "core.hpp"
+#include "mission.hpp"
+#include "operator_link.hpp"
 #include "daemon_feed.hpp"
 #include "daemon_io.hpp"
 #include "skid/config.hpp"
@@ -116,6 +120,52 @@ TEST_F(AllocTest, ControlCycleWithTheRtiBackendNeverAllocates) {
 TEST_F(AllocTest, ControlCycleOnAFileTrajectoryNeverAllocates) {
   make(SolverBackend::kRti, std::string(SKID_SOURCE_DIR) + "/config/trajectories/arc_with_heading.csv");
   expect_no_allocation_in_run_cycles();
+}
+
+// The operator interface's side of the cycle (docs/operator.md, "Missions and the loop"): a
+// Pause, a Resume and a preempting Start with a mission made beforehand, taken at cycle
+// boundaries, and the snapshot filled every cycle: nothing allocates; the missions let go come
+// back out (freed here, after the count, as the interface does off the loop).
+TEST_F(AllocTest, OperatorRequestsAndSnapshotsNeverAllocate) {
+  make(SolverBackend::kRti);
+  ASSERT_TRUE(core_->ok(&err_)) << err_;
+  for (int i = 0; i < 30 && core_->state() != State::kRun; ++i) cycle(true, false);
+  ASSERT_EQ(core_->state(), State::kRun);
+  std::unique_ptr<Mission> next =
+      make_mission("next", *traj_, cfg_.platform, cfg_.ocp, cfg_.solver, &err_);
+  ASSERT_TRUE(next) << err_;
+  const auto snap = std::make_unique<LoopSnapshot>();
+  std::vector<Mission*> retired;
+  retired.reserve(8);
+  std::vector<State> seen;
+  seen.reserve(1000);
+  const OperatorCommand plan[] = {OperatorCommand::kPause, OperatorCommand::kResume,
+                                  OperatorCommand::kStart};
+  long acked = 0;
+  {
+    test::AllocationScope scope;
+    for (int i = 0; i < 900; ++i) {
+      if (i % 300 == 0) {
+        OperatorRequest q;
+        q.id = static_cast<uint64_t>(i);
+        q.command = plan[i / 300];
+        if (q.command == OperatorCommand::kStart) q.mission = next.release();
+        q.by.set("alloc test");
+        core_->take_request(q);
+      }
+      const CycleResult r = cycle(i % 5 == 0, false);
+      acked += r.acked && r.ack.accepted;
+      for (Mission* m : r.retired)
+        if (m) retired.push_back(m);
+      core_->fill_snapshot(1.0 + 0.01 * static_cast<double>(k_), snap.get());
+      seen.push_back(r.state);
+    }
+    EXPECT_EQ(scope.count(), 0) << "allocations in 900 cycles with operator requests";
+  }
+  EXPECT_EQ(acked, 3);
+  EXPECT_NE(std::find(seen.begin(), seen.end(), State::kDecel), seen.end());
+  EXPECT_STREQ(core_->mission()->id.c_str(), "next");
+  for (Mission* m : retired) delete m;
 }
 
 // solver.threading: async: the command cycle (hand-over, plan sampling, plan-age histogram) and

@@ -81,6 +81,8 @@ class Run:
             f.write(f"simulator: {{command_port: {self.cmd_port}, pose_port: {self.pose_port}, "
                     f"wheel_port: {self.wheel_port}, command_timeout_s: 0.15, "
                     f"realtime: {{fifo_priority: 40}}}}\n")
+            # The start-up mission starts by itself (the shipped service waits for Start).
+            f.write("mission: {autostart: true}\n")
             f.write(extra_yaml)
         self.procs = []
         self.daemon = None

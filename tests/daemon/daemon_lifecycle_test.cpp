@@ -1,0 +1,241 @@
+// The mission lifecycle of the daemon core (docs/operator.md, "Lifecycle"): the core and the real
+// controller at 1 kHz in simulated time, closed around the simulated platform, with operator
+// requests taken at cycle boundaries as the loop hands them over. Asserted on the platform's
+// true motion (at rest after a pause, back on the path after a resume, nothing on the wire after
+// an abort) and on what the core reports (mode changes, answers, results, missions let go).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+#include "app_config.hpp"
+#include "core.hpp"
+#include "mission.hpp"
+#include "skid/config.hpp"
+#include "skid/plant.hpp"
+
+namespace skid {
+namespace {
+
+constexpr double kPeriod = 1e-3;
+constexpr double kClockOffset = 10.0;  // daemon clock = plant time + this
+
+std::unique_ptr<Trajectory> circle(double laps) {
+  CircleParams cp;
+  cp.laps = laps;
+  cp.ramp_s = 3.0;
+  return make_circle(cp);
+}
+
+class Lifecycle : public ::testing::Test {
+ protected:
+  void SetUp() override { safety_.control_rate_hz = 1.0 / kPeriod; }
+
+  std::unique_ptr<Mission> mission(const char* id, double laps) {
+    std::string err;
+    auto m = make_mission(id, circle(laps), ReferencePrep{}, cfg_.platform, cfg_.ocp, cfg_.solver, &err);
+    EXPECT_NE(m, nullptr) << err;
+    return m;
+  }
+
+  // The core with `first` as its start-up mission; the platform at rest at its start.
+  void begin(std::unique_ptr<Mission> first, bool autostart) {
+    const Pose start = first->trajectory->sample(0.0).pose;
+    core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
+                                         safety_, std::move(first));
+    core_->set_autostart(autostart);
+    plant_ = std::make_unique<Plant>(cfg_.plant, start);
+  }
+
+  // One cycle: samples in, the cycle, the command to the platform, one plant step.
+  CycleResult cycle() {
+    const double now = plant_->time_s() + kClockOffset;
+    core_->on_wheels(now, plant_->measure_wheel_speeds(), seq_++);
+    VslamFix fix;
+    while (plant_->poll_vslam(&fix)) core_->on_pose(now, fix.capture_time_s + kClockOffset, fix.pose, pose_seq_++);
+    const CycleResult r = core_->cycle(now);
+    for (Mission* m : r.retired)
+      if (m) retired_.emplace_back(m);
+    if (r.result_ready) results_.push_back(r.result);
+    if (wire_mode(r.state) == protocol::CommandMode::kRun) ++run_cycles_;
+    plant_->set_command(wire_mode(r.state) == protocol::CommandMode::kRun ? r.command : WheelSpeeds::Zero());
+    plant_->step();
+    return r;
+  }
+  void run_for(double s) {
+    for (long k = 0; k < static_cast<long>(s / kPeriod); ++k) cycle();
+  }
+  // Runs until the core is in `state` (at most max_s); false when it never got there.
+  bool run_until(State state, double max_s) {
+    for (long k = 0; k < static_cast<long>(max_s / kPeriod); ++k)
+      if (cycle().state == state) return true;
+    return false;
+  }
+  OperatorAck request(OperatorCommand c, std::unique_ptr<Mission> m = nullptr) {
+    OperatorRequest q;
+    q.id = ++request_id_;
+    q.command = c;
+    q.mission = m.release();
+    q.by.set("tester");
+    core_->take_request(q);
+    const CycleResult r = cycle();
+    EXPECT_TRUE(r.acked);
+    EXPECT_EQ(r.ack.id, q.id);
+    return r.ack;
+  }
+  const ModeChange* change(State to, const char* reason) const {
+    for (const ModeChange& m : core_->mode_changes())
+      if (m.to == to && std::strcmp(m.reason, reason) == 0) return &m;
+    return nullptr;
+  }
+  double platform_error_m() const {
+    const Pose ref = core_->mission()->trajectory->sample(core_->trajectory_time_s()).pose;
+    return std::hypot(plant_->true_pose()(0) - ref(0), plant_->true_pose()(1) - ref(1));
+  }
+
+  AppConfig cfg_;
+  SafetyParams safety_;
+  std::unique_ptr<DaemonCore> core_;
+  std::unique_ptr<Plant> plant_;
+  std::vector<std::unique_ptr<Mission>> retired_;
+  std::vector<MissionResult> results_;
+  uint32_t seq_ = 0, pose_seq_ = 0;
+  uint64_t request_id_ = 0;
+  long run_cycles_ = 0;
+};
+
+// mission.autostart false: fresh data within the start gate do not move the platform; Start does.
+TEST_F(Lifecycle, WithoutAutostartTheMissionWaitsForStart) {
+  begin(mission("m1", 0.1), /*autostart=*/false);
+  run_for(3.0);
+  EXPECT_EQ(core_->state(), State::kWaitData);
+  EXPECT_STREQ(core_->hold_reason(), "waiting for start");
+  EXPECT_EQ(run_cycles_, 0);
+  const OperatorAck a = request(OperatorCommand::kStart);
+  EXPECT_TRUE(a.accepted) << a.detail;
+  ASSERT_TRUE(run_until(State::kRun, 1.0));
+  EXPECT_NE(change(State::kRun, "started"), nullptr);
+}
+
+// Pause: DECEL at decel_rad_s2 to STOP, the platform at rest within the ramp's distance, the
+// trajectory clock waiting, no recovery while paused however fresh the data; Resume: RUN again
+// through the gate ("resumed") and back on the path.
+TEST_F(Lifecycle, PauseStopsThePlatformAndResumeRejoinsThePath) {
+  begin(mission("m1", 0.5), true);
+  ASSERT_TRUE(run_until(State::kRun, 2.0));
+  run_for(12.0);
+  const Vec2 at_pause = plant_->true_pose().head<2>();
+  const double v_mps = plant_->true_rate().head<2>().norm();
+  EXPECT_TRUE(request(OperatorCommand::kPause).accepted);
+  EXPECT_EQ(core_->state(), State::kDecel);
+  ASSERT_TRUE(run_until(State::kStop, 6.0));
+  EXPECT_NE(change(State::kStop, "paused"), nullptr);
+  const double t_paused = core_->trajectory_time_s();
+  run_for(3.0);
+  EXPECT_EQ(core_->state(), State::kStop);
+  EXPECT_TRUE(core_->paused());
+  EXPECT_DOUBLE_EQ(core_->trajectory_time_s(), t_paused);
+  EXPECT_LT(plant_->true_rate().head<2>().norm(), 1e-3);
+  // The ramp from v at decel x r, plus the drive's lag at that speed.
+  const double a_mps2 = safety_.decel_rad_s2 * cfg_.platform.wheel_radius_m;
+  const double rolled_m = (plant_->true_pose().head<2>() - at_pause).norm();
+  EXPECT_LE(rolled_m, v_mps * v_mps / (2.0 * a_mps2) + v_mps * 0.5) << "v " << v_mps << " m/s";
+  EXPECT_GT(rolled_m, 0.0);
+  EXPECT_FALSE(request(OperatorCommand::kPause).accepted);  // already paused
+  EXPECT_TRUE(request(OperatorCommand::kResume).accepted);
+  ASSERT_TRUE(run_until(State::kRun, 2.0));
+  EXPECT_NE(change(State::kRun, "resumed"), nullptr);
+  run_for(10.0);
+  EXPECT_EQ(core_->state(), State::kRun);
+  EXPECT_LT(platform_error_m(), 0.05);
+}
+
+// Abort: DECEL, STOP, the mission let go (back to be freed off the loop) and its result; after
+// it nothing starts and nothing moves until a new mission comes.
+TEST_F(Lifecycle, AbortStopsAndClearsTheMission) {
+  begin(mission("m1", 0.5), true);
+  ASSERT_TRUE(run_until(State::kRun, 2.0));
+  run_for(8.0);
+  EXPECT_TRUE(request(OperatorCommand::kAbort).accepted);
+  ASSERT_TRUE(run_until(State::kStop, 6.0));
+  run_for(0.1);
+  EXPECT_FALSE(core_->has_mission());
+  EXPECT_STREQ(core_->hold_reason(), "no mission");
+  ASSERT_EQ(retired_.size(), 1u);
+  EXPECT_EQ(retired_[0]->id, "m1");
+  ASSERT_EQ(results_.size(), 1u);
+  EXPECT_STREQ(results_[0].outcome, "aborted");
+  EXPECT_STREQ(results_[0].by.c_str(), "tester");
+  const long run_before = run_cycles_;
+  run_for(2.0);
+  EXPECT_EQ(run_cycles_, run_before);
+  const OperatorAck a = request(OperatorCommand::kStart);
+  EXPECT_FALSE(a.accepted);
+  EXPECT_STREQ(a.detail, "no mission loaded");
+}
+
+// Start with a mission running preempts it: the running one stops first, then the new one starts
+// through the start gate (here join nearest: the same circle, joined where the platform stands).
+TEST_F(Lifecycle, StartWhileRunningPreemptsAfterAStop) {
+  safety_.start.join = StartJoin::kNearest;
+  begin(mission("m1", 0.5), true);
+  ASSERT_TRUE(run_until(State::kRun, 2.0));
+  run_for(8.0);
+  const OperatorAck a = request(OperatorCommand::kStart, mission("m2", 0.5));
+  EXPECT_TRUE(a.accepted) << a.detail;
+  EXPECT_NE(change(State::kDecel, "preempted"), nullptr);
+  // A second preemption while the first waits for its stop is refused, its mission returned.
+  const OperatorAck b = request(OperatorCommand::kStart, mission("m3", 0.5));
+  EXPECT_FALSE(b.accepted);
+  ASSERT_EQ(retired_.size(), 1u);
+  EXPECT_EQ(retired_[0]->id, "m3");
+  ASSERT_TRUE(run_until(State::kStop, 6.0));
+  ASSERT_TRUE(run_until(State::kRun, 3.0));
+  EXPECT_EQ(core_->mission()->id, "m2");
+  ASSERT_EQ(results_.size(), 1u);
+  EXPECT_STREQ(results_[0].mission_id.c_str(), "m1");
+  EXPECT_STREQ(results_[0].outcome, "preempted");
+  ASSERT_EQ(retired_.size(), 2u);
+  EXPECT_EQ(retired_[1]->id, "m1");
+  run_for(5.0);
+  EXPECT_EQ(core_->state(), State::kRun);
+  EXPECT_LT(platform_error_m(), 0.05);
+}
+
+// A mission that reaches its end: FINISHED, completed; Start again runs it from its beginning
+// (a closed circle ends where it began, inside the gate).
+TEST_F(Lifecycle, ACompletedMissionCanBeStartedAgain) {
+  begin(mission("m1", 0.1), true);
+  ASSERT_TRUE(run_until(State::kFinished, 40.0));
+  ASSERT_EQ(results_.size(), 1u);
+  EXPECT_STREQ(results_[0].outcome, "completed");
+  EXPECT_STREQ(core_->hold_reason(), "mission complete");
+  EXPECT_FALSE(request(OperatorCommand::kResume).accepted);
+  EXPECT_FALSE(request(OperatorCommand::kPause).accepted);
+  EXPECT_TRUE(request(OperatorCommand::kStart).accepted);
+  EXPECT_EQ(core_->trajectory_time_s(), 0.0);
+}
+
+// Requests that do not apply are refused and change nothing.
+TEST_F(Lifecycle, RequestsThatDoNotApplyChangeNothing) {
+  begin(mission("m1", 0.5), false);
+  run_for(1.0);
+  EXPECT_STREQ(request(OperatorCommand::kResume).detail, "not paused");
+  EXPECT_STREQ(request(OperatorCommand::kPause).detail, "nothing to pause");
+  EXPECT_EQ(core_->state(), State::kWaitData);
+  EXPECT_TRUE(request(OperatorCommand::kStart).accepted);
+  ASSERT_TRUE(run_until(State::kRun, 2.0));
+  EXPECT_STREQ(request(OperatorCommand::kStart).detail, "the mission is already running");
+  EXPECT_EQ(core_->state(), State::kRun);
+  core_->request_stop(plant_->time_s() + kClockOffset, "signal");
+  const OperatorAck a = request(OperatorCommand::kStart, mission("m2", 0.5));
+  EXPECT_FALSE(a.accepted);
+  EXPECT_STREQ(a.detail, "the daemon is stopping");
+  ASSERT_EQ(retired_.size(), 1u);  // the refused mission, back to be freed
+  EXPECT_EQ(core_->mission()->id, "m1");
+}
+
+}  // namespace
+}  // namespace skid
