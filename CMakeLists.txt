@@ -103,6 +103,8 @@ if(SKID_BUILD_APPS)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/daemon/CMakeLists.txt)
     add_subdirectory(src/daemon)
   endif()
+  # The gRPC operator interface and skid-nmpcctl (gRPC and protobuf stay out of skid_daemon).
+  add_subdirectory(src/operator)
   # The daemon binary opts in to the Ipopt wall clock (see skid_ipopt_wall_clock above).
   if(SKID_WITH_IPOPT AND TARGET skid-nmpcd)
     target_sources(skid-nmpcd PRIVATE $<TARGET_OBJECTS:skid_ipopt_wall_clock>)

@@ -42,6 +42,9 @@ install(TARGETS ${SKID_EXPORTED_LIBS} skid_core
         ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT Development)
 install(DIRECTORY "${PROJECT_SOURCE_DIR}/include/skid" DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}"
         COMPONENT Development FILES_MATCHING PATTERN "*.hpp")
+# The operator interface's protocol, for clients in any language (docs/operator.md).
+install(FILES "${PROJECT_SOURCE_DIR}/proto/skid/operator/v1/operator.proto"
+        DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/skid/operator/v1" COMPONENT Development)
 install(DIRECTORY "${PROJECT_SOURCE_DIR}/codegen/generated/"
         DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/skid/generated"
         COMPONENT Development FILES_MATCHING PATTERN "*.h")
@@ -62,7 +65,7 @@ include("${CMAKE_CURRENT_LIST_DIR}/manpages.cmake")
 # --- executables ----------------------------------------------------------------------------
 # Only the ones this configuration defines (some are optional or still being written); a target
 # left out of `all` is not installed, since `cmake --install` would fail on its missing file.
-foreach(_exe skid-eval skid-nmpcd skid-sim skid-replay skid-bench)
+foreach(_exe skid-eval skid-nmpcd skid-sim skid-replay skid-bench skid-nmpcctl)
   if(TARGET ${_exe})
     get_target_property(_excluded ${_exe} EXCLUDE_FROM_ALL)
     if(NOT _excluded)

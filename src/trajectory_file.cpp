@@ -582,6 +582,22 @@ void smooth_path(Rows* rows) {
 
 }  // namespace
 
+namespace {
+// The parsed rows to a trajectory: a path smoothed and timed at the cruise speed.
+std::unique_ptr<Trajectory> build_from_rows(Rows rows, const std::string& path, std::string* error,
+                                            double cruise_speed_mps) {
+  if (!rows.timed) {
+    smooth_path(&rows);
+    if (!(cruise_speed_mps > 0.0) || !std::isfinite(cruise_speed_mps)) {
+      if (error) *error = path + ": a path needs trajectory.cruise_speed_mps > 0";
+      return nullptr;
+    }
+    for (double& t : rows.t) t /= cruise_speed_mps;  // arc length -> time at the cruise speed
+  }
+  return std::make_unique<SplineTrajectory>(rows, path);
+}
+}  // namespace
+
 std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error,
                                                  double cruise_speed_mps) {
   // Only a regular file of bounded size: a FIFO or /dev/zero is refused unread.
@@ -593,15 +609,62 @@ std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::s
   std::istringstream in(text);
   Rows rows;
   if (!Parser(path).parse(in, &rows, error)) return nullptr;
-  if (!rows.timed) {
-    smooth_path(&rows);
-    if (!(cruise_speed_mps > 0.0) || !std::isfinite(cruise_speed_mps)) {
-      if (error) *error = path + ": a path needs trajectory.cruise_speed_mps > 0";
-      return nullptr;
+  return build_from_rows(std::move(rows), path, error, cruise_speed_mps);
+}
+
+std::unique_ptr<Trajectory> make_trajectory_from_rows(const TrajectoryRows& given,
+                                                      const std::string& name, std::string* error,
+                                                      double cruise_speed_mps) {
+  // The parser's rules, applied to rows that came as numbers: finite, times increasing, a
+  // path's repeated point dropped (a turn in place refused), at least 4 rows.
+  const size_t n = given.x.size();
+  auto fail = [&](const std::string& msg) {
+    if (error) *error = name + ": " + msg;
+    return nullptr;
+  };
+  const bool timed = !given.t.empty();
+  if (given.y.size() != n || (timed && given.t.size() != n) ||
+      (!given.alpha.empty() && given.alpha.size() != n))
+    return fail("t, x, y and alpha must have one value per point");
+  Rows rows;
+  rows.timed = timed;
+  rows.oriented = !given.alpha.empty();
+  for (size_t i = 0; i < n; ++i) {
+    const std::string at = "point " + std::to_string(i) + ": ";
+    const double x = given.x[i], y = given.y[i];
+    const double a = given.alpha.empty() ? 0.0 : given.alpha[i];
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(a) ||
+        (timed && !std::isfinite(given.t[i])))
+      return fail(at + "not finite");
+    double t;
+    if (timed) {
+      t = given.t[i];
+      if (!rows.t.empty() && !(t > rows.t.back())) {
+        std::ostringstream m;
+        m.precision(17);
+        m << at << "time " << t << " does not increase (previous point: " << rows.t.back()
+          << "); times must strictly increase";
+        return fail(m.str());
+      }
+    } else {
+      const double step_m =
+          rows.t.empty() ? 1.0 : std::hypot(x - rows.x.back(), y - rows.y.back());
+      if (step_m <= Parser::kRepeatM) {
+        if (!given.alpha.empty() && std::abs(wrap_angle(a - rows.alpha.back())) > 1e-6)
+          return fail(at + "a turn in place (the point repeats the previous one with another "
+                           "heading) cannot be timed in a path; give a timed trajectory");
+        continue;
+      }
+      t = rows.t.empty() ? 0.0 : rows.t.back() + step_m;
     }
-    for (double& t : rows.t) t /= cruise_speed_mps;  // arc length -> time at the cruise speed
+    rows.t.push_back(t);
+    rows.x.push_back(x);
+    rows.y.push_back(y);
+    if (!given.alpha.empty()) rows.alpha.push_back(a);
   }
-  return std::make_unique<SplineTrajectory>(rows, path);
+  if (rows.t.size() < 4)
+    return fail("need at least 4 distinct points, got " + std::to_string(rows.t.size()));
+  return build_from_rows(std::move(rows), name, error, cruise_speed_mps);
 }
 
 }  // namespace skid

@@ -118,6 +118,18 @@ std::unique_ptr<Trajectory> make_lemniscate(const LemniscateParams& p);
 std::unique_ptr<Trajectory> load_trajectory_file(const std::string& path, std::string* error,
                                                  double cruise_speed_mps = 0.25);
 
+// The rows of a trajectory given as data instead of a file (the operator interface's inline
+// points, docs/operator.md): t empty for a geometric path (then timed along its arc length at
+// cruise_speed_mps, smoothed as a file's path is), alpha empty for a heading from the motion.
+// Built exactly as load_trajectory_file builds a file's rows; `name` names the trajectory and
+// starts every error ("<name>: point 3: ..."). nullptr and *error for rows a file could not have.
+struct TrajectoryRows {
+  std::vector<double> t, x, y, alpha;
+};
+std::unique_ptr<Trajectory> make_trajectory_from_rows(const TrajectoryRows& rows,
+                                                      const std::string& name, std::string* error,
+                                                      double cruise_speed_mps = 0.25);
+
 // A built-in trajectory type: its name in config files and on command lines, how to build it
 // from the config, and how to lengthen the config so that it lasts at least duration_s (more
 // laps; benchmarks run longer than one lap).

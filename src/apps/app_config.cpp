@@ -348,6 +348,17 @@ bool validate(const SimProcessParams& s, std::string* error, const std::string& 
   return c.ok();
 }
 
+bool validate(const OperatorParams& o, std::string* error, const std::string& prefix) {
+  Check c(prefix, error);
+  c.require_text("listen", !o.enabled || o.listen.rfind(':') != std::string::npos, "HOST:PORT",
+                 "'" + o.listen + "'");
+  c.range("lease_timeout_s", o.lease_timeout_s, 0.0, 3600.0, /*lo_open=*/true);
+  c.int_range("max_points", o.max_points, 2, 10000000);
+  c.require_text("tls_key_file", o.tls_cert_file.empty() == o.tls_key_file.empty(),
+                 "given together with tls_cert_file", "'" + o.tls_key_file + "'");
+  return c.ok();
+}
+
 namespace {
 
 // DECEL ramps the wheel speeds to zero at decel_rad_s2: from ocp.u_max it ends within this.
@@ -441,7 +452,7 @@ bool validate(const AppConfig& config, std::string* error) {
 
 bool ProcessSections::validate(const SkidConfig& core, std::string* error) const {
   return validate_processes(core, staged_->daemon, staged_->simulator, error) &&
-         validate(staged_->operator_interface, error, "operator");
+         skid::validate(staged_->operator_interface, error, "operator");
 }
 
 bool apply_config_yaml(const std::string& yaml_text, AppConfig* config, std::string* error) {
