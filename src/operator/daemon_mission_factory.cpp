@@ -3,22 +3,22 @@
 #include "operator_server.hpp"
 #include "skid/feasibility.hpp"
 
+#include <sstream>
+
 namespace skid {
 
 MissionFactory daemon_mission_factory(const AppConfig& config) {
-  return [&config](const std::string& id, std::unique_ptr<Trajectory> trajectory,
+  return [config](const std::string& id, std::unique_ptr<Trajectory> trajectory,
                    std::string* error, bool* refused) -> std::unique_ptr<Mission> {
     ReferencePrep prep;
     // The platform at rest: a mission starts through the start gate, from a stop.
     if (!prepare_reference(&trajectory, config.platform, config.ocp, config.trajectory, &prep,
                            error)) {
       *refused = true;
-      // The report's first lines (docs/operator.md, "Errors").
-      const std::string report = reference_prep_text(prep, "  ");
-      size_t cut = 0;
-      for (int line = 0; line < 4 && cut != std::string::npos; ++line)
-        cut = report.find('\n', cut == 0 ? 0 : cut + 1);
-      if (!report.empty()) *error += "\n" + report.substr(0, cut);
+      // The report's first lines (docs/operator.md, "LoadMission").
+      std::istringstream report(reference_prep_text(prep, "  "));
+      std::string line;
+      for (int n = 0; n < 4 && std::getline(report, line); ++n) *error += "\n" + line;
       return nullptr;
     }
     *refused = false;

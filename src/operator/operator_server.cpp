@@ -504,7 +504,6 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
       std::lock_guard<std::mutex> lock(state_mutex);
       const auto now = Clock::now();
       previous = leases.holder(now);
-      const std::string previous_id = watched_lease;
       const bool taking = leases.held(now) && request->take_over();
       if (!leases.acquire(client, request->take_over(), now, &id))
         return Status(StatusCode::FAILED_PRECONDITION,

@@ -22,12 +22,14 @@ using MissionFactory = std::function<std::unique_ptr<Mission>(
     const std::string& id, std::unique_ptr<Trajectory> trajectory, std::string* error,
     bool* refused)>;
 
-// The daemon's factory for `config`: prepare_reference with config.trajectory (the platform at
+// The daemon's factory for a copy of `config`: prepare_reference with config.trajectory (the platform at
 // rest), then make_mission (src/daemon/mission.cpp; library skid_operator_daemon).
 MissionFactory daemon_mission_factory(const AppConfig& config);
 
 class OperatorServer {
  public:
+  // Called from the server's threads (several at once): must be thread-safe, as the daemon's
+  // Log is (one fprintf per line).
   using LogFn = std::function<void(LogLevel, const std::string&)>;
   // missions_allowed false (solver.threading: async): LoadMission and a Start of a new mission
   // are refused with FAILED_PRECONDITION; Start of the start-up mission, Pause, Resume, Abort

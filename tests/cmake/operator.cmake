@@ -12,3 +12,18 @@ if(TARGET skid_operator)
     gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS operator)
   endforeach()
 endif()
+
+# The Python example client (docs/examples/operator_client.py, Debian's python3-grpcio and
+# python3-protobuf) against the fake loop in a process of its own.
+if(TARGET skid_operator)
+  add_executable(operator_fake_daemon ${CMAKE_CURRENT_SOURCE_DIR}/operator/operator_fake_daemon.cpp)
+  target_include_directories(operator_fake_daemon PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/operator)
+  target_link_libraries(operator_fake_daemon PRIVATE skid_operator)
+  add_dependencies(operator_fake_daemon skid_operator_descriptor)
+  add_test(NAME operator_python_client
+           COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/operator/python_client_test.py
+                   $<TARGET_FILE:operator_fake_daemon>
+                   ${PROJECT_SOURCE_DIR}/docs/examples/operator_client.py
+                   ${SKID_OPERATOR_DESCRIPTOR} ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(operator_python_client PROPERTIES LABELS operator TIMEOUT 120)
+endif()
