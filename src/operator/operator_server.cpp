@@ -575,6 +575,10 @@ bool OperatorServer::start(std::string* error) {
   Impl& m = *impl_;
   if (m.server) return true;
   const OperatorParams& p = m.config.operator_interface;
+  if (!p.enabled) {  // operator.enabled: false: no server, the start-up mission only
+    m.say(LogLevel::kInfo, "operator interface off (operator.enabled: false)");
+    return true;
+  }
   if (!p.token_file.empty()) {
     std::string text;
     if (!read_credential_file("operator.token_file", p.token_file, FileSecrecy::kSecret, &text, error))

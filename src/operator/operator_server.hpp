@@ -41,7 +41,8 @@ class OperatorServer {
   OperatorServer& operator=(const OperatorServer&) = delete;
 
   // Reads the credential files, binds operator.listen and starts the threads. False and *error
-  // (naming the file or the address) otherwise; nothing is left running then.
+  // (naming the file or the address) otherwise; nothing is left running then. Under
+  // operator.enabled: false it does nothing and succeeds (port() stays 0).
   bool start(std::string* error);
   // The bound port (operator.listen with port 0 picks a free one); 0 before start().
   int port() const;

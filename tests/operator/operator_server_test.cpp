@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <memory>
@@ -662,6 +663,52 @@ TEST_F(OperatorServerTest, AWorldReadableTokenFileIsRefusedAtStart) {
   OperatorServer missing(config_, &link_, nullptr, true, test::fake_mission_factory());
   EXPECT_FALSE(missing.start(&error));
   EXPECT_NE(error.find("/nonexistent/token"), std::string::npos) << error;
+}
+
+// TLS with a self-signed certificate (openssl's command line makes it; skipped without it).
+TEST_F(OperatorServerTest, TlsServesOnlyTlsClients) {
+  if (std::system("command -v openssl > /dev/null 2>&1") != 0) GTEST_SKIP() << "no openssl";
+  const std::string key = temp_path("tls.key"), cert = temp_path("tls.crt");
+  const std::string make = "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost "
+                           "-addext subjectAltName=DNS:localhost -keyout " + key + " -out " + cert +
+                           " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(make.c_str()), 0);
+  ::chmod(key.c_str(), 0640);
+  config_.operator_interface.tls_key_file = key;
+  config_.operator_interface.tls_cert_file = cert;
+  {
+    OperatorServer open(config_, &link_, nullptr, true, test::fake_mission_factory());
+    std::string error;
+    EXPECT_FALSE(open.start(&error));
+    EXPECT_NE(error.find("operator.tls_key_file"), std::string::npos) << error;
+    EXPECT_NE(error.find("0640"), std::string::npos) << error;
+  }
+  ::chmod(key.c_str(), 0600);
+  begin();
+  const std::string address = "127.0.0.1:" + std::to_string(server_->port());
+  {
+    v1::Status s;
+    grpc::ClientContext c;
+    deadline(&c, 2.0);
+    EXPECT_FALSE(stub_->GetStatus(&c, v1::StatusRequest(), &s).ok());  // plain text refused
+  }
+  std::ifstream in(cert);
+  const std::string pem((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  grpc::SslCredentialsOptions options;
+  options.pem_root_certs = pem;
+  grpc::ChannelArguments args;
+  args.SetSslTargetNameOverride("localhost");
+  auto tls = v1::Operator::NewStub(
+      grpc::CreateCustomChannel(address, grpc::SslCredentials(options), args));
+  v1::Status s;
+  grpc::ClientContext c;
+  deadline(&c);
+  const grpc::Status got = tls->GetStatus(&c, v1::StatusRequest(), &s);
+  EXPECT_TRUE(got.ok()) << got.error_message();
+  EXPECT_EQ(s.mode(), v1::MODE_WAIT_DATA);
+  shut();
+  std::remove(key.c_str());
+  std::remove(cert.c_str());
 }
 
 TEST_F(OperatorServerTest, ABindFailureNamesTheAddress) {
