@@ -1,0 +1,30 @@
+// The daemon's MissionFactory (operator_server.hpp): apart from the server so that the server
+// and its tests link without skid_daemon's make_mission.
+#include "operator_server.hpp"
+#include "skid/feasibility.hpp"
+
+#include <sstream>
+
+namespace skid {
+
+MissionFactory daemon_mission_factory(const AppConfig& config) {
+  return [config](const std::string& id, std::unique_ptr<Trajectory> trajectory,
+                   std::string* error, bool* refused) -> std::unique_ptr<Mission> {
+    ReferencePrep prep;
+    // The platform at rest: a mission starts through the start gate, from a stop.
+    if (!prepare_reference(&trajectory, config.platform, config.ocp, config.trajectory, &prep,
+                           error)) {
+      *refused = true;
+      // The report's first lines (docs/operator.md, "LoadMission").
+      std::istringstream report(reference_prep_text(prep, "  "));
+      std::string line;
+      for (int n = 0; n < 4 && std::getline(report, line); ++n) *error += "\n" + line;
+      return nullptr;
+    }
+    *refused = false;
+    return make_mission(id, std::move(trajectory), prep, config.platform, config.ocp,
+                        config.solver, error);
+  };
+}
+
+}  // namespace skid
