@@ -353,8 +353,11 @@ bool validate(const OperatorParams& o, std::string* error, const std::string& pr
   const std::size_t colon = o.listen.rfind(':');
   const std::string host = colon == std::string::npos ? "" : o.listen.substr(0, colon);
   uint16_t port = 0;
-  c.require_text("listen", !host.empty() && parse_port(o.listen.substr(colon + 1), &port),
-                 "HOST:PORT (127.0.0.1:50051, 0.0.0.0:50051, [::1]:50051)", "'" + o.listen + "'");
+  // Port 0: any free port (the bound one is logged): for test runs beside each other.
+  const std::string port_text = colon == std::string::npos ? "" : o.listen.substr(colon + 1);
+  c.require_text("listen", !host.empty() && (port_text == "0" || parse_port(port_text, &port)),
+                 "HOST:PORT (127.0.0.1:50051, 0.0.0.0:50051, [::1]:50051; port 0: any free one)",
+                 "'" + o.listen + "'");
   c.range("lease_timeout_s", o.lease_timeout_s, 0.0, 3600.0, /*lo_open=*/true);
   c.int_range("max_points", o.max_points, 2, 10000000);
   const std::pair<const char*, const std::string*> files[] = {

@@ -20,7 +20,8 @@ target_include_directories(skid_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(skid_daemon PUBLIC skid_core skid_app_config skid_cli skid_summary_json Threads::Threads PRIVATE PkgConfig::PCAP)
 
 add_executable(skid-nmpcd main.cpp status.cpp)
-target_link_libraries(skid-nmpcd PRIVATE skid_daemon CLI11::CLI11 PkgConfig::SYSTEMD)
+# The operator interface (src/operator/, gRPC): only the daemon's executable links it.
+target_link_libraries(skid-nmpcd PRIVATE skid_daemon skid_operator_daemon CLI11::CLI11 PkgConfig::SYSTEMD)
 
 # The default config of binaries run from the build folder (default_config_path, daemon_io.hpp):
 # the source's config/ folder, named in a file beside each executable. It is written only here,

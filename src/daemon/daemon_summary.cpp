@@ -51,7 +51,7 @@ void add_core(const DaemonCore& core, DaemonSummary* out) {
   s.odometry_cycles = cc.odometry_cycles;
   s.reference_outside_cycles = cc.reference_outside_cycles;
   s.reference_excess_max_rad_s = cc.reference_excess_max_rad_s;
-  if (core.ok(nullptr)) {
+  if (core.has_mission()) {  // the mission the core has at the end (none after an abort)
     const WheelFloor& f = core.controller().wheel_floor();
     for (const WheelFloor::Rest& r : f.rests())
       s.floor_releases.push_back({f.release_begin_s(r), f.release_end_s(r)});

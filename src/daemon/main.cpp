@@ -17,6 +17,7 @@
 #include "core.hpp"
 #include "mission.hpp"
 #include "operator_link.hpp"
+#include "operator_server.hpp"
 #include "daemon_io.hpp"
 #include "daemon_summary.hpp"
 #include "log.hpp"
@@ -207,9 +208,19 @@ int main(int argc, char** argv) {
   const auto link = std::make_unique<OperatorLink>();
   const auto loop = std::make_unique<ControlLoop>(d, &core, &intake, sockets, link.get(),
                                                   async.get());
+  // The operator interface (docs/operator.md) on its own threads; under solver.threading: async
+  // the solver thread tracks the start-up trajectory, so new missions are refused there.
+  OperatorServer server(
+      config, link.get(), [&log](LogLevel level, const std::string& line) { log(level, "%s", line.c_str()); },
+      /*missions_allowed=*/!async, daemon_mission_factory(config));
+  if (!server.start(&error)) {
+    log(LogLevel::kError, "operator interface: %s", error.c_str());
+    return kExitOsErr;
+  }
   std::thread loop_thread([&]() { loop->run(duration_s); });
   run_status(*loop, d.status, log);
   loop_thread.join();
+  server.stop();  // after the loop: every mission it let go is freed here
 
   DaemonSummary s = make_summary(*loop, core, intake, sockets);
   s.solver_backend = backend;

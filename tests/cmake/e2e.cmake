@@ -24,6 +24,11 @@ if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
                    --build-dir ${PROJECT_BINARY_DIR} --with-ipopt $<BOOL:${SKID_WITH_IPOPT}>)
   set_tests_properties(e2e_under_load PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE LABELS e2e
                        SKIP_RETURN_CODE 77)
+  # The operator interface end to end with Debian's python3-grpcio as the client: ~45 s.
+  add_test(NAME e2e_operator
+           COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e/operator_e2e.py
+                   --source-dir ${PROJECT_SOURCE_DIR} --build-dir ${PROJECT_BINARY_DIR})
+  set_tests_properties(e2e_operator PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS "e2e;operator")
   file(GLOB _socket_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*_test.cpp)
   foreach(src ${_socket_tests})
     skid_daemon_gtest(${src})

@@ -83,6 +83,7 @@ class Run:
                     f"realtime: {{fifo_priority: 40}}}}\n")
             # The start-up mission starts by itself (the shipped service waits for Start).
             f.write("mission: {autostart: true}\n")
+            f.write("operator: {listen: '127.0.0.1:0'}\n")  # any free port
             f.write(extra_yaml)
         self.procs = []
         self.daemon = None

@@ -39,6 +39,7 @@ class Client:
         import grpc
         self.grpc, self.pb = grpc, pb
         self.channel = grpc.insecure_channel(address)
+        self.lease = ""
 
     def call(self, method, request, reply):
         f = self.channel.unary_unary(f"/skid.operator.v1.Operator/{method}",
@@ -61,14 +62,27 @@ class Client:
         req = self.pb.StartRequest(lease_id=lease) if method == "Start" else self.pb.CommandRequest(lease_id=lease)
         return self.call(method, req, self.pb.CommandReply)
 
+    def keep_alive(self):
+        if self.lease:
+            self.call("KeepAlive", self.pb.LeaseRequest(lease_id=self.lease), self.pb.LeaseReply)
+
     def wait_mode(self, mode, timeout_s):
+        """The status once the daemon is in `mode` (None after timeout_s), the lease kept alive."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
+            self.keep_alive()
             st = self.status()
             if st.mode == mode:
                 return st
-            time.sleep(0.02)
+            time.sleep(0.05)
         return None
+
+    def hold(self, s):
+        """Waits s seconds, keeping the lease alive (the heartbeat of a commanding station)."""
+        end = time.monotonic() + s
+        while time.monotonic() < end:
+            self.keep_alive()
+            time.sleep(0.1)
 
 
 def check_stream(args, cmds, d):
@@ -109,7 +123,7 @@ def scenario_operator(args):
     port = e2e.free_ports(1)[0]
     op_yaml = os.path.join(run.dir, "operator.yaml")
     with open(op_yaml, "w") as f:  # over test.yaml (a second "mission:" there)
-        f.write(f"mission: {{autostart: false}}\noperator: {{listen: 127.0.0.1:{port}, lease_timeout_s: 1.0}}\n")
+        f.write(f"mission: {{autostart: false}}\noperator: {{listen: 127.0.0.1:{port}, lease_timeout_s: 2.0}}\n")
     base_cmd = run.daemon_cmd
     run.daemon_cmd = lambda: base_cmd() + ["--config", op_yaml]
     pb = proto_module(args.source_dir, tempfile.mkdtemp(prefix="skid-operator-pb-", dir=run.dir))
@@ -128,8 +142,8 @@ def scenario_operator(args):
         check(st is not None, "the operator interface answers GetStatus")
         time.sleep(2.0)  # fresh data within the start gate all that time
         st = client.status()
-        check(st.mode == M.Value("MODE_WAIT_DATA") and "waiting for start" in st.reason,
-              f"mission.autostart false: HOLD, '{st.reason}', mission {st.mission_id!r}")
+        check(st.mode == M.Value("MODE_WAIT_DATA") and st.hold_reason == "waiting for start",
+              f"mission.autostart false: HOLD, '{st.hold_reason}', mission {st.mission_id!r}")
 
         # Bad input changes nothing: a mission with a NaN point, time going back, no lease.
         nan = pb.LoadMissionRequest(points=pb.Points(timed=True, point=[
@@ -149,26 +163,22 @@ def scenario_operator(args):
         # Another client holds the lease: a call without it is refused, with it accepted.
         other = Client(pb, f"127.0.0.1:{port}")
         lease = other.call("AcquireLease", pb.AcquireLeaseRequest(client="e2e station"), pb.LeaseReply)
+        other.lease = lease.lease_id
         code, msg = client.code_of("Pause", pb.CommandRequest(), pb.CommandReply)
         check(code == "PERMISSION_DENIED", f"Pause without the lease while another holds it: {code} {msg!r}")
         check(client.status().mode == M.Value("MODE_RUN"), "still RUN")
         other.command("Pause", lease.lease_id)
-        other.call("KeepAlive", pb.LeaseRequest(lease_id=lease.lease_id), pb.LeaseReply)
         st = other.wait_mode(M.Value("MODE_STOP"), 6.0)
         check(st is not None and st.paused, "Pause: DECEL, then STOP, paused")
-        other.call("KeepAlive", pb.LeaseRequest(lease_id=lease.lease_id), pb.LeaseReply)
         t_paused = st.progress.trajectory_time_s
-        time.sleep(0.8)
-        other.call("KeepAlive", pb.LeaseRequest(lease_id=lease.lease_id), pb.LeaseReply)
+        other.hold(2.0)
         st = other.status()
         check(st.mode == M.Value("MODE_STOP") and abs(st.progress.trajectory_time_s - t_paused) < 1e-9,
               f"paused: STOP held, the trajectory clock waits at {t_paused:.2f} s")
         other.command("Resume", lease.lease_id)
         st = other.wait_mode(M.Value("MODE_RUN"), 5.0)
         check(st is not None, "Resume: RUN again")
-        for _ in range(8):
-            time.sleep(1.0)
-            other.call("KeepAlive", pb.LeaseRequest(lease_id=lease.lease_id), pb.LeaseReply)
+        other.hold(8.0)
         st = other.status()
         err = math.hypot(st.error.cross_track_m, st.error.along_track_m)
         check(st.mode == M.Value("MODE_RUN") and err < 0.05,
@@ -179,6 +189,7 @@ def scenario_operator(args):
         st = other.status()
         check(st is not None and st.mission_id == "", f"Abort: STOP, the mission cleared ({st.mission_id!r})")
         other.call("ReleaseLease", pb.LeaseRequest(lease_id=lease.lease_id), pb.LeaseReply)
+        other.lease = ""
         code, msg = client.code_of("Start", pb.StartRequest(), pb.CommandReply)
         check(code == "FAILED_PRECONDITION", f"Start with no mission refused: {code} {msg!r}")
         time.sleep(1.0)
