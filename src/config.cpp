@@ -196,6 +196,56 @@ bool read_document(const YAML::Node& root, SkidConfig* config, ConfigExtension* 
 
 }  // namespace
 
+ConfigEntries config_entries(const SkidConfig& config, ConfigExtension* extension) {
+  SkidConfig copy = config;  // the readers take pointers; in dump mode they only read them
+  ConfigEntries out;
+  config_yaml::Section s("", &out);
+  config_yaml::read(s, &copy);
+  if (extension) extension->read(s);
+  return out;
+}
+
+namespace {
+// A YAML mapping in insertion order: one entry per key, a section holds its children.
+struct YamlNode {
+  std::string value;
+  std::vector<std::pair<std::string, YamlNode>> children;
+  YamlNode& child(const std::string& key) {
+    for (auto& kv : children)
+      if (kv.first == key) return kv.second;
+    children.emplace_back(key, YamlNode{});
+    return children.back().second;
+  }
+  void write(std::string* out, int indent) const {
+    for (const auto& [key, node] : children) {
+      *out += std::string(static_cast<std::size_t>(indent), ' ') + key + ":";
+      if (node.children.empty()) {
+        *out += " " + node.value + "\n";
+      } else {
+        *out += "\n";
+        node.write(out, indent + 2);
+      }
+    }
+  }
+};
+}  // namespace
+
+std::string config_yaml_text(const ConfigEntries& entries) {
+  YamlNode root;
+  for (const auto& [key, value] : entries) {
+    YamlNode* n = &root;
+    std::size_t from = 0;
+    for (std::size_t dot = key.find('.'); dot != std::string::npos; dot = key.find('.', from)) {
+      n = &n->child(key.substr(from, dot - from));
+      from = dot + 1;
+    }
+    n->child(key.substr(from)).value = value;
+  }
+  std::string out;
+  root.write(&out, 0);
+  return out;
+}
+
 bool SimParams::IsValid(std::string* error) const {
   Check c("sim", error);
   c.range("control_rate_hz", control_rate_hz, 0.0, 100000.0, /*lo_open=*/true);

@@ -4,6 +4,9 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstdint>
 #include <map>
 #include <set>
@@ -43,8 +46,29 @@ inline std::string describe(const YAML::Node& n) {
   return "'" + printable_text(n.Scalar()) + "'";
 }
 
+// A value as YAML text, for the configuration's listing (Section's dump mode).
+inline std::string yaml_number(double v) {
+  if (std::isnan(v)) return ".nan";
+  if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.15g", v);
+  if (std::strtod(buf, nullptr) != v) std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+inline std::string yaml_text(const std::string& t) {
+  std::string out = "'";
+  for (char ch : t) out += ch == '\'' ? std::string("''") : std::string(1, ch);
+  return out + "'";
+}
+
+// Every key with its value as YAML text, in the readers' order (sections contiguous).
+using Entries = std::vector<std::pair<std::string, std::string>>;
+
 // One YAML mapping bound to one struct. Each field reader records the key as known; finish()
 // reports the first key that no reader asked for. The first error sticks: later calls do nothing.
+// In dump mode (the second constructor) the readers read nothing: each one appends its key and
+// the field's current value to the entries, so the one list of readers also lists the
+// configuration (--print-config, a reload's comparison).
 class Section {
  public:
   Section(const YAML::Node& node, std::string path, std::string* error)
@@ -53,10 +77,12 @@ class Section {
       fail(path_ + ": expected a mapping of keys, got " + describe(node_));
     }
   }
+  Section(std::string path, Entries* dump) : path_(std::move(path)), error_(nullptr), dump_(dump) {}
 
   bool ok() const { return ok_; }
 
   void number(const char* key, double* out) {
+    if (dump_) return put(key, yaml_number(*out));
     YAML::Node n;
     if (!take(key, &n)) return;
     double v;
@@ -68,6 +94,7 @@ class Section {
   }
 
   void integer(const char* key, int* out) {
+    if (dump_) return put(key, std::to_string(*out));
     YAML::Node n;
     if (!take(key, &n)) return;
     int v;
@@ -79,6 +106,7 @@ class Section {
   }
 
   void unsigned64(const char* key, std::uint64_t* out) {
+    if (dump_) return put(key, std::to_string(*out));
     YAML::Node n;
     if (!take(key, &n)) return;
     unsigned long long v;
@@ -91,6 +119,7 @@ class Section {
   }
 
   void boolean(const char* key, bool* out) {
+    if (dump_) return put(key, *out ? "true" : "false");
     YAML::Node n;
     if (!take(key, &n)) return;
     bool v;
@@ -102,6 +131,7 @@ class Section {
   }
 
   void text(const char* key, std::string* out) {
+    if (dump_) return put(key, yaml_text(*out));
     YAML::Node n;
     if (!take(key, &n)) return;
     if (n.IsNull()) {  // `key:` or `key: ""` both mean empty text
@@ -118,6 +148,11 @@ class Section {
   // Fixed-size vector as a YAML list [a, b, ...].
   template <int N>
   void vector(const char* key, Eigen::Matrix<double, N, 1>* out) {
+    if (dump_) {
+      std::string v = "[";
+      for (int i = 0; i < N; ++i) v += (i ? ", " : "") + yaml_number((*out)[i]);
+      return put(key, v + "]");
+    }
     YAML::Node n;
     if (!take(key, &n)) return;
     if (!n.IsSequence() || n.size() != static_cast<std::size_t>(N)) {
@@ -137,6 +172,11 @@ class Section {
   }
 
   void text_list(const char* key, std::vector<std::string>* out) {
+    if (dump_) {
+      std::string v = "[";
+      for (std::size_t i = 0; i < out->size(); ++i) v += (i ? ", " : "") + yaml_text((*out)[i]);
+      return put(key, v + "]");
+    }
     YAML::Node n;
     if (!take(key, &n)) return;
     if (n.IsNull()) {
@@ -160,6 +200,11 @@ class Section {
 
   // Mapping of name -> scalar, merged into *out (entries given replace entries of the same name).
   void text_map(const char* key, std::map<std::string, std::string>* out) {
+    if (dump_) {
+      std::string v = "{";
+      for (const auto& kv : *out) v += (v.size() > 1 ? ", " : "") + yaml_text(kv.first) + ": " + yaml_text(kv.second);
+      return put(key, v + "}");
+    }
     YAML::Node n;
     if (!take(key, &n)) return;
     if (n.IsNull()) return;
@@ -180,6 +225,7 @@ class Section {
   // An enum by the names of its table (skid/enum_names.hpp).
   template <typename E>
   void enumeration(const char* key, E* out) {
+    if (dump_) return put(key, enum_name(*out));
     YAML::Node n;
     if (!take(key, &n)) return;
     if (scalar(n) && parse_enum(n.Scalar(), out)) return;
@@ -189,6 +235,7 @@ class Section {
   // A key that was renamed (or moved into a subsection: verb "moved"): present, it is an error
   // naming the new key (relative to this section).
   void renamed(const char* old_key, const char* new_key, const char* verb = "renamed") {
+    if (dump_) return;
     YAML::Node n;
     if (!take(old_key, &n)) return;
     fail(name(old_key) + ": " + verb + " to " + name(new_key));
@@ -196,6 +243,7 @@ class Section {
 
   // A nested mapping (a missing one is empty: everything keeps its value).
   Section sub(const char* key) {
+    if (dump_) return Section(name(key), dump_);
     known_.insert(key);
     YAML::Node n;
     if (ok_ && node_.IsMap()) n = node_[key];
@@ -211,7 +259,7 @@ class Section {
 
   // Every key must have been read by some reader.
   void finish() {
-    if (!ok_ || !node_.IsMap()) return;
+    if (dump_ || !ok_ || !node_.IsMap()) return;
     std::set<std::string> seen;
     for (const auto& kv : node_) {
       if (!scalar(kv.first)) {  // "? [a, b]: 1": no name to match or to print
@@ -260,6 +308,8 @@ class Section {
     return true;
   }
 
+  void put(const char* key, std::string value) { dump_->emplace_back(name(key), std::move(value)); }
+
   void fail(const std::string& m) {
     if (ok_ && error_) *error_ = m;
     ok_ = false;
@@ -270,6 +320,7 @@ class Section {
   std::string* error_;
   bool ok_ = true;
   std::set<std::string> known_;
+  Entries* dump_ = nullptr;
 };
 
 // Reads the fields a struct lists in for_each_field (nested structs as nested sections).

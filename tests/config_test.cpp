@@ -526,6 +526,16 @@ operator:
 )";
   AppConfig c;
   ASSERT_EQ(apply_error(yaml, &c), "");
+  // The listing of this configuration (skid-nmpcd --print-config, a reload's comparison) names
+  // every key of the document, and loads back to the same configuration key for key.
+  const ConfigEntries listed = config_entries(c);
+  std::set<std::string> listed_keys;
+  for (const auto& kv : listed) listed_keys.insert(kv.first);
+  EXPECT_EQ(listed_keys, yaml_keys(YAML::Load(yaml)));
+  EXPECT_EQ(listed_keys.size(), listed.size()) << "a key listed twice";
+  AppConfig back;
+  ASSERT_EQ(apply_error(config_yaml_text(listed), &back), "") << config_yaml_text(listed);
+  EXPECT_EQ(config_entries(back), listed);
 
   EXPECT_EQ(c.platform.wheel_radius_m, 0.6);
   EXPECT_EQ(c.platform.half_track_m, 1.0);

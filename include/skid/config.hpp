@@ -2,6 +2,8 @@
 // > u_min[1] (0.1), got 0.05") so a bad file is fixed in one go.
 #pragma once
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "skid/controller.hpp"
 #include "skid/estimator.hpp"
@@ -75,5 +77,13 @@ bool apply_config_file(const std::string& path, SkidConfig* config, std::string*
 // Every section's checks (the Params' IsValid) plus cross-checks between sections, e.g.
 // estimator.history_s > plant.vslam_latency_s.
 bool validate(const SkidConfig& config, std::string* error);
+
+// Every key of the configuration with its value as YAML text, in the config files' order (the
+// readers themselves list them, so a new key is listed without more code); an application's
+// sections through `extension` (src/apps/app_config.hpp).
+using ConfigEntries = std::vector<std::pair<std::string, std::string>>;
+ConfigEntries config_entries(const SkidConfig& config, ConfigExtension* extension = nullptr);
+// The entries as one YAML document of nested sections, loadable as a config file.
+std::string config_yaml_text(const ConfigEntries& entries);
 
 }  // namespace skid

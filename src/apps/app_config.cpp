@@ -465,6 +465,12 @@ bool ProcessSections::validate(const SkidConfig& core, std::string* error) const
          skid::validate(staged_->operator_interface, error, "operator");
 }
 
+ConfigEntries config_entries(const AppConfig& config) {
+  AppConfig copy = config;
+  ProcessSections sections(&copy);
+  return config_entries(static_cast<const SkidConfig&>(copy), &sections);
+}
+
 bool apply_config_yaml(const std::string& yaml_text, AppConfig* config, std::string* error) {
   AppConfig next = *config;  // all or nothing
   ProcessSections sections(&next);

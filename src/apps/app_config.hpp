@@ -220,5 +220,7 @@ bool is_ipv4_address(const std::string& text);
 bool apply_config_yaml(const std::string& yaml_text, AppConfig* config, std::string* error);
 bool apply_config_file(const std::string& path, AppConfig* config, std::string* error);
 bool validate(const AppConfig& config, std::string* error);
+// config_entries (skid/config.hpp) with the process sections: the whole file's keys.
+ConfigEntries config_entries(const AppConfig& config);
 
 }  // namespace skid

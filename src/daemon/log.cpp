@@ -29,7 +29,7 @@ Log::Log(const char* tool, LogLevel level, const std::string& file) : tool_(tool
 }
 
 void Log::operator()(LogLevel level, const char* fmt, ...) {
-  if (level < level_) return;
+  if (level < level_.load(std::memory_order_relaxed)) return;
   char buf[4096];
   va_list args;
   va_start(args, fmt);

@@ -3,6 +3,7 @@
 // report() (tool_cli.hpp): one line "<tool>: ..." on stderr, for start-up errors and the tools'
 // own reports. Both escape non-printable bytes (printable_text).
 #pragma once
+#include <atomic>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -24,6 +25,8 @@ class Log {
   bool ok() const { return error_.empty(); }
   const std::string& error() const { return error_; }
   void operator()(LogLevel level, const char* fmt, ...) __attribute__((format(printf, 3, 4)));
+  // From any thread (a reload of daemon.status.log_level).
+  void set_level(LogLevel level) { level_.store(level, std::memory_order_relaxed); }
 
  private:
   struct Close {
@@ -32,7 +35,7 @@ class Log {
     }
   };
   const char* tool_;
-  LogLevel level_;
+  std::atomic<LogLevel> level_;
   std::unique_ptr<std::FILE, Close> file_;
   std::string error_;
 };

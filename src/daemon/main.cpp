@@ -18,6 +18,7 @@
 #include "mission.hpp"
 #include "operator_link.hpp"
 #include "operator_server.hpp"
+#include "reload.hpp"
 #include "daemon_io.hpp"
 #include "daemon_summary.hpp"
 #include "log.hpp"
@@ -48,6 +49,10 @@ int main(int argc, char** argv) {
                "with --check-config, also bind the input sockets (a port below 1024 for a "
                "non-root user fails)")
       ->needs("--check-config");
+  bool print_config = false;
+  app.add_flag("--print-config", print_config,
+               "print the effective configuration (the built-in defaults with every --config "
+               "applied) as YAML and exit: 0, 66 or 78");
   app.add_option("--summary-json", summary_path, "write the run summary here on exit");
   app.add_option("--duration-s", duration_s, "stop after this many seconds (0: until SIGTERM)")
       ->check(bounded(0.0, 1e7))
@@ -72,6 +77,10 @@ int main(int argc, char** argv) {
   std::string error;
   const std::string def = default_config_path("skid-nmpcd.yaml");
   if (const int rc = load_config_or_report("skid-nmpcd", config_files, def, &config)) return rc;
+  if (print_config) {
+    std::fputs(config_yaml_text(config_entries(config)).c_str(), stdout);
+    return 0;
+  }
   const SafetyParams safety = safety_params(config);
   if (!safety.IsValid(&error)) {
     report("skid-nmpcd", "invalid configuration: daemon.%s", error.c_str());
@@ -218,7 +227,24 @@ int main(int argc, char** argv) {
     return kExitOsErr;
   }
   std::thread loop_thread([&]() { loop->run(duration_s); });
-  run_status(*loop, d.status, log);
+  // SIGHUP from here on: reload (docs/daemon.md, "Reload"), handled on the status side.
+  install_reload_signal();
+  const auto reload = [&]() {
+    AppConfig next;
+    std::string e;
+    if (load_config(config_files, def, &next, &e) != 0) {
+      log(LogLevel::kError, "reload: %s; nothing applied", e.c_str());
+      return;
+    }
+    const ReloadPlan plan = plan_reload(config, next);
+    for (const std::string& line : plan.applied) log(LogLevel::kInfo, "reload: %s (applied)", line.c_str());
+    for (const std::string& line : plan.refused)
+      log(LogLevel::kWarn, "reload: %s needs a restart (not applied)", line.c_str());
+    if (plan.applied.empty() && plan.refused.empty()) log(LogLevel::kInfo, "reload: no change");
+    apply_reload(next, &config);
+    log.set_level(parse_log_level(config.daemon.status.log_level));
+  };
+  run_status(*loop, d.status, log, reload);
   loop_thread.join();
   server.stop();  // after the loop: every mission it let go is freed here
 

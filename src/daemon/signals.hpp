@@ -8,5 +8,9 @@ namespace skid {
 void install_stop_signals();
 // The signal that asked the process to stop, 0 until one arrived.
 int stop_signal();
+// After install_stop_signals: SIGHUP asks for a configuration reload instead (skid-nmpcd,
+// docs/daemon.md "Reload"); reload_requests() counts them.
+void install_reload_signal();
+long reload_requests();
 
 }  // namespace skid

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <thread>
 
+#include "signals.hpp"
 #include "status_text.hpp"
 
 namespace skid {
@@ -131,7 +132,9 @@ class EventLog {
 
 }  // namespace
 
-void run_status(ControlLoop& loop, const StatusParams& p, Log& log) {
+void run_status(ControlLoop& loop, const StatusParams& p, Log& log,
+                const std::function<void()>& on_reload) {
+  long reloads = reload_requests();
   sd_notify(0, "STATUS=waiting for pose and wheel speeds");
   uint64_t watchdog_us = 0;
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_us) > 0;
@@ -159,6 +162,12 @@ void run_status(ControlLoop& loop, const StatusParams& p, Log& log) {
       sd_notify(0, "WATCHDOG=1");
       next_ping_ns = now + ping_every_ns;
       last_beat = beat;
+    }
+    if (on_reload && reload_requests() != reloads) {
+      reloads = reload_requests();
+      sd_notify(0, "RELOADING=1");
+      on_reload();
+      sd_notify(0, "READY=1");
     }
     std::this_thread::sleep_for(std::chrono::nanoseconds(wait_ns));
   }

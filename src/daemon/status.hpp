@@ -2,6 +2,8 @@
 // reports READY / STATUS / STOPPING to systemd and pings its watchdog only while the loop is
 // cycling. Runs on the main thread beside ControlLoop::run.
 #pragma once
+#include <functional>
+
 #include "control_loop.hpp"
 #include "log.hpp"
 #include "skid/config.hpp"
@@ -9,6 +11,8 @@
 namespace skid {
 
 // Returns once the loop is done, after STOPPING and the last queued mode changes.
-void run_status(ControlLoop& loop, const StatusParams& p, Log& log);
+// on_reload (optional): called on this thread for each SIGHUP (reload_requests, signals.hpp).
+void run_status(ControlLoop& loop, const StatusParams& p, Log& log,
+                const std::function<void()>& on_reload = {});
 
 }  // namespace skid

@@ -5,7 +5,7 @@ if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
   set(_e2e ${CMAKE_CURRENT_SOURCE_DIR}/e2e/e2e.py)
   foreach(scenario config sigterm send_fault freeze restart inject stall pose_outage tracking
                    tracking_async daemon_restart sim_freeze impostor auth start_turn_in_place
-                   start_gate_heading stop_at_end)
+                   start_gate_heading stop_at_end reload)
     add_test(NAME e2e_${scenario}
              COMMAND ${SKID_PYTHON} ${_e2e} ${scenario} --source-dir ${PROJECT_SOURCE_DIR}
                      --build-dir ${PROJECT_BINARY_DIR})

@@ -111,6 +111,16 @@ class Run:
         self.daemon = self.start(self.daemon_cmd() + ["--summary-json", self.daemon_json], log_name, env)
         return self.daemon
 
+    def add_daemon_config(self, name, text):
+        """A config file applied after test.yaml (a second "daemon:" there would be a duplicate
+        key), named on every later daemon command line; its path, for rewriting it."""
+        path = os.path.join(self.dir, name)
+        with open(path, "w") as f:
+            f.write(text)
+        base_cmd = self.daemon_cmd
+        self.daemon_cmd = lambda: base_cmd() + ["--config", path]
+        return path
+
     def start_sim(self, extra=()):
         """A simulator; its summary in .json, the commands it received in .commands (its own
         --commands-csv unless extra names one)."""
@@ -563,11 +573,49 @@ def scenario_auth(args):
         run.cleanup()
 
 
+def scenario_reload(args):
+    """SIGHUP (systemctl reload) re-reads the configuration: the keys that change at run time are
+    taken over (daemon.status.log_level: debug lines appear), the others are named as needing a
+    restart and not applied; the platform is not affected (no mode change, RUN throughout), and a
+    configuration that does not load is reported and changes nothing."""
+    run = Run(args, "reload")
+    extra = run.add_daemon_config("reload.yaml", "\n")
+    try:
+        run.start_sim()
+        d = run.start_daemon()
+        check(run.wait_log(d, "-> RUN", 30), "daemon reaches RUN")
+        with open(extra, "w") as f:
+            f.write("daemon: {status: {log_level: debug}}\nocp: {horizon: 20}\n")
+        d.send_signal(signal.SIGHUP)
+        check(run.wait_log(d, "reload: daemon.status.log_level: 'info' -> 'debug' (applied)", 5),
+              "reload: log_level taken over")
+        check(run.wait_log(d, "reload: ocp.horizon: 30 -> 20 needs a restart (not applied)", 5),
+              "reload: ocp.horizon named as needing a restart")
+        check(run.wait_log(d, "[debug]", 5), "debug lines after the reload")
+        with open(extra, "w") as f:
+            f.write("ocp: {horizon: -3}\n")
+        d.send_signal(signal.SIGHUP)
+        check(run.wait_log(d, "nothing applied", 5), "a configuration that does not load: reported, nothing applied")
+        time.sleep(0.5)
+        check(d.poll() is None, "the daemon runs on after both reloads")
+        check(run.stop(d) == 0, "daemon exits 0 on SIGTERM")
+        check(run.stop(run.sims[0]) == 0, "simulator exits 0")
+        s = load(run.daemon_json)
+        seq = [(m["to"], m["reason"]) for m in s["mode_changes"]]
+        check(seq == [("RUN", "started"), ("STOP", "signal")], f"no mode change from the reloads: {seq}")
+    except Exception:
+        run.dump()
+        raise
+    finally:
+        run.cleanup()
+
+
 def scenario_sigterm(args):
-    """SIGTERM, SIGINT, SIGHUP and SIGQUIT: STOP is sent three times, the summary is written, exit
-    0. Under systemd (NOTIFY_SOCKET, WATCHDOG_USEC set as systemd sets them; all but SIGINT):
-    READY=1, STATUS=, WATCHDOG=1, STOPPING=1."""
-    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGQUIT):
+    """SIGTERM, SIGINT and SIGQUIT: STOP is sent three times, the summary is written, exit 0
+    (SIGHUP reloads the configuration: scenario_reload). Under systemd (NOTIFY_SOCKET,
+    WATCHDOG_USEC set as systemd sets them; all but SIGINT): READY=1, STATUS=, WATCHDOG=1,
+    STOPPING=1."""
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGQUIT):
         run = Run(args, "sigterm")
         notify = None
         try:
@@ -586,7 +634,7 @@ def scenario_sigterm(args):
             check(run.stop(run.sims[0]) == 0, "simulator exits 0")
             s, sm = load(run.daemon_json), load(run.sims[0].json)["simulator"]
             check(s["stop_sent"], "daemon summary: STOP sent")
-            # (SIGQUIT's default action would dump core without STOP, SIGHUP's end it without)
+            # (SIGQUIT's default action would dump core without STOP)
             check(s["exit_reason"] == "signal", f"daemon summary: exit reason {s['exit_reason']} (signal)")
             check(s["mode_changes"][-1]["to"] == "STOP" and s["mode_changes"][-1]["reason"] == "signal",
                   "last mode change: STOP (signal)")
@@ -733,11 +781,7 @@ def scenario_freeze(args):
     0.3 s freeze: younger than wheel_timeout_s, correctly not stale.) A daemon that timed
     datagrams when it read them would take that backlog as fresh and stay in RUN."""
     run = Run(args, "freeze")
-    small = os.path.join(run.dir, "small.yaml")  # over test.yaml (a second "daemon:" there)
-    with open(small, "w") as f:
-        f.write("daemon: {receive_buffer_bytes: 4096}\n")
-    base_cmd = run.daemon_cmd
-    run.daemon_cmd = lambda: base_cmd() + ["--config", small]
+    run.add_daemon_config("small.yaml", "daemon: {receive_buffer_bytes: 4096}\n")
     try:
         run.start_sim()
         d = run.start_daemon()
@@ -749,7 +793,10 @@ def scenario_freeze(args):
         base = s["start_monotonic_ns"]
         changes = s["mode_changes"]
         check(s["stalls"] >= 2, f"both freezes counted as stalls ({s['stalls']})")
-        check(s["stall_max_s"] >= 3.0, f"longest stall {s['stall_max_s']:.3f} s (>= the 3 s freeze)")
+        # The 3 s are the sender's sleep between SIGSTOP and SIGCONT; either signal takes effect
+        # up to a few ms after it is sent on a loaded machine (2.999 s seen).
+        check(s["stall_max_s"] >= 3.0 - 0.01,
+              f"longest stall {s['stall_max_s']:.3f} s (the 3 s freeze, less 10 ms for the signals' delivery)")
         check(run.log(d).count("stall at") >= 2, "stalls logged with their length")
         hold = 0.3  # recovery_hold_s of Run's test.yaml
         stopped = 0
@@ -1789,7 +1836,7 @@ def main():
     ap.add_argument("scenario", choices=["tracking", "tracking_async", "restart", "inject", "sigterm", "stall",
                                          "config", "pose_outage", "send_fault", "freeze", "daemon_restart",
                                          "sim_freeze", "impostor", "auth", "start_turn_in_place",
-                                         "start_gate_heading", "under_load", "stop_at_end", "teach_repeat"])
+                                         "start_gate_heading", "under_load", "stop_at_end", "teach_repeat", "reload"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking, under_load (each session): run length")

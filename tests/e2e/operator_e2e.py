@@ -121,11 +121,8 @@ def check_stream(args, cmds, d):
 def scenario_operator(args):
     run = Run(args, "operator")
     port = e2e.free_ports(1)[0]
-    op_yaml = os.path.join(run.dir, "operator.yaml")
-    with open(op_yaml, "w") as f:  # over test.yaml (a second "mission:" there)
-        f.write(f"mission: {{autostart: false}}\noperator: {{listen: 127.0.0.1:{port}, lease_timeout_s: 2.0}}\n")
-    base_cmd = run.daemon_cmd
-    run.daemon_cmd = lambda: base_cmd() + ["--config", op_yaml]
+    run.add_daemon_config("operator.yaml", f"mission: {{autostart: false}}\n"
+                          f"operator: {{listen: 127.0.0.1:{port}, lease_timeout_s: 2.0}}\n")
     pb = proto_module(args.source_dir, tempfile.mkdtemp(prefix="skid-operator-pb-", dir=run.dir))
     try:
         sim = run.start_sim(["--log-csv", os.path.join(run.dir, "sim.csv"), "--log-rate-hz", "100"])
