@@ -247,7 +247,10 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
       else if (!q.mission && !mission_) refuse("no mission loaded");
       else if (pending_mission_) refuse("a preemption is already waiting for its stop");
       else if (moving() && !q.mission) refuse("the mission is already running");
-      else if (moving()) {
+      else if (state_ == State::kRun && !latched_stop_ && splice(now_s, q, r)) {
+        a.accepted = true;
+        a.detail = "preempted: the new mission spliced in where the platform is (within the start gate)";
+      } else if (moving()) {
         // Preemption: the running mission decelerates to STOP, then the new one starts there
         // through the start gate (finish_stop).
         pending_mission_ = q.mission;
@@ -313,6 +316,40 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
       break;
   }
   a.state = state_;
+}
+
+// A preemption in RUN whose new reference is within the start gate of the platform where the
+// configured join puts it (its beginning, or its nearest point): the new mission takes over in
+// this cycle without stopping, from a converged start-up solve at the platform's state; the
+// clock ramps from the platform's speed (begin_clock_ramp). Otherwise (false) nothing changed
+// and the preemption stops first.
+bool DaemonCore::splice(double now_s, const OperatorRequest& q, CycleResult* r) {
+  const Pose pose = estimator_.estimate(now_s);
+  if (!finite3(pose)) return false;
+  Mission* next = q.mission;
+  double t_join = 0.0;
+  if (p_.start.join == StartJoin::kNearest && !next->join.points.empty()) {
+    const Eigen::Vector2d p(pose(0), pose(1));
+    double best = 1e300;
+    for (size_t i = 0; i < next->join.points.size(); ++i) {
+      const double d = (next->join.points[i] - p).squaredNorm();
+      if (d < best) { best = d; t_join = i * JoinTable::kStep_s; }
+    }
+  }
+  const Pose ref = next->trajectory->sample(t_join).pose;
+  if (!(std::hypot(pose(0) - ref(0), pose(1) - ref(1)) <= p_.start.max_position_error_m) ||
+      !(std::abs(wrapped(pose(2) - ref(2))) <= max_heading_error_rad()))
+    return false;
+  end_mission(now_s, kPreempted, q.by, "spliced", r);
+  install_mission(now_s, next, r);
+  traj_t_ = t_join;
+  spliced_ = true;  // the cycle's command is rate-limited from the last one sent (moving)
+  WheelSpeeds first = last_cmd_;
+  if (!start_run(now_s, r, &first)) {
+    // The new mission's start-up solve failed: stop, and start it again from rest.
+    set_state(now_s, State::kDecel, "splice_failed", r);
+  }
+  return true;
 }
 
 void DaemonCore::install_mission(double now_s, Mission* m, CycleResult* r) {
@@ -720,13 +757,14 @@ CycleResult DaemonCore::cycle(double now_s) {
   const bool sends_run = wire_mode(state_) == protocol::CommandMode::kRun;
   if (!sends_run) {
     cmd.setZero();
-  } else if (last_sent_run_ && !r.initialised) {
+  } else if (last_sent_run_ && (!r.initialised || spliced_)) {
     // In RUN into the bounds box first, then the rate bound: from a last command inside the box
     // the result stays inside it; from one below the lower bound (a DECEL for late wheel speeds
     // ramped there) the stream climbs back at the rate bound instead of stepping up to it.
     if (state_ == State::kRun) cmd = cmd.cwiseMax(cmd_floor).cwiseMin(ocp_.u_max);
     cmd = rate_limited(cmd, last_cmd_, dt_since_cmd);
   }
+  spliced_ = false;
   last_sent_run_ = sends_run;
   last_cmd_ = cmd;
   r.command = cmd;

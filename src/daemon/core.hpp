@@ -282,6 +282,8 @@ class DaemonCore {
   bool moving() const { return state_ == State::kRun || state_ == State::kDecel; }
   // Swaps `m` in (the old one to r->retired) with the trajectory clock at its start, armed.
   void install_mission(double now_s, Mission* m, CycleResult* r);
+  // A preemption in RUN without a stop, when the new reference fits (docs/operator.md).
+  bool splice(double now_s, const OperatorRequest& q, CycleResult* r);
   void retire_mission(CycleResult* r);
   void end_mission(double now_s, const char* outcome, const ShortText& by, const char* detail,
                    CycleResult* r);
@@ -337,6 +339,7 @@ class DaemonCore {
   bool resuming_ = false;        // the next start is a Resume ("resumed")
   Mission* pending_mission_ = nullptr;
   bool abort_at_stop_ = false;
+  bool spliced_ = false;         // this cycle spliced a mission in while moving
   ShortText stop_by_;            // who paused, aborted or preempted
   bool pending_request_ = false;
   OperatorRequest request_;

@@ -5,6 +5,7 @@
 // an abort) and on what the core reports (mode changes, answers, results, missions let go).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -22,9 +23,10 @@ namespace {
 constexpr double kPeriod = 1e-3;
 constexpr double kClockOffset = 10.0;  // daemon clock = plant time + this
 
-std::unique_ptr<Trajectory> circle(double laps) {
+std::unique_ptr<Trajectory> circle(double laps, double speed_mps = CircleParams{}.speed_mps) {
   CircleParams cp;
   cp.laps = laps;
+  cp.speed_mps = speed_mps;
   cp.ramp_s = 3.0;
   return make_circle(cp);
 }
@@ -33,9 +35,11 @@ class Lifecycle : public ::testing::Test {
  protected:
   void SetUp() override { safety_.control_rate_hz = 1.0 / kPeriod; }
 
-  std::unique_ptr<Mission> mission(const char* id, double laps) {
+  std::unique_ptr<Mission> mission(const char* id, double laps,
+                                   double speed_mps = CircleParams{}.speed_mps) {
     std::string err;
-    auto m = make_mission(id, circle(laps), ReferencePrep{}, cfg_.platform, cfg_.ocp, cfg_.solver, &err);
+    auto m = make_mission(id, circle(laps, speed_mps), ReferencePrep{}, cfg_.platform, cfg_.ocp,
+                          cfg_.solver, &err);
     EXPECT_NE(m, nullptr) << err;
     return m;
   }
@@ -176,10 +180,11 @@ TEST_F(Lifecycle, AbortStopsAndClearsTheMission) {
   EXPECT_STREQ(a.detail, "no mission loaded");
 }
 
-// Start with a mission running preempts it: the running one stops first, then the new one starts
-// through the start gate (here join nearest: the same circle, joined where the platform stands).
-TEST_F(Lifecycle, StartWhileRunningPreemptsAfterAStop) {
-  safety_.start.join = StartJoin::kNearest;
+// Start with a mission running preempts it; a new reference that is not within the start gate of
+// the platform (here it begins at the circle's start, metres behind) is not spliced: the running
+// mission stops first, the new one is installed, and the gate holds it there: the platform does
+// not drive towards a reference metres away.
+TEST_F(Lifecycle, APreemptionThatDoesNotFitStopsFirst) {
   begin(mission("m1", 0.5), true);
   ASSERT_TRUE(run_until(State::kRun, 2.0));
   run_for(8.0);
@@ -192,15 +197,56 @@ TEST_F(Lifecycle, StartWhileRunningPreemptsAfterAStop) {
   ASSERT_EQ(retired_.size(), 1u);
   EXPECT_EQ(retired_[0]->id, "m3");
   ASSERT_TRUE(run_until(State::kStop, 6.0));
-  ASSERT_TRUE(run_until(State::kRun, 3.0));
+  run_for(0.1);
   EXPECT_EQ(core_->mission()->id, "m2");
   ASSERT_EQ(results_.size(), 1u);
   EXPECT_STREQ(results_[0].mission_id.c_str(), "m1");
   EXPECT_STREQ(results_[0].outcome, "preempted");
   ASSERT_EQ(retired_.size(), 2u);
   EXPECT_EQ(retired_[1]->id, "m1");
-  run_for(5.0);
-  EXPECT_EQ(core_->state(), State::kRun);
+  const long run_before = run_cycles_;
+  run_for(3.0);
+  EXPECT_EQ(run_cycles_, run_before);
+  EXPECT_EQ(core_->state(), State::kWaitData);
+  EXPECT_STREQ(core_->hold_reason(), "start gate");
+}
+
+// Start with a mission running whose reference is within the start gate of the platform (join
+// nearest: the same circle at a lower speed, joined where the platform is): spliced in without a
+// stop, the stream within the rate bound throughout (the new plan asks for other wheel speeds at
+// once), and tracking on.
+TEST_F(Lifecycle, APreemptionThatFitsIsSplicedWithoutAStop) {
+  safety_.start.join = StartJoin::kNearest;
+  begin(mission("m1", 0.5), true);
+  ASSERT_TRUE(run_until(State::kRun, 2.0));
+  run_for(8.0);
+  const long changes_before = static_cast<long>(core_->mode_changes().size());
+  OperatorRequest q;
+  q.id = 99;
+  q.command = OperatorCommand::kStart;
+  q.mission = mission("m2", 0.3, 0.18).release();
+  q.by.set("tester");
+  core_->take_request(q);
+  double worst_step = 0.0;
+  bool have_prev = false;
+  WheelSpeeds prev = WheelSpeeds::Zero();
+  for (int k = 0; k < 3000; ++k) {
+    const CycleResult r = cycle();
+    if (k == 0) {
+      EXPECT_TRUE(r.acked && r.ack.accepted) << r.ack.detail;
+      EXPECT_NE(std::strstr(r.ack.detail, "spliced"), nullptr) << r.ack.detail;
+    }
+    ASSERT_EQ(r.state, State::kRun) << "cycle " << k;
+    if (have_prev) worst_step = std::max(worst_step, (r.command - prev).cwiseAbs().maxCoeff());
+    prev = r.command;
+    have_prev = true;
+  }
+  EXPECT_EQ(static_cast<long>(core_->mode_changes().size()), changes_before) << "no mode change";
+  EXPECT_LE(worst_step, cfg_.ocp.du_max.maxCoeff() * kPeriod * 1.0000001);
+  EXPECT_EQ(core_->mission()->id, "m2");
+  ASSERT_EQ(results_.size(), 1u);
+  EXPECT_STREQ(results_[0].outcome, "preempted");
+  EXPECT_STREQ(results_[0].detail, "spliced");
   EXPECT_LT(platform_error_m(), 0.05);
 }
 
