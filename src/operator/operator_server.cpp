@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
 #include <thread>
@@ -37,6 +38,13 @@ constexpr int kMaxThreads = 64;
 void copy_text(const std::string& s, ShortText* out) {
   out->text.fill('\0');
   std::memcpy(out->text.data(), s.data(), std::min(s.size(), out->text.size() - 1));
+}
+
+// "0.4", "2", "1.25", "nan": numbers in log lines and messages.
+std::string short_number(double s) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", s);
+  return b;
 }
 
 std::string short_text(const ShortText& t) {
@@ -263,7 +271,7 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
     const LeaseLost action = config.operator_interface.on_lease_lost;
     if (!running || action == LeaseLost::kContinue) {
       say(LogLevel::kWarn, "operator lease lapsed (no KeepAlive for " +
-                               std::to_string(leases.timeout_s()) + " s) during mission '" + mission +
+                               short_number(leases.timeout_s()) + " s) during mission '" + mission +
                                "': " + (running ? "it continues (operator.on_lease_lost: continue)"
                                                 : "it is no longer running, nothing to do"));
       return;
@@ -272,7 +280,7 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
         action == LeaseLost::kPause ? OperatorCommand::kPause : OperatorCommand::kAbort;
     const Answer a = send(command, nullptr, "daemon: lease lapsed");
     say(LogLevel::kWarn,
-        "operator lease lapsed (no KeepAlive for " + std::to_string(leases.timeout_s()) +
+        "operator lease lapsed (no KeepAlive for " + short_number(leases.timeout_s()) +
             " s) during mission '" + mission + "': " + command_name(command) +
             " (operator.on_lease_lost: " + (action == LeaseLost::kPause ? "pause" : "stop") +
             "): " +
@@ -286,15 +294,19 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
   Status build(const operator_v1::LoadMissionRequest& request, const std::string& id,
                const Pose* anchor, std::unique_ptr<Mission>* mission) {
     std::string error;
-    std::unique_ptr<Trajectory> trajectory =
-        trajectory_of_request(request, config.trajectory.cruise_speed_mps, &error);
-    if (!trajectory) return Status(StatusCode::INVALID_ARGUMENT, error);
-    if (anchor) trajectory = anchor_trajectory(std::move(trajectory), *anchor);
-    bool refused = false;
-    *mission = factory(id, std::move(trajectory), &error, &refused);
-    if (!*mission)
-      return Status(refused ? StatusCode::INVALID_ARGUMENT : StatusCode::INTERNAL,
-                    "mission '" + id + "': " + error);
+    try {
+      std::unique_ptr<Trajectory> trajectory =
+          trajectory_of_request(request, config.trajectory.cruise_speed_mps, &error);
+      if (!trajectory) return Status(StatusCode::INVALID_ARGUMENT, error);
+      if (anchor) trajectory = anchor_trajectory(std::move(trajectory), *anchor);
+      bool refused = false;
+      *mission = factory(id, std::move(trajectory), &error, &refused);
+      if (!*mission)
+        return Status(refused ? StatusCode::INVALID_ARGUMENT : StatusCode::INTERNAL,
+                      "mission '" + id + "': " + error);
+    } catch (const std::exception& e) {  // a builder's invalid_argument, bad_alloc: this call only
+      return Status(StatusCode::INTERNAL, "mission '" + id + "': " + e.what());
+    }
     return Status::OK;
   }
 
@@ -353,8 +365,8 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
       loaded = std::move(next);
     }
     say(LogLevel::kInfo, "operator: loaded mission '" + id + "' (" +
-                             std::to_string(reply->duration_s()) + " s, " +
-                             std::to_string(reply->length_m()) + " m)" +
+                             short_number(reply->duration_s()) + " s, " +
+                             short_number(reply->length_m()) + " m)" +
                              (replaced ? ", replacing '" + replaced->id + "'" : std::string()));
     return Status::OK;
   }
@@ -477,7 +489,7 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
     const double rate = request->rate_hz();
     if (!(rate >= 1.0 && rate <= 50.0))
       return Status(StatusCode::INVALID_ARGUMENT,
-                    "rate_hz must be in [1, 50], got " + std::to_string(rate));
+                    "rate_hz must be in [1, 50], got " + short_number(rate));
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
     auto next = Clock::now();
     operator_v1::Status status;
@@ -508,7 +520,7 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
       if (!leases.acquire(client, request->take_over(), now, &id))
         return Status(StatusCode::FAILED_PRECONDITION,
                       "the lease is held by '" + previous + "' (expires in " +
-                          std::to_string(leases.expires_in_s(now)) + " s): wait, or take_over");
+                          short_number(leases.expires_in_s(now)) + " s): wait, or take_over");
       // A take-over takes the running mission's heartbeat with it.
       if (taking && !watched_lease.empty()) watched_lease = id;
       if (!taking) previous.clear();
