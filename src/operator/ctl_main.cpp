@@ -210,7 +210,15 @@ int main(int argc, char** argv) {
   auto* release = lease->add_subcommand("release", "release the lease");
   release->add_option("LEASE_ID", lease_id, "the lease")->required();
 
-  app.footer(skid::help_footer(
+  app.footer(std::string("Commands (each has --help):\n"
+                         "  load FILE [--path] [--speed V] [--frame map|start_relative] [--id ID] [--lease L]\n"
+                         "  start [--id ID] [--lease L]\n"
+                         "  pause | resume | abort [--lease L]\n"
+                         "  status [--json]\n"
+                         "  watch [--rate HZ] [--count N]\n"
+                         "  lease acquire [--client NAME] [--take-over] | keepalive LEASE_ID | release LEASE_ID\n"
+                         "A command without --lease is a one-shot call (docs/operator.md).\n\n") +
+             skid::help_footer(
       {{0, "done"},
        {skid::kExitUsage, "bad flags or arguments"},
        {skid::kExitDataErr, "the daemon refused the data (INVALID_ARGUMENT: the point and the rule)"},

@@ -11,6 +11,8 @@ if(TARGET skid_operator)
     add_dependencies(${_name} skid-nmpcctl)
     gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS operator)
   endforeach()
+else()
+  skid_test_group_opted_out(operator "no skid_operator target (SKID_BUILD_APPS=OFF)")
 endif()
 
 # The Python example client (docs/examples/operator_client.py, Debian's python3-grpcio and

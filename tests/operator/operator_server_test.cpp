@@ -562,6 +562,7 @@ TEST_F(OperatorServerTest, AClientKilledMidWatchLeavesTheServerServing) {
 
 TEST_F(OperatorServerTest, CtlExitCodes) {
   config_.operator_interface.max_points = 5;
+  config_.operator_interface.lease_timeout_s = 30.0;  // one skid-nmpcctl process per call
   begin();
   const std::string address = "127.0.0.1:" + std::to_string(server_->port());
   std::string out;
