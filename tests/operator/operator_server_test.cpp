@@ -424,6 +424,37 @@ TEST_F(OperatorServerTest, ALapsedLeaseStopsTheMissionUnderOnLeaseLostStop) {
   EXPECT_EQ(loop_->count(OperatorCommand::kPause), 0u);
 }
 
+TEST_F(OperatorServerTest, ATakeOverTakesTheHeartbeatWithIt) {
+  begin();
+  std::string a, b;
+  ASSERT_TRUE(acquire("station A", false, &a).ok());
+  ASSERT_TRUE(start(a).ok());
+  ASSERT_TRUE(acquire("station B", true, &b).ok());
+  // A's lease is gone; B keeps its own alive for three timeouts: no Pause.
+  for (int i = 0; i < 12; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    ASSERT_TRUE(keep_alive(b).ok());
+  }
+  EXPECT_EQ(loop_->count(OperatorCommand::kPause), 0u);
+  ASSERT_TRUE(wait_for(OperatorCommand::kPause, 1, 3.0));  // B stops: its lapse pauses
+}
+
+TEST_F(OperatorServerTest, AReleasedLeaseLeavesTheMissionRunning) {
+  begin();
+  std::string id;
+  ASSERT_TRUE(acquire("station", false, &id).ok());
+  ASSERT_TRUE(start(id).ok());
+  v1::LeaseRequest r;
+  r.set_lease_id(id);
+  v1::LeaseReply reply;
+  grpc::ClientContext c;
+  deadline(&c);
+  ASSERT_TRUE(stub_->ReleaseLease(&c, r, &reply).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  EXPECT_EQ(loop_->count(OperatorCommand::kPause), 0u);
+  EXPECT_TRUE(pause().ok());  // free again: a one-shot call is allowed
+}
+
 TEST_F(OperatorServerTest, AOneShotMissionHasNoHeartbeat) {
   begin();
   ASSERT_TRUE(start().ok());
