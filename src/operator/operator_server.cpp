@@ -77,8 +77,11 @@ double path_length_m(const Trajectory& trajectory) {
 
 struct LoadedMission {
   std::string id;
-  operator_v1::LoadMissionRequest request;  // start-relative: rebuilt and anchored at Start
-  std::unique_ptr<Mission> mission;         // map frame: the one Start hands over
+  // FRAME_MAP: the prepared mission Start hands over. FRAME_START_RELATIVE: the mission
+  // prepared for the reply only, and the trajectory as loaded, anchored and prepared at Start
+  // (the file is not read again).
+  std::unique_ptr<Mission> mission;
+  std::unique_ptr<Trajectory> relative;
 };
 
 }  // namespace
@@ -290,21 +293,29 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
   }
 
   // --- missions --------------------------------------------------------------------------
-  // Builds the request's mission; `anchor` non-null: moved to start there (start_relative).
-  Status build(const operator_v1::LoadMissionRequest& request, const std::string& id,
-               const Pose* anchor, std::unique_ptr<Mission>* mission) {
+  // The request's trajectory, unprepared.
+  Status trajectory_of(const operator_v1::LoadMissionRequest& request,
+                       std::unique_ptr<Trajectory>* trajectory) {
     std::string error;
     try {
-      std::unique_ptr<Trajectory> trajectory =
-          trajectory_of_request(request, config.trajectory.cruise_speed_mps, &error);
-      if (!trajectory) return Status(StatusCode::INVALID_ARGUMENT, error);
-      if (anchor) trajectory = anchor_trajectory(std::move(trajectory), *anchor);
+      *trajectory = trajectory_of_request(request, config.trajectory.cruise_speed_mps, &error);
+    } catch (const std::exception& e) {  // a builder's invalid_argument, bad_alloc: this call only
+      error = e.what();
+    }
+    return *trajectory ? Status::OK : Status(StatusCode::INVALID_ARGUMENT, error);
+  }
+
+  // The prepared mission of a trajectory (the factory: prepare_reference, make_mission).
+  Status prepare(const std::string& id, std::unique_ptr<Trajectory> trajectory,
+                 std::unique_ptr<Mission>* mission) {
+    std::string error;
+    try {
       bool refused = false;
       *mission = factory(id, std::move(trajectory), &error, &refused);
       if (!*mission)
         return Status(refused ? StatusCode::INVALID_ARGUMENT : StatusCode::INTERNAL,
                       "mission '" + id + "': " + error);
-    } catch (const std::exception& e) {  // a builder's invalid_argument, bad_alloc: this call only
+    } catch (const std::exception& e) {
       return Status(StatusCode::INTERNAL, "mission '" + id + "': " + e.what());
     }
     return Status::OK;
@@ -347,8 +358,12 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
     // anchored at the estimate then.
     auto next = std::make_unique<LoadedMission>();
     next->id = id;
-    next->request = *request;
-    if (Status s = build(*request, id, nullptr, &next->mission); !s.ok()) return s;
+    std::unique_ptr<Trajectory> trajectory;
+    if (Status s = trajectory_of(*request, &trajectory); !s.ok()) return s;
+    if (Status s = prepare(id, std::move(trajectory), &next->mission); !s.ok()) return s;
+    if (request->frame() == operator_v1::FRAME_START_RELATIVE) {
+      if (Status s = trajectory_of(*request, &next->relative); !s.ok()) return s;
+    }
     const ReferencePrep& prep = next->mission->prep;
     reply->set_mission_id(id);
     reply->set_duration_s(next->mission->trajectory->duration_s());
@@ -391,18 +406,19 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
       has_estimate = latest->has_estimate;
       anchor = latest->estimate;
     }
-    if (mission && mission->request.frame() == operator_v1::FRAME_START_RELATIVE) {
+    if (mission && mission->relative) {
       if (!has_estimate) {
         restore(std::move(mission));
         return Status(StatusCode::FAILED_PRECONDITION,
                       "a start-relative mission starts where the platform is, and the daemon has "
                       "no estimate yet (no pose received)");
       }
+      // Prepared again, anchored: the ramps and the start gate see where it really starts.
       std::unique_ptr<Mission> anchored;
-      if (Status s = build(mission->request, mission->id, &anchor, &anchored); !s.ok()) {
-        restore(std::move(mission));
-        return s;
-      }
+      if (Status s = prepare(mission->id, anchor_trajectory(std::move(mission->relative), anchor),
+                             &anchored);
+          !s.ok())
+        return s;  // the loaded mission is used up: load it again
       mission->mission = std::move(anchored);
     }
     const std::string id = mission ? mission->id : current_mission_id();

@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -516,6 +517,44 @@ TEST_F(OperatorServerTest, WatchDeliversItsRateAndEndsWhenTheClientCancels) {
   }
   EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::CANCELLED);
   EXPECT_TRUE(start().ok());  // the server goes on
+}
+
+// A Watch client that never reads holds only its own stream: the others' calls and streams go
+// on at their pace, and stop() still ends it.
+TEST_F(OperatorServerTest, AWatchClientThatDoesNotReadBlocksOnlyItself) {
+  begin();
+  auto idle_channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->port()),
+                                          grpc::InsecureChannelCredentials());
+  auto idle_stub = v1::Operator::NewStub(idle_channel);
+  grpc::ClientContext idle_context;
+  v1::WatchRequest fast;
+  fast.set_rate_hz(50.0);
+  auto idle = idle_stub->Watch(&idle_context, fast);  // never read
+  grpc::ClientContext c;
+  v1::WatchRequest r;
+  r.set_rate_hz(20.0);
+  auto reader = stub_->Watch(&c, r);
+  const auto t0 = Clock::now();
+  int n = 0;
+  double slowest_call_s = 0.0;
+  v1::Status s;
+  while (seconds_since(t0) < 2.0 && reader->Read(&s)) {
+    ++n;
+    const auto t = Clock::now();
+    pause();  // refused or accepted: it answers
+    status();
+    slowest_call_s = std::max(slowest_call_s, seconds_since(t));
+  }
+  EXPECT_GE(n, 25);  // 40 in 2 s at 20 Hz
+  EXPECT_LT(slowest_call_s, 0.5);
+  c.TryCancel();
+  while (reader->Read(&s)) {
+  }
+  reader->Finish();
+  const auto t1 = Clock::now();
+  shut();
+  EXPECT_LT(seconds_since(t1), 2.5);
+  idle_context.TryCancel();
 }
 
 TEST_F(OperatorServerTest, WatchRefusesARateOutside1To50) {
