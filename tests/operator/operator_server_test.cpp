@@ -799,3 +799,40 @@ TEST_F(OperatorServerTest, ABindFailureNamesTheAddress) {
 
 }  // namespace
 }  // namespace skid
+
+namespace skid {
+namespace {
+
+// The operator section's checks (validate(OperatorParams), src/apps/app_config.cpp).
+std::string operator_config_error(const std::string& yaml, AppConfig* out = nullptr) {
+  AppConfig c;
+  std::string error;
+  const bool ok = apply_config_yaml(yaml, &c, &error);
+  if (out) *out = c;
+  return ok ? "" : error;
+}
+
+TEST(OperatorConfig, TheSectionIsReadAndChecked) {
+  AppConfig c;
+  EXPECT_EQ(operator_config_error("operator: {on_lease_lost: stop, max_points: 10, lease_timeout_s: "
+                                  "0.5, require_lease: true, listen: '0.0.0.0:6000'}",
+                                  &c),
+            "");
+  EXPECT_EQ(c.operator_interface.on_lease_lost, LeaseLost::kStop);
+  EXPECT_EQ(c.operator_interface.max_points, 10);
+  EXPECT_TRUE(c.operator_interface.require_lease);
+  EXPECT_EQ(c.operator_interface.listen, "0.0.0.0:6000");
+  EXPECT_NE(operator_config_error("operator: {lease_timeout_s: 0}").find("operator.lease_timeout_s"),
+            std::string::npos);
+  EXPECT_NE(operator_config_error("operator: {max_points: 1}").find("operator.max_points"),
+            std::string::npos);
+  EXPECT_NE(operator_config_error("operator: {listen: 'localhost'}").find("operator.listen"),
+            std::string::npos);
+  EXPECT_NE(operator_config_error("operator: {tls_cert_file: /etc/c.pem}").find("operator.tls_key_file"),
+            std::string::npos);
+  EXPECT_NE(operator_config_error("operator: {on_lease_lost: explode}").find("on_lease_lost"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace skid
