@@ -1,5 +1,6 @@
 #include "operator_server.hpp"
 
+#include <grpc/support/log.h>
 #include <grpcpp/grpcpp.h>
 #include <sodium.h>
 
@@ -73,6 +74,24 @@ double path_length_m(const Trajectory& trajectory) {
     last = p;
   }
   return length;
+}
+
+// gRPC's own log lines (a failed bind, a failed TLS handshake) go to the server's log instead of
+// stderr: gRPC has one process-wide log function, so the running server is its one target.
+std::mutex g_grpc_log_mutex;
+const std::function<void(LogLevel, const std::string&)>* g_grpc_log = nullptr;
+
+void forward_grpc_log(gpr_log_func_args* args) {
+  std::lock_guard<std::mutex> lock(g_grpc_log_mutex);
+  const LogLevel level = args->severity == GPR_LOG_SEVERITY_ERROR  ? LogLevel::kWarn
+                         : args->severity == GPR_LOG_SEVERITY_INFO ? LogLevel::kInfo
+                                                                   : LogLevel::kDebug;
+  const std::string line = std::string("grpc: ") + (args->message ? args->message : "");
+  if (g_grpc_log && *g_grpc_log) {
+    (*g_grpc_log)(level, line);
+  } else {
+    std::fprintf(stderr, "%s\n", line.c_str());
+  }
 }
 
 struct LoadedMission {
@@ -634,6 +653,11 @@ bool OperatorServer::start(std::string* error) {
     options.pem_key_cert_pairs.push_back(pair);
     credentials = grpc::SslServerCredentials(options);
   }
+  {
+    std::lock_guard<std::mutex> lock(g_grpc_log_mutex);
+    g_grpc_log = &m.log;
+  }
+  gpr_set_log_function(forward_grpc_log);
   grpc::ServerBuilder builder;
   // No SO_REUSEPORT (gRPC's default on Linux): a second daemon on the same port is a bind
   // failure, not two servers sharing the callers.
@@ -652,6 +676,10 @@ bool OperatorServer::start(std::string* error) {
     if (m.server) m.server->Shutdown();
     m.server.reset();
     m.bound_port = 0;
+    {
+      std::lock_guard<std::mutex> lock(g_grpc_log_mutex);
+      if (g_grpc_log == &m.log) g_grpc_log = nullptr;
+    }
     *error = "operator.listen: cannot listen on '" + p.listen +
              "' (in use, not an address of this machine, or not HOST:PORT)";
     return false;
@@ -686,6 +714,10 @@ void OperatorServer::stop() {
     m.poller.join();
   }
   m.free_retired();
+  {
+    std::lock_guard<std::mutex> lock(g_grpc_log_mutex);
+    if (g_grpc_log == &m.log) g_grpc_log = nullptr;
+  }
   std::lock_guard<std::mutex> lock(m.state_mutex);
   m.loaded.reset();
   m.bound_port = 0;

@@ -787,10 +787,25 @@ TEST_F(OperatorServerTest, ABindFailureNamesTheAddress) {
   AppConfig other = config_;
   other.operator_interface.listen = "127.0.0.1:" + std::to_string(server_->port());
   OperatorLink link;
-  OperatorServer second(other, &link, nullptr, true, test::fake_mission_factory());
+  std::vector<std::string> lines;
+  std::mutex lines_mutex;
+  OperatorServer second(
+      other, &link,
+      [&](LogLevel, const std::string& line) {
+        std::lock_guard<std::mutex> lock(lines_mutex);
+        lines.push_back(line);
+      },
+      true, test::fake_mission_factory());
   std::string error;
   EXPECT_FALSE(second.start(&error));
   EXPECT_NE(error.find(other.operator_interface.listen), std::string::npos) << error;
+  // gRPC's own account of it goes to the server's log, not stderr.
+  {
+    std::lock_guard<std::mutex> lock(lines_mutex);
+    ASSERT_FALSE(lines.empty());
+    EXPECT_EQ(lines[0].rfind("grpc: ", 0), 0u) << lines[0];
+    EXPECT_NE(lines[0].find("Address already in use"), std::string::npos) << lines[0];
+  }
   other.operator_interface.listen = "not an address";
   OperatorServer third(other, &link, nullptr, true, test::fake_mission_factory());
   EXPECT_FALSE(third.start(&error));
