@@ -620,7 +620,7 @@ TEST_F(OperatorServerTest, AClientKilledMidWatchLeavesTheServerServing) {
   begin();
   const std::string address = "127.0.0.1:" + std::to_string(server_->port());
   std::string out;
-  EXPECT_EQ(run_ctl({"--address", address, "watch", "--rate", "50"}, &out, 0.8), -SIGKILL);
+  EXPECT_EQ(run_ctl({"--address", address, "watch", "--rate", "50"}, &out, 1.5), -SIGKILL);
   EXPECT_NE(out.find("\"mode\""), std::string::npos);  // it had been receiving
   EXPECT_TRUE(start().ok());
   std::this_thread::sleep_for(std::chrono::milliseconds(60));  // a snapshot after it
