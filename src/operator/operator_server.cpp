@@ -1,5 +1,6 @@
 #include "operator_server.hpp"
 
+#include <grpc/support/log.h>
 #include <grpcpp/grpcpp.h>
 #include <sodium.h>
 
@@ -7,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
 #include <thread>
@@ -39,6 +41,13 @@ void copy_text(const std::string& s, ShortText* out) {
   std::memcpy(out->text.data(), s.data(), std::min(s.size(), out->text.size() - 1));
 }
 
+// "0.4", "2", "1.25", "nan": numbers in log lines and messages.
+std::string short_number(double s) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", s);
+  return b;
+}
+
 std::string short_text(const ShortText& t) {
   return std::string(t.text.data(), ::strnlen(t.text.data(), t.text.size()));
 }
@@ -67,10 +76,31 @@ double path_length_m(const Trajectory& trajectory) {
   return length;
 }
 
+// gRPC's own log lines (a failed bind, a failed TLS handshake) go to the server's log instead of
+// stderr: gRPC has one process-wide log function, so the running server is its one target.
+std::mutex g_grpc_log_mutex;
+const std::function<void(LogLevel, const std::string&)>* g_grpc_log = nullptr;
+
+void forward_grpc_log(gpr_log_func_args* args) {
+  std::lock_guard<std::mutex> lock(g_grpc_log_mutex);
+  const LogLevel level = args->severity == GPR_LOG_SEVERITY_ERROR  ? LogLevel::kWarn
+                         : args->severity == GPR_LOG_SEVERITY_INFO ? LogLevel::kInfo
+                                                                   : LogLevel::kDebug;
+  const std::string line = std::string("grpc: ") + (args->message ? args->message : "");
+  if (g_grpc_log && *g_grpc_log) {
+    (*g_grpc_log)(level, line);
+  } else {
+    std::fprintf(stderr, "%s\n", line.c_str());
+  }
+}
+
 struct LoadedMission {
   std::string id;
-  operator_v1::LoadMissionRequest request;  // start-relative: rebuilt and anchored at Start
-  std::unique_ptr<Mission> mission;         // map frame: the one Start hands over
+  // FRAME_MAP: the prepared mission Start hands over. FRAME_START_RELATIVE: the mission
+  // prepared for the reply only, and the trajectory as loaded, anchored and prepared at Start
+  // (the file is not read again).
+  std::unique_ptr<Mission> mission;
+  std::unique_ptr<Trajectory> relative;
 };
 
 }  // namespace
@@ -263,7 +293,7 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
     const LeaseLost action = config.operator_interface.on_lease_lost;
     if (!running || action == LeaseLost::kContinue) {
       say(LogLevel::kWarn, "operator lease lapsed (no KeepAlive for " +
-                               std::to_string(leases.timeout_s()) + " s) during mission '" + mission +
+                               short_number(leases.timeout_s()) + " s) during mission '" + mission +
                                "': " + (running ? "it continues (operator.on_lease_lost: continue)"
                                                 : "it is no longer running, nothing to do"));
       return;
@@ -272,7 +302,7 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
         action == LeaseLost::kPause ? OperatorCommand::kPause : OperatorCommand::kAbort;
     const Answer a = send(command, nullptr, "daemon: lease lapsed");
     say(LogLevel::kWarn,
-        "operator lease lapsed (no KeepAlive for " + std::to_string(leases.timeout_s()) +
+        "operator lease lapsed (no KeepAlive for " + short_number(leases.timeout_s()) +
             " s) during mission '" + mission + "': " + command_name(command) +
             " (operator.on_lease_lost: " + (action == LeaseLost::kPause ? "pause" : "stop") +
             "): " +
@@ -282,19 +312,31 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
   }
 
   // --- missions --------------------------------------------------------------------------
-  // Builds the request's mission; `anchor` non-null: moved to start there (start_relative).
-  Status build(const operator_v1::LoadMissionRequest& request, const std::string& id,
-               const Pose* anchor, std::unique_ptr<Mission>* mission) {
+  // The request's trajectory, unprepared.
+  Status trajectory_of(const operator_v1::LoadMissionRequest& request,
+                       std::unique_ptr<Trajectory>* trajectory) {
     std::string error;
-    std::unique_ptr<Trajectory> trajectory =
-        trajectory_of_request(request, config.trajectory.cruise_speed_mps, &error);
-    if (!trajectory) return Status(StatusCode::INVALID_ARGUMENT, error);
-    if (anchor) trajectory = anchor_trajectory(std::move(trajectory), *anchor);
-    bool refused = false;
-    *mission = factory(id, std::move(trajectory), &error, &refused);
-    if (!*mission)
-      return Status(refused ? StatusCode::INVALID_ARGUMENT : StatusCode::INTERNAL,
-                    "mission '" + id + "': " + error);
+    try {
+      *trajectory = trajectory_of_request(request, config.trajectory.cruise_speed_mps, &error);
+    } catch (const std::exception& e) {  // a builder's invalid_argument, bad_alloc: this call only
+      error = e.what();
+    }
+    return *trajectory ? Status::OK : Status(StatusCode::INVALID_ARGUMENT, error);
+  }
+
+  // The prepared mission of a trajectory (the factory: prepare_reference, make_mission).
+  Status prepare(const std::string& id, std::unique_ptr<Trajectory> trajectory,
+                 std::unique_ptr<Mission>* mission) {
+    std::string error;
+    try {
+      bool refused = false;
+      *mission = factory(id, std::move(trajectory), &error, &refused);
+      if (!*mission)
+        return Status(refused ? StatusCode::INVALID_ARGUMENT : StatusCode::INTERNAL,
+                      "mission '" + id + "': " + error);
+    } catch (const std::exception& e) {
+      return Status(StatusCode::INTERNAL, "mission '" + id + "': " + e.what());
+    }
     return Status::OK;
   }
 
@@ -335,8 +377,12 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
     // anchored at the estimate then.
     auto next = std::make_unique<LoadedMission>();
     next->id = id;
-    next->request = *request;
-    if (Status s = build(*request, id, nullptr, &next->mission); !s.ok()) return s;
+    std::unique_ptr<Trajectory> trajectory;
+    if (Status s = trajectory_of(*request, &trajectory); !s.ok()) return s;
+    if (Status s = prepare(id, std::move(trajectory), &next->mission); !s.ok()) return s;
+    if (request->frame() == operator_v1::FRAME_START_RELATIVE) {
+      if (Status s = trajectory_of(*request, &next->relative); !s.ok()) return s;
+    }
     const ReferencePrep& prep = next->mission->prep;
     reply->set_mission_id(id);
     reply->set_duration_s(next->mission->trajectory->duration_s());
@@ -353,8 +399,8 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
       loaded = std::move(next);
     }
     say(LogLevel::kInfo, "operator: loaded mission '" + id + "' (" +
-                             std::to_string(reply->duration_s()) + " s, " +
-                             std::to_string(reply->length_m()) + " m)" +
+                             short_number(reply->duration_s()) + " s, " +
+                             short_number(reply->length_m()) + " m)" +
                              (replaced ? ", replacing '" + replaced->id + "'" : std::string()));
     return Status::OK;
   }
@@ -379,18 +425,19 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
       has_estimate = latest->has_estimate;
       anchor = latest->estimate;
     }
-    if (mission && mission->request.frame() == operator_v1::FRAME_START_RELATIVE) {
+    if (mission && mission->relative) {
       if (!has_estimate) {
         restore(std::move(mission));
         return Status(StatusCode::FAILED_PRECONDITION,
                       "a start-relative mission starts where the platform is, and the daemon has "
                       "no estimate yet (no pose received)");
       }
+      // Prepared again, anchored: the ramps and the start gate see where it really starts.
       std::unique_ptr<Mission> anchored;
-      if (Status s = build(mission->request, mission->id, &anchor, &anchored); !s.ok()) {
-        restore(std::move(mission));
-        return s;
-      }
+      if (Status s = prepare(mission->id, anchor_trajectory(std::move(mission->relative), anchor),
+                             &anchored);
+          !s.ok())
+        return s;  // the loaded mission is used up: load it again
       mission->mission = std::move(anchored);
     }
     const std::string id = mission ? mission->id : current_mission_id();
@@ -477,7 +524,7 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
     const double rate = request->rate_hz();
     if (!(rate >= 1.0 && rate <= 50.0))
       return Status(StatusCode::INVALID_ARGUMENT,
-                    "rate_hz must be in [1, 50], got " + std::to_string(rate));
+                    "rate_hz must be in [1, 50], got " + short_number(rate));
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
     auto next = Clock::now();
     operator_v1::Status status;
@@ -508,7 +555,7 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
       if (!leases.acquire(client, request->take_over(), now, &id))
         return Status(StatusCode::FAILED_PRECONDITION,
                       "the lease is held by '" + previous + "' (expires in " +
-                          std::to_string(leases.expires_in_s(now)) + " s): wait, or take_over");
+                          short_number(leases.expires_in_s(now)) + " s): wait, or take_over");
       // A take-over takes the running mission's heartbeat with it.
       if (taking && !watched_lease.empty()) watched_lease = id;
       if (!taking) previous.clear();
@@ -606,6 +653,11 @@ bool OperatorServer::start(std::string* error) {
     options.pem_key_cert_pairs.push_back(pair);
     credentials = grpc::SslServerCredentials(options);
   }
+  {
+    std::lock_guard<std::mutex> lock(g_grpc_log_mutex);
+    g_grpc_log = &m.log;
+  }
+  gpr_set_log_function(forward_grpc_log);
   grpc::ServerBuilder builder;
   // No SO_REUSEPORT (gRPC's default on Linux): a second daemon on the same port is a bind
   // failure, not two servers sharing the callers.
@@ -624,6 +676,10 @@ bool OperatorServer::start(std::string* error) {
     if (m.server) m.server->Shutdown();
     m.server.reset();
     m.bound_port = 0;
+    {
+      std::lock_guard<std::mutex> lock(g_grpc_log_mutex);
+      if (g_grpc_log == &m.log) g_grpc_log = nullptr;
+    }
     *error = "operator.listen: cannot listen on '" + p.listen +
              "' (in use, not an address of this machine, or not HOST:PORT)";
     return false;
@@ -658,6 +714,10 @@ void OperatorServer::stop() {
     m.poller.join();
   }
   m.free_retired();
+  {
+    std::lock_guard<std::mutex> lock(g_grpc_log_mutex);
+    if (g_grpc_log == &m.log) g_grpc_log = nullptr;
+  }
   std::lock_guard<std::mutex> lock(m.state_mutex);
   m.loaded.reset();
   m.bound_port = 0;

@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -424,6 +425,37 @@ TEST_F(OperatorServerTest, ALapsedLeaseStopsTheMissionUnderOnLeaseLostStop) {
   EXPECT_EQ(loop_->count(OperatorCommand::kPause), 0u);
 }
 
+TEST_F(OperatorServerTest, ATakeOverTakesTheHeartbeatWithIt) {
+  begin();
+  std::string a, b;
+  ASSERT_TRUE(acquire("station A", false, &a).ok());
+  ASSERT_TRUE(start(a).ok());
+  ASSERT_TRUE(acquire("station B", true, &b).ok());
+  // A's lease is gone; B keeps its own alive for three timeouts: no Pause.
+  for (int i = 0; i < 12; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    ASSERT_TRUE(keep_alive(b).ok());
+  }
+  EXPECT_EQ(loop_->count(OperatorCommand::kPause), 0u);
+  ASSERT_TRUE(wait_for(OperatorCommand::kPause, 1, 3.0));  // B stops: its lapse pauses
+}
+
+TEST_F(OperatorServerTest, AReleasedLeaseLeavesTheMissionRunning) {
+  begin();
+  std::string id;
+  ASSERT_TRUE(acquire("station", false, &id).ok());
+  ASSERT_TRUE(start(id).ok());
+  v1::LeaseRequest r;
+  r.set_lease_id(id);
+  v1::LeaseReply reply;
+  grpc::ClientContext c;
+  deadline(&c);
+  ASSERT_TRUE(stub_->ReleaseLease(&c, r, &reply).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  EXPECT_EQ(loop_->count(OperatorCommand::kPause), 0u);
+  EXPECT_TRUE(pause().ok());  // free again: a one-shot call is allowed
+}
+
 TEST_F(OperatorServerTest, AOneShotMissionHasNoHeartbeat) {
   begin();
   ASSERT_TRUE(start().ok());
@@ -485,6 +517,44 @@ TEST_F(OperatorServerTest, WatchDeliversItsRateAndEndsWhenTheClientCancels) {
   }
   EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::CANCELLED);
   EXPECT_TRUE(start().ok());  // the server goes on
+}
+
+// A Watch client that never reads holds only its own stream: the others' calls and streams go
+// on at their pace, and stop() still ends it.
+TEST_F(OperatorServerTest, AWatchClientThatDoesNotReadBlocksOnlyItself) {
+  begin();
+  auto idle_channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->port()),
+                                          grpc::InsecureChannelCredentials());
+  auto idle_stub = v1::Operator::NewStub(idle_channel);
+  grpc::ClientContext idle_context;
+  v1::WatchRequest fast;
+  fast.set_rate_hz(50.0);
+  auto idle = idle_stub->Watch(&idle_context, fast);  // never read
+  grpc::ClientContext c;
+  v1::WatchRequest r;
+  r.set_rate_hz(20.0);
+  auto reader = stub_->Watch(&c, r);
+  const auto t0 = Clock::now();
+  int n = 0;
+  double slowest_call_s = 0.0;
+  v1::Status s;
+  while (seconds_since(t0) < 2.0 && reader->Read(&s)) {
+    ++n;
+    const auto t = Clock::now();
+    pause();  // refused or accepted: it answers
+    status();
+    slowest_call_s = std::max(slowest_call_s, seconds_since(t));
+  }
+  EXPECT_GE(n, 25);  // 40 in 2 s at 20 Hz
+  EXPECT_LT(slowest_call_s, 0.5);
+  c.TryCancel();
+  while (reader->Read(&s)) {
+  }
+  reader->Finish();
+  const auto t1 = Clock::now();
+  shut();
+  EXPECT_LT(seconds_since(t1), 2.5);
+  idle_context.TryCancel();
 }
 
 TEST_F(OperatorServerTest, WatchRefusesARateOutside1To50) {
@@ -550,7 +620,7 @@ TEST_F(OperatorServerTest, AClientKilledMidWatchLeavesTheServerServing) {
   begin();
   const std::string address = "127.0.0.1:" + std::to_string(server_->port());
   std::string out;
-  EXPECT_EQ(run_ctl({"--address", address, "watch", "--rate", "50"}, &out, 0.8), -SIGKILL);
+  EXPECT_EQ(run_ctl({"--address", address, "watch", "--rate", "50"}, &out, 1.5), -SIGKILL);
   EXPECT_NE(out.find("\"mode\""), std::string::npos);  // it had been receiving
   EXPECT_TRUE(start().ok());
   std::this_thread::sleep_for(std::chrono::milliseconds(60));  // a snapshot after it
@@ -562,6 +632,7 @@ TEST_F(OperatorServerTest, AClientKilledMidWatchLeavesTheServerServing) {
 
 TEST_F(OperatorServerTest, CtlExitCodes) {
   config_.operator_interface.max_points = 5;
+  config_.operator_interface.lease_timeout_s = 30.0;  // one skid-nmpcctl process per call
   begin();
   const std::string address = "127.0.0.1:" + std::to_string(server_->port());
   std::string out;
@@ -716,14 +787,66 @@ TEST_F(OperatorServerTest, ABindFailureNamesTheAddress) {
   AppConfig other = config_;
   other.operator_interface.listen = "127.0.0.1:" + std::to_string(server_->port());
   OperatorLink link;
-  OperatorServer second(other, &link, nullptr, true, test::fake_mission_factory());
+  std::vector<std::string> lines;
+  std::mutex lines_mutex;
+  OperatorServer second(
+      other, &link,
+      [&](LogLevel, const std::string& line) {
+        std::lock_guard<std::mutex> lock(lines_mutex);
+        lines.push_back(line);
+      },
+      true, test::fake_mission_factory());
   std::string error;
   EXPECT_FALSE(second.start(&error));
   EXPECT_NE(error.find(other.operator_interface.listen), std::string::npos) << error;
+  // gRPC's own account of it goes to the server's log, not stderr.
+  {
+    std::lock_guard<std::mutex> lock(lines_mutex);
+    ASSERT_FALSE(lines.empty());
+    EXPECT_EQ(lines[0].rfind("grpc: ", 0), 0u) << lines[0];
+    EXPECT_NE(lines[0].find("Address already in use"), std::string::npos) << lines[0];
+  }
   other.operator_interface.listen = "not an address";
   OperatorServer third(other, &link, nullptr, true, test::fake_mission_factory());
   EXPECT_FALSE(third.start(&error));
   EXPECT_NE(error.find("not an address"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace skid
+
+namespace skid {
+namespace {
+
+// The operator section's checks (validate(OperatorParams), src/apps/app_config.cpp).
+std::string operator_config_error(const std::string& yaml, AppConfig* out = nullptr) {
+  AppConfig c;
+  std::string error;
+  const bool ok = apply_config_yaml(yaml, &c, &error);
+  if (out) *out = c;
+  return ok ? "" : error;
+}
+
+TEST(OperatorConfig, TheSectionIsReadAndChecked) {
+  AppConfig c;
+  EXPECT_EQ(operator_config_error("operator: {on_lease_lost: stop, max_points: 10, lease_timeout_s: "
+                                  "0.5, require_lease: true, listen: '0.0.0.0:6000'}",
+                                  &c),
+            "");
+  EXPECT_EQ(c.operator_interface.on_lease_lost, LeaseLost::kStop);
+  EXPECT_EQ(c.operator_interface.max_points, 10);
+  EXPECT_TRUE(c.operator_interface.require_lease);
+  EXPECT_EQ(c.operator_interface.listen, "0.0.0.0:6000");
+  EXPECT_NE(operator_config_error("operator: {lease_timeout_s: 0}").find("operator.lease_timeout_s"),
+            std::string::npos);
+  EXPECT_NE(operator_config_error("operator: {max_points: 1}").find("operator.max_points"),
+            std::string::npos);
+  EXPECT_NE(operator_config_error("operator: {listen: 'localhost'}").find("operator.listen"),
+            std::string::npos);
+  EXPECT_NE(operator_config_error("operator: {tls_cert_file: /etc/c.pem}").find("operator.tls_key_file"),
+            std::string::npos);
+  EXPECT_NE(operator_config_error("operator: {on_lease_lost: explode}").find("on_lease_lost"),
+            std::string::npos);
 }
 
 }  // namespace
