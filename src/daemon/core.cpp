@@ -20,7 +20,9 @@ constexpr double kNever = -1e300;
 // DECEL ramp rolls from u_max (0.8 rad/s at 0.2 rad/s^2, r 0.5 m: 0.8 m), never a later pass of
 // the path near the same place (the lemniscate's crossing).
 constexpr double kRejoinSearch_m = 2.0;
-constexpr double kRampAccelShare = 0.7;  // of the wheel acceleration bound: room for the feedback
+constexpr double kRampAccelShare = 0.7;
+// A splice takes a platform at most this much faster than the new reference where it joins.
+constexpr double kSpliceSpeedMargin_mps = 0.05;  // of the wheel acceleration bound: room for the feedback
 constexpr double kPi = 3.14159265358979323846;
 double wrapped(double a) { return std::remainder(a, 2.0 * kPi); }
 }  // namespace
@@ -336,10 +338,16 @@ bool DaemonCore::splice(double now_s, const OperatorRequest& q, CycleResult* r) 
       if (d < best) { best = d; t_join = i * JoinTable::kStep_s; }
     }
   }
-  const Pose ref = next->trajectory->sample(t_join).pose;
+  const ReferenceSample ref_at = next->trajectory->sample(t_join);
+  const Pose& ref = ref_at.pose;
   if (!(std::hypot(pose(0) - ref(0), pose(1) - ref(1)) <= p_.start.max_position_error_m) ||
       !(std::abs(wrapped(pose(2) - ref(2))) <= max_heading_error_rad()))
     return false;
+  // Not faster than the new reference there: a slower platform catches up through the clock
+  // ramp, a faster one would run past a reference that starts slower (from rest, say) and, forward
+  // only, could not come back to it.
+  const double v_mps = wheels_.allFinite() ? std::abs(model_.twist(wheels_)(0)) : 1e300;
+  if (!(v_mps <= std::abs(ref_at.speed_mps) + kSpliceSpeedMargin_mps)) return false;
   end_mission(now_s, kPreempted, q.by, "spliced", r);
   install_mission(now_s, next, r);
   traj_t_ = t_join;

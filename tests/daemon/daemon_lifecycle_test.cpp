@@ -180,6 +180,19 @@ TEST_F(Lifecycle, AbortStopsAndClearsTheMission) {
   EXPECT_STREQ(a.detail, "no mission loaded");
 }
 
+// A new reference within the gate but much slower where it joins (the platform would run past
+// it): stopped first, not spliced.
+TEST_F(Lifecycle, APreemptionOntoASlowerReferenceStopsFirst) {
+  safety_.start.join = StartJoin::kNearest;
+  begin(mission("m1", 0.5), true);
+  ASSERT_TRUE(run_until(State::kRun, 2.0));
+  run_for(8.0);
+  const OperatorAck a = request(OperatorCommand::kStart, mission("m2", 0.3, 0.1));
+  EXPECT_TRUE(a.accepted) << a.detail;
+  EXPECT_EQ(std::strstr(a.detail, "spliced"), nullptr) << a.detail;
+  EXPECT_NE(change(State::kDecel, "preempted"), nullptr);
+}
+
 // Start with a mission running preempts it; a new reference that is not within the start gate of
 // the platform (here it begins at the circle's start, metres behind) is not spliced: the running
 // mission stops first, the new one is installed, and the gate holds it there: the platform does
@@ -212,7 +225,7 @@ TEST_F(Lifecycle, APreemptionThatDoesNotFitStopsFirst) {
 }
 
 // Start with a mission running whose reference is within the start gate of the platform (join
-// nearest: the same circle at a lower speed, joined where the platform is): spliced in without a
+// nearest: the same circle a little slower, joined where the platform is): spliced in without a
 // stop, the stream within the rate bound throughout (the new plan asks for other wheel speeds at
 // once), and tracking on.
 TEST_F(Lifecycle, APreemptionThatFitsIsSplicedWithoutAStop) {
@@ -224,7 +237,7 @@ TEST_F(Lifecycle, APreemptionThatFitsIsSplicedWithoutAStop) {
   OperatorRequest q;
   q.id = 99;
   q.command = OperatorCommand::kStart;
-  q.mission = mission("m2", 0.3, 0.18).release();
+  q.mission = mission("m2", 0.3, 0.22).release();
   q.by.set("tester");
   core_->take_request(q);
   double worst_step = 0.0;

@@ -5,8 +5,9 @@ with message classes protoc generates from the installed .proto (no stubs of our
 
 The mission lifecycle as an operator runs it: the start-up mission waits in HOLD for Start
 (mission.autostart false), starts, pauses (the platform at rest, nothing moves however fresh the
-data), resumes (back on the path), refuses bad missions and calls without the lease, and aborts
-(STOP, the mission cleared). Asserted on the stream the platform received: every command finite,
+data), resumes (back on the path), refuses bad missions and calls without the lease, aborts
+(STOP, the mission cleared), then takes a second mission at run time (a path anchored where the
+platform stands) and drives it to its end. Asserted on the stream the platform received: every command finite,
 within its bounds and the rate bound, RUN entered only within the start gate, no RUN command
 while waiting, paused or after the abort."""
 import math
@@ -189,13 +190,31 @@ def scenario_operator(args):
         other.lease = ""
         code, msg = client.code_of("Start", pb.StartRequest(), pb.CommandReply)
         check(code == "FAILED_PRECONDITION", f"Start with no mission refused: {code} {msg!r}")
+        t_abort_s = client.status().daemon_time_s
+
+        # A second mission at run time: a geometric path of 3 m straight ahead, anchored where
+        # the platform stands (start_relative), driven to its end.
+        path = pb.LoadMissionRequest(mission_id="ahead", frame=pb.Frame.Value("FRAME_START_RELATIVE"),
+                                     points=pb.Points(timed=False, cruise_speed_mps=0.25, point=[
+                                         pb.Point(x_m=0.5 * i, y_m=0.0) for i in range(7)]))
+        loaded = client.call("LoadMission", path, pb.LoadMissionReply)
+        check(loaded.mission_id == "ahead" and abs(loaded.length_m - 3.0) < 0.05 and loaded.duration_s > 10,
+              f"LoadMission: '{loaded.mission_id}', {loaded.length_m:.2f} m, {loaded.duration_s:.1f} s, "
+              f"feasible {loaded.feasibility.feasible}")
+        at = client.status().estimate
+        client.command("Start")
+        st = client.wait_mode(M.Value("MODE_RUN"), 5.0)
+        check(st is not None and st.mission_id == "ahead", "Start: RUN on the loaded mission")
+        st = client.wait_mode(M.Value("MODE_FINISHED"), loaded.duration_s + 15.0)
+        check(st is not None, f"the mission runs to its end: FINISHED ({st.hold_reason if st else 'timeout'})")
+        end_x, end_y = at.x_m + 3.0 * math.cos(at.alpha_rad), at.y_m + 3.0 * math.sin(at.alpha_rad)
         time.sleep(1.0)
         check(run.stop(d) == 0, "daemon exits 0")
         check(run.stop(sim) == 0, "simulator exits 0")
         s = load(run.daemon_json)
-        missions = [(m["outcome"], m["by"]) for m in s["missions"]]
-        check(len(missions) == 1 and missions[0][0] == "aborted" and "e2e station" in missions[0][1],
-              f"the summary's mission results: {missions}")
+        missions = [(m["mission_id"], m["outcome"], m["by"]) for m in s["missions"]]
+        check(len(missions) == 2 and missions[0][1] == "aborted" and "e2e station" in missions[0][2]
+              and missions[1][:2] == ("ahead", "completed"), f"the summary's mission results: {missions}")
         seq = [(m["to"], m["reason"]) for m in s["mode_changes"]]
         print("  mode changes:", seq)
         check(("RUN", "started") in seq and ("STOP", "paused") in seq and ("RUN", "resumed") in seq
@@ -208,6 +227,13 @@ def scenario_operator(args):
         gate_p = shipped_value(args, "daemon.start.max_position_error_m")
         firsts = [i for i, stt in enumerate(states) if stt == "RUN" and (i == 0 or states[i - 1] != "RUN"
                                                                           and states[i - 1] != "DECEL")]
+        last = cmds[-1]
+        off = math.hypot(last["true_x"] - end_x, last["true_y"] - end_y)
+        check(off < 0.05, f"the platform stopped {off * 100:.1f} cm from the end of the path it was given "
+                          f"(3 m ahead of where it stood; < 5 cm)")
+        # The start-up mission's stretches (the simulator scores against that trajectory).
+        abort_ns = s["start_monotonic_ns"] + int(t_abort_s * 1e9)
+        firsts = [i for i in firsts if cmds[i]["sender_ns"] < abort_ns]
         for i in firsts:
             r = cmds[i]
             p = math.hypot(r["true_x"] - r["ref_x"], r["true_y"] - r["ref_y"])
