@@ -105,6 +105,8 @@ if(SKID_BUILD_APPS)
   endif()
   # The gRPC operator interface and skid-nmpcctl (gRPC and protobuf stay out of skid_daemon).
   add_subdirectory(src/operator)
+  # skid-view, the live view (docs/view.md): a Watch client in a process of its own.
+  add_subdirectory(src/view)
   # The daemon binary opts in to the Ipopt wall clock (see skid_ipopt_wall_clock above).
   if(SKID_WITH_IPOPT AND TARGET skid-nmpcd)
     target_sources(skid-nmpcd PRIVATE $<TARGET_OBJECTS:skid_ipopt_wall_clock>)

@@ -1,0 +1,198 @@
+// skid-view: the live view of skid-nmpcd (docs/view.md). A client of the daemon's Watch stream
+// (gRPC) that serves a web page (HTTP + WebSocket, Boost.Beast) and the Foxglove WebSocket
+// protocol. A separate process: the daemon never waits on a viewer, and a viewer that fails
+// takes nothing with it.
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "foxglove_protocol.hpp"
+#include "http_server.hpp"
+#include "skid_version.hpp"
+#include "status_json.hpp"
+#include "tool_cli.hpp"
+#include "view_hub.hpp"
+#include "watch_client.hpp"
+
+namespace {
+
+namespace asio = boost::asio;
+using tcp = asio::ip::tcp;
+constexpr const char* kTool = "skid-view";
+
+// HOST:PORT (HOST a name or an address, [v6] in brackets) resolved to one endpoint; false and
+// *error otherwise.
+bool resolve(asio::io_context& io, const std::string& text, tcp::endpoint* out, std::string* error) {
+  const std::size_t colon = text.rfind(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 == text.size()) {
+    *error = "'" + text + "' is not HOST:PORT";
+    return false;
+  }
+  std::string host = text.substr(0, colon);
+  const std::string port = text.substr(colon + 1);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (port.find_first_not_of("0123456789") != std::string::npos || port.size() > 5 || std::stoi(port) > 65535) {
+    *error = "'" + text + "': the port must be a number in [0, 65535]";
+    return false;
+  }
+  boost::system::error_code ec;
+  tcp::resolver resolver(io);
+  const auto results = resolver.resolve(host, port, tcp::resolver::passive | tcp::resolver::numeric_service, ec);
+  if (ec || results.empty()) {
+    *error = "'" + text + "': " + (ec ? ec.message() : std::string("no address"));
+    return false;
+  }
+  *out = results.begin()->endpoint();
+  return true;
+}
+
+std::string endpoint_text(const tcp::endpoint& e) {
+  const std::string a = e.address().to_string();
+  return (e.address().is_v6() ? "[" + a + "]" : a) + ":" + std::to_string(e.port());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"skid-view: the live view of skid-nmpcd: a web page and a Foxglove WebSocket server, "
+               "fed by the daemon's Watch stream"};
+  skid::add_version_flag(app, kTool);
+  std::string daemon = "127.0.0.1:50051", listen = "127.0.0.1:8080", foxglove = "127.0.0.1:8765", token_file;
+  double rate_hz = 20.0, stall_s = 2.0;
+  skid::view::Footprint footprint;
+  app.add_option("--daemon", daemon, "the daemon's operator.listen (HOST:PORT)")->capture_default_str();
+  app.add_option("--listen", listen, "the page's HTTP server (HOST:PORT; port 0: any free port)")->capture_default_str();
+  app.add_option("--foxglove", foxglove, "the Foxglove WebSocket server (HOST:PORT; port 0: any free port)")
+      ->capture_default_str();
+  app.add_option("--rate-hz", rate_hz, "the Watch rate: statuses per second to every client")
+      ->check(skid::bounded(1.0, 50.0))->capture_default_str();
+  app.add_option("--stall-s", stall_s, "no status for this long: the stream counts as lost and is reopened")
+      ->check(skid::bounded(0.5, 60.0))->capture_default_str();
+  app.add_option("--token-file", token_file, "send this file's token (the daemon's operator.token_file)");
+  app.add_option("--footprint-length-m", footprint.length_m, "the platform's length drawn at the estimate")
+      ->check(skid::bounded(0.1, 50.0))->capture_default_str();
+  app.add_option("--footprint-width-m", footprint.width_m, "the platform's width drawn at the estimate")
+      ->check(skid::bounded(0.1, 50.0))->capture_default_str();
+  app.footer(skid::help_footer(
+      {{0, "stopped by SIGTERM or SIGINT"},
+       {skid::kExitUsage, "bad flags or arguments (an address that is not HOST:PORT or does not resolve)"},
+       {skid::kExitNoInput, "--token-file cannot be read"},
+       {skid::kExitOsErr, "a listening port cannot be bound"}},
+      "none (flags only); docs/view.md. The daemon being down is not an error: the view says so "
+      "and reconnects"));
+  if (const int rc = skid::parse_flags(app, kTool, argc, argv); rc >= 0) return rc;
+
+  skid::view::WatchOptions watch_options;
+  watch_options.address = daemon;
+  watch_options.rate_hz = rate_hz;
+  if (!token_file.empty()) {
+    std::ifstream in(token_file);
+    std::string token;
+    if (!in || !std::getline(in, token)) {
+      skid::report(kTool, "--token-file %s: cannot be read", token_file.c_str());
+      return skid::kExitNoInput;
+    }
+    while (!token.empty() && (token.back() == '\r' || token.back() == ' ')) token.pop_back();
+    if (token.empty()) {
+      skid::report(kTool, "--token-file %s: empty", token_file.c_str());
+      return skid::kExitNoInput;
+    }
+    watch_options.token = token;
+  }
+
+  asio::io_context io(1);
+  tcp::endpoint page_endpoint, foxglove_endpoint;
+  std::string error;
+  // The daemon's address is resolved by gRPC at each connect (a name may change address);
+  // here only its form.
+  const std::size_t colon = daemon.rfind(':');
+  const std::string daemon_port = colon == std::string::npos ? "" : daemon.substr(colon + 1);
+  if (colon == std::string::npos || colon == 0 || daemon_port.empty() || daemon_port.size() > 5 ||
+      daemon_port.find_first_not_of("0123456789") != std::string::npos || std::stoi(daemon_port) < 1 ||
+      std::stoi(daemon_port) > 65535) {
+    skid::report(kTool, "--daemon '%s' is not HOST:PORT with a port in [1, 65535]", daemon.c_str());
+    return skid::kExitUsage;
+  }
+  if (!resolve(io, listen, &page_endpoint, &error) || !resolve(io, foxglove, &foxglove_endpoint, &error)) {
+    skid::report(kTool, "%s", error.c_str());
+    return skid::kExitUsage;
+  }
+  skid::view::ViewHub hub(footprint, daemon, skid::view::HubLimits{});
+  std::shared_ptr<skid::view::HttpListener> page, fox;
+  try {
+    page = std::make_shared<skid::view::HttpListener>(io, page_endpoint, skid::view::ServerKind::kPage, hub);
+  } catch (const boost::system::system_error& e) {
+    skid::report(kTool, "--listen %s: %s", listen.c_str(), e.code().message().c_str());
+    return skid::kExitOsErr;
+  }
+  try {
+    fox = std::make_shared<skid::view::HttpListener>(io, foxglove_endpoint, skid::view::ServerKind::kFoxglove, hub);
+  } catch (const boost::system::system_error& e) {
+    skid::report(kTool, "--foxglove %s: %s", foxglove.c_str(), e.code().message().c_str());
+    return skid::kExitOsErr;
+  }
+  page->start();
+  fox->start();
+
+  // The Watch thread builds each status's JSON and Foxglove payloads itself, so that the io
+  // thread only copies pointers into the clients' queues.
+  skid::view::LinkState link;  // on the Watch thread only
+  link.daemon = daemon;
+  skid::view::WatchEvents events;
+  events.on_link = [&](const skid::view::LinkState& l) {
+    link = l;
+    asio::post(io, [&hub, l] { hub.on_link(l); });
+  };
+  events.on_status = [&](const skid::operator_::v1::Status& s) {
+    auto prepared = std::make_shared<skid::view::PreparedStatus>();
+    prepared->timestamp_ns = static_cast<std::uint64_t>(skid::view::unix_ms_now()) * 1000000ull;
+    prepared->page_message = skid::view::page_status_message(s, link);
+    prepared->foxglove = skid::view::foxglove_payloads(s, link, footprint, prepared->timestamp_ns);
+    prepared->mission_id = s.mission_id();
+    prepared->reference_xy_m = {s.reference().x_m(), s.reference().y_m()};
+    prepared->estimate_xy_m = {s.estimate().x_m(), s.estimate().y_m()};
+    prepared->has_pose = s.estimator().has_pose();
+    asio::post(io, [&hub, prepared] { hub.on_status(*prepared); });
+  };
+  skid::view::WatchClient watch(watch_options, events);
+
+  // Four times a second: the link to the clients while the daemon is down, and the stall watch
+  // (a stream that is open but silent: the daemon's host or loop hangs).
+  asio::steady_timer ticker(io);
+  std::function<void()> tick = [&] {
+    ticker.expires_after(std::chrono::milliseconds(250));
+    ticker.async_wait([&](boost::system::error_code ec) {
+      if (ec) return;
+      hub.tick();
+      if (hub.link().connected && skid::view::unix_ms_now() - hub.last_status_unix_ms() > stall_s * 1000.0)
+        watch.restart_stream("no status for " + std::to_string(stall_s).substr(0, 4) + " s");
+      tick();
+    });
+  };
+  tick();
+
+  asio::signal_set signals(io, SIGINT, SIGTERM);
+  signals.async_wait([&](boost::system::error_code, int) {
+    page->stop();
+    fox->stop();
+    ticker.cancel();
+    io.stop();
+  });
+
+  // One line on stdout with the bound ports (port 0 picks one), for scripts and tests.
+  std::printf("skid-view page http://%s/ foxglove ws://%s daemon %s\n", endpoint_text(page->local_endpoint()).c_str(),
+              endpoint_text(fox->local_endpoint()).c_str(), daemon.c_str());
+  std::fflush(stdout);
+  watch.start();
+  io.run();
+  watch.stop();
+  return 0;
+}
