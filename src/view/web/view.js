@@ -33,6 +33,7 @@
     socketDownSinceMs: Date.now(),
     zoom: 1,
     center: [0, 0],
+    frozen: false,  // the map held still (the freeze button): neither redrawn nor recentred
     messages: 0,
     samples: [],  // {t_ms, s} for the strips
   };
@@ -88,8 +89,10 @@
     const now = Date.now();
     state.samples.push({ t_ms: now, s: s });
     while (state.samples.length && state.samples[0].t_ms < now - STRIP_WINDOW_MS) state.samples.shift();
-    if (s.has_pose) state.center = [s.estimate_x_m, s.estimate_y_m];
-    else if (s.mission_id) state.center = [s.reference_x_m, s.reference_y_m];
+    if (!state.frozen) {
+      if (s.has_pose) state.center = [s.estimate_x_m, s.estimate_y_m];
+      else if (s.mission_id) state.center = [s.reference_x_m, s.reference_y_m];
+    }
     showFields();
   }
 
@@ -294,7 +297,7 @@
   }
 
   function draw() {
-    drawMap();
+    if (!state.frozen) drawMap();
     drawStrip('strip-errors', [(s) => s.cross_track_m, (s) => s.along_track_m, (s) => s.heading_error_rad]);
     drawStrip('strip-wheels', [(s) => s.command_right_rad_s, (s) => s.command_left_rad_s,
       (s) => s.measured_right_rad_s, (s) => s.measured_left_rad_s],
@@ -323,15 +326,24 @@
     backoffMs = Math.min(backoffMs * 2, 5000);
   }
 
-  $('zoom-in').onclick = () => { state.zoom = Math.min(state.zoom * 1.5, 50); scheduleDraw(); };
-  $('zoom-out').onclick = () => { state.zoom = Math.max(state.zoom / 1.5, 0.02); scheduleDraw(); };
+  function freeze(on) {
+    state.frozen = Boolean(on);
+    $('freeze').textContent = state.frozen ? 'follow' : 'freeze';
+    scheduleDraw();
+  }
+  $('freeze').onclick = () => freeze(!state.frozen);
+  // Zooming redraws, so it follows again.
+  $('zoom-in').onclick = () => { state.zoom = Math.min(state.zoom * 1.5, 50); freeze(false); };
+  $('zoom-out').onclick = () => { state.zoom = Math.max(state.zoom / 1.5, 0.02); freeze(false); };
   map.addEventListener('wheel', (ev) => {
     ev.preventDefault();
+    if (state.frozen) freeze(false);
     state.zoom = Math.min(Math.max(state.zoom * (ev.deltaY < 0 ? 1.2 : 1 / 1.2), 0.02), 50);
     scheduleDraw();
   }, { passive: false });
   setInterval(showLink, 1000);  // the "since" counter runs while nothing arrives
 
-  window.skidView = { worldToPixel, pixelToWorld, scalePxPerM, state, colors: COLORS };
+  // worldToPixel maps like the map's latest drawing; freeze(true) holds both still.
+  window.skidView = { worldToPixel, pixelToWorld, scalePxPerM, freeze, state, colors: COLORS };
   connect();
 })();

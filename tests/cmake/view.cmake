@@ -1,0 +1,20 @@
+# skid-view, the live view (src/view, docs/view.md). Label view. The unit tests (no sockets), and
+# clients that are not ours against skid-view fed by a fake Watch daemon (tests/view/
+# fake_watch_daemon.py, Debian's python3-grpcio): Python's sockets (bad input), Debian's chromium
+# through python3-selenium (the page), npm's @foxglove/ws-protocol (the Foxglove port). The
+# process tests are RUN_SERIAL (a browser and real-time rates on 2 cores) and skip with 77 and a
+# message when their tool is missing.
+if(TARGET skid-view)
+  add_executable(view_protocol_test ${CMAKE_CURRENT_SOURCE_DIR}/view/view_protocol_test.cpp)
+  target_link_libraries(view_protocol_test PRIVATE skid_view GTest::gtest_main)
+  gtest_discover_tests(view_protocol_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS view)
+  foreach(_t http browser foxglove)
+    add_test(NAME view_${_t}
+             COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view/view_${_t}_test.py
+                     $<TARGET_FILE:skid-view> ${PROJECT_SOURCE_DIR})
+    set_tests_properties(view_${_t} PROPERTIES LABELS view RUN_SERIAL TRUE TIMEOUT 300
+                         SKIP_RETURN_CODE 77)
+  endforeach()
+elseif(SKID_BUILD_APPS)
+  message(FATAL_ERROR "tests/view: SKID_BUILD_APPS is ON but skid-view is missing")
+endif()

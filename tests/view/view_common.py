@@ -1,0 +1,103 @@
+"""What skid-view's tests share (docs/view.md, "Tests"): the fake daemon and skid-view as
+processes, stopped whatever happens; skips (exit 77) with a message when a tool is missing."""
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SKIP = 77
+
+
+def skip(message):
+    print(f"SKIP: {message}", flush=True)
+    sys.exit(SKIP)
+
+
+class Processes:
+    """The fake daemon and skid-view; stop() ends every process started, by its pid."""
+
+    def __init__(self, view_exe, source_dir):
+        self.view_exe, self.source_dir = view_exe, source_dir
+        self.tmp = tempfile.mkdtemp(prefix="skid-view-test-")
+        self.fake = self.view = None
+        self.daemon_port = 0
+        self.t0 = time.time()
+        self.page_url = self.foxglove_url = None
+
+    def start_fake(self, port=0):
+        self.fake = subprocess.Popen(
+            [sys.executable, os.path.join(HERE, "fake_watch_daemon.py"), "--source-dir", self.source_dir,
+             "--proto-out", os.path.join(self.tmp, "pb"), "--port", str(port), "--t0", repr(self.t0)],
+            stdout=subprocess.PIPE, text=True)
+        line = self.fake.stdout.readline().split()
+        if len(line) != 2 or line[0] != "port":
+            raise RuntimeError(f"the fake daemon did not start: {line}")
+        self.daemon_port = int(line[1])
+        return self.daemon_port
+
+    def stop_fake(self):
+        if self.fake and self.fake.poll() is None:
+            self.fake.send_signal(signal.SIGKILL)  # a daemon that dies, not one that says goodbye
+            self.fake.wait(timeout=10)
+        self.fake = None
+
+    def start_view(self, *extra):
+        self.view_log = open(os.path.join(self.tmp, "view.err"), "w")
+        self.view = subprocess.Popen(
+            [self.view_exe, "--daemon", f"127.0.0.1:{self.daemon_port}", "--listen", "127.0.0.1:0",
+             "--foxglove", "127.0.0.1:0", *extra], stdout=subprocess.PIPE, stderr=self.view_log, text=True)
+        line = self.view.stdout.readline()
+        m = re.match(r"skid-view page (http://\S+) foxglove (ws://\S+) daemon", line)
+        if not m:
+            raise RuntimeError(f"skid-view did not start: {line!r}")
+        self.page_url, self.foxglove_url = m.group(1), m.group(2)
+        return self.page_url, self.foxglove_url
+
+    def http_get(self, path, timeout=5):
+        with urllib.request.urlopen(self.page_url.rstrip("/") + path, timeout=timeout) as r:
+            return r.status, r.read().decode()
+
+    def wait_connected(self, timeout_s=15):
+        import json
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            try:
+                _, body = self.http_get("/status.json")
+                if json.loads(body)["link"]["connected"]:
+                    return True
+            except OSError:
+                pass
+            time.sleep(0.1)
+        return False
+
+    def stop(self):
+        self.stop_fake()
+        if self.view and self.view.poll() is None:
+            self.view.send_signal(signal.SIGTERM)
+            try:
+                self.view.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.view.kill()
+                self.view.wait()
+        return self.view.returncode if self.view else None
+
+
+class Checks:
+    def __init__(self):
+        self.failures = []
+
+    def check(self, ok, what):
+        print(("ok   " if ok else "FAIL ") + what, flush=True)
+        if not ok:
+            self.failures.append(what)
+
+    def exit(self):
+        if self.failures:
+            print(f"{len(self.failures)} check(s) failed", flush=True)
+            sys.exit(1)
+        sys.exit(0)
