@@ -65,7 +65,7 @@ include("${CMAKE_CURRENT_LIST_DIR}/manpages.cmake")
 # --- executables ----------------------------------------------------------------------------
 # Only the ones this configuration defines (some are optional or still being written); a target
 # left out of `all` is not installed, since `cmake --install` would fail on its missing file.
-foreach(_exe skid-eval skid-nmpcd skid-sim skid-replay skid-bench skid-nmpcctl)
+foreach(_exe skid-eval skid-nmpcd skid-sim skid-replay skid-bench skid-nmpcctl skid-view)
   if(TARGET ${_exe})
     get_target_property(_excluded ${_exe} EXCLUDE_FROM_ALL)
     if(NOT _excluded)
@@ -126,23 +126,25 @@ if(SKID_DEFAULT_CONFIGS)
     file(INSTALL DESTINATION \"\${_skid_etc}\" TYPE FILE FILES \"${_skid_quoted}\")
     " COMPONENT Runtime)
 endif()
-# The systemd unit (once config/ has it), with its /usr/local/ paths (a hand install) moved to
-# the install prefix: /usr/bin/skid-nmpcd in the .deb.
+# The systemd units (skid-nmpcd, and skid-view beside it; each once config/ has it), with their
+# /usr/local/ paths (a hand install) moved to the install prefix: /usr/bin/skid-nmpcd in the .deb.
 install(CODE "
-  set(_unit \"${PROJECT_SOURCE_DIR}/config/skid-nmpcd.service\")
-  if(EXISTS \"\${_unit}\")
-    file(READ \"\${_unit}\" _text)
-    string(REPLACE \"/usr/local/\" \"\${CMAKE_INSTALL_PREFIX}/\" _text \"\${_text}\")
-    file(WRITE \"${PROJECT_BINARY_DIR}/generated/unit/skid-nmpcd.service\" \"\${_text}\")
-    # /lib/systemd/system for the /usr prefix (where Debian 12's systemd and debhelper look).
-    if(CMAKE_INSTALL_PREFIX STREQUAL \"/usr\")
-      set(_unit_dir \"/lib/systemd/system\")
-    else()
-      set(_unit_dir \"\${CMAKE_INSTALL_PREFIX}/lib/systemd/system\")
+  foreach(_name skid-nmpcd skid-view)
+    set(_unit \"${PROJECT_SOURCE_DIR}/config/\${_name}.service\")
+    if(EXISTS \"\${_unit}\")
+      file(READ \"\${_unit}\" _text)
+      string(REPLACE \"/usr/local/\" \"\${CMAKE_INSTALL_PREFIX}/\" _text \"\${_text}\")
+      file(WRITE \"${PROJECT_BINARY_DIR}/generated/unit/\${_name}.service\" \"\${_text}\")
+      # /lib/systemd/system for the /usr prefix (where Debian 12's systemd and debhelper look).
+      if(CMAKE_INSTALL_PREFIX STREQUAL \"/usr\")
+        set(_unit_dir \"/lib/systemd/system\")
+      else()
+        set(_unit_dir \"\${CMAKE_INSTALL_PREFIX}/lib/systemd/system\")
+      endif()
+      file(INSTALL DESTINATION \"\${_unit_dir}\" TYPE FILE
+           FILES \"${PROJECT_BINARY_DIR}/generated/unit/\${_name}.service\")
     endif()
-    file(INSTALL DESTINATION \"\${_unit_dir}\" TYPE FILE
-         FILES \"${PROJECT_BINARY_DIR}/generated/unit/skid-nmpcd.service\")
-  endif()
+  endforeach()
   " COMPONENT Runtime)
 install(FILES "${PROJECT_SOURCE_DIR}/README.md" DESTINATION "${SKID_INSTALL_DOCDIR}"
         COMPONENT Runtime)

@@ -2,13 +2,14 @@
 # every target exists). Each page is generated at build time by help2man from the tool's own
 # --help and --version (so the page cannot drift from the flags) and compressed as Debian wants
 # (gzip -9n: no name or time stamp, reproducible).
-set(SKID_TOOLS skid-nmpcd skid-sim skid-replay skid-eval skid-bench skid-nmpcctl)
+set(SKID_TOOLS skid-nmpcd skid-sim skid-replay skid-eval skid-bench skid-nmpcctl skid-view)
 set(SKID_TOOL_SUMMARY_skid-nmpcd "real-time NMPC daemon for a skid-steered platform")
 set(SKID_TOOL_SUMMARY_skid-sim "simulated low-level controller and platform over UDP")
 set(SKID_TOOL_SUMMARY_skid-replay "replay a pcap of skid-nmpcd's UDP streams offline")
 set(SKID_TOOL_SUMMARY_skid-eval "NMPC against the simulated platform in simulated time")
 set(SKID_TOOL_SUMMARY_skid-bench "compare the NMPC solver backends in the simulated closed loop")
 set(SKID_TOOL_SUMMARY_skid-nmpcctl "command skid-nmpcd over its gRPC operator interface")
+set(SKID_TOOL_SUMMARY_skid-view "live view of skid-nmpcd: a web page and a Foxglove WebSocket server")
 
 find_program(SKID_HELP2MAN help2man)
 find_program(SKID_GZIP gzip)

@@ -19,7 +19,7 @@ import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import fake_watch_daemon as fake  # noqa: E402
-from view_common import Checks, Processes, skip  # noqa: E402
+from view_common import Checks, require_grpc, Processes, skip  # noqa: E402
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 DRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
@@ -87,10 +87,7 @@ def main():
         from selenium.webdriver.common.by import By
     except ImportError:
         skip("python3-selenium is not installed")
-    try:
-        import grpc  # noqa: F401
-    except ImportError:
-        skip("python3-grpcio is not installed")
+    require_grpc()
     c = Checks()
     procs = Processes(view_exe, source_dir)
     driver = None

@@ -18,6 +18,14 @@ def skip(message):
     sys.exit(SKIP)
 
 
+def require_grpc():
+    """The fake daemon's python3-grpcio, or skip."""
+    try:
+        import grpc  # noqa: F401
+    except ImportError:
+        skip("python3-grpcio is not installed (the fake daemon needs it)")
+
+
 class Processes:
     """The fake daemon and skid-view; stop() ends every process started, by its pid."""
 

@@ -17,7 +17,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import fake_watch_daemon as fake  # noqa: E402
-from view_common import Checks, HERE, Processes, skip  # noqa: E402
+from view_common import Checks, require_grpc, HERE, Processes, skip  # noqa: E402
 
 N = 20
 
@@ -27,10 +27,7 @@ def main():
     node, npm = shutil.which("node"), shutil.which("npm")
     if not node or not npm:
         skip("node or npm is not installed")
-    try:
-        import grpc  # noqa: F401
-    except ImportError:
-        skip("python3-grpcio is not installed")
+    require_grpc()
     c = Checks()
     procs = Processes(view_exe, source_dir)
     modules = os.path.join(procs.tmp, "npm")

@@ -16,7 +16,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from view_common import Checks, Processes, skip  # noqa: E402
+from view_common import Checks, require_grpc, Processes  # noqa: E402
 
 
 def host_port(url):
@@ -104,10 +104,7 @@ class WsClient:
 
 def main():
     view_exe, source_dir = sys.argv[1:3]
-    try:
-        import grpc  # noqa: F401
-    except ImportError:
-        skip("python3-grpcio is not installed")
+    require_grpc()
     c = Checks()
     procs = Processes(view_exe, source_dir)
     try:
