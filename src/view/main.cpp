@@ -30,24 +30,25 @@ constexpr const char* kTool = "skid-view";
 
 // HOST:PORT (HOST a name or an address, [v6] in brackets) resolved to one endpoint; false and
 // *error otherwise.
-bool resolve(asio::io_context& io, const std::string& text, tcp::endpoint* out, std::string* error) {
+bool resolve(asio::io_context& io, const char* flag, const std::string& text, tcp::endpoint* out,
+             std::string* error) {
   const std::size_t colon = text.rfind(':');
   if (colon == std::string::npos || colon == 0 || colon + 1 == text.size()) {
-    *error = "'" + text + "' is not HOST:PORT";
+    *error = std::string(flag) + " '" + text + "' is not HOST:PORT";
     return false;
   }
   std::string host = text.substr(0, colon);
   const std::string port = text.substr(colon + 1);
   if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
   if (port.find_first_not_of("0123456789") != std::string::npos || port.size() > 5 || std::stoi(port) > 65535) {
-    *error = "'" + text + "': the port must be a number in [0, 65535]";
+    *error = std::string(flag) + " '" + text + "': the port must be a number in [0, 65535]";
     return false;
   }
   boost::system::error_code ec;
   tcp::resolver resolver(io);
   const auto results = resolver.resolve(host, port, tcp::resolver::passive | tcp::resolver::numeric_service, ec);
   if (ec || results.empty()) {
-    *error = "'" + text + "': " + (ec ? ec.message() : std::string("no address"));
+    *error = std::string(flag) + " '" + text + "': " + (ec ? ec.message() : std::string("no address"));
     return false;
   }
   *out = results.begin()->endpoint();
@@ -121,7 +122,8 @@ int main(int argc, char** argv) {
     skid::report(kTool, "--daemon '%s' is not HOST:PORT with a port in [1, 65535]", daemon.c_str());
     return skid::kExitUsage;
   }
-  if (!resolve(io, listen, &page_endpoint, &error) || !resolve(io, foxglove, &foxglove_endpoint, &error)) {
+  if (!resolve(io, "--listen", listen, &page_endpoint, &error) ||
+      !resolve(io, "--foxglove", foxglove, &foxglove_endpoint, &error)) {
     skid::report(kTool, "%s", error.c_str());
     return skid::kExitUsage;
   }

@@ -1,4 +1,5 @@
-# skid-view, the live view (src/view, docs/view.md). Label view. The unit tests (no sockets), and
+# skid-view, the live view (src/view, docs/view.md). Label view. The unit tests (no sockets), its
+# command line (view_cli), and
 # clients that are not ours against skid-view fed by a fake Watch daemon (tests/view/
 # fake_watch_daemon.py, Debian's python3-grpcio): Python's sockets (bad input), Debian's chromium
 # through python3-selenium (the page), npm's @foxglove/ws-protocol (the Foxglove port). The
@@ -8,6 +9,9 @@ if(TARGET skid-view)
   add_executable(view_protocol_test ${CMAKE_CURRENT_SOURCE_DIR}/view/view_protocol_test.cpp)
   target_link_libraries(view_protocol_test PRIVATE skid_view GTest::gtest_main)
   gtest_discover_tests(view_protocol_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS view)
+  add_test(NAME view_cli COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view/view_cli_test.py
+                                 $<TARGET_FILE:skid-view>)
+  set_tests_properties(view_cli PROPERTIES LABELS view TIMEOUT 120)
   foreach(_t http browser foxglove)
     add_test(NAME view_${_t}
              COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view/view_${_t}_test.py
