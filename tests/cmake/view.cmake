@@ -6,9 +6,13 @@
 # process tests are RUN_SERIAL (a browser and real-time rates on 2 cores) and skip with 77 and a
 # message when their tool is missing.
 if(TARGET skid-view)
-  add_executable(view_protocol_test ${CMAKE_CURRENT_SOURCE_DIR}/view/view_protocol_test.cpp)
-  target_link_libraries(view_protocol_test PRIVATE skid_view GTest::gtest_main)
-  gtest_discover_tests(view_protocol_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS view)
+  file(GLOB _view_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/view/*_test.cpp)
+  foreach(_src ${_view_tests})
+    get_filename_component(_name ${_src} NAME_WE)
+    add_executable(${_name} ${_src})
+    target_link_libraries(${_name} PRIVATE skid_view GTest::gtest_main)
+    gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS view)
+  endforeach()
   add_test(NAME view_cli COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view/view_cli_test.py
                                  $<TARGET_FILE:skid-view>)
   set_tests_properties(view_cli PROPERTIES LABELS view TIMEOUT 120)
