@@ -283,13 +283,23 @@
     });
     ctx.setLineDash([]);
     if (marks) {
-      ctx.strokeStyle = COLORS.overrun; ctx.lineWidth = 2;
+      // Bars from the bottom, up to 40 % of the height for the largest increase in view, so
+      // that a steady stream of overruns is a band under the line instead of a wall over it.
+      const inc = [];
+      let most = 0;
       for (let i = 1; i < samples.length; ++i) {
-        if (marks(samples[i - 1].s, samples[i].s)) {
-          const x = X(samples[i].t_ms);
-          ctx.beginPath(); ctx.moveTo(x, 0); ctx.lineTo(x, h); ctx.stroke();
+        const n = marks(samples[i - 1].s, samples[i].s);
+        inc.push(n);
+        if (n > most) most = n;
+      }
+      ctx.fillStyle = COLORS.overrun;
+      for (let i = 1; i < samples.length; ++i) {
+        if (inc[i - 1] > 0) {
+          const bar = Math.max(2, 0.4 * h * inc[i - 1] / most);
+          ctx.fillRect(X(samples[i].t_ms) - 1, h - bar, 2, bar);
         }
       }
+      if (most > 0) ctx.fillText('overruns: up to ' + most + ' per status', w - 170, h - 3);
     }
     ctx.fillStyle = '#333'; ctx.font = '11px sans-serif';
     ctx.fillText(hi.toPrecision(3), 2, 11);
@@ -302,7 +312,7 @@
     drawStrip('strip-wheels', [(s) => s.command_right_rad_s, (s) => s.command_left_rad_s,
       (s) => s.measured_right_rad_s, (s) => s.measured_left_rad_s],
     (s) => [s.u_min_right_rad_s, s.u_min_left_rad_s, s.u_max_right_rad_s, s.u_max_left_rad_s]);
-    drawStrip('strip-timing', [(s) => s.cycle_p99_us], null, (a, b) => b.overruns > a.overruns);
+    drawStrip('strip-timing', [(s) => s.cycle_p99_us], null, (a, b) => Math.max(0, b.overruns - a.overruns));
   }
 
   // --- the WebSocket to skid-view, reconnected with backoff --------------------------------
