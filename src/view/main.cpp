@@ -12,6 +12,7 @@
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <sstream>
 #include <string>
 
 #include "foxglove_protocol.hpp"
@@ -66,7 +67,8 @@ int main(int argc, char** argv) {
   CLI::App app{"skid-view: the live view of skid-nmpcd: a web page and a Foxglove WebSocket server, "
                "fed by the daemon's Watch stream"};
   skid::add_version_flag(app, kTool);
-  std::string daemon = "127.0.0.1:50051", listen = "127.0.0.1:8080", foxglove = "127.0.0.1:8765", token_file;
+  std::string daemon = "127.0.0.1:50051", listen = "127.0.0.1:8080", foxglove = "127.0.0.1:8765", token_file,
+              tls_ca_file;
   double rate_hz = 20.0, stall_s = 2.0;
   skid::view::Footprint footprint;
   app.add_option("--daemon", daemon, "the daemon's operator.listen (HOST:PORT)")->capture_default_str();
@@ -78,6 +80,8 @@ int main(int argc, char** argv) {
   app.add_option("--stall-s", stall_s, "no status for this long: the stream counts as lost and is reopened")
       ->check(skid::bounded(0.5, 60.0))->capture_default_str();
   app.add_option("--token-file", token_file, "send this file's token (the daemon's operator.token_file)");
+  app.add_option("--tls-ca", tls_ca_file,
+                 "connect with TLS, trusting this CA certificate (PEM; operator.tls_cert_file's issuer)");
   app.add_option("--footprint-length-m", footprint.length_m, "the platform's length drawn at the estimate")
       ->check(skid::bounded(0.1, 50.0))->capture_default_str();
   app.add_option("--footprint-width-m", footprint.width_m, "the platform's width drawn at the estimate")
@@ -85,7 +89,7 @@ int main(int argc, char** argv) {
   app.footer(skid::help_footer(
       {{0, "stopped by SIGTERM or SIGINT"},
        {skid::kExitUsage, "bad flags or arguments (an address that is not HOST:PORT or does not resolve)"},
-       {skid::kExitNoInput, "--token-file cannot be read"},
+       {skid::kExitNoInput, "--token-file or --tls-ca cannot be read"},
        {skid::kExitOsErr, "a listening port cannot be bound"}},
       "none (flags only); docs/view.md. The daemon being down is not an error: the view says so "
       "and reconnects"));
@@ -107,6 +111,16 @@ int main(int argc, char** argv) {
       return skid::kExitNoInput;
     }
     watch_options.token = token;
+  }
+  if (!tls_ca_file.empty()) {
+    std::ifstream in(tls_ca_file);
+    std::stringstream pem;
+    pem << in.rdbuf();
+    if (!in || pem.str().empty()) {
+      skid::report(kTool, "--tls-ca %s: cannot be read", tls_ca_file.c_str());
+      return skid::kExitNoInput;
+    }
+    watch_options.tls_root_pem = pem.str();
   }
 
   asio::io_context io(1);

@@ -65,7 +65,13 @@ void WatchClient::run() {
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, static_cast<int>(options_.backoff_initial_s * 1000));
   args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, static_cast<int>(options_.backoff_initial_s * 1000));
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, static_cast<int>(options_.backoff_max_s * 1000));
-  const auto channel = grpc::CreateCustomChannel(options_.address, grpc::InsecureChannelCredentials(), args);
+  std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
+  if (!options_.tls_root_pem.empty()) {
+    grpc::SslCredentialsOptions ssl;
+    ssl.pem_root_certs = options_.tls_root_pem;
+    credentials = grpc::SslCredentials(ssl);
+  }
+  const auto channel = grpc::CreateCustomChannel(options_.address, credentials, args);
   const auto stub = v1::Operator::NewStub(channel);
   double backoff_s = options_.backoff_initial_s;
   v1::WatchRequest request;

@@ -23,6 +23,7 @@ struct WatchOptions {
   std::string address = "127.0.0.1:50051";
   double rate_hz = 20.0;
   std::string token;  // non-empty: metadata "authorization: Bearer <token>" (operator.token_file)
+  std::string tls_root_pem;  // non-empty: TLS, trusting this CA (operator.tls_cert_file's issuer)
   double backoff_initial_s = 0.25;
   double backoff_max_s = 2.0;
 };

@@ -10,7 +10,7 @@ time. It streams a platform on a circle with a known error:
 
 so that a test can compute what any status carried from the wall clock alone.
 
-    fake_watch_daemon.py --proto-out DIR --source-dir SRC --port P --t0 T0
+    fake_watch_daemon.py --proto-out DIR --source-dir SRC --port P --t0 T0 [--tls-cert C --tls-key K]
 
 prints "port N" once it listens; SIGTERM or SIGKILL ends it."""
 import argparse
@@ -107,6 +107,8 @@ def main():
     ap.add_argument("--proto-out", required=True)
     ap.add_argument("--port", type=int, default=0)
     ap.add_argument("--t0", type=float, default=None)
+    ap.add_argument("--tls-cert", default="", help="PEM certificate: serve TLS (with --tls-key)")
+    ap.add_argument("--tls-key", default="")
     args = ap.parse_args()
     import grpc
     pb = proto_module(args.source_dir, args.proto_out)
@@ -134,7 +136,12 @@ def main():
     })
     server = grpc.server(futures.ThreadPoolExecutor(max_workers=16))
     server.add_generic_rpc_handlers((handler,))
-    port = server.add_insecure_port(f"127.0.0.1:{args.port}")
+    if args.tls_cert:
+        with open(args.tls_cert, "rb") as c, open(args.tls_key, "rb") as k:
+            credentials = grpc.ssl_server_credentials([(k.read(), c.read())])
+        port = server.add_secure_port(f"127.0.0.1:{args.port}", credentials)
+    else:
+        port = server.add_insecure_port(f"127.0.0.1:{args.port}")
     if port == 0:
         print(f"cannot bind 127.0.0.1:{args.port}", file=sys.stderr)
         return 71

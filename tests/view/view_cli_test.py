@@ -42,6 +42,8 @@ def main():
             (["--foxglove", "8765"], 64, "--foxglove '8765'"),
             (["--bogus"], 64, "--bogus"),
             (["--token-file", "/nonexistent/token"], 66, "/nonexistent/token"),
+            (["--tls-ca", "/nonexistent/ca.pem"], 66, "--tls-ca /nonexistent/ca.pem"),
+            (["--tls-ca", "/dev/null"], 66, "--tls-ca /dev/null"),
             (["--listen", f"127.0.0.1:{busy_port}"], 71, "--listen"),
             (["--listen", "127.0.0.1:0", "--foxglove", f"127.0.0.1:{busy_port}"], 71, "--foxglove")]:
         rc, out = run(exe, *args)

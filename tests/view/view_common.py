@@ -37,10 +37,10 @@ class Processes:
         self.t0 = time.time()
         self.page_url = self.foxglove_url = None
 
-    def start_fake(self, port=0):
+    def start_fake(self, port=0, *extra):
         self.fake = subprocess.Popen(
             [sys.executable, os.path.join(HERE, "fake_watch_daemon.py"), "--source-dir", self.source_dir,
-             "--proto-out", os.path.join(self.tmp, "pb"), "--port", str(port), "--t0", repr(self.t0)],
+             "--proto-out", os.path.join(self.tmp, "pb"), "--port", str(port), "--t0", repr(self.t0), *extra],
             stdout=subprocess.PIPE, text=True)
         line = self.fake.stdout.readline().split()
         if len(line) != 2 or line[0] != "port":

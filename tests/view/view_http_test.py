@@ -102,6 +102,34 @@ class WsClient:
         self.s.close()
 
 
+def check_tls(c, view_exe, source_dir):
+    """--tls-ca: a TLS daemon (a self-signed certificate made by openssl) is reached with its CA
+    and not without."""
+    import shutil
+    import subprocess
+    if not shutil.which("openssl"):
+        print("SKIP (part): openssl is not installed: no TLS check", flush=True)
+        return
+    procs = Processes(view_exe, source_dir)
+    cert, key = os.path.join(procs.tmp, "cert.pem"), os.path.join(procs.tmp, "key.pem")
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", key, "-out", cert,
+                    "-days", "1", "-subj", "/CN=localhost", "-addext", "subjectAltName=IP:127.0.0.1,DNS:localhost"],
+                   check=True, capture_output=True)
+    try:
+        procs.start_fake(0, "--tls-cert", cert, "--tls-key", key)
+        procs.start_view("--tls-ca", cert)
+        c.check(procs.wait_connected(10), "--tls-ca: the TLS daemon's Watch stream")
+        procs.stop()
+        procs.start_fake(procs.daemon_port, "--tls-cert", cert, "--tls-key", key)
+        procs.start_view()
+        time.sleep(2.0)
+        _, body = procs.http_get("/status.json")
+        c.check(not json.loads(body)["link"]["connected"], "without --tls-ca the TLS daemon is unreachable")
+    finally:
+        rc = procs.stop()
+    c.check(rc == 0, f"skid-view exits 0 on SIGTERM ({rc})")
+
+
 def main():
     view_exe, source_dir = sys.argv[1:3]
     require_grpc()
@@ -185,6 +213,7 @@ def main():
     finally:
         rc = procs.stop()
     c.check(rc == 0, f"skid-view exits 0 on SIGTERM ({rc})")
+    check_tls(c, view_exe, source_dir)
     c.exit()
 
 
