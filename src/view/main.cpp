@@ -56,6 +56,20 @@ bool resolve(asio::io_context& io, const char* flag, const std::string& text, tc
   return true;
 }
 
+// A file's bytes; empty when it cannot be read.
+std::string read_all(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  if (in) text << in.rdbuf();
+  return in ? text.str() : std::string();
+}
+
+std::string first_line(const std::string& text) {
+  std::string line = text.substr(0, text.find('\n'));
+  while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+  return line;
+}
+
 std::string endpoint_text(const tcp::endpoint& e) {
   const std::string a = e.address().to_string();
   return (e.address().is_v6() ? "[" + a + "]" : a) + ":" + std::to_string(e.port());
@@ -98,29 +112,22 @@ int main(int argc, char** argv) {
   skid::view::WatchOptions watch_options;
   watch_options.address = daemon;
   watch_options.rate_hz = rate_hz;
+  // --token-file (its first line, trailing blanks cut) and --tls-ca (the whole PEM): 66 when
+  // unreadable or empty.
   if (!token_file.empty()) {
-    std::ifstream in(token_file);
-    std::string token;
-    if (!in || !std::getline(in, token)) {
-      skid::report(kTool, "--token-file %s: cannot be read", token_file.c_str());
-      return skid::kExitNoInput;
-    }
-    while (!token.empty() && (token.back() == '\r' || token.back() == ' ')) token.pop_back();
+    std::string token = first_line(read_all(token_file));
     if (token.empty()) {
-      skid::report(kTool, "--token-file %s: empty", token_file.c_str());
+      skid::report(kTool, "--token-file %s: cannot be read or empty", token_file.c_str());
       return skid::kExitNoInput;
     }
-    watch_options.token = token;
+    watch_options.token = std::move(token);
   }
   if (!tls_ca_file.empty()) {
-    std::ifstream in(tls_ca_file);
-    std::stringstream pem;
-    pem << in.rdbuf();
-    if (!in || pem.str().empty()) {
-      skid::report(kTool, "--tls-ca %s: cannot be read", tls_ca_file.c_str());
+    watch_options.tls_root_pem = read_all(tls_ca_file);
+    if (watch_options.tls_root_pem.empty()) {
+      skid::report(kTool, "--tls-ca %s: cannot be read or empty", tls_ca_file.c_str());
       return skid::kExitNoInput;
     }
-    watch_options.tls_root_pem = pem.str();
   }
 
   asio::io_context io(1);
