@@ -6,7 +6,8 @@ daemon (fake_watch_daemon.py: a platform on a circle with a known error).
 Asserts that #mode, #mission and #cross-track show what the fake sent, that the map draws the
 reference where the page's own mapping (window.skidView.worldToPixel) puts the circle (pixels
 of the path colour in a screenshot), that the page loads nothing from elsewhere, that a killed
-daemon shows "daemon unreachable since ..." and that a restarted one is shown again.
+daemon shows "daemon unreachable since ..." and that a restarted one is shown again, and that
+the page reconnects to a restarted skid-view.
 
     view_browser_test.py SKID_VIEW SOURCE_DIR      (exit 77: chromium, its driver or selenium missing)"""
 import math
@@ -181,6 +182,15 @@ def main():
         c.check(wait_for(lambda: text("progress") != before, 5), "the status flows again")
         logs = [e for e in driver.get_log("browser") if e.get("level") == "SEVERE"]
         c.check(not logs, f"no errors in the browser's console ({logs[:3]})")
+
+        # skid-view itself goes away: the page says so, and reconnects to a new one on its port.
+        listen = page_url.split("://", 1)[1].rstrip("/")
+        c.check(procs.stop_view() == 0, "skid-view exits 0 on SIGTERM")
+        c.check(wait_for(lambda: "skid-view unreachable since" in text("link"), 10),
+                f"the page says skid-view is unreachable ({text('link')!r})")
+        procs.start_view(listen=listen)
+        c.check(wait_for(lambda: text("link") == "" and text("mode") == "RUN", 20),
+                f"the page reconnects to a restarted skid-view ({text('link')!r})")
     finally:
         if driver is not None:
             driver.quit()

@@ -54,10 +54,10 @@ class Processes:
             self.fake.wait(timeout=10)
         self.fake = None
 
-    def start_view(self, *extra):
-        self.view_log = open(os.path.join(self.tmp, "view.err"), "w")
+    def start_view(self, *extra, listen="127.0.0.1:0"):
+        self.view_log = open(os.path.join(self.tmp, "view.err"), "a")
         self.view = subprocess.Popen(
-            [self.view_exe, "--daemon", f"127.0.0.1:{self.daemon_port}", "--listen", "127.0.0.1:0",
+            [self.view_exe, "--daemon", f"127.0.0.1:{self.daemon_port}", "--listen", listen,
              "--foxglove", "127.0.0.1:0", *extra], stdout=subprocess.PIPE, stderr=self.view_log, text=True)
         line = self.view.stdout.readline()
         m = re.match(r"skid-view page (http://\S+) foxglove (ws://\S+) daemon", line)
@@ -82,6 +82,17 @@ class Processes:
                 pass
             time.sleep(0.1)
         return False
+
+    def stop_view(self):
+        """SIGTERM to skid-view; its exit code."""
+        if self.view and self.view.poll() is None:
+            self.view.send_signal(signal.SIGTERM)
+            try:
+                self.view.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.view.kill()
+                self.view.wait()
+        return self.view.returncode if self.view else None
 
     def stop(self):
         self.stop_fake()
