@@ -95,15 +95,9 @@ class Processes:
         return self.view.returncode if self.view else None
 
     def stop(self):
+        """Every process started: the fake, then skid-view; skid-view's exit code."""
         self.stop_fake()
-        if self.view and self.view.poll() is None:
-            self.view.send_signal(signal.SIGTERM)
-            try:
-                self.view.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.view.kill()
-                self.view.wait()
-        return self.view.returncode if self.view else None
+        return self.stop_view()
 
 
 class Checks:
