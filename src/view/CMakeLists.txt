@@ -22,7 +22,7 @@ add_custom_command(OUTPUT "${_assets}"
 
 # Everything but main(): the tests link it.
 add_library(skid_view STATIC status_json.cpp foxglove_protocol.cpp watch_client.cpp ws_session.cpp
-            view_hub.cpp http_server.cpp "${_assets}")
+            page_session.cpp foxglove_session.cpp view_hub.cpp http_server.cpp "${_assets}")
 target_include_directories(skid_view PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(skid_view PUBLIC skid_operator_proto Boost::boost nlohmann_json::nlohmann_json
                       Threads::Threads)

@@ -1,0 +1,17 @@
+#include "page_session.hpp"
+
+#include "status_json.hpp"
+#include "view_hub.hpp"
+
+namespace skid::view {
+
+void PageSession::on_open() {
+  send_text(hub_.hello_message());
+  send_text(hub_.trail_message());
+  send_text(hub_.link().connected && !hub_.latest_page_message().empty() ? hub_.latest_page_message()
+                                                                         : page_link_message(hub_.link()));
+}
+
+void PageSession::on_closed() { hub_.remove(this); }
+
+}  // namespace skid::view
