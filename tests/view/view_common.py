@@ -2,6 +2,7 @@
 processes, stopped whatever happens; skips (exit 77) with a message when a tool is missing."""
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -95,9 +96,15 @@ class Processes:
         return self.view.returncode if self.view else None
 
     def stop(self):
-        """Every process started: the fake, then skid-view; skid-view's exit code."""
+        """Every process started: the fake, then skid-view; skid-view's exit code. The scratch
+        folder goes too (SKID_VIEW_KEEP_TMP=1 keeps it: skid-view's log, the map's screenshot)."""
         self.stop_fake()
-        return self.stop_view()
+        rc = self.stop_view()
+        if os.environ.get("SKID_VIEW_KEEP_TMP") == "1":
+            print(f"scratch folder kept: {self.tmp}", flush=True)
+        else:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+        return rc
 
 
 class Checks:
