@@ -19,7 +19,19 @@
       identify_residuals.png  skid-identify's residuals over time (kinematic windows: x, y,
       heading; drive: speed error per side), from its --residuals-csv (`time_s,fit,r0,r1,r2`)
 
-All kinds can be given in one call. Exit codes: 0 ok, 64 bad usage, 65 bad data, 66 missing file.
+  tools/plot_results.py --cdf daemon.json --out plots/
+      a summary JSON (skid-nmpcd --summary-json, skid-eval's, run-e2e --json) as a --cdf input:
+      its cdf_us.cycle_time, or only its percentiles (median, p99, p99.9, max) drawn as points;
+      every --cdf call also writes
+      cycle_time_tail.png  share of cycles slower than t (log-log), the 1 ms deadline marked,
+      the overruns in the title.
+  tools/plot_results.py --report RUN_DIR [--out RUN_DIR/report] [--config FILE]...
+      a run directory (tools/run-e2e --out-dir, tools/soak: daemon.json, sim.csv, result.json,
+      cycle_time_cdf.csv) as index.html with a summary table and cycle_time_tail.png,
+      cycle_time_cdf.png, track_path.png, track_errors.png, wheels.png (docs/plots.md); a
+      missing input skips its figures with a note on the page.
+
+All kinds but --report can be given in one call. Exit codes: 0 ok, 64 bad usage, 65 bad data, 66 missing file.
 """
 import argparse
 import csv
@@ -417,8 +429,10 @@ def plot_tail(series, out_dir, file_name="cycle_time_tail.png"):
     over = [s for s in series if s["overruns"] is not None]
     title = "Cycle-time tail"
     if over:
-        title += ": deadline misses " + ", ".join(
-            (f"{s['label']} {s['overruns']}" if len(over) > 1 else str(s["overruns"])) for s in over)
+        def misses(s):
+            of = f" of {int(s['cycles'])} cycles" if s["cycles"] else ""
+            return f"{s['label']} {s['overruns']}{of}" if len(over) > 1 else f"{s['overruns']}{of}"
+        title += ": deadline misses (overruns) " + ", ".join(misses(s) for s in over)
     if notes:
         title += f"\n({notes[0]}: the survival curve's only known points)"
     ax.axvline(CONTROL_CYCLE_US, color="r", ls="--", lw=1.2, label="1 ms deadline")
@@ -694,7 +708,7 @@ def plot_wheels(d, bands, band_src, u_min, u_max, meta, out_dir):
             ax.axhline(u_max[i], color="r", ls="--", lw=1.0, label=f"u_max {u_max[i]:g}")
         ax.set_ylabel(f"{side} wheel [rad/s]")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=7, ncol=3)
+        ax.legend(loc="best", fontsize=7, ncol=3)
     axes[-1].set_xlabel("simulator time [s]")
     axes[-1].set_xlim(t[0], t[-1])
     axes[0].set_title(f"Wheel commands and measured speeds against ocp.u_min/u_max (bands from "

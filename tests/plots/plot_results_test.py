@@ -167,6 +167,43 @@ def main():
         check("rti sync" in page and "trajectory circle" in page, "title block names trajectory and backend")
         check(re.search(r"git [0-9a-f]{7,}|git unknown", page) is not None, "title block has a git revision")
 
+        # The mode bands: the daemon's DECEL from 20 s to 21 s after its start, its first RUN at
+        # 1 s, which is the log's first row (0 s): the band is at 19..20 s of the log.
+        sys.path.insert(0, os.path.join(args.source_dir, "tools"))
+        import plot_results
+        sim = plot_results.read_sim_csv(os.path.join(run_dir, "sim.csv"))
+        bands, src = plot_results.mode_bands(sim, daemon_summary())
+        check(src == "daemon summary" and len(bands) == 1 and bands[0][2] == "DECEL"
+              and abs(bands[0][0] - 19.0) < 1e-6 and abs(bands[0][1] - 20.0) < 1e-6,
+              f"mode bands from the daemon summary, aligned at the first RUN ({bands})")
+        bands, src = plot_results.mode_bands(sim, None)
+        check(src == "sim.csv mode column" and [b[2] for b in bands] == ["STOP"]
+              and abs(bands[0][0] - (DURATION_S - 2.0 + DT_S)) < 1e-6,
+              f"without a daemon summary the CSV's mode column gives the bands ({bands})")
+
+        # The tail figure itself: kept open (plt.close patched) and read back.
+        kept = []
+        real_close = plot_results.plt.close
+        plot_results.plt.close = lambda f=None: kept.append(f) if hasattr(f, "axes") else real_close(f)
+        try:
+            series = plot_results.cycle_series_from_json("daemon.json", daemon_summary(), "d")
+            plot_results.plot_tail(series, tmp)
+            plot_results.plot_track(sim, {}, tmp)
+        finally:
+            plot_results.plt.close = real_close
+        ax = kept[0].axes[0]
+        deadline = [ln for ln in ax.get_lines() if list(ln.get_xdata()) == [1000.0, 1000.0]]
+        check(ax.get_xscale() == "log" and ax.get_yscale() == "log",
+              "tail: both axes logarithmic")
+        check(len(deadline) == 1, "tail: the 1 ms deadline is a vertical line at 1000 us")
+        check(f"overruns) {OVERRUNS} of {CYCLES} cycles" in ax.get_title(),
+              f"tail: the title states the overruns ({ax.get_title()!r})")
+        insets = kept[1].axes[0].child_axes
+        check(len(insets) == 1 and insets[0].get_xlim()[1] - insets[0].get_xlim()[0] < 1.0,
+              "path: one zoomed inset (under 1 m wide)")
+        for f in kept:
+            real_close(f)
+
         # --out elsewhere.
         other = os.path.join(tmp, "elsewhere")
         rc, _, err = run("--report", run_dir, "--out", other)
