@@ -584,8 +584,9 @@ def find_key(node, key):
 
 def read_config(paths):
     """(u_min, u_max, seed) from the YAML files in order (later ones override, like the tools)."""
-    import yaml
     u_min = u_max = seed = None
+    if paths:
+        import yaml  # python3-yaml, a dependency of the package (debian/control)
     for p in paths:
         with open_input(p) as f:
             try:
@@ -756,7 +757,10 @@ def report(run_dir, out_dir, configs):
         daemon, daemon_src = daemon_part(result), result_path
     if result is not None and "trajectories" in result and not isinstance(result["trajectories"], list):
         raise DataError(f"{result_path}: trajectories: expected a list")
-    series = cycle_series_from_json(daemon_src, daemon, "skid-nmpcd") if daemon else None
+    # A daemon stopped before its first cycle has a valid summary with nothing to draw.
+    no_cycles = daemon is not None and daemon.get("cycles") == 0
+    series = cycle_series_from_json(daemon_src, daemon, "skid-nmpcd") \
+        if daemon and not no_cycles else None
     cdf_csv = read_cdf(cdf_csv_path) if cdf_csv_path and not series else None
     sim = read_sim_csv(sim_path) if sim_path else None
     u_min, u_max, seed = read_config(configs)
@@ -795,6 +799,8 @@ def report(run_dir, out_dir, configs):
         add(plot_tail(tail, out_dir), "cycle-time tail, from cycle_time_cdf.csv")
         add(plot_cdf([(c["label"], (c["t_us"], c["share_faster"])) for c in tail], out_dir, True),
             "share of cycles faster than t")
+    elif no_cycles:
+        notes.append(f"cycle-time figures skipped: {os.path.basename(daemon_src)} records no cycles")
     else:
         notes.append("cycle-time figures skipped: no daemon.json, result.json with a daemon "
                      "summary, or cycle_time_cdf.csv in the run directory")
