@@ -834,16 +834,17 @@ def report(run_dir, out_dir, configs):
                   f"{fmt(pe.get('rms'), 3, 100.0)} / {fmt(pe.get('max'), 3, 100.0)}")]
     if daemon:
         ct = daemon.get("cycle_time_us") if isinstance(daemon.get("cycle_time_us"), dict) else {}
-        rows += [("cycles", "cycles", str(daemon.get("cycles", "n/a"))),
+        rows += [("cycles", "cycles", html.escape(str(daemon.get("cycles", "n/a")))),
                  ("cycle time median / p99 / p99.9 / max [us]", "cycle_us",
                   " / ".join(fmt(ct.get(k), 0) for k in ("median", "p99", "p999", "max"))),
                  ("cycle time p99 [us]", "cycle_p99_us", fmt(ct.get("p99"), 0)),
                  ("cycle time max [us]", "cycle_max_us", fmt(ct.get("max"), 0)),
-                 ("overruns (deadline misses)", "overruns", str(daemon.get("overruns", "n/a"))),
-                 ("skipped deadlines", "skipped_deadlines", str(daemon.get("skipped_deadlines", "n/a")))]
+                 ("overruns (deadline misses)", "overruns", html.escape(str(daemon.get("overruns", "n/a")))),
+                 ("skipped deadlines", "skipped_deadlines", html.escape(str(daemon.get("skipped_deadlines", "n/a"))))]
         changes = daemon.get("mode_changes") or []
         rows.append(("mode changes", "mode_changes", f"{len(changes)}: " + "; ".join(
-            f"{html.escape(str(m.get('from')))}&rarr;{html.escape(str(m.get('to')))} at {fmt(m.get('time_s'))} s "
+            f"{html.escape(str(m.get('from')))}&rarr;{html.escape(str(m.get('to')))} "
+            f"at {fmt(m.get('time_s'))} s "
             f"({html.escape(str(m.get('reason')))})" for m in changes) if changes else "0"))
         missions = daemon.get("missions") or []
         rows.append(("mission results", "missions", "; ".join(

@@ -158,8 +158,10 @@ def main():
               and float(along) < 0.01 * want_cm,
               f"along-track RMS {cell(page, 'along_rms_cm')} cm is about 0 (the offset is sideways)")
         check(cell(page, "overruns") == str(OVERRUNS), f"overruns {cell(page, 'overruns')} == {OVERRUNS}")
-        check(cell(page, "cycle_p99_us") == str(P99_US), f"cycle p99 {cell(page, 'cycle_p99_us')} == {P99_US}")
-        check(cell(page, "cycle_max_us") == str(MAX_US), f"cycle max {cell(page, 'cycle_max_us')} == {MAX_US}")
+        check(cell(page, "cycle_p99_us") == str(P99_US),
+              f"cycle p99 {cell(page, 'cycle_p99_us')} == {P99_US}")
+        check(cell(page, "cycle_max_us") == str(MAX_US),
+              f"cycle max {cell(page, 'cycle_max_us')} == {MAX_US}")
         mc = cell(page, "mode_changes") or ""
         check(mc.startswith("3:") and "wheel_speeds_late" in mc, f"mode changes: 3, named ({mc[:80]})")
         ms = cell(page, "missions") or ""
