@@ -262,7 +262,7 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
         if (state_ == State::kRun) set_state(now_s, State::kDecel, kPreempted, r);
         a.accepted = true;
         a.detail = "preempting: the running mission stops first, then the new one starts";
-      } else if (latched_stop_ == kPaused && !q.mission) {
+      } else if (latched(kPaused) && !q.mission) {
         refuse("the mission is paused: Resume it or Abort it");
       } else {
         if (q.mission && mission_ && ever_ran_ && state_ != State::kFinished)
@@ -275,7 +275,7 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
       break;
     case OperatorCommand::kPause:
       if (!mission_ || state_ == State::kFinished || (!moving() && !armed_)) refuse("nothing to pause");
-      else if (latched_stop_ == kPaused) refuse("already paused");
+      else if (latched(kPaused)) refuse("already paused");
       else if (latched_stop_ || stop_requested_) refuse("the mission is already stopping");
       else {
         latched_stop_ = kPaused;
@@ -286,7 +286,7 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
       }
       break;
     case OperatorCommand::kResume:
-      if (latched_stop_ != kPaused) refuse("not paused");
+      if (!latched(kPaused)) refuse("not paused");
       else {
         latched_stop_ = nullptr;
         resuming_ = ever_ran_;
@@ -412,7 +412,7 @@ void DaemonCore::finish_stop(double now_s, CycleResult* r) {
   if (abort_at_stop_) {
     end_mission(now_s, kAborted, stop_by_, "", r);
     retire_mission(r);
-  } else if (pending_mission_ && latched_stop_ == kPreempted) {
+  } else if (pending_mission_ && latched(kPreempted)) {
     Mission* next = pending_mission_;
     pending_mission_ = nullptr;
     end_mission(now_s, kPreempted, stop_by_, "", r);
@@ -754,7 +754,7 @@ CycleResult DaemonCore::cycle(double now_s) {
           latched_stop_ = nullptr;
         } else {
           set_state(now_s, State::kStop, latched_stop_ ? latched_stop_ : "decelerated", &r);
-          if (latched_stop_ == kOffPath) end_mission(now_s, "failed", daemon, kOffPath, &r);
+          if (latched(kOffPath)) end_mission(now_s, "failed", daemon, kOffPath, &r);
         }
       }
       break;

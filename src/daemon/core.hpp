@@ -4,6 +4,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <string>
@@ -243,7 +244,7 @@ class DaemonCore {
   // Why WAIT_DATA or STOP holds the platform: "no mission", "waiting for start", "paused",
   // "aborted", "off_path", "waiting for data", "start gate", "stop requested"; "" when moving.
   const char* hold_reason() const;
-  bool paused() const { return latched_stop_ == kPaused; }
+  bool paused() const { return latched(kPaused); }
   // The core's part of the operator interface's snapshot (operator_link.hpp): mode, mission,
   // progress, estimate, reference, plan. No allocation.
   void fill_snapshot(double now_s, LoopSnapshot* s) const;
@@ -295,6 +296,11 @@ class DaemonCore {
   static constexpr const char* kAborted = "aborted";
   static constexpr const char* kPreempted = "preempted";
   static constexpr const char* kOffPath = "off_path";
+  // By text: the same literal need not have one address across translation units (a sanitizer
+  // build keeps them apart).
+  bool latched(const char* reason) const {
+    return latched_stop_ != nullptr && std::strcmp(latched_stop_, reason) == 0;
+  }
 
   SafetyParams p_;
   OcpParams ocp_;
