@@ -302,7 +302,10 @@ def scenario_tracking(args, threading="sync"):
     with open(cfg, "w") as f:
         # Timeouts relaxed further than elsewhere: this scenario measures tracking, and a stall of
         # the shared CI machine must not turn into a STOP (the restart scenario tests timeouts).
-        f.write("daemon: {wheel_timeout_s: 0.3, pose_timeout_s: 0.5}\nsimulator: {command_timeout_s: 0.35}\n")
+        # wheel_predict_s too: a 100 ms stall of the simulator on this VM otherwise gives the
+        # graded DECEL for late wheel speeds (tested by sim_freeze), not tracking.
+        f.write("daemon: {wheel_timeout_s: 0.3, wheel_predict_s: 0.25, pose_timeout_s: 0.5}\n"
+                "simulator: {command_timeout_s: 0.35}\n")
         f.write(f"solver: {{threading: {threading}}}\n")
     js = os.path.join(out, "result.json")
     r = subprocess.run([os.path.join(args.source_dir, "tools/run-e2e"), "--build-dir", args.build_dir,
