@@ -217,6 +217,11 @@ int main(int argc, char** argv) {
   const auto link = std::make_unique<OperatorLink>();
   const auto loop = std::make_unique<ControlLoop>(d, &core, &intake, sockets, link.get(),
                                                   async.get());
+  // The status side and the operator interface's threads (started from here) off the loop's
+  // CPU when it is pinned (docs/deployment.md, "Real time"); the loop and the solver thread pin
+  // themselves.
+  if (!rt::avoid_cpu(d.realtime.cpu_affinity))
+    log(LogLevel::kWarn, "could not keep the interface threads off cpu %d", d.realtime.cpu_affinity);
   // The operator interface (docs/operator.md) on its own threads; under solver.threading: async
   // the solver thread tracks the start-up trajectory, so new missions are refused there.
   OperatorServer server(

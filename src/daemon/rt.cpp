@@ -49,6 +49,15 @@ int64_t PeriodicTimer::wait() {
   return deadline;
 }
 
+bool avoid_cpu(int cpu) {
+  if (cpu < 0) return true;
+  cpu_set_t set;
+  if (pthread_getaffinity_np(pthread_self(), sizeof(set), &set) != 0) return false;
+  if (!CPU_ISSET(cpu, &set) || CPU_COUNT(&set) < 2) return true;
+  CPU_CLR(cpu, &set);
+  return pthread_setaffinity_np(pthread_self(), sizeof(set), &set) == 0;
+}
+
 RtResult apply_rt_settings(const RtSettings& s) {
   RtResult r;
   // The CPU first, then the priority: a thread made SCHED_FIFO on its creator's CPU can be

@@ -48,6 +48,11 @@ struct RtResult {
 // Applies the settings to the calling thread (priority, affinity) and the process (mlockall).
 RtResult apply_rt_settings(const RtSettings& s);
 
+// Keeps the calling thread, and the threads it starts from now on, off `cpu` (when the machine
+// has another CPU): the interfaces' threads then never share the real-time loop's CPU. -1 or a
+// single CPU: nothing. Best effort; false when the affinity could not be set.
+bool avoid_cpu(int cpu);
+
 // Touch `bytes` of stack so page faults happen now, not in the loop.
 void prefault_stack(std::size_t bytes = 256 * 1024);
 
