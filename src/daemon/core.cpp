@@ -267,7 +267,7 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
       } else {
         if (q.mission && mission_ && ever_ran_ && state_ != State::kFinished)
           end_mission(now_s, kPreempted, q.by, "", r);
-        install_mission(now_s, q.mission, r);
+        install_mission(q.mission, r);
         if (state_ != State::kWaitData) set_state(now_s, State::kWaitData, "start", r);
         a.accepted = true;
         a.detail = "started: RUN once the data are fresh and the start gate passes";
@@ -349,7 +349,7 @@ bool DaemonCore::splice(double now_s, const OperatorRequest& q, CycleResult* r) 
   const double v_mps = wheels_.allFinite() ? std::abs(model_.twist(wheels_)(0)) : 1e300;
   if (!(v_mps <= std::abs(ref_at.speed_mps) + kSpliceSpeedMargin_mps)) return false;
   end_mission(now_s, kPreempted, q.by, "spliced", r);
-  install_mission(now_s, next, r);
+  install_mission(next, r);
   traj_t_ = t_join;
   spliced_ = true;  // the cycle's command is rate-limited from the last one sent (moving)
   WheelSpeeds first = last_cmd_;
@@ -360,13 +360,21 @@ bool DaemonCore::splice(double now_s, const OperatorRequest& q, CycleResult* r) 
   return true;
 }
 
-void DaemonCore::install_mission(double now_s, Mission* m, CycleResult* r) {
-  (void)now_s;
+void DaemonCore::install_mission(Mission* m, CycleResult* r) {
   if (m) {
     if (mission_) r->retired[0] = mission_.release();
     mission_.reset(m);
   }
-  // The trajectory clock and everything tied to one run of a mission start again.
+  reset_run(/*armed=*/true);
+}
+
+void DaemonCore::retire_mission(CycleResult* r) {
+  r->retired[0] = mission_.release();
+  reset_run(/*armed=*/false);
+}
+
+// The trajectory clock and everything tied to one run of a mission start again.
+void DaemonCore::reset_run(bool armed) {
   traj_t_ = 0.0;
   ever_ran_ = false;
   finish_after_decel_ = false;
@@ -378,17 +386,9 @@ void DaemonCore::install_mission(double now_s, Mission* m, CycleResult* r) {
   consecutive_failures_ = 0;
   resuming_ = false;
   latched_stop_ = nullptr;
-  c_.schedule_lag_s = 0.0;
-  armed_ = true;
-}
-
-void DaemonCore::retire_mission(CycleResult* r) {
-  r->retired[0] = mission_.release();
-  traj_t_ = 0.0;
-  ever_ran_ = false;
-  armed_ = false;
-  latched_stop_ = nullptr;
   abort_at_stop_ = false;
+  c_.schedule_lag_s = 0.0;
+  armed_ = armed;
 }
 
 void DaemonCore::end_mission(double now_s, const char* outcome, const ShortText& by,
@@ -416,7 +416,7 @@ void DaemonCore::finish_stop(double now_s, CycleResult* r) {
     Mission* next = pending_mission_;
     pending_mission_ = nullptr;
     end_mission(now_s, kPreempted, stop_by_, "", r);
-    install_mission(now_s, next, r);
+    install_mission(next, r);
     set_state(now_s, State::kWaitData, "start", r);
   }
 }

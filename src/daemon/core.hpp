@@ -281,8 +281,10 @@ class DaemonCore {
   // Operator requests (docs/operator.md, "Lifecycle"), taken at the start of a cycle.
   void handle_request(double now_s, CycleResult* r);
   bool moving() const { return state_ == State::kRun || state_ == State::kDecel; }
-  // Swaps `m` in (the old one to r->retired) with the trajectory clock at its start, armed.
-  void install_mission(double now_s, Mission* m, CycleResult* r);
+  // Swaps `m` in (the old one to r->retired; null: keeps the mission) with the trajectory clock
+  // at its start, armed.
+  void install_mission(Mission* m, CycleResult* r);
+  void reset_run(bool armed);
   // A preemption in RUN without a stop, when the new reference fits (docs/operator.md).
   bool splice(double now_s, const OperatorRequest& q, CycleResult* r);
   void retire_mission(CycleResult* r);
