@@ -16,4 +16,7 @@ else()
                      --work ${CMAKE_CURRENT_BINARY_DIR}/record_${_case})
     set_tests_properties(record_${_case} PROPERTIES LABELS record TIMEOUT 120)
   endforeach()
+  # The capture case repeats the recorded path in closed loop (skid-eval, a 110 s lap): the
+  # sanitizer run leaves it out with the other closed-loop laps (tools/run-tests).
+  set_tests_properties(record_capture PROPERTIES LABELS "record;closedloop")
 endif()
