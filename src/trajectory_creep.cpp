@@ -17,6 +17,7 @@ namespace skid {
 namespace {
 
 constexpr double kGridS = 0.001;     // sampling step of the original in the end stretches [s]
+constexpr double kInsideS = 1e-6;    // "just inside an end" [s]
 constexpr double kAccelMargin = 0.9;  // share of the acceleration bound the retimed ends use
 constexpr double kSpeedMargin = 1.05; // the creep speed's slower wheel at 105 % of u_min
 // Curvature counts only once the original moves at this share of the straight creep speed
@@ -69,7 +70,10 @@ bool build_end(const Trajectory& original, const Model& model, const OcpParams& 
     const ReferenceSample r = original.sample(s);
     const double v = r.speed_mps;
     if (v < -kRestMps) return false;  // a reverse leg: not a forward-only end
-    if (k == 0 && v >= vc) return false;  // not at rest: nothing to retime
+    // Not at rest: nothing to retime. Tested just inside the end: the sample at the end itself
+    // holds it at rest, also where the reference moves (prepared for a moving platform).
+    if (k == 0 && original.sample(std::clamp(s0 + dir * kInsideS, 0.0, T)).speed_mps >= vc)
+      return false;
     if (k > 0) sigma += 0.5 * (v + last_v) * kGridS;
     last_v = v;
     if (v >= kCurvatureFromShare * v_straight) {

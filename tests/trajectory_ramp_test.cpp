@@ -183,6 +183,26 @@ TEST(RampMovingEnds, PrepareReferenceRampsAndReports) {
   EXPECT_LT(std::abs(r->sample(1e-4).speed_mps), 1e-3);
 }
 
+// Prepared for a platform already at the reference's speed (a Start while it moves: the splice's
+// candidate): the reference keeps moving from its first instant; the forward-only creep, which
+// retimes a start from rest, leaves that start alone (its sample at exactly 0 holds at rest).
+TEST(RampMovingEnds, PreparedForAMovingPlatformTheStartStaysAtSpeed) {
+  const std::string path = write_file("moving_prep.csv", at_speed_csv(0.25, 80.0, 0.0));
+  std::string err;
+  std::unique_ptr<Trajectory> t = load_trajectory_file(path, &err);
+  std::remove(path.c_str());
+  ASSERT_TRUE(t) << err;
+  TrajectoryConfig tc;  // forward only, rest_ends: creep (the shipped defaults)
+  ReferencePrep prep;
+  PlatformStart moving;
+  moving.speed_mps = 0.25;
+  ASSERT_TRUE(prepare_reference(&t, PlatformParams{}, OcpParams{}, tc, &prep, &err, moving)) << err;
+  EXPECT_FALSE(prep.ramp.start);
+  EXPECT_FALSE(prep.creep.start) << creep_text(prep.creep);
+  EXPECT_TRUE(prep.creep.end);
+  EXPECT_NEAR(t->sample(1e-3).speed_mps, 0.25, 2e-3);
+}
+
 // ---- geometric paths ---------------------------------------------------------------------
 
 std::string path_csv(const std::vector<Vec2>& pts, bool alpha = false) {

@@ -243,13 +243,16 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
     a.detail = why;
     if (q.mission) r->retired[1] = q.mission;
   };
+  bool spliced = false;
+  const char* not_spliced = "preempting: the running mission stops first, then the new one starts";
   switch (q.command) {
     case OperatorCommand::kStart:
       if (stop_requested_) refuse("the daemon is stopping");
       else if (!q.mission && !mission_) refuse("no mission loaded");
       else if (pending_mission_) refuse("a preemption is already waiting for its stop");
       else if (moving() && !q.mission) refuse("the mission is already running");
-      else if (state_ == State::kRun && !latched_stop_ && splice(now_s, q, r)) {
+      else if (state_ == State::kRun && !latched_stop_ &&
+               (spliced = splice(now_s, q, r, &not_spliced))) {
         a.accepted = true;
         a.detail = "preempted: the new mission spliced in where the platform is (within the start gate)";
       } else if (moving()) {
@@ -261,7 +264,7 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
         abort_at_stop_ = false;
         if (state_ == State::kRun) set_state(now_s, State::kDecel, kPreempted, r);
         a.accepted = true;
-        a.detail = "preempting: the running mission stops first, then the new one starts";
+        a.detail = not_spliced;
       } else if (latched(kPaused) && !q.mission) {
         refuse("the mission is paused: Resume it or Abort it");
       } else {
@@ -272,6 +275,9 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
         a.accepted = true;
         a.detail = "started: RUN once the data are fresh and the start gate passes";
       }
+      // Every way but the splice starts from rest: the mission prepared for the moving platform
+      // goes back.
+      if (!spliced) r->retired[2] = q.moving;
       break;
     case OperatorCommand::kPause:
       if (!mission_ || state_ == State::kFinished || (!moving() && !armed_)) refuse("nothing to pause");
@@ -325,10 +331,16 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
 // this cycle without stopping, from a converged start-up solve at the platform's state; the
 // clock ramps from the platform's speed (begin_clock_ramp). Otherwise (false) nothing changed
 // and the preemption stops first.
-bool DaemonCore::splice(double now_s, const OperatorRequest& q, CycleResult* r) {
+bool DaemonCore::splice(double now_s, const OperatorRequest& q, CycleResult* r,
+                        const char** why) {
   const Pose pose = estimator_.estimate(now_s);
-  if (!finite3(pose)) return false;
-  Mission* next = q.mission;
+  if (!finite3(pose)) {
+    *why = "preempting (not spliced: no estimate): the running mission stops first, then the new one starts";
+    return false;
+  }
+  // The mission prepared from the platform's speed when there is one (a reference that starts
+  // at speed then starts at this speed, not from rest).
+  Mission* next = q.moving ? q.moving : q.mission;
   double t_join = 0.0;
   if (p_.start.join == StartJoin::kNearest && !next->join.points.empty()) {
     const Eigen::Vector2d p(pose(0), pose(1));
@@ -341,14 +353,25 @@ bool DaemonCore::splice(double now_s, const OperatorRequest& q, CycleResult* r) 
   const ReferenceSample ref_at = next->trajectory->sample(t_join);
   const Pose& ref = ref_at.pose;
   if (!(std::hypot(pose(0) - ref(0), pose(1) - ref(1)) <= p_.start.max_position_error_m) ||
-      !(std::abs(wrapped(pose(2) - ref(2))) <= max_heading_error_rad()))
+      !(std::abs(wrapped(pose(2) - ref(2))) <= max_heading_error_rad())) {
+    *why = "preempting (not spliced: the new reference is outside the start gate where it joins): "
+           "the running mission stops first, then the new one starts";
     return false;
+  }
   // Not faster than the new reference there: a slower platform catches up through the clock
   // ramp, a faster one would run past a reference that starts slower (from rest, say) and, forward
   // only, could not come back to it.
+  // The reference's speed one period after the join: a sample at a trajectory's very start holds
+  // it at rest, also for one that starts at speed.
   const double v_mps = wheels_.allFinite() ? std::abs(model_.twist(wheels_)(0)) : 1e300;
-  if (!(v_mps <= std::abs(ref_at.speed_mps) + kSpliceSpeedMargin_mps)) return false;
+  const double v_ref_mps = next->trajectory->sample(t_join + 1.0 / p_.control_rate_hz).speed_mps;
+  if (!(v_mps <= std::abs(v_ref_mps) + kSpliceSpeedMargin_mps)) {
+    *why = "preempting (not spliced: the platform is faster than the new reference where it "
+           "joins): the running mission stops first, then the new one starts";
+    return false;
+  }
   end_mission(now_s, kPreempted, q.by, "spliced", r);
+  if (q.moving) r->retired[2] = q.mission;
   install_mission(next, r);
   traj_t_ = t_join;
   spliced_ = true;  // the cycle's command is rate-limited from the last one sent (moving)

@@ -105,8 +105,9 @@ struct CycleResult {
   bool acked = false;
   OperatorAck ack;
   // Missions the core let go this cycle (replaced, aborted, a refused start's): the loop hands
-  // them back to be freed off the loop. At most two (a refused one and the current one).
-  std::array<Mission*, 2> retired{};
+  // them back to be freed off the loop: the one replaced or cleared, a refused or withdrawn
+  // preemption's, the spare of a Start's two preparations (from rest, for the moving platform).
+  std::array<Mission*, 3> retired{};
   // A mission ended this cycle (completed, aborted, preempted, failed).
   bool result_ready = false;
   MissionResult result;
@@ -286,7 +287,8 @@ class DaemonCore {
   void install_mission(Mission* m, CycleResult* r);
   void reset_run(bool armed);
   // A preemption in RUN without a stop, when the new reference fits (docs/operator.md).
-  bool splice(double now_s, const OperatorRequest& q, CycleResult* r);
+  // False with *why (static: the ack's detail) when the new mission does not fit.
+  bool splice(double now_s, const OperatorRequest& q, CycleResult* r, const char** why);
   void retire_mission(CycleResult* r);
   void end_mission(double now_s, const char* outcome, const ShortText& by, const char* detail,
                    CycleResult* r);

@@ -27,6 +27,10 @@ struct OperatorRequest {
   // kStart: a new mission (the loop takes it over; a refused one comes back through retired),
   // or null: start the mission the loop already has.
   Mission* mission = nullptr;
+  // kStart of a new mission while the platform moves: the same mission prepared for the
+  // platform's speed at the request (its start ramped from that speed), the splice's candidate.
+  // The loop keeps one of the two and hands the other back through retired. Null: none.
+  Mission* moving = nullptr;
   ShortText by;  // the client, for the mission's result ("aborted by ...")
 };
 

@@ -9,11 +9,11 @@ namespace skid {
 
 MissionFactory daemon_mission_factory(const AppConfig& config) {
   return [config](const std::string& id, std::unique_ptr<Trajectory> trajectory,
-                   std::string* error, bool* refused) -> std::unique_ptr<Mission> {
+                   const PlatformStart& start, std::string* error,
+                   bool* refused) -> std::unique_ptr<Mission> {
     ReferencePrep prep;
-    // The platform at rest: a mission starts through the start gate, from a stop.
     if (!prepare_reference(&trajectory, config.platform, config.ocp, config.trajectory, &prep,
-                           error)) {
+                           error, start)) {
       *refused = true;
       // The report's first lines (docs/operator.md, "LoadMission").
       std::istringstream report(reference_prep_text(prep, "  "));

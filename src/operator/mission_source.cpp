@@ -185,6 +185,26 @@ std::unique_ptr<Trajectory> trajectory_of_request(const operator_v1::LoadMission
   return trajectory;
 }
 
+namespace {
+
+class SharedTrajectory final : public Trajectory {
+ public:
+  explicit SharedTrajectory(std::shared_ptr<const Trajectory> source) : source_(std::move(source)) {}
+  ReferenceSample sample(double t_s) const override { return source_->sample(t_s); }
+  double duration_s() const override { return source_->duration_s(); }
+  const std::string& name() const override { return source_->name(); }
+  bool timed() const override { return source_->timed(); }
+
+ private:
+  std::shared_ptr<const Trajectory> source_;
+};
+
+}  // namespace
+
+std::unique_ptr<Trajectory> shared_view(std::shared_ptr<const Trajectory> source) {
+  return std::make_unique<SharedTrajectory>(std::move(source));
+}
+
 std::unique_ptr<Trajectory> anchor_trajectory(std::unique_ptr<Trajectory> trajectory,
                                               const Pose& anchor) {
   return std::make_unique<AnchoredTrajectory>(std::move(trajectory), anchor);

@@ -35,6 +35,10 @@ std::unique_ptr<Trajectory> trajectory_of_request(const operator_v1::LoadMission
 std::unique_ptr<Trajectory> anchor_trajectory(std::unique_ptr<Trajectory> trajectory,
                                               const Pose& anchor);
 
+// A trajectory that samples `source` (shared, read only): the missions prepared from one loaded
+// trajectory (at rest, for a moving platform, anchored) share it rather than build it again.
+std::unique_ptr<Trajectory> shared_view(std::shared_ptr<const Trajectory> source);
+
 // The largest |speed| along a trajectory, sampled every 10 ms.
 double peak_speed_mps(const Trajectory& trajectory);
 

@@ -96,11 +96,13 @@ void forward_grpc_log(gpr_log_func_args* args) {
 
 struct LoadedMission {
   std::string id;
-  // FRAME_MAP: the prepared mission Start hands over. FRAME_START_RELATIVE: the mission
-  // prepared for the reply only, and the trajectory as loaded, anchored and prepared at Start
-  // (the file is not read again).
+  // Prepared from rest at LoadMission: what Start hands over for FRAME_MAP; for
+  // FRAME_START_RELATIVE the reply's only (Start prepares it again, anchored).
   std::unique_ptr<Mission> mission;
-  std::unique_ptr<Trajectory> relative;
+  // The trajectory as loaded (the file is not read again), shared by the missions prepared
+  // from it at Start (anchored, for a moving platform).
+  std::shared_ptr<const Trajectory> source;
+  bool start_relative = false;
 };
 
 }  // namespace
@@ -201,12 +203,14 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
   // Pushes one request and waits up to kAckTimeout for its acknowledgement; acknowledgements of
   // earlier requests that timed out are dropped on the way. kQueueFull: `mission` stays the
   // caller's; otherwise it is the loop's.
-  Answer send(OperatorCommand command, Mission* mission, const std::string& by) {
+  Answer send(OperatorCommand command, Mission* mission, const std::string& by,
+              Mission* moving = nullptr) {
     std::lock_guard<std::mutex> lock(command_mutex);
     OperatorRequest request;
     request.id = ++next_request_id;
     request.command = command;
     request.mission = mission;
+    request.moving = moving;
     copy_text(by, &request.by);
     Answer answer;
     if (!link->requests.push(request)) {
@@ -326,11 +330,11 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
 
   // The prepared mission of a trajectory (the factory: prepare_reference, make_mission).
   Status prepare(const std::string& id, std::unique_ptr<Trajectory> trajectory,
-                 std::unique_ptr<Mission>* mission) {
+                 std::unique_ptr<Mission>* mission, const PlatformStart& start = PlatformStart{}) {
     std::string error;
     try {
       bool refused = false;
-      *mission = factory(id, std::move(trajectory), &error, &refused);
+      *mission = factory(id, std::move(trajectory), start, &error, &refused);
       if (!*mission)
         return Status(refused ? StatusCode::INVALID_ARGUMENT : StatusCode::INTERNAL,
                       "mission '" + id + "': " + error);
@@ -377,12 +381,11 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
     // anchored at the estimate then.
     auto next = std::make_unique<LoadedMission>();
     next->id = id;
+    next->start_relative = request->frame() == operator_v1::FRAME_START_RELATIVE;
     std::unique_ptr<Trajectory> trajectory;
     if (Status s = trajectory_of(*request, &trajectory); !s.ok()) return s;
-    if (Status s = prepare(id, std::move(trajectory), &next->mission); !s.ok()) return s;
-    if (request->frame() == operator_v1::FRAME_START_RELATIVE) {
-      if (Status s = trajectory_of(*request, &next->relative); !s.ok()) return s;
-    }
+    next->source = std::move(trajectory);
+    if (Status s = prepare(id, shared_view(next->source), &next->mission); !s.ok()) return s;
     const ReferencePrep& prep = next->mission->prep;
     reply->set_mission_id(id);
     reply->set_duration_s(next->mission->trajectory->duration_s());
@@ -412,6 +415,7 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
     std::string by;
     Pose anchor = Pose::Zero();
     bool has_estimate = false;
+    double moving_mps = 0.0;
     {
       std::lock_guard<std::mutex> lock(state_mutex);
       const auto now = Clock::now();
@@ -424,8 +428,13 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
       by = who(request->lease_id(), context, now);
       has_estimate = latest->has_estimate;
       anchor = latest->estimate;
+      if (latest->state == State::kRun) moving_mps = std::abs(Model(config.platform).twist(latest->measured)(0));
     }
-    if (mission && mission->relative) {
+    const auto source = [&]() {
+      return mission->start_relative ? anchor_trajectory(shared_view(mission->source), anchor)
+                                     : shared_view(mission->source);
+    };
+    if (mission && mission->start_relative) {
       if (!has_estimate) {
         restore(std::move(mission));
         return Status(StatusCode::FAILED_PRECONDITION,
@@ -434,16 +443,26 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
       }
       // Prepared again, anchored: the ramps and the start gate see where it really starts.
       std::unique_ptr<Mission> anchored;
-      if (Status s = prepare(mission->id, anchor_trajectory(std::move(mission->relative), anchor),
-                             &anchored);
-          !s.ok())
+      if (Status s = prepare(mission->id, source(), &anchored); !s.ok())
         return s;  // the loaded mission is used up: load it again
       mission->mission = std::move(anchored);
     }
+    // The platform moves: the same mission prepared from its speed too, so that a reference that
+    // starts at speed can be spliced in (the loop keeps one of the two; docs/operator.md,
+    // "Lifecycle").
+    std::unique_ptr<Mission> moving;
+    if (mission && moving_mps > 0.0) {
+      if (Status s = prepare(mission->id, source(), &moving, PlatformStart{moving_mps}); !s.ok())
+        moving.reset();  // the splice's candidate only: the mission from rest still starts
+    }
     const std::string id = mission ? mission->id : current_mission_id();
     Mission* handed = mission ? mission->mission.release() : nullptr;
-    const Answer a = send(OperatorCommand::kStart, handed, by);
-    if (a.outcome == Outcome::kQueueFull) delete handed;  // never reached the loop
+    Mission* handed_moving = moving.release();
+    const Answer a = send(OperatorCommand::kStart, handed, by, handed_moving);
+    if (a.outcome == Outcome::kQueueFull) {  // never reached the loop
+      delete handed;
+      delete handed_moving;
+    }
     say(LogLevel::kInfo, "operator: Start of " +
                              (mission ? "mission '" + id + "'" : std::string("the start-up mission")) +
                              " by " + by + ": " +

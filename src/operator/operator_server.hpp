@@ -12,18 +12,20 @@
 #include "log.hpp"
 #include "mission.hpp"
 #include "operator_link.hpp"
+#include "skid/feasibility.hpp"
 
 namespace skid {
 
-// A prepared mission for a trajectory (prepare_reference, then make_mission), or null with
-// *error; *refused true when the reference itself is refused (trajectory.feasibility: reject:
-// INVALID_ARGUMENT) rather than the controller failing to build (INTERNAL).
+// A prepared mission for a trajectory (prepare_reference from the platform's state `start`, then
+// make_mission), or null with *error; *refused true when the reference itself is refused
+// (trajectory.feasibility: reject: INVALID_ARGUMENT) rather than the controller failing to
+// build (INTERNAL).
 using MissionFactory = std::function<std::unique_ptr<Mission>(
-    const std::string& id, std::unique_ptr<Trajectory> trajectory, std::string* error,
-    bool* refused)>;
+    const std::string& id, std::unique_ptr<Trajectory> trajectory, const PlatformStart& start,
+    std::string* error, bool* refused)>;
 
-// The daemon's factory for a copy of `config`: prepare_reference with config.trajectory (the platform at
-// rest), then make_mission (src/daemon/mission.cpp; library skid_operator_daemon).
+// The daemon's factory for a copy of `config`: prepare_reference with config.trajectory, then
+// make_mission (src/daemon/mission.cpp; library skid_operator_daemon).
 MissionFactory daemon_mission_factory(const AppConfig& config);
 
 class OperatorServer {

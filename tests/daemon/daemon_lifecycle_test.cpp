@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "app_config.hpp"
@@ -88,6 +89,18 @@ class Lifecycle : public ::testing::Test {
     EXPECT_TRUE(r.acked);
     EXPECT_EQ(r.ack.id, q.id);
     return r.ack;
+  }
+  // Start of a circle prepared twice ("m2 from rest", "m2 moving"), as the interface sends it
+  // while the platform moves; the cycle that takes it.
+  CycleResult start_prepared_twice(double laps, double speed_mps) {
+    OperatorRequest q;
+    q.id = ++request_id_;
+    q.command = OperatorCommand::kStart;
+    q.mission = mission("m2 from rest", laps, speed_mps).release();
+    q.moving = mission("m2 moving", laps, speed_mps).release();
+    q.by.set("tester");
+    core_->take_request(q);
+    return cycle();
   }
   const ModeChange* change(State to, const char* reason) const {
     for (const ModeChange& m : core_->mode_changes())
@@ -189,7 +202,7 @@ TEST_F(Lifecycle, APreemptionOntoASlowerReferenceStopsFirst) {
   run_for(8.0);
   const OperatorAck a = request(OperatorCommand::kStart, mission("m2", 0.3, 0.1));
   EXPECT_TRUE(a.accepted) << a.detail;
-  EXPECT_EQ(std::strstr(a.detail, "spliced"), nullptr) << a.detail;
+  EXPECT_EQ(std::strstr(a.detail, "spliced in"), nullptr) << a.detail;
   EXPECT_NE(change(State::kDecel, "preempted"), nullptr);
 }
 
@@ -247,7 +260,7 @@ TEST_F(Lifecycle, APreemptionThatFitsIsSplicedWithoutAStop) {
     const CycleResult r = cycle();
     if (k == 0) {
       EXPECT_TRUE(r.acked && r.ack.accepted) << r.ack.detail;
-      EXPECT_NE(std::strstr(r.ack.detail, "spliced"), nullptr) << r.ack.detail;
+      EXPECT_NE(std::strstr(r.ack.detail, "spliced in"), nullptr) << r.ack.detail;
     }
     ASSERT_EQ(r.state, State::kRun) << "cycle " << k;
     if (have_prev) worst_step = std::max(worst_step, (r.command - prev).cwiseAbs().maxCoeff());
@@ -261,6 +274,38 @@ TEST_F(Lifecycle, APreemptionThatFitsIsSplicedWithoutAStop) {
   EXPECT_STREQ(results_[0].outcome, "preempted");
   EXPECT_STREQ(results_[0].detail, "spliced");
   EXPECT_LT(platform_error_m(), 0.05);
+}
+
+// A Start while the platform moves carries the mission twice (prepared from rest, and from the
+// platform's speed: OperatorRequest::moving). A splice runs the one for the moving platform and
+// hands back the one from rest; a stop-first preemption keeps the one from rest (it starts from
+// the stop) and hands back the other at once.
+TEST_F(Lifecycle, ASpliceRunsTheMissionPreparedForTheMovingPlatform) {
+  safety_.start.join = StartJoin::kNearest;
+  begin(mission("m1", 0.5), true);
+  ASSERT_TRUE(run_until(State::kRun, 2.0));
+  run_for(8.0);
+  const CycleResult r = start_prepared_twice(0.3, 0.22);
+  ASSERT_TRUE(r.acked && r.ack.accepted) << r.ack.detail;
+  EXPECT_NE(std::strstr(r.ack.detail, "spliced in"), nullptr) << r.ack.detail;
+  EXPECT_EQ(core_->mission()->id, "m2 moving");
+  std::vector<std::string> back;
+  for (const auto& m : retired_) back.push_back(m->id);
+  EXPECT_EQ(back, (std::vector<std::string>{"m1", "m2 from rest"}));
+}
+
+TEST_F(Lifecycle, AStopFirstPreemptionKeepsTheMissionPreparedFromRest) {
+  begin(mission("m1", 0.5), true);
+  ASSERT_TRUE(run_until(State::kRun, 2.0));
+  run_for(8.0);
+  const CycleResult r = start_prepared_twice(0.5, CircleParams{}.speed_mps);
+  ASSERT_TRUE(r.acked && r.ack.accepted) << r.ack.detail;
+  EXPECT_EQ(std::strstr(r.ack.detail, "spliced in"), nullptr) << r.ack.detail;
+  ASSERT_EQ(retired_.size(), 1u);
+  EXPECT_EQ(retired_[0]->id, "m2 moving");
+  ASSERT_TRUE(run_until(State::kStop, 6.0));
+  run_for(0.1);
+  EXPECT_EQ(core_->mission()->id, "m2 from rest");
 }
 
 // A mission that reaches its end: FINISHED, completed; Start again runs it from its beginning

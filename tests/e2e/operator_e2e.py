@@ -119,11 +119,47 @@ def check_stream(args, cmds, d):
     return states
 
 
+# A Watch stream read until the process is killed (argv: work dir, port, source dir).
+WATCH_FOREVER = """
+import sys, tempfile
+sys.path.insert(0, sys.argv[3] + "/tests/e2e")
+import grpc, operator_e2e
+pb = operator_e2e.proto_module(sys.argv[3], tempfile.mkdtemp(dir=sys.argv[1]))
+ch = grpc.insecure_channel("127.0.0.1:" + sys.argv[2])
+watch = ch.unary_stream("/skid.operator.v1.Operator/Watch", request_serializer=lambda m: m.SerializeToString(),
+                        response_deserializer=pb.Status.FromString)
+for _ in watch(pb.WatchRequest(rate_hz=50)):
+    pass
+"""
+
+
+def straight_path(pb, mission_id, length_m):
+    """A geometric path straight ahead of the platform (start_relative), cruise 0.25 m/s."""
+    return pb.LoadMissionRequest(mission_id=mission_id, frame=pb.Frame.Value("FRAME_START_RELATIVE"),
+                                 points=pb.Points(timed=False, cruise_speed_mps=0.25, point=[
+                                     pb.Point(x_m=0.5 * i, y_m=0.0) for i in range(int(length_m / 0.5) + 1)]))
+
+
+def poll_modes(client, seconds):
+    """(mode, mission id) every 50 ms for `seconds`, the lease kept alive."""
+    out = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        client.keep_alive()
+        st = client.status()
+        out.append((st.mode, st.mission_id))
+        time.sleep(0.05)
+    return out
+
+
 def scenario_operator(args):
     run = Run(args, "operator")
     port = e2e.free_ports(1)[0]
+    # Timeouts relaxed as in the tracking scenarios: this one tests the lifecycle, and a stall of
+    # the shared machine must not add a STOP of its own (sim_freeze tests that reaction).
     run.add_daemon_config("operator.yaml", f"mission: {{autostart: false}}\n"
-                          f"operator: {{listen: 127.0.0.1:{port}, lease_timeout_s: 2.0}}\n")
+                          f"operator: {{listen: 127.0.0.1:{port}, lease_timeout_s: 2.0}}\n"
+                          "daemon: {wheel_timeout_s: 0.3, wheel_predict_s: 0.25, pose_timeout_s: 0.5}\n")
     pb = proto_module(args.source_dir, tempfile.mkdtemp(prefix="skid-operator-pb-", dir=run.dir))
     try:
         sim = run.start_sim(["--log-csv", os.path.join(run.dir, "sim.csv"), "--log-rate-hz", "100"])
@@ -192,33 +228,112 @@ def scenario_operator(args):
         check(code == "FAILED_PRECONDITION", f"Start with no mission refused: {code} {msg!r}")
         t_abort_s = client.status().daemon_time_s
 
-        # A second mission at run time: a geometric path of 3 m straight ahead, anchored where
-        # the platform stands (start_relative), driven to its end.
-        path = pb.LoadMissionRequest(mission_id="ahead", frame=pb.Frame.Value("FRAME_START_RELATIVE"),
-                                     points=pb.Points(timed=False, cruise_speed_mps=0.25, point=[
-                                         pb.Point(x_m=0.5 * i, y_m=0.0) for i in range(7)]))
-        loaded = client.call("LoadMission", path, pb.LoadMissionReply)
-        check(loaded.mission_id == "ahead" and abs(loaded.length_m - 3.0) < 0.05 and loaded.duration_s > 10,
-              f"LoadMission: '{loaded.mission_id}', {loaded.length_m:.2f} m, {loaded.duration_s:.1f} s, "
-              f"feasible {loaded.feasibility.feasible}")
-        at = client.status().estimate
+        # Missions at run time, all anchored where the platform stands (start_relative), each
+        # preempting the one before: a geometric path straight ahead; a timed trajectory at the
+        # platform's speed from its first point (spliced in: no stop); the lease lapsing under it
+        # (paused, then resumed); a path from rest (stop first, then started through the gate),
+        # driven to its end. A Watch client killed mid-run changes nothing.
+        ahead = client.call("LoadMission", straight_path(pb, "ahead", 8.0), pb.LoadMissionReply)
+        check(ahead.mission_id == "ahead" and abs(ahead.length_m - 8.0) < 0.05 and ahead.duration_s > 30,
+              f"LoadMission: '{ahead.mission_id}', {ahead.length_m:.2f} m, {ahead.duration_s:.1f} s, "
+              f"feasible {ahead.feasibility.feasible}")
         client.command("Start")
         st = client.wait_mode(M.Value("MODE_RUN"), 5.0)
         check(st is not None and st.mission_id == "ahead", "Start: RUN on the loaded mission")
-        st = client.wait_mode(M.Value("MODE_FINISHED"), loaded.duration_s + 15.0)
-        check(st is not None, f"the mission runs to its end: FINISHED ({st.hold_reason if st else 'timeout'})")
-        end_x, end_y = at.x_m + 3.0 * math.cos(at.alpha_rad), at.y_m + 3.0 * math.sin(at.alpha_rad)
+        watcher = subprocess.Popen([sys.executable, "-c", WATCH_FOREVER, run.dir, str(port),
+                                    args.source_dir], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        time.sleep(6.0)  # at cruise speed
+        watcher.kill()   # a client that disconnects without a word (SIGKILL mid-stream)
+        watcher.wait()
+        # A station takes the lease and starts a timed trajectory at the platform's speed from its
+        # first point: it fits, so it is spliced in (no stop).
+        other = Client(pb, f"127.0.0.1:{port}")
+        lease = other.call("AcquireLease", pb.AcquireLeaseRequest(client="lapsing station"), pb.LeaseReply)
+        other.lease = lease.lease_id
+        at_speed = pb.LoadMissionRequest(mission_id="splice", frame=pb.Frame.Value("FRAME_START_RELATIVE"),
+                                         lease_id=lease.lease_id, points=pb.Points(timed=True, point=[
+                                             pb.Point(t_s=0.5 * i, x_m=0.125 * i, y_m=0.0) for i in range(41)]))
+        other.call("LoadMission", at_speed, pb.LoadMissionReply)
+        reply = other.command("Start", lease.lease_id)
+        modes = poll_modes(other, 2.0)
+        check(modes and all(m == (M.Value("MODE_RUN"), "splice") for m in modes[3:]) and
+              all(m[0] == M.Value("MODE_RUN") for m in modes),
+              f"Start of a mission that fits: spliced in, RUN throughout ({sorted(set(modes))}; {reply.detail})")
+        # Then the station falls silent: its lease lapses (no KeepAlive for lease_timeout_s) and
+        # the mission it started pauses (on_lease_lost: pause).
+        other.lease = ""
+        t_lapse = time.monotonic()
+        st = client.wait_mode(M.Value("MODE_STOP"), 2.0 + 6.0)
+        lapse_s = time.monotonic() - t_lapse
+        check(st is not None and st.paused and lapse_s >= 1.5,
+              f"the station's lease lapses: the mission paused, STOP {lapse_s:.1f} s after its last KeepAlive")
+        code, _ = other.code_of("Resume", pb.CommandRequest(lease_id=lease.lease_id), pb.CommandReply)
+        check(code == "PERMISSION_DENIED", f"the lapsed lease is worthless: Resume with it {code}")
+        client.command("Resume")
+        st = client.wait_mode(M.Value("MODE_RUN"), 5.0)
+        check(st is not None and st.mission_id == "splice", "Resume (one-shot, the lease free again): RUN")
+        time.sleep(3.0)
+        # A mission in the map frame that begins 3 m beside the platform: it does not fit, so the
+        # platform stops first; then the start gate holds it (it never drives towards a reference
+        # metres away).
+        st = client.status()
+        e = st.estimate
+        side_x, side_y = e.x_m - 3.0 * math.sin(e.alpha_rad), e.y_m + 3.0 * math.cos(e.alpha_rad)
+        far = pb.LoadMissionRequest(mission_id="far", frame=pb.Frame.Value("FRAME_MAP"), points=pb.Points(
+            timed=False, cruise_speed_mps=0.25, point=[
+                pb.Point(x_m=side_x + 0.5 * i * math.cos(e.alpha_rad), y_m=side_y + 0.5 * i * math.sin(e.alpha_rad))
+                for i in range(7)]))
+        client.call("LoadMission", far, pb.LoadMissionReply)
+        reply = client.command("Start")
+        check("not spliced" in reply.detail, f"Start of a mission that does not fit: {reply.detail}")
+        st = client.wait_mode(M.Value("MODE_WAIT_DATA"), 8.0)
+        end = time.monotonic() + 3.0  # the gate judges once the data are fresh after the stop
+        while st is not None and st.hold_reason != "start gate" and time.monotonic() < end:
+            time.sleep(0.05)
+            st = client.status()
+        check(st is not None and st.mission_id == "far" and st.hold_reason == "start gate",
+              f"stopped, then held by the start gate: {st.hold_reason if st else 'no HOLD'}")
+        t_held_s = st.daemon_time_s if st else 0.0
+        client.hold(2.0)
+        st = client.status()
+        check(st.mode == M.Value("MODE_WAIT_DATA"), "still held 2 s later")
+        # Then a path straight ahead from where it stands, from rest, driven to its end.
+        loaded = client.call("LoadMission", straight_path(pb, "last", 2.0), pb.LoadMissionReply)
+        t_last_s = client.status().daemon_time_s
+        client.command("Start")
+        at = None
+        worst = 0.0
+        end = time.monotonic() + loaded.duration_s + 20.0
+        while time.monotonic() < end:
+            st = client.status()
+            if st.mission_id == "last" and st.mode == M.Value("MODE_RUN"):
+                at = at or st
+                worst = max(worst, math.hypot(st.error.cross_track_m, st.error.along_track_m))
+            if st.mode == M.Value("MODE_FINISHED"):
+                break
+            time.sleep(0.05)
+        check(st.mode == M.Value("MODE_FINISHED"), f"the last mission runs to its end: FINISHED ({st.hold_reason})")
+        check(at is not None and worst < 0.05, f"the last mission: at most {worst * 100:.1f} cm from its "
+                                              f"reference (< 5 cm)")
         time.sleep(1.0)
         check(run.stop(d) == 0, "daemon exits 0")
         check(run.stop(sim) == 0, "simulator exits 0")
         s = load(run.daemon_json)
         missions = [(m["mission_id"], m["outcome"], m["by"]) for m in s["missions"]]
-        check(len(missions) == 2 and missions[0][1] == "aborted" and "e2e station" in missions[0][2]
-              and missions[1][:2] == ("ahead", "completed"), f"the summary's mission results: {missions}")
+        print("  missions:", missions)
+        check([m[:2] for m in missions[1:]] == [("ahead", "preempted"), ("splice", "preempted"),
+                                                 ("last", "completed")]
+              and missions[0][1] == "aborted" and "e2e station" in missions[0][2],
+              f"the summary's mission results: {missions}")
         seq = [(m["to"], m["reason"]) for m in s["mode_changes"]]
         print("  mode changes:", seq)
         check(("RUN", "started") in seq and ("STOP", "paused") in seq and ("RUN", "resumed") in seq
-              and ("DECEL", "aborted") in seq, "started, paused, resumed, aborted in the mode changes")
+              and ("DECEL", "aborted") in seq and ("DECEL", "preempted") in seq,
+              "started, paused, resumed, aborted, preempted in the mode changes")
+        after_ahead = seq[seq.index(("DECEL", "aborted")):]
+        check(sum(1 for m in after_ahead if m[0] == "DECEL") == 4,
+              f"from the abort on a DECEL only for it, the lapse, the preemption and the end "
+              f"(the splice and the killed Watch client stop nothing): {after_ahead}")
         cmds = read_commands(sim.commands)
         states = check_stream(args, cmds, s)
         first_run = next(i for i, st in enumerate(states) if st == "RUN")
@@ -227,10 +342,6 @@ def scenario_operator(args):
         gate_p = shipped_value(args, "daemon.start.max_position_error_m")
         firsts = [i for i, stt in enumerate(states) if stt == "RUN" and (i == 0 or states[i - 1] != "RUN"
                                                                           and states[i - 1] != "DECEL")]
-        last = cmds[-1]
-        off = math.hypot(last["true_x"] - end_x, last["true_y"] - end_y)
-        check(off < 0.05, f"the platform stopped {off * 100:.1f} cm from the end of the path it was given "
-                          f"(3 m ahead of where it stood; < 5 cm)")
         # The start-up mission's stretches (the simulator scores against that trajectory).
         abort_ns = s["start_monotonic_ns"] + int(t_abort_s * 1e9)
         firsts = [i for i in firsts if cmds[i]["sender_ns"] < abort_ns]
@@ -239,6 +350,10 @@ def scenario_operator(args):
             p = math.hypot(r["true_x"] - r["ref_x"], r["true_y"] - r["ref_y"])
             check(p <= gate_p, f"RUN entered (seq {r['sequence']}) {p * 100:.1f} cm from its reference")
         check(first_run > 0 and all(st != "RUN" for st in states[:first_run]), "no RUN before Start")
+        held = [r for r in cmds if s["start_monotonic_ns"] + t_held_s * 1e9 <= r["sender_ns"]
+                <= s["start_monotonic_ns"] + t_last_s * 1e9]
+        check(len(held) > 1000 and all(r["mode"] != "run" for r in held),
+              f"no RUN command while the mission beside the platform was held ({len(held)} commands)")
     except Exception:
         run.dump()
         raise

@@ -179,7 +179,8 @@ class FakeLoop {
 // the reference is refused as trajectory.feasibility: reject would.
 inline MissionFactory fake_mission_factory(std::atomic<bool>* refuse = nullptr) {
   return [refuse](const std::string& id, std::unique_ptr<Trajectory> trajectory,
-                  std::string* error, bool* refused) -> std::unique_ptr<Mission> {
+                  const PlatformStart&, std::string* error,
+                  bool* refused) -> std::unique_ptr<Mission> {
     if (refuse && *refuse) {
       *refused = true;
       *error = "reference outside the wheel bounds (trajectory.feasibility: reject)\n  t 1.0 s: right wheel above u_max";
