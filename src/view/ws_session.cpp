@@ -22,6 +22,9 @@ void WsSession::accept(Request request, std::string subprotocol) {
     if (!subprotocol.empty()) res.set(beast::http::field::sec_websocket_protocol, subprotocol);
   }));
   ws_.read_message_max(limits_.read_message_max_bytes);
+  boost::system::error_code ignored;  // a refused size leaves the default: still a working client
+  beast::get_lowest_layer(ws_).socket().set_option(
+      boost::asio::socket_base::send_buffer_size(limits_.send_buffer_bytes), ignored);
   auto self = shared_from_this();
   auto req = std::make_shared<Request>(std::move(request));
   ws_.async_accept(*req, [self, req](beast::error_code ec) {

@@ -25,6 +25,11 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     std::size_t queue_frames = 32;
     std::size_t read_message_max_bytes = 4096;
     double idle_timeout_s = 20.0;
+    // The kernel's send buffer for this client (SO_SNDBUF; Linux doubles it). Its default grows
+    // to 4 MiB, 20 s of a page's frames at 50 Hz: a client that reads slowly would be shown
+    // statuses that old before the queue dropped any. Capped, the queue's drop-oldest is what
+    // bounds how old a slow client's frames are (docs/view.md, "Bad input").
+    int send_buffer_bytes = 65536;
   };
 
   WsSession(boost::beast::tcp_stream&& stream, Limits limits);

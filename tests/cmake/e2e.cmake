@@ -29,6 +29,19 @@ if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
            COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e/operator_e2e.py
                    --source-dir ${PROJECT_SOURCE_DIR} --build-dir ${PROJECT_BINARY_DIR})
   set_tests_properties(e2e_operator PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS "e2e;operator")
+  # skid-view on the real daemon (tests/e2e/view_e2e.py, docs/view.md "Tests"): the page in
+  # Debian's chromium (fields against the daemon's Watch stream, the map, the latency of a change
+  # of mode; the map's screenshot kept in build/artifacts/), and clients that never read beside
+  # npm's @foxglove/ws-protocol. ~25 s each; 77 when chromium / selenium or node / npm is missing.
+  if(TARGET skid-view)
+    foreach(_scenario browser clients)
+      add_test(NAME e2e_view_${_scenario}
+               COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e/view_e2e.py ${_scenario}
+                       --source-dir ${PROJECT_SOURCE_DIR} --build-dir ${PROJECT_BINARY_DIR})
+      set_tests_properties(e2e_view_${_scenario} PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS "e2e;view"
+                           SKIP_RETURN_CODE 77)
+    endforeach()
+  endif()
   file(GLOB _socket_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*_test.cpp)
   foreach(src ${_socket_tests})
     skid_daemon_gtest(${src})

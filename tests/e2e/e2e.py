@@ -1850,9 +1850,15 @@ def main():
     ap.add_argument("--with-ipopt", type=int, choices=[0, 1], default=1,
                     help="under_load: the build has the Ipopt backend (SKID_WITH_IPOPT)")
     args = ap.parse_args()
-    print(f"e2e {args.scenario}:")
+    return run_scenario(args.scenario, globals()["scenario_" + args.scenario], args)
+
+
+def run_scenario(name, scenario, args):
+    """scenario(args) with its verdict printed; the exit code: 0 passed, 1 a check failed, 77
+    skipped (a tool it needs is missing)."""
+    print(f"e2e {name}:")
     try:
-        globals()["scenario_" + args.scenario](args)
+        scenario(args)
     except Fail as e:
         print("FAILED:", e)
         return 1

@@ -252,14 +252,7 @@ def main():
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     args = ap.parse_args()
-    print("e2e operator:")
-    try:
-        scenario_operator(args)
-    except e2e.Fail as e:
-        print("FAILED:", e)
-        return 1
-    print("passed")
-    return 0
+    return e2e.run_scenario("operator", scenario_operator, args)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,6 @@ the page reconnects to a restarted skid-view.
     view_browser_test.py SKID_VIEW SOURCE_DIR      (exit 77: chromium, its driver or selenium missing)"""
 import math
 import os
-import shutil
 import struct
 import sys
 import time
@@ -20,10 +19,8 @@ import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import fake_watch_daemon as fake  # noqa: E402
-from view_common import Checks, require_grpc, Processes, skip  # noqa: E402
+from view_common import Checks, require_browser, require_grpc, Processes, start_browser, wait_for  # noqa: E402
 
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-DRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
 PATH_RGB = (0, 80, 255)  # COLORS.reference of view.js
 
 
@@ -79,15 +76,8 @@ def near_colour(rows, px, py, rgb, radius=3, tol=60):
 
 def main():
     view_exe, source_dir = sys.argv[1:3]
-    if not os.access(CHROMIUM, os.X_OK) or not os.access(DRIVER, os.X_OK):
-        skip("chromium or chromium-driver is not installed (apt-get install chromium chromium-driver)")
-    try:
-        from selenium import webdriver
-        from selenium.webdriver.chrome.options import Options
-        from selenium.webdriver.chrome.service import Service
-        from selenium.webdriver.common.by import By
-    except ImportError:
-        skip("python3-selenium is not installed")
+    require_browser()
+    from selenium.webdriver.common.by import By
     require_grpc()
     c = Checks()
     procs = Processes(view_exe, source_dir)
@@ -96,27 +86,9 @@ def main():
         procs.start_fake()
         page_url, _ = procs.start_view()
         c.check(procs.wait_connected(), "skid-view has the fake daemon's Watch stream")
-        opts = Options()
-        opts.binary_location = CHROMIUM
-        for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                  "--force-device-scale-factor=1", "--window-size=1500,1100", "--no-first-run",
-                  "--disable-extensions", "--disable-background-networking", f"--user-data-dir={procs.tmp}/chromium"):
-            opts.add_argument(a)
-        driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
-        driver.set_page_load_timeout(30)
+        driver = start_browser(f"{procs.tmp}/chromium")
         driver.get(page_url)
         text = lambda id_: driver.find_element(By.ID, id_).text  # noqa: E731
-
-        def wait_for(cond, timeout_s):
-            end = time.monotonic() + timeout_s
-            while time.monotonic() < end:
-                try:
-                    if cond():
-                        return True
-                except Exception:  # an element mid-update
-                    pass
-                time.sleep(0.1)
-            return False
 
         c.check(wait_for(lambda: text("mode") == "RUN", 15), f"#mode shows RUN ({text('mode')!r})")
         c.check(text("mission") == fake.MISSION_ID, f"#mission shows {fake.MISSION_ID} ({text('mission')!r})")

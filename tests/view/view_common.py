@@ -19,6 +19,51 @@ def skip(message):
     sys.exit(SKIP)
 
 
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+DRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
+
+
+def require_browser():
+    """Debian's chromium, chromium-driver and python3-selenium, or skip."""
+    if not os.access(CHROMIUM, os.X_OK) or not os.access(DRIVER, os.X_OK):
+        skip("chromium or chromium-driver is not installed (apt-get install chromium chromium-driver)")
+    try:
+        import selenium  # noqa: F401
+    except ImportError:
+        skip("python3-selenium is not installed")
+
+
+def start_browser(user_dir):
+    """Headless chromium through chromium-driver: 1500 x 1100 CSS px at scale 1 (so that a
+    screenshot's pixels are the page's CSS pixels), its profile in user_dir."""
+    from selenium import webdriver
+    from selenium.webdriver.chrome.options import Options
+    from selenium.webdriver.chrome.service import Service
+    opts = Options()
+    opts.binary_location = CHROMIUM
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+              "--force-device-scale-factor=1", "--window-size=1500,1100", "--no-first-run",
+              "--disable-extensions", "--disable-background-networking", f"--user-data-dir={user_dir}"):
+        opts.add_argument(a)
+    driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
+    driver.set_page_load_timeout(30)
+    return driver
+
+
+def wait_for(cond, timeout_s, step_s=0.1):
+    """True once cond() is true within timeout_s; an exception from cond (an element mid-update)
+    counts as not yet."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        try:
+            if cond():
+                return True
+        except Exception:
+            pass
+        time.sleep(step_s)
+    return False
+
+
 def require_grpc():
     """The fake daemon's python3-grpcio, or skip."""
     try:

@@ -218,7 +218,9 @@
     ctx.stroke();
     setText('scale', 'grid ' + step + ' m, ' + s.toFixed(1) + ' px/m');
 
-    polyline(ctx, state.referenceTrail, COLORS.reference, 3);
+    // The reference 6 px wide under the estimate's 2 px: tracking within millimetres puts them
+    // on the same pixels, and the reference's edges still show on both sides.
+    polyline(ctx, state.referenceTrail, COLORS.reference, 6);
     polyline(ctx, state.estimateTrail, COLORS.estimate, 2);
     polyline(ctx, state.plan, COLORS.plan, 2, [6, 4]);
     const st = state.status;
