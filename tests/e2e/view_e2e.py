@@ -26,6 +26,7 @@ import math
 import os
 import re
 import shutil
+import struct
 import subprocess
 import sys
 import tempfile
@@ -314,9 +315,8 @@ STUCK_S = 6.0
 def check_stuck_clients(s):
     """A page client and a Foxglove client (subscribed to every channel) that connect and never
     read, with a 4 KiB receive buffer, for STUCK_S: a reading page client and the test's own
-    Watch stream keep the Watch rate all that time, and the stuck page client, read at last,
-    finds a gap in the daemon's time of its statuses (its queue dropped old frames instead of
-    keeping them)."""
+    Watch stream keep the Watch rate all that time, and each stuck client, read at last, finds
+    a jump in the time of its frames (its queue dropped old frames instead of keeping them)."""
     from view_http_test import WsClient, host_port
     page, fox = host_port(s.page_url), host_port(s.foxglove_url)
     stuck = WsClient(page, rcvbuf=4096)
@@ -346,24 +346,34 @@ def check_stuck_clients(s):
     check(n >= want and gap_s < 0.25,
           f"the test's Watch stream meanwhile: {n} statuses, longest gap {gap_s * 1000:.0f} ms (< 250 ms)")
     check(s.view.view.poll() is None, "skid-view runs")
-    # The stuck page client reads now, until it has caught up with the daemon: what skid-view
-    # and the kernel kept for it while it was stuck.
-    stuck.s.settimeout(1.0)
-    times, t_stuck_s = [], s.watch.since(t0)[0][1].daemon_time_s
-    try:
-        while len(times) < 400 and not (times and times[-1] >= s.watch.latest()[1].daemon_time_s - 0.2):
-            op, data = stuck.frame()
-            m = json.loads(data) if op == 1 else {}
-            if m.get("type") == "status":
-                times.append(m["status"]["daemon_time_s"])
-    except (OSError, ConnectionError):
-        pass
-    jump = max((b - a for a, b in zip(times, times[1:])), default=0.0)
-    kept_s = max((a for a, b in zip(times, times[1:]) if b - a == jump), default=math.nan) - t_stuck_s
-    check(len(times) >= 2 and jump > 0.5 * STUCK_S,
-          f"the stuck page client lost old frames, not the fresh ones: its statuses jump {jump:.2f} s in the "
-          f"daemon's time (> {0.5 * STUCK_S:.1f} s; {len(times)} read, the ones before the jump "
-          f"{kept_s:.2f} s of the stall)")
+    # The stuck clients read now, until they have caught up: what skid-view and the kernel kept
+    # for them while they were stuck. The page's statuses carry the daemon's time; Foxglove's
+    # message data skid-view's receive time (opcode 1, subscription u32, timestamp u64 ns).
+    def page_time(op, data):
+        m = json.loads(data) if op == 1 else {}
+        return m["status"]["daemon_time_s"] if m.get("type") == "status" else None
+
+    def foxglove_time(op, data):
+        return struct.unpack("<Q", data[5:13])[0] / 1e9 if op == 2 and data[:1] == b"\x01" else None
+    daemon_now = lambda: s.watch.latest()[1].daemon_time_s  # noqa: E731
+    for name, client, stamp, t_stall, latest in (
+            ("page", stuck, page_time, s.watch.since(t0)[0][1].daemon_time_s, daemon_now),
+            ("Foxglove", stuck_fox, foxglove_time, t0, time.time)):
+        client.s.settimeout(1.0)
+        times = []
+        try:
+            while len(times) < 2000 and not (times and times[-1] >= latest() - 0.2):
+                t = stamp(*client.frame())
+                if t is not None:
+                    times.append(t)
+        except (OSError, ConnectionError):
+            pass
+        steps = [b - a for a, b in zip(times, times[1:])]
+        jump = max(steps, default=0.0)
+        kept_s = times[steps.index(jump)] - t_stall if steps else math.nan
+        check(jump > 0.5 * STUCK_S,
+              f"the stuck {name} client lost old frames, not the fresh ones: its frames jump {jump:.2f} s "
+              f"(> {0.5 * STUCK_S:.1f} s; {len(times)} read, those before the jump {kept_s:.2f} s of the stall)")
     for w in (stuck, stuck_fox, good):
         w.close()
 
