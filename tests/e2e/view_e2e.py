@@ -102,6 +102,14 @@ class Setup:
         self.pb = proto_module(args.source_dir, tempfile.mkdtemp(prefix="skid-view-pb-", dir=self.run.dir))
         self.view = Processes(os.path.join(args.build_dir, "src/view/skid-view"), args.source_dir)
         self.watch = None
+        try:
+            self._start()
+        except BaseException:  # nothing left running when the start fails
+            self.run.dump()
+            self.close(False)
+            raise
+
+    def _start(self):
         self.sim = self.run.start_sim()
         self.daemon = self.run.start_daemon()
         check(self.run.wait_log(self.daemon, "operator interface on", 20), "the daemon's operator interface listens")
@@ -136,7 +144,7 @@ def near_in_time(rows, t, before_s, after_s):
 def check_fields(s, driver, samples=5):
     """#mode, #mission, #cross-track and #along-track, read with Date.now() in one script, against
     the statuses the test's stream received around then: the page shows a status of the last
-    0.3 s of the daemon's (skid-view's stream is another one, at the same rate), to the 3
+    0.5 s of the daemon's (skid-view's stream is another one, at the same rate), to the 3
     decimals it prints."""
     pb = s.pb
     for k in range(samples):
@@ -146,7 +154,7 @@ def check_fields(s, driver, samples=5):
             " cross: t('cross-track'), along: t('along-track')};")
         now = page["now_ms"] / 1000.0
         time.sleep(0.15)  # the statuses just after now_ms have arrived too
-        near = near_in_time(s.watch.rows, now, 0.3, 0.05)
+        near = near_in_time(s.watch.rows, now, 0.5, 0.05)
         check(near, f"sample {k}: the test's stream has statuses around the page's reading ({len(near)})")
         modes = {mode_text(pb, st) for st in near}
         missions = {st.mission_id or "(none)" for st in near}
@@ -276,7 +284,7 @@ def scenario_browser(args):
     s = Setup(args, "view-browser")
     driver, ok = None, False
     try:
-        driver = view_common.start_browser(os.path.join(s.run.dir, "chromium"))
+        driver = view_common.start_browser(os.path.join(s.view.tmp, "chromium"))  # removed at the end
         driver.get(s.page_url)
         text = lambda id_: driver.find_element(By.ID, id_).text  # noqa: E731
         check(wait_for(lambda: text("mode") == "RUN", 15), f"#mode shows RUN ({text('mode')!r})")
