@@ -313,8 +313,13 @@ def npm_install(dest):
     node, npm = shutil.which("node"), shutil.which("npm")
     if not node or not npm:
         return None
-    return subprocess.Popen([npm, "install", "--prefix", dest, "--no-audit", "--no-fund", "--loglevel=error",
-                             "@foxglove/ws-protocol", "ws"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen([npm, "install", "--prefix", dest, "--no-audit", "--no-fund", "--loglevel=error",
+                          "@foxglove/ws-protocol", "ws"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p.started = time.monotonic()
+    return p
+
+
+NPM_TIMEOUT_S = 60.0
 
 
 STUCK_S = 6.0
@@ -390,7 +395,10 @@ def check_foxglove(s, npm, modules, count=50):
     """npm's @foxglove/ws-protocol against skid-view on the daemon: `count` /skid/status messages,
     each with the mode, mission and errors of the test's stream's statuses around the same
     daemon time, at the Watch rate; poses at the daemon's estimate."""
-    out, err = npm.communicate(timeout=240)
+    try:  # started with the scenario: 60 s in all, well inside the test's TIMEOUT
+        out, err = npm.communicate(timeout=max(1.0, NPM_TIMEOUT_S - (time.monotonic() - npm.started)))
+    except subprocess.TimeoutExpired:
+        return f"npm install @foxglove/ws-protocol ws took over {NPM_TIMEOUT_S:.0f} s (registry unreachable?)"
     if npm.returncode != 0:
         return f"npm install @foxglove/ws-protocol ws failed (registry unreachable?): {err.strip()[-300:]}"
     env = dict(os.environ, NODE_PATH=os.path.join(modules, "node_modules"))
