@@ -242,8 +242,7 @@ def mode_latency(s, driver, cycles=2):
     time.sleep(0.3)  # the page's last change has arrived
     # The test's stream: each change of the text, with how long that text then held.
     changes, prev = [], start_text
-    rows = s.watch.since(t0)
-    for i, (ts, st) in enumerate(rows):
+    for ts, st in s.watch.since(t0):
         text = mode_text(pb, st)
         if text != prev:
             changes.append([ts, text, None])
