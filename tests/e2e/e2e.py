@@ -1125,9 +1125,18 @@ def scenario_sim_freeze(args):
             check(back["time_s"] - (b - base) * 1e-9 >= hold - 0.01,
                   f"  RUN again {back['time_s'] - (b - base) * 1e-9:.2f} s after SIGCONT (>= recovery_hold_s {hold} s)")
         windows_s = [((a - base) * 1e-9, (b - base) * 1e-9 + 0.2) for _, a, b in freezes]
-        stray = [m for m in ch if m["to"] in ("STOP", "DECEL") and m["reason"] != "signal"
-                 and not any(lo <= m["time_s"] <= hi for lo, hi in windows_s)]
-        check(not stray, f"no DECEL or STOP outside the freezes ({stray})")
+        outside = [m for m in ch if m["to"] in ("STOP", "DECEL") and m["reason"] != "signal"
+                   and not any(lo <= m["time_s"] <= hi for lo, hi in windows_s)]
+        # Outside the freezes the shared machine can stall the simulator itself: a reaction to
+        # wheel speeds that really were late (their age beyond the threshold) is the fault table
+        # at work, not a false stop; any other is one.
+        late = {"wheel_speeds_late": predict, "wheel_speeds_timeout": timeout}
+        real = [m for m in outside if m["reason"] in late and m["wheel_age_s"] > late[m["reason"]]]
+        if real:
+            print(f"  note: {len(real)} reactions outside the freezes to wheel speeds the stalled "
+                  f"machine delivered late: {[(round(m['time_s'], 3), m['reason'], m['wheel_age_s']) for m in real]}")
+        stray = [m for m in outside if m not in real]
+        check(not stray, f"no DECEL or STOP outside the freezes but for late data ({stray})")
         check_run_commands(args, sim_rows(csv_path), read_commands(sim.commands), [s])
     except Exception:
         run.dump()
