@@ -56,7 +56,7 @@ skid_module(protocol DEPS skid_check PkgConfig::SODIUM)
 skid_module(model DEPS skid_gen skid_check)
 skid_module(text_file)
 skid_module(trajectory DEPS skid_model skid_text_file)
-skid_module(plant DEPS skid_check)
+skid_module(plant DEPS skid_check skid_text_file)
 skid_module(estimator DEPS skid_model)
 skid_module(ocp DEPS skid_model)
 # Solver backends (src/solver/): the factory, the rti backend (src/solver/rti/) and, with

@@ -108,6 +108,11 @@ estimator:
   radius_scale_walk_per_sqrt_s: 0.002   # how fast the effective wheel radius may drift
   icr_expansion_walk_per_sqrt_s: 0.01   # ... the ICR expansion
   lateral_slip_walk_per_sqrt_s: 0.005   # ... the lateral slip gain [s/rad]
+  # The fix's slow error (a real SLAM's, docs/vslam-error.md): a Gauss-Markov bias on the fix's
+  # x, y and heading (docs/estimation.md, "Biased SLAM"); both std 0: white fix error only.
+  fix_bias_tau_s: 5.0                   # time constant of the bias
+  fix_bias_position_std_m: 0.0          # its stationary std, x and y each
+  fix_bias_heading_std_rad: 0.0         # ... heading
 
 trajectory:
   name: lemniscate             # circle | lemniscate | multi-lemniscate | a CSV / TUM file path

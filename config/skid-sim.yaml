@@ -38,6 +38,15 @@ plant:
   vslam_heading_noise_rad: 0.003     # std
   vslam_latency_s: 0.06              # capture to delivery
   vslam_dropout_probability: 0.02    # per fix
+  # A recorded VSLAM error (t,dx,dy,dalpha CSV: estimate minus truth in the platform's frame,
+  # x forward, y left; s, m, m, rad) added to each fix before the white noise above, times
+  # vslam_error_scale (>= 0), looped from t = 0 of the run (after its last row the error returns
+  # to the first row's over one row spacing). "" for none; a relative path is from this file's
+  # folder. config/vslam-errors/fr2_desk_orb.csv: ORB-SLAM2 on TUM RGB-D fr2_desk, 0.81 cm RMS,
+  # 91 % below 0.5 Hz (docs/vslam-error.md). With it, set the white noise above to 0: the series
+  # holds its own.
+  vslam_error_file: ""
+  vslam_error_scale: 1.0
   seed: 1
 
 trajectory:

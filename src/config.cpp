@@ -102,6 +102,9 @@ void read(Section& s, EstimatorParams* p) {
   s.number("radius_scale_walk_per_sqrt_s", &p->radius_scale_walk_per_sqrt_s);
   s.number("icr_expansion_walk_per_sqrt_s", &p->icr_expansion_walk_per_sqrt_s);
   s.number("lateral_slip_walk_per_sqrt_s", &p->lateral_slip_walk_per_sqrt_s);
+  s.number("fix_bias_tau_s", &p->fix_bias_tau_s);
+  s.number("fix_bias_position_std_m", &p->fix_bias_position_std_m);
+  s.number("fix_bias_heading_std_rad", &p->fix_bias_heading_std_rad);
   // The fixed-gain low-pass is gone: the EKF weighs a fix by the noise model (docs/estimation.md).
   s.renamed("fix_gain", "position_noise_m / heading_noise_rad (the EKF's noise model)",
             "replaced, see");
@@ -129,6 +132,8 @@ void read(Section& s, PlantParams* p) {
   s.number("vslam_heading_noise_rad", &p->vslam_heading_noise_rad);
   s.number("vslam_latency_s", &p->vslam_latency_s);
   s.number("vslam_dropout_probability", &p->vslam_dropout_probability);
+  s.text("vslam_error_file", &p->vslam_error_file);
+  s.number("vslam_error_scale", &p->vslam_error_scale);
   s.unsigned64("seed", &p->seed);
 }
 
@@ -179,8 +184,21 @@ bool validate_all(const SkidConfig& config, const ConfigExtension* extension,
   return validate(config, error) && (!extension || extension->validate(config, error));
 }
 
+// True when the parsed document itself sets section.key (not merely an earlier overlay).
+bool sets_key(const YAML::Node& root, const char* section, const char* key) {
+  if (!root.IsDefined() || !root.IsMap()) return false;
+  const YAML::Node t = root[section];
+  if (!t.IsDefined() || !t.IsMap()) return false;
+  const YAML::Node n = t[key];
+  return n.IsDefined() && n.IsScalar();
+}
+
+// Reads the document over *config and validates the result. With `base_dir` (the config file's
+// folder), a relative trajectory.name that the document sets and that is no built-in name, and a
+// relative plant.vslam_error_file it sets, are resolved against base_dir first (validation reads
+// the error file).
 bool read_document(const YAML::Node& root, SkidConfig* config, ConfigExtension* extension,
-                   std::string* error) {
+                   std::string* error, const std::filesystem::path* base_dir) {
   if (!root.IsDefined() || root.IsNull()) return validate_all(*config, extension, error);
   if (!root.IsMap()) {
     if (error) *error = "config: expected a mapping of sections (platform, ocp, ...) at the top";
@@ -191,6 +209,20 @@ bool read_document(const YAML::Node& root, SkidConfig* config, ConfigExtension* 
   if (extension) extension->read(s);
   s.finish();
   if (!s.ok()) return false;
+  // Joined, not normalised: "a/../b" must keep its meaning when a is a symlink.
+  auto resolve = [&](std::string* path) {
+    const std::filesystem::path p(*path);
+    if (p.is_relative()) *path = (*base_dir / p).string();
+  };
+  std::string& name = config->trajectory.name;
+  if (base_dir && sets_key(root, "trajectory", "name") && !name.empty() &&
+      !find_trajectory_type(name)) {
+    resolve(&name);
+  }
+  std::string& error_file = config->plant.vslam_error_file;
+  if (base_dir && sets_key(root, "plant", "vslam_error_file") && !error_file.empty()) {
+    resolve(&error_file);
+  }
   return validate_all(*config, extension, error);
 }
 
@@ -273,6 +305,15 @@ bool validate(const SkidConfig& config, std::string* error) {
   if (!owner_valid(ok, "plant", m, error)) return false;
   if (!config.sim.IsValid(error)) return false;
   if (!config.trajectory.IsValid(error)) return false;
+  if (!config.plant.vslam_error_file.empty()) {
+    // Read here so that a missing file or a bad row is a configuration error naming the key, not
+    // a failure when the plant starts.
+    VslamErrorSeries series;
+    if (!read_vslam_error_file(config.plant.vslam_error_file, &series, &m)) {
+      if (error) *error = "plant.vslam_error_file: " + m;
+      return false;
+    }
+  }
 
   // Cross-checks between sections.
   Check c("", error);
@@ -343,29 +384,12 @@ bool parse_yaml(const std::string& yaml_text, YAML::Node* root, std::string* err
   }
 }
 
-// True when the parsed document itself sets trajectory.name (not merely an earlier overlay).
-bool sets_trajectory_name(const YAML::Node& root) {
-  if (!root.IsDefined() || !root.IsMap()) return false;
-  const YAML::Node t = root["trajectory"];
-  if (!t.IsDefined() || !t.IsMap()) return false;
-  const YAML::Node n = t["name"];
-  return n.IsDefined() && n.IsScalar();
-}
-
-// Overlays the document on *config, all or nothing. With `base_dir` (the config file's folder),
-// a relative trajectory.name that the document sets and that is no built-in name is stored
-// resolved against base_dir.
+// Overlays the document on *config, all or nothing; `base_dir` as for read_document.
 bool apply_document(const YAML::Node& root, SkidConfig* config, ConfigExtension* extension,
                     std::string* error, const std::filesystem::path* base_dir) {
   try {
     SkidConfig next = *config;  // all or nothing: *config changes only when everything is valid
-    if (!read_document(root, &next, extension, error)) return false;
-    std::string& name = next.trajectory.name;
-    if (base_dir && sets_trajectory_name(root) && !name.empty() && !find_trajectory_type(name)) {
-      const std::filesystem::path p(name);
-      // Joined, not normalised: "a/../b" must keep its meaning when a is a symlink.
-      if (p.is_relative()) name = (*base_dir / p).string();
-    }
+    if (!read_document(root, &next, extension, error, base_dir)) return false;
     *config = std::move(next);
     return true;
   } catch (const YAML::Exception& e) {  // not expected: every read is checked; never crash

@@ -42,6 +42,9 @@ bool EstimatorParams::IsValid(std::string* error) const {
   c.non_negative("radius_scale_walk_per_sqrt_s", radius_scale_walk_per_sqrt_s);
   c.non_negative("icr_expansion_walk_per_sqrt_s", icr_expansion_walk_per_sqrt_s);
   c.non_negative("lateral_slip_walk_per_sqrt_s", lateral_slip_walk_per_sqrt_s);
+  c.positive("fix_bias_tau_s", fix_bias_tau_s);
+  c.non_negative("fix_bias_position_std_m", fix_bias_position_std_m);
+  c.non_negative("fix_bias_heading_std_rad", fix_bias_heading_std_rad);
   return c.ok();
 }
 
@@ -61,6 +64,9 @@ Estimator::Estimator(const PlatformParams& platform, const EstimatorParams& para
     P0_(4, 4) = SlipLimits::kIcrStd * SlipLimits::kIcrStd;
     P0_(5, 5) = SlipLimits::kLateralStd * SlipLimits::kLateralStd;
   }
+  const double bp = params_.fix_bias_position_std_m, bh = params_.fix_bias_heading_std_rad;
+  bias_var_ = Eigen::Vector3d(bp * bp, bp * bp, bh * bh);
+  P0_.bottomRightCorner<3, 3>() = bias_var_.asDiagonal();
   reset();
 }
 
@@ -71,7 +77,10 @@ void Estimator::reset() {
   R_ = P0_.topLeftCorner<3, 3>();
   noise_mean_ = R_floor_;
   const ModelSlip nominal;
-  s_ << 0.0, 0.0, 0.0, nominal.radius_scale, nominal.icr_expansion, nominal.lateral_slip_gain;
+  s_.setZero();
+  s_[3] = nominal.radius_scale;
+  s_[4] = nominal.icr_expansion;
+  s_[5] = nominal.lateral_slip_gain;
   P_ = P0_;
   fix_s_ = s_;
   fix_P_ = P_;
@@ -123,19 +132,31 @@ void Estimator::predict(State* s, Covariance* P, const WheelSpeeds& w, double dt
   const double a_mid = (*s)[2] + 0.5 * wz * dt_s;  // first-order Jacobian at the mid heading
   const Pose x = se2_step(s->head<3>(), v, vy, wz, dt_s);
   s->head<3>() = x;
-  if (P == nullptr) return;
+  if (P == nullptr) {
+    s->tail<3>() *= std::exp(-dt_s / params_.fix_bias_tau_s);
+    return;
+  }
   const double ca = std::cos(a_mid), sa = std::sin(a_mid);
   // Body-velocity derivatives with respect to [sv, chi, kl].
   const Eigen::RowVector3d dv(v0, 0.0, 0.0);
   const Eigen::RowVector3d dwz(w0 / chi, -wz / chi, 0.0);
   const Eigen::RowVector3d dvy(2.0 * vy / sv, -vy / chi, v * wz);
-  Covariance F = Covariance::Identity();
+  // The pose and slip (the first 6 states) by their Jacobian F; the fix bias decays by phi on
+  // its own (Gauss-Markov, exact over dt): the products by blocks, not the full 9 x 9.
+  Eigen::Matrix<double, 6, 6> F = Eigen::Matrix<double, 6, 6>::Identity();
   F(0, 2) = dt_s * (-sa * v - ca * vy);
   F(1, 2) = dt_s * (ca * v - sa * vy);
   F.block<1, 3>(0, 3) = dt_s * (ca * dv - sa * dvy);
   F.block<1, 3>(1, 3) = dt_s * (sa * dv + ca * dvy);
   F.block<1, 3>(2, 3) = dt_s * dwz;
-  Covariance Pn = F * (*P) * F.transpose();
+  const double phi = std::exp(-dt_s / params_.fix_bias_tau_s);
+  s->tail<3>() *= phi;
+  Covariance Pn;
+  Pn.topLeftCorner<6, 6>() = F * P->topLeftCorner<6, 6>() * F.transpose();
+  Pn.topRightCorner<6, 3>() = phi * (F * P->topRightCorner<6, 3>());
+  Pn.bottomLeftCorner<3, 6>() = Pn.topRightCorner<6, 3>().transpose();
+  Pn.bottomRightCorner<3, 3>() = phi * phi * P->bottomRightCorner<3, 3>();
+  Pn.bottomRightCorner<3, 3>().diagonal() += (1.0 - phi * phi) * bias_var_;
   const double qv = params_.speed_noise_m_per_sqrt_s, qw = params_.yaw_rate_noise_rad_per_sqrt_s;
   // Isotropic body-velocity noise stays isotropic in the world frame.
   Pn(0, 0) += qv * qv * dt_s;
@@ -222,11 +243,20 @@ bool Estimator::add_wheel_speeds(double t_s, const WheelSpeeds& w) {
 }
 
 void Estimator::init_at_fix(const Pose& fix) {
+  // The fix alone: pose = fix - bias - noise with the bias at its prior (zero, variance B), so
+  // the pose's covariance is R + B and the pose and the bias are anticorrelated (-B). The slip
+  // keeps its estimate, uncorrelated with both.
   s_.head<3>() = fix;
-  // Pose restarts at the fix, uncorrelated with the slip (which keeps its estimate).
-  P_.topLeftCorner<3, 3>() = R_;
-  P_.topRightCorner<3, 3>().setZero();
-  P_.bottomLeftCorner<3, 3>().setZero();
+  s_.tail<3>().setZero();
+  const Eigen::Matrix3d B = bias_var_.asDiagonal();
+  P_.topRows<3>().setZero();
+  P_.leftCols<3>().setZero();
+  P_.bottomRows<3>().setZero();
+  P_.rightCols<3>().setZero();
+  P_.topLeftCorner<3, 3>() = R_ + B;
+  P_.topRightCorner<3, 3>() = -B;
+  P_.bottomLeftCorner<3, 3>() = -B;
+  P_.bottomRightCorner<3, 3>() = B;
 }
 
 void Estimator::learn_fix_noise(double tc, const Pose& z, const Pose& x) {
@@ -284,14 +314,17 @@ bool Estimator::add_pose(double capture_t_s, const Pose& pose) {
       P = at(k).P;
     }
     propagate(&s, &P, from, tc);
-    z.z() = unwrap_near(z.z(), s[2]);  // keep alpha continuous
-    Eigen::Vector3d y = z - s.head<3>();
-    learn_fix_noise(tc, z, s.head<3>());  // before the gate: a too small R would hide the noise
-    const Eigen::Matrix3d S = P.topLeftCorner<3, 3>() + R_;
+    // The fix measures pose + bias: H = [I3 0 I3].
+    const Pose h = s.head<3>() + s.tail<3>();
+    z.z() = unwrap_near(z.z(), h.z());  // keep alpha continuous
+    Eigen::Vector3d y = z - h;
+    learn_fix_noise(tc, z, h);  // before the gate: a too small R would hide the noise
+    const Eigen::Matrix<double, kStates, 3> PHt = P.leftCols<3>() + P.rightCols<3>();
+    const Eigen::Matrix3d S = PHt.topRows<3>() + PHt.bottomRows<3>() + R_;
     const Eigen::Matrix3d S_inv = S.inverse();
     last_chi2_ = y.dot(S_inv * y);
     const bool gated = !(last_chi2_ <= params_.gate_chi2);
-    remember_fix(tc, z, s.head<3>());  // the prior; replaced by the posterior if the fix is used
+    remember_fix(tc, z, h);  // the prior; replaced by the posterior if the fix is used
     if (gated) {
       ++fixes_rejected_;
       longest_gated_run_ = std::max<long>(longest_gated_run_, rejected_in_row_ + 1);
@@ -305,18 +338,19 @@ bool Estimator::add_pose(double capture_t_s, const Pose& pose) {
       ++gate_resets_;
       init_at_fix(z);
     } else {
-      // Kalman update with H = [I3 0], Joseph form (stays symmetric positive semi-definite).
-      const Eigen::Matrix<double, kStates, 3> K = P.leftCols<3>() * S_inv;
+      // Kalman update with H = [I3 0 I3], Joseph form (stays symmetric positive semi-definite).
+      const Eigen::Matrix<double, kStates, 3> K = PHt * S_inv;
       s_ += K * y;
       Covariance IKH = Covariance::Identity();
       IKH.leftCols<3>() -= K;
+      IKH.rightCols<3>() -= K;
       P_ = IKH * P * IKH.transpose() + K * R_ * K.transpose();
       bound_slip(&s_, &P_);
     }
   }
   rejected_in_row_ = 0;
   ++fixes_used_;
-  remember_fix(tc, z, s_.head<3>());
+  remember_fix(tc, z, s_.head<3>() + s_.tail<3>());
   has_fix_ = true;
   fix_t_ = tc;
   fix_s_ = s_;

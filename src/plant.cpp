@@ -91,6 +91,7 @@ bool PlantParams::IsValid(std::string* error) const {
   // The pending-fix ring holds 64 fixes: the latency may span at most 60 capture periods.
   c.require("vslam_latency_s", vslam_latency_s * vslam_rate_hz <= 60.0,
             "<= 60 / plant.vslam_rate_hz", vslam_latency_s);
+  c.non_negative("vslam_error_scale", vslam_error_scale);
   return c.ok();
 }
 
@@ -101,6 +102,10 @@ Plant::Plant(const PlantParams& params, const Pose& initial_pose)
   std::string error;
   if (!p_.IsValid(&error)) throw std::invalid_argument(error);
   if (!initial_pose.allFinite()) throw std::invalid_argument("plant: initial pose not finite");
+  if (!p_.vslam_error_file.empty() &&
+      !read_vslam_error_file(p_.vslam_error_file, &vslam_error_, &error)) {
+    throw std::invalid_argument("plant.vslam_error_file: " + error);
+  }
   capture_vslam();  // first fix captured at t = 0
 }
 
@@ -177,9 +182,12 @@ void Plant::capture_vslam() {
   VslamFix f;
   f.capture_time_s = t_;
   f.delivery_time_s = t_ + p_.vslam_latency_s;
-  f.pose = Pose(pose_.x() + p_.vslam_position_noise_m * nx,
-                pose_.y() + p_.vslam_position_noise_m * ny,
-                wrap_angle(pose_.z() + p_.vslam_heading_noise_rad * na));
+  // The recorded error is the SLAM's in the platform's frame: rotated by the true heading.
+  const Vec3 e = p_.vslam_error_scale * vslam_error_.at(t_);
+  const double ca = std::cos(pose_.z()), sa = std::sin(pose_.z());
+  f.pose = Pose(pose_.x() + ca * e.x() - sa * e.y() + p_.vslam_position_noise_m * nx,
+                pose_.y() + sa * e.x() + ca * e.y() + p_.vslam_position_noise_m * ny,
+                wrap_angle(pose_.z() + e.z() + p_.vslam_heading_noise_rad * na));
   const int tail = (pending_head_ + pending_count_) % cap;
   pending_[tail] = f;
   ++pending_count_;

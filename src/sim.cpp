@@ -187,6 +187,10 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const Trajectory& tra
   res.fix_noise_std = estimator.fix_noise_std();
   res.fixes_used = estimator.fixes_used();
   res.fixes_rejected = estimator.fixes_rejected();
+  res.longest_gated_run = estimator.longest_gated_run();
+  res.longest_gated_run_s = estimator.longest_gated_run_s();
+  res.gate_resets = estimator.gate_resets();
+  res.fix_bias = estimator.fix_bias();
   return res;
 }
 

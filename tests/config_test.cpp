@@ -116,6 +116,9 @@ FieldText fields(const AppConfig& c) {
   put("estimator.radius_scale_walk_per_sqrt_s", c.estimator.radius_scale_walk_per_sqrt_s);
   put("estimator.icr_expansion_walk_per_sqrt_s", c.estimator.icr_expansion_walk_per_sqrt_s);
   put("estimator.lateral_slip_walk_per_sqrt_s", c.estimator.lateral_slip_walk_per_sqrt_s);
+  put("estimator.fix_bias_tau_s", c.estimator.fix_bias_tau_s);
+  put("estimator.fix_bias_position_std_m", c.estimator.fix_bias_position_std_m);
+  put("estimator.fix_bias_heading_std_rad", c.estimator.fix_bias_heading_std_rad);
   put("plant.wheel_radius_m", c.plant.wheel_radius_m);
   put("plant.half_track_m", c.plant.half_track_m);
   put("plant.drive_time_constant_s", c.plant.drive_time_constant_s);
@@ -137,6 +140,8 @@ FieldText fields(const AppConfig& c) {
   put("plant.vslam_heading_noise_rad", c.plant.vslam_heading_noise_rad);
   put("plant.vslam_latency_s", c.plant.vslam_latency_s);
   put("plant.vslam_dropout_probability", c.plant.vslam_dropout_probability);
+  put("plant.vslam_error_file", c.plant.vslam_error_file);
+  put("plant.vslam_error_scale", c.plant.vslam_error_scale);
   put("plant.seed", c.plant.seed);
   put("sim.control_rate_hz", c.sim.control_rate_hz);
   put("sim.duration_s", c.sim.duration_s);
@@ -372,7 +377,8 @@ TEST(Config, ShippedFilesDocumentEveryField) {
 
 // Every key of every section, each set to a value different from its default.
 TEST(Config, EveryKeyParses) {
-  const char* yaml = R"(
+  // plant.vslam_error_file must name a file that is there: validation reads it.
+  const std::string yaml = R"(
 platform:
   wheel_radius_m: 0.6
   half_track_m: 1.0
@@ -428,6 +434,9 @@ estimator:
   radius_scale_walk_per_sqrt_s: 0.003
   icr_expansion_walk_per_sqrt_s: 0.02
   lateral_slip_walk_per_sqrt_s: 0.006
+  fix_bias_tau_s: 7
+  fix_bias_position_std_m: 0.02
+  fix_bias_heading_std_rad: 0.03
 plant:
   wheel_radius_m: 0.52
   half_track_m: 0.97
@@ -450,6 +459,8 @@ plant:
   vslam_heading_noise_rad: 0.004
   vslam_latency_s: 0.08
   vslam_dropout_probability: 0.05
+)" + std::string("  vslam_error_file: ") + kSource + "/config/vslam-errors/fr2_desk_orb.csv\n" + R"(
+  vslam_error_scale: 2.5
   seed: 18446744073709551615
 sim:
   control_rate_hz: 500
@@ -608,6 +619,8 @@ operator:
   EXPECT_EQ(p.vslam_heading_noise_rad, 0.004);
   EXPECT_EQ(p.vslam_latency_s, 0.08);
   EXPECT_EQ(p.vslam_dropout_probability, 0.05);
+  EXPECT_EQ(p.vslam_error_file, kSource + "/config/vslam-errors/fr2_desk_orb.csv");
+  EXPECT_EQ(p.vslam_error_scale, 2.5);
   EXPECT_EQ(p.seed, 18446744073709551615ull);  // the full u64 range survives
 
   EXPECT_EQ(c.sim.control_rate_hz, 500.0);
@@ -700,6 +713,9 @@ operator:
   EXPECT_EQ(c.estimator.radius_scale_walk_per_sqrt_s, 0.003);
   EXPECT_EQ(c.estimator.icr_expansion_walk_per_sqrt_s, 0.02);
   EXPECT_EQ(c.estimator.lateral_slip_walk_per_sqrt_s, 0.006);
+  EXPECT_EQ(c.estimator.fix_bias_tau_s, 7.0);
+  EXPECT_EQ(c.estimator.fix_bias_position_std_m, 0.02);
+  EXPECT_EQ(c.estimator.fix_bias_heading_std_rad, 0.03);
 
   // The document above names every field (the key set of the shipped files), each with a value
   // that differs from its default.
@@ -1394,6 +1410,36 @@ TEST(ConfigFile, TrajectoryFileNextToTheConfigLoads) {
   EXPECT_TRUE(fs::path(r.trajectory.name).is_relative()) << r.trajectory.name;
   EXPECT_NE(make_trajectory(r.trajectory, &error), nullptr) << error;
 }
+
+// --- plant.vslam_error_file: resolved like trajectory.name, read by validation ----------------
+
+TEST(ConfigFile, VslamErrorFileIsFromTheFilesFolderAndChecked) {
+  TempTree tree("vslamerr");
+  tree.write("etc/errors/e.csv", "t,dx,dy,dalpha\n0,0,0,0\n0.05,0.001,0,0\n");
+  const fs::path cfg = tree.write("etc/sim.yaml", "plant: {vslam_error_file: errors/e.csv}\n");
+  AppConfig c;
+  std::string error;
+  ASSERT_TRUE(apply_config_file(cfg.string(), &c, &error)) << error;
+  EXPECT_EQ(c.plant.vslam_error_file, (tree.root() / "etc" / "errors" / "e.csv").string());
+
+  // A missing file, a bad row and a negative scale are configuration errors naming the key.
+  const fs::path missing = tree.write("etc/m.yaml", "plant: {vslam_error_file: nope.csv}\n");
+  AppConfig d;
+  EXPECT_FALSE(apply_config_file(missing.string(), &d, &error));
+  EXPECT_TRUE(contains(error, "plant.vslam_error_file: ")) << error;
+  EXPECT_TRUE(contains(error, "nope.csv")) << error;
+  tree.write("etc/bad.csv", "t,dx,dy,dalpha\n0,0,0,0\n0.05,x,0,0\n");
+  const fs::path bad = tree.write("etc/b.yaml", "plant: {vslam_error_file: bad.csv}\n");
+  EXPECT_FALSE(apply_config_file(bad.string(), &d, &error));
+  EXPECT_TRUE(contains(error, "plant.vslam_error_file: ")) << error;
+  EXPECT_TRUE(contains(error, "bad.csv: line 3: column 2")) << error;
+  EXPECT_TRUE(contains(apply_error("plant: {vslam_error_scale: -1}\n"), "plant.vslam_error_scale"));
+  // The shipped series loads through the shipped simulator config's folder.
+  const std::string shipped = "plant: {vslam_error_file: " + kSource +
+                              "/config/vslam-errors/fr2_desk_orb.csv, vslam_error_scale: 3}\n";
+  EXPECT_EQ(apply_error(shipped), "");
+}
+
 
 }  // namespace
 }  // namespace skid

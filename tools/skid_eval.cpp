@@ -198,17 +198,22 @@ void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid:
               " 3.5/4.2 mm/s; repeated 5.00/6.20 cm, 3.8/5.0 mm/s (avg/RMS)\n");
   std::printf("\nEstimator at the end (slip given to the model; pose std from the covariance;"
               " the fix noise in use):\n");
-  std::printf("%-18s %8s %8s %8s | %8s %8s | %8s %8s | %8s %8s\n", "trajectory", "radius", "icr",
-              "lateral", "std xy", "std hdg", "fix xy", "fix hdg", "fixes", "rejected");
-  std::printf("%-18s %8s %8s %8s | %8s %8s | %8s %8s | %8s %8s\n", "", "[scale]", "[chi]",
-              "[s/rad]", "[mm]", "[mrad]", "[mm]", "[mrad]", "", "");
+  std::printf("%-18s %8s %8s %8s | %8s %8s | %8s %8s | %8s %8s | %8s %6s | %8s %8s\n",
+              "trajectory", "radius", "icr", "lateral", "std xy", "std hdg", "fix xy", "fix hdg",
+              "fixes", "rejected", "gated", "resets", "bias xy", "bias hdg");
+  std::printf("%-18s %8s %8s %8s | %8s %8s | %8s %8s | %8s %8s | %8s %6s | %8s %8s\n", "",
+              "[scale]", "[chi]", "[s/rad]", "[mm]", "[mrad]", "[mm]", "[mrad]", "", "",
+              "[s]", "", "[mm]", "[mrad]");
   for (const auto& r : results) {
-    std::printf("%-18s %8.4f %8.3f %8.3f | %8.2f %8.2f | %8.2f %8.2f | %8ld %8ld\n",
+    std::printf("%-18s %8.4f %8.3f %8.3f | %8.2f %8.2f | %8.2f %8.2f | %8ld %8ld | %8.2f %6ld |"
+                " %8.2f %8.2f\n",
                 r.name.c_str(), r.slip.radius_scale, r.slip.icr_expansion,
                 r.slip.lateral_slip_gain, 1000 * r.pose_std.head<2>().norm(), 1000 * r.pose_std[2],
                 1000 * r.fix_noise_std[0], 1000 * r.fix_noise_std[1], r.fixes_used,
-                r.fixes_rejected);
+                r.fixes_rejected, r.longest_gated_run_s, r.gate_resets,
+                1000 * r.fix_bias.head<2>().norm(), 1000 * r.fix_bias[2]);
   }
+  std::printf("(gated: the longest time a run of gated fixes kept the filter on odometry alone)\n");
   std::printf("\nController cycle time (estimate + reference + warm start + solve), solver %s",
               skid::enum_name(c.solver.backend));
   if (c.solver.backend == skid::SolverBackend::kIpopt)
@@ -263,7 +268,11 @@ skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
                           {"lateral_slip_gain", r.slip.lateral_slip_gain},
                           {"pose_std", {r.pose_std[0], r.pose_std[1], r.pose_std[2]}},
                           {"fix_noise_std", {r.fix_noise_std[0], r.fix_noise_std[1]}},
-                          {"fixes_used", r.fixes_used}, {"fixes_rejected", r.fixes_rejected}};
+                          {"fixes_used", r.fixes_used}, {"fixes_rejected", r.fixes_rejected},
+                          {"longest_gated_run", r.longest_gated_run},
+                          {"longest_gated_run_s", r.longest_gated_run_s},
+                          {"gate_resets", r.gate_resets},
+                          {"fix_bias", {r.fix_bias[0], r.fix_bias[1], r.fix_bias[2]}}};
     trajectories.push_back(t);
   }
   return Json{{"trajectories", trajectories}};

@@ -71,11 +71,11 @@ bool apply_config_yaml(const std::string& yaml_text, SkidConfig* config, std::st
 // `/etc/skid-nmpc/lemniscate.csv`; a relative config path stays relative to the working
 // directory: `config/skid-nmpcd.yaml` with `name: trajectories/bump.csv` gives
 // `config/trajectories/bump.csv`). Absolute paths, built-in names and a name set by an earlier
-// overlay are left as they are. Errors start with the path.
+// overlay are left as they are; plant.vslam_error_file likewise. Errors start with the path.
 bool apply_config_file(const std::string& path, SkidConfig* config, std::string* error,
                        ConfigExtension* extension = nullptr);
 // Every section's checks (the Params' IsValid) plus cross-checks between sections, e.g.
-// estimator.history_s > plant.vslam_latency_s.
+// estimator.history_s > plant.vslam_latency_s; reads plant.vslam_error_file when it is set.
 bool validate(const SkidConfig& config, std::string* error);
 
 // Every key of the configuration with its value as YAML text, in the config files' order (the

@@ -40,6 +40,13 @@ struct EstimatorParams {
   double radius_scale_walk_per_sqrt_s = 0.002;
   double icr_expansion_walk_per_sqrt_s = 0.01;
   double lateral_slip_walk_per_sqrt_s = 0.005;
+  // The fix's time-correlated error (docs/estimation.md, "Biased SLAM"): a first-order
+  // Gauss-Markov bias on the fix's x, y (world frame) and heading, with this time constant and
+  // stationary std. A real SLAM's error is mostly slow (docs/vslam-error.md); modelled as white
+  // it fails the gate for seconds. Both std 0: no bias (the fix error is white).
+  double fix_bias_tau_s = 5.0;
+  double fix_bias_position_std_m = 0.0;
+  double fix_bias_heading_std_rad = 0.0;
   bool IsValid(std::string* error) const;
 };
 
@@ -76,13 +83,14 @@ struct FixNoiseLearning {
 
 // Before the first accepted fix has_pose() is false and estimate() returns the zero pose (nothing
 // is known yet); wheel samples are still recorded so that the first fix is compensated too.
-// State s = [x, y, alpha, sv, chi, kl] (ModelSlip's fields); alpha is continuous (a fix's heading
-// is unwrapped near the prediction). Between fixes the mean moves exactly on SE(2) for the
+// State s = [x, y, alpha, sv, chi, kl, bx, by, balpha] (ModelSlip's fields, then the fix bias:
+// a fix measures the pose plus the bias); alpha is continuous (a fix's heading is unwrapped near
+// the prediction). Between fixes the mean moves exactly on SE(2) for the
 // trapezoid wheel speeds of each interval (skid/se2.hpp); beyond the newest wheel sample the last
 // twist is held for at most max_odometry_gap_s.
 class Estimator {
  public:
-  static constexpr int kStates = 6;
+  static constexpr int kStates = 9;
   using State = Eigen::Matrix<double, kStates, 1>;
   using Covariance = Eigen::Matrix<double, kStates, kStates>;
 
@@ -109,6 +117,8 @@ class Estimator {
   const ModelSlip& model_slip() const { return slip_out_; }
   // Slip as the filter currently estimates it (bounded, not rate-limited).
   ModelSlip filter_slip() const;
+  // The fix bias as the filter estimates it [x m, y m, heading rad] (zero without it).
+  Pose fix_bias() const { return s_.tail<3>(); }
 
   double last_fix_capture_s() const { return fix_t_; }
   double last_wheel_time_s() const { return last_wheel_t_; }
@@ -166,6 +176,7 @@ class Estimator {
   Covariance P0_;             // initial covariance (slip prior; the pose part set at the first fix)
   Eigen::Matrix3d R_;         // fix measurement covariance in use
   Eigen::Vector2d R_floor_;   // configured position and heading variance
+  Eigen::Vector3d bias_var_;  // stationary variance of the fix bias (x, y, heading)
   Eigen::Vector2d noise_mean_;  // running mean of the noise samples (FixNoiseLearning)
   bool has_prev_fix_ = false;   // the previous fix (used or not) for FixNoiseLearning:
   double prev_fix_t_ = 0.0;     // its capture time,
@@ -180,6 +191,7 @@ class Estimator {
   void predict(State* s, Covariance* P, const WheelSpeeds& w, double dt_s) const;
   // Mean and covariance from (s, P) at from_s to to_s through the recorded samples.
   void propagate(State* s, Covariance* P, double from_s, double to_s) const;
+  // The pose restarts at the fix, the bias at its prior (zero), uncorrelated with the slip.
   void init_at_fix(const Pose& fix);
   // z: this fix (unwrapped) captured at tc, x: the filter's pose predicted to tc.
   void learn_fix_noise(double tc, const Pose& z, const Pose& x);

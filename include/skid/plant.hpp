@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "skid/types.hpp"
 
@@ -39,6 +40,11 @@ struct PlantParams {
   double vslam_heading_noise_rad = 0.003;  // std
   double vslam_latency_s = 0.06;           // capture to delivery
   double vslam_dropout_probability = 0.02; // per fix
+  // A recorded VSLAM error series (docs/vslam-error.md) added to each fix in the true pose's
+  // frame, times vslam_error_scale, before the white noise above; "" for none. The Plant reads
+  // the file at construction (read_vslam_error_file).
+  std::string vslam_error_file;
+  double vslam_error_scale = 1.0;
   uint64_t seed = 1;
 
   bool IsValid(std::string* error) const;
@@ -52,6 +58,25 @@ struct PlantParams {
 // Deterministic across machines and compilers: a SplitMix64 stream per (seed, index) and explicit
 // transforms, no std:: distribution (their output is implementation-defined).
 PlantParams random_plant(const PlantParams& nominal, uint64_t seed, int index);
+
+// A recorded VSLAM error: rows of time and the error (estimate minus truth) in the true pose's
+// frame, x forward, y left [s, m, m, rad]. Times start anywhere, strictly increase, >= 2 rows.
+struct VslamErrorSeries {
+  std::vector<double> t_s, dx_m, dy_m, dalpha_rad;
+  bool empty() const { return t_s.empty(); }
+  // The loop's period: the span plus one mean row spacing (the last row joins the first).
+  double period_s() const;
+  // The error at time t_s from the series' start, looped: after the last row it returns to the
+  // first over one mean row spacing and starts again; linear between rows. No allocation.
+  Vec3 at(double t_s) const;
+};
+
+// CSV text: '#' comment lines, one header `t,dx,dy,dalpha`, then rows of 4 finite numbers.
+// False and *error "line N: ..." on anything else (too few rows, times not increasing).
+bool parse_vslam_error(const std::string& text, VslamErrorSeries* series, std::string* error);
+// The same for a file (a regular file of at most kMaxTrajectoryFileBytes); errors start with the
+// path.
+bool read_vslam_error_file(const std::string& path, VslamErrorSeries* series, std::string* error);
 
 // pose.alpha is wrapped to (-pi, pi] like a real VSLAM's: unwrap it near a known heading.
 struct VslamFix {
@@ -101,6 +126,7 @@ class Plant {
   WheelSpeeds integ_ = WheelSpeeds::Zero();
   // Fixes captured but not yet delivered (latency), small fixed ring.
   std::array<VslamFix, 64> pending_{};
+  VslamErrorSeries vslam_error_;  // empty without plant.vslam_error_file
   int pending_head_ = 0, pending_count_ = 0;
   void capture_vslam();
 };

@@ -58,11 +58,15 @@ struct ClosedLoopResult {
   double qp_max_mu = 0.0;
   // Estimator at the end of the run (docs/estimation.md): slip handed to the model, pose std
   // [m, m, rad] from the covariance, the fix noise in use [m, rad] (Estimator::fix_noise_std),
-  // fixes used and rejected by the gate.
+  // fixes used and rejected by the gate, the longest run of gated fixes (count, and the time it
+  // kept the filter on odometry alone), gate restarts and the fix bias [m, m, rad].
   ModelSlip slip;
   Vec3 pose_std = Vec3::Zero();
   Vec2 fix_noise_std = Vec2::Zero();
   long fixes_used = 0, fixes_rejected = 0;
+  long longest_gated_run = 0, gate_resets = 0;
+  double longest_gated_run_s = 0.0;
+  Vec3 fix_bias = Vec3::Zero();
 };
 
 // Runs one trajectory. `log` (may be null) gets CSV rows at every control cycle.

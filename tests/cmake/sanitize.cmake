@@ -4,7 +4,8 @@
 # build runs all of them; ctest lists these as <name>_NOT_BUILT here (run-tests excludes those).
 if(SKID_SANITIZE)
   foreach(_t alloc_counter_test rti_alloc_test daemon_alloc_test closedloop_test
-             closedloop_plants_test closedloop_direction_test closedloop_adaptation_test)
+             closedloop_plants_test closedloop_direction_test closedloop_adaptation_test
+             closedloop_slam_test)
     if(TARGET ${_t})
       set_target_properties(${_t} PROPERTIES EXCLUDE_FROM_ALL ON)
     endif()
