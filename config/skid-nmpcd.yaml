@@ -110,9 +110,10 @@ estimator:
   lateral_slip_walk_per_sqrt_s: 0.005   # ... the lateral slip gain [s/rad]
   # The fix's slow error (a real SLAM's, docs/vslam-error.md): a Gauss-Markov bias on the fix's
   # x, y and heading (docs/estimation.md, "Biased SLAM"); both std 0: white fix error only.
-  fix_bias_tau_s: 5.0                   # time constant of the bias
+  fix_bias_position_tau_s: 60.0         # time constant of the x and y bias
   fix_bias_position_std_m: 0.0          # its stationary std, x and y each
-  fix_bias_heading_std_rad: 0.0         # ... heading
+  fix_bias_heading_tau_s: 300.0         # time constant of the heading bias
+  fix_bias_heading_std_rad: 0.0         # its stationary std
 
 trajectory:
   name: lemniscate             # circle | lemniscate | multi-lemniscate | a CSV / TUM file path

@@ -102,8 +102,9 @@ void read(Section& s, EstimatorParams* p) {
   s.number("radius_scale_walk_per_sqrt_s", &p->radius_scale_walk_per_sqrt_s);
   s.number("icr_expansion_walk_per_sqrt_s", &p->icr_expansion_walk_per_sqrt_s);
   s.number("lateral_slip_walk_per_sqrt_s", &p->lateral_slip_walk_per_sqrt_s);
-  s.number("fix_bias_tau_s", &p->fix_bias_tau_s);
+  s.number("fix_bias_position_tau_s", &p->fix_bias_position_tau_s);
   s.number("fix_bias_position_std_m", &p->fix_bias_position_std_m);
+  s.number("fix_bias_heading_tau_s", &p->fix_bias_heading_tau_s);
   s.number("fix_bias_heading_std_rad", &p->fix_bias_heading_std_rad);
   // The fixed-gain low-pass is gone: the EKF weighs a fix by the noise model (docs/estimation.md).
   s.renamed("fix_gain", "position_noise_m / heading_noise_rad (the EKF's noise model)",

@@ -42,7 +42,8 @@ bool EstimatorParams::IsValid(std::string* error) const {
   c.non_negative("radius_scale_walk_per_sqrt_s", radius_scale_walk_per_sqrt_s);
   c.non_negative("icr_expansion_walk_per_sqrt_s", icr_expansion_walk_per_sqrt_s);
   c.non_negative("lateral_slip_walk_per_sqrt_s", lateral_slip_walk_per_sqrt_s);
-  c.positive("fix_bias_tau_s", fix_bias_tau_s);
+  c.positive("fix_bias_position_tau_s", fix_bias_position_tau_s);
+  c.positive("fix_bias_heading_tau_s", fix_bias_heading_tau_s);
   c.non_negative("fix_bias_position_std_m", fix_bias_position_std_m);
   c.non_negative("fix_bias_heading_std_rad", fix_bias_heading_std_rad);
   return c.ok();
@@ -66,6 +67,9 @@ Estimator::Estimator(const PlatformParams& platform, const EstimatorParams& para
   }
   const double bp = params_.fix_bias_position_std_m, bh = params_.fix_bias_heading_std_rad;
   bias_var_ = Eigen::Vector3d(bp * bp, bp * bp, bh * bh);
+  bias_rate_ = Eigen::Vector3d(1.0 / params_.fix_bias_position_tau_s,
+                               1.0 / params_.fix_bias_position_tau_s,
+                               1.0 / params_.fix_bias_heading_tau_s);
   P0_.bottomRightCorner<3, 3>() = bias_var_.asDiagonal();
   reset();
 }
@@ -133,7 +137,7 @@ void Estimator::predict(State* s, Covariance* P, const WheelSpeeds& w, double dt
   const Pose x = se2_step(s->head<3>(), v, vy, wz, dt_s);
   s->head<3>() = x;
   if (P == nullptr) {
-    s->tail<3>() *= std::exp(-dt_s / params_.fix_bias_tau_s);
+    s->tail<3>() = s->tail<3>().cwiseProduct((-dt_s * bias_rate_).array().exp().matrix());
     return;
   }
   const double ca = std::cos(a_mid), sa = std::sin(a_mid);
@@ -149,14 +153,16 @@ void Estimator::predict(State* s, Covariance* P, const WheelSpeeds& w, double dt
   F.block<1, 3>(0, 3) = dt_s * (ca * dv - sa * dvy);
   F.block<1, 3>(1, 3) = dt_s * (sa * dv + ca * dvy);
   F.block<1, 3>(2, 3) = dt_s * dwz;
-  const double phi = std::exp(-dt_s / params_.fix_bias_tau_s);
-  s->tail<3>() *= phi;
+  const Eigen::Vector3d phi = (-dt_s * bias_rate_).array().exp();
+  s->tail<3>() = s->tail<3>().cwiseProduct(phi);
   Covariance Pn;
   Pn.topLeftCorner<6, 6>() = F * P->topLeftCorner<6, 6>() * F.transpose();
-  Pn.topRightCorner<6, 3>() = phi * (F * P->topRightCorner<6, 3>());
+  Pn.topRightCorner<6, 3>() = (F * P->topRightCorner<6, 3>()) * phi.asDiagonal();
   Pn.bottomLeftCorner<3, 6>() = Pn.topRightCorner<6, 3>().transpose();
-  Pn.bottomRightCorner<3, 3>() = phi * phi * P->bottomRightCorner<3, 3>();
-  Pn.bottomRightCorner<3, 3>().diagonal() += (1.0 - phi * phi) * bias_var_;
+  Pn.bottomRightCorner<3, 3>() =
+      phi.asDiagonal() * P->bottomRightCorner<3, 3>() * phi.asDiagonal();
+  Pn.bottomRightCorner<3, 3>().diagonal() +=
+      (Eigen::Vector3d::Ones() - phi.cwiseProduct(phi)).cwiseProduct(bias_var_);
   const double qv = params_.speed_noise_m_per_sqrt_s, qw = params_.yaw_rate_noise_rad_per_sqrt_s;
   // Isotropic body-velocity noise stays isotropic in the world frame.
   Pn(0, 0) += qv * qv * dt_s;

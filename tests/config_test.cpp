@@ -116,8 +116,9 @@ FieldText fields(const AppConfig& c) {
   put("estimator.radius_scale_walk_per_sqrt_s", c.estimator.radius_scale_walk_per_sqrt_s);
   put("estimator.icr_expansion_walk_per_sqrt_s", c.estimator.icr_expansion_walk_per_sqrt_s);
   put("estimator.lateral_slip_walk_per_sqrt_s", c.estimator.lateral_slip_walk_per_sqrt_s);
-  put("estimator.fix_bias_tau_s", c.estimator.fix_bias_tau_s);
+  put("estimator.fix_bias_position_tau_s", c.estimator.fix_bias_position_tau_s);
   put("estimator.fix_bias_position_std_m", c.estimator.fix_bias_position_std_m);
+  put("estimator.fix_bias_heading_tau_s", c.estimator.fix_bias_heading_tau_s);
   put("estimator.fix_bias_heading_std_rad", c.estimator.fix_bias_heading_std_rad);
   put("plant.wheel_radius_m", c.plant.wheel_radius_m);
   put("plant.half_track_m", c.plant.half_track_m);
@@ -434,8 +435,9 @@ estimator:
   radius_scale_walk_per_sqrt_s: 0.003
   icr_expansion_walk_per_sqrt_s: 0.02
   lateral_slip_walk_per_sqrt_s: 0.006
-  fix_bias_tau_s: 7
+  fix_bias_position_tau_s: 7
   fix_bias_position_std_m: 0.02
+  fix_bias_heading_tau_s: 30
   fix_bias_heading_std_rad: 0.03
 plant:
   wheel_radius_m: 0.52
@@ -713,7 +715,8 @@ operator:
   EXPECT_EQ(c.estimator.radius_scale_walk_per_sqrt_s, 0.003);
   EXPECT_EQ(c.estimator.icr_expansion_walk_per_sqrt_s, 0.02);
   EXPECT_EQ(c.estimator.lateral_slip_walk_per_sqrt_s, 0.006);
-  EXPECT_EQ(c.estimator.fix_bias_tau_s, 7.0);
+  EXPECT_EQ(c.estimator.fix_bias_position_tau_s, 7.0);
+  EXPECT_EQ(c.estimator.fix_bias_heading_tau_s, 30.0);
   EXPECT_EQ(c.estimator.fix_bias_position_std_m, 0.02);
   EXPECT_EQ(c.estimator.fix_bias_heading_std_rad, 0.03);
 

@@ -158,6 +158,40 @@ TEST(EstimatorFilter, PersistentJumpRestartsThePoseAtTheFixes) {
   EXPECT_NEAR(est.estimate(0.1).x(), 1.0, 1e-12);
 }
 
+// With the fix bias (docs/estimation.md, "Biased SLAM"): a relocalisation of the SLAM by 0.5 m is
+// not taken into the bias. It is gated for max_rejected_in_row fixes (1 s at 20 Hz), then the
+// pose restarts at the fix and the bias at zero: a bounded, documented response.
+TEST(EstimatorFilter, RelocalisationWithTheBiasRestartsWithinOneSecond) {
+  EstimatorParams ep;
+  ep.fix_bias_position_std_m = 0.01;
+  ep.fix_bias_heading_std_rad = 0.03;
+  Estimator est(PlatformParams(), ep);
+  // 5 s at rest with fixes 2 cm and 20 mrad off (a consistent bias), then a jump of 0.5 m.
+  const Pose biased(0.02, 0.0, 0.02), jumped(0.52, 0.0, 0.02);
+  long gated_before = 0, accepted_after = 0;
+  int first_after = -1;
+  for (int k = 0; k <= 8000; ++k) {
+    const double t = k * 1e-3;
+    est.add_wheel_speeds(t, WheelSpeeds(0.0, 0.0));
+    if (k % 50 != 0) continue;
+    if (t < 5.0) {
+      gated_before += est.add_pose(t, biased) ? 0 : 1;
+    } else if (est.add_pose(t, jumped)) {
+      ++accepted_after;
+      if (first_after < 0) first_after = k;
+    }
+  }
+  EXPECT_EQ(gated_before, 0);
+  EXPECT_EQ(est.gate_resets(), 1);
+  EXPECT_EQ(est.longest_gated_run(), ep.max_rejected_in_row);
+  EXPECT_LE(est.longest_gated_run_s(), 1.0 + 1e-9);
+  EXPECT_EQ(first_after, 5000 + 50 * (ep.max_rejected_in_row - 1));  // the 20th fix restarts
+  EXPECT_EQ(accepted_after, (8000 - first_after) / 50 + 1);
+  // At the new fixes again, the bias restarted at zero (then learnt again from the heading).
+  EXPECT_NEAR(est.estimate(8.0).x() + est.fix_bias().x(), 0.52, 1e-3);
+  EXPECT_NEAR(est.estimate(8.0).x(), 0.52, 0.01);
+}
+
 TEST(EstimatorFilter, CovarianceIsConsistentOverSeeds) {
   // The truth moves with the filter's own process noise; the average pose NEES over seeds and
   // times must lie in the two-sided 99 % chi-square interval of its degrees of freedom

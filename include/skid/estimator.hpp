@@ -41,11 +41,12 @@ struct EstimatorParams {
   double icr_expansion_walk_per_sqrt_s = 0.01;
   double lateral_slip_walk_per_sqrt_s = 0.005;
   // The fix's time-correlated error (docs/estimation.md, "Biased SLAM"): a first-order
-  // Gauss-Markov bias on the fix's x, y (world frame) and heading, with this time constant and
-  // stationary std. A real SLAM's error is mostly slow (docs/vslam-error.md); modelled as white
-  // it fails the gate for seconds. Both std 0: no bias (the fix error is white).
-  double fix_bias_tau_s = 5.0;
+  // Gauss-Markov bias on the fix's x, y (world frame) and heading, each with its time constant
+  // and stationary std. A real SLAM's error is mostly slow (docs/vslam-error.md); modelled as
+  // white it fails the gate for seconds. Both std 0: no bias (the fix error is white).
+  double fix_bias_position_tau_s = 60.0;
   double fix_bias_position_std_m = 0.0;
+  double fix_bias_heading_tau_s = 300.0;
   double fix_bias_heading_std_rad = 0.0;
   bool IsValid(std::string* error) const;
 };
@@ -177,6 +178,7 @@ class Estimator {
   Eigen::Matrix3d R_;         // fix measurement covariance in use
   Eigen::Vector2d R_floor_;   // configured position and heading variance
   Eigen::Vector3d bias_var_;  // stationary variance of the fix bias (x, y, heading)
+  Eigen::Vector3d bias_rate_; // 1 / its time constants
   Eigen::Vector2d noise_mean_;  // running mean of the noise samples (FixNoiseLearning)
   bool has_prev_fix_ = false;   // the previous fix (used or not) for FixNoiseLearning:
   double prev_fix_t_ = 0.0;     // its capture time,
