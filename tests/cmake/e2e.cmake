@@ -17,6 +17,12 @@ if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
            COMMAND ${SKID_PYTHON} ${_e2e} teach_repeat --source-dir ${PROJECT_SOURCE_DIR}
                    --build-dir ${PROJECT_BINARY_DIR})
   set_tests_properties(e2e_teach_repeat PROPERTIES TIMEOUT 200 RUN_SERIAL TRUE LABELS e2e)
+  # The recorded SLAM error at 1x and 3x on the circle (docs/estimation.md, "Biased SLAM"): two
+  # runs of 60 s.
+  add_test(NAME e2e_slam_error
+           COMMAND ${SKID_PYTHON} ${_e2e} slam_error --source-dir ${PROJECT_SOURCE_DIR}
+                   --build-dir ${PROJECT_BINARY_DIR})
+  set_tests_properties(e2e_slam_error PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE LABELS e2e)
   # The whole loop under stress-ng (rti sync, and Ipopt async where built): ~55 s. Skipped (77)
   # without stress-ng; its own timeouts stop every process well inside TIMEOUT.
   add_test(NAME e2e_under_load

@@ -30,6 +30,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import skid_wire  # noqa: E402
 
 MAGIC, VERSION = skid_wire.MAGIC, skid_wire.VERSION
+# slam_error: position RMS bounds at 1x and 3x over the 60 s circle from rest, 1.3 times the
+# measured 0.97 and 2.66 cm (the white-noise filter: 1.16 and 4.38 cm; docs/estimation.md).
+SLAM_E2E_RMS_BOUND_M = (0.0126, 0.035)
 POSE, WHEELS, COMMAND = 1, 2, 3
 
 
@@ -351,6 +354,39 @@ def scenario_tracking(args, threading="sync"):
           f"{rate:.0f} Hz ({d['overruns']} overruns)")
     check(d["solver_threading"] == threading, f"solver.threading {d['solver_threading']}")
     return d
+
+
+def scenario_slam_error(args):
+    """The recorded SLAM error (docs/vslam-error.md) replayed into skid-sim's pose stream at 1x and
+    3x on the circle, the daemon's estimator with the fix bias (docs/estimation.md, "Biased
+    SLAM"): by the daemon's own summary no run of gated fixes over 1 s and no time on odometry
+    alone beyond the 0.25 s pose timeout, and tracking against ground truth within the bound."""
+    series = os.path.join(args.source_dir, "config/vslam-errors/fr2_desk_orb.csv")
+    duration_s = max(args.duration_s, 60.0)
+    for scale, rms_bound_m in ((1.0, SLAM_E2E_RMS_BOUND_M[0]), (3.0, SLAM_E2E_RMS_BOUND_M[1])):
+        out = tempfile.mkdtemp(prefix=f"skid-e2e-slam-{scale:g}x-")
+        cfg = os.path.join(out, "slam.yaml")
+        with open(cfg, "w") as f:
+            f.write(f"plant: {{vslam_error_file: {series}, vslam_error_scale: {scale},"
+                    " vslam_position_noise_m: 0, vslam_heading_noise_rad: 0}\n"
+                    "estimator: {heading_noise_rad: 0.02, fix_bias_position_std_m: 0.01,"
+                    " fix_bias_heading_std_rad: 0.03}\n"
+                    # Wheel timeouts relaxed as in tracking (a stall of the shared machine is not
+                    # this test's subject); the pose timeout is the default: it counts odometry.
+                    "daemon: {wheel_timeout_s: 0.3, wheel_predict_s: 0.25}\n"
+                    "simulator: {command_timeout_s: 0.35}\n")
+        js = os.path.join(out, "result.json")
+        r = subprocess.run([os.path.join(args.source_dir, "tools/run-e2e"), "--build-dir", args.build_dir,
+                            "--trajectory", "circle", "--duration-s", str(duration_s), "--config", cfg,
+                            "--out-dir", out, "--json", js], timeout=duration_s + 40)
+        check(r.returncode == 0, f"{scale:g}x: run-e2e exits 0 (got {r.returncode})")
+        res = load(js)
+        t, e = res["trajectories"][0], res["daemon"]["estimator"]
+        rms = t["position_error_m"]["rms"]
+        check(e["longest_gated_run_s"] <= 1.0 and e["odometry_s"] <= 0.5,
+              f"{scale:g}x: {e['fixes_rejected']} of {e['fixes_used'] + e['fixes_rejected']} fixes gated, "
+              f"longest run {e['longest_gated_run_s']:.2f} s <= 1 s, on odometry {e['odometry_s']:.2f} s <= 0.5 s")
+        check(rms <= rms_bound_m, f"{scale:g}x: position RMS against ground truth {rms:.4f} m <= {rms_bound_m} m")
 
 
 def scenario_tracking_async(args):
@@ -1839,7 +1875,8 @@ def main():
     ap.add_argument("scenario", choices=["tracking", "tracking_async", "restart", "inject", "sigterm", "stall",
                                          "config", "pose_outage", "send_fault", "freeze", "daemon_restart",
                                          "sim_freeze", "impostor", "auth", "start_turn_in_place",
-                                         "start_gate_heading", "under_load", "stop_at_end", "teach_repeat", "reload"])
+                                         "start_gate_heading", "under_load", "stop_at_end", "teach_repeat", "reload",
+                                         "slam_error"])
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--duration-s", type=float, default=20.0, help="tracking, under_load (each session): run length")
