@@ -62,13 +62,11 @@ function(skid_daemon_gtest src)
   endif()
   target_compile_definitions(${name} PRIVATE SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       SKID_BINARY_DIR="${PROJECT_BINARY_DIR}" SKID_WITH_IPOPT=$<BOOL:${SKID_WITH_IPOPT}>)
-  # The daemon's core in closed loop with the simulated plant (*_closedloop_test) runs whole
-  # trajectories: labelled closedloop too, so the sanitizer and no-Ipopt runs leave it out.
-  set(labels daemon)
-  if(name MATCHES "_closedloop_test$")
-    list(APPEND labels closedloop)
-  endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
+  # The daemon's core in closed loop with the simulated plant (daemon_closedloop_test,
+  # DaemonClosedLoop.*) runs whole trajectories: tools/run-tests leaves it out of the sanitizer
+  # and no-Ipopt runs by name (gtest_discover_tests takes one label: a second one in a list
+  # reaches it as another property and is lost).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon)
 endfunction()
 
 # A test group that cannot be built in this configuration is never silently missing: it is
