@@ -5,6 +5,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -583,9 +584,45 @@ void smooth_path(Rows* rows) {
 }  // namespace
 
 namespace {
+// A platform's map and schedule (docs/references.md, "Limits"): the preparation samples a
+// reference by arc length and by time, so a reference beyond these would not fit in memory or
+// in time; a coordinate beyond kMaxCoordinate_m keeps less than a millimetre of precision.
+constexpr double kMaxCoordinate_m = 1e7;
+constexpr double kMaxPathLength_m = 1e5;
+constexpr double kMaxDuration_s = 1e5;
+
+// "" when the rows are within the limits, else why not.
+std::string beyond_limits(const Rows& rows) {
+  char line[160];
+  double arc_m = 0.0;
+  for (size_t i = 0; i < rows.x.size(); ++i) {
+    if (!(std::abs(rows.x[i]) <= kMaxCoordinate_m && std::abs(rows.y[i]) <= kMaxCoordinate_m)) {
+      std::snprintf(line, sizeof line, "row %zu: x %.6g m, y %.6g m: a coordinate beyond %.0e m",
+                    i + 1, rows.x[i], rows.y[i], kMaxCoordinate_m);
+      return line;
+    }
+    if (i > 0) arc_m += std::hypot(rows.x[i] - rows.x[i - 1], rows.y[i] - rows.y[i - 1]);
+  }
+  if (!(arc_m <= kMaxPathLength_m)) {
+    std::snprintf(line, sizeof line, "the path is %.6g m long: at most %.0e m", arc_m,
+                  kMaxPathLength_m);
+    return line;
+  }
+  if (rows.timed && !rows.t.empty() && !(rows.t.back() - rows.t.front() <= kMaxDuration_s)) {
+    std::snprintf(line, sizeof line, "it lasts %.6g s: at most %.0e s",
+                  rows.t.back() - rows.t.front(), kMaxDuration_s);
+    return line;
+  }
+  return "";
+}
+
 // The parsed rows to a trajectory: a path smoothed and timed at the cruise speed.
 std::unique_ptr<Trajectory> build_from_rows(Rows rows, const std::string& path, std::string* error,
                                             double cruise_speed_mps) {
+  if (const std::string why = beyond_limits(rows); !why.empty()) {
+    if (error) *error = path + ": " + why;
+    return nullptr;
+  }
   if (!rows.timed) {
     smooth_path(&rows);
     if (!(cruise_speed_mps > 0.0) || !std::isfinite(cruise_speed_mps)) {

@@ -105,3 +105,49 @@ TEST(TrajectoryRows, BadRowsNameThePoint) {
 
 }  // namespace
 }  // namespace skid
+
+namespace skid {
+namespace {
+
+// Beyond a platform's map and schedule (docs/references.md, "Limits") a reference is refused with
+// the reason, from a file as from rows: the preparation's sampling by arc length would not fit
+// in memory (a fuzzer's file with a 1e69 m coordinate: undefined behaviour before).
+TEST(TrajectoryRows, ReferencesBeyondTheLimitsAreRefused) {
+  std::string err;
+  TrajectoryRows far;
+  for (int i = 0; i < 5; ++i) {
+    far.t.push_back(i);
+    far.x.push_back(i);
+    far.y.push_back(i == 3 ? 7.8e69 : 0.0);
+  }
+  EXPECT_EQ(make_trajectory_from_rows(far, "far", &err), nullptr);
+  EXPECT_NE(err.find("row 4"), std::string::npos) << err;
+  EXPECT_NE(err.find("coordinate beyond"), std::string::npos) << err;
+  TrajectoryRows zigzag;  // every point near the origin, 2e5 m of path
+  for (int i = 0; i < 20; ++i) {
+    zigzag.x.push_back(i % 2 ? 1e4 : 0.0);
+    zigzag.y.push_back(0.1 * i);
+  }
+  err.clear();
+  EXPECT_EQ(make_trajectory_from_rows(zigzag, "zigzag", &err, 0.25), nullptr);
+  EXPECT_NE(err.find("long: at most"), std::string::npos) << err;
+  TrajectoryRows slow;
+  for (int i = 0; i < 5; ++i) {
+    slow.t.push_back(1e5 * i);
+    slow.x.push_back(i);
+    slow.y.push_back(0.0);
+  }
+  err.clear();
+  EXPECT_EQ(make_trajectory_from_rows(slow, "slow", &err), nullptr);
+  EXPECT_NE(err.find("lasts"), std::string::npos) << err;
+  const std::string path = write_file("far.txt", "100 0 0 0 0 0 0 1\n101 1 0 0 0 0 0 1\n"
+                                                 "102 2 0 0 0 0 0 1\n103 3 7.8e69 0 0 0 0 1\n"
+                                                 "104 4 0 0 0 0 0 1\n");
+  err.clear();
+  EXPECT_EQ(load_trajectory_file(path, &err), nullptr);
+  std::remove(path.c_str());
+  EXPECT_NE(err.find("coordinate beyond"), std::string::npos) << err;
+}
+
+}  // namespace
+}  // namespace skid
