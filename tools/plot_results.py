@@ -622,6 +622,16 @@ def title_block(meta):
             f" | git {meta.get('git', 'unknown')}")
 
 
+def save_strips(fig, axes, t, title, meta, out_dir, name):
+    """Strips over simulator time sharing their x axis: labelled, titled, saved."""
+    axes[-1].set_xlabel("simulator time [s]")
+    axes[-1].set_xlim(t[0], t[-1])
+    axes[0].set_title(title, fontsize=9)
+    fig.suptitle(title_block(meta), fontsize=8)
+    fig.tight_layout()
+    return save(fig, out_dir, name)
+
+
 def save(fig, out_dir, name):
     path = os.path.join(out_dir, name)
     fig.savefig(path, dpi=110)
@@ -687,13 +697,8 @@ def plot_track_errors(d, bands, band_src, meta, out_dir):
         ax.set_ylabel(f"{what} [{unit}]", fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize=7)
-    axes[-1].set_xlabel("simulator time [s]")
-    axes[-1].set_xlim(t[0], t[-1])
-    axes[0].set_title(f"Tracking errors in the reference's frame (bands: modes other than RUN, "
-                      f"from the {band_src})", fontsize=9)
-    fig.suptitle(title_block(meta), fontsize=8)
-    fig.tight_layout()
-    return save(fig, out_dir, "track_errors.png")
+    return save_strips(fig, axes, t, f"Tracking errors in the reference's frame (bands: modes other "
+                       f"than RUN, from the {band_src})", meta, out_dir, "track_errors.png")
 
 
 def plot_wheels(d, bands, band_src, u_min, u_max, meta, out_dir):
@@ -710,13 +715,8 @@ def plot_wheels(d, bands, band_src, u_min, u_max, meta, out_dir):
         ax.set_ylabel(f"{side} wheel [rad/s]")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=7, ncol=3)
-    axes[-1].set_xlabel("simulator time [s]")
-    axes[-1].set_xlim(t[0], t[-1])
-    axes[0].set_title(f"Wheel commands and measured speeds against ocp.u_min/u_max (bands from "
-                      f"the {band_src})", fontsize=9)
-    fig.suptitle(title_block(meta), fontsize=8)
-    fig.tight_layout()
-    return save(fig, out_dir, "wheels.png")
+    return save_strips(fig, axes, t, f"Wheel commands and measured speeds against ocp.u_min/u_max "
+                       f"(bands from the {band_src})", meta, out_dir, "wheels.png")
 
 
 # ---- --report RUN_DIR: the figures of a run directory and a page with the key numbers

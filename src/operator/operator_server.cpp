@@ -415,7 +415,8 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
     std::string by;
     Pose anchor = Pose::Zero();
     bool has_estimate = false;
-    double moving_mps = 0.0;
+    bool in_run = false;
+    WheelSpeeds measured = WheelSpeeds::Zero();
     {
       std::lock_guard<std::mutex> lock(state_mutex);
       const auto now = Clock::now();
@@ -428,8 +429,10 @@ struct OperatorServer::Impl final : operator_v1::Operator::Service {
       by = who(request->lease_id(), context, now);
       has_estimate = latest->has_estimate;
       anchor = latest->estimate;
-      if (latest->state == State::kRun) moving_mps = std::abs(Model(config.platform).twist(latest->measured)(0));
+      in_run = latest->state == State::kRun;
+      measured = latest->measured;
     }
+    const double moving_mps = in_run ? std::abs(Model(config.platform).twist(measured)(0)) : 0.0;
     const auto source = [&]() {
       return mission->start_relative ? anchor_trajectory(shared_view(mission->source), anchor)
                                      : shared_view(mission->source);
