@@ -89,6 +89,7 @@ target_link_libraries(skid_core INTERFACE skid_check skid_text_file skid_metrics
     skid_plant skid_estimator skid_ocp skid_solver skid_controller skid_config skid_sim)
 add_library(skid::core ALIAS skid_core)
 add_subdirectory(src/apps)  # the applications' config sections (also used by the config tests)
+add_subdirectory(src/daemon_core)  # DaemonCore: the one control cycle of every program
 
 # Regenerate codegen/generated from the symbolic model (Debian's python3-sympy).
 add_custom_target(codegen

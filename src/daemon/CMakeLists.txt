@@ -17,7 +17,7 @@ list(REMOVE_ITEM daemon_srcs ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${CMAKE_CURREN
      ${CMAKE_CURRENT_SOURCE_DIR}/summary_json.cpp)
 add_library(skid_daemon STATIC ${daemon_srcs})
 target_include_directories(skid_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(skid_daemon PUBLIC skid_core skid_app_config skid_cli skid_summary_json Threads::Threads PRIVATE PkgConfig::PCAP)
+target_link_libraries(skid_daemon PUBLIC skid_daemon_core skid_core skid_app_config skid_cli skid_summary_json Threads::Threads PRIVATE PkgConfig::PCAP)
 
 add_executable(skid-nmpcd main.cpp status.cpp)
 # The operator interface (src/operator/, gRPC): only the daemon's executable links it.

@@ -55,8 +55,9 @@ target_include_directories(skid_operator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(skid_operator PUBLIC skid_operator_proto skid_core skid_app_config
     skid_cli Threads::Threads PRIVATE PkgConfig::SODIUM)
 # The daemon's headers (operator_link.hpp, mission.hpp, log.hpp) without linking skid_daemon:
-# the real mission factory is the daemon's (make_mission, src/daemon/mission.cpp).
-target_include_directories(skid_operator PUBLIC ${PROJECT_SOURCE_DIR}/src/daemon)
+# the real mission factory is the daemon's (make_mission, src/daemon_core/mission.cpp).
+target_include_directories(skid_operator PUBLIC ${PROJECT_SOURCE_DIR}/src/daemon
+                           ${PROJECT_SOURCE_DIR}/src/daemon_core)
 
 # --- skid-nmpcctl -------------------------------------------------------------------------
 add_executable(skid-nmpcctl ctl_main.cpp)

@@ -25,7 +25,7 @@ using MissionFactory = std::function<std::unique_ptr<Mission>(
     std::string* error, bool* refused)>;
 
 // The daemon's factory for a copy of `config`: prepare_reference with config.trajectory, then
-// make_mission (src/daemon/mission.cpp; library skid_operator_daemon).
+// make_mission (src/daemon_core/mission.cpp; library skid_operator_daemon).
 MissionFactory daemon_mission_factory(const AppConfig& config);
 
 class OperatorServer {

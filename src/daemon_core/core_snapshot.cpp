@@ -2,7 +2,7 @@
 #include <algorithm>
 
 #include "core.hpp"
-#include "operator_link.hpp"
+#include "loop_snapshot.hpp"
 
 namespace skid {
 
