@@ -82,11 +82,10 @@ add_library(skid_rti INTERFACE)
 target_link_libraries(skid_rti INTERFACE skid_solver)
 skid_module(controller DEPS skid_ocp skid_solver skid_trajectory)
 skid_module(config DEPS skid_controller skid_plant skid_estimator skid_protocol yaml-cpp)
-skid_module(sim DEPS skid_controller skid_plant skid_estimator skid_metrics skid_config)
 
 add_library(skid_core INTERFACE)
 target_link_libraries(skid_core INTERFACE skid_check skid_text_file skid_metrics skid_protocol skid_model skid_trajectory
-    skid_plant skid_estimator skid_ocp skid_solver skid_controller skid_config skid_sim)
+    skid_plant skid_estimator skid_ocp skid_solver skid_controller skid_config)
 add_library(skid::core ALIAS skid_core)
 add_subdirectory(src/apps)  # the applications' config sections (also used by the config tests)
 add_subdirectory(src/daemon_core)  # DaemonCore: the one control cycle of every program

@@ -12,7 +12,7 @@ target_link_libraries(alloc_counter_test PRIVATE skid_alloc_counter Eigen3::Eige
 gtest_discover_tests(alloc_counter_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS support)
 
 # Every tests/<module>_test.cpp or tests/<module>_<what>_test.cpp becomes an executable
-# linked to skid_<module>; closedloop_*/e2e_* tests link the whole core.
+# linked to skid_<module>; closedloop_* tests link the daemon's core, the others the whole core.
 file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 # Without Ipopt: the files whose tests all need the Ipopt backend are left out; the Ipopt cases
 # of mixed files are compiled out by SKID_WITH_IPOPT.
@@ -31,6 +31,8 @@ foreach(src ${test_srcs})
   add_executable(${name} ${src})
   if(TARGET skid_${module})
     target_link_libraries(${name} PRIVATE skid_${module} GTest::gtest_main)
+  elseif(module STREQUAL "closedloop")  # the daemon's cycle against the plant (closed_loop.hpp)
+    target_link_libraries(${name} PRIVATE skid_daemon_core GTest::gtest_main)
   else()
     target_link_libraries(${name} PRIVATE skid_core GTest::gtest_main)
   endif()
@@ -62,10 +64,6 @@ function(skid_daemon_gtest src)
   endif()
   target_compile_definitions(${name} PRIVATE SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       SKID_BINARY_DIR="${PROJECT_BINARY_DIR}" SKID_WITH_IPOPT=$<BOOL:${SKID_WITH_IPOPT}>)
-  # The daemon's core in closed loop with the simulated plant (daemon_closedloop_test,
-  # DaemonClosedLoop.*) runs whole trajectories: tools/run-tests leaves it out of the sanitizer
-  # and no-Ipopt runs by name (gtest_discover_tests takes one label: a second one in a list
-  # reaches it as another property and is lost).
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon)
 endfunction()
 

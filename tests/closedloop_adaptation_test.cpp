@@ -9,9 +9,10 @@
 #include <string>
 #include <vector>
 
+#include "closed_loop.hpp"
+#include "closed_loop_safety.hpp"
 #include "skid/feasibility.hpp"
 #include "skid/config.hpp"
-#include "skid/sim.hpp"
 #include "csv_fields.hpp"
 
 namespace {
@@ -24,7 +25,7 @@ struct Tracking {
 // Error statistics after the start transient (t >= 10 s), from the per-cycle log: position
 // error, and its mean along-track and cross-track parts in the reference's frame.
 Tracking run_mismatched(bool adapt, double duration_s) {
-  skid::SkidConfig cfg;
+  skid::AppConfig cfg;
   cfg.solver.backend = skid::SolverBackend::kRti;
   cfg.sim.duration_s = duration_s;
   cfg.plant.wheel_radius_m = 0.48;
@@ -51,9 +52,8 @@ Tracking run_mismatched(bool adapt, double duration_s) {
   EXPECT_NE(log, nullptr);
   if (!log) return out;
   const skid::ClosedLoopResult r = skid::run_closed_loop(cfg, *traj, log);
-  EXPECT_TRUE(r.error.empty()) << r.error;
-  EXPECT_EQ(r.commands_out_of_bounds, 0);
-  EXPECT_EQ(r.non_finite, 0);
+  skid::expect_safe(r, cfg.ocp);
+  skid::expect_no_fault(r);
   out.slip = r.slip;
   const std::vector<std::string> header = csv_fields(skid::closed_loop_csv_header());
   std::map<std::string, size_t> col;
@@ -103,6 +103,35 @@ TEST(ClosedLoopAdaptation, MismatchedPlantTracksWithoutBias) {
   // Without adaptation the bias is there: what the test guards against.
   EXPECT_GT(off.rms_m, 2.0 * on.rms_m);
   EXPECT_GT(std::abs(off.along_mean_m), 0.01);
+}
+
+// The mismatched plant of docs/estimation.md (wheel radius 0.48 m, ICR expansion 1.5, lateral
+// slip 0.15) on the shipped lemniscate, the whole run with the shipped configuration: with the
+// estimator's slip in the controller's model the daemon's cycle tracks it like the nominal plant;
+// with the nominal slip the model's yaw rate is 1.5 x the plant's and the error is several times
+// larger (docs/estimation.md, "Offset-free tracking").
+TEST(ClosedLoopAdaptation, TracksTheShippedLemniscateOnAMismatchedPlant) {
+  skid::AppConfig cfg;
+  cfg.plant.wheel_radius_m = 0.48;
+  cfg.plant.icr_expansion = 1.5;
+  cfg.plant.lateral_slip_gain = 0.15;
+  std::string error;
+  skid::ReferencePrep prep;
+  const auto traj = skid::make_reference(cfg.platform, cfg.ocp, cfg.trajectory, &prep, &error);
+  ASSERT_TRUE(traj) << error;
+  const skid::ClosedLoopResult r = skid::run_closed_loop(cfg, *traj, nullptr);
+  std::printf("[measured] mismatched plant, whole lemniscate: RMS %.2f cm, max %.2f cm over %ld "
+              "RUN cycles; slip handed to the controller: radius scale %.4f, ICR expansion %.3f, "
+              "lateral %.3f\n", 100.0 * r.position_error_m.rms(), 100.0 * r.position_error_m.max(),
+              r.run_cycles, r.slip.radius_scale, r.slip.icr_expansion, r.slip.lateral_slip_gain);
+  skid::expect_safe(r, cfg.ocp);
+  skid::expect_no_fault(r);
+  EXPECT_EQ(r.final_state, skid::State::kFinished);
+  EXPECT_GT(r.run_cycles, 200000);  // the whole lemniscate ran
+  // RMS 0.32 cm with the estimator's slip, 1.89 cm with the nominal slip handed to the
+  // controller (docs/estimation.md): the bound sits between, 2.4x from each.
+  EXPECT_LT(r.position_error_m.rms(), 0.008);
+  EXPECT_NEAR(r.slip.icr_expansion, 1.5, 0.05);
 }
 
 }  // namespace

@@ -15,10 +15,11 @@
 #include <unistd.h>
 #include <vector>
 
+#include "closed_loop.hpp"
+#include "closed_loop_safety.hpp"
 #include "skid/config.hpp"
 #include "skid/feasibility.hpp"
 #include "csv_fields.hpp"
-#include "skid/sim.hpp"
 #include "tight_turns.hpp"
 
 namespace {
@@ -33,7 +34,7 @@ struct LoopRun {
   Log log;
 };
 
-LoopRun run(skid::SkidConfig cfg, const skid::Trajectory& traj) {
+LoopRun run(skid::AppConfig cfg, const skid::Trajectory& traj) {
   std::string error;
   EXPECT_TRUE(skid::validate(cfg, &error)) << error;
   char* buf = nullptr;
@@ -82,10 +83,10 @@ double aligned_after_s(const Log& log) {
   return t;
 }
 
-skid::SkidConfig start_off(double heading_rad, skid::DriveDirection direction,
+skid::AppConfig start_off(double heading_rad, skid::DriveDirection direction,
                            skid::SolverBackend backend, double rate_hz, double duration_s,
                            int max_iter = 1) {
-  skid::SkidConfig cfg;
+  skid::AppConfig cfg;
   cfg.ocp.direction = direction;
   cfg.solver.backend = backend;
   cfg.solver.common.max_iter = max_iter;
@@ -93,16 +94,6 @@ skid::SkidConfig start_off(double heading_rad, skid::DriveDirection direction,
   cfg.sim.duration_s = duration_s;
   cfg.sim.initial_offset = skid::Pose(0.0, 0.0, heading_rad);
   return cfg;
-}
-
-void expect_safe(const LoopRun& r, const skid::OcpParams& ocp) {
-  EXPECT_EQ(r.result.commands_out_of_bounds, 0);  // against u_lower(): -u_max bidirectional
-  EXPECT_EQ(r.result.non_finite, 0);
-  EXPECT_EQ(r.result.fallbacks, 0);
-  EXPECT_LE(r.result.max_command_rate_rad_s2, ocp.du_max.maxCoeff() + 1e-6);
-  // The stream the plant gets, per control period (the daemon's rule, docs/safety.md, "Rate
-  // limit"): without it the 1 ms re-anchored u*_1 ran the wheels at up to 4 x du.
-  EXPECT_LE(r.result.max_stream_rate_rad_s2, ocp.du_max.maxCoeff() + 1e-6);
 }
 
 std::unique_ptr<skid::Trajectory> circle() {
@@ -135,10 +126,11 @@ class BidirectionalStart : public ::testing::TestWithParam<StartCase> {};
 TEST_P(BidirectionalStart, CounterRotatesAlignsAndThenTracks) {
   const StartCase& c = GetParam();
   const auto traj = circle();
-  const skid::SkidConfig cfg = start_off(c.heading_rad, skid::DriveDirection::kBidirectional,
+  const skid::AppConfig cfg = start_off(c.heading_rad, skid::DriveDirection::kBidirectional,
                                          c.backend, c.rate_hz, c.duration_s, c.max_iter);
   const LoopRun r = run(cfg, *traj);
-  expect_safe(r, cfg.ocp);
+  skid::expect_safe(r.result, cfg.ocp);
+  EXPECT_EQ(r.result.fallbacks, 0);
   const double aligned = aligned_after_s(r.log);
   std::printf("%s: aligned after %.2f s, the clock waited %.2f s\n", c.name, aligned,
               r.result.align_wait_cycles / c.rate_hz);
@@ -167,14 +159,36 @@ INSTANTIATE_TEST_SUITE_P(Starts, BidirectionalStart, ::testing::ValuesIn(kStarts
 // [u_min, u_max] (the paper's box), so it loops around instead of turning in place.
 TEST(ForwardOnly, NinetyDegreesOffKeepsEveryCommandAtOrAboveUMin) {
   const auto traj = circle();
-  const skid::SkidConfig cfg = start_off(M_PI / 2, skid::DriveDirection::kForwardOnly,
-                                         skid::SolverBackend::kRti, 1000, 45.0);
+  skid::AppConfig cfg = start_off(M_PI / 2, skid::DriveDirection::kForwardOnly,
+                                   skid::SolverBackend::kRti, 1000, 45.0);
+  // The daemon never starts this far off forward only (its start gate), nor goes on metres off
+  // the path (its off-path guard): both opened, so that the controller's box is what is tested.
+  cfg.daemon.start.max_heading_error_rad = 3.1;
+  cfg.daemon.max_path_heading_error_rad = 3.1;
+  cfg.daemon.max_path_error_m = 5.0;
   const LoopRun r = run(cfg, *traj);
-  expect_safe(r, cfg.ocp);
+  skid::expect_safe(r.result, cfg.ocp);
+  skid::expect_no_fault(r.result);
+  EXPECT_EQ(r.result.fallbacks, 0);
+  ASSERT_FALSE(r.log.cmd_min.empty());
   EXPECT_GE(*std::min_element(r.log.cmd_min.begin(), r.log.cmd_min.end()),
             cfg.ocp.u_min.minCoeff() - 1e-9);
-  // Measured: 1.25 m off while it loops around (the start the issue describes).
+  // Measured: 1.25 m off while it loops around.
   EXPECT_GT(r.result.position_error_m.max(), 0.5);
+}
+
+// The same start with the shipped gate: the daemon holds it (HOLD, never a RUN command), with the
+// reason, instead of looping round metres off the path.
+TEST(ForwardOnly, NinetyDegreesOffIsHeldByTheStartGate) {
+  const auto traj = circle();
+  const skid::AppConfig cfg = start_off(M_PI / 2, skid::DriveDirection::kForwardOnly,
+                                         skid::SolverBackend::kRti, 1000, 5.0);
+  const skid::ClosedLoopResult r = skid::run_closed_loop(cfg, *traj, nullptr);
+  EXPECT_EQ(r.error, "never started: start gate (start_heading_error)");
+  EXPECT_EQ(r.run_entries, 0);
+  EXPECT_EQ(r.final_state, skid::State::kWaitData);
+  EXPECT_GT(r.gate.blocked_cycles, 4000);
+  EXPECT_EQ(r.gate.last_reason, "start_heading_error");
 }
 
 // A file path along x: 3 m forward at 0.2 m/s (8 s cosine ramps), 4 s at rest, 3 m back (or,
@@ -211,7 +225,7 @@ TEST(Bidirectional, BacksUpWhereTheReferenceDoes) {
   std::string error;
   auto traj = skid::load_trajectory_file(path, &error);
   ASSERT_TRUE(traj) << error;
-  skid::SkidConfig cfg;
+  skid::AppConfig cfg;
   cfg.ocp.direction = skid::DriveDirection::kBidirectional;
   // The check: feasible both ways, not forward only (the reverse leg is reported).
   skid::FeasibilityReport rep = skid::check_feasibility(*traj, skid::Model(cfg.platform), cfg.ocp);
@@ -224,7 +238,8 @@ TEST(Bidirectional, BacksUpWhereTheReferenceDoes) {
     EXPECT_GT(v.t_begin_s, 26.0) << "only the reverse leg (after 26 s) is infeasible";
   }
   const LoopRun r = run(cfg, *traj);
-  expect_safe(r, cfg.ocp);
+  skid::expect_safe(r.result, cfg.ocp);
+  EXPECT_EQ(r.result.fallbacks, 0);
   // The reference really backs up: 0.2 m/s backwards on the return leg.
   EXPECT_LT(*std::min_element(r.log.ref_speed.begin(), r.log.ref_speed.end()), -0.15);
   EXPECT_LT(*std::min_element(r.log.cmd_min.begin(), r.log.cmd_min.end()), -0.3);
@@ -252,9 +267,10 @@ TEST(ForwardOnly, StandsStillThroughAPauseAndGoesOn) {
   }
   ASSERT_GT(pause_begin, 20.0);
   ASSERT_GT(pause_end - pause_begin, 3.5);
-  const skid::SkidConfig cfg;  // forward only, rti, 1 kHz
+  const skid::AppConfig cfg;  // forward only, rti, 1 kHz
   const LoopRun r = run(cfg, *traj);
-  expect_safe(r, cfg.ocp);
+  skid::expect_safe(r.result, cfg.ocp);
+  EXPECT_EQ(r.result.fallbacks, 0);
   double pause_err = 0.0, pause_cmd = 1.0, after_err = 0.0;
   for (std::size_t i = 0; i < r.log.t.size(); ++i) {
     const double t = r.log.t[i];
@@ -280,7 +296,7 @@ TEST(ForwardOnly, StandsStillThroughAPauseAndGoesOn) {
 TEST(Rescale, TightTurnsSlowedAreTrackedWithin3cm) {
   const skid::TightTurns file = skid::write_tight_turns();
   std::string error;
-  skid::SkidConfig cfg;
+  skid::AppConfig cfg;
   cfg.ocp.direction = skid::DriveDirection::kBidirectional;
   std::unique_ptr<skid::Trajectory> as_is = skid::load_trajectory_file(file.path, &error);
   std::unique_ptr<skid::Trajectory> slowed = skid::load_trajectory_file(file.path, &error);
@@ -294,7 +310,8 @@ TEST(Rescale, TightTurnsSlowedAreTrackedWithin3cm) {
   ASSERT_TRUE(rs.rescaled());
   EXPECT_TRUE(rep.feasible()) << skid::feasibility_text(rep);
   const LoopRun r = run(cfg, *slowed);
-  expect_safe(r, cfg.ocp);
+  skid::expect_safe(r.result, cfg.ocp);
+  EXPECT_EQ(r.result.fallbacks, 0);
   EXPECT_LE(r.result.position_error_m.max(), 0.03);
   const LoopRun w = run(cfg, *as_is);
   EXPECT_GT(w.result.position_error_m.max(), r.result.position_error_m.max());

@@ -11,10 +11,11 @@
 #include <cstdio>
 #include <string>
 
+#include "closed_loop.hpp"
+#include "closed_loop_safety.hpp"
 #include "skid/feasibility.hpp"
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
-#include "skid/sim.hpp"
 
 namespace {
 
@@ -69,7 +70,7 @@ constexpr double kUndrivableRadS = 0.01;
 
 // The largest speed excess of the reference over the wheel bounds through the controller's
 // model with the plant's true slip (0: drivable).
-double true_slip_excess(const skid::SkidConfig& cfg, const skid::Trajectory& traj) {
+double true_slip_excess(const skid::AppConfig& cfg, const skid::Trajectory& traj) {
   const skid::PlantParams& p = cfg.plant;
   skid::ModelSlip slip;
   slip.radius_scale = p.wheel_radius_m * (1.0 - p.longitudinal_slip) / cfg.platform.wheel_radius_m;
@@ -82,13 +83,6 @@ double true_slip_excess(const skid::SkidConfig& cfg, const skid::Trajectory& tra
 
 // The hazards, whatever the plant: every command finite, inside the wheel bounds and the rate
 // bound, no solve given up on.
-void expect_safe(const skid::ClosedLoopResult& r, const skid::OcpParams& ocp, int k) {
-  EXPECT_EQ(r.non_finite, 0) << k;
-  EXPECT_EQ(r.commands_out_of_bounds, 0) << k;
-  EXPECT_EQ(r.fallbacks, 0) << k;
-  EXPECT_LE(r.max_command_rate_rad_s2, ocp.du_max.maxCoeff() + 1e-6) << k;
-}
-
 void expect_tracks(const skid::ClosedLoopResult& r, const Bounds& b, int k) {
   EXPECT_LE(r.position_error_m.rms(), b.rms_m) << k;
   EXPECT_LE(r.position_error_m.max(), b.max_m) << k;
@@ -111,14 +105,14 @@ class RandomPlants : public ::testing::TestWithParam<std::tuple<int, int>> {};
 TEST_P(RandomPlants, TrackWithinTheMeasuredBoundsAndSafely) {
   const Case& c = kCases[std::get<0>(GetParam())];
   const int first = std::get<1>(GetParam()) * kBlock;
-  skid::SkidConfig cfg;
+  skid::AppConfig cfg;
   cfg.solver.backend = skid::SolverBackend::kRti;
   cfg.sim.duration_s = c.duration_s;
   cfg.trajectory.name =
       c.file ? std::string(SKID_SOURCE_DIR) + "/" + c.trajectory : std::string(c.trajectory);
   // The same configuration driving both ways (docs/drive_direction.md), with its own reference:
   // the ends are not retimed to a creep speed there.
-  skid::SkidConfig bidir = cfg;
+  skid::AppConfig bidir = cfg;
   bidir.ocp.direction = skid::DriveDirection::kBidirectional;
   std::string error;
   skid::ReferencePrep prep;  // the reference as the daemon runs it (ends retimed)
@@ -138,7 +132,8 @@ TEST_P(RandomPlants, TrackWithinTheMeasuredBoundsAndSafely) {
     const skid::ClosedLoopResult r = skid::run_closed_loop(cfg, *traj, nullptr);
     ASSERT_TRUE(r.error.empty()) << r.error;
     print_run(k, c.label, "forward_only", r, excess);
-    expect_safe(r, cfg.ocp, k);
+    skid::expect_safe(r, cfg.ocp, "plant " + std::to_string(k) + ": ");
+    EXPECT_EQ(r.fallbacks, 0) << k;
     if (excess <= kUndrivableRadS) {
       expect_tracks(r, c.drivable, k);
       continue;
@@ -156,7 +151,8 @@ TEST_P(RandomPlants, TrackWithinTheMeasuredBoundsAndSafely) {
     const skid::ClosedLoopResult rb = skid::run_closed_loop(bidir, *traj_bidir, nullptr);
     ASSERT_TRUE(rb.error.empty()) << rb.error;
     print_run(k, c.label, "bidirectional", rb, bidir_excess);
-    expect_safe(rb, bidir.ocp, k);
+    skid::expect_safe(rb, bidir.ocp, "plant " + std::to_string(k) + " bidirectional: ");
+    EXPECT_EQ(rb.fallbacks, 0) << k;
     expect_tracks(rb, c.bidirectional, k);
   }
 }

@@ -9,9 +9,10 @@
 
 #include <string>
 
+#include "closed_loop.hpp"
+#include "closed_loop_safety.hpp"
 #include "skid/config.hpp"
 #include "skid/feasibility.hpp"
-#include "skid/sim.hpp"
 
 namespace {
 
@@ -22,7 +23,7 @@ constexpr double kLowPartRmsM = 0.00769;
 constexpr double kBefore1xRmsM = 0.0093;
 
 skid::ClosedLoopResult run_slam(double scale, bool bias) {
-  skid::SkidConfig cfg;
+  skid::AppConfig cfg;
   cfg.solver.backend = skid::SolverBackend::kRti;
   cfg.trajectory.name = "circle";
   cfg.plant.vslam_error_file = kSource + "/config/vslam-errors/fr2_desk_orb.csv";
@@ -46,9 +47,7 @@ skid::ClosedLoopResult run_slam(double scale, bool bias) {
   EXPECT_TRUE(traj) << error;
   if (!traj) return {};
   skid::ClosedLoopResult r = skid::run_closed_loop(cfg, *traj, nullptr);
-  EXPECT_TRUE(r.error.empty()) << r.error;
-  EXPECT_EQ(r.commands_out_of_bounds, 0);
-  EXPECT_EQ(r.non_finite, 0);
+  skid::expect_safe(r, cfg.ocp);
   return r;
 }
 

@@ -9,10 +9,11 @@
 #include <string>
 #include <vector>
 
+#include "closed_loop.hpp"
+#include "closed_loop_safety.hpp"
 #include "skid/feasibility.hpp"
 #include "skid/config.hpp"
 #include "csv_fields.hpp"
-#include "skid/sim.hpp"
 #include "csv_fields.hpp"
 
 namespace {
@@ -26,7 +27,7 @@ struct Case {
 };
 
 skid::ClosedLoopResult run(const Case& c) {
-  skid::SkidConfig cfg;
+  skid::AppConfig cfg;
   cfg.solver.backend = c.backend;
   cfg.ocp.effort = c.effort;
   cfg.sim.control_rate_hz = c.control_rate_hz;
@@ -48,13 +49,6 @@ skid::ClosedLoopResult run(const Case& c) {
               skid::ClosedLoopResult::kSettleS, 1000 * r.velocity_error_settled_mps.rms(),
               r.fallbacks, r.max_command_rate_rad_s2);
   return r;
-}
-
-void expect_safe(const skid::ClosedLoopResult& r, const skid::OcpParams& ocp) {
-  EXPECT_GT(r.cycles, 0);
-  EXPECT_EQ(r.commands_out_of_bounds, 0);
-  EXPECT_EQ(r.non_finite, 0);
-  EXPECT_LE(r.max_command_rate_rad_s2, ocp.du_max.maxCoeff() + 1e-6);
 }
 
 // Bounds reached here with margin (measured values in the README); the ceiling is 6 cm.
@@ -90,7 +84,7 @@ VelocityBound default_velocity_bound(const std::string& trajectory) {
 TEST(ClosedLoop, PaperSettingsCircleFullLap) {
   skid::OcpParams ocp;
   const auto r = run({"circle", skid::SolverBackend::kIpopt, skid::EffortTerm::kAbsolute, 1000, 0});
-  expect_safe(r, ocp);
+  skid::expect_safe(r, ocp);
   EXPECT_LE(r.position_error_m.rms(), SKID_CIRCLE_RMS_M);
   EXPECT_EQ(r.fallbacks, 0);
 }
@@ -99,7 +93,7 @@ TEST(ClosedLoop, PaperSettingsLemniscateFullLap) {
   skid::OcpParams ocp;
   const auto r =
       run({"lemniscate", skid::SolverBackend::kIpopt, skid::EffortTerm::kAbsolute, 1000, 0});
-  expect_safe(r, ocp);
+  skid::expect_safe(r, ocp);
   EXPECT_LE(r.position_error_m.rms(), SKID_LEMNISCATE_RMS_M);
   EXPECT_EQ(r.fallbacks, 0);
 }
@@ -118,7 +112,7 @@ TEST_P(RtiFullLap, TracksWithBothEffortTermsAndDeviationIsNotWorse) {
   const auto a = run({name, skid::SolverBackend::kRti, skid::EffortTerm::kAbsolute, 1000, 0});
   const auto d = run({name, skid::SolverBackend::kRti, skid::EffortTerm::kDeviation, 1000, 0});
   for (const auto* r : {&a, &d}) {
-    expect_safe(*r, ocp);
+    skid::expect_safe(*r, ocp);
     EXPECT_LE(r->position_error_m.rms(), bound);
     EXPECT_LE(r->velocity_error_mps.rms(), SKID_VELOCITY_RMS_MPS);
     EXPECT_EQ(r->fallbacks, 0);
@@ -142,7 +136,7 @@ INSTANTIATE_TEST_SUITE_P(Trajectories, RtiFullLap,
 
 // A start 0.3 m to the side and 0.1 rad off the reference: the loop converges onto it.
 TEST(ClosedLoop, RecoversFromAnInitialOffset) {
-  skid::SkidConfig cfg;
+  skid::AppConfig cfg;
   cfg.solver.backend = skid::SolverBackend::kRti;
   cfg.sim.duration_s = 60.0;
   cfg.sim.initial_offset = skid::Pose(0.0, 0.3, 0.1);
@@ -158,7 +152,7 @@ TEST(ClosedLoop, RecoversFromAnInitialOffset) {
   const auto r = skid::run_closed_loop(cfg, *traj, log);
   std::fclose(log);
   ASSERT_TRUE(r.error.empty()) << r.error;
-  expect_safe(r, cfg.ocp);
+  skid::expect_safe(r, cfg.ocp);
   EXPECT_GT(r.position_error_m.max(), 0.25);  // the offset was really there
   std::string text(buf, len);
   std::free(buf);

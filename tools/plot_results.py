@@ -49,7 +49,7 @@ import numpy as np  # noqa: E402
 EX_USAGE, EX_DATAERR, EX_NOINPUT = 64, 65, 66
 CONTROL_CYCLE_US = 1000.0  # the paper's 1 kHz cycle, drawn as a marker on the CDF plot
 
-# Columns of the closed-loop log used here (src/sim.cpp closed_loop_csv_header()).
+# Columns of the closed-loop log used here (src/daemon_core/closed_loop.cpp closed_loop_csv_header()).
 LOG_COLUMNS = ["trajectory", "time_s", "ref_x", "ref_y", "true_x", "true_y", "meas_x", "meas_y",
                "pos_err_m", "pos_err_measured_m"]
 OPTIONAL_LOG_COLUMNS = ["cycle_us"]  # for --cycle-cdf

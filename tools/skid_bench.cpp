@@ -17,9 +17,9 @@
 #include <vector>
 
 #include "app_config.hpp"
+#include "closed_loop.hpp"
 #include "skid/config.hpp"
 #include "skid/rti.hpp"
-#include "skid/sim.hpp"
 #include "skid_version.hpp"
 #include "tool_cli.hpp"
 

@@ -17,11 +17,12 @@
 #include <vector>
 
 #include "app_config.hpp"
+#include "closed_loop.hpp"
+#include "core_json.hpp"
 #include "skid/config.hpp"
 #include "skid/feasibility.hpp"
 #include "skid/names.hpp"
 #include "skid/plant.hpp"
-#include "skid/sim.hpp"
 #include "skid/text_file.hpp"
 #include "skid_version.hpp"
 #include "summary_json.hpp"
@@ -171,6 +172,21 @@ void print_plants(const std::vector<PlantRun>& runs, const skid::PlantParams& no
               wv->result.name.c_str());
 }
 
+// The daemon's record of each run: its mode changes with their reasons, the start gate's holds,
+// the state it ended in (a run the core did not finish says so here first).
+void print_modes(const std::vector<skid::ClosedLoopResult>& results) {
+  for (const auto& r : results) {
+    std::printf("%s: %s", r.name.c_str(), r.mode_changes.empty() ? "no mode change" : "modes");
+    for (const skid::ModeChange& m : r.mode_changes)
+      std::printf(" -> %s (%s, %.2f s)", skid::to_string(m.to), m.reason, m.time_s);
+    if (r.mode_changes_dropped > 0) std::printf(" (+%ld not kept)", r.mode_changes_dropped);
+    std::printf("; ended %s", skid::to_string(r.final_state));
+    if (r.gate.blocked_cycles > 0)
+      std::printf("; start gate held %.2f s (%s)", r.gate.held_s, r.gate.last_reason.c_str());
+    std::printf("\n");
+  }
+}
+
 void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid::SkidConfig& c) {
   std::printf("\nTracking (position against ground truth and against the estimated pose):\n");
   std::printf("%-18s %8s | %8s %8s %8s | %8s %8s | %8s %8s | %8s %8s | %6s %5s\n", "trajectory",
@@ -194,6 +210,7 @@ void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid:
                 r.name.c_str(), r.cycles ? 100.0 * r.ff_outside_cycles / r.cycles : 0.0,
                 r.ff_excess_max_rad_s);
   }
+  print_modes(results);
   std::printf("paper (real platform): circle 5.42/5.45 cm, 1.4/1.8 mm/s; lemniscate 4.97/5.93 cm,"
               " 3.5/4.2 mm/s; repeated 5.00/6.20 cm, 3.8/5.0 mm/s (avg/RMS)\n");
   std::printf("\nEstimator at the end (slip given to the model; pose std from the covariance;"
@@ -273,6 +290,12 @@ skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
                           {"longest_gated_run_s", r.longest_gated_run_s},
                           {"gate_resets", r.gate_resets},
                           {"fix_bias", {r.fix_bias[0], r.fix_bias[1], r.fix_bias[2]}}};
+    // The core's record as skid-nmpcd's summary has it (docs/daemon.md, "Summary").
+    t["run_cycles"] = r.run_cycles;
+    t["final_state"] = skid::to_string(r.final_state);
+    t["gate"] = skid::to_json(r.gate);
+    t["mode_changes_dropped"] = r.mode_changes_dropped;
+    t["mode_changes"] = skid::json_mode_changes(r.mode_changes);
     trajectories.push_back(t);
   }
   return Json{{"trajectories", trajectories}};
@@ -419,7 +442,7 @@ int main(int argc, char** argv) {
     std::vector<PlantRun> runs;
     const skid::PlantParams nominal = config.plant;
     for (int k = 0; k < plant_count; ++k) {
-      skid::SkidConfig c = config;
+      skid::AppConfig c = config;
       c.plant = skid::random_plant(nominal, plant_seed, k);
       if (!skid::validate(c, &error)) {
         std::fprintf(stderr, "skid-eval: --plants: plant %d: %s\n", k, error.c_str());

@@ -5,16 +5,17 @@ find_package(nlohmann_json 3 REQUIRED)  # header-only (Debian nlohmann-json3-dev
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 
-# The tools' summary JSON (also skid-eval's, which needs nothing else of this folder).
-add_library(skid_summary_json STATIC summary_json.cpp)
+# The tools' summary JSON and the core's records in it (also skid-eval's, which needs nothing else
+# of this folder).
+add_library(skid_summary_json STATIC summary_json.cpp core_json.cpp)
 target_include_directories(skid_summary_json PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(skid_summary_json PUBLIC skid_metrics skid_protocol nlohmann_json::nlohmann_json)
+target_link_libraries(skid_summary_json PUBLIC skid_daemon_core skid_metrics skid_protocol nlohmann_json::nlohmann_json)
 
 # Everything but the daemon's main and its systemd side, shared with skid-sim, skid-replay and
 # the tests.
 file(GLOB daemon_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM daemon_srcs ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${CMAKE_CURRENT_SOURCE_DIR}/status.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/summary_json.cpp)
+     ${CMAKE_CURRENT_SOURCE_DIR}/summary_json.cpp ${CMAKE_CURRENT_SOURCE_DIR}/core_json.cpp)
 add_library(skid_daemon STATIC ${daemon_srcs})
 target_include_directories(skid_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(skid_daemon PUBLIC skid_daemon_core skid_core skid_app_config skid_cli skid_summary_json Threads::Threads PRIVATE PkgConfig::PCAP)

@@ -80,12 +80,4 @@ bool check_binds(const DaemonParams& d, std::string* error) {
   return true;
 }
 
-SafetyParams safety_params(const AppConfig& c) {
-  SafetyParams s = c.daemon;  // the SafetyParams part of DaemonParams
-  // Never faster than the tighter of the OCP's acceleration bounds.
-  const double du = std::min(-c.ocp.du_min.maxCoeff(), c.ocp.du_max.minCoeff());
-  if (du > 0.0) s.decel_rad_s2 = std::min(s.decel_rad_s2, du);
-  return s;
-}
-
 }  // namespace skid

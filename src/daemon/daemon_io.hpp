@@ -30,9 +30,6 @@ bool resolve_addresses(const DaemonParams& d, std::string* error);
 // key and the reason (address in use, permission denied for a port below 1024).
 bool check_binds(const DaemonParams& d, std::string* error);
 
-// The daemon section's safety part, the deceleration never above the tighter ocp.du bound.
-SafetyParams safety_params(const AppConfig& c);
-
 // Decodes, filters and hands packets of the two input streams to the core. The caller passes
 // the receive time on the daemon clock and the monotonic ns for the sequence filter.
 class PacketIntake {

@@ -2,43 +2,10 @@
 
 #include <cmath>
 
+#include "core_json.hpp"
 #include "signals.hpp"
 
 namespace skid {
-
-GateSummary gate_summary(const DaemonCore& core) {
-  const CoreCounters& cc = core.counters();
-  GateSummary g;
-  g.blocked_cycles = cc.gate_blocked_cycles;
-  g.held_s = cc.gate_held_s;
-  g.last_reason = cc.gate_last_reason ? cc.gate_last_reason : "";
-  g.last_position_error_m = cc.gate_last_position_error_m;
-  g.last_heading_error_rad = cc.gate_last_heading_error_rad;
-  g.holds = core.gate_holds();
-  if (core.gate_hold().open) {
-    g.holds.push_back(core.gate_hold());
-    g.held_s += core.gate_hold().held_s();
-  }
-  g.holds_dropped = cc.gate_holds_dropped;
-  return g;
-}
-
-Json to_json(const GateSummary& g) {
-  Json holds = Json::array();
-  for (const GateHold& h : g.holds)
-    holds.push_back(Json{{"start_s", h.start_s}, {"end_s", h.end_s}, {"held_s", h.held_s()},
-                         {"reason", h.reason ? h.reason : ""}, {"cycles", h.cycles},
-                         {"position_error_m", h.position_error_m},
-                         {"heading_error_rad", h.heading_error_rad},
-                         {"max_position_error_m", h.max_position_error_m},
-                         {"max_heading_error_rad", h.max_heading_error_rad},
-                         {"join_time_s", h.join_time_s},
-                         {"end", h.open ? "holding" : h.passed ? "passed" : "stop"}});
-  return Json{{"blocked_cycles", g.blocked_cycles}, {"held_s", g.held_s},
-              {"last_reason", g.last_reason}, {"last_position_error_m", g.last_position_error_m},
-              {"last_heading_error_rad", g.last_heading_error_rad}, {"holds", holds},
-              {"holds_dropped", g.holds_dropped}};
-}
 
 void add_core(const DaemonCore& core, DaemonSummary* out) {
   DaemonSummary& s = *out;
@@ -234,19 +201,7 @@ Json to_json(const DaemonSummary& s) {
   j["exit_reason"] = s.exit_reason;
   j["queue_dropped"] = s.queue_dropped;
   j["mode_changes_dropped"] = s.mode_changes_dropped;
-  Json changes = Json::array();
-  for (const ModeChange& m : s.mode_changes) {
-    Json c{{"time_s", m.time_s}, {"from", to_string(m.from)},
-           {"to", to_string(m.to)}, {"reason", m.reason},
-           {"trajectory_time_s", m.trajectory_time_s},
-           {"wheel_age_s", m.wheel_age_s}};
-    if (std::isfinite(m.path_error_m)) {
-      c["path_error_m"] = m.path_error_m;
-      c["path_heading_error_rad"] = m.path_heading_error_rad;
-    }
-    changes.push_back(c);
-  }
-  j["mode_changes"] = changes;
+  j["mode_changes"] = json_mode_changes(s.mode_changes);
   Json missions = Json::array();
   for (const MissionResult& m : s.missions)
     missions.push_back(Json{{"mission_id", m.mission_id.c_str()}, {"outcome", m.outcome},

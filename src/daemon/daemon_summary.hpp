@@ -8,21 +8,10 @@
 
 #include "control_loop.hpp"
 #include "core.hpp"
+#include "gate_summary.hpp"
 #include "summary_json.hpp"
 
 namespace skid {
-
-// The start gate over the run (docs/safety.md, "Start gate"): how long and why it held.
-struct GateSummary {
-  long blocked_cycles = 0;
-  double held_s = 0.0;       // all holds together
-  std::string last_reason;   // "" when the gate never refused
-  double last_position_error_m = 0.0, last_heading_error_rad = 0.0;
-  std::vector<GateHold> holds;  // in order; the open one last (a run that ended holding)
-  long holds_dropped = 0;
-};
-GateSummary gate_summary(const DaemonCore& core);
-Json to_json(const GateSummary& g);
 
 struct DaemonSummary {
   std::string solver_backend, trajectory;

@@ -27,15 +27,11 @@ constexpr double kPi = 3.14159265358979323846;
 double wrapped(double a) { return std::remainder(a, 2.0 * kPi); }
 }  // namespace
 
-const char* to_string(State s) { return enum_name(s); }
-
-protocol::CommandMode wire_mode(State s) {
-  switch (s) {
-    case State::kWaitData: return protocol::CommandMode::kHold;
-    case State::kRun:
-    case State::kDecel: return protocol::CommandMode::kRun;
-    default: return protocol::CommandMode::kStop;
-  }
+SafetyParams safety_params(const AppConfig& c) {
+  SafetyParams s = c.daemon;  // the SafetyParams part of DaemonParams
+  const double du = std::min(-c.ocp.du_min.maxCoeff(), c.ocp.du_max.minCoeff());
+  if (du > 0.0) s.decel_rad_s2 = std::min(s.decel_rad_s2, du);
+  return s;
 }
 
 protocol::WheelCommandMessage make_command(const CycleResult& r, uint32_t sequence,
@@ -66,6 +62,7 @@ DaemonCore::DaemonCore(const PlatformParams& platform, const OcpParams& ocp,
                        const SafetyParams& safety, std::unique_ptr<Mission> startup)
     : p_(safety),
       ocp_(ocp),
+      shaper_(ocp, safety.control_rate_hz, safety.decel_rad_s2),
       mission_(std::move(startup)),
       estimator_(platform, estimator),
       model_(platform) {
@@ -91,9 +88,9 @@ double DaemonCore::join_time_s(const Pose& pose) const {
   const bool nearest = !ever_ran_ ? p_.start.join == StartJoin::kNearest
                                   : rejoin || p_.start.join == StartJoin::kNearest;
   const JoinTable& join = mission_->join;
-  if (!nearest || join.points.empty()) return traj_t_;
-  const size_t first = ever_ran_ ? static_cast<size_t>(std::ceil(traj_t_ / JoinTable::kStep_s)) : 0;
-  if (first >= join.points.size()) return traj_t_;
+  if (!nearest || join.points.empty()) return clock_.time_s();
+  const size_t first = ever_ran_ ? static_cast<size_t>(std::ceil(clock_.time_s() / JoinTable::kStep_s)) : 0;
+  if (first >= join.points.size()) return clock_.time_s();
   const double arc_limit = rejoin ? join.arc_m[first] + kRejoinSearch_m : 1e300;
   double best = 1e300;
   size_t best_i = first;
@@ -103,7 +100,7 @@ double DaemonCore::join_time_s(const Pose& pose) const {
     const double d = (join.points[i] - p).squaredNorm();
     if (d < best) { best = d; best_i = i; }
   }
-  return std::max(traj_t_, best_i * JoinTable::kStep_s);
+  return std::max(clock_.time_s(), best_i * JoinTable::kStep_s);
 }
 
 bool DaemonCore::gate_passes(double now_s, CycleResult* r) {
@@ -142,14 +139,14 @@ bool DaemonCore::gate_passes(double now_s, CycleResult* r) {
     return false;
   }
   close_gate_hold(now_s, /*passed=*/true);
-  if (ever_ran_) c_.rejoin_advance_s += t_join - traj_t_;
-  traj_t_ = t_join;
+  if (ever_ran_) c_.rejoin_advance_s += t_join - clock_.time_s();
+  clock_.join(t_join);
   return true;
 }
 
 bool DaemonCore::leaves_path(double now_s, const Pose& pose, bool aligning, CycleResult* r) {
   if (!finite3(pose)) return false;  // counted towards K consecutive failures instead
-  const Pose ref = traj().sample(traj_t_).pose;
+  const Pose ref = traj().sample(clock_.time_s()).pose;
   const double pos_err = std::hypot(pose(0) - ref(0), pose(1) - ref(1));
   // While a bidirectional start turns in place the heading is off by design (StartAlignment).
   const double head_err = aligning ? 0.0 : std::abs(wrapped(pose(2) - ref(2)));
@@ -373,9 +370,9 @@ bool DaemonCore::splice(double now_s, const OperatorRequest& q, CycleResult* r,
   end_mission(now_s, kPreempted, q.by, "spliced", r);
   if (q.moving) r->retired[2] = q.mission;
   install_mission(next, r);
-  traj_t_ = t_join;
+  clock_.join(t_join);
   spliced_ = true;  // the cycle's command is rate-limited from the last one sent (moving)
-  WheelSpeeds first = last_cmd_;
+  WheelSpeeds first = shaper_.last();
   if (!start_run(now_s, r, &first)) {
     // The new mission's start-up solve failed: stop, and start it again from rest.
     set_state(now_s, State::kDecel, "splice_failed", r);
@@ -398,12 +395,10 @@ void DaemonCore::retire_mission(CycleResult* r) {
 
 // The trajectory clock and everything tied to one run of a mission start again.
 void DaemonCore::reset_run(bool armed) {
-  traj_t_ = 0.0;
+  clock_.reset();
   ever_ran_ = false;
   finish_after_decel_ = false;
   first_run_s_ = 0.0;
-  clock_rate_ = 1.0;
-  clock_rate_per_s_ = 0.0;
   off_path_since_s_ = -1.0;
   fresh_since_s_ = -1.0;
   consecutive_failures_ = 0;
@@ -447,7 +442,7 @@ void DaemonCore::finish_stop(double now_s, CycleResult* r) {
 void DaemonCore::set_state(double now_s, State s, const char* reason, CycleResult* r,
                            double path_error_m, double path_heading_error_rad) {
   if (s == state_) return;
-  ModeChange m{now_s,   state_, s, reason, traj_t_,
+  ModeChange m{now_s,   state_, s, reason, clock_.time_s(),
                have_wheels_ ? now_s - wheel_rx_s_ : std::numeric_limits<double>::quiet_NaN(),
                path_error_m, path_heading_error_rad};
   if (changes_.size() < changes_.capacity())
@@ -498,34 +493,10 @@ EstimatorReport DaemonCore::estimator_report() const {
   return r;
 }
 
-WheelSpeeds DaemonCore::ramp_down(double dt_s) const {
-  WheelSpeeds u = last_cmd_;
-  const double step = p_.decel_rad_s2 * dt_s;
-  for (int i = 0; i < 2; ++i) {
-    if (u(i) > 0.0) u(i) = std::max(0.0, u(i) - step);
-    else u(i) = std::min(0.0, u(i) + step);
-  }
-  return u;
-}
-
-// Sent commands change by at most du * T per control period T (docs/safety.md, "Rate limit"):
-// the NLP bounds u*_1 against the measured u_0 over one stage, which alone allows du * stage_dt
-// between two commands one period apart.
 // The lower wheel bound of the command at trajectory time t: that of the plan's stage 1, one
 // stage later (WheelFloor, skid/wheel_floor.hpp).
 WheelSpeeds DaemonCore::floor_at(double t_s) const {
   return mission_->controller->wheel_floor().at(t_s + ocp_.stage_dt_s);
-}
-
-WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& from,
-                                     double dt_s) const {
-  // The bound over the time since the last command, so a burst of late cycles after a stall
-  // cannot add up to a step on the wire. In RUN at most 10 periods' worth: after a longer stall
-  // the stream resumes as a ramp, not a step. In DECEL the whole time (the ramp's own step,
-  // decel_rad_s2 <= du): a stall must not delay the STOP.
-  const double period_s = 1.0 / p_.control_rate_hz;
-  const double T = std::clamp(dt_s, 0.0, state_ == State::kDecel ? 1.0 : 10.0 * period_s);
-  return ocp_.rate_limited(u, from, T);
 }
 
 // A start that joins a moving reference (a first start with join: nearest in mid-trajectory, a
@@ -535,32 +506,29 @@ WheelSpeeds DaemonCore::rate_limited(const WheelSpeeds& u, const WheelSpeeds& fr
 // kRampAccelShare of the wheel acceleration bound, as the prepared ends of a reference do
 // (skid/feasibility.hpp, ramp_moving_ends). A recovery on the catch_up clock keeps its schedule.
 void DaemonCore::begin_clock_ramp() {
-  clock_rate_ = 1.0;
-  clock_rate_per_s_ = 0.0;
+  clock_.ramp_from(1.0, 0.0);
   if (ever_ran_ && p_.recovery.clock != RecoveryClock::kPause) return;
-  const ReferenceSample ref = traj().sample(traj_t_);
+  const ReferenceSample ref = traj().sample(clock_.time_s());
   if (!(std::abs(ref.speed_mps) > 0.01)) return;  // at rest or nearly: nothing to ramp
   const WheelSpeeds u = model_.wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
   const double k = time_map_rate_per_s(ref, model_, ocp_, kRampAccelShare);
   const double v = wheels_.allFinite() ? model_.twist(wheels_)(0) : 0.0;
-  clock_rate_ = std::clamp(v / ref.speed_mps, 0.0, 1.0);
+  double rate = std::clamp(v / ref.speed_mps, 0.0, 1.0);
   // Forward only the wheels never go below u_min: the ramp starts where the slower wheel of the
   // reference's turn is at u_min (the creep speed of skid/feasibility.hpp), or the platform runs
   // ahead of a reference that is slower than it can drive.
   if (ocp_.direction == DriveDirection::kForwardOnly && u.minCoeff() > 0.0)
-    clock_rate_ = std::max(clock_rate_, std::min(1.0, (ocp_.u_min.array() / u.array()).maxCoeff()));
-  clock_rate_per_s_ = std::isfinite(k) ? k : 0.0;
-  if (clock_rate_per_s_ <= 0.0 || clock_rate_ >= 1.0) {
-    clock_rate_ = 1.0;
-    return;
-  }
+    rate = std::max(rate, std::min(1.0, (ocp_.u_min.array() / u.array()).maxCoeff()));
+  const double rate_per_s = std::isfinite(k) ? k : 0.0;
+  if (rate_per_s <= 0.0 || rate >= 1.0) return;
+  clock_.ramp_from(rate, rate_per_s);
   ++c_.clock_ramps;
-  c_.clock_ramp_lost_s += (1.0 - clock_rate_) * (1.0 - clock_rate_) / (2.0 * clock_rate_per_s_);
+  c_.clock_ramp_lost_s += (1.0 - rate) * (1.0 - rate) / (2.0 * rate_per_s);
 }
 
 bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd) {
   ControllerInput in;
-  in.time_s = traj_t_;
+  in.time_s = clock_.time_s();
   in.pose = estimator_.estimate(now_s);
   in.slip = estimator_.model_slip();
   in.wheel_speeds = wheels_;
@@ -590,15 +558,12 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   // within one period's rate bound, and never below the lower wheel bound (u_min forward only,
   // -u_max bidirectional: OcpParams::u_lower; docs/safety.md, "Rate limit").
   const Plan& plan = mission_->controller->fallback_plan();
-  WheelSpeeds target = plan.u.size() > 1 ? plan.u[1] : plan.u[0];
+  const WheelSpeeds target = plan.u.size() > 1 ? plan.u[1] : plan.u[0];
   // Without a measurement from rest: projected, that is u_min forward only, 0 bidirectional.
   // A recovery during a stop at rest (docs/velocity.md) starts from the released floor, not
   // from u_min: the reference is at rest there.
-  const WheelSpeeds u_lo = ever_ran_ ? floor_at(traj_t_) : ocp_.u_lower();
-  WheelSpeeds from = wheels_.allFinite() ? wheels_ : WheelSpeeds::Zero();
-  from = from.cwiseMax(u_lo).cwiseMin(ocp_.u_max);
-  if (!target.allFinite()) target = from;
-  *first_cmd = rate_limited(target, from, 1.0 / p_.control_rate_hz).cwiseMax(u_lo).cwiseMin(ocp_.u_max);
+  const WheelSpeeds u_lo = ever_ran_ ? floor_at(clock_.time_s()) : ocp_.u_lower();
+  *first_cmd = shaper_.first_command(target, wheels_, u_lo);
   // The slow start-up solve does not eat trajectory time, except on the catch_up clock after a
   // recovery: there the schedule runs on through everything (docs/safety.md).
   skip_dt_ = !(ever_ran_ && p_.recovery.clock == RecoveryClock::kCatchUp);
@@ -608,21 +573,54 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   return true;
 }
 
+// One control cycle (docs/architecture.md, "One control cycle"): the operator's request, the
+// newest samples into the estimator, the state's step (which may change the mode), the command
+// shaped for the wire, the record.
 CycleResult DaemonCore::cycle(double now_s) {
   CycleResult r;
+  double dt_since_cmd_s = 0.0;
+  const double dt = step_time(now_s, &dt_since_cmd_s);
+  ++c_.cycles;
+  if (pending_request_) handle_request(now_s, &r);
+  take_samples();
+  const Freshness f = freshness(now_s);
+  const bool catch_up = catch_up_clock();
+  if (catch_up && mission_) clock_.keep_schedule(dt, traj().duration_s());
+  WheelSpeeds cmd = WheelSpeeds::Zero();
+  // The RUN clamp's lower bound: u_lower, or the controller's where the reference comes to rest.
+  WheelSpeeds floor = ocp_.u_lower();
+  switch (state_) {
+    case State::kWaitData:
+    case State::kStop: hold_step(now_s, f, &r, &cmd); break;
+    case State::kRun: run_step(now_s, dt, f, catch_up, &r, &cmd, &floor); break;
+    case State::kDecel: decel_step(now_s, dt, f, &r, &cmd); break;
+    case State::kFinished: break;
+  }
+  r.command = shaper_.shape(state_, cmd, floor, !r.initialised || spliced_, dt_since_cmd_s);
+  spliced_ = false;
+  record(now_s, &r);
+  return r;
+}
+
+// The time since the last cycle, within [0, 1] s (a stalled process catches up with real time),
+// and *since_cmd_s the same for the rate limit. The cycle after a start-up solve gets 0: the
+// slow solve does not eat trajectory time, except on the catch_up clock after a recovery (there
+// the schedule runs on through everything; docs/safety.md).
+double DaemonCore::step_time(double now_s, double* since_cmd_s) {
   double dt = first_cycle_ ? 1.0 / p_.control_rate_hz : now_s - last_cycle_s_;
-  dt = std::clamp(dt, 0.0, 1.0);  // a stalled process catches up with real time
-  const double dt_since_cmd = dt;  // the rate limit's time step (before the start-up skip)
+  dt = std::clamp(dt, 0.0, 1.0);
+  *since_cmd_s = dt;
   if (skip_dt_) {
     dt = 0.0;
     skip_dt_ = false;
   }
   first_cycle_ = false;
   last_cycle_s_ = now_s;
-  ++c_.cycles;
-  if (pending_request_) handle_request(now_s, &r);
+  return dt;
+}
 
-  // Move the newest samples into the estimator.
+// The newest samples from the buffers into the estimator.
+void DaemonCore::take_samples() {
   if (pending_wheels_.valid) {
     estimator_.add_wheel_speeds(pending_wheels_.t, pending_wheels_.w);
     wheels_ = pending_wheels_.w;
@@ -639,175 +637,174 @@ CycleResult DaemonCore::cycle(double now_s) {
     }
     pending_pose_.valid = false;
   }
-  const double wheel_age_s = have_wheels_ ? now_s - wheel_rx_s_ : 1e300;
-  const bool wheels_fresh = wheel_age_s <= p_.wheel_timeout_s;
-  // Graded reaction (docs/safety.md, "Late wheel speeds"): a sample older than two periods is
-  // replaced by the plan's prediction (the low-level loop tracks the last command) up to
-  // wheel_predict_s; DECEL after that; STOP after wheel_timeout_s.
-  const double period_s = 1.0 / p_.control_rate_hz;
-  const bool wheels_late = wheel_age_s > 2.0 * period_s;
-  const bool wheels_predictable = wheel_age_s <= std::min(p_.wheel_predict_s, p_.wheel_timeout_s);
-  const double pose_age_s = have_pose_ ? now_s - pose_rx_s_ : 1e300;
+}
 
-  // The trajectory clock (docs/safety.md, "Recovery and the trajectory clock"): it advances in
-  // RUN; on the catch_up clock also in DECEL and STOP once RUN has begun (the schedule keeps
-  // going, so the recovery's start gate sees the reference where it is by now). It stops at the
-  // trajectory's end.
-  // Neither clock runs while a bidirectional start turns in place (StartAlignment).
-  const bool catch_up = p_.recovery.clock == RecoveryClock::kCatchUp && ever_ran_ &&
-                        state_ != State::kFinished && !alignment_.waiting();
-  if (catch_up && mission_ && traj_t_ < traj().duration_s()) traj_t_ = std::min(traj_t_ + dt, traj().duration_s());
+// Graded reaction (docs/safety.md, "Late wheel speeds"): a sample older than two periods is
+// replaced by the plan's prediction (the low-level loop tracks the last command) up to
+// wheel_predict_s; DECEL after that; STOP after wheel_timeout_s.
+DaemonCore::Freshness DaemonCore::freshness(double now_s) const {
+  Freshness f;
+  f.wheel_age_s = have_wheels_ ? now_s - wheel_rx_s_ : 1e300;
+  f.pose_age_s = have_pose_ ? now_s - pose_rx_s_ : 1e300;
+  f.wheels_fresh = f.wheel_age_s <= p_.wheel_timeout_s;
+  f.wheels_late = f.wheel_age_s > 2.0 / p_.control_rate_hz;
+  f.wheels_predictable = f.wheel_age_s <= std::min(p_.wheel_predict_s, p_.wheel_timeout_s);
+  return f;
+}
 
-  WheelSpeeds cmd = WheelSpeeds::Zero();
-  // The RUN clamp's lower bound: u_lower, or the controller's where the reference comes to rest.
-  WheelSpeeds cmd_floor = ocp_.u_lower();
-  switch (state_) {
-    case State::kWaitData:
-    case State::kStop: {
-      if (state_ == State::kStop) finish_stop(now_s, &r);
-      if (r.mode_changed) break;  // one mode change per cycle from a request: each one is seen
-      if (!mission_ || !armed_) {
-        fresh_since_s_ = -1.0;  // the recovery hold counts from the start
-        break;
-      }
-      if (stop_requested_ || latched_stop_) break;
-      if (wheels_fresh && pose_age_s <= p_.pose_timeout_s && estimator_.has_pose()) {
-        if (fresh_since_s_ < 0.0) fresh_since_s_ = now_s;
-        const double hold = ever_ran_ ? p_.recovery_hold_s : 0.0;
-        if (now_s - fresh_since_s_ >= hold && gate_passes(now_s, &r)) start_run(now_s, &r, &cmd);
-      } else {
-        fresh_since_s_ = -1.0;
-      }
-      break;
-    }
-    case State::kRun: {
-      if (!wheels_fresh) {
-        set_state(now_s, State::kStop, "wheel_speeds_timeout", &r);
-        break;
-      }
-      if (!wheels_predictable && wheels_late) {
-        set_state(now_s, State::kDecel, "wheel_speeds_late", &r);
-        decel_for_late_wheels_ = true;
-        cmd = ramp_down(dt);
-        break;
-      }
-      const Pose pose = estimator_.estimate(now_s);
-      r.aligning = alignment_.waiting() && alignment_.wait(pose(2), traj().sample(traj_t_).pose(2));
-      if (r.aligning) {
-        ++c_.align_wait_cycles;
-      } else if (!catch_up) {
-        traj_t_ += dt * clock_rate_;
-        clock_rate_ = std::min(1.0, clock_rate_ + clock_rate_per_s_ * dt);
-      }
-      if (traj_t_ >= traj().duration_s()) {
-        finish_after_decel_ = true;
-        set_state(now_s, State::kDecel, "end_of_trajectory", &r);
-        cmd = ramp_down(dt);
-        break;
-      }
-      if (pose_age_s > p_.pose_timeout_s + p_.odometry_limit_s) {
-        set_state(now_s, State::kDecel, "pose_timeout", &r);
-        cmd = ramp_down(dt);
-        break;
-      }
-      if (leaves_path(now_s, pose, r.aligning, &r)) {
-        cmd = ramp_down(dt);
-        break;
-      }
-      ++c_.run_cycles;
-      r.on_odometry = pose_age_s > p_.pose_timeout_s;
-      if (r.on_odometry) ++c_.odometry_cycles;
-      ControllerInput in;
-      in.time_s = traj_t_;
-      in.pose = pose;
-      in.slip = estimator_.model_slip();
-      in.wheel_speeds = wheels_;
-      if (wheels_late) {
-        in.wheel_speeds = last_cmd_;
-        r.wheels_predicted = true;
-        ++c_.wheel_predicted_cycles;
-      }
-      // A non-finite estimate still goes to the controller: the solver refuses it (kNonFinite)
-      // and the controller answers from its shifted fallback plan, which counts towards K.
-      if (!finite3(in.pose)) ++c_.non_finite_estimates;
-      const ControllerOutput out = async_ ? async_->command(now_s, in) : mission_->controller->step(in);
-      r.solved = true;
-      r.solve = out.solve;
-      r.fallback = out.fallback || !finite3(in.pose);
-      if (out.ff_excess_rad_s > CoreCounters::kReferenceExcessRadS) ++c_.reference_outside_cycles;
-      c_.reference_excess_max_rad_s = std::max(c_.reference_excess_max_rad_s, out.ff_excess_rad_s);
-      cmd = out.command;
-      // The controller's floor for its command, and never below the floor of the stage the
-      // command belongs to at this trajectory time: the clamp stays a guard of its own.
-      cmd_floor = ocp_.stage_lower(out.command_floor).cwiseMax(floor_at(traj_t_));
-      if (!std::isfinite(cmd(0)) || !std::isfinite(cmd(1))) cmd = last_cmd_;  // never sent
-      if (r.fallback) {
-        ++c_.fallbacks;
-        ++consecutive_failures_;
-      } else {
-        consecutive_failures_ = 0;
-      }
-      if (consecutive_failures_ >= p_.max_consecutive_failures) {
-        set_state(now_s, State::kDecel, "consecutive_failures", &r);
-        cmd = ramp_down(dt);
-      }
-      break;
-    }
-    case State::kDecel: {
-      if (!wheels_fresh) {
-        set_state(now_s, State::kStop, "wheel_speeds_timeout", &r);
-        break;
-      }
-      cmd = ramp_down(dt);
-      // Decelerating only because the wheel speeds were late, and they are current again: back
-      // to RUN from the ramp's speed (rate-limited; the plan and the pose never stopped).
-      if (decel_for_late_wheels_ && !wheels_late && !latched_stop_) {
-        set_state(now_s, State::kRun, "wheel_speeds_resumed", &r);
-        off_path_since_s_ = -1.0;  // persistence counts RUN time only
-        begin_clock_ramp();
-        break;
-      }
-      if (cmd(0) == 0.0 && cmd(1) == 0.0) {
-        ShortText daemon;
-        daemon.set("daemon");
-        if (finish_after_decel_ && !abort_at_stop_ && !pending_mission_) {
-          set_state(now_s, State::kFinished, "trajectory_complete", &r);
-          end_mission(now_s, "completed", daemon, "", &r);
-          armed_ = false;
-          latched_stop_ = nullptr;
-        } else {
-          set_state(now_s, State::kStop, latched_stop_ ? latched_stop_ : "decelerated", &r);
-          if (latched(kOffPath)) end_mission(now_s, "failed", daemon, kOffPath, &r);
-        }
-      }
-      break;
-    }
-    case State::kFinished:
-      break;
+// The trajectory clock (docs/safety.md, "Recovery and the trajectory clock"): it advances in
+// RUN; on the catch_up clock also in DECEL and STOP once RUN has begun (the schedule keeps
+// going, so the recovery's start gate sees the reference where it is by now). Neither clock runs
+// while a bidirectional start turns in place (StartAlignment).
+bool DaemonCore::catch_up_clock() const {
+  return p_.recovery.clock == RecoveryClock::kCatchUp && ever_ran_ &&
+         state_ != State::kFinished && !alignment_.waiting();
+}
+
+// WAIT_DATA and STOP: RUN once both streams are fresh (for recovery_hold_s after a fault), the
+// mission is armed and the start gate passes.
+void DaemonCore::hold_step(double now_s, const Freshness& f, CycleResult* r, WheelSpeeds* cmd) {
+  if (state_ == State::kStop) finish_stop(now_s, r);
+  if (r->mode_changed) return;  // one mode change per cycle from a request: each one is seen
+  if (!mission_ || !armed_) {
+    fresh_since_s_ = -1.0;  // the recovery hold counts from the start
+    return;
   }
-  const bool sends_run = wire_mode(state_) == protocol::CommandMode::kRun;
-  if (!sends_run) {
-    cmd.setZero();
-  } else if (last_sent_run_ && (!r.initialised || spliced_)) {
-    // In RUN into the bounds box first, then the rate bound: from a last command inside the box
-    // the result stays inside it; from one below the lower bound (a DECEL for late wheel speeds
-    // ramped there) the stream climbs back at the rate bound instead of stepping up to it.
-    if (state_ == State::kRun) cmd = cmd.cwiseMax(cmd_floor).cwiseMin(ocp_.u_max);
-    cmd = rate_limited(cmd, last_cmd_, dt_since_cmd);
+  if (stop_requested_ || latched_stop_) return;
+  if (f.wheels_fresh && f.pose_age_s <= p_.pose_timeout_s && estimator_.has_pose()) {
+    if (fresh_since_s_ < 0.0) fresh_since_s_ = now_s;
+    const double hold = ever_ran_ ? p_.recovery_hold_s : 0.0;
+    if (now_s - fresh_since_s_ >= hold && gate_passes(now_s, r)) start_run(now_s, r, cmd);
+  } else {
+    fresh_since_s_ = -1.0;
   }
-  spliced_ = false;
-  last_sent_run_ = sends_run;
-  last_cmd_ = cmd;
-  r.command = cmd;
-  r.state = state_;
-  r.trajectory_time_s = traj_t_;
+}
+
+// RUN: the guards that end it (wheel speeds lost or late, the trajectory's end, the pose lost,
+// off the path), the clock, then the controller's command; K failed solves in a row decelerate.
+void DaemonCore::run_step(double now_s, double dt, const Freshness& f, bool catch_up,
+                          CycleResult* r, WheelSpeeds* cmd, WheelSpeeds* floor) {
+  if (!f.wheels_fresh) {
+    set_state(now_s, State::kStop, "wheel_speeds_timeout", r);
+    return;
+  }
+  if (!f.wheels_predictable && f.wheels_late) {
+    set_state(now_s, State::kDecel, "wheel_speeds_late", r);
+    decel_for_late_wheels_ = true;
+    *cmd = shaper_.ramp_down(dt);
+    return;
+  }
+  const Pose pose = estimator_.estimate(now_s);
+  r->aligning = alignment_.waiting() && alignment_.wait(pose(2), traj().sample(clock_.time_s()).pose(2));
+  if (r->aligning) {
+    ++c_.align_wait_cycles;
+  } else if (!catch_up) {
+    clock_.advance(dt);
+  }
+  if (run_ends(now_s, f, pose, r)) {
+    *cmd = shaper_.ramp_down(dt);
+    return;
+  }
+  steer(now_s, f, pose, r, cmd, floor);
+  if (consecutive_failures_ >= p_.max_consecutive_failures) {
+    set_state(now_s, State::kDecel, "consecutive_failures", r);
+    *cmd = shaper_.ramp_down(dt);
+  }
+}
+
+// RUN's guards after the clock: true when one entered DECEL.
+bool DaemonCore::run_ends(double now_s, const Freshness& f, const Pose& pose, CycleResult* r) {
+  if (clock_.time_s() >= traj().duration_s()) {
+    finish_after_decel_ = true;
+    set_state(now_s, State::kDecel, "end_of_trajectory", r);
+    return true;
+  }
+  if (f.pose_age_s > p_.pose_timeout_s + p_.odometry_limit_s) {
+    set_state(now_s, State::kDecel, "pose_timeout", r);
+    return true;
+  }
+  return leaves_path(now_s, pose, r->aligning, r);
+}
+
+// The controller's command for this cycle (the solver thread's with solver.threading: async),
+// the floor it may not go below, and the failure count.
+void DaemonCore::steer(double now_s, const Freshness& f, const Pose& pose, CycleResult* r,
+                       WheelSpeeds* cmd, WheelSpeeds* floor) {
+  ++c_.run_cycles;
+  r->on_odometry = f.pose_age_s > p_.pose_timeout_s;
+  if (r->on_odometry) ++c_.odometry_cycles;
+  ControllerInput in;
+  in.time_s = clock_.time_s();
+  in.pose = pose;
+  in.slip = estimator_.model_slip();
+  in.wheel_speeds = wheels_;
+  if (f.wheels_late) {
+    in.wheel_speeds = shaper_.last();
+    r->wheels_predicted = true;
+    ++c_.wheel_predicted_cycles;
+  }
+  // A non-finite estimate still goes to the controller: the solver refuses it (kNonFinite)
+  // and the controller answers from its shifted fallback plan, which counts towards K.
+  if (!finite3(in.pose)) ++c_.non_finite_estimates;
+  const ControllerOutput out = async_ ? async_->command(now_s, in) : mission_->controller->step(in);
+  r->solved = true;
+  r->solve = out.solve;
+  r->fallback = out.fallback || !finite3(in.pose);
+  if (out.ff_excess_rad_s > CoreCounters::kReferenceExcessRadS) ++c_.reference_outside_cycles;
+  c_.reference_excess_max_rad_s = std::max(c_.reference_excess_max_rad_s, out.ff_excess_rad_s);
+  *cmd = out.command;
+  r->planned = out.command;
+  // The controller's floor for its command, and never below the floor of the stage the
+  // command belongs to at this trajectory time: the clamp stays a guard of its own.
+  *floor = ocp_.stage_lower(out.command_floor).cwiseMax(floor_at(clock_.time_s()));
+  if (!std::isfinite((*cmd)(0)) || !std::isfinite((*cmd)(1))) *cmd = shaper_.last();  // never sent
+  if (r->fallback) {
+    ++c_.fallbacks;
+    ++consecutive_failures_;
+  } else {
+    consecutive_failures_ = 0;
+  }
+}
+
+// DECEL: the ramp to rest at decel_rad_s2; back to RUN when it was only for late wheel speeds
+// and they are current again (rate-limited from the ramp's speed; the plan and the pose never
+// stopped); at rest, FINISHED after the trajectory's end, otherwise STOP.
+void DaemonCore::decel_step(double now_s, double dt, const Freshness& f, CycleResult* r,
+                            WheelSpeeds* cmd) {
+  if (!f.wheels_fresh) {
+    set_state(now_s, State::kStop, "wheel_speeds_timeout", r);
+    return;
+  }
+  *cmd = shaper_.ramp_down(dt);
+  if (decel_for_late_wheels_ && !f.wheels_late && !latched_stop_) {
+    set_state(now_s, State::kRun, "wheel_speeds_resumed", r);
+    off_path_since_s_ = -1.0;  // persistence counts RUN time only
+    begin_clock_ramp();
+    return;
+  }
+  if ((*cmd)(0) != 0.0 || (*cmd)(1) != 0.0) return;
+  ShortText daemon;
+  daemon.set("daemon");
+  if (finish_after_decel_ && !abort_at_stop_ && !pending_mission_) {
+    set_state(now_s, State::kFinished, "trajectory_complete", r);
+    end_mission(now_s, "completed", daemon, "", r);
+    armed_ = false;
+    latched_stop_ = nullptr;
+  } else {
+    set_state(now_s, State::kStop, latched_stop_ ? latched_stop_ : "decelerated", r);
+    if (latched(kOffPath)) end_mission(now_s, "failed", daemon, kOffPath, r);
+  }
+}
+
+void DaemonCore::record(double now_s, CycleResult* r) {
+  r->state = state_;
+  r->trajectory_time_s = clock_.time_s();
   if (ever_ran_ && state_ != State::kFinished) {
-    c_.schedule_lag_s = (now_s - first_run_s_) - traj_t_;
+    c_.schedule_lag_s = (now_s - first_run_s_) - clock_.time_s();
     c_.schedule_lag_max_s = std::max(c_.schedule_lag_max_s, c_.schedule_lag_s);
   }
-  r.pose_seq = pose_seq_;
-  r.wheel_seq = wheel_seq_;
-  return r;
+  r->pose_seq = pose_seq_;
+  r->wheel_seq = wheel_seq_;
 }
 
 }  // namespace skid

@@ -11,6 +11,9 @@
 #include <vector>
 
 #include "app_config.hpp"
+#include "command_shaper.hpp"
+#include "core_state.hpp"
+#include "trajectory_clock.hpp"
 #include "mission.hpp"
 #include "operator_request.hpp"
 #include "skid/controller.hpp"
@@ -27,20 +30,6 @@ struct LoopSnapshot;  // operator_link.hpp
 
 // SafetyParams: src/apps/app_config.hpp (the "daemon" section holds it).
 
-// Internal state. On the wire: kWaitData -> HOLD (at rest, waiting for data), kRun and kDecel ->
-// RUN (during kDecel the daemon itself ramps the speeds down within the acceleration bound),
-// kStop and kFinished -> STOP (speeds 0).
-enum class State { kWaitData, kRun, kDecel, kStop, kFinished };
-template <>
-struct EnumNames<State> {  // logs and JSON summaries
-  static constexpr EnumName<State> kTable[] = {{State::kWaitData, "WAIT_DATA"},
-                                               {State::kRun, "RUN"},
-                                               {State::kDecel, "DECEL"},
-                                               {State::kStop, "STOP"},
-                                               {State::kFinished, "FINISHED"}};
-};
-const char* to_string(State s);
-protocol::CommandMode wire_mode(State s);
 
 // The answer to an operator request (docs/operator.md, "Lifecycle").
 struct OperatorAck {
@@ -88,6 +77,8 @@ struct CycleResult {
   bool solved = false;             // controller.step or initialise ran this cycle
   bool initialised = false;        // the converged start-up solve ran this cycle
   SolveSummary solve;
+  // RUN: the controller's command u*_1 before the core shapes it (floor, box, rate limit).
+  WheelSpeeds planned = WheelSpeeds::Zero();
   bool fallback = false;
   bool on_odometry = false;        // RUN while the pose is older than pose_timeout_s
   uint32_t pose_seq = 0, wheel_seq = 0;  // inputs used
@@ -190,6 +181,10 @@ struct EstimatorReport {
   long restarts = 0;                // filters restarted at a STOP after they had a pose
 };
 
+// The daemon section's safety part as the core runs it: the deceleration never above the tighter
+// ocp.du bound.
+SafetyParams safety_params(const AppConfig& c);
+
 class DaemonCore {
  public:
   // The start-up mission tracks `trajectory` (which must outlive the core); it starts by itself
@@ -257,7 +252,7 @@ class DaemonCore {
   // Over the whole run, current at any time, after the final STOP too (EstimatorReport).
   // Allocation-free: the loop copies it into its status records.
   EstimatorReport estimator_report() const;
-  double trajectory_time_s() const { return traj_t_; }
+  double trajectory_time_s() const { return clock_.time_s(); }
   bool finished() const { return state_ == State::kFinished; }
 
  private:
@@ -277,8 +272,25 @@ class DaemonCore {
   // path_error_persist_s in a row (then it latches the stop and enters DECEL).
   bool leaves_path(double now_s, const Pose& pose, bool aligning, CycleResult* r);
   WheelSpeeds floor_at(double t_s) const;
-  WheelSpeeds rate_limited(const WheelSpeeds& u, const WheelSpeeds& from, double dt_s) const;
-  WheelSpeeds ramp_down(double dt_s) const;
+  // The steps of cycle(), in order (core.cpp says what each does).
+  struct Freshness {
+    double wheel_age_s = 0.0, pose_age_s = 0.0;
+    bool wheels_fresh = false;        // within wheel_timeout_s (else STOP)
+    bool wheels_late = false;         // older than two periods: RUN on the plan's prediction
+    bool wheels_predictable = false;  // within wheel_predict_s (else DECEL)
+  };
+  double step_time(double now_s, double* since_cmd_s);
+  void take_samples();
+  Freshness freshness(double now_s) const;
+  bool catch_up_clock() const;
+  void hold_step(double now_s, const Freshness& f, CycleResult* r, WheelSpeeds* cmd);
+  void run_step(double now_s, double dt, const Freshness& f, bool catch_up, CycleResult* r,
+                WheelSpeeds* cmd, WheelSpeeds* floor);
+  bool run_ends(double now_s, const Freshness& f, const Pose& pose, CycleResult* r);
+  void steer(double now_s, const Freshness& f, const Pose& pose, CycleResult* r, WheelSpeeds* cmd,
+             WheelSpeeds* floor);
+  void decel_step(double now_s, double dt, const Freshness& f, CycleResult* r, WheelSpeeds* cmd);
+  void record(double now_s, CycleResult* r);
   // Operator requests (docs/operator.md, "Lifecycle"), taken at the start of a cycle.
   void handle_request(double now_s, CycleResult* r);
   bool moving() const { return state_ == State::kRun || state_ == State::kDecel; }
@@ -308,6 +320,8 @@ class DaemonCore {
 
   SafetyParams p_;
   OcpParams ocp_;
+  CommandShaper shaper_;  // the one place a command is clamped; keeps the last one sent
+  TrajectoryClock clock_;
   std::unique_ptr<Mission> mission_;  // null: no mission
   Estimator estimator_;
   Model model_;  // the nominal model: the clock ramp's wheel speeds
@@ -323,13 +337,8 @@ class DaemonCore {
   double pose_rx_s_ = -1e300, wheel_rx_s_ = -1e300;
   uint32_t pose_seq_ = 0, wheel_seq_ = 0;
   WheelSpeeds wheels_ = WheelSpeeds::Zero();
-  WheelSpeeds last_cmd_ = WheelSpeeds::Zero();
-  bool last_sent_run_ = false;  // last_cmd_ was a RUN command: the next one is rate-limited
-  // The trajectory clock's rate after a recovery (1 but while it ramps) and its growth per second.
-  double clock_rate_ = 1.0, clock_rate_per_s_ = 0.0;
   double last_cycle_s_ = 0.0;
   bool first_cycle_ = true;
-  double traj_t_ = 0.0;
   double first_run_s_ = 0.0;  // daemon clock of the first RUN command (schedule lag)
   double fresh_since_s_ = -1.0;
   bool ever_ran_ = false;

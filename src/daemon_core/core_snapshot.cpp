@@ -13,17 +13,17 @@ void DaemonCore::fill_snapshot(double now_s, LoopSnapshot* s) const {
   s->hold_reason = hold_reason();
   s->paused = paused();
   s->mission_id.set(mission_ ? mission_->id.c_str() : "");
-  s->trajectory_time_s = traj_t_;
+  s->trajectory_time_s = clock_.time_s();
   s->duration_s = mission_ ? traj().duration_s() : 0.0;
   s->length_m = mission_ ? mission_->join.length_m() : 0.0;
-  s->done_m = mission_ ? mission_->join.arc_at(traj_t_) : 0.0;
+  s->done_m = mission_ ? mission_->join.arc_at(clock_.time_s()) : 0.0;
   s->has_estimate = estimator_.has_pose();
   s->estimate = s->has_estimate ? estimator_.estimate(now_s) : Pose::Zero();
   s->covariance = estimator_.covariance().topLeftCorner<3, 3>();
-  s->reference = mission_ ? traj().sample(traj_t_).pose : Pose::Zero();
-  s->command = last_cmd_;
+  s->reference = mission_ ? traj().sample(clock_.time_s()).pose : Pose::Zero();
+  s->command = shaper_.last();
   s->measured = wheels_;
-  s->u_lower = mission_ ? floor_at(traj_t_) : ocp_.u_lower();
+  s->u_lower = mission_ ? floor_at(clock_.time_s()) : ocp_.u_lower();
   s->u_max = ocp_.u_max;
   s->plan_size = 0;
   if (mission_ && moving()) {

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "core.hpp"
+#include "core_json.hpp"
 #include "daemon_summary.hpp"
 #include "skid/config.hpp"
 #include "status_text.hpp"

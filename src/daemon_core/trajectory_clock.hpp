@@ -1,0 +1,42 @@
+// The trajectory time a mission's reference is tracked at (docs/safety.md, "Recovery and the
+// trajectory clock"): it starts at a join (0, the nearest point, the paused point, a splice's),
+// advances with RUN's time at a rate that ramps to 1 after a recovery from the platform's speed,
+// or keeps the schedule's own time on the catch_up clock; it never passes the trajectory's end.
+#pragma once
+#include <algorithm>
+
+namespace skid {
+
+class TrajectoryClock {
+ public:
+  double time_s() const { return t_s_; }
+  // A run of a mission starts again: time 0, rate 1.
+  void reset() {
+    t_s_ = 0.0;
+    rate_ = 1.0;
+    rate_per_s_ = 0.0;
+  }
+  // RUN joins the reference here (the start gate's join, a splice's).
+  void join(double t_s) { t_s_ = t_s; }
+  // RUN's time step: dt_s at the current rate, which then grows towards 1.
+  void advance(double dt_s) {
+    t_s_ += dt_s * rate_;
+    rate_ = std::min(1.0, rate_ + rate_per_s_ * dt_s);
+  }
+  // The catch_up clock: the schedule's time, up to the trajectory's end.
+  void keep_schedule(double dt_s, double duration_s) {
+    if (t_s_ < duration_s) t_s_ = std::min(t_s_ + dt_s, duration_s);
+  }
+  // A ramp from `rate` (in [0, 1)) growing at rate_per_s; rate 1: no ramp.
+  void ramp_from(double rate, double rate_per_s) {
+    rate_ = rate;
+    rate_per_s_ = rate_per_s;
+  }
+  double rate() const { return rate_; }
+
+ private:
+  double t_s_ = 0.0;
+  double rate_ = 1.0, rate_per_s_ = 0.0;
+};
+
+}  // namespace skid
