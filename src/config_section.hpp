@@ -323,13 +323,20 @@ class Section {
   Entries* dump_ = nullptr;
 };
 
-// Reads the fields a struct lists in for_each_field (nested structs as nested sections).
+// Reads (or, on a dump Section, lists) the fields a struct names in its for_each_field: every
+// params struct lists its YAML keys there, f(key, &field), and a field that is itself such a
+// struct is a nested section. This walk is the one list of keys: reading, unknown-key errors
+// (Section::finish), the listing (config_entries, --print-config) and the tests' key table.
 class FieldReader {
  public:
   explicit FieldReader(Section* s) : s_(s) {}
   void operator()(const char* key, double* p) { s_->number(key, p); }
   void operator()(const char* key, int* p) { s_->integer(key, p); }
+  void operator()(const char* key, std::uint64_t* p) { s_->unsigned64(key, p); }
+  void operator()(const char* key, bool* p) { s_->boolean(key, p); }
   void operator()(const char* key, std::string* p) { s_->text(key, p); }
+  void operator()(const char* key, std::vector<std::string>* p) { s_->text_list(key, p); }
+  void operator()(const char* key, std::map<std::string, std::string>* p) { s_->text_map(key, p); }
   template <typename E, typename = std::enable_if_t<std::is_enum_v<E>>>
   void operator()(const char* key, E* p) {
     s_->enumeration(key, p);

@@ -21,6 +21,13 @@ struct SimParams {
   double duration_s = 0.0;           // 0: the trajectory's own duration
   Pose initial_offset = Pose::Zero();  // start pose relative to the reference start
   bool IsValid(std::string* error) const;
+  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("control_rate_hz", &control_rate_hz);
+    f("duration_s", &duration_s);
+    f("initial_offset", &initial_offset);
+  }
 };
 
 struct SkidConfig {
@@ -31,6 +38,19 @@ struct SkidConfig {
   PlantParams plant;
   SimParams sim;
   TrajectoryConfig trajectory;
+  // The core's sections, f(section, &params): each params struct lists its own keys.
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("platform", &platform);
+    f("ocp", &ocp);
+    OcpParams::Drive drive{&ocp};
+    f("drive", &drive);
+    f("solver", &solver);
+    f("estimator", &estimator);
+    f("plant", &plant);
+    f("sim", &sim);
+    f("trajectory", &trajectory);
+  }
 };
 
 namespace config_yaml {

@@ -49,6 +49,28 @@ struct EstimatorParams {
   double fix_bias_heading_tau_s = 300.0;
   double fix_bias_heading_std_rad = 0.0;
   bool IsValid(std::string* error) const;
+  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("history_s", &history_s);
+    f("wheel_rate_hz", &wheel_rate_hz);
+    f("max_odometry_gap_s", &max_odometry_gap_s);
+    f("position_noise_m", &position_noise_m);
+    f("heading_noise_rad", &heading_noise_rad);
+    f("adapt_fix_noise", &adapt_fix_noise);
+    f("speed_noise_m_per_sqrt_s", &speed_noise_m_per_sqrt_s);
+    f("yaw_rate_noise_rad_per_sqrt_s", &yaw_rate_noise_rad_per_sqrt_s);
+    f("gate_chi2", &gate_chi2);
+    f("max_rejected_in_row", &max_rejected_in_row);
+    f("adapt", &adapt);
+    f("radius_scale_walk_per_sqrt_s", &radius_scale_walk_per_sqrt_s);
+    f("icr_expansion_walk_per_sqrt_s", &icr_expansion_walk_per_sqrt_s);
+    f("lateral_slip_walk_per_sqrt_s", &lateral_slip_walk_per_sqrt_s);
+    f("fix_bias_position_tau_s", &fix_bias_position_tau_s);
+    f("fix_bias_position_std_m", &fix_bias_position_std_m);
+    f("fix_bias_heading_tau_s", &fix_bias_heading_tau_s);
+    f("fix_bias_heading_std_rad", &fix_bias_heading_std_rad);
+  }
 };
 
 // Documented bounds and rates of the slip handed to the controller (docs/estimation.md): the

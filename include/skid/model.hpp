@@ -17,6 +17,15 @@ struct PlatformParams {
   double dead_zone_width_rad_s = 0.01;   // smoothness of the step (logistic scale)
 
   bool IsValid(std::string* error) const;
+  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("wheel_radius_m", &wheel_radius_m);
+    f("half_track_m", &half_track_m);
+    f("half_wheelbase_m", &half_wheelbase_m);
+    f("dead_zone_rad_s", &dead_zone_rad_s);
+    f("dead_zone_width_rad_s", &dead_zone_width_rad_s);
+  }
 };
 
 // Run-time slip of the ground contact, estimated online (skid/estimator.hpp, docs/estimation.md)

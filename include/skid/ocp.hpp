@@ -64,6 +64,36 @@ struct OcpParams {
   // for every backend: stage k < N; terminal |r_N|^2 = 1/2 |sqrt(2) r_N|^2 with no effort term.
   ResidualWeights stage_weights() const;
   ResidualWeights terminal_weights() const;
+
+  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  // direction and align_heading_rad are not among them: they are the section "drive" (Drive).
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("horizon", &horizon);
+    f("stage_dt_s", &stage_dt_s);
+    f("integrator", &integrator);
+    f("q_pose", &q_pose);
+    f("q_rate", &q_rate);
+    f("r_effort", &r_effort);
+    f("q_pose_terminal", &q_pose_terminal);
+    f("q_rate_terminal", &q_rate_terminal);
+    f("effort", &effort);
+    f("u_min", &u_min);
+    f("u_max", &u_max);
+    f("du_min", &du_min);
+    f("du_max", &du_max);
+    f("x_min", &x_min);
+    f("x_max", &x_max);
+  }
+  // The YAML section "drive": the fields of the OCP that the drive's direction sets.
+  struct Drive {
+    OcpParams* ocp;
+    template <typename F>
+    void for_each_field(F&& f) {
+      f("direction", &ocp->direction);
+      f("align_heading_rad", &ocp->align_heading_rad);
+    }
+  };
 };
 
 // The reference over the horizon, stage k = 0..N at t + k dt.

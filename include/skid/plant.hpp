@@ -48,6 +48,34 @@ struct PlantParams {
   uint64_t seed = 1;
 
   bool IsValid(std::string* error) const;
+  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("wheel_radius_m", &wheel_radius_m);
+    f("half_track_m", &half_track_m);
+    f("drive_time_constant_s", &drive_time_constant_s);
+    f("drive_dead_zone_rad_s", &drive_dead_zone_rad_s);
+    f("drive_max_speed_rad_s", &drive_max_speed_rad_s);
+    f("drive_max_accel_rad_s2", &drive_max_accel_rad_s2);
+    f("loop_rate_hz", &loop_rate_hz);
+    f("vel_kp", &vel_kp);
+    f("vel_ki", &vel_ki);
+    f("vel_feedforward", &vel_feedforward);
+    f("vel_integral_limit_rad_s", &vel_integral_limit_rad_s);
+    f("dead_zone_compensation_rad_s", &dead_zone_compensation_rad_s);
+    f("icr_expansion", &icr_expansion);
+    f("lateral_slip_gain", &lateral_slip_gain);
+    f("longitudinal_slip", &longitudinal_slip);
+    f("wheel_speed_noise_rad_s", &wheel_speed_noise_rad_s);
+    f("vslam_rate_hz", &vslam_rate_hz);
+    f("vslam_position_noise_m", &vslam_position_noise_m);
+    f("vslam_heading_noise_rad", &vslam_heading_noise_rad);
+    f("vslam_latency_s", &vslam_latency_s);
+    f("vslam_dropout_probability", &vslam_dropout_probability);
+    f("vslam_error_file", &vslam_error_file);
+    f("vslam_error_scale", &vslam_error_scale);
+    f("seed", &seed);
+  }
 };
 
 // The random-plant distribution (docs/plants.md): plant `index` of the suite drawn with `seed`,

@@ -139,6 +139,14 @@ struct Limits {
   // POSE quality must be in [0, 1], WHEEL_COMMAND mode one of CommandMode and its trajectory
   // time >= 0 (not configurable).
   bool IsValid(std::string* error) const;  // every limit finite and > 0
+  // The YAML keys, f(key, &field) (src/config_section.hpp walks them).
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("max_abs_position_m", &max_abs_position_m);
+    f("max_abs_heading_rad", &max_abs_heading_rad);
+    f("max_abs_wheel_speed_rad_s", &max_abs_wheel_speed_rad_s);
+    f("max_abs_command_rad_s", &max_abs_command_rad_s);
+  }
 };
 
 // Key of the optional datagram authentication (HMAC-SHA256, libsodium). Loaded from a file by the

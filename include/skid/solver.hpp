@@ -26,6 +26,12 @@ struct RtiOptions {
   // solve. Bounds hold to 1e-8 whatever the tolerance (solver/rti/ipm.hpp, feas_tol).
   double qp_tol = 1e-6;
   double qp_tol_init = 1e-8;
+  template <typename F>
+  void for_each_field(F&& f) {  // solver.rti.*
+    f("qp_max_iter", &qp_max_iter);
+    f("qp_tol", &qp_tol);
+    f("qp_tol_init", &qp_tol_init);
+  }
 };
 
 // Ipopt only.
@@ -33,6 +39,11 @@ struct IpoptOptions {
   HessianMode hessian = HessianMode::kLimitedMemory;
   // Extra Ipopt options (name -> value as text; numeric/integer/string detected by Ipopt's type).
   std::map<std::string, std::string> options;
+  template <typename F>
+  void for_each_field(F&& f) {  // solver.ipopt.*
+    f("hessian", &hessian);
+    f("options", &options);
+  }
 };
 
 // Where skid-nmpcd runs the solver (docs/daemon.md, "Solver threading"): inside the command
@@ -63,6 +74,14 @@ struct AsyncSolverOptions {
   // Its CPU: -1 = another CPU than the loop's when daemon.realtime.cpu_affinity pins the loop
   // (the next one), else unpinned; >= 0: this CPU.
   int cpu_affinity = -1;
+  template <typename F>
+  void for_each_field(F&& f) {  // solver.async.*
+    f("max_plan_age_s", &max_plan_age_s);
+    f("delay_quantile", &delay_quantile);
+    f("max_delay_s", &max_delay_s);
+    f("fifo_priority", &fifo_priority);
+    f("cpu_affinity", &cpu_affinity);
+  }
 };
 
 struct SolverParams {
@@ -74,6 +93,19 @@ struct SolverParams {
   AsyncSolverOptions async;
 
   bool IsValid(std::string* error) const;
+  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  // common's keys sit directly in "solver"; rti, ipopt and async are subsections.
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("backend", &backend);
+    f("tol", &common.tol);
+    f("max_iter_init", &common.max_iter_init);
+    f("max_iter", &common.max_iter);
+    f("rti", &rti);
+    f("ipopt", &ipopt);
+    f("threading", &threading);  // docs/daemon.md, "Solver threading"
+    f("async", &async);
+  }
 };
 
 enum class SolveStatus {

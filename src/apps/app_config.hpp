@@ -20,6 +20,13 @@ struct RealtimeParams {
   int fifo_priority = 0;     // SCHED_FIFO priority 1..99; 0 = normal scheduling
   int cpu_affinity = -1;     // pin the loop thread to this CPU; -1 = no pinning
   bool lock_memory = false;  // mlockall(MCL_CURRENT | MCL_FUTURE)
+  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("fifo_priority", &fifo_priority);
+    f("cpu_affinity", &cpu_affinity);
+    f("lock_memory", &lock_memory);
+  }
 };
 
 // Status and logging (daemon.status / simulator.status); runs off the real-time thread.
@@ -28,6 +35,13 @@ struct StatusParams {
   std::string log_level = "info"; // trace | debug | info | warn | error | off
   std::string log_file;           // empty: stderr (journald under systemd)
   double warn_throttle_s = 1.0;   // at most one warning of a kind (overrun, reject, ...) per this
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("interval_s", &interval_s);
+    f("log_level", &log_level);
+    f("log_file", &log_file);
+    f("warn_throttle_s", &warn_throttle_s);
+  }
 };
 
 // Optional datagram authentication (daemon.auth / simulator.auth; docs/protocol.md,
@@ -35,6 +49,10 @@ struct StatusParams {
 // with the right tag are accepted (bad_auth otherwise). The file's checks: src/apps/auth_key.hpp.
 struct AuthParams {
   std::string key_file;  // absolute path; empty = authentication off
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("key_file", &key_file);
+  }
 };
 
 // --- start gate (daemon.start; docs/safety.md, "Start gate") -----------------------------------
@@ -52,6 +70,12 @@ struct StartParams {
   double max_position_error_m = 0.5;    // RUN only this close to the reference it joins
   double max_heading_error_rad = 0.35;  // ... and this heading error (20 deg; forward_only only)
   StartJoin join = StartJoin::kBeginning;
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("max_position_error_m", &max_position_error_m);
+    f("max_heading_error_rad", &max_heading_error_rad);
+    f("join", &join);
+  }
 };
 
 // --- recovery (daemon.recovery; docs/safety.md, "Recovery and the trajectory clock") ------------
@@ -68,6 +92,10 @@ struct EnumNames<RecoveryClock> {
 };
 struct RecoveryParams {
   RecoveryClock clock = RecoveryClock::kPause;
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("clock", &clock);
+  }
 };
 
 // The daemon core's safety behaviour (src/daemon/core.hpp). Ages are measured from the receive
@@ -100,6 +128,23 @@ struct SafetyParams {
   RecoveryParams recovery;            // YAML subsection daemon.recovery
   // Keys without a section prefix ("wheel_timeout_s: must be ...").
   bool IsValid(std::string* error) const;
+  // The YAML keys (in the section "daemon", among DaemonParams' own).
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("control_rate_hz", &control_rate_hz);
+    f("pose_timeout_s", &pose_timeout_s);
+    f("odometry_limit_s", &odometry_limit_s);
+    f("wheel_timeout_s", &wheel_timeout_s);
+    f("max_consecutive_failures", &max_consecutive_failures);
+    f("recovery_hold_s", &recovery_hold_s);
+    f("decel_rad_s2", &decel_rad_s2);
+    f("wheel_predict_s", &wheel_predict_s);
+    f("max_path_error_m", &max_path_error_m);
+    f("max_path_heading_error_rad", &max_path_heading_error_rad);
+    f("path_error_persist_s", &path_error_persist_s);
+    f("start", &start);
+    f("recovery", &recovery);
+  }
 };
 
 // --- allow-list (daemon.allowed_senders, simulator.allowed_senders; docs/safety.md) ---------
@@ -144,6 +189,26 @@ struct DaemonParams : SafetyParams {
                                       // watchdog pings stop)
   int receive_buffer_bytes = 0;       // SO_RCVBUF of each input socket; 0 = the kernel's default
   AuthParams auth;                    // YAML subsection daemon.auth
+  // The YAML keys of the section "daemon", SafetyParams' among them.
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("bind_address", &bind_address);
+    f("pose_port", &pose_port);
+    f("wheel_port", &wheel_port);
+    f("command_address", &command_address);
+    f("command_port", &command_port);
+    f("allowed_senders", &allowed_senders);
+    SafetyParams::for_each_field(f);
+    f("sequence_restart_timeout_s", &sequence_restart_timeout_s);
+    f("min_pose_quality", &min_pose_quality);
+    f("limits", &limits);
+    f("realtime", &realtime);
+    f("status", &status);
+    f("histogram_max_us", &histogram_max_us);
+    f("max_send_failures", &max_send_failures);
+    f("receive_buffer_bytes", &receive_buffer_bytes);
+    f("auth", &auth);
+  }
 };
 
 // skid-sim (tools/): the low-level controller and the platform as a process. Its ports
@@ -167,6 +232,26 @@ struct SimProcessParams {
   RealtimeParams realtime;
   StatusParams status;
   AuthParams auth;                 // YAML subsection simulator.auth (signs what it sends)
+  // The YAML keys of the section "simulator".
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("bind_address", &bind_address);
+    f("command_port", &command_port);
+    f("pose_address", &pose_address);
+    f("pose_port", &pose_port);
+    f("wheel_address", &wheel_address);
+    f("wheel_port", &wheel_port);
+    f("allowed_senders", &allowed_senders);
+    f("wheel_rate_hz", &wheel_rate_hz);
+    f("command_timeout_s", &command_timeout_s);
+    f("brake_decel_rad_s2", &brake_decel_rad_s2);
+    f("duration_s", &duration_s);
+    f("sequence_restart_timeout_s", &sequence_restart_timeout_s);
+    f("limits", &limits);
+    f("auth", &auth);
+    f("realtime", &realtime);
+    f("status", &status);
+  }
 };
 
 // --- operator interface (section "operator"; docs/operator.md) --------------------------------
@@ -187,6 +272,19 @@ struct OperatorParams {
   // TLS for a remote operator station (all three or none; files checked like daemon.auth's key)
   std::string tls_cert_file, tls_key_file;
   std::string token_file;                // non-empty: every call carries this token (metadata)
+  // The YAML keys of the section "operator".
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("enabled", &enabled);
+    f("listen", &listen);
+    f("lease_timeout_s", &lease_timeout_s);
+    f("on_lease_lost", &on_lease_lost);
+    f("require_lease", &require_lease);
+    f("max_points", &max_points);
+    f("tls_cert_file", &tls_cert_file);
+    f("tls_key_file", &tls_key_file);
+    f("token_file", &token_file);
+  }
 };
 
 // --- missions (section "mission"; docs/operator.md, "Lifecycle") ------------------------------
@@ -194,6 +292,10 @@ struct MissionParams {
   // true: the start-up mission (trajectory.*) starts by itself once the data are fresh (the
   // start gate still applies); false: it waits in HOLD for an operator's Start.
   bool autostart = false;
+  template <typename F>
+  void for_each_field(F&& f) {
+    f("autostart", &autostart);
+  }
 };
 
 // Everything one application file holds. Derives from SkidConfig so that the core's functions
@@ -203,6 +305,20 @@ struct AppConfig : SkidConfig {
   SimProcessParams simulator;  // YAML section "simulator"
   OperatorParams operator_interface;  // YAML section "operator"
   MissionParams mission;       // YAML section "mission"
+  // The applications' sections, read in the core's pass (ConfigExtension, src/apps/app_config.cpp).
+  template <typename F>
+  void for_each_process_section(F&& f) {
+    f("daemon", &daemon);
+    f("simulator", &simulator);
+    f("operator", &operator_interface);
+    f("mission", &mission);
+  }
+  // Every section of an application's file: the core's, then the applications'.
+  template <typename F>
+  void for_each_field(F&& f) {
+    SkidConfig::for_each_field(f);
+    for_each_process_section(f);
+  }
 };
 
 // Checks of the process sections (ports in [1, 65535], distinct input ports, dotted-quad IPv4
