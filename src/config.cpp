@@ -20,146 +20,10 @@
 namespace skid {
 namespace config_yaml {
 
-// --- one reader per struct (keys = field names) -----------------------------------------------
-
-void read(Section& s, PlatformParams* p) {
-  s.number("wheel_radius_m", &p->wheel_radius_m);
-  s.number("half_track_m", &p->half_track_m);
-  s.number("half_wheelbase_m", &p->half_wheelbase_m);
-  s.number("dead_zone_rad_s", &p->dead_zone_rad_s);
-  s.number("dead_zone_width_rad_s", &p->dead_zone_width_rad_s);
-}
-
-void read(Section& s, OcpParams* p) {
-  s.integer("horizon", &p->horizon);
-  s.number("stage_dt_s", &p->stage_dt_s);
-  s.enumeration("integrator", &p->integrator);
-  s.vector("q_pose", &p->q_pose);
-  s.vector("q_rate", &p->q_rate);
-  s.vector("r_effort", &p->r_effort);
-  s.vector("q_pose_terminal", &p->q_pose_terminal);
-  s.vector("q_rate_terminal", &p->q_rate_terminal);
-  s.enumeration("effort", &p->effort);
-  s.vector("u_min", &p->u_min);
-  s.vector("u_max", &p->u_max);
-  s.vector("du_min", &p->du_min);
-  s.vector("du_max", &p->du_max);
-  s.vector("x_min", &p->x_min);
-  s.vector("x_max", &p->x_max);
-}
-
-// drive.direction is stored with the OCP's bounds it sets (OcpParams::u_lower).
-void read_drive(Section& s, OcpParams* p) {
-  s.enumeration("direction", &p->direction);
-  s.number("align_heading_rad", &p->align_heading_rad);
-}
-
-void read(Section& s, SolverParams* p) {
-  s.enumeration("backend", &p->backend);
-  s.number("tol", &p->common.tol);
-  s.integer("max_iter_init", &p->common.max_iter_init);
-  s.integer("max_iter", &p->common.max_iter);
-  Section r = s.sub("rti");
-  r.integer("qp_max_iter", &p->rti.qp_max_iter);
-  r.number("qp_tol", &p->rti.qp_tol);
-  r.number("qp_tol_init", &p->rti.qp_tol_init);
-  r.finish();
-  s.merge(r);
-  Section i = s.sub("ipopt");
-  i.enumeration("hessian", &p->ipopt.hessian);
-  i.text_map("options", &p->ipopt.options);
-  i.finish();
-  s.merge(i);
-  // Solver threading (skid-nmpcd; docs/daemon.md, "Solver threading").
-  s.enumeration("threading", &p->threading);
-  Section a = s.sub("async");
-  a.number("max_plan_age_s", &p->async.max_plan_age_s);
-  a.number("delay_quantile", &p->async.delay_quantile);
-  a.number("max_delay_s", &p->async.max_delay_s);
-  a.integer("fifo_priority", &p->async.fifo_priority);
-  a.integer("cpu_affinity", &p->async.cpu_affinity);
-  a.finish();
-  s.merge(a);
-  s.renamed("hessian", "ipopt.hessian", "moved");
-  s.renamed("qp_max_iter", "rti.qp_max_iter", "moved");
-  s.renamed("qp_tol", "rti.qp_tol", "moved");
-  s.renamed("qp_tol_init", "rti.qp_tol_init", "moved");
-  s.renamed("ipopt_options", "ipopt.options", "moved");
-}
-
-void read(Section& s, EstimatorParams* p) {
-  s.number("history_s", &p->history_s);
-  s.integer("wheel_rate_hz", &p->wheel_rate_hz);
-  s.number("max_odometry_gap_s", &p->max_odometry_gap_s);
-  s.number("position_noise_m", &p->position_noise_m);
-  s.number("heading_noise_rad", &p->heading_noise_rad);
-  s.boolean("adapt_fix_noise", &p->adapt_fix_noise);
-  s.number("speed_noise_m_per_sqrt_s", &p->speed_noise_m_per_sqrt_s);
-  s.number("yaw_rate_noise_rad_per_sqrt_s", &p->yaw_rate_noise_rad_per_sqrt_s);
-  s.number("gate_chi2", &p->gate_chi2);
-  s.integer("max_rejected_in_row", &p->max_rejected_in_row);
-  s.boolean("adapt", &p->adapt);
-  s.number("radius_scale_walk_per_sqrt_s", &p->radius_scale_walk_per_sqrt_s);
-  s.number("icr_expansion_walk_per_sqrt_s", &p->icr_expansion_walk_per_sqrt_s);
-  s.number("lateral_slip_walk_per_sqrt_s", &p->lateral_slip_walk_per_sqrt_s);
-  s.number("fix_bias_position_tau_s", &p->fix_bias_position_tau_s);
-  s.number("fix_bias_position_std_m", &p->fix_bias_position_std_m);
-  s.number("fix_bias_heading_tau_s", &p->fix_bias_heading_tau_s);
-  s.number("fix_bias_heading_std_rad", &p->fix_bias_heading_std_rad);
-  // The fixed-gain low-pass is gone: the EKF weighs a fix by the noise model (docs/estimation.md).
-  s.renamed("fix_gain", "position_noise_m / heading_noise_rad (the EKF's noise model)",
-            "replaced, see");
-}
-
-void read(Section& s, PlantParams* p) {
-  s.number("wheel_radius_m", &p->wheel_radius_m);
-  s.number("half_track_m", &p->half_track_m);
-  s.number("drive_time_constant_s", &p->drive_time_constant_s);
-  s.number("drive_dead_zone_rad_s", &p->drive_dead_zone_rad_s);
-  s.number("drive_max_speed_rad_s", &p->drive_max_speed_rad_s);
-  s.number("drive_max_accel_rad_s2", &p->drive_max_accel_rad_s2);
-  s.number("loop_rate_hz", &p->loop_rate_hz);
-  s.number("vel_kp", &p->vel_kp);
-  s.number("vel_ki", &p->vel_ki);
-  s.number("vel_feedforward", &p->vel_feedforward);
-  s.number("vel_integral_limit_rad_s", &p->vel_integral_limit_rad_s);
-  s.number("dead_zone_compensation_rad_s", &p->dead_zone_compensation_rad_s);
-  s.number("icr_expansion", &p->icr_expansion);
-  s.number("lateral_slip_gain", &p->lateral_slip_gain);
-  s.number("longitudinal_slip", &p->longitudinal_slip);
-  s.number("wheel_speed_noise_rad_s", &p->wheel_speed_noise_rad_s);
-  s.number("vslam_rate_hz", &p->vslam_rate_hz);
-  s.number("vslam_position_noise_m", &p->vslam_position_noise_m);
-  s.number("vslam_heading_noise_rad", &p->vslam_heading_noise_rad);
-  s.number("vslam_latency_s", &p->vslam_latency_s);
-  s.number("vslam_dropout_probability", &p->vslam_dropout_probability);
-  s.text("vslam_error_file", &p->vslam_error_file);
-  s.number("vslam_error_scale", &p->vslam_error_scale);
-  s.unsigned64("seed", &p->seed);
-}
-
-void read(Section& s, SimParams* p) {
-  s.number("control_rate_hz", &p->control_rate_hz);
-  s.number("duration_s", &p->duration_s);
-  s.vector("initial_offset", &p->initial_offset);
-}
-
-void read(Section& s, TrajectoryConfig* p) { p->for_each_field(FieldReader(&s)); }
-
+// The keys are the params structs' own (their for_each_field); FieldReader reads them.
 void read(Section& s, SkidConfig* c) {
-  read_sub(s, "platform", &c->platform);
-  read_sub(s, "ocp", &c->ocp);
-  {
-    Section d = s.sub("drive");
-    read_drive(d, &c->ocp);
-    d.finish();
-    s.merge(d);
-  }
-  read_sub(s, "solver", &c->solver);
-  read_sub(s, "estimator", &c->estimator);
-  read_sub(s, "plant", &c->plant);
-  read_sub(s, "sim", &c->sim);
-  read_sub(s, "trajectory", &c->trajectory);
+  FieldReader r(&s);
+  c->for_each_field(r);
 }
 
 }  // namespace config_yaml
@@ -294,7 +158,7 @@ bool validate(const SkidConfig& config, std::string* error) {
   ok = config.ocp.IsValid(&m);
   if (!owner_valid(ok, "ocp", m, error)) return false;
   {
-    // Stored with the OCP's bounds (read_drive), named in its own section; pi never waits.
+    // Stored with the OCP's bounds (OcpParams::Drive), named in its own section; pi never waits.
     Check d("drive", error);
     if (!d.range("align_heading_rad", config.ocp.align_heading_rad, 0.0, M_PI, true)) return false;
   }

@@ -232,15 +232,6 @@ class Section {
     fail(name(key) + ": expected one of " + enum_names_list<E>() + ", got " + describe(n));
   }
 
-  // A key that was renamed (or moved into a subsection: verb "moved"): present, it is an error
-  // naming the new key (relative to this section).
-  void renamed(const char* old_key, const char* new_key, const char* verb = "renamed") {
-    if (dump_) return;
-    YAML::Node n;
-    if (!take(old_key, &n)) return;
-    fail(name(old_key) + ": " + verb + " to " + name(new_key));
-  }
-
   // A nested mapping (a missing one is empty: everything keeps its value).
   Section sub(const char* key) {
     if (dump_) return Section(name(key), dump_);
@@ -357,16 +348,6 @@ class FieldReader {
  private:
   Section* s_;
 };
-
-// A nested section read by the struct's read(Section&, T*) (found by argument-dependent lookup
-// in this namespace), then checked for unknown keys.
-template <typename T>
-void read_sub(Section& parent, const char* key, T* p) {
-  Section s = parent.sub(key);
-  read(s, p);
-  s.finish();
-  parent.merge(s);
-}
 
 }  // namespace config_yaml
 }  // namespace skid

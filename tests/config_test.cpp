@@ -793,14 +793,26 @@ TEST(Config, EverySectionRejectsAnUnknownKey) {
   }
 }
 
-// Keys that moved into solver.rti / solver.ipopt name their new place.
-TEST(Config, MovedSolverKeysNameTheNewKey) {
-  EXPECT_EQ(apply_error("solver: {hessian: exact}"), "solver.hessian: moved to solver.ipopt.hessian");
-  EXPECT_EQ(apply_error("solver: {qp_max_iter: 3}"), "solver.qp_max_iter: moved to solver.rti.qp_max_iter");
-  EXPECT_EQ(apply_error("solver: {qp_tol: 1e-6}"), "solver.qp_tol: moved to solver.rti.qp_tol");
-  EXPECT_EQ(apply_error("solver: {qp_tol_init: 1e-8}"), "solver.qp_tol_init: moved to solver.rti.qp_tol_init");
-  EXPECT_EQ(apply_error("solver: {ipopt_options: {a: b}}"), "solver.ipopt_options: moved to solver.ipopt.options");
+// The keys 0.1 renamed or moved are unknown keys like any other (no shims: the keys are the
+// structs' walk, nothing else).
+TEST(Config, RetiredKeysAreUnknownKeys) {
+  const std::pair<const char*, const char*> retired[] = {
+      {"solver: {hessian: exact}", "solver.hessian"},
+      {"solver: {qp_max_iter: 3}", "solver.qp_max_iter"},
+      {"solver: {qp_tol: 1e-6}", "solver.qp_tol"},
+      {"solver: {qp_tol_init: 1e-8}", "solver.qp_tol_init"},
+      {"solver: {ipopt_options: {a: b}}", "solver.ipopt_options"},
+      {"estimator: {fix_gain: 0.2}", "estimator.fix_gain"},
+      {"daemon: {max_consecutive_fallbacks: 20}", "daemon.max_consecutive_fallbacks"},
+  };
+  for (const auto& [yaml, key] : retired) {
+    const std::string e = apply_error(yaml);
+    EXPECT_EQ(e.rfind(std::string("unknown key '") + key + "'", 0), 0u) << yaml << ": " << e;
+  }
   EXPECT_EQ(apply_error("solver: {rti: {qp_tl: 1}}"), "unknown key 'solver.rti.qp_tl' (did you mean 'solver.rti.qp_tol'?)");
+  AppConfig c;
+  EXPECT_EQ(apply_error("daemon: {max_consecutive_failures: 20}", &c), "");
+  EXPECT_EQ(c.daemon.max_consecutive_failures, 20);
 }
 
 TEST(Config, TypeErrorsNameTheKey) {
@@ -850,14 +862,6 @@ TEST(Config, CoreConfigHasNoProcessSections) {
   // The safety part is the daemon section's own fields, not a copy.
   const SafetyParams& safety = app.daemon;
   EXPECT_EQ(safety.max_consecutive_failures, 50);
-}
-
-TEST(Config, RenamedKeyNamesTheNewKey) {
-  EXPECT_EQ(apply_error("daemon: {max_consecutive_fallbacks: 20}"),
-            "daemon.max_consecutive_fallbacks: renamed to daemon.max_consecutive_failures");
-  AppConfig c;
-  EXPECT_EQ(apply_error("daemon: {max_consecutive_failures: 20}", &c), "");
-  EXPECT_EQ(c.daemon.max_consecutive_failures, 20);
 }
 
 // Every name of an enum's table parses back to its value, in config files too; an unknown name

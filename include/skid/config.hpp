@@ -76,9 +76,9 @@ class ConfigExtension {
 // YAML shape: one mapping per struct, keys = field names (`ocp: {horizon: 30, q_pose: [20, 20,
 // 12]}`); vectors as lists; enums as text, by the names of skid/names.hpp (integrator euler|rk4,
 // effort absolute|deviation, solver.backend ipopt|rti, solver.ipopt.hessian
-// limited-memory|exact|gauss-newton); a renamed or moved key is an error naming the new key
-// (config_yaml::Section::renamed, moved); solver.ipopt.options
-// a mapping of option name to scalar (merged by name). config/skid-nmpcd.yaml and
+// limited-memory|exact|gauss-newton); solver.ipopt.options a mapping of option name to scalar
+// (merged by name). The keys are each params struct's for_each_field, nothing else: a key that
+// is not there (a misspelt or a retired one) is an unknown key. config/skid-nmpcd.yaml and
 // config/skid-sim.yaml document every key.
 // apply_config_yaml keeps a relative trajectory.name file path as given (relative to the working
 // directory, like paths on the command line).
@@ -99,7 +99,7 @@ bool apply_config_file(const std::string& path, SkidConfig* config, std::string*
 bool validate(const SkidConfig& config, std::string* error);
 
 // Every key of the configuration with its value as YAML text, in the config files' order (the
-// readers themselves list them, so a new key is listed without more code); an application's
+// same for_each_field walk that reads them, so a new key is listed without more code); an application's
 // sections through `extension` (src/apps/app_config.hpp).
 using ConfigEntries = std::vector<std::pair<std::string, std::string>>;
 ConfigEntries config_entries(const SkidConfig& config, ConfigExtension* extension = nullptr);

@@ -1,5 +1,5 @@
-// The process sections of the applications' config files: readers and checks (the core's
-// sections are read by src/config.cpp in the same pass, see ConfigExtension).
+// The process sections of the applications' config files: their checks, and their reading in the
+// core's pass (ConfigExtension; the keys are the structs' for_each_field in app_config.hpp).
 #include "app_config.hpp"
 
 #include <arpa/inet.h>
@@ -10,107 +10,9 @@
 
 #include "config_section.hpp"
 #include "skid/check.hpp"
+#include "skid/names.hpp"
 
 namespace skid {
-namespace config_yaml {
-
-void read(Section& s, protocol::Limits* p) {
-  s.number("max_abs_position_m", &p->max_abs_position_m);
-  s.number("max_abs_heading_rad", &p->max_abs_heading_rad);
-  s.number("max_abs_wheel_speed_rad_s", &p->max_abs_wheel_speed_rad_s);
-  s.number("max_abs_command_rad_s", &p->max_abs_command_rad_s);
-}
-
-void read(Section& s, RealtimeParams* p) {
-  s.integer("fifo_priority", &p->fifo_priority);
-  s.integer("cpu_affinity", &p->cpu_affinity);
-  s.boolean("lock_memory", &p->lock_memory);
-}
-
-void read(Section& s, StatusParams* p) {
-  s.number("interval_s", &p->interval_s);
-  s.text("log_level", &p->log_level);
-  s.text("log_file", &p->log_file);
-  s.number("warn_throttle_s", &p->warn_throttle_s);
-}
-
-void read(Section& s, AuthParams* p) { s.text("key_file", &p->key_file); }
-
-void read(Section& s, StartParams* p) {
-  s.number("max_position_error_m", &p->max_position_error_m);
-  s.number("max_heading_error_rad", &p->max_heading_error_rad);
-  s.enumeration("join", &p->join);
-}
-
-void read(Section& s, RecoveryParams* p) { s.enumeration("clock", &p->clock); }
-
-void read(Section& s, DaemonParams* p) {
-  s.text("bind_address", &p->bind_address);
-  s.integer("pose_port", &p->pose_port);
-  s.integer("wheel_port", &p->wheel_port);
-  s.text("command_address", &p->command_address);
-  s.integer("command_port", &p->command_port);
-  s.text_list("allowed_senders", &p->allowed_senders);
-  s.number("control_rate_hz", &p->control_rate_hz);
-  s.number("pose_timeout_s", &p->pose_timeout_s);
-  s.number("odometry_limit_s", &p->odometry_limit_s);
-  s.number("wheel_timeout_s", &p->wheel_timeout_s);
-  s.integer("max_consecutive_failures", &p->max_consecutive_failures);
-  s.renamed("max_consecutive_fallbacks", "max_consecutive_failures");
-  s.number("recovery_hold_s", &p->recovery_hold_s);
-  s.number("decel_rad_s2", &p->decel_rad_s2);
-  s.number("wheel_predict_s", &p->wheel_predict_s);
-  s.number("max_path_error_m", &p->max_path_error_m);
-  s.number("max_path_heading_error_rad", &p->max_path_heading_error_rad);
-  s.number("path_error_persist_s", &p->path_error_persist_s);
-  read_sub(s, "start", &p->start);
-  read_sub(s, "recovery", &p->recovery);
-  s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
-  s.number("min_pose_quality", &p->min_pose_quality);
-  read_sub(s, "limits", &p->limits);
-  read_sub(s, "realtime", &p->realtime);
-  read_sub(s, "status", &p->status);
-  s.integer("histogram_max_us", &p->histogram_max_us);
-  s.integer("max_send_failures", &p->max_send_failures);
-  s.integer("receive_buffer_bytes", &p->receive_buffer_bytes);
-  read_sub(s, "auth", &p->auth);
-}
-
-void read(Section& s, OperatorParams* p) {
-  s.boolean("enabled", &p->enabled);
-  s.text("listen", &p->listen);
-  s.number("lease_timeout_s", &p->lease_timeout_s);
-  s.enumeration("on_lease_lost", &p->on_lease_lost);
-  s.boolean("require_lease", &p->require_lease);
-  s.integer("max_points", &p->max_points);
-  s.text("tls_cert_file", &p->tls_cert_file);
-  s.text("tls_key_file", &p->tls_key_file);
-  s.text("token_file", &p->token_file);
-}
-
-void read(Section& s, MissionParams* p) { s.boolean("autostart", &p->autostart); }
-
-void read(Section& s, SimProcessParams* p) {
-  s.text("bind_address", &p->bind_address);
-  s.integer("command_port", &p->command_port);
-  s.text("pose_address", &p->pose_address);
-  s.integer("pose_port", &p->pose_port);
-  s.text("wheel_address", &p->wheel_address);
-  s.integer("wheel_port", &p->wheel_port);
-  s.text_list("allowed_senders", &p->allowed_senders);
-  s.number("wheel_rate_hz", &p->wheel_rate_hz);
-  s.number("command_timeout_s", &p->command_timeout_s);
-  s.number("brake_decel_rad_s2", &p->brake_decel_rad_s2);
-  s.number("duration_s", &p->duration_s);
-  s.number("sequence_restart_timeout_s", &p->sequence_restart_timeout_s);
-  read_sub(s, "limits", &p->limits);
-  read_sub(s, "auth", &p->auth);
-  read_sub(s, "realtime", &p->realtime);
-  read_sub(s, "status", &p->status);
-}
-
-}  // namespace config_yaml
-
 namespace {
 
 void check_port(Check& c, const std::string& key, int v) { c.int_range(key, v, 1, 65535); }
@@ -169,10 +71,8 @@ class ProcessSections final : public ConfigExtension {
  public:
   explicit ProcessSections(AppConfig* staged) : staged_(staged) {}
   void read(config_yaml::Section& root) override {
-    read_sub(root, "daemon", &staged_->daemon);
-    read_sub(root, "simulator", &staged_->simulator);
-    read_sub(root, "operator", &staged_->operator_interface);
-    read_sub(root, "mission", &staged_->mission);
+    config_yaml::FieldReader r(&root);
+    staged_->for_each_process_section(r);
   }
   bool validate(const SkidConfig& core, std::string* error) const override;
 
@@ -466,9 +366,12 @@ bool ProcessSections::validate(const SkidConfig& core, std::string* error) const
 }
 
 ConfigEntries config_entries(const AppConfig& config) {
-  AppConfig copy = config;
-  ProcessSections sections(&copy);
-  return config_entries(static_cast<const SkidConfig&>(copy), &sections);
+  AppConfig copy = config;  // the walk takes pointers; in dump mode the readers only read them
+  ConfigEntries out;
+  config_yaml::Section s("", &out);
+  config_yaml::FieldReader r(&s);
+  copy.for_each_field(r);
+  return out;
 }
 
 bool apply_config_yaml(const std::string& yaml_text, AppConfig* config, std::string* error) {
