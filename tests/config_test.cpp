@@ -28,216 +28,18 @@ namespace {
 
 const std::string kSource = SKID_SOURCE_DIR;
 
-// Every field of an AppConfig as text, keyed by its YAML path ("daemon.limits.max_abs_position_m").
-// The key set is checked against the shipped files (which document every key), so a field
-// missing here or there fails ConfigKeys.* below rather than going unchecked.
+// Every key of an AppConfig with its value as YAML text ("daemon.limits.max_abs_position_m"),
+// from the params structs' own field walk (for_each_field, the one list the reader, the
+// unknown-key check and --print-config use). The key set is checked against the shipped files
+// (which document every key, and no more) below.
 using FieldText = std::map<std::string, std::string>;
-std::string field_text(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
-std::string field_text(int v) { return std::to_string(v); }
-std::string field_text(uint64_t v) { return std::to_string(v); }
-std::string field_text(bool v) { return v ? "true" : "false"; }
-std::string field_text(const std::string& v) { return "'" + v + "'"; }
-template <int N>
-std::string field_text(const Eigen::Matrix<double, N, 1>& v) {
-  std::string t = "[";
-  for (int i = 0; i < N; ++i) t += (i ? ", " : "") + field_text(v[i]);
-  return t + "]";
-}
-std::string field_text(const std::vector<std::string>& v) {
-  std::string t = "[";
-  for (const auto& x : v) t += field_text(x) + ",";
-  return t + "]";
-}
-std::string field_text(const std::map<std::string, std::string>& m) {
-  std::string t = "{";
-  for (const auto& [k, v] : m) t += k + ": " + v + ",";
-  return t + "}";
-}
-template <typename E, typename = std::enable_if_t<std::is_enum_v<E>>>
-std::string field_text(E e) {
-  return "enum " + std::to_string(static_cast<int>(e));
-}
-
 FieldText fields(const AppConfig& c) {
   FieldText d;
-  auto put = [&](const char* key, const auto& v) { d[key] = field_text(v); };
-  put("platform.wheel_radius_m", c.platform.wheel_radius_m);
-  put("platform.half_track_m", c.platform.half_track_m);
-  put("platform.half_wheelbase_m", c.platform.half_wheelbase_m);
-  put("platform.dead_zone_rad_s", c.platform.dead_zone_rad_s);
-  put("platform.dead_zone_width_rad_s", c.platform.dead_zone_width_rad_s);
-  put("ocp.horizon", c.ocp.horizon);
-  put("ocp.stage_dt_s", c.ocp.stage_dt_s);
-  put("ocp.integrator", c.ocp.integrator);
-  put("ocp.q_pose", c.ocp.q_pose);
-  put("ocp.q_rate", c.ocp.q_rate);
-  put("ocp.r_effort", c.ocp.r_effort);
-  put("ocp.q_pose_terminal", c.ocp.q_pose_terminal);
-  put("ocp.q_rate_terminal", c.ocp.q_rate_terminal);
-  put("ocp.effort", c.ocp.effort);
-  put("ocp.u_min", c.ocp.u_min);
-  put("ocp.u_max", c.ocp.u_max);
-  put("ocp.du_min", c.ocp.du_min);
-  put("ocp.du_max", c.ocp.du_max);
-  put("ocp.x_min", c.ocp.x_min);
-  put("ocp.x_max", c.ocp.x_max);
-  put("drive.direction", c.ocp.direction);
-  put("drive.align_heading_rad", c.ocp.align_heading_rad);
-  put("solver.backend", c.solver.backend);
-  put("solver.tol", c.solver.common.tol);
-  put("solver.max_iter_init", c.solver.common.max_iter_init);
-  put("solver.max_iter", c.solver.common.max_iter);
-  put("solver.rti.qp_max_iter", c.solver.rti.qp_max_iter);
-  put("solver.rti.qp_tol", c.solver.rti.qp_tol);
-  put("solver.rti.qp_tol_init", c.solver.rti.qp_tol_init);
-  put("solver.ipopt.hessian", c.solver.ipopt.hessian);
-  put("solver.ipopt.options", c.solver.ipopt.options);
-  put("solver.threading", c.solver.threading);
-  put("solver.async.max_plan_age_s", c.solver.async.max_plan_age_s);
-  put("solver.async.delay_quantile", c.solver.async.delay_quantile);
-  put("solver.async.max_delay_s", c.solver.async.max_delay_s);
-  put("solver.async.fifo_priority", c.solver.async.fifo_priority);
-  put("solver.async.cpu_affinity", c.solver.async.cpu_affinity);
-  put("estimator.history_s", c.estimator.history_s);
-  put("estimator.wheel_rate_hz", c.estimator.wheel_rate_hz);
-  put("estimator.max_odometry_gap_s", c.estimator.max_odometry_gap_s);
-  put("estimator.position_noise_m", c.estimator.position_noise_m);
-  put("estimator.heading_noise_rad", c.estimator.heading_noise_rad);
-  put("estimator.adapt_fix_noise", c.estimator.adapt_fix_noise);
-  put("estimator.speed_noise_m_per_sqrt_s", c.estimator.speed_noise_m_per_sqrt_s);
-  put("estimator.yaw_rate_noise_rad_per_sqrt_s", c.estimator.yaw_rate_noise_rad_per_sqrt_s);
-  put("estimator.gate_chi2", c.estimator.gate_chi2);
-  put("estimator.max_rejected_in_row", c.estimator.max_rejected_in_row);
-  put("estimator.adapt", c.estimator.adapt);
-  put("estimator.radius_scale_walk_per_sqrt_s", c.estimator.radius_scale_walk_per_sqrt_s);
-  put("estimator.icr_expansion_walk_per_sqrt_s", c.estimator.icr_expansion_walk_per_sqrt_s);
-  put("estimator.lateral_slip_walk_per_sqrt_s", c.estimator.lateral_slip_walk_per_sqrt_s);
-  put("estimator.fix_bias_position_tau_s", c.estimator.fix_bias_position_tau_s);
-  put("estimator.fix_bias_position_std_m", c.estimator.fix_bias_position_std_m);
-  put("estimator.fix_bias_heading_tau_s", c.estimator.fix_bias_heading_tau_s);
-  put("estimator.fix_bias_heading_std_rad", c.estimator.fix_bias_heading_std_rad);
-  put("plant.wheel_radius_m", c.plant.wheel_radius_m);
-  put("plant.half_track_m", c.plant.half_track_m);
-  put("plant.drive_time_constant_s", c.plant.drive_time_constant_s);
-  put("plant.drive_dead_zone_rad_s", c.plant.drive_dead_zone_rad_s);
-  put("plant.drive_max_speed_rad_s", c.plant.drive_max_speed_rad_s);
-  put("plant.drive_max_accel_rad_s2", c.plant.drive_max_accel_rad_s2);
-  put("plant.loop_rate_hz", c.plant.loop_rate_hz);
-  put("plant.vel_kp", c.plant.vel_kp);
-  put("plant.vel_ki", c.plant.vel_ki);
-  put("plant.vel_feedforward", c.plant.vel_feedforward);
-  put("plant.vel_integral_limit_rad_s", c.plant.vel_integral_limit_rad_s);
-  put("plant.dead_zone_compensation_rad_s", c.plant.dead_zone_compensation_rad_s);
-  put("plant.icr_expansion", c.plant.icr_expansion);
-  put("plant.lateral_slip_gain", c.plant.lateral_slip_gain);
-  put("plant.longitudinal_slip", c.plant.longitudinal_slip);
-  put("plant.wheel_speed_noise_rad_s", c.plant.wheel_speed_noise_rad_s);
-  put("plant.vslam_rate_hz", c.plant.vslam_rate_hz);
-  put("plant.vslam_position_noise_m", c.plant.vslam_position_noise_m);
-  put("plant.vslam_heading_noise_rad", c.plant.vslam_heading_noise_rad);
-  put("plant.vslam_latency_s", c.plant.vslam_latency_s);
-  put("plant.vslam_dropout_probability", c.plant.vslam_dropout_probability);
-  put("plant.vslam_error_file", c.plant.vslam_error_file);
-  put("plant.vslam_error_scale", c.plant.vslam_error_scale);
-  put("plant.seed", c.plant.seed);
-  put("sim.control_rate_hz", c.sim.control_rate_hz);
-  put("sim.duration_s", c.sim.duration_s);
-  put("sim.initial_offset", c.sim.initial_offset);
-  put("trajectory.name", c.trajectory.name);
-  put("trajectory.circle.diameter_m", c.trajectory.circle.diameter_m);
-  put("trajectory.circle.speed_mps", c.trajectory.circle.speed_mps);
-  put("trajectory.circle.laps", c.trajectory.circle.laps);
-  put("trajectory.circle.center_m", c.trajectory.circle.center_m);
-  put("trajectory.circle.ramp_s", c.trajectory.circle.ramp_s);
-  put("trajectory.lemniscate.half_length_m", c.trajectory.lemniscate.half_length_m);
-  put("trajectory.lemniscate.half_width_m", c.trajectory.lemniscate.half_width_m);
-  put("trajectory.lemniscate.period_s", c.trajectory.lemniscate.period_s);
-  put("trajectory.lemniscate.laps", c.trajectory.lemniscate.laps);
-  put("trajectory.lemniscate.ramp_s", c.trajectory.lemniscate.ramp_s);
-  put("trajectory.multi_laps", c.trajectory.multi_laps);
-  put("trajectory.feasibility", c.trajectory.feasibility);
-  put("trajectory.rest_ends", c.trajectory.rest_ends);
-  put("trajectory.cruise_speed_mps", c.trajectory.cruise_speed_mps);
-  put("daemon.bind_address", c.daemon.bind_address);
-  put("daemon.pose_port", c.daemon.pose_port);
-  put("daemon.wheel_port", c.daemon.wheel_port);
-  put("daemon.command_address", c.daemon.command_address);
-  put("daemon.command_port", c.daemon.command_port);
-  put("daemon.allowed_senders", c.daemon.allowed_senders);
-  put("daemon.control_rate_hz", c.daemon.control_rate_hz);
-  put("daemon.pose_timeout_s", c.daemon.pose_timeout_s);
-  put("daemon.odometry_limit_s", c.daemon.odometry_limit_s);
-  put("daemon.wheel_timeout_s", c.daemon.wheel_timeout_s);
-  put("daemon.max_consecutive_failures", c.daemon.max_consecutive_failures);
-  put("daemon.recovery_hold_s", c.daemon.recovery_hold_s);
-  put("daemon.decel_rad_s2", c.daemon.decel_rad_s2);
-  put("daemon.wheel_predict_s", c.daemon.wheel_predict_s);
-  put("daemon.max_path_error_m", c.daemon.max_path_error_m);
-  put("daemon.max_path_heading_error_rad", c.daemon.max_path_heading_error_rad);
-  put("daemon.path_error_persist_s", c.daemon.path_error_persist_s);
-  put("daemon.start.max_position_error_m", c.daemon.start.max_position_error_m);
-  put("daemon.start.max_heading_error_rad", c.daemon.start.max_heading_error_rad);
-  put("daemon.start.join", c.daemon.start.join);
-  put("daemon.recovery.clock", c.daemon.recovery.clock);
-  put("daemon.sequence_restart_timeout_s", c.daemon.sequence_restart_timeout_s);
-  put("daemon.min_pose_quality", c.daemon.min_pose_quality);
-  put("daemon.limits.max_abs_position_m", c.daemon.limits.max_abs_position_m);
-  put("daemon.limits.max_abs_heading_rad", c.daemon.limits.max_abs_heading_rad);
-  put("daemon.limits.max_abs_wheel_speed_rad_s", c.daemon.limits.max_abs_wheel_speed_rad_s);
-  put("daemon.limits.max_abs_command_rad_s", c.daemon.limits.max_abs_command_rad_s);
-  put("daemon.realtime.fifo_priority", c.daemon.realtime.fifo_priority);
-  put("daemon.realtime.cpu_affinity", c.daemon.realtime.cpu_affinity);
-  put("daemon.realtime.lock_memory", c.daemon.realtime.lock_memory);
-  put("daemon.status.interval_s", c.daemon.status.interval_s);
-  put("daemon.status.log_level", c.daemon.status.log_level);
-  put("daemon.status.log_file", c.daemon.status.log_file);
-  put("daemon.status.warn_throttle_s", c.daemon.status.warn_throttle_s);
-  put("daemon.histogram_max_us", c.daemon.histogram_max_us);
-  put("daemon.max_send_failures", c.daemon.max_send_failures);
-  put("daemon.receive_buffer_bytes", c.daemon.receive_buffer_bytes);
-  put("daemon.auth.key_file", c.daemon.auth.key_file);
-  put("mission.autostart", c.mission.autostart);
-  put("operator.enabled", c.operator_interface.enabled);
-  put("operator.listen", c.operator_interface.listen);
-  put("operator.lease_timeout_s", c.operator_interface.lease_timeout_s);
-  put("operator.on_lease_lost", c.operator_interface.on_lease_lost);
-  put("operator.require_lease", c.operator_interface.require_lease);
-  put("operator.max_points", c.operator_interface.max_points);
-  put("operator.tls_cert_file", c.operator_interface.tls_cert_file);
-  put("operator.tls_key_file", c.operator_interface.tls_key_file);
-  put("operator.token_file", c.operator_interface.token_file);
-  put("simulator.bind_address", c.simulator.bind_address);
-  put("simulator.command_port", c.simulator.command_port);
-  put("simulator.pose_address", c.simulator.pose_address);
-  put("simulator.pose_port", c.simulator.pose_port);
-  put("simulator.wheel_address", c.simulator.wheel_address);
-  put("simulator.wheel_port", c.simulator.wheel_port);
-  put("simulator.allowed_senders", c.simulator.allowed_senders);
-  put("simulator.wheel_rate_hz", c.simulator.wheel_rate_hz);
-  put("simulator.command_timeout_s", c.simulator.command_timeout_s);
-  put("simulator.brake_decel_rad_s2", c.simulator.brake_decel_rad_s2);
-  put("simulator.duration_s", c.simulator.duration_s);
-  put("simulator.sequence_restart_timeout_s", c.simulator.sequence_restart_timeout_s);
-  put("simulator.limits.max_abs_position_m", c.simulator.limits.max_abs_position_m);
-  put("simulator.limits.max_abs_heading_rad", c.simulator.limits.max_abs_heading_rad);
-  put("simulator.limits.max_abs_wheel_speed_rad_s", c.simulator.limits.max_abs_wheel_speed_rad_s);
-  put("simulator.limits.max_abs_command_rad_s", c.simulator.limits.max_abs_command_rad_s);
-  put("simulator.realtime.fifo_priority", c.simulator.realtime.fifo_priority);
-  put("simulator.realtime.cpu_affinity", c.simulator.realtime.cpu_affinity);
-  put("simulator.realtime.lock_memory", c.simulator.realtime.lock_memory);
-  put("simulator.status.interval_s", c.simulator.status.interval_s);
-  put("simulator.status.log_level", c.simulator.status.log_level);
-  put("simulator.status.log_file", c.simulator.status.log_file);
-  put("simulator.status.warn_throttle_s", c.simulator.status.warn_throttle_s);
-  put("simulator.auth.key_file", c.simulator.auth.key_file);
+  for (const auto& [key, value] : config_entries(c)) d[key] = value;
   return d;
 }
 
-// Leaf keys of a YAML document: scalars and lists; solver.ipopt_options is one key (a map of
+// Leaf keys of a YAML document: scalars and lists; solver.ipopt.options is one key (a map of
 // Ipopt option names).
 void yaml_keys(const YAML::Node& n, const std::string& prefix, std::set<std::string>* out) {
   for (const auto& kv : n) {
@@ -793,14 +595,26 @@ TEST(Config, EverySectionRejectsAnUnknownKey) {
   }
 }
 
-// Keys that moved into solver.rti / solver.ipopt name their new place.
-TEST(Config, MovedSolverKeysNameTheNewKey) {
-  EXPECT_EQ(apply_error("solver: {hessian: exact}"), "solver.hessian: moved to solver.ipopt.hessian");
-  EXPECT_EQ(apply_error("solver: {qp_max_iter: 3}"), "solver.qp_max_iter: moved to solver.rti.qp_max_iter");
-  EXPECT_EQ(apply_error("solver: {qp_tol: 1e-6}"), "solver.qp_tol: moved to solver.rti.qp_tol");
-  EXPECT_EQ(apply_error("solver: {qp_tol_init: 1e-8}"), "solver.qp_tol_init: moved to solver.rti.qp_tol_init");
-  EXPECT_EQ(apply_error("solver: {ipopt_options: {a: b}}"), "solver.ipopt_options: moved to solver.ipopt.options");
+// The keys 0.1 renamed or moved are unknown keys like any other (no shims: the keys are the
+// structs' walk, nothing else).
+TEST(Config, RetiredKeysAreUnknownKeys) {
+  const std::pair<const char*, const char*> retired[] = {
+      {"solver: {hessian: exact}", "solver.hessian"},
+      {"solver: {qp_max_iter: 3}", "solver.qp_max_iter"},
+      {"solver: {qp_tol: 1e-6}", "solver.qp_tol"},
+      {"solver: {qp_tol_init: 1e-8}", "solver.qp_tol_init"},
+      {"solver: {ipopt_options: {a: b}}", "solver.ipopt_options"},
+      {"estimator: {fix_gain: 0.2}", "estimator.fix_gain"},
+      {"daemon: {max_consecutive_fallbacks: 20}", "daemon.max_consecutive_fallbacks"},
+  };
+  for (const auto& [yaml, key] : retired) {
+    const std::string e = apply_error(yaml);
+    EXPECT_EQ(e.rfind(std::string("unknown key '") + key + "'", 0), 0u) << yaml << ": " << e;
+  }
   EXPECT_EQ(apply_error("solver: {rti: {qp_tl: 1}}"), "unknown key 'solver.rti.qp_tl' (did you mean 'solver.rti.qp_tol'?)");
+  AppConfig c;
+  EXPECT_EQ(apply_error("daemon: {max_consecutive_failures: 20}", &c), "");
+  EXPECT_EQ(c.daemon.max_consecutive_failures, 20);
 }
 
 TEST(Config, TypeErrorsNameTheKey) {
@@ -850,14 +664,6 @@ TEST(Config, CoreConfigHasNoProcessSections) {
   // The safety part is the daemon section's own fields, not a copy.
   const SafetyParams& safety = app.daemon;
   EXPECT_EQ(safety.max_consecutive_failures, 50);
-}
-
-TEST(Config, RenamedKeyNamesTheNewKey) {
-  EXPECT_EQ(apply_error("daemon: {max_consecutive_fallbacks: 20}"),
-            "daemon.max_consecutive_fallbacks: renamed to daemon.max_consecutive_failures");
-  AppConfig c;
-  EXPECT_EQ(apply_error("daemon: {max_consecutive_failures: 20}", &c), "");
-  EXPECT_EQ(c.daemon.max_consecutive_failures, 20);
 }
 
 // Every name of an enum's table parses back to its value, in config files too; an unknown name
