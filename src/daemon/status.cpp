@@ -36,7 +36,7 @@ class EventLog {
       case EventKind::kInitSolve:
         log_(e.usable ? LogLevel::kInfo : LogLevel::kWarn, "start-up solve: %d iterations, %.1f ms%s",
              e.iterations, e.solve_us * 1e-3, e.usable ? "" : " (not usable, retrying)");
-        // READY=1 once the controller has converged on real data (docs/daemon.md, "systemd").
+        // READY=1 once the controller has converged on real data (docs/daemon.md, "Health").
         if (e.usable && !ready_) {
           ready_ = true;
           sd_notify(0, "READY=1");

@@ -690,7 +690,7 @@ def scenario_sigterm(args):
                 text = "\n".join(msgs)
                 ready = [i for i, m in enumerate(msgs) if m.startswith("READY=1")]
                 running = [i for i, m in enumerate(msgs) if "STATUS=RUN (started)" in m]
-                # READY=1 once, after the start-up solve (docs/daemon.md, "systemd"): before RUN
+                # READY=1 once, after the start-up solve (docs/daemon.md, "Health"): before RUN
                 check(len(ready) == 1 and running and ready[0] < running[0],
                       "sd_notify: READY=1 once, before the mode change to RUN")
                 check("STATUS=RUN (started)" in text, "sd_notify: STATUS on the mode change to RUN")
