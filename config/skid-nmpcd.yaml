@@ -25,8 +25,7 @@ ocp:
   q_pose: [20, 20, 12]         # Qx diagonal (paper)
   q_rate: [20, 20, 2]          # Qxd diagonal (assumption): the world-frame pose-rate error; 20 on
                                # x, y damps the speed's reaction to the estimate's VSLAM noise
-                               # (velocity RMS after 10 s on the circle 3.2 -> 2.7 mm/s with
-                               # effort: deviation, position not worse; README "Measured")
+                               # without a worse position (docs/velocity.md, "The change")
   r_effort: [0.2, 0.2]         # R diagonal (paper)
   q_pose_terminal: [20, 20, 12]  # QxN diagonal (paper)
   q_rate_terminal: [20, 20, 2] # QxdN diagonal (assumption, as q_rate)

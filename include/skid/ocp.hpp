@@ -12,7 +12,7 @@ namespace skid {
 
 // |u|_R (the paper: makes the platform lag the reference) or |u - u_ref|_R (deviation from the
 // reference's feed-forward wheel speeds; the default: no lag, and with q_rate it keeps the VSLAM
-// noise of the estimate out of the commanded speed, README "Measured").
+// noise of the estimate out of the commanded speed: docs/velocity.md).
 enum class EffortTerm { kAbsolute, kDeviation };
 
 // Which way the wheels may turn (YAML drive.direction; docs/drive_direction.md).
@@ -28,7 +28,7 @@ struct OcpParams {
   double stage_dt_s = 0.1;               // dt
   Integrator integrator = Integrator::kEuler;
   Vec3 q_pose = Vec3(20.0, 20.0, 12.0);  // Qx (diagonal)
-  Vec3 q_rate = Vec3(20.0, 20.0, 2.0);   // Qxd (not given in the paper: assumption, README "Measured")
+  Vec3 q_rate = Vec3(20.0, 20.0, 2.0);   // Qxd (not given in the paper: assumption; docs/velocity.md)
   Vec2 r_effort = Vec2(0.2, 0.2);        // R
   Vec3 q_pose_terminal = Vec3(20.0, 20.0, 12.0);  // QxN
   Vec3 q_rate_terminal = Vec3(20.0, 20.0, 2.0);   // QxdN (assumption, as q_rate)

@@ -1084,8 +1084,8 @@ def scenario_daemon_restart(args):
             off.append(dist)
             progress = t
         rms = (sum(e * e for e in off) / len(off)) ** 0.5
-        # Bounds: fault-free tracking here is ~1-2 cm RMS (README), 5 cm RMS / 10 cm max leaves
-        # room for the start from rest on a loaded machine.
+        # Bounds: fault-free tracking end to end is under 1 cm RMS (docs/results.md, "End to
+        # end"); 5 cm RMS / 10 cm max leaves room for the start from rest on a loaded machine.
         check(len(b) > 3000 and rms < 0.05 and max(off) < 0.1,
               f"tracks after the rejoin: {rms * 100:.1f} cm RMS, {max(off) * 100:.1f} cm max from the path over "
               f"{len(b) / 1000:.1f} s (bounds 5 / 10 cm)")
