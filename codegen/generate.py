@@ -29,7 +29,7 @@ def vec(name, n):
     return sp.Matrix(sp.symbols(f"{name}[0:{n}]", real=True))
 
 
-p = vec("p", 7)          # r, c, dz, dzw, sv, chi, kl (run-time slip: README.md)
+p = vec("p", 7)          # r, c, dz, dzw, sv, chi, kl (run-time slip: docs/estimation.md)
 x = vec("x", 3)          # px, py, alpha
 u = vec("u", 2)          # wR, wL
 dt = sp.Symbol("dt", real=True)

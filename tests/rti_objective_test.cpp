@@ -31,7 +31,8 @@ double max_defect(const Model& model, const OcpParams& ocp, const Plan& p) {
 TEST(RtiObjective, ExactWhenConvergedPredictedInRealTimeSteps) {
   Model model{PlatformParams{}};
   OcpParams ocp;
-  // The weights this test's bounds were measured with (the defaults before docs/velocity.md).
+  // The absolute effort term (the paper's) and rate weights of 2 (docs/velocity.md, "absolute,
+  // q_rate 2"): the set-up this test's bounds are set for, not the defaults.
   ocp.effort = EffortTerm::kAbsolute;
   ocp.q_rate = ocp.q_rate_terminal = Vec3(2.0, 2.0, 2.0);
   SolverParams sp;

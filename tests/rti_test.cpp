@@ -110,7 +110,8 @@ INSTANTIATE_TEST_SUITE_P(Effort, RtiVsIpopt,
 TEST(Rti, RealTimeStepsKeepBoundsAndTrackConvergedSolution) {
   Model model{PlatformParams{}};
   OcpParams ocp;
-  // The weights this test's bounds were measured with (the defaults before docs/velocity.md).
+  // The absolute effort term (the paper's) and rate weights of 2 (docs/velocity.md, "absolute,
+  // q_rate 2"): the set-up this test's bounds are set for, not the defaults.
   ocp.effort = EffortTerm::kAbsolute;
   ocp.q_rate = ocp.q_rate_terminal = Vec3(2.0, 2.0, 2.0);
   SolverParams sp;
@@ -211,8 +212,8 @@ TEST(Rti, RealTimeQpToleranceMovesThePlanLittle) {
               worst_cmd, worst_u, worst_x, worst_over);
   EXPECT_LT(worst_over, 1e-8);  // wheel speed [rad/s] and rate [rad/s^2] bounds, both plans
   EXPECT_GT(worst_u, 0.0);      // the tolerance reaches the real-time QP (else both are equal)
-  // Measured: command 1.15e-4, plan 1.34e-3 (last stage, weakly determined), poses 3.6e-5 m;
-  // bounds about 2.5x.
+  // Bounds: above the differences the test prints (docs/results.md, "The real-time QP
+  // tolerance"), the plan's most at its last stage, which the cost determines weakly.
   EXPECT_LT(worst_cmd, 3e-4);
   EXPECT_LT(worst_u, 3.5e-3);
   EXPECT_LT(worst_x, 1e-4);

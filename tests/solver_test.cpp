@@ -161,7 +161,8 @@ INSTANTIATE_TEST_SUITE_P(All, IpoptModes,
 
 TEST(Ipopt, AllHessianModesConvergeToTheSameSolution) {
   Fixture f;
-  // The weights this test's bounds were measured with (the defaults before docs/velocity.md).
+  // The absolute effort term (the paper's) and rate weights of 2 (docs/velocity.md, "absolute,
+  // q_rate 2"): the set-up this test's bounds are set for, not the defaults.
   f.ocp.effort = EffortTerm::kAbsolute;
   f.ocp.q_rate = f.ocp.q_rate_terminal = Vec3(2.0, 2.0, 2.0);
   const OcpInput in = circle_input(f.model, f.ocp, 1.0, Pose(-0.2, 0.3, -0.05));

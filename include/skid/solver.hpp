@@ -46,8 +46,8 @@ struct AsyncSolverOptions {
   // daemon.max_consecutive_failures) when the newest plan's estimate is older than this.
   // 50 ms: as long as RUN continues on predicted wheel speeds (daemon.wheel_predict_s), so that
   // with K = 50 failures at 1 kHz a solver that stops delivering decelerates 100 ms after its
-  // last estimate, the wheel-speed timeout. Measured plan age here: Ipopt p99 18 ms, rti p99
-  // 3 ms at load 19 on 2 cores (README, "Solver threading"); 20 ms stopped both runs there.
+  // last estimate, the wheel-speed timeout; and far above the plan age of a solver thread that
+  // keeps up under load (the summary's async.plan_age_us; docs/results.md, "Soak").
   double max_plan_age_s = 0.05;
   // Delay compensation: each solve starts from the estimate predicted forward by this quantile of
   // the recent hand-over delays (estimate to published plan), at most max_delay_s.
@@ -57,8 +57,8 @@ struct AsyncSolverOptions {
   // command loop's daemon.realtime.fifo_priority, so that the command thread preempts it on one
   // CPU. Not FIFO by default: a solver that is busy all the time (Ipopt) at SCHED_FIFO uses up
   // the kernel's real-time budget (sched_rt_runtime_us, 95 % of each second) and the throttling
-  // then stops every FIFO thread of that CPU for the rest of the second (README, "Solver
-  // threading": the soak measurements).
+  // then stops every FIFO thread of that CPU for the rest of the second (docs/results.md,
+  // "Soak").
   int fifo_priority = 0;
   // Its CPU: -1 = another CPU than the loop's when daemon.realtime.cpu_affinity pins the loop
   // (the next one), else unpinned; >= 0: this CPU.
@@ -66,7 +66,7 @@ struct AsyncSolverOptions {
 };
 
 struct SolverParams {
-  SolverBackend backend = SolverBackend::kRti;  // the only one inside the 1 ms cycle here
+  SolverBackend backend = SolverBackend::kRti;  // the one that fits the 1 ms cycle (README)
   CommonSolverOptions common;
   RtiOptions rti;
   IpoptOptions ipopt;

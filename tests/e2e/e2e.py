@@ -1288,8 +1288,9 @@ def scenario_start_turn_in_place(args):
         # The clock waited at the start while the platform turned in place: the reference did
         # not run away from it (measured: it ran from 6.1-6.3 s after RUN on). The simulator's
         # ref_time_s extrapolates the last command's trajectory time by the time since it came,
-        # so a command a few ms late moves it while the daemon's clock waits: the clock runs
-        # once it is 50 ms on (it was 1 ms, and a late command failed the check at 0.2-2.7 s).
+        # so a command a few ms late moves it while the daemon's clock waits: the clock counts
+        # as running once it is 50 ms on (a threshold of one period would take a late command
+        # for the clock).
         t_clock = next(r["time_s"] for r in rows if r["ref_time_s"] > rows[0]["ref_time_s"] + 0.05)
         check(t_clock - t_run >= CLOCK_WAIT_MIN_S,
               f"the trajectory clock waited {t_clock - t_run:.1f} s while it turned in place "

@@ -19,8 +19,8 @@ import sys
 OPEN_LOOP = ["vel_kp=0", "vel_ki=0", "dead_zone_compensation_rad_s=0"]
 CASES = {
     "default": (1, OPEN_LOOP),
-    # The mismatched platform: radius -4 %, ICR expansion 1.5, lateral slip 0.15, a slow
-    # drive with a wide dead zone, and twice the VSLAM noise.
+    # The mismatched platform (docs/estimation.md): radius -4 %, ICR expansion 1.5, lateral slip
+    # 0.15, a slow drive with a wide dead zone, and twice the VSLAM noise.
     "mismatch": (2, OPEN_LOOP + ["wheel_radius_m=0.48", "icr_expansion=1.5",
                                  "lateral_slip_gain=0.15", "drive_time_constant_s=0.3",
                                  "drive_dead_zone_rad_s=0.08", "vslam_position_noise_m=0.02"]),

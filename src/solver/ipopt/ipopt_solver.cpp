@@ -260,15 +260,17 @@ bool IpoptSolver::init(std::string* error) {
                         params.ipopt.hessian == HessianMode::kLimitedMemory ? "limited-memory" : "exact");
     // With one iteration per call L-BFGS has no curvature pairs yet (its memory restarts on
     // every call), so its Hessian is limited_memory_init_val * I. Ipopt's default 1 is far below
-    // the cost's curvature (weights 0.2-20): commands sat 0.017 rad/s from the converged ones;
-    // 10 brings that to 8e-5 (3 is already unstable at times; tools/ipopt_profile.md).
+    // the cost's curvature (weights 0.2-20), so the commands sit far from the converged ones; 10
+    // brings them close, and smaller values are unstable at times (tools/ipopt_profile.md has the
+    // figures).
     if (params.ipopt.hessian == HessianMode::kLimitedMemory)
       opt->SetNumericValue("limited_memory_init_val", 10.0);
     // Ipopt recomputes least-squares multipliers (an extra factorisation and solve) once the
-    // iterate is feasible in limited-memory mode; the warm-started multipliers are better.
-    // Measured: 1460 -> 920 us per call at the same command quality.
+    // iterate is feasible in limited-memory mode; the warm-started multipliers are better, and
+    // the call a third cheaper at the same commands (tools/ipopt_profile.md, "Options the
+    // backend sets").
     opt->SetStringValue("recalc_y", "no");
-    // Per-call overhead (measured in tools/ipopt_profile.md).
+    // Per-call overhead (each option's effect: tools/ipopt_profile.md).
     opt->SetStringValue("mu_strategy", "monotone");
     opt->SetStringValue("nlp_scaling_method", "none");
     opt->SetIntegerValue("mumps_scaling", 0);

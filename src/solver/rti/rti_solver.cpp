@@ -10,8 +10,9 @@
 // Newton step on linear-in-x_1 constraints). The terminal residual r_N(x_N, u_{N-1}) is then a
 // function of the QP state s_{N-1} alone, and the rate bound (u_{k+1} - u_k) / dt a stage
 // constraint. The QP multipliers are kept, shifted with the plan and used as the interior
-// point's warm start (measured when introduced, qp_tol 1e-8: about 4.5 instead of 7 iterations
-// per cycle; now, qp_tol 1e-6 and the mu floor: 1.7 on the lemniscate). All memory is sized in the
+// point's warm start: the shifted multipliers are close to the next QP's, so a real-time QP takes
+// a few interior-point iterations instead of a cold start's many (the count per cycle:
+// docs/results.md, "Where the rti cycle goes"). All memory is sized in the
 // constructor; solve() and shift() do not allocate (tests/rti_alloc_test.cpp).
 #include "skid/rti.hpp"
 
@@ -46,10 +47,10 @@ class RtiSolver final : public Solver {
     w_terminal_ = ocp.terminal_weights();
     qp_settings_.max_iter = params.rti.qp_max_iter;
     qp_settings_.tol = params.rti.qp_tol;
-    // Warm start of the real-time step: multipliers floored at 1e-5, slacks at 1e-4 (closed
-    // loop on the lemniscate, 200k cycles, then at qp_tol 1e-8: median 31 us against 37-40 us
-    // with 1e-3 / 1e-2, p99 about the same). The converged solve keeps the safer 1e-3 / 1e-2: with the small floors a
-    // changing active set can stall the interior point at tight tolerances.
+    // Warm start of the real-time step: multipliers floored at 1e-5, slacks at 1e-4, small
+    // enough that the shifted solution stays close to the next one (a faster median step than
+    // with 1e-3 / 1e-2, the same p99). The converged solve keeps the safer 1e-3 / 1e-2: with the
+    // small floors a changing active set can stall the interior point at tight tolerances.
     qp_settings_.lam_min = 1e-5;
     qp_settings_.slack_min = 1e-4;
     qp_settings_converge_ = qp_settings_;
