@@ -160,7 +160,7 @@ daemon:
   pose_timeout_s: 0.25         # pose older than 5 VSLAM periods: continue on odometry (assumption; <= 1 s)
   odometry_limit_s: 1.0        # ... for at most this long, then decelerate to STOP (assumption; <= 5 s: drift)
   wheel_timeout_s: 0.1         # wheel speeds older than this: STOP (docs/safety.md, "Late wheel speeds"; <= 0.5 s)
-  max_consecutive_failures: 50  # K failed / non-finite solves in a row (50 ms): STOP
+  max_consecutive_failures: 50  # K failed / non-finite solves in a row (50 ms): DECEL to STOP
   recovery_hold_s: 0.5         # after a fault, data fresh this long: re-initialise, then RUN
   decel_rad_s2: 0.2            # stopping ramp; <= the smallest ocp.du bound magnitude and
                                # >= ocp.u_max / 10 s, so that DECEL ends within 10 s
