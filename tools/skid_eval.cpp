@@ -317,7 +317,7 @@ int main(int argc, char** argv) {
                  "random:N[:seed]: every trajectory on N plants drawn from docs/plants.md's "
                  "distribution (N 1..10000, seed default 1); prints the per-plant table and a summary");
   app.add_option("--set", sets,
-                 "KEY=VALUE config override after --config, e.g. --set estimator.fix_gain=0.3 "
+                 "KEY=VALUE config override after --config, e.g. --set estimator.position_noise_m=0.02 "
                  "(repeatable)");
   app.add_option("--summary-json", summary_json, "write the results as JSON");
   app.add_option("--log-csv", log_csv, "write every control cycle as CSV");

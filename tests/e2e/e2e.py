@@ -1069,7 +1069,7 @@ def scenario_daemon_restart(args):
         started = [m for m in s3["mode_changes"] if m["to"] == "RUN"][0]
         t_near, d_near = nearest_time(ref, rest["true_x"], rest["true_y"])
         # Tolerance 0.2 s: the join table's 10 ms, and the estimated position (VSLAM noise 1 cm,
-        # fix_gain 0.2, 60 ms latency compensated) within ~5 cm along a path at ~0.3 m/s.
+        # 60 ms latency compensated) within ~5 cm along a path at ~0.3 m/s.
         check(abs(started["trajectory_time_s"] - t_near) <= 0.2,
               f"rejoined at trajectory time {started['trajectory_time_s']:.3f} s, the nearest reference time is "
               f"{t_near:.3f} s ({d_near:.3f} m from the platform; tolerance 0.2 s)")
