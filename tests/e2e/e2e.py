@@ -298,6 +298,19 @@ def check_run_commands(args, rows, cmds, summaries, bidirectional=False):
 
 # --- scenarios ------------------------------------------------------------------------------
 
+def documented_summary_keys(source_dir):
+    """The top-level keys of docs/daemon.md's "Summary" table, in its order (its fields are
+    compared with to_json(DaemonSummary) by daemon_summary_keys_test)."""
+    keys, in_section = [], False
+    with open(os.path.join(source_dir, "docs", "daemon.md")) as f:
+        for line in f:
+            if line.startswith("## "):
+                in_section = line.startswith("## Summary (`--summary-json`)")
+            elif in_section and line.startswith("| `"):
+                keys.append(line.split("`")[1])
+    return keys
+
+
 def scenario_tracking(args, threading="sync"):
     """tools/run-e2e (README command (a)) on the lemniscate: tracking within the stated bound."""
     out = tempfile.mkdtemp(prefix="skid-e2e-tracking-")
@@ -353,6 +366,12 @@ def scenario_tracking(args, threading="sync"):
           f"{d['cycles']} cycles + {d['skipped_deadlines']} skipped deadlines = {got} over {elapsed:.1f} s at "
           f"{rate:.0f} Hz ({d['overruns']} overruns)")
     check(d["solver_threading"] == threading, f"solver.threading {d['solver_threading']}")
+    # The daemon's own summary has the keys docs/daemon.md's "Summary" lists (`async` in async
+    # mode only), in its order.
+    documented = [k for k in documented_summary_keys(args.source_dir) if k != "async" or threading == "async"]
+    check(list(d) == documented, "the summary's keys are the ones docs/daemon.md lists, in order"
+          + ("" if list(d) == documented else f": not documented {sorted(set(d) - set(documented))}, "
+             f"not written {sorted(set(documented) - set(d))}"))
     return d
 
 
