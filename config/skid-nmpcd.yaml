@@ -25,8 +25,7 @@ ocp:
   q_pose: [20, 20, 12]         # Qx diagonal (paper)
   q_rate: [20, 20, 2]          # Qxd diagonal (assumption): the world-frame pose-rate error; 20 on
                                # x, y damps the speed's reaction to the estimate's VSLAM noise
-                               # (velocity RMS after 10 s on the circle 3.2 -> 2.7 mm/s with
-                               # effort: deviation, position not worse; README "Measured")
+                               # without a worse position (docs/velocity.md, "The change")
   r_effort: [0.2, 0.2]         # R diagonal (paper)
   q_pose_terminal: [20, 20, 12]  # QxN diagonal (paper)
   q_rate_terminal: [20, 20, 2] # QxdN diagonal (assumption, as q_rate)
@@ -161,7 +160,7 @@ daemon:
   pose_timeout_s: 0.25         # pose older than 5 VSLAM periods: continue on odometry (assumption; <= 1 s)
   odometry_limit_s: 1.0        # ... for at most this long, then decelerate to STOP (assumption; <= 5 s: drift)
   wheel_timeout_s: 0.1         # wheel speeds older than this: STOP (docs/safety.md, "Late wheel speeds"; <= 0.5 s)
-  max_consecutive_failures: 50  # K failed / non-finite solves in a row (50 ms): STOP
+  max_consecutive_failures: 50  # K failed / non-finite solves in a row (50 ms): DECEL to STOP
   recovery_hold_s: 0.5         # after a fault, data fresh this long: re-initialise, then RUN
   decel_rad_s2: 0.2            # stopping ramp; <= the smallest ocp.du bound magnitude and
                                # >= ocp.u_max / 10 s, so that DECEL ends within 10 s

@@ -298,6 +298,19 @@ def check_run_commands(args, rows, cmds, summaries, bidirectional=False):
 
 # --- scenarios ------------------------------------------------------------------------------
 
+def documented_summary_keys(source_dir):
+    """The top-level keys of docs/daemon.md's "Summary" table, in its order (its fields are
+    compared with to_json(DaemonSummary) by daemon_summary_keys_test)."""
+    keys, in_section = [], False
+    with open(os.path.join(source_dir, "docs", "daemon.md")) as f:
+        for line in f:
+            if line.startswith("## "):
+                in_section = line.startswith("## Summary (`--summary-json`)")
+            elif in_section and line.startswith("| `"):
+                keys.append(line.split("`")[1])
+    return keys
+
+
 def scenario_tracking(args, threading="sync"):
     """tools/run-e2e (README command (a)) on the lemniscate: tracking within the stated bound."""
     out = tempfile.mkdtemp(prefix="skid-e2e-tracking-")
@@ -353,6 +366,12 @@ def scenario_tracking(args, threading="sync"):
           f"{d['cycles']} cycles + {d['skipped_deadlines']} skipped deadlines = {got} over {elapsed:.1f} s at "
           f"{rate:.0f} Hz ({d['overruns']} overruns)")
     check(d["solver_threading"] == threading, f"solver.threading {d['solver_threading']}")
+    # The daemon's own summary has the keys docs/daemon.md's "Summary" lists (`async` in async
+    # mode only), in its order.
+    documented = [k for k in documented_summary_keys(args.source_dir) if k != "async" or threading == "async"]
+    check(list(d) == documented, "the summary's keys are the ones docs/daemon.md lists, in order"
+          + ("" if list(d) == documented else f": not documented {sorted(set(d) - set(documented))}, "
+             f"not written {sorted(set(documented) - set(d))}"))
     return d
 
 
@@ -690,7 +709,7 @@ def scenario_sigterm(args):
                 text = "\n".join(msgs)
                 ready = [i for i, m in enumerate(msgs) if m.startswith("READY=1")]
                 running = [i for i, m in enumerate(msgs) if "STATUS=RUN (started)" in m]
-                # READY=1 once, after the start-up solve (docs/daemon.md, "systemd"): before RUN
+                # READY=1 once, after the start-up solve (docs/daemon.md, "Health"): before RUN
                 check(len(ready) == 1 and running and ready[0] < running[0],
                       "sd_notify: READY=1 once, before the mode change to RUN")
                 check("STATUS=RUN (started)" in text, "sd_notify: STATUS on the mode change to RUN")
@@ -1069,7 +1088,7 @@ def scenario_daemon_restart(args):
         started = [m for m in s3["mode_changes"] if m["to"] == "RUN"][0]
         t_near, d_near = nearest_time(ref, rest["true_x"], rest["true_y"])
         # Tolerance 0.2 s: the join table's 10 ms, and the estimated position (VSLAM noise 1 cm,
-        # fix_gain 0.2, 60 ms latency compensated) within ~5 cm along a path at ~0.3 m/s.
+        # 60 ms latency compensated) within ~5 cm along a path at ~0.3 m/s.
         check(abs(started["trajectory_time_s"] - t_near) <= 0.2,
               f"rejoined at trajectory time {started['trajectory_time_s']:.3f} s, the nearest reference time is "
               f"{t_near:.3f} s ({d_near:.3f} m from the platform; tolerance 0.2 s)")
@@ -1084,8 +1103,8 @@ def scenario_daemon_restart(args):
             off.append(dist)
             progress = t
         rms = (sum(e * e for e in off) / len(off)) ** 0.5
-        # Bounds: fault-free tracking here is ~1-2 cm RMS (README), 5 cm RMS / 10 cm max leaves
-        # room for the start from rest on a loaded machine.
+        # Bounds: fault-free tracking end to end is under 1 cm RMS (docs/results.md, "End to
+        # end"); 5 cm RMS / 10 cm max leaves room for the start from rest on a loaded machine.
         check(len(b) > 3000 and rms < 0.05 and max(off) < 0.1,
               f"tracks after the rejoin: {rms * 100:.1f} cm RMS, {max(off) * 100:.1f} cm max from the path over "
               f"{len(b) / 1000:.1f} s (bounds 5 / 10 cm)")
@@ -1288,8 +1307,9 @@ def scenario_start_turn_in_place(args):
         # The clock waited at the start while the platform turned in place: the reference did
         # not run away from it (measured: it ran from 6.1-6.3 s after RUN on). The simulator's
         # ref_time_s extrapolates the last command's trajectory time by the time since it came,
-        # so a command a few ms late moves it while the daemon's clock waits: the clock runs
-        # once it is 50 ms on (it was 1 ms, and a late command failed the check at 0.2-2.7 s).
+        # so a command a few ms late moves it while the daemon's clock waits: the clock counts
+        # as running once it is 50 ms on (a threshold of one period would take a late command
+        # for the clock).
         t_clock = next(r["time_s"] for r in rows if r["ref_time_s"] > rows[0]["ref_time_s"] + 0.05)
         check(t_clock - t_run >= CLOCK_WAIT_MIN_S,
               f"the trajectory clock waited {t_clock - t_run:.1f} s while it turned in place "
