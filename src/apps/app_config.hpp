@@ -98,7 +98,7 @@ struct RecoveryParams {
   }
 };
 
-// The daemon core's safety behaviour (src/daemon/core.hpp). Ages are measured from the receive
+// The daemon core's safety behaviour (src/daemon_core/core.hpp). Ages are measured from the receive
 // time of the newest accepted packet of each stream (daemon's monotonic clock). In YAML these
 // keys sit directly in the "daemon" section.
 struct SafetyParams {
