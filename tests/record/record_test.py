@@ -238,9 +238,18 @@ def main():
                             "--summary-json", js], capture_output=True, text=True, timeout=300)
         print(e.stdout[-1500:] + e.stderr[-1500:])
         if e.returncode == 0:
-            pe = json.load(open(js))["trajectories"][0]["position_error_m"]
+            run = json.load(open(js))["trajectories"][0]
+            pe = run["position_error_m"]
             expect(pe["rms"] <= 0.01, f"repeated: position RMS {pe['rms'] * 100:.2f} cm <= 1 cm "
                                       f"(max {pe['max'] * 100:.2f} cm)")
+            # skid-eval runs the daemon's cycle: the repeat starts through the start gate and ends
+            # FINISHED with no mode change for a fault (no off_path, no DECEL for a failure).
+            reasons = [m["reason"] for m in run["mode_changes"]]
+            expect(run["final_state"] == "FINISHED" and
+                   reasons == ["started", "end_of_trajectory", "trajectory_complete"] and
+                   run["gate"]["blocked_cycles"] == 0,
+                   f"repeated: {run['final_state']} after {reasons}, gate held "
+                   f"{run['gate']['blocked_cycles']} cycles")
         else:
             expect(False, f"skid-eval on the path exits {e.returncode}")
         # Bad inputs: no POSE on the port is a data error, a bad flag a usage error.
