@@ -7,9 +7,11 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "auth_key.hpp"
 #include "cli.hpp"
@@ -31,30 +33,68 @@
 #include "udp.hpp"
 #include "skid_version.hpp"
 
-int main(int argc, char** argv) {
-  using namespace skid;
-  CLI::App app{"skid-nmpcd: real-time NMPC for a skid-steered platform (UDP in, UDP out)"};
-  skid::add_version_flag(app, "skid-nmpcd");
+namespace {
+using namespace skid;
+
+// A step's "the process goes on", as parse_flags() has it; any other value is the exit code.
+constexpr int kGoOn = -1;
+
+struct DaemonFlags {
   std::vector<std::string> config_files;
   bool check_only = false;
+  bool check_bind = false;
+  bool print_config = false;
   std::string summary_path;
   double duration_s = 0.0;
-  app.add_option("--config", config_files,
+};
+
+// What the checks make and the run keeps, in the order start-up makes it; the members are
+// destroyed in the reverse order, so the trajectory outlives the core and the solver side that
+// track it.
+struct Startup {
+  AppConfig config;
+  std::string default_config;  // read when no --config is given
+  SafetyParams safety;
+  std::unique_ptr<Trajectory> trajectory;
+  ReferencePrep prep;  // rescale and creep replace *trajectory by the retimed one
+  const WheelFloor* startup_floor = nullptr;  // the start-up mission's, logged before the loop
+  std::optional<DaemonCore> core;
+  std::unique_ptr<AsyncSolver> async;
+  protocol::AuthKey auth_key;  // daemon.auth: a key file others can read is refused (78)
+};
+
+// The run's parts, in the order set_up() makes them; the members are destroyed in the reverse
+// order, the operator interface first and the log last.
+struct Runtime {
+  std::optional<Log> log;
+  const char* backend = nullptr;
+  const char* threading = nullptr;
+  std::optional<boost::asio::io_context> io;
+  std::optional<UdpEndpoint> pose_sock, wheel_sock;
+  LoopSockets sockets;
+  std::optional<PacketIntake> intake;
+  std::unique_ptr<OperatorLink> link;
+  std::unique_ptr<ControlLoop> loop;
+  std::optional<OperatorServer> server;
+};
+
+int parse_command_line(int argc, char** argv, DaemonFlags* f) {
+  CLI::App app{"skid-nmpcd: real-time NMPC for a skid-steered platform (UDP in, UDP out)"};
+  skid::add_version_flag(app, "skid-nmpcd");
+  app.add_option("--config", f->config_files,
                  "YAML config file (repeatable: applied in order over the built-in defaults)");
-  bool check_bind = false;
-  app.add_flag("--check-config", check_only,
+  app.add_flag("--check-config", f->check_only,
                "run every start-up check (config, trajectory, solver with its options, addresses, "
                "log file and --summary-json writable) and exit: 0, 78 or 73");
-  app.add_flag("--check-bind", check_bind,
+  app.add_flag("--check-bind", f->check_bind,
                "with --check-config, also bind the input sockets (a port below 1024 for a "
                "non-root user fails)")
       ->needs("--check-config");
-  bool print_config = false;
-  app.add_flag("--print-config", print_config,
+  app.add_flag("--print-config", f->print_config,
                "print the effective configuration (the built-in defaults with every --config "
                "applied) as YAML and exit: 0, 66 or 78");
-  app.add_option("--summary-json", summary_path, "write the run summary here on exit");
-  app.add_option("--duration-s", duration_s, "stop after this many seconds (0: until SIGTERM)")
+  app.add_option("--summary-json", f->summary_path, "write the run summary here on exit");
+  app.add_option("--duration-s", f->duration_s, "stop after this many seconds (0: until SIGTERM)")
       ->check(bounded(0.0, 1e7))
       ->capture_default_str();
   app.footer(help_footer(
@@ -68,155 +108,183 @@ int main(int argc, char** argv) {
           "/skid-nmpcd.yaml (run from the build tree: <source>/config/skid-nmpcd.yaml); each "
           "--config is applied in order over the built-in defaults, which config/skid-nmpcd.yaml "
           "lists with their comments"));
-  if (const int rc = parse_flags(app, "skid-nmpcd", argc, argv); rc >= 0) return rc;
+  return parse_flags(app, "skid-nmpcd", argc, argv);
+}
 
-  // From here on SIGTERM / SIGINT end the process through the STOP path (even during start-up).
-  install_stop_signals();
+int config_error(const std::string& error) {
+  report("skid-nmpcd", "invalid configuration: %s", error.c_str());
+  return kExitConfig;
+}
 
-  AppConfig config;
-  std::string error;
-  const std::string def = default_config_path("skid-nmpcd.yaml");
-  if (const int rc = load_config_or_report("skid-nmpcd", config_files, def, &config)) return rc;
-  if (print_config) {
-    std::fputs(config_yaml_text(config_entries(config)).c_str(), stdout);
+// The configuration files over the defaults (--print-config ends here), the safety parameters
+// and the outputs.
+int load_config_and_outputs(const DaemonFlags& f, Startup* s) {
+  s->default_config = default_config_path("skid-nmpcd.yaml");
+  if (const int rc = load_config_or_report("skid-nmpcd", f.config_files, s->default_config, &s->config))
+    return rc;
+  if (f.print_config) {
+    std::fputs(config_yaml_text(config_entries(s->config)).c_str(), stdout);
     return 0;
   }
-  const SafetyParams safety = safety_params(config);
-  if (!safety.IsValid(&error)) {
+  std::string error;
+  s->safety = safety_params(s->config);
+  if (!s->safety.IsValid(&error)) {
     report("skid-nmpcd", "invalid configuration: daemon.%s", error.c_str());
     return kExitConfig;
   }
   // Outputs before the run: a summary or log lost at the end of a long run is found too late.
-  if (const int rc = check_outputs("skid-nmpcd", {{"daemon.status.log_file", config.daemon.status.log_file},
-                                                  {"--summary-json", summary_path}}))
+  if (const int rc = check_outputs("skid-nmpcd", {{"daemon.status.log_file", s->config.daemon.status.log_file},
+                                                  {"--summary-json", f.summary_path}}))
     return rc;
-  std::unique_ptr<Trajectory> trajectory;
-  if (const int rc = make_trajectory_or_report("skid-nmpcd", config, &trajectory)) return rc;
-  ReferencePrep prep;  // rescale and creep replace *trajectory by the retimed one
-  if (!prepare_reference(&trajectory, config.platform, config.ocp, config.trajectory, &prep,
-                         &error)) {
-    report("skid-nmpcd", "invalid configuration: %s", error.c_str());
-    return kExitConfig;
-  }
-  const DaemonParams& d = config.daemon;
-  // Everything start-up runs, in the same order, so --check-config fails where start-up would.
-  // A solver that rejects its options (an unknown Ipopt option) is a configuration error: 78,
-  // which systemd's RestartPreventExitStatus does not retry.
-  // The start-up mission borrows the trajectory, which lives here to the end (the async
-  // solver's controller tracks it too).
-  std::unique_ptr<Mission> startup =
-      make_mission(trajectory->name(), *trajectory, config.platform, config.ocp, config.solver, &error);
-  if (!startup) {
-    report("skid-nmpcd", "invalid configuration: controller could not be made: %s",
-           error.c_str());
-    return kExitConfig;
-  }
-  startup->prep = prep;
-  const WheelFloor& startup_floor = startup->controller->wheel_floor();
-  DaemonCore core(config.platform, config.ocp, config.solver, config.estimator, safety,
+  return kGoOn;
+}
+
+// The trajectory, retimed where the configuration asks (trajectory.feasibility, rest_ends).
+int make_reference(Startup* s) {
+  if (const int rc = make_trajectory_or_report("skid-nmpcd", s->config, &s->trajectory)) return rc;
+  std::string error;
+  if (!prepare_reference(&s->trajectory, s->config.platform, s->config.ocp, s->config.trajectory,
+                         &s->prep, &error))
+    return config_error(error);
+  return kGoOn;
+}
+
+// The core with the start-up mission and, under solver.threading: async, the solver side.
+// A solver that rejects its options (an unknown Ipopt option) is a configuration error: 78,
+// which systemd's RestartPreventExitStatus does not retry.
+int make_controllers(Startup* s) {
+  const AppConfig& config = s->config;
+  std::string error;
+  // The start-up mission borrows the trajectory, which lives to the end (the async solver's
+  // controller tracks it too).
+  std::unique_ptr<Mission> startup = make_mission(s->trajectory->name(), *s->trajectory, config.platform,
+                                                  config.ocp, config.solver, &error);
+  if (!startup) return config_error("controller could not be made: " + error);
+  startup->prep = s->prep;
+  s->startup_floor = &startup->controller->wheel_floor();
+  s->core.emplace(config.platform, config.ocp, config.solver, config.estimator, s->safety,
                   std::move(startup));
-  core.set_autostart(config.mission.autostart);
+  s->core->set_autostart(config.mission.autostart);
   // solver.threading: async: the solver side's own controller, made (and its options checked)
   // here like the core's (docs/daemon.md, "Solver threading").
-  std::unique_ptr<AsyncSolver> async;
   if (config.solver.threading == SolverThreading::kAsync) {
-    async = make_async_solver(config.platform, config.ocp, config.solver, *trajectory,
-                              d.histogram_max_us, &error);
-    if (!async) {
-      report("skid-nmpcd", "invalid configuration: controller could not be made: %s",
-             error.c_str());
-      return kExitConfig;
-    }
-    core.set_async_planner(&async->command);
+    s->async = make_async_solver(config.platform, config.ocp, config.solver, *s->trajectory,
+                                 config.daemon.histogram_max_us, &error);
+    if (!s->async) return config_error("controller could not be made: " + error);
+    s->core->set_async_planner(&s->async->command);
   }
-  if (!resolve_addresses(d, &error)) {
-    report("skid-nmpcd", "invalid configuration: %s", error.c_str());
-    return kExitConfig;
-  }
-  protocol::AuthKey auth_key;  // daemon.auth: a key file others can read is refused (78)
-  if (!load_auth_key("daemon.auth.key_file", d.auth.key_file, &auth_key, &error)) {
-    report("skid-nmpcd", "invalid configuration: %s", error.c_str());
-    return kExitConfig;
-  }
-  if (check_bind && !check_binds(d, &error)) {
-    report("skid-nmpcd", "invalid configuration: %s", error.c_str());
-    return kExitConfig;
-  }
-  if (check_only) {
-    std::printf("skid-nmpcd: configuration OK (%s)\n",
-                printable_text(config_files.empty() ? def : config_files.back()).c_str());
-    return 0;
-  }
-  Log log("skid-nmpcd", parse_log_level(d.status.log_level), d.status.log_file);
-  if (!log.ok()) {
-    report("skid-nmpcd", "daemon.status.log_file %s", log.error().c_str());
-    return kExitCantCreate;
-  }
-  const char* backend = enum_name(config.solver.backend);
-  const char* threading = enum_name(config.solver.threading);
+  return kGoOn;
+}
 
-  boost::asio::io_context io;
-  UdpEndpoint pose_sock(io), wheel_sock(io);
-  LoopSockets sockets{&pose_sock, &wheel_sock, {}};
-  if (!pose_sock.open(d.bind_address, static_cast<uint16_t>(d.pose_port), d.allowed_senders, &error,
-                      d.receive_buffer_bytes) ||
-      !wheel_sock.open(d.bind_address, static_cast<uint16_t>(d.wheel_port), d.allowed_senders,
-                       &error, d.receive_buffer_bytes) ||
+// The addresses, the key file and, with --check-bind, the input sockets.
+int check_network(const DaemonFlags& f, Startup* s) {
+  const DaemonParams& d = s->config.daemon;
+  std::string error;
+  if (!resolve_addresses(d, &error)) return config_error(error);
+  if (!load_auth_key("daemon.auth.key_file", d.auth.key_file, &s->auth_key, &error))
+    return config_error(error);
+  if (f.check_bind && !check_binds(d, &error)) return config_error(error);
+  return kGoOn;
+}
+
+// Everything start-up runs before the sockets, in the same order, so --check-config fails where
+// start-up would.
+int load_and_check(const DaemonFlags& f, Startup* s) {
+  if (const int rc = load_config_and_outputs(f, s); rc != kGoOn) return rc;
+  if (const int rc = make_reference(s); rc != kGoOn) return rc;
+  if (const int rc = make_controllers(s); rc != kGoOn) return rc;
+  return check_network(f, s);
+}
+
+int report_config_ok(const DaemonFlags& f, const Startup& s) {
+  std::printf("skid-nmpcd: configuration OK (%s)\n",
+              printable_text(f.config_files.empty() ? s.default_config : f.config_files.back()).c_str());
+  return 0;
+}
+
+bool open_sockets(const DaemonParams& d, Runtime* r) {
+  r->io.emplace();
+  r->pose_sock.emplace(*r->io);
+  r->wheel_sock.emplace(*r->io);
+  r->sockets = LoopSockets{&*r->pose_sock, &*r->wheel_sock, {}};
+  std::string error;
+  if (!r->pose_sock->open(d.bind_address, static_cast<uint16_t>(d.pose_port), d.allowed_senders, &error,
+                          d.receive_buffer_bytes) ||
+      !r->wheel_sock->open(d.bind_address, static_cast<uint16_t>(d.wheel_port), d.allowed_senders,
+                           &error, d.receive_buffer_bytes) ||
       !UdpEndpoint::make_endpoint(d.command_address, static_cast<uint16_t>(d.command_port),
-                                  &sockets.command, &error)) {
-    log(LogLevel::kError, "%s", error.c_str());
-    return kExitOsErr;
+                                  &r->sockets.command, &error)) {
+    (*r->log)(LogLevel::kError, "%s", error.c_str());
+    return false;
   }
+  return true;
+}
+
+void log_addresses_and_solver(const Startup& s, const Runtime& r, Log& log) {
+  const DaemonParams& d = s.config.daemon;
   log(LogLevel::kInfo,
       "listening on %s (pose %d, wheel speeds %d), commands to %s:%d, %.0f Hz, solver %s (%s), "
       "trajectory %s (%.1f s)",
       d.bind_address.c_str(), d.pose_port, d.wheel_port, d.command_address.c_str(), d.command_port,
-      d.control_rate_hz, backend, threading, trajectory->name().c_str(), trajectory->duration_s());
-  if (async) {
-    const AsyncSolverOptions& a = config.solver.async;
+      d.control_rate_hz, r.backend, r.threading, s.trajectory->name().c_str(), s.trajectory->duration_s());
+  if (s.async) {
+    const AsyncSolverOptions& a = s.config.solver.async;
     log(LogLevel::kInfo,
         "solver thread (solver.threading: async): SCHED_FIFO %d (0 = normal), cpu %d (-1: the "
         "CPU after the loop's when it is pinned), max plan age %.3f s, delay compensation q%.2f "
         "of the measured delays up to %.3f s",
         a.fifo_priority, a.cpu_affinity, a.max_plan_age_s, a.delay_quantile, a.max_delay_s);
   }
-  // Before the loop starts (it never logs): where the reference leaves the wheel bounds.
-  if (prep.ramp.ramped() || prep.rescale.rescaled() || prep.creep.retimed() ||
-      !prep.feasibility.feasible()) {
-    log(prep.rescale.rescaled() || !prep.feasibility.feasible() ? LogLevel::kWarn : LogLevel::kInfo,
-        "trajectory %s (trajectory.feasibility: %s, rest_ends: %s), %.1f s:",
-        trajectory->name().c_str(), enum_name(config.trajectory.feasibility),
-        enum_name(config.trajectory.rest_ends), trajectory->duration_s());
-    std::istringstream lines(reference_prep_text(prep, "  "));
-    for (std::string line; std::getline(lines, line);) log(LogLevel::kInfo, "%s", line.c_str());
+}
+
+// Before the loop starts (it never logs): where the reference leaves the wheel bounds.
+void log_reference_prep(const Startup& s, Log& log) {
+  const ReferencePrep& prep = s.prep;
+  if (!(prep.ramp.ramped() || prep.rescale.rescaled() || prep.creep.retimed() ||
+        !prep.feasibility.feasible()))
+    return;
+  log(prep.rescale.rescaled() || !prep.feasibility.feasible() ? LogLevel::kWarn : LogLevel::kInfo,
+      "trajectory %s (trajectory.feasibility: %s, rest_ends: %s), %.1f s:",
+      s.trajectory->name().c_str(), enum_name(s.config.trajectory.feasibility),
+      enum_name(s.config.trajectory.rest_ends), s.trajectory->duration_s());
+  std::istringstream lines(reference_prep_text(prep, "  "));
+  for (std::string line; std::getline(lines, line);) log(LogLevel::kInfo, "%s", line.c_str());
+}
+
+// Forward only: where u_min gives way so the platform follows the reference to rest.
+void log_wheel_floor(const WheelFloor& floor, Log& log) {
+  for (const WheelFloor::Rest& r : floor.rests()) {
+    const double end = floor.release_end_s(r);
+    char until[32] = "the end";
+    if (std::isfinite(end)) std::snprintf(until, sizeof until, "%.2f s", end);
+    log(LogLevel::kInfo,
+        "wheel floor: u_min released for a stop at rest, trajectory time %.2f s to %s "
+        "(the reference at rest from %.2f s; docs/velocity.md)",
+        floor.release_begin_s(r), until, r.begin_s);
   }
-  // Forward only: where u_min gives way so the platform follows the reference to rest.
-  {
-    const WheelFloor& floor = startup_floor;
-    for (const WheelFloor::Rest& r : floor.rests()) {
-      const double end = floor.release_end_s(r);
-      char until[32] = "the end";
-      if (std::isfinite(end)) std::snprintf(until, sizeof until, "%.2f s", end);
-      log(LogLevel::kInfo,
-          "wheel floor: u_min released for a stop at rest, trajectory time %.2f s to %s "
-          "(the reference at rest from %.2f s; docs/velocity.md)",
-          floor.release_begin_s(r), until, r.begin_s);
-    }
-  }
-  log(LogLevel::kInfo, "datagram authentication %s", auth_key.enabled()
+}
+
+void log_intake_and_mission(const Startup& s, const Runtime& r, Log& log) {
+  const DaemonParams& d = s.config.daemon;
+  log(LogLevel::kInfo, "datagram authentication %s", s.auth_key.enabled()
       ? ("on (HMAC-SHA256, key " + d.auth.key_file + "): unsigned datagrams are rejected").c_str()
       : "off");
   log(LogLevel::kInfo, "receive buffers: pose %d bytes, wheel speeds %d bytes (asked %d, 0 = default)",
-      pose_sock.receive_buffer_granted(), wheel_sock.receive_buffer_granted(), d.receive_buffer_bytes);
-
-  if (!config.mission.autostart)
+      r.pose_sock->receive_buffer_granted(), r.wheel_sock->receive_buffer_granted(), d.receive_buffer_bytes);
+  if (!s.config.mission.autostart)
     log(LogLevel::kInfo, "mission %s loaded; HOLD until an operator's Start (mission.autostart: false)",
-        trajectory->name().c_str());
-  PacketIntake intake(d, &core, auth_key);
+        s.trajectory->name().c_str());
+}
+
+// The loop and the operator interface; the interface's threads run from here on.
+int start_loop_and_operator(Startup* s, Runtime* r) {
+  const DaemonParams& d = s->config.daemon;
+  Log& log = *r->log;
+  r->intake.emplace(d, &*s->core, s->auth_key);
   // On the heap: the event queue, the histograms and the snapshots are too large for the stack.
-  const auto link = std::make_unique<OperatorLink>();
-  const auto loop = std::make_unique<ControlLoop>(d, &core, &intake, sockets, link.get(),
-                                                  async.get());
+  r->link = std::make_unique<OperatorLink>();
+  r->loop = std::make_unique<ControlLoop>(d, &*s->core, &*r->intake, r->sockets, r->link.get(),
+                                          s->async.get());
   // The status side and the operator interface's threads (started from here) off the loop's
   // CPU when it is pinned (docs/deployment.md, "Real time"); the loop and the solver thread pin
   // themselves.
@@ -224,52 +292,100 @@ int main(int argc, char** argv) {
     log(LogLevel::kWarn, "could not keep the interface threads off cpu %d", d.realtime.cpu_affinity);
   // The operator interface (docs/operator.md) on its own threads; under solver.threading: async
   // the solver thread tracks the start-up trajectory, so new missions are refused there.
-  OperatorServer server(
-      config, link.get(), [&log](LogLevel level, const std::string& line) { log(level, "%s", line.c_str()); },
-      /*missions_allowed=*/!async, daemon_mission_factory(config));
-  if (!server.start(&error)) {
+  r->server.emplace(
+      s->config, r->link.get(), [&log](LogLevel level, const std::string& line) { log(level, "%s", line.c_str()); },
+      /*missions_allowed=*/!s->async, daemon_mission_factory(s->config));
+  std::string error;
+  if (!r->server->start(&error)) {
     log(LogLevel::kError, "operator interface: %s", error.c_str());
     return kExitOsErr;
   }
-  std::thread loop_thread([&]() { loop->run(duration_s); });
+  return kGoOn;
+}
+
+// The log, the sockets, the start-up lines, the loop and the operator interface.
+int set_up(Startup* s, Runtime* r) {
+  const DaemonParams& d = s->config.daemon;
+  r->log.emplace("skid-nmpcd", parse_log_level(d.status.log_level), d.status.log_file);
+  if (!r->log->ok()) {
+    report("skid-nmpcd", "daemon.status.log_file %s", r->log->error().c_str());
+    return kExitCantCreate;
+  }
+  r->backend = enum_name(s->config.solver.backend);
+  r->threading = enum_name(s->config.solver.threading);
+  if (!open_sockets(d, r)) return kExitOsErr;
+  log_addresses_and_solver(*s, *r, *r->log);
+  log_reference_prep(*s, *r->log);
+  log_wheel_floor(*s->startup_floor, *r->log);
+  log_intake_and_mission(*s, *r, *r->log);
+  return start_loop_and_operator(s, r);
+}
+
+// SIGHUP: the files read again and applied where that needs no restart (docs/daemon.md, "Reload").
+void reload(const DaemonFlags& f, Startup* s, Log& log) {
+  AppConfig next;
+  std::string e;
+  if (load_config(f.config_files, s->default_config, &next, &e) != 0) {
+    log(LogLevel::kError, "reload: %s; nothing applied", e.c_str());
+    return;
+  }
+  const ReloadPlan plan = plan_reload(s->config, next);
+  for (const std::string& line : plan.applied) log(LogLevel::kInfo, "reload: %s (applied)", line.c_str());
+  for (const std::string& line : plan.refused)
+    log(LogLevel::kWarn, "reload: %s needs a restart (not applied)", line.c_str());
+  if (plan.applied.empty() && plan.refused.empty()) log(LogLevel::kInfo, "reload: no change");
+  apply_reload(next, &s->config);
+  log.set_level(parse_log_level(s->config.daemon.status.log_level));
+}
+
+// The loop on its own thread, the status side on this one, until the loop ends.
+void run(const DaemonFlags& f, Startup* s, Runtime* r) {
+  ControlLoop& loop = *r->loop;
+  std::thread loop_thread([&]() { loop.run(f.duration_s); });
   // SIGHUP from here on: reload (docs/daemon.md, "Reload"), handled on the status side.
   install_reload_signal();
-  const auto reload = [&]() {
-    AppConfig next;
-    std::string e;
-    if (load_config(config_files, def, &next, &e) != 0) {
-      log(LogLevel::kError, "reload: %s; nothing applied", e.c_str());
-      return;
-    }
-    const ReloadPlan plan = plan_reload(config, next);
-    for (const std::string& line : plan.applied) log(LogLevel::kInfo, "reload: %s (applied)", line.c_str());
-    for (const std::string& line : plan.refused)
-      log(LogLevel::kWarn, "reload: %s needs a restart (not applied)", line.c_str());
-    if (plan.applied.empty() && plan.refused.empty()) log(LogLevel::kInfo, "reload: no change");
-    apply_reload(next, &config);
-    log.set_level(parse_log_level(config.daemon.status.log_level));
-  };
-  run_status(*loop, d.status, log, reload);
+  run_status(loop, s->config.daemon.status, *r->log, [&]() { reload(f, s, *r->log); });
   loop_thread.join();
-  server.stop();  // after the loop: every mission it let go is freed here
+  r->server->stop();  // after the loop: every mission it let go is freed here
+}
 
-  DaemonSummary s = make_summary(*loop, core, intake, sockets);
-  s.solver_backend = backend;
-  s.solver_threading = threading;
-  s.trajectory = trajectory->name();
-  s.trajectory_duration_s = trajectory->duration_s();
-  s.control_rate_hz = d.control_rate_hz;
+// The stop line and the summary file: 0 or kExitCantCreate.
+int report_summary(const DaemonFlags& f, const Startup& s, Runtime* r) {
+  Log& log = *r->log;
+  DaemonSummary sm = make_summary(*r->loop, *s.core, *r->intake, r->sockets);
+  sm.solver_backend = r->backend;
+  sm.solver_threading = r->threading;
+  sm.trajectory = s.trajectory->name();
+  sm.trajectory_duration_s = s.trajectory->duration_s();
+  sm.control_rate_hz = s.config.daemon.control_rate_hz;
   log(LogLevel::kInfo,
       "stopped (%s): %ld cycles, %ld overruns, cycle median %.0f us p99 %.0f us max %.0f us, "
       "pose %s, wheel speeds %s, %ld send errors%s, %ld stalls (longest %.3f s), kernel drops "
       "pose %ld wheel speeds %ld",
-      s.exit_reason.c_str(), s.cycles, s.overruns, s.cycle_time_us.median, s.cycle_time_us.p99,
-      s.cycle_time_us.max, s.pose_packets.to_string().c_str(), s.wheel_packets.to_string().c_str(),
-      s.send_errors, s.send_fault ? " (send fault)" : "", s.stalls, s.stall_max_s,
-      s.pose_kernel_dropped, s.wheel_kernel_dropped);
-  if (!summary_path.empty() && !write_json_file(summary_path, to_json(s), &error)) {
+      sm.exit_reason.c_str(), sm.cycles, sm.overruns, sm.cycle_time_us.median, sm.cycle_time_us.p99,
+      sm.cycle_time_us.max, sm.pose_packets.to_string().c_str(), sm.wheel_packets.to_string().c_str(),
+      sm.send_errors, sm.send_fault ? " (send fault)" : "", sm.stalls, sm.stall_max_s,
+      sm.pose_kernel_dropped, sm.wheel_kernel_dropped);
+  std::string error;
+  if (!f.summary_path.empty() && !write_json_file(f.summary_path, to_json(sm), &error)) {
     log(LogLevel::kError, "--summary-json %s", error.c_str());
     return kExitCantCreate;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  DaemonFlags flags;
+  if (const int rc = parse_command_line(argc, argv, &flags); rc != kGoOn) return rc;
+  // From here on SIGTERM / SIGINT end the process through the STOP path (even during start-up).
+  install_stop_signals();
+  Startup start;
+  if (const int rc = load_and_check(flags, &start); rc != kGoOn) return rc;
+  if (flags.check_only) return report_config_ok(flags, start);
+  Runtime runtime;
+  if (const int rc = set_up(&start, &runtime); rc != kGoOn) return rc;
+  run(flags, &start, &runtime);
+  return report_summary(flags, start, &runtime);
 }
