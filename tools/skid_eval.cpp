@@ -301,13 +301,10 @@ skid::Json to_json(const std::vector<skid::ClosedLoopResult>& results) {
   return Json{{"trajectories", trajectories}};
 }
 
-}  // namespace
+constexpr const char* kTool = "skid-eval";
 
-int main(int argc, char** argv) {
-  using skid::bounded;
-  const char* tool = "skid-eval";
-  CLI::App app{"skid-eval: NMPC against the simulated platform in simulated time"};
-  skid::add_version_flag(app, tool);
+// The command line; a value left at its default (empty, 0 or -1) keeps the configuration's.
+struct Flags {
   std::string trajectories = "circle,lemniscate,multi-lemniscate";
   std::vector<std::string> config_files;
   std::string summary_json, log_csv, hessian, solver, effort, plants;
@@ -315,35 +312,39 @@ int main(int argc, char** argv) {
   double duration_s = 0.0, control_rate_hz = 0.0;
   long seed = -1;
   int max_iter = -1;
-  app.add_option("--trajectory", trajectories,
+};
+
+void add_flags(CLI::App& app, Flags* f) {
+  using skid::bounded;
+  app.add_option("--trajectory", f->trajectories,
                  "circle|lemniscate|multi-lemniscate|FILE, comma-separated list")
       ->capture_default_str();
-  app.add_option("--config", config_files,
+  app.add_option("--config", f->config_files,
                  "YAML config file (repeatable: applied in order over the built-in defaults)");
-  app.add_option("--duration-s", duration_s, "simulated seconds per trajectory (0: whole)")
+  app.add_option("--duration-s", f->duration_s, "simulated seconds per trajectory (0: whole)")
       ->check(bounded(0.0, 1e6))
       ->capture_default_str();
-  app.add_option("--seed", seed, "plant random seed (default plant.seed)")
+  app.add_option("--seed", f->seed, "plant random seed (default plant.seed)")
       ->check(bounded(0.0, 1e15));
-  app.add_option("--max-iter", max_iter, "solver iterations per control cycle (default solver.max_iter)")
+  app.add_option("--max-iter", f->max_iter, "solver iterations per control cycle (default solver.max_iter)")
       ->check(bounded(1, 1000));
-  app.add_option("--hessian", hessian, "limited-memory|exact|gauss-newton (Ipopt; default solver.ipopt.hessian)")
+  app.add_option("--hessian", f->hessian, "limited-memory|exact|gauss-newton (Ipopt; default solver.ipopt.hessian)")
       ->check(CLI::IsMember(skid::enum_names<skid::HessianMode>()));
-  app.add_option("--solver", solver, "ipopt|rti (default solver.backend)")
+  app.add_option("--solver", f->solver, "ipopt|rti (default solver.backend)")
       ->check(CLI::IsMember(skid::enum_names<skid::SolverBackend>()));
-  app.add_option("--effort", effort,
+  app.add_option("--effort", f->effort,
                  "absolute (|u|_R, the paper) | deviation (|u - u_ff|_R) (default ocp.effort)")
       ->check(CLI::IsMember(skid::enum_names<skid::EffortTerm>()));
-  app.add_option("--control-rate-hz", control_rate_hz, "controller rate (default sim.control_rate_hz)")
+  app.add_option("--control-rate-hz", f->control_rate_hz, "controller rate (default sim.control_rate_hz)")
       ->check(bounded(1.0, 10000.0));
-  app.add_option("--plants", plants,
+  app.add_option("--plants", f->plants,
                  "random:N[:seed]: every trajectory on N plants drawn from docs/plants.md's "
                  "distribution (N 1..10000, seed default 1); prints the per-plant table and a summary");
-  app.add_option("--set", sets,
+  app.add_option("--set", f->sets,
                  "KEY=VALUE config override after --config, e.g. --set estimator.gate_chi2=20 "
                  "(repeatable)");
-  app.add_option("--summary-json", summary_json, "write the results as JSON");
-  app.add_option("--log-csv", log_csv, "write every control cycle as CSV");
+  app.add_option("--summary-json", f->summary_json, "write the results as JSON");
+  app.add_option("--log-csv", f->log_csv, "write every control cycle as CSV");
   app.footer(skid::help_footer(
       {{0, "every run finished"},
        {skid::kExitUsage, "usage: unknown flag, missing value, number not finite or out of range, "
@@ -356,11 +357,17 @@ int main(int argc, char** argv) {
        {skid::kExitConfig, "invalid --config (the message names the key)"}},
       "no file is read without --config: the built-in defaults (config/skid-nmpcd.yaml lists them "
       "with their comments); each --config is applied in order over them"));
-  if (const int rc = skid::parse_flags(app, tool, argc, argv); rc >= 0) return rc;
+}
 
-  skid::AppConfig config;
+// --plants: how many plants to draw, and the draw's seed (no plants: count 0).
+struct PlantDraw {
+  int count = 0;
+  uint64_t seed = 1;
+};
+
+// Each --set in order over the loaded config; 0, or 64 naming the first bad one.
+int apply_sets(const std::vector<std::string>& sets, skid::AppConfig* config) {
   std::string error;
-  if (const int rc = skid::load_config_or_report(tool, config_files, "", &config)) return rc;
   for (const std::string& set : sets) {
     std::string yaml;
     if (!set_to_yaml(set, &yaml)) {
@@ -368,46 +375,64 @@ int main(int argc, char** argv) {
                    set.c_str());
       return skid::kExitUsage;
     }
-    if (!skid::apply_config_yaml(yaml, &config, &error)) {
+    if (!skid::apply_config_yaml(yaml, config, &error)) {
       std::fprintf(stderr, "skid-eval: --set %s: %s\n", set.c_str(), error.c_str());
       return skid::kExitUsage;
     }
   }
-  int plant_count = 0;
-  uint64_t plant_seed = 1;
-  if (!plants.empty() && !parse_plants(plants, &plant_count, &plant_seed)) {
-    std::fprintf(stderr, "skid-eval: --plants %s: must be random:N[:seed], N in 1..10000\n",
-                 plants.c_str());
-    return skid::kExitUsage;
-  }
-  if (seed >= 0) config.plant.seed = static_cast<uint64_t>(seed);
-  if (max_iter > 0) config.solver.common.max_iter = max_iter;
-  if (!hessian.empty())
-    skid::parse_enum(hessian, &config.solver.ipopt.hessian);  // checked by IsMember
-  if (!solver.empty())
-    skid::parse_enum(solver, &config.solver.backend);
-  if (!effort.empty())
-    skid::parse_enum(effort, &config.ocp.effort);
-  if (duration_s > 0.0) config.sim.duration_s = duration_s;
-  if (control_rate_hz > 0.0) config.sim.control_rate_hz = control_rate_hz;
-  if (!skid::validate(config, &error)) {
-    skid::report(tool, "the flags make the configuration invalid: %s", error.c_str());
-    return skid::kExitUsage;
-  }
+  return 0;
+}
 
-  const std::vector<std::string> names = split_list(trajectories);
-  if (names.empty()) {
-    skid::report(tool, "--trajectory: must name at least one trajectory, got '%s'", trajectories.c_str());
+// The run's configuration: the --config files, then each --set, then the flags, checked as a
+// whole; 0 or the exit code.
+int configure(const Flags& f, skid::AppConfig* config, PlantDraw* draw) {
+  if (const int rc = skid::load_config_or_report(kTool, f.config_files, "", config)) return rc;
+  if (const int rc = apply_sets(f.sets, config)) return rc;
+  if (!f.plants.empty() && !parse_plants(f.plants, &draw->count, &draw->seed)) {
+    std::fprintf(stderr, "skid-eval: --plants %s: must be random:N[:seed], N in 1..10000\n",
+                 f.plants.c_str());
     return skid::kExitUsage;
   }
-  if (const int rc = skid::check_outputs(tool, {{"--summary-json", summary_json}, {"--log-csv", log_csv}}))
-    return rc;
-  std::vector<std::unique_ptr<skid::Trajectory>> trajs;
+  if (f.seed >= 0) config->plant.seed = static_cast<uint64_t>(f.seed);
+  if (f.max_iter > 0) config->solver.common.max_iter = f.max_iter;
+  if (!f.hessian.empty())
+    skid::parse_enum(f.hessian, &config->solver.ipopt.hessian);  // checked by IsMember
+  if (!f.solver.empty())
+    skid::parse_enum(f.solver, &config->solver.backend);
+  if (!f.effort.empty())
+    skid::parse_enum(f.effort, &config->ocp.effort);
+  if (f.duration_s > 0.0) config->sim.duration_s = f.duration_s;
+  if (f.control_rate_hz > 0.0) config->sim.control_rate_hz = f.control_rate_hz;
+  std::string error;
+  if (!skid::validate(*config, &error)) {
+    skid::report(kTool, "the flags make the configuration invalid: %s", error.c_str());
+    return skid::kExitUsage;
+  }
+  return 0;
+}
+
+// --trajectory as its list of names; 64 when it names none.
+int trajectory_names(const Flags& f, std::vector<std::string>* names) {
+  *names = split_list(f.trajectories);
+  if (names->empty()) {
+    skid::report(kTool, "--trajectory: must name at least one trajectory, got '%s'", f.trajectories.c_str());
+    return skid::kExitUsage;
+  }
+  return 0;
+}
+
+using Trajectories = std::vector<std::unique_ptr<skid::Trajectory>>;
+
+// Every named trajectory made and checked against the wheel bounds before the first run starts;
+// 0 or the exit code.
+int prepare_trajectories(const std::vector<std::string>& names, const skid::AppConfig& config,
+                         Trajectories* trajs) {
+  std::string error;
   for (const auto& name : names) {
     skid::TrajectoryConfig tc = config.trajectory;
     tc.name = name;
     std::unique_ptr<skid::Trajectory> t;
-    if (const int rc = skid::make_trajectory_arg(tool, tc, &t)) return rc;
+    if (const int rc = skid::make_trajectory_arg(kTool, tc, &t)) return rc;
     // Where the reference leaves the wheel bounds, and by how much (before the run: its
     // tracking error there is the reference's, not the controller's).
     // Under trajectory.feasibility: rescale, t becomes the slower schedule: where and by how
@@ -420,68 +445,118 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "skid-eval: %s (%.1f s):\n%s",
                    skid::printable_text(t->name()).c_str(), t->duration_s(), prep_text.c_str());
     if (!go_on) {
-      skid::report(tool, "%s", error.c_str());
+      skid::report(kTool, "%s", error.c_str());
       return skid::kExitDataErr;  // the trajectory is not drivable
     }
-    trajs.push_back(std::move(t));
+    trajs->push_back(std::move(t));
   }
+  return 0;
+}
 
-  std::FILE* log = nullptr;
-  if (!log_csv.empty()) {
-    log = std::fopen(log_csv.c_str(), "w");
-    if (!log) {
-      skid::report(tool, "--log-csv %s: cannot write: %s", log_csv.c_str(), std::strerror(errno));
-      return skid::kExitCantCreate;
-    }
-    std::fputs(skid::closed_loop_csv_header(), log);
-  }
-
-  std::vector<skid::ClosedLoopResult> results;
-  int rc = 0;
-  if (plant_count > 0) {
-    std::vector<PlantRun> runs;
-    const skid::PlantParams nominal = config.plant;
-    for (int k = 0; k < plant_count; ++k) {
-      skid::AppConfig c = config;
-      c.plant = skid::random_plant(nominal, plant_seed, k);
-      if (!skid::validate(c, &error)) {
-        std::fprintf(stderr, "skid-eval: --plants: plant %d: %s\n", k, error.c_str());
-        return skid::kExitUsage;
-      }
-      for (const auto& t : trajs) {
-        std::fprintf(stderr, "skid-eval: plant %d, %s...\n", k, t->name().c_str());
-        runs.push_back({k, c.plant, skid::run_closed_loop(c, *t, log)});
-        if (!runs.back().result.error.empty()) {
-          std::fprintf(stderr, "skid-eval: plant %d, %s: %s\n", k, t->name().c_str(),
-                       runs.back().result.error.c_str());
-          rc = skid::kExitSoftware;
-        }
-        results.push_back(runs.back().result);
-        results.back().name = "plant" + std::to_string(k) + ":" + results.back().name;
-      }
-    }
-    if (log) std::fclose(log);
-    print_plants(runs, nominal, plants);
-    if (!summary_json.empty() && !skid::write_json_file(summary_json, to_json(results), &error)) {
-      skid::report(tool, "--summary-json %s", error.c_str());
-      return skid::kExitCantCreate;
-    }
-    return rc;
-  }
-  for (const auto& t : trajs) {
-    skid::report(tool, "running %s (%.0f s simulated)...", t->name().c_str(),
-                 config.sim.duration_s > 0 ? config.sim.duration_s : t->duration_s());
-    results.push_back(skid::run_closed_loop(config, *t, log));
-    if (!results.back().error.empty()) {
-      skid::report(tool, "%s: %s", t->name().c_str(), results.back().error.c_str());
-      rc = skid::kExitSoftware;
-    }
-  }
-  if (log) std::fclose(log);
-  print_table(results, config);
-  if (!summary_json.empty() && !skid::write_json_file(summary_json, to_json(results), &error)) {
-    skid::report(tool, "--summary-json %s", error.c_str());
+// --log-csv opened with its header (no flag: *log stays null); 0, or 73.
+int open_log(const std::string& path, std::FILE** log) {
+  if (path.empty()) return 0;
+  *log = std::fopen(path.c_str(), "w");
+  if (!*log) {
+    skid::report(kTool, "--log-csv %s: cannot write: %s", path.c_str(), std::strerror(errno));
     return skid::kExitCantCreate;
   }
-  return rc;
+  std::fputs(skid::closed_loop_csv_header(), *log);
+  return 0;
+}
+
+// What the runs gave: the summary's rows, with --plants the plant of each, and the exit code
+// they choose (70 when a run failed; the other runs still go on and are reported).
+struct Evaluation {
+  std::vector<skid::ClosedLoopResult> results;
+  std::vector<PlantRun> plant_runs;
+  int rc = 0;
+};
+
+// Every trajectory on the configured plant, in order.
+void run_nominal(const skid::AppConfig& config, const Trajectories& trajs, std::FILE* log,
+                 Evaluation* e) {
+  for (const auto& t : trajs) {
+    skid::report(kTool, "running %s (%.0f s simulated)...", t->name().c_str(),
+                 config.sim.duration_s > 0 ? config.sim.duration_s : t->duration_s());
+    e->results.push_back(skid::run_closed_loop(config, *t, log));
+    if (!e->results.back().error.empty()) {
+      skid::report(kTool, "%s: %s", t->name().c_str(), e->results.back().error.c_str());
+      e->rc = skid::kExitSoftware;
+    }
+  }
+}
+
+// Every trajectory on each drawn plant; 64 when a drawn plant makes the configuration invalid
+// (the runs stop there), else 0.
+int run_plants(const skid::AppConfig& config, const PlantDraw& draw, const Trajectories& trajs,
+               std::FILE* log, Evaluation* e) {
+  std::string error;
+  for (int k = 0; k < draw.count; ++k) {
+    skid::AppConfig c = config;
+    c.plant = skid::random_plant(config.plant, draw.seed, k);
+    if (!skid::validate(c, &error)) {
+      std::fprintf(stderr, "skid-eval: --plants: plant %d: %s\n", k, error.c_str());
+      return skid::kExitUsage;
+    }
+    for (const auto& t : trajs) {
+      std::fprintf(stderr, "skid-eval: plant %d, %s...\n", k, t->name().c_str());
+      e->plant_runs.push_back({k, c.plant, skid::run_closed_loop(c, *t, log)});
+      const skid::ClosedLoopResult& result = e->plant_runs.back().result;
+      if (!result.error.empty()) {
+        std::fprintf(stderr, "skid-eval: plant %d, %s: %s\n", k, t->name().c_str(), result.error.c_str());
+        e->rc = skid::kExitSoftware;
+      }
+      e->results.push_back(result);
+      e->results.back().name = "plant" + std::to_string(k) + ":" + e->results.back().name;
+    }
+  }
+  return 0;
+}
+
+// --summary-json written (no flag: nothing); 0, or 73.
+int write_summary(const std::string& path, const std::vector<skid::ClosedLoopResult>& results) {
+  std::string error;
+  if (!path.empty() && !skid::write_json_file(path, to_json(results), &error)) {
+    skid::report(kTool, "--summary-json %s", error.c_str());
+    return skid::kExitCantCreate;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"skid-eval: NMPC against the simulated platform in simulated time"};
+  skid::add_version_flag(app, kTool);
+  Flags flags;
+  add_flags(app, &flags);
+  if (const int rc = skid::parse_flags(app, kTool, argc, argv); rc >= 0) return rc;
+
+  skid::AppConfig config;
+  PlantDraw draw;
+  if (const int rc = configure(flags, &config, &draw)) return rc;
+  std::vector<std::string> names;
+  if (const int rc = trajectory_names(flags, &names)) return rc;
+  if (const int rc = skid::check_outputs(kTool, {{"--summary-json", flags.summary_json},
+                                                 {"--log-csv", flags.log_csv}}))
+    return rc;
+  Trajectories trajectories;
+  if (const int rc = prepare_trajectories(names, config, &trajectories)) return rc;
+  std::FILE* log = nullptr;
+  if (const int rc = open_log(flags.log_csv, &log)) return rc;
+
+  Evaluation evaluation;
+  if (draw.count > 0) {
+    if (const int rc = run_plants(config, draw, trajectories, log, &evaluation)) return rc;
+  } else {
+    run_nominal(config, trajectories, log, &evaluation);
+  }
+  if (log) std::fclose(log);
+  if (draw.count > 0)
+    print_plants(evaluation.plant_runs, config.plant, flags.plants);
+  else
+    print_table(evaluation.results, config);
+  if (const int rc = write_summary(flags.summary_json, evaluation.results)) return rc;
+  return evaluation.rc;
 }
