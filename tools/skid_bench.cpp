@@ -89,47 +89,58 @@ void print_runs(const std::vector<Run>& runs) {
   }
 }
 
-}  // namespace
+// The full-precision sums, to tell a change that only speeds the loop up from one that moves a
+// result.
+void print_digest(const std::vector<Run>& runs) {
+  std::printf("\nDigest (full precision):\n");
+  for (const Run& r : runs) {
+    const auto& s = r.res;
+    std::printf("%-10s pos avg %.17g rms %.17g max %.17g  vel avg %.17g rms %.17g  du %.17g\n",
+                r.backend.c_str(), s.position_error_m.avg(), s.position_error_m.rms(),
+                s.position_error_m.max(), s.velocity_error_mps.avg(),
+                s.velocity_error_mps.rms(), s.max_command_rate_rad_s2);
+  }
+}
 
-int main(int argc, char** argv) {
-  // A direct reference keeps the rti backend linked whatever the order of the static archives.
-  volatile auto keep_rti = &skid::make_rti_solver;
-  (void)keep_rti;
-  using skid::bounded;
-  const char* tool = "skid-bench";
-  CLI::App app{"skid-bench: rti vs ipopt cycle time and tracking in the simulated closed loop"};
-  skid::add_version_flag(app, tool);
+constexpr const char* kTool = "skid-bench";
+
+// The command line; --max-iter, --qp-max-iter and --qp-tol left at -1 keep the configuration's.
+struct Flags {
   long cycles = 1000000, ipopt_cycles = 20000;
   long seed = 1;
   std::string trajectory = "lemniscate", csv_path, backends = "rti,ipopt";
   std::vector<std::string> config_files;
   int max_iter = -1, qp_max_iter = -1;
   double qp_tol = -1.0;
-  app.add_option("--cycles", cycles, "control cycles of the rti run")
+  bool digest = false;
+};
+
+void add_flags(CLI::App& app, Flags* f) {
+  using skid::bounded;
+  app.add_option("--cycles", f->cycles, "control cycles of the rti run")
       ->check(bounded(1, 1e9))
       ->capture_default_str();
-  app.add_option("--ipopt-cycles", ipopt_cycles, "control cycles of the ipopt run (~1.2 ms each)")
+  app.add_option("--ipopt-cycles", f->ipopt_cycles, "control cycles of the ipopt run (~1.2 ms each)")
       ->check(bounded(0, 1e9))
       ->capture_default_str();
-  app.add_option("--trajectory", trajectory, "circle | lemniscate | multi-lemniscate | FILE")
+  app.add_option("--trajectory", f->trajectory, "circle | lemniscate | multi-lemniscate | FILE")
       ->capture_default_str();
-  app.add_option("--seed", seed, "plant random seed")
+  app.add_option("--seed", f->seed, "plant random seed")
       ->check(bounded(0.0, 1e15))
       ->capture_default_str();
-  app.add_option("--config", config_files,
+  app.add_option("--config", f->config_files,
                  "YAML config file (repeatable: applied in order over the built-in defaults)");
-  app.add_option("--csv", csv_path, "write the cycle-time CDF (backend,t_us,share_faster)");
-  app.add_option("--backends", backends, "comma list of rti, ipopt (order = table order)")
+  app.add_option("--csv", f->csv_path, "write the cycle-time CDF (backend,t_us,share_faster)");
+  app.add_option("--backends", f->backends, "comma list of rti, ipopt (order = table order)")
       ->capture_default_str();
-  app.add_option("--max-iter", max_iter, "SQP / Ipopt iterations per cycle (default solver.max_iter)")
+  app.add_option("--max-iter", f->max_iter, "SQP / Ipopt iterations per cycle (default solver.max_iter)")
       ->check(bounded(1, 1000));
-  app.add_option("--qp-max-iter", qp_max_iter,
+  app.add_option("--qp-max-iter", f->qp_max_iter,
                  "rti: interior-point iterations per QP (default solver.rti.qp_max_iter)")
       ->check(bounded(1, 1000));
-  app.add_option("--qp-tol", qp_tol, "rti: QP tolerance (default solver.rti.qp_tol)")
+  app.add_option("--qp-tol", f->qp_tol, "rti: QP tolerance (default solver.rti.qp_tol)")
       ->check(bounded(1e-14, 0.1));
-  bool digest = false;
-  app.add_flag("--digest", digest,
+  app.add_flag("--digest", f->digest,
                "print the tracking sums to 17 digits (to check a speed-up changes no result)");
   app.footer(skid::help_footer(
       {{0, "every run finished"},
@@ -143,111 +154,148 @@ int main(int argc, char** argv) {
        {skid::kExitConfig, "invalid --config (the message names the key)"}},
       "no file is read without --config: the built-in defaults (config/skid-nmpcd.yaml lists them "
       "with their comments); each --config is applied in order over them"));
-  if (const int rc = skid::parse_flags(app, tool, argc, argv); rc >= 0) return rc;
+}
 
-  // Every entry checked before any run starts.
-  std::vector<std::string> backend_list;
+// --backends as its entries, every one checked before any run starts; 0, or 64.
+int parse_backends(const std::string& backends, std::vector<std::string>* list) {
   for (size_t pos = 0; pos <= backends.size();) {
     const size_t comma = std::min(backends.find(',', pos), backends.size());
     const std::string b = backends.substr(pos, comma - pos);
     if (b != "rti" && b != "ipopt") {
-      skid::report(tool, "--backends: each entry must be rti or ipopt, got '%s' in '%s'", b.c_str(),
+      skid::report(kTool, "--backends: each entry must be rti or ipopt, got '%s' in '%s'", b.c_str(),
                    backends.c_str());
       return skid::kExitUsage;
     }
-    backend_list.push_back(b);
+    list->push_back(b);
     pos = comma + 1;
   }
+  return 0;
+}
 
-  skid::AppConfig base;
-  std::string error;
-  if (const int rc = skid::load_config_or_report(tool, config_files, "", &base)) return rc;
-  base.trajectory.name = trajectory;
-  base.plant.seed = static_cast<uint64_t>(seed);
-  if (max_iter > 0) base.solver.common.max_iter = max_iter;
-  if (qp_max_iter > 0) base.solver.rti.qp_max_iter = qp_max_iter;
-  if (qp_tol > 0) base.solver.rti.qp_tol = qp_tol;
-  if (const int rc = skid::check_outputs(tool, {{"--csv", csv_path}})) return rc;
-  {  // the trajectory named before the long runs: a missing file is 66, not a failed run
-    std::unique_ptr<skid::Trajectory> t;
-    if (const int rc = skid::make_trajectory_arg(tool, base.trajectory, &t)) return rc;
-  }
+// The configuration every run starts from: the --config files, then the flags (each run checks
+// it with its backend and length); 0 or the exit code.
+int configure(const Flags& f, skid::AppConfig* base) {
+  if (const int rc = skid::load_config_or_report(kTool, f.config_files, "", base)) return rc;
+  base->trajectory.name = f.trajectory;
+  base->plant.seed = static_cast<uint64_t>(f.seed);
+  if (f.max_iter > 0) base->solver.common.max_iter = f.max_iter;
+  if (f.qp_max_iter > 0) base->solver.rti.qp_max_iter = f.qp_max_iter;
+  if (f.qp_tol > 0) base->solver.rti.qp_tol = f.qp_tol;
+  return 0;
+}
 
-  std::vector<Run> runs;
-  std::FILE* csv = nullptr;
-  if (!csv_path.empty()) {
-    csv = std::fopen(csv_path.c_str(), "w");
-    if (!csv) {
-      skid::report(tool, "--csv %s: cannot write", csv_path.c_str());
-      return skid::kExitCantCreate;
-    }
-    std::fprintf(csv, "backend,t_us,share_faster\n");
+// The trajectory made once before the long runs: a missing file is 66, not a failed run.
+int check_trajectory(const skid::AppConfig& base) {
+  std::unique_ptr<skid::Trajectory> t;
+  return skid::make_trajectory_arg(kTool, base.trajectory, &t);
+}
+
+// --csv opened with its header (no flag: *csv stays null); 0, or 73.
+int open_csv(const std::string& path, std::FILE** csv) {
+  if (path.empty()) return 0;
+  *csv = std::fopen(path.c_str(), "w");
+  if (!*csv) {
+    skid::report(kTool, "--csv %s: cannot write", path.c_str());
+    return skid::kExitCantCreate;
   }
-  // With both backends, rti also runs over the ipopt window (same trajectory, seed and cycles)
-  // so that the tracking rows compare like with like.
+  std::fprintf(*csv, "backend,t_us,share_faster\n");
+  return 0;
+}
+
+// With both backends, rti also runs over the ipopt window (same trajectory, seed and cycles)
+// so that the tracking rows compare like with like.
+void add_rti_window(const Flags& f, std::vector<std::string>* backends) {
   const auto listed = [&](const char* b) {
-    return std::find(backend_list.begin(), backend_list.end(), b) != backend_list.end();
+    return std::find(backends->begin(), backends->end(), b) != backends->end();
   };
-  if (listed("rti") && listed("ipopt") && ipopt_cycles > 0 && ipopt_cycles < cycles)
-    backend_list.push_back("rti-window");
-  for (const std::string& b : backend_list) {
+  if (listed("rti") && listed("ipopt") && f.ipopt_cycles > 0 && f.ipopt_cycles < f.cycles)
+    backends->push_back("rti-window");
+}
+
+// One backend's cycle-time CDF into --csv, each row led by the backend's name.
+void write_cdf(std::FILE* csv, const std::string& backend, const skid::ClosedLoopResult& res) {
+  const std::string cdf = res.cycle_time_us.cdf_csv();
+  size_t pos = cdf.find('\n');  // skip the header row
+  pos = pos == std::string::npos ? 0 : pos + 1;
+  while (pos < cdf.size()) {
+    const size_t end = cdf.find('\n', pos);
+    const std::string line = cdf.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
+    if (!line.empty()) std::fprintf(csv, "%s,%s\n", backend.c_str(), line.c_str());
+    if (end == std::string::npos) break;
+    pos = end + 1;
+  }
+}
+
+// Each backend's closed-loop run in order (a backend with no cycles is left out); the first
+// that cannot run stops the bench: 0 or the exit code.
+int run_backends(const skid::AppConfig& base, const Flags& f, const std::vector<std::string>& backends,
+                 std::FILE* csv, std::vector<Run>* runs) {
+  std::string error;
+  for (const std::string& b : backends) {
     skid::AppConfig c = base;
     long n = 0;
     if (b == "rti") {
       c.solver.backend = skid::SolverBackend::kRti;
-      n = cycles;
+      n = f.cycles;
     } else if (b == "rti-window") {
       c.solver.backend = skid::SolverBackend::kRti;
-      n = ipopt_cycles;
+      n = f.ipopt_cycles;
     } else if (b == "ipopt") {
       c.solver.backend = skid::SolverBackend::kIpopt;
-      n = ipopt_cycles;
+      n = f.ipopt_cycles;
     }
     if (n == 0) continue;
     c.sim.duration_s = (n - 1) / c.sim.control_rate_hz;
     if (!skid::validate(c, &error)) {
-      skid::report(tool, "the flags make the configuration invalid: %s", error.c_str());
+      skid::report(kTool, "the flags make the configuration invalid: %s", error.c_str());
       return skid::kExitUsage;
     }
     auto traj = long_trajectory(c, c.sim.duration_s, &error);
     if (!traj) {
-      skid::report(tool, "--trajectory %s", error.c_str());
+      skid::report(kTool, "--trajectory %s", error.c_str());
       return skid::kExitDataErr;
     }
     std::fprintf(stderr, "skid-bench: %s, %ld cycles on %s (seed %ld) ...\n", b.c_str(), n,
-                 traj->name().c_str(), seed);
+                 traj->name().c_str(), f.seed);
     Run r;
     r.backend = b;
     r.res = skid::run_closed_loop(c, *traj, nullptr);
     if (!r.res.error.empty()) {
-      skid::report(tool, "%s: %s", b.c_str(), r.res.error.c_str());
+      skid::report(kTool, "%s: %s", b.c_str(), r.res.error.c_str());
       return skid::kExitSoftware;
     }
-    if (csv) {
-      const std::string cdf = r.res.cycle_time_us.cdf_csv();
-      size_t pos = cdf.find('\n');  // skip the header row
-      pos = pos == std::string::npos ? 0 : pos + 1;
-      while (pos < cdf.size()) {
-        const size_t end = cdf.find('\n', pos);
-        const std::string line = cdf.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
-        if (!line.empty()) std::fprintf(csv, "%s,%s\n", b.c_str(), line.c_str());
-        if (end == std::string::npos) break;
-        pos = end + 1;
-      }
-    }
-    runs.push_back(std::move(r));
+    if (csv) write_cdf(csv, b, r.res);
+    runs->push_back(std::move(r));
   }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // A direct reference keeps the rti backend linked whatever the order of the static archives.
+  volatile auto keep_rti = &skid::make_rti_solver;
+  (void)keep_rti;
+  CLI::App app{"skid-bench: rti vs ipopt cycle time and tracking in the simulated closed loop"};
+  skid::add_version_flag(app, kTool);
+  Flags flags;
+  add_flags(app, &flags);
+  if (const int rc = skid::parse_flags(app, kTool, argc, argv); rc >= 0) return rc;
+
+  std::vector<std::string> backends;
+  if (const int rc = parse_backends(flags.backends, &backends)) return rc;
+  skid::AppConfig base;
+  if (const int rc = configure(flags, &base)) return rc;
+  if (const int rc = skid::check_outputs(kTool, {{"--csv", flags.csv_path}})) return rc;
+  if (const int rc = check_trajectory(base)) return rc;
+  std::FILE* csv = nullptr;
+  if (const int rc = open_csv(flags.csv_path, &csv)) return rc;
+
+  add_rti_window(flags, &backends);
+  std::vector<Run> runs;
+  if (const int rc = run_backends(base, flags, backends, csv, &runs)) return rc;
   if (csv) std::fclose(csv);
   print_runs(runs);
-  if (digest) {
-    std::printf("\nDigest (full precision):\n");
-    for (const Run& r : runs) {
-      const auto& s = r.res;
-      std::printf("%-10s pos avg %.17g rms %.17g max %.17g  vel avg %.17g rms %.17g  du %.17g\n",
-                  r.backend.c_str(), s.position_error_m.avg(), s.position_error_m.rms(),
-                  s.position_error_m.max(), s.velocity_error_mps.avg(),
-                  s.velocity_error_mps.rms(), s.max_command_rate_rad_s2);
-    }
-  }
+  if (flags.digest) print_digest(runs);
   return 0;
 }
