@@ -344,7 +344,8 @@ void run(const DaemonFlags& f, Startup* s, Runtime* r) {
   std::thread loop_thread([&]() { loop.run(f.duration_s); });
   // SIGHUP from here on: reload (docs/daemon.md, "Reload"), handled on the status side.
   install_reload_signal();
-  run_status(loop, s->config.daemon.status, *r->log, [&]() { reload(f, s, *r->log); });
+  run_status(loop, s->config.daemon.status, *r->log, [&]() { reload(f, s, *r->log); },
+             /*ready_at_start=*/!s->config.mission.autostart);
   loop_thread.join();
   r->server->stop();  // after the loop: every mission it let go is freed here
 }

@@ -18,7 +18,7 @@ namespace {
 // Logs one event and reports it to systemd; warnings of a kind at most once per warn_throttle_s.
 class EventLog {
  public:
-  EventLog(const StatusParams& p, Log& log) : p_(p), log_(log) {}
+  EventLog(const StatusParams& p, Log& log, bool ready) : p_(p), log_(log), ready_(ready) {}
   void operator()(const Event& e) {
     switch (e.kind) {
       case EventKind::kModeChange:
@@ -36,7 +36,8 @@ class EventLog {
       case EventKind::kInitSolve:
         log_(e.usable ? LogLevel::kInfo : LogLevel::kWarn, "start-up solve: %d iterations, %.1f ms%s",
              e.iterations, e.solve_us * 1e-3, e.usable ? "" : " (not usable, retrying)");
-        // READY=1 once the controller has converged on real data (docs/daemon.md, "Health").
+        // READY=1 once the controller has converged on real data, unless it was sent at the start
+        // (docs/daemon.md, "Health").
         if (e.usable && !ready_) {
           ready_ = true;
           sd_notify(0, "READY=1");
@@ -122,7 +123,7 @@ class EventLog {
 
   const StatusParams& p_;
   Log& log_;
-  bool ready_ = false, fault_ = false;
+  bool ready_, fault_ = false;
   long last_overruns_ = 0, last_send_errors_ = 0;
   double last_overrun_warn_s_ = -1e300, last_send_warn_s_ = -1e300;
   double hold_start_s_ = -1e300;  // the hold last logged
@@ -133,9 +134,12 @@ class EventLog {
 }  // namespace
 
 void run_status(ControlLoop& loop, const StatusParams& p, Log& log,
-                const std::function<void()>& on_reload) {
+                const std::function<void()>& on_reload, bool ready_at_start) {
   long reloads = reload_requests();
-  sd_notify(0, "STATUS=waiting for pose and wheel speeds");
+  // Waiting for an operator's Start, the daemon is ready once it serves: systemctl start returns
+  // and the units after it (skid-view) start, before any mission runs.
+  if (ready_at_start) sd_notify(0, "READY=1\nSTATUS=waiting for an operator's Start");
+  else sd_notify(0, "STATUS=waiting for pose and wheel speeds");
   uint64_t watchdog_us = 0;
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_us) > 0;
   // Pings a quarter interval apart; the thread wakes at least that often (WatchdogSec down to
@@ -144,7 +148,7 @@ void run_status(ControlLoop& loop, const StatusParams& p, Log& log,
   const int64_t wait_ns = watchdog ? std::clamp<int64_t>(ping_every_ns, 100'000, 20'000'000)
                                    : 20'000'000;
   int64_t next_ping_ns = 0;
-  EventLog log_event(p, log);
+  EventLog log_event(p, log, ready_at_start);
   long last_beat = -1;
   bool printed_rt = false;
   while (!loop.done()) {

@@ -12,7 +12,9 @@ namespace skid {
 
 // Returns once the loop is done, after STOPPING and the last queued mode changes.
 // on_reload (optional): called on this thread for each SIGHUP (reload_requests, signals.hpp).
+// ready_at_start: READY=1 as the loop starts (the daemon waits for an operator's Start:
+// mission.autostart false), else after the first usable start-up solve (docs/daemon.md, "Health").
 void run_status(ControlLoop& loop, const StatusParams& p, Log& log,
-                const std::function<void()>& on_reload = {});
+                const std::function<void()>& on_reload = {}, bool ready_at_start = false);
 
 }  // namespace skid

@@ -161,9 +161,10 @@ def scenario_operator(args):
                           f"operator: {{listen: 127.0.0.1:{port}, lease_timeout_s: 2.0}}\n"
                           "daemon: {wheel_timeout_s: 0.3, wheel_predict_s: 0.25, pose_timeout_s: 0.5}\n")
     pb = proto_module(args.source_dir, tempfile.mkdtemp(prefix="skid-operator-pb-", dir=run.dir))
+    notify = e2e.Notify(run)  # the daemon under systemd: its sd_notify messages
     try:
         sim = run.start_sim(["--log-csv", os.path.join(run.dir, "sim.csv"), "--log-rate-hz", "100"])
-        d = run.start_daemon()
+        d = run.start_daemon(notify.env)
         client = Client(pb, f"127.0.0.1:{port}")
         M = pb.Mode
         st = None
@@ -178,6 +179,10 @@ def scenario_operator(args):
         st = client.status()
         check(st.mode == M.Value("MODE_WAIT_DATA") and st.hold_reason == "waiting for start",
               f"mission.autostart false: HOLD, '{st.hold_reason}', mission {st.mission_id!r}")
+        # Waiting for an operator, the service is up: READY=1 before any Start, or systemctl
+        # start and the units after it (skid-view) would wait for a mission (docs/daemon.md).
+        ready = [m for m in notify.texts() if m.startswith("READY=1")]
+        check(len(ready) == 1, f"sd_notify: READY=1 while waiting for Start ({len(ready)} sent)")
 
         # Bad input changes nothing: a mission with a NaN point, time going back, no lease.
         nan = pb.LoadMissionRequest(points=pb.Points(timed=True, point=[
@@ -354,10 +359,13 @@ def scenario_operator(args):
                 <= s["start_monotonic_ns"] + t_last_s * 1e9]
         check(len(held) > 1000 and all(r["mode"] != "run" for r in held),
               f"no RUN command while the mission beside the platform was held ({len(held)} commands)")
+        n_ready = sum(m.startswith("READY=1") for m in notify.texts())
+        check(n_ready == 1, f"sd_notify: READY=1 once in the whole run, missions and restarts included ({n_ready})")
     except Exception:
         run.dump()
         raise
     finally:
+        notify.close()
         run.cleanup()
 
 
