@@ -1,6 +1,6 @@
 // skid-bench: the rti and ipopt backends side by side on the same trajectory and plant seed, in
-// the closed loop of skid-eval (controller + simulated plant, simulated time). Reports the cycle
-// time (estimator + controller step, wall clock) median / p99 / p99.9 / max / share under 1 ms,
+// the closed loop of skid-eval (the daemon's cycle against the simulated plant, simulated time).
+// Reports the cycle time (DaemonCore::cycle, wall clock) median / p99 / p99.9 / max / share under 1 ms,
 // the ratio of the medians and the tracking table; optionally the cycle-time CDF as CSV.
 // Not a test: absolute times depend on the machine and its load; compare within one run.
 //
@@ -42,7 +42,7 @@ std::unique_ptr<skid::Trajectory> long_trajectory(const skid::SkidConfig& c, dou
 }
 
 void print_runs(const std::vector<Run>& runs) {
-  std::printf("\nCycle time [us] (estimator + controller step, wall clock):\n");
+  std::printf("\nCycle time [us] (the daemon's cycle: samples, estimator, modes, controller step, shaping; wall clock):\n");
   std::printf("%-10s %10s %9s %9s %9s %10s %11s\n", "backend", "cycles", "median", "p99", "p99.9",
               "max", "under 1 ms");
   for (const Run& r : runs) {

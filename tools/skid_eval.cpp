@@ -231,7 +231,7 @@ void print_table(const std::vector<skid::ClosedLoopResult>& results, const skid:
                 1000 * r.fix_bias.head<2>().norm(), 1000 * r.fix_bias[2]);
   }
   std::printf("(gated: the longest time a run of gated fixes kept the filter on odometry alone)\n");
-  std::printf("\nController cycle time (estimate + reference + warm start + solve), solver %s",
+  std::printf("\nCycle time (the daemon's cycle: samples, estimator, modes, controller step, shaping), solver %s",
               skid::enum_name(c.solver.backend));
   if (c.solver.backend == skid::SolverBackend::kIpopt)
     std::printf(" (hessian %s)", skid::enum_name(c.solver.ipopt.hessian));
