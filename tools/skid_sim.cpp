@@ -27,6 +27,7 @@
 #include "skid/config.hpp"
 #include "skid/feasibility.hpp"
 #include "skid/plant.hpp"
+#include "skid/se2.hpp"
 #include "udp.hpp"
 #include "skid_version.hpp"
 
@@ -56,12 +57,6 @@ struct SimStartup {
 struct CsvFiles {
   UniqueFile log, commands;
 };
-
-Pose offset_pose(const Pose& start, const Pose& offset) {
-  const double c = std::cos(start(2)), s = std::sin(start(2));
-  return Pose(start(0) + c * offset(0) - s * offset(1), start(1) + s * offset(0) + c * offset(1),
-              start(2) + offset(2));
-}
 
 int parse_command_line(int argc, char** argv, SimFlags* f) {
   CLI::App app{"skid-sim: simulated low-level controller and platform over UDP"};
@@ -187,7 +182,7 @@ void apply_realtime(const SimProcessParams& sp) {
 // The plant at the trajectory's start moved by sim.initial_offset; kExitConfig (reported) when the
 // plant rejects its parameters.
 int make_plant(const AppConfig& config, const Trajectory& traj, std::unique_ptr<Plant>* plant) {
-  const Pose start = offset_pose(traj.sample(0.0).pose, config.sim.initial_offset);
+  const Pose start = se2_compose(traj.sample(0.0).pose, config.sim.initial_offset);
   try {
     *plant = std::make_unique<Plant>(config.plant, start);
   } catch (const std::exception& e) {

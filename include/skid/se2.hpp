@@ -25,4 +25,11 @@ inline Pose se2_step(const Pose& p, double vx, double vy, double wz, double dt_s
   return Pose(p.x() + ca * dx - sa * dy, p.y() + sa * dx + ca * dy, p.z() + th);
 }
 
+// Pose `offset` (expressed in the frame of `p`) in the frame `p` is in: p composed with offset.
+inline Pose se2_compose(const Pose& p, const Pose& offset) {
+  const double c = std::cos(p.z()), s = std::sin(p.z());
+  return Pose(p.x() + c * offset.x() - s * offset.y(), p.y() + s * offset.x() + c * offset.y(),
+              p.z() + offset.z());
+}
+
 }  // namespace skid

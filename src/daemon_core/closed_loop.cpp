@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "skid/plant.hpp"
+#include "skid/se2.hpp"
 
 namespace skid {
 
@@ -24,13 +25,6 @@ constexpr double kMaxFirstFixWaitS = 5.0;
 // cut off as never finishing.
 constexpr double kOverrunAllowanceS = 60.0;
 
-// The start pose `offset` is expressed in the reference's start frame.
-Pose offset_pose(const Pose& start, const Pose& offset) {
-  const double c = std::cos(start(2)), s = std::sin(start(2));
-  return Pose(start(0) + c * offset(0) - s * offset(1), start(1) + s * offset(0) + c * offset(1),
-              start(2) + offset(2));
-}
-
 // The plant as the daemon's intake sees it: each plant step's wheel speeds and every fix that
 // is due go into the core with their times (the daemon clock is simulated time here).
 class PlantFeed {
@@ -41,15 +35,11 @@ class PlantFeed {
   void advance_to(double t_s) {
     while (plant_->time_s() + 0.5 * plant_dt_s_ < t_s) step();
   }
-  // The newest wheel speeds, per side [right, left] as the core averages them.
-  const WheelSpeeds& measured() const { return measured_; }
 
  private:
   void step() {
     plant_->step();
-    const std::array<double, 4> w = plant_->measure_wheel_speeds();  // FL, FR, RR, RL
-    measured_ = WheelSpeeds(0.5 * (w[1] + w[2]), 0.5 * (w[0] + w[3]));
-    core_->on_wheels(plant_->time_s(), w, wheel_seq_++);
+    core_->on_wheels(plant_->time_s(), plant_->measure_wheel_speeds(), wheel_seq_++);
     VslamFix fix;
     while (plant_->poll_vslam(&fix))
       core_->on_pose(fix.delivery_time_s, fix.capture_time_s, fix.pose, pose_seq_++);
@@ -57,7 +47,6 @@ class PlantFeed {
   Plant* plant_;
   double plant_dt_s_;
   DaemonCore* core_;
-  WheelSpeeds measured_ = WheelSpeeds::Zero();
   uint32_t wheel_seq_ = 0, pose_seq_ = 0;
 };
 
@@ -71,8 +60,8 @@ class Recorder {
   bool started() const { return started_; }
   double time_since_start_s(double now_s) const { return now_s - first_run_s_; }
 
-  void add(double now_s, const CycleResult& r, double cycle_us, const WheelSpeeds& measured,
-           const Plant& plant, const DaemonCore& core) {
+  void add(double now_s, const CycleResult& r, double cycle_us, const Plant& plant,
+           const DaemonCore& core) {
     if (!started_) {
       if (r.state != State::kRun) return;
       started_ = true;
@@ -83,7 +72,7 @@ class Recorder {
     ++res_.cycles;
     res_.cycle_time_us.add(cycle_us);
     if (r.mode_changed && r.change.to == State::kRun) check_run_entry(now_s, r, core);
-    check_command(r, measured, core);
+    check_command(r, core.wheel_speeds(), core);
     track(now_s, r, cycle_us, plant, core);
   }
 
@@ -238,7 +227,8 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const SafetyParams& s
   params.control_rate_hz = config.sim.control_rate_hz;
   DaemonCore core(config.platform, config.ocp, config.solver, config.estimator, params, trajectory);
   if (!core.ok(&res.error)) return res;
-  Plant plant(config.plant, offset_pose(trajectory.sample(0.0).pose, config.sim.initial_offset));
+  // sim.initial_offset is expressed in the reference's start frame.
+  Plant plant(config.plant, se2_compose(trajectory.sample(0.0).pose, config.sim.initial_offset));
   PlantFeed feed(&plant, 1.0 / config.plant.loop_rate_hz, &core);
   Recorder rec(config, trajectory, log, &res);
   res.gate_max_position_error_m = params.start.max_position_error_m;
@@ -251,8 +241,8 @@ ClosedLoopResult run_closed_loop(const SkidConfig& config, const SafetyParams& s
     const CycleResult r = core.cycle(now_s);
     const double cycle_us = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
     plant.set_command(r.command);
-    rec.add(now_s, r, cycle_us, feed.measured(), plant, core);
-    if (!core.estimator_report().has_pose && now_s >= kMaxFirstFixWaitS) {
+    rec.add(now_s, r, cycle_us, plant, core);
+    if (!rec.started() && !core.estimator().has_pose() && now_s >= kMaxFirstFixWaitS) {
       res.error = "no VSLAM fix within 5 s of start";
       return res;
     }

@@ -16,6 +16,15 @@ bool finite4(const std::array<double, 4>& w) {
   return true;
 }
 constexpr double kNever = -1e300;
+// The core's records never grow past their reserved capacity (no allocation in the loop): a
+// record beyond it is counted instead.
+template <typename T>
+void keep_or_count(std::vector<T>* records, const T& r, long* dropped) {
+  if (records->size() < records->capacity())
+    records->push_back(r);
+  else
+    ++*dropped;
+}
 // A recovery rejoins within this much path ahead of the paused point: about twice the distance a
 // DECEL ramp rolls from u_max (0.8 rad/s at 0.2 rad/s^2, r 0.5 m: 0.8 m), never a later pass of
 // the path near the same place (the lemniscate's crossing).
@@ -179,10 +188,7 @@ void DaemonCore::close_gate_hold(double now_s, bool passed) {
   gate_.passed = passed;
   gate_.end_s = now_s;
   c_.gate_held_s += gate_.held_s();
-  if (gate_holds_.size() < gate_holds_.capacity())
-    gate_holds_.push_back(gate_);
-  else
-    ++c_.gate_holds_dropped;
+  keep_or_count(&gate_holds_, gate_, &c_.gate_holds_dropped);
 }
 
 void DaemonCore::on_pose(double rx_time_s, double capture_time_s, const Pose& pose, uint32_t seq) {
@@ -418,10 +424,7 @@ void DaemonCore::end_mission(double now_s, const char* outcome, const ShortText&
   m.by = by;
   m.detail = detail;
   m.time_s = now_s;
-  if (results_.size() < results_.capacity())
-    results_.push_back(m);
-  else
-    ++results_dropped_;
+  keep_or_count(&results_, m, &results_dropped_);
   r->result_ready = true;
   r->result = m;
 }
@@ -445,10 +448,7 @@ void DaemonCore::set_state(double now_s, State s, const char* reason, CycleResul
   ModeChange m{now_s,   state_, s, reason, clock_.time_s(),
                have_wheels_ ? now_s - wheel_rx_s_ : std::numeric_limits<double>::quiet_NaN(),
                path_error_m, path_heading_error_rad};
-  if (changes_.size() < changes_.capacity())
-    changes_.push_back(m);
-  else
-    ++changes_dropped_;
+  keep_or_count(&changes_, m, &changes_dropped_);
   r->mode_changed = true;
   r->change = m;
   state_ = s;

@@ -253,6 +253,8 @@ class DaemonCore {
   // Allocation-free: the loop copies it into its status records.
   EstimatorReport estimator_report() const;
   double trajectory_time_s() const { return clock_.time_s(); }
+  // The newest measured side speeds [right, left] the last cycle took (zero before the first).
+  const WheelSpeeds& wheel_speeds() const { return wheels_; }
   bool finished() const { return state_ == State::kFinished; }
 
  private:

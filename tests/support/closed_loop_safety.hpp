@@ -14,7 +14,7 @@
 namespace skid {
 
 inline void expect_safe(const ClosedLoopResult& r, const OcpParams& ocp, const std::string& what = "") {
-  const double du = ocp.du_max.cwiseMax(-ocp.du_min).maxCoeff();
+  const double du = ocp.du_max.maxCoeff();
   EXPECT_TRUE(r.error.empty()) << what << r.error;
   EXPECT_GT(r.cycles, 0) << what;
   EXPECT_GT(r.run_entries, 0) << what;
