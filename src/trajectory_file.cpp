@@ -21,6 +21,13 @@
 namespace skid {
 namespace {
 
+// A platform's map and schedule (docs/references.md, "Limits"): the preparation samples a
+// reference by arc length and by time, so a reference beyond these would not fit in memory or
+// in time; a coordinate beyond kMaxCoordinate_m keeps less than a millimetre of precision.
+constexpr double kMaxCoordinate_m = 1e7;
+constexpr double kMaxPathLength_m = 1e5;
+constexpr double kMaxDuration_s = 1e5;
+
 // Natural cubic spline through (t_i, y_i): zero second derivative at both ends.
 class NaturalSpline {
  public:
@@ -171,6 +178,9 @@ class SplineTrajectory final : public Trajectory {
     py_ = rows.y;
     x_ = NaturalSpline(t_, rows.x);
     y_ = NaturalSpline(t_, rows.y);
+    sample_grid();
+    beyond_limits_ = spline_beyond_limits();
+    if (!beyond_limits_.empty()) return;  // refused: no heading table for a path this long
     has_alpha_ = !rows.alpha.empty();
     if (has_alpha_) {
       // Unwrap row by row so the spline never sees a 2 pi jump.
@@ -210,6 +220,10 @@ class SplineTrajectory final : public Trajectory {
     return r;
   }
   double duration_s() const override { return t_.back(); }
+  // "" when the spline through the rows stays within the limits, else why not: rows within
+  // them still give a spline beyond when their times are uneven (a natural spline through a
+  // microsecond's interval beside an hour's swings kilometres in the hour).
+  const std::string& beyond_limits() const { return beyond_limits_; }
   const std::string& name() const override { return name_; }
   bool timed() const override { return timed_; }
 
@@ -240,20 +254,53 @@ class SplineTrajectory final : public Trajectory {
   // next motion, the end the last one, and the start fixes which way is forward.
   // The heading lives on a grid of kSub points per knot interval, a natural spline through them
   // (the yaw rate is its derivative).
-  void build_heading_table() {
+  // The position spline on the grid (kSub points per knot interval): where it is, how fast and
+  // its arc length there.
+  void sample_grid() {
     const size_t n_int = t_.size() - 1, n_grid = n_int * kSub + 1;
-    std::vector<double> gx(n_grid), gy(n_grid), vx(n_grid), vy(n_grid), speed(n_grid), arc(n_grid);
+    gx_.assign(n_grid, 0.0);
+    gy_.assign(n_grid, 0.0);
+    vx_.assign(n_grid, 0.0);
+    vy_.assign(n_grid, 0.0);
+    arc_.assign(n_grid, 0.0);
     grid_t_.assign(n_grid, 0.0);
     for (size_t g = 0; g < n_grid; ++g) {
       const size_t i = std::min(g / kSub, n_int - 1);
       const double h = t_[i + 1] - t_[i], b = static_cast<double>(g - i * kSub) / kSub;
       double dd;
-      x_.eval(i, h, b, &gx[g], &vx[g], &dd);
-      y_.eval(i, h, b, &gy[g], &vy[g], &dd);
+      x_.eval(i, h, b, &gx_[g], &vx_[g], &dd);
+      y_.eval(i, h, b, &gy_[g], &vy_[g], &dd);
       grid_t_[g] = t_[i] + b * h;
-      speed[g] = std::hypot(vx[g], vy[g]);
-      arc[g] = g == 0 ? 0.0 : arc[g - 1] + std::hypot(gx[g] - gx[g - 1], gy[g] - gy[g - 1]);
+      arc_[g] = g == 0 ? 0.0 : arc_[g - 1] + std::hypot(gx_[g] - gx_[g - 1], gy_[g] - gy_[g - 1]);
     }
+  }
+
+  std::string spline_beyond_limits() const {
+    char line[200];
+    for (size_t g = 0; g < gx_.size(); ++g) {
+      if (!(std::abs(gx_[g]) <= kMaxCoordinate_m && std::abs(gy_[g]) <= kMaxCoordinate_m)) {
+        std::snprintf(line, sizeof line,
+                      "the spline through the rows reaches x %.6g m, y %.6g m at t = %.6g s: a "
+                      "coordinate beyond %.0e m (are the times uneven?)",
+                      gx_[g], gy_[g], grid_t_[g], kMaxCoordinate_m);
+        return line;
+      }
+    }
+    if (!(arc_.back() <= kMaxPathLength_m)) {
+      std::snprintf(line, sizeof line,
+                    "the spline through the rows is %.6g m long: at most %.0e m (are the times "
+                    "uneven?)",
+                    arc_.back(), kMaxPathLength_m);
+      return line;
+    }
+    return "";
+  }
+
+  void build_heading_table() {
+    const size_t n_int = t_.size() - 1, n_grid = n_int * kSub + 1;
+    const std::vector<double>&gx = gx_, &gy = gy_, &vx = vx_, &vy = vy_, &arc = arc_;
+    std::vector<double> speed(n_grid);
+    for (size_t g = 0; g < n_grid; ++g) speed[g] = std::hypot(vx[g], vy[g]);
     // At rest: the rows do not move (repeated rows, whatever the spline rings in between), or
     // the spline nearly stands still.
     double extent = 0.0;
@@ -318,6 +365,8 @@ class SplineTrajectory final : public Trajectory {
   bool has_alpha_ = false;
   std::vector<double> px_, py_;  // the rows' positions
   std::vector<double> table_;   // heading on the grid (kSub points per knot interval)
+  std::vector<double> gx_, gy_, vx_, vy_, arc_;  // the position spline on that grid
+  std::string beyond_limits_;
   std::vector<double> grid_t_;  // the grid's times
 };
 
@@ -584,12 +633,6 @@ void smooth_path(Rows* rows) {
 }  // namespace
 
 namespace {
-// A platform's map and schedule (docs/references.md, "Limits"): the preparation samples a
-// reference by arc length and by time, so a reference beyond these would not fit in memory or
-// in time; a coordinate beyond kMaxCoordinate_m keeps less than a millimetre of precision.
-constexpr double kMaxCoordinate_m = 1e7;
-constexpr double kMaxPathLength_m = 1e5;
-constexpr double kMaxDuration_s = 1e5;
 
 // "" when the rows are within the limits, else why not.
 std::string beyond_limits(const Rows& rows) {
@@ -631,7 +674,12 @@ std::unique_ptr<Trajectory> build_from_rows(Rows rows, const std::string& path, 
     }
     for (double& t : rows.t) t /= cruise_speed_mps;  // arc length -> time at the cruise speed
   }
-  return std::make_unique<SplineTrajectory>(rows, path);
+  auto trajectory = std::make_unique<SplineTrajectory>(rows, path);
+  if (const std::string& why = trajectory->beyond_limits(); !why.empty()) {
+    if (error) *error = path + ": " + why;
+    return nullptr;
+  }
+  return trajectory;
 }
 }  // namespace
 

@@ -149,5 +149,26 @@ TEST(TrajectoryRows, ReferencesBeyondTheLimitsAreRefused) {
   EXPECT_NE(err.find("coordinate beyond"), std::string::npos) << err;
 }
 
+// Rows inside the limits whose times are uneven (a microsecond beside three hours): the natural
+// spline through them swings past the map, and the heading's table by arc length would take
+// minutes and gigabytes (a fuzzer's timeout). The spline's own extent is refused, with a hint.
+TEST(TrajectoryRows, ASplineSwingingBeyondTheLimitsIsRefused) {
+  TrajectoryRows uneven;
+  uneven.t = {0.0, 1e-6, 1e4, 1e4 + 1e-6, 2e4};
+  uneven.x = {0.0, 0.0, 0.0, 1.0, 0.0};
+  uneven.y = {0.0, 1.0, 0.0, 0.0, 0.0};
+  std::string err;
+  EXPECT_EQ(make_trajectory_from_rows(uneven, "uneven", &err), nullptr);
+  EXPECT_NE(err.find("the spline through the rows"), std::string::npos) << err;
+  EXPECT_NE(err.find("are the times uneven?"), std::string::npos) << err;
+  uneven.alpha = {0.0, 0.0, 0.0, 0.0, 0.0};  // a heading given: the positions still swing
+  err.clear();
+  EXPECT_EQ(make_trajectory_from_rows(uneven, "uneven", &err), nullptr);
+  EXPECT_NE(err.find("the spline through the rows"), std::string::npos) << err;
+  uneven.t = {0.0, 1.0, 2.0, 3.0, 4.0};  // the same points, evenly timed: a trajectory
+  err.clear();
+  EXPECT_NE(make_trajectory_from_rows(uneven, "even", &err), nullptr) << err;
+}
+
 }  // namespace
 }  // namespace skid
