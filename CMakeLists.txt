@@ -38,33 +38,35 @@ add_library(skid_gen STATIC codegen/generated/skid_model_gen.c)
 target_include_directories(skid_gen PUBLIC codegen/generated)
 target_compile_options(skid_gen PRIVATE -Wno-unused-parameter -Wno-unused-variable)
 
-# --- core library: one small library per concept, so a test links only what it needs --
-# skid_module(<name> DEPS <targets...>) builds src/<name>.cpp (+ src/<name>_*.cpp).
-function(skid_module name)
-  cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
-  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${name}.cpp
-       ${CMAKE_CURRENT_SOURCE_DIR}/src/${name}_*.cpp)
-  add_library(skid_${name} STATIC ${srcs})
+# --- core library (src/): one small library per concept, so a test links only what it needs --
+# skid_library(<name> <sources...> DEPS <targets...>): the static library skid_<name>. Its public
+# headers are include/skid/ (installed as they are); src/ is private to the core, so a header of
+# src/ is included by its path from there ("config/config_section.hpp").
+function(skid_library name)
+  cmake_parse_arguments(L "" "" "DEPS" ${ARGN})
+  add_library(skid_${name} STATIC ${L_UNPARSED_ARGUMENTS})
   target_include_directories(skid_${name} PUBLIC
-      $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
-  target_link_libraries(skid_${name} PUBLIC Eigen3::Eigen ${M_DEPS})
+      $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
+      PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(skid_${name} PUBLIC Eigen3::Eigen ${L_DEPS})
 endfunction()
 
-skid_module(check)
-skid_module(metrics)
-skid_module(protocol DEPS skid_check PkgConfig::SODIUM)
-skid_module(model DEPS skid_gen skid_check)
-skid_module(text_file)
-skid_module(trajectory DEPS skid_model skid_text_file)
-skid_module(plant DEPS skid_check skid_text_file)
-skid_module(estimator DEPS skid_model)
-skid_module(ocp DEPS skid_model)
+skid_library(check src/check.cpp)
+skid_library(metrics src/metrics.cpp)
+skid_library(protocol src/protocol.cpp DEPS skid_check PkgConfig::SODIUM)
+skid_library(model src/model.cpp DEPS skid_gen skid_check)
+skid_library(text_file src/text_file.cpp)
+skid_library(trajectory src/trajectory/trajectory.cpp src/trajectory/trajectory_file.cpp
+             src/trajectory/feasibility.cpp src/trajectory/rescale.cpp src/trajectory/creep.cpp
+             src/trajectory/ramp.cpp src/trajectory/reference.cpp src/trajectory/wheel_floor.cpp
+             DEPS skid_model skid_text_file)
+skid_library(plant src/plant/plant.cpp src/plant/plant_vslam_error.cpp DEPS skid_check skid_text_file)
+skid_library(estimator src/estimator.cpp DEPS skid_model)
+skid_library(ocp src/ocp.cpp DEPS skid_model)
 # Solver backends (src/solver/): the factory, the rti backend (src/solver/rti/) and, with
-# SKID_WITH_IPOPT, the Ipopt backend (src/solver/ipopt/). skid_rti stays as a name for the rti tests.
-add_library(skid_solver STATIC src/solver/solver.cpp src/solver/rti/rti_solver.cpp)
-target_include_directories(skid_solver PUBLIC
-    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
-target_link_libraries(skid_solver PUBLIC Eigen3::Eigen skid_ocp)
+# SKID_WITH_IPOPT, the Ipopt backend (src/solver/ipopt/). skid_rti stays as a name for the rti
+# tests.
+skid_library(solver src/solver/solver.cpp src/solver/rti/rti_solver.cpp DEPS skid_ocp)
 if(SKID_WITH_IPOPT)
   target_sources(skid_solver PRIVATE src/solver/ipopt/ipopt_solver.cpp)
   target_link_libraries(skid_solver PUBLIC PkgConfig::IPOPT)
@@ -72,7 +74,7 @@ if(SKID_WITH_IPOPT)
 endif()
 # Opt-in for executables only, never part of a library (an object library is not installed):
 # Ipopt's CpuTime / SysTime read the monotonic clock instead of getrusage
-# (src/solver/ipopt/wall_clock.cpp, tools/ipopt_profile.md). Linked into skid-nmpcd and the
+# (src/solver/ipopt/wall_clock.cpp, docs/ipopt_profile.md). Linked into skid-nmpcd and the
 # Ipopt-heavy test executables (tests/CMakeLists.txt).
 if(SKID_WITH_IPOPT)
   add_library(skid_ipopt_wall_clock OBJECT src/solver/ipopt/wall_clock.cpp)
@@ -80,14 +82,15 @@ if(SKID_WITH_IPOPT)
 endif()
 add_library(skid_rti INTERFACE)
 target_link_libraries(skid_rti INTERFACE skid_solver)
-skid_module(controller DEPS skid_ocp skid_solver skid_trajectory)
-skid_module(config DEPS skid_controller skid_plant skid_estimator skid_protocol yaml-cpp)
+skid_library(controller src/controller.cpp DEPS skid_ocp skid_solver skid_trajectory)
+skid_library(config src/config/config.cpp
+             DEPS skid_controller skid_plant skid_estimator skid_protocol yaml-cpp)
 
 add_library(skid_core INTERFACE)
 target_link_libraries(skid_core INTERFACE skid_check skid_text_file skid_metrics skid_protocol skid_model skid_trajectory
     skid_plant skid_estimator skid_ocp skid_solver skid_controller skid_config)
 add_library(skid::core ALIAS skid_core)
-add_subdirectory(src/apps)  # the applications' config sections (also used by the config tests)
+add_subdirectory(src/app_config)  # the applications' config sections (also used by the config tests)
 add_subdirectory(src/daemon_core)  # DaemonCore: the one control cycle of every program
 
 # Regenerate codegen/generated from the symbolic model (Debian's python3-sympy).
@@ -99,18 +102,9 @@ add_custom_target(codegen
 # --version of every tool: project version and git revision (build tree header).
 include(cmake/version.cmake)
 if(SKID_BUILD_APPS)
-  add_subdirectory(tools)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/daemon/CMakeLists.txt)
-    add_subdirectory(src/daemon)
-  endif()
-  # The gRPC operator interface and skid-nmpcctl (gRPC and protobuf stay out of skid_daemon).
-  add_subdirectory(src/operator)
-  # skid-view, the live view (docs/view.md): a Watch client in a process of its own.
-  add_subdirectory(src/view)
-  # The daemon binary opts in to the Ipopt wall clock (see skid_ipopt_wall_clock above).
-  if(SKID_WITH_IPOPT AND TARGET skid-nmpcd)
-    target_sources(skid-nmpcd PRIVATE $<TARGET_OBJECTS:skid_ipopt_wall_clock>)
-  endif()
+  # programs/: one folder per program and programs/runtime, what they share; every executable
+  # in build/bin.
+  add_subdirectory(programs)
 endif()
 
 if(SKID_BUILD_TESTS)

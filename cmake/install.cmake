@@ -14,8 +14,8 @@ set(SKID_INSTALL_DOCDIR "${CMAKE_INSTALL_DATADIR}/doc/skid-nmpc")
 
 # --- libraries and headers ------------------------------------------------------------------
 # Every static skid_* library of the top-level directory (the modules and skid_gen), so a new
-# module is exported without editing this file. skid_daemon (src/daemon) is the apps' glue and
-# stays private.
+# module is exported without editing this file. The libraries of src/app_config, src/daemon_core
+# and programs/ stay private.
 get_property(_skid_dir_targets DIRECTORY "${PROJECT_SOURCE_DIR}" PROPERTY BUILDSYSTEM_TARGETS)
 set(SKID_EXPORTED_LIBS "")
 foreach(_t IN LISTS _skid_dir_targets)
@@ -110,7 +110,7 @@ install(PROGRAMS "${PROJECT_SOURCE_DIR}/tools/plot_results.py"
 install(DIRECTORY "${PROJECT_SOURCE_DIR}/config/" DESTINATION "${SKID_INSTALL_DATADIR}/config"
         COMPONENT Runtime FILES_MATCHING PATTERN "*.yaml" PATTERN "*.csv" PATTERN "*.tum"
         PATTERN "*.md")
-# ... and where skid-nmpcd / skid-sim look for their defaults (src/daemon/daemon_io.cpp:
+# ... and where skid-nmpcd / skid-sim look for their defaults (programs/runtime/daemon_io.cpp:
 # /etc/skid-nmpc): <prefix>/etc/skid-nmpc, i.e. /etc/skid-nmpc for the /usr prefix (the GNU rule;
 # decided at install time because cpack and `cmake --install --prefix` pick the prefix then).
 file(GLOB SKID_DEFAULT_CONFIGS CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/config/*.yaml")

@@ -446,7 +446,7 @@ def plot_tail(series, out_dir, file_name="cycle_time_tail.png"):
     return path
 
 
-# ---- skid-sim --log-csv (tools/sim/sim_loop.cpp writes one row per logged step while tracking)
+# ---- skid-sim --log-csv (programs/skid-sim/sim_loop.cpp writes one row per logged step while tracking)
 
 SIM_COLUMNS = ["time_s", "ref_x", "ref_y", "ref_alpha", "true_x", "true_y", "true_alpha",
                "cmd_right", "cmd_left", "mode", "wheel_right", "wheel_left"]

@@ -2,7 +2,7 @@
 """An example client of skid-nmpcd's operator interface (docs/operator.md, "Python").
 
 Debian 12's python3-grpcio and python3-protobuf only: the messages come from the descriptor set
-that the build writes (build/src/operator/generated/skid_operator_v1.desc, or
+that the build writes (build/programs/operator_api/generated/skid_operator_v1.desc, or
 `protoc --include_imports --descriptor_set_out=skid_operator_v1.desc operator.proto`), and
 the calls go through grpc's generic API, so nothing is generated for Python.
 

@@ -21,7 +21,8 @@ struct SimParams {
   double duration_s = 0.0;           // 0: the trajectory's own duration
   Pose initial_offset = Pose::Zero();  // start pose relative to the reference start
   bool IsValid(std::string* error) const;
-  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  // The YAML keys, f(key, &field), in the config files' order (src/config/config_section.hpp walks
+  // them).
   template <typename F>
   void for_each_field(F&& f) {
     f("control_rate_hz", &control_rate_hz);
@@ -54,11 +55,12 @@ struct SkidConfig {
 };
 
 namespace config_yaml {
-class Section;  // one YAML mapping being read (src/config_section.hpp)
+class Section;  // one YAML mapping being read (src/config/config_section.hpp)
 }
 
 // Sections of an application beyond the core's (skid-nmpcd's "daemon", skid-sim's "simulator";
-// src/apps/app_config.hpp), read in the same pass as the core's so that an unknown key anywhere
+// src/app_config/app_config.hpp), read in the same pass as the core's so that an unknown key
+// anywhere
 // is still an error. The extension stores what it reads itself and discards it on failure.
 class ConfigExtension {
  public:
@@ -71,7 +73,8 @@ class ConfigExtension {
 
 // Overlay the YAML text / file on *config (keys absent keep their values). Unknown keys are
 // errors: the core knows platform, ocp, solver, estimator, plant, sim and trajectory; an
-// application's sections come through `extension` (src/apps/app_config.hpp wraps this). Validates the whole result. Returns false and sets *error on the first problem, leaving
+// application's sections come through `extension` (src/app_config/app_config.hpp wraps this).
+// Validates the whole result. Returns false and sets *error on the first problem, leaving
 // *config unchanged (all or nothing). An empty document changes nothing.
 // YAML shape: one mapping per struct, keys = field names (`ocp: {horizon: 30, q_pose: [20, 20,
 // 12]}`); vectors as lists; enums as text, by the names of skid/names.hpp (integrator euler|rk4,
@@ -99,8 +102,9 @@ bool apply_config_file(const std::string& path, SkidConfig* config, std::string*
 bool validate(const SkidConfig& config, std::string* error);
 
 // Every key of the configuration with its value as YAML text, in the config files' order (the
-// same for_each_field walk that reads them, so a new key is listed without more code); an application's
-// sections through `extension` (src/apps/app_config.hpp).
+// same for_each_field walk that reads them, so a new key is listed without more code); an
+// application's
+// sections through `extension` (src/app_config/app_config.hpp).
 using ConfigEntries = std::vector<std::pair<std::string, std::string>>;
 ConfigEntries config_entries(const SkidConfig& config, ConfigExtension* extension = nullptr);
 // The entries as one YAML document of nested sections, loadable as a config file.

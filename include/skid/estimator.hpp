@@ -49,7 +49,8 @@ struct EstimatorParams {
   double fix_bias_heading_tau_s = 300.0;
   double fix_bias_heading_std_rad = 0.0;
   bool IsValid(std::string* error) const;
-  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  // The YAML keys, f(key, &field), in the config files' order (src/config/config_section.hpp walks
+  // them).
   template <typename F>
   void for_each_field(F&& f) {
     f("history_s", &history_s);

@@ -17,7 +17,8 @@ struct PlatformParams {
   double dead_zone_width_rad_s = 0.01;   // smoothness of the step (logistic scale)
 
   bool IsValid(std::string* error) const;
-  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  // The YAML keys, f(key, &field), in the config files' order (src/config/config_section.hpp walks
+  // them).
   template <typename F>
   void for_each_field(F&& f) {
     f("wheel_radius_m", &wheel_radius_m);

@@ -65,7 +65,8 @@ struct OcpParams {
   ResidualWeights stage_weights() const;
   ResidualWeights terminal_weights() const;
 
-  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  // The YAML keys, f(key, &field), in the config files' order (src/config/config_section.hpp walks
+  // them).
   // direction and align_heading_rad are not among them: they are the section "drive" (Drive).
   template <typename F>
   void for_each_field(F&& f) {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "skid/plant_vslam_error.hpp"
 #include "skid/types.hpp"
 
 namespace skid {
@@ -48,7 +49,8 @@ struct PlantParams {
   uint64_t seed = 1;
 
   bool IsValid(std::string* error) const;
-  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  // The YAML keys, f(key, &field), in the config files' order (src/config/config_section.hpp walks
+  // them).
   template <typename F>
   void for_each_field(F&& f) {
     f("wheel_radius_m", &wheel_radius_m);
@@ -86,25 +88,6 @@ struct PlantParams {
 // Deterministic across machines and compilers: a SplitMix64 stream per (seed, index) and explicit
 // transforms, no std:: distribution (their output is implementation-defined).
 PlantParams random_plant(const PlantParams& nominal, uint64_t seed, int index);
-
-// A recorded VSLAM error: rows of time and the error (estimate minus truth) in the true pose's
-// frame, x forward, y left [s, m, m, rad]. Times start anywhere, strictly increase, >= 2 rows.
-struct VslamErrorSeries {
-  std::vector<double> t_s, dx_m, dy_m, dalpha_rad;
-  bool empty() const { return t_s.empty(); }
-  // The loop's period: the span plus one mean row spacing (the last row joins the first).
-  double period_s() const;
-  // The error at time t_s from the series' start, looped: after the last row it returns to the
-  // first over one mean row spacing and starts again; linear between rows. No allocation.
-  Vec3 at(double t_s) const;
-};
-
-// CSV text: '#' comment lines, one header `t,dx,dy,dalpha`, then rows of 4 finite numbers.
-// False and *error "line N: ..." on anything else (too few rows, times not increasing).
-bool parse_vslam_error(const std::string& text, VslamErrorSeries* series, std::string* error);
-// The same for a file (a regular file of at most kMaxTrajectoryFileBytes); errors start with the
-// path.
-bool read_vslam_error_file(const std::string& path, VslamErrorSeries* series, std::string* error);
 
 // pose.alpha is wrapped to (-pi, pi] like a real VSLAM's: unwrap it near a known heading.
 struct VslamFix {

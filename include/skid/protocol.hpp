@@ -139,7 +139,7 @@ struct Limits {
   // POSE quality must be in [0, 1], WHEEL_COMMAND mode one of CommandMode and its trajectory
   // time >= 0 (not configurable).
   bool IsValid(std::string* error) const;  // every limit finite and > 0
-  // The YAML keys, f(key, &field) (src/config_section.hpp walks them).
+  // The YAML keys, f(key, &field) (src/config/config_section.hpp walks them).
   template <typename F>
   void for_each_field(F&& f) {
     f("max_abs_position_m", &max_abs_position_m);
@@ -150,7 +150,7 @@ struct Limits {
 };
 
 // Key of the optional datagram authentication (HMAC-SHA256, libsodium). Loaded from a file by the
-// applications (src/apps/auth_key.hpp); size 0 means authentication off.
+// applications (src/app_config/auth_key.hpp); size 0 means authentication off.
 struct AuthKey {
   static constexpr std::size_t kMinBytes = 32;  // 256 bits, SHA-256's output size
   static constexpr std::size_t kMaxBytes = 64;  // SHA-256's block: a longer key is hashed first

@@ -93,7 +93,8 @@ struct SolverParams {
   AsyncSolverOptions async;
 
   bool IsValid(std::string* error) const;
-  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  // The YAML keys, f(key, &field), in the config files' order (src/config/config_section.hpp walks
+  // them).
   // common's keys sit directly in "solver"; rti, ipopt and async are subsections.
   template <typename F>
   void for_each_field(F&& f) {

@@ -1,11 +1,8 @@
-# The operator interface (docs/operator.md): the gRPC service of proto/skid/operator/v1 and
-# skid-nmpcctl. gRPC and protobuf stay in this folder: skid_daemon, which skid-sim and
-# skid-replay link, never depends on them.
-find_package(Threads REQUIRED)
+# The operator interface's protocol (docs/operator.md): proto/skid/operator/v1 compiled by protoc
+# and grpc_cpp_plugin into skid_operator_proto, shared by skid-nmpcd's server, skid-nmpcctl and
+# skid-view. Only those link gRPC and protobuf: programs/runtime, which skid-sim and skid-replay
+# link, never depends on them.
 find_package(Protobuf REQUIRED)
-find_package(CLI11 REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)
-pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 # Debian 12 ships gRPC's CMake package; pkg-config's grpc++ is the fallback where it is missing
 # or does not load.
 find_package(gRPC CONFIG QUIET)
@@ -47,24 +44,3 @@ target_link_libraries(skid_operator_proto PUBLIC ${SKID_GRPCXX} protobuf::libpro
 # Generated code: not ours to warn about.
 target_compile_options(skid_operator_proto PRIVATE -w)
 add_custom_target(skid_operator_descriptor DEPENDS "${SKID_OPERATOR_DESCRIPTOR}")
-
-# --- the server (linked into skid-nmpcd by its owner) and its pieces ------------------------
-add_library(skid_operator STATIC operator_server.cpp operator_status.cpp mission_source.cpp
-            lease.cpp secret_file.cpp)
-target_include_directories(skid_operator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(skid_operator PUBLIC skid_operator_proto skid_core skid_app_config
-    skid_cli Threads::Threads PRIVATE PkgConfig::SODIUM)
-# The daemon's headers (operator_link.hpp, mission.hpp, log.hpp) without linking skid_daemon:
-# the real mission factory is the daemon's (make_mission, src/daemon_core/mission.cpp).
-target_include_directories(skid_operator PUBLIC ${PROJECT_SOURCE_DIR}/src/daemon
-                           ${PROJECT_SOURCE_DIR}/src/daemon_core)
-
-# --- skid-nmpcctl -------------------------------------------------------------------------
-add_executable(skid-nmpcctl ctl_main.cpp)
-target_link_libraries(skid-nmpcctl PRIVATE skid_operator_proto skid_cli skid_version CLI11::CLI11
-    nlohmann_json::nlohmann_json)
-
-# The daemon's mission factory (make_mission of skid_daemon): a library of its own so that the
-# server and its tests do not need skid_daemon. skid-nmpcd links it with skid_operator.
-add_library(skid_operator_daemon STATIC daemon_mission_factory.cpp)
-target_link_libraries(skid_operator_daemon PUBLIC skid_operator skid_daemon)

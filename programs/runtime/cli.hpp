@@ -1,5 +1,6 @@
 // The common start of skid-nmpcd, skid-sim and skid-replay: flags and configuration (the
-// tools' convention, src/apps/tool_cli.hpp) and the configured trajectory, each failure reported
+// tools' convention, programs/runtime/tool_cli.hpp) and the configured trajectory, each failure
+// reported
 // on stderr as "<tool>: ..." with its sysexits code.
 #pragma once
 #include <CLI/CLI.hpp>
@@ -7,11 +8,11 @@
 #include <string>
 #include <vector>
 
-#include "daemon_io.hpp"
-#include "log.hpp"
+#include "runtime/daemon_io.hpp"
+#include "runtime/log.hpp"
 #include "skid/config.hpp"
 #include "skid/trajectory.hpp"
-#include "tool_cli.hpp"
+#include "runtime/tool_cli.hpp"
 
 namespace skid {
 

@@ -1,4 +1,4 @@
-#include "core_json.hpp"
+#include "runtime/core_json.hpp"
 
 #include <cmath>
 

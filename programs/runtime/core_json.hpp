@@ -3,9 +3,9 @@
 #pragma once
 #include <vector>
 
-#include "core.hpp"
-#include "gate_summary.hpp"
-#include "summary_json.hpp"
+#include "daemon_core/core.hpp"
+#include "daemon_core/gate_summary.hpp"
+#include "runtime/summary_json.hpp"
 
 namespace skid {
 

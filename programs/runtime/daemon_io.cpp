@@ -1,4 +1,4 @@
-#include "daemon_io.hpp"
+#include "runtime/daemon_io.hpp"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -8,7 +8,7 @@
 #include <fstream>
 
 #include "skid/text_file.hpp"
-#include "udp.hpp"
+#include "runtime/udp.hpp"
 
 namespace skid {
 

@@ -8,7 +8,7 @@
 #include <memory>
 #include <string>
 
-#include "tool_cli.hpp"
+#include "runtime/tool_cli.hpp"
 
 namespace skid {
 

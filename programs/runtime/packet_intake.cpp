@@ -1,7 +1,7 @@
-// Packet intake of the daemon (own object file: skid-sim links the other glue without the core).
+// The daemon's packet intake (packet_intake.hpp).
 #include <algorithm>
 
-#include "daemon_io.hpp"
+#include "runtime/packet_intake.hpp"
 
 namespace skid {
 

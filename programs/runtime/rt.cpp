@@ -1,4 +1,4 @@
-#include "rt.hpp"
+#include "runtime/rt.hpp"
 
 #include <pthread.h>
 #include <sched.h>

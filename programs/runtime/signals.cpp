@@ -1,4 +1,4 @@
-#include "signals.hpp"
+#include "runtime/signals.hpp"
 
 #include <atomic>
 #include <csignal>

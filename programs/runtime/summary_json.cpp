@@ -1,4 +1,4 @@
-#include "summary_json.hpp"
+#include "runtime/summary_json.hpp"
 
 #include <cstdio>
 #include <fstream>

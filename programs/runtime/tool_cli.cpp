@@ -1,4 +1,4 @@
-#include "tool_cli.hpp"
+#include "runtime/tool_cli.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>

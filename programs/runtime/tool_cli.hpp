@@ -14,7 +14,7 @@
 #include <utility>
 #include <vector>
 
-#include "app_config.hpp"
+#include "app_config/app_config.hpp"
 #include "skid/trajectory.hpp"
 
 namespace skid {

@@ -1,4 +1,4 @@
-#include "udp.hpp"
+#include "runtime/udp.hpp"
 
 #include <sys/socket.h>
 #include <time.h>

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
-#include "rt.hpp"
+#include "app_config/app_config.hpp"
+#include "runtime/rt.hpp"
 
 namespace skid {
 

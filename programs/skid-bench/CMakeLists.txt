@@ -1,3 +1,4 @@
-# skid-bench (tools/skid_bench.cpp): rti vs ipopt cycle time and tracking; not a test.
-add_executable(skid-bench ${CMAKE_CURRENT_SOURCE_DIR}/skid_bench.cpp)
-target_link_libraries(skid-bench PRIVATE skid_daemon_core skid_core skid_app_config skid_cli CLI11::CLI11)
+# skid-bench: both solver backends on the daemon's cycle, cycle time and tracking (docs/results.md);
+# a benchmark, not a test.
+add_executable(skid-bench main.cpp)
+target_link_libraries(skid-bench PRIVATE skid_daemon_core skid_cli skid_version CLI11::CLI11)

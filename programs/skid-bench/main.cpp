@@ -1,6 +1,7 @@
 // skid-bench: the rti and ipopt backends side by side on the same trajectory and plant seed, in
 // the closed loop of skid-eval (the daemon's cycle against the simulated plant, simulated time).
-// Reports the cycle time (DaemonCore::cycle, wall clock) median / p99 / p99.9 / max / share under 1 ms,
+// Reports the cycle time (DaemonCore::cycle, wall clock) median / p99 / p99.9 / max / share under 1
+// ms,
 // the ratio of the medians and the tracking table; optionally the cycle-time CDF as CSV.
 // Not a test: absolute times depend on the machine and its load; compare within one run.
 //
@@ -16,12 +17,12 @@
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
-#include "closed_loop.hpp"
+#include "app_config/app_config.hpp"
+#include "daemon_core/closed_loop.hpp"
 #include "skid/config.hpp"
 #include "skid/rti.hpp"
 #include "skid_version.hpp"
-#include "tool_cli.hpp"
+#include "runtime/tool_cli.hpp"
 
 namespace {
 

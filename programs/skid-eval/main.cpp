@@ -16,17 +16,17 @@
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
-#include "closed_loop.hpp"
-#include "core_json.hpp"
+#include "app_config/app_config.hpp"
+#include "daemon_core/closed_loop.hpp"
+#include "runtime/core_json.hpp"
 #include "skid/config.hpp"
-#include "skid/feasibility.hpp"
+#include "skid/reference.hpp"
 #include "skid/names.hpp"
 #include "skid/plant.hpp"
 #include "skid/text_file.hpp"
 #include "skid_version.hpp"
-#include "summary_json.hpp"
-#include "tool_cli.hpp"
+#include "runtime/summary_json.hpp"
+#include "runtime/tool_cli.hpp"
 
 namespace {
 

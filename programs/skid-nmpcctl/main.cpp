@@ -16,7 +16,7 @@
 
 #include "skid/operator/v1/operator.grpc.pb.h"
 #include "skid_version.hpp"
-#include "tool_cli.hpp"
+#include "runtime/tool_cli.hpp"
 
 namespace {
 

@@ -1,42 +1,27 @@
-# skid-nmpcd: the thin real-time shell around the core (sockets, loop, systemd, signals).
-find_package(Threads REQUIRED)
-find_package(CLI11 REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)  # header-only (Debian nlohmann-json3-dev): the summaries
+# skid-nmpcd: the real-time shell around the core (docs/daemon.md): the 1 kHz loop, the solver
+# thread, the slow side (log, systemd, watchdog), reload, the summary, and the operator server
+# (operator/, gRPC).
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
-pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 
-# The tools' summary JSON and the core's records in it (also skid-eval's, which needs nothing else
-# of this folder).
-add_library(skid_summary_json STATIC summary_json.cpp core_json.cpp)
-target_include_directories(skid_summary_json PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(skid_summary_json PUBLIC skid_daemon_core skid_metrics skid_protocol nlohmann_json::nlohmann_json)
+# skid_nmpcd: everything of the daemon but its main and its systemd side, linked by its tests.
+add_library(skid_nmpcd STATIC control_loop.cpp solver_thread.cpp reload.cpp daemon_summary.cpp
+            status_text.cpp)
+target_link_libraries(skid_nmpcd PUBLIC skid_runtime)
 
-# Everything but the daemon's main and its systemd side, shared with skid-sim, skid-replay and
-# the tests.
-file(GLOB daemon_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(REMOVE_ITEM daemon_srcs ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${CMAKE_CURRENT_SOURCE_DIR}/status.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/summary_json.cpp ${CMAKE_CURRENT_SOURCE_DIR}/core_json.cpp)
-add_library(skid_daemon STATIC ${daemon_srcs})
-target_include_directories(skid_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(skid_daemon PUBLIC skid_daemon_core skid_core skid_app_config skid_cli skid_summary_json Threads::Threads PRIVATE PkgConfig::PCAP)
+# The operator server and its pieces; the server's tests link skid_operator without the daemon's
+# loop (the mission factory, skid_operator_daemon, is the daemon's).
+add_library(skid_operator STATIC operator/operator_server.cpp operator/operator_status.cpp
+            operator/mission_source.cpp operator/lease.cpp operator/secret_file.cpp)
+target_include_directories(skid_operator PUBLIC ${PROJECT_SOURCE_DIR}/programs)
+target_link_libraries(skid_operator PUBLIC skid_operator_proto skid_daemon_core skid_core
+    skid_app_config skid_cli Threads::Threads PRIVATE PkgConfig::SODIUM)
+add_library(skid_operator_daemon STATIC operator/daemon_mission_factory.cpp)
+target_link_libraries(skid_operator_daemon PUBLIC skid_operator skid_nmpcd)
 
 add_executable(skid-nmpcd main.cpp status.cpp)
-# The operator interface (src/operator/, gRPC): only the daemon's executable links it.
-target_link_libraries(skid-nmpcd PRIVATE skid_daemon skid_operator_daemon CLI11::CLI11 PkgConfig::SYSTEMD)
-
-# The default config of binaries run from the build folder (default_config_path, daemon_io.hpp):
-# the source's config/ folder, named in a file beside each executable. It is written only here,
-# into the build tree, and no install rule names it, so neither `cmake --install` nor the .deb
-# carries a build path; an installed binary reads /etc/skid-nmpc. (A compile definition would
-# end up in the installed binary itself.)
-set(_dirs "")
-foreach(_exe skid-nmpcd skid-sim skid-replay)
-  if(TARGET ${_exe})
-    get_target_property(_dir ${_exe} BINARY_DIR)  # one file per folder (skid-sim, skid-replay)
-    if(NOT _dir IN_LIST _dirs)
-      list(APPEND _dirs ${_dir})
-      file(GENERATE OUTPUT "$<TARGET_FILE_DIR:${_exe}>/skid-build-config-dir"
-           CONTENT "${PROJECT_SOURCE_DIR}/config\n")
-    endif()
-  endif()
-endforeach()
+target_link_libraries(skid-nmpcd PRIVATE skid_nmpcd skid_operator_daemon skid_version
+    CLI11::CLI11 PkgConfig::SYSTEMD)
+# The daemon binary opts in to the Ipopt wall clock (skid_ipopt_wall_clock, CMakeLists.txt).
+if(SKID_WITH_IPOPT)
+  target_sources(skid-nmpcd PRIVATE $<TARGET_OBJECTS:skid_ipopt_wall_clock>)
+endif()

@@ -1,4 +1,4 @@
-#include "control_loop.hpp"
+#include "skid-nmpcd/control_loop.hpp"
 
 #include <unistd.h>
 
@@ -6,7 +6,7 @@
 #include <memory>
 #include <sstream>
 
-#include "signals.hpp"
+#include "runtime/signals.hpp"
 
 namespace skid {
 

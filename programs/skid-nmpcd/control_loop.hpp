@@ -9,16 +9,16 @@
 #include <cstdint>
 #include <string>
 
-#include "core.hpp"
-#include "operator_link.hpp"
-#include "daemon_io.hpp"
-#include "rt.hpp"
-#include "solver_thread.hpp"
+#include "daemon_core/core.hpp"
+#include "skid-nmpcd/operator_link.hpp"
+#include "runtime/daemon_io.hpp"
+#include "runtime/rt.hpp"
+#include "skid-nmpcd/solver_thread.hpp"
 #include "skid/config.hpp"
 #include "skid/metrics.hpp"
 #include "skid/trajectory.hpp"
-#include "spsc_queue.hpp"
-#include "udp.hpp"
+#include "runtime/spsc_queue.hpp"
+#include "runtime/udp.hpp"
 
 namespace skid {
 

@@ -1,9 +1,9 @@
-#include "daemon_summary.hpp"
+#include "skid-nmpcd/daemon_summary.hpp"
 
 #include <cmath>
 
-#include "core_json.hpp"
-#include "signals.hpp"
+#include "runtime/core_json.hpp"
+#include "runtime/signals.hpp"
 
 namespace skid {
 

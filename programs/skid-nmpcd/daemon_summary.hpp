@@ -6,10 +6,10 @@
 #include <string>
 #include <vector>
 
-#include "control_loop.hpp"
-#include "core.hpp"
-#include "gate_summary.hpp"
-#include "summary_json.hpp"
+#include "skid-nmpcd/control_loop.hpp"
+#include "daemon_core/core.hpp"
+#include "daemon_core/gate_summary.hpp"
+#include "runtime/summary_json.hpp"
 
 namespace skid {
 

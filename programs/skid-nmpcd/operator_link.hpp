@@ -1,4 +1,5 @@
-// The hand-over between the operator interface (gRPC threads, src/operator/) and the real-time
+// The hand-over between the operator interface (gRPC threads, programs/skid-nmpcd/operator/) and
+// the real-time
 // loop (docs/operator.md, "Missions and the loop"): requests go in through a lock-free queue and
 // are taken at the start of a cycle; each gets an acknowledgement back; missions the loop lets
 // go come back to be freed off the loop; the loop's state comes out as a snapshot in a triple
@@ -8,11 +9,11 @@
 #include <array>
 #include <cstdint>
 
-#include "loop_snapshot.hpp"
-#include "mission.hpp"
-#include "operator_request.hpp"
+#include "daemon_core/loop_snapshot.hpp"
+#include "daemon_core/mission.hpp"
+#include "daemon_core/operator_request.hpp"
 #include "skid/triple_buffer.hpp"
-#include "spsc_queue.hpp"
+#include "runtime/spsc_queue.hpp"
 
 namespace skid {
 

@@ -1,4 +1,4 @@
-#include "reload.hpp"
+#include "skid-nmpcd/reload.hpp"
 
 #include <algorithm>
 #include <map>

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
+#include "app_config/app_config.hpp"
 
 namespace skid {
 

@@ -1,4 +1,4 @@
-#include "solver_thread.hpp"
+#include "skid-nmpcd/solver_thread.hpp"
 
 #include <condition_variable>
 #include <mutex>

@@ -16,8 +16,8 @@
 #include <string>
 #include <thread>
 
-#include "core.hpp"
-#include "rt.hpp"
+#include "daemon_core/core.hpp"
+#include "runtime/rt.hpp"
 #include "skid/controller.hpp"
 #include "skid/metrics.hpp"
 #include "skid/solver.hpp"

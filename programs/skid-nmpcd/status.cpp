@@ -1,4 +1,4 @@
-#include "status.hpp"
+#include "skid-nmpcd/status.hpp"
 
 #include <systemd/sd-daemon.h>
 
@@ -8,8 +8,8 @@
 #include <cstring>
 #include <thread>
 
-#include "signals.hpp"
-#include "status_text.hpp"
+#include "runtime/signals.hpp"
+#include "skid-nmpcd/status_text.hpp"
 
 namespace skid {
 

@@ -4,8 +4,8 @@
 #pragma once
 #include <functional>
 
-#include "control_loop.hpp"
-#include "log.hpp"
+#include "skid-nmpcd/control_loop.hpp"
+#include "runtime/log.hpp"
 #include "skid/config.hpp"
 
 namespace skid {

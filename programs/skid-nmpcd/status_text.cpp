@@ -1,4 +1,4 @@
-#include "status_text.hpp"
+#include "skid-nmpcd/status_text.hpp"
 
 #include <cstdio>
 #include <cstring>

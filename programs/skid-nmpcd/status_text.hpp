@@ -4,7 +4,7 @@
 #pragma once
 #include <string>
 
-#include "control_loop.hpp"
+#include "skid-nmpcd/control_loop.hpp"
 
 namespace skid {
 

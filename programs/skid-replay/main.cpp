@@ -17,10 +17,10 @@
 #include <string>
 #include <vector>
 
-#include "cli.hpp"
-#include "daemon_io.hpp"
-#include "log.hpp"
-#include "replay.hpp"
+#include "runtime/cli.hpp"
+#include "runtime/daemon_io.hpp"
+#include "runtime/log.hpp"
+#include "skid-replay/replay.hpp"
 #include "skid_version.hpp"
 
 namespace {

@@ -1,6 +1,6 @@
-#include "replay.hpp"
+#include "skid-replay/replay.hpp"
 
-#include "auth_key.hpp"
+#include "app_config/auth_key.hpp"
 
 #include <fcntl.h>
 #include <pcap/pcap.h>
@@ -14,10 +14,10 @@
 #include <memory>
 #include <unordered_map>
 
-#include "daemon_io.hpp"
+#include "runtime/daemon_io.hpp"
 #include "skid/check.hpp"
 #include "skid/text_file.hpp"
-#include "skid/feasibility.hpp"
+#include "skid/reference.hpp"
 
 namespace skid {
 

@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "core.hpp"
-#include "app_config.hpp"
+#include "daemon_core/core.hpp"
+#include "app_config/app_config.hpp"
 #include "skid/protocol.hpp"
-#include "summary_json.hpp"
+#include "runtime/summary_json.hpp"
 
 namespace skid {
 

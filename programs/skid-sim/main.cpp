@@ -5,8 +5,9 @@
 // brakes. Tracking is scored against the configured trajectory at the trajectory time each
 // WHEEL_COMMAND carries (the reference the daemon was tracking), and also against the
 // simulator's clock since the first RUN command; the difference is the schedule lag.
-// This file is the start-up: flags, configuration, sockets, plant; the loop is tools/sim/sim_loop.hpp,
-// the summary tools/sim/sim_summary.hpp.
+// This file is the start-up: flags, configuration, sockets, plant; the loop is
+// programs/skid-sim/sim_loop.hpp,
+// the summary programs/skid-sim/sim_summary.hpp.
 #include <boost/asio/io_context.hpp>
 #include <cerrno>
 #include <cmath>
@@ -16,19 +17,19 @@
 #include <string>
 #include <vector>
 
-#include "auth_key.hpp"
-#include "cli.hpp"
-#include "daemon_io.hpp"
-#include "log.hpp"
-#include "rt.hpp"
-#include "signals.hpp"
-#include "sim/sim_loop.hpp"
-#include "sim/sim_summary.hpp"
+#include "app_config/auth_key.hpp"
+#include "runtime/cli.hpp"
+#include "runtime/daemon_io.hpp"
+#include "runtime/log.hpp"
+#include "runtime/rt.hpp"
+#include "runtime/signals.hpp"
+#include "skid-sim/sim_loop.hpp"
+#include "skid-sim/sim_summary.hpp"
 #include "skid/config.hpp"
-#include "skid/feasibility.hpp"
+#include "skid/reference.hpp"
 #include "skid/plant.hpp"
 #include "skid/se2.hpp"
-#include "udp.hpp"
+#include "runtime/udp.hpp"
 #include "skid_version.hpp"
 
 namespace {
@@ -157,7 +158,8 @@ bool open_csv_files(const SimFlags& f, CsvFiles* files, SimOptions* opt) {
   return true;
 }
 
-// The command socket (bound) and the POSE and WHEEL_SPEEDS destinations; false (reported) otherwise.
+// The command socket (bound) and the POSE and WHEEL_SPEEDS destinations; false (reported)
+// otherwise.
 bool open_sockets(const SimProcessParams& sp, SimSockets* sockets) {
   std::string error;
   if (!sockets->sock->open(sp.bind_address, static_cast<uint16_t>(sp.command_port), sp.allowed_senders, &error) ||

@@ -1,9 +1,9 @@
-#include "sim_loop.hpp"
+#include "skid-sim/sim_loop.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-#include "signals.hpp"
+#include "runtime/signals.hpp"
 
 namespace skid {
 

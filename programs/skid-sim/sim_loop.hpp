@@ -10,14 +10,14 @@
 #include <cstdint>
 #include <cstdio>
 
-#include "rt.hpp"
-#include "app_config.hpp"
+#include "runtime/rt.hpp"
+#include "app_config/app_config.hpp"
 #include "skid/config.hpp"
 #include "skid/metrics.hpp"
 #include "skid/plant.hpp"
 #include "skid/protocol.hpp"
 #include "skid/trajectory.hpp"
-#include "udp.hpp"
+#include "runtime/udp.hpp"
 
 namespace skid {
 

@@ -1,8 +1,8 @@
-#include "sim_summary.hpp"
+#include "skid-sim/sim_summary.hpp"
 
 #include <algorithm>
 
-#include "signals.hpp"
+#include "runtime/signals.hpp"
 
 namespace skid {
 

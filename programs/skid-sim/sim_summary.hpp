@@ -3,8 +3,8 @@
 // "simulator" section (commands per mode and reason, gaps, timeouts, lag behind the newest
 // wheel sample). After SimLoop::run.
 #pragma once
-#include "sim_loop.hpp"
-#include "summary_json.hpp"
+#include "skid-sim/sim_loop.hpp"
+#include "runtime/summary_json.hpp"
 
 namespace skid {
 

@@ -1,9 +1,7 @@
 # skid-view (docs/view.md): the live view, a client of the daemon's Watch stream that serves a
 # web page and the Foxglove WebSocket protocol. A process of its own; gRPC comes in only
-# through skid_operator_proto (src/operator), Boost.Beast (header-only, libboost-dev) serves.
-find_package(Threads REQUIRED)
-find_package(CLI11 REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)
+# through skid_operator_proto (programs/operator_api), Boost.Beast (header-only, libboost-dev)
+# serves.
 find_package(Boost 1.74 REQUIRED)
 
 # The page's files, compiled in (embed_assets.cmake).
@@ -23,7 +21,7 @@ add_custom_command(OUTPUT "${_assets}"
 # Everything but main(): the tests link it.
 add_library(skid_view STATIC status_json.cpp foxglove_protocol.cpp watch_client.cpp ws_session.cpp
             page_session.cpp foxglove_session.cpp view_hub.cpp http_server.cpp "${_assets}")
-target_include_directories(skid_view PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(skid_view PUBLIC ${PROJECT_SOURCE_DIR}/programs)
 target_link_libraries(skid_view PUBLIC skid_operator_proto Boost::boost nlohmann_json::nlohmann_json
                       Threads::Threads)
 

@@ -1,10 +1,10 @@
-#include "foxglove_protocol.hpp"
+#include "skid-view/foxglove_protocol.hpp"
 
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
 
-#include "status_json.hpp"
+#include "skid-view/status_json.hpp"
 
 namespace skid::view {
 

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "footprint.hpp"
-#include "link_state.hpp"
+#include "skid-view/footprint.hpp"
+#include "skid-view/link_state.hpp"
 #include "skid/operator/v1/operator.pb.h"
 
 namespace skid::view {

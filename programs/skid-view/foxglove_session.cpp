@@ -1,9 +1,9 @@
-#include "foxglove_session.hpp"
+#include "skid-view/foxglove_session.hpp"
 
 #include <memory>
 
-#include "view_hub.hpp"
-#include "watch_client.hpp"
+#include "skid-view/view_hub.hpp"
+#include "skid-view/watch_client.hpp"
 
 namespace skid::view {
 

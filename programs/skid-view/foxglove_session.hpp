@@ -4,8 +4,8 @@
 #pragma once
 #include <cstdint>
 
-#include "foxglove_protocol.hpp"
-#include "ws_session.hpp"
+#include "skid-view/foxglove_protocol.hpp"
+#include "skid-view/ws_session.hpp"
 
 namespace skid::view {
 

@@ -1,4 +1,4 @@
-#include "http_server.hpp"
+#include "skid-view/http_server.hpp"
 
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
@@ -7,11 +7,11 @@
 #include <chrono>
 #include <optional>
 
-#include "foxglove_protocol.hpp"
-#include "foxglove_session.hpp"
-#include "page_assets.hpp"
-#include "page_session.hpp"
-#include "view_hub.hpp"
+#include "skid-view/foxglove_protocol.hpp"
+#include "skid-view/foxglove_session.hpp"
+#include "skid-view/page_assets.hpp"
+#include "skid-view/page_session.hpp"
+#include "skid-view/view_hub.hpp"
 
 namespace skid::view {
 

@@ -15,13 +15,13 @@
 #include <sstream>
 #include <string>
 
-#include "foxglove_protocol.hpp"
-#include "http_server.hpp"
+#include "skid-view/foxglove_protocol.hpp"
+#include "skid-view/http_server.hpp"
 #include "skid_version.hpp"
-#include "status_json.hpp"
-#include "tool_cli.hpp"
-#include "view_hub.hpp"
-#include "watch_client.hpp"
+#include "skid-view/status_json.hpp"
+#include "runtime/tool_cli.hpp"
+#include "skid-view/view_hub.hpp"
+#include "skid-view/watch_client.hpp"
 
 namespace {
 

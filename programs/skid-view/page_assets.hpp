@@ -1,4 +1,5 @@
-// The page's files (src/view/web/), compiled into skid-view at build time (embed_assets.cmake):
+// The page's files (programs/skid-view/web/), compiled into skid-view at build time
+// (embed_assets.cmake):
 // the page needs no network and no files beside the binary.
 #pragma once
 #include <string_view>

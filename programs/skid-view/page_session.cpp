@@ -1,7 +1,7 @@
-#include "page_session.hpp"
+#include "skid-view/page_session.hpp"
 
-#include "status_json.hpp"
-#include "view_hub.hpp"
+#include "skid-view/status_json.hpp"
+#include "skid-view/view_hub.hpp"
 
 namespace skid::view {
 

@@ -2,7 +2,7 @@
 // the trails so far and the latest status; then every status as JSON. What the browser sends is
 // read (so that close frames and pings work) and ignored.
 #pragma once
-#include "ws_session.hpp"
+#include "skid-view/ws_session.hpp"
 
 namespace skid::view {
 

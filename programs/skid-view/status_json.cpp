@@ -1,4 +1,4 @@
-#include "status_json.hpp"
+#include "skid-view/status_json.hpp"
 
 #include <cmath>
 

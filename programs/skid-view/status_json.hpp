@@ -5,7 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "link_state.hpp"
+#include "skid-view/link_state.hpp"
 #include "skid/operator/v1/operator.pb.h"
 
 namespace skid::view {

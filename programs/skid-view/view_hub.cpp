@@ -1,12 +1,12 @@
-#include "view_hub.hpp"
+#include "skid-view/view_hub.hpp"
 
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "foxglove_session.hpp"
-#include "page_session.hpp"
-#include "status_json.hpp"
-#include "watch_client.hpp"
+#include "skid-view/foxglove_session.hpp"
+#include "skid-view/page_session.hpp"
+#include "skid-view/status_json.hpp"
+#include "skid-view/watch_client.hpp"
 
 namespace skid::view {
 

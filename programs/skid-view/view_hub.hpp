@@ -11,9 +11,9 @@
 #include <set>
 #include <string>
 
-#include "footprint.hpp"
-#include "foxglove_protocol.hpp"
-#include "link_state.hpp"
+#include "skid-view/footprint.hpp"
+#include "skid-view/foxglove_protocol.hpp"
+#include "skid-view/link_state.hpp"
 
 namespace skid::view {
 

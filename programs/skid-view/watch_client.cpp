@@ -1,4 +1,4 @@
-#include "watch_client.hpp"
+#include "skid-view/watch_client.hpp"
 
 #include <grpcpp/grpcpp.h>
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <thread>
 
-#include "link_state.hpp"
+#include "skid-view/link_state.hpp"
 #include "skid/operator/v1/operator.pb.h"
 
 namespace grpc {

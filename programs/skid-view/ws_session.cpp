@@ -1,4 +1,4 @@
-#include "ws_session.hpp"
+#include "skid-view/ws_session.hpp"
 
 #include <chrono>
 

@@ -12,7 +12,7 @@
 #include <memory>
 #include <string>
 
-#include "bounded_queue.hpp"
+#include "skid-view/bounded_queue.hpp"
 
 namespace skid::view {
 

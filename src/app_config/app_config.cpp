@@ -1,6 +1,6 @@
 // The process sections of the applications' config files: their checks, and their reading in the
 // core's pass (ConfigExtension; the keys are the structs' for_each_field in app_config.hpp).
-#include "app_config.hpp"
+#include "app_config/app_config.hpp"
 
 #include <arpa/inet.h>
 
@@ -8,7 +8,7 @@
 #include <cmath>
 #include <iterator>
 
-#include "config_section.hpp"
+#include "config/config_section.hpp"
 #include "skid/check.hpp"
 #include "skid/names.hpp"
 
@@ -52,7 +52,7 @@ void check(Check& c, const StatusParams& s) {
 }
 
 // The key file itself (type, mode, owner, size) is checked when it is loaded at start-up and by
-// --check-config (src/apps/auth_key.hpp); here only its name.
+// --check-config (src/app_config/auth_key.hpp); here only its name.
 void check(Check& c, const AuthParams& a) {
   c.require_text("auth.key_file", a.key_file.empty() || a.key_file[0] == '/',
                  "an absolute path or empty (authentication off)", "'" + a.key_file + "'");

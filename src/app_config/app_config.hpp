@@ -20,7 +20,8 @@ struct RealtimeParams {
   int fifo_priority = 0;     // SCHED_FIFO priority 1..99; 0 = normal scheduling
   int cpu_affinity = -1;     // pin the loop thread to this CPU; -1 = no pinning
   bool lock_memory = false;  // mlockall(MCL_CURRENT | MCL_FUTURE)
-  // The YAML keys, f(key, &field), in the config files' order (src/config_section.hpp walks them).
+  // The YAML keys, f(key, &field), in the config files' order (src/config/config_section.hpp walks
+  // them).
   template <typename F>
   void for_each_field(F&& f) {
     f("fifo_priority", &fifo_priority);
@@ -46,7 +47,8 @@ struct StatusParams {
 
 // Optional datagram authentication (daemon.auth / simulator.auth; docs/protocol.md,
 // "Authentication"): with a key file every datagram sent is signed and only signed datagrams
-// with the right tag are accepted (bad_auth otherwise). The file's checks: src/apps/auth_key.hpp.
+// with the right tag are accepted (bad_auth otherwise). The file's checks:
+// src/app_config/auth_key.hpp.
 struct AuthParams {
   std::string key_file;  // absolute path; empty = authentication off
   template <typename F>
@@ -305,7 +307,8 @@ struct AppConfig : SkidConfig {
   SimProcessParams simulator;  // YAML section "simulator"
   OperatorParams operator_interface;  // YAML section "operator"
   MissionParams mission;       // YAML section "mission"
-  // The applications' sections, read in the core's pass (ConfigExtension, src/apps/app_config.cpp).
+  // The applications' sections, read in the core's pass (ConfigExtension,
+  // src/app_config/app_config.cpp).
   template <typename F>
   void for_each_process_section(F&& f) {
     f("daemon", &daemon);

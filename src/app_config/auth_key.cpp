@@ -1,4 +1,4 @@
-#include "auth_key.hpp"
+#include "app_config/auth_key.hpp"
 
 #include <fcntl.h>
 #include <sodium.h>

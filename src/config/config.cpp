@@ -1,5 +1,5 @@
 // YAML -> SkidConfig: overlay, type checks and validation with errors that name the key. The
-// applications' own sections (daemon, simulator) are read by src/apps/app_config.cpp.
+// applications' own sections (daemon, simulator) are read by src/app_config/app_config.cpp.
 #include "skid/config.hpp"
 
 #include <yaml-cpp/yaml.h>
@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "config_section.hpp"
+#include "config/config_section.hpp"
 #include "skid/check.hpp"
 #include "skid/names.hpp"
 #include "skid/text_file.hpp"

@@ -1,4 +1,5 @@
-// Private to the config readers (src/config.cpp, src/apps/app_config.cpp): one YAML mapping
+// Private to the config readers (src/config/config.cpp, src/app_config/app_config.cpp): one YAML
+// mapping
 // bound to one struct, with type checks, unknown-key detection and errors that name the key.
 #pragma once
 #include <yaml-cpp/yaml.h>

@@ -1,4 +1,4 @@
-#include "closed_loop.hpp"
+#include "daemon_core/closed_loop.hpp"
 
 #include <algorithm>
 #include <chrono>

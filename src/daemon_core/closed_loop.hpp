@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
-#include "core.hpp"
-#include "gate_summary.hpp"
+#include "app_config/app_config.hpp"
+#include "daemon_core/core.hpp"
+#include "daemon_core/gate_summary.hpp"
 #include "skid/config.hpp"
 #include "skid/metrics.hpp"
 

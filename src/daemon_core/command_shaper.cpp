@@ -1,4 +1,4 @@
-#include "command_shaper.hpp"
+#include "daemon_core/command_shaper.hpp"
 
 #include <algorithm>
 

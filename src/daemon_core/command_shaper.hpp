@@ -2,7 +2,7 @@
 // of its stage and u_max, the rate bound between two commands sent, DECEL's ramp to rest, and
 // zero on the wire outside RUN. It keeps the last command sent, which each bound starts from.
 #pragma once
-#include "core_state.hpp"
+#include "daemon_core/core_state.hpp"
 #include "skid/ocp.hpp"
 #include "skid/types.hpp"
 

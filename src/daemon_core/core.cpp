@@ -1,10 +1,10 @@
-#include "core.hpp"
+#include "daemon_core/core.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "skid/feasibility.hpp"
+#include "skid/ramp.hpp"
 
 namespace skid {
 

@@ -10,12 +10,12 @@
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
-#include "command_shaper.hpp"
-#include "core_state.hpp"
-#include "trajectory_clock.hpp"
-#include "mission.hpp"
-#include "operator_request.hpp"
+#include "app_config/app_config.hpp"
+#include "daemon_core/command_shaper.hpp"
+#include "daemon_core/core_state.hpp"
+#include "daemon_core/trajectory_clock.hpp"
+#include "daemon_core/mission.hpp"
+#include "daemon_core/operator_request.hpp"
 #include "skid/controller.hpp"
 #include "skid/enum_names.hpp"
 #include "skid/estimator.hpp"
@@ -28,7 +28,7 @@ namespace skid {
 
 struct LoopSnapshot;  // operator_link.hpp
 
-// SafetyParams: src/apps/app_config.hpp (the "daemon" section holds it).
+// SafetyParams: src/app_config/app_config.hpp (the "daemon" section holds it).
 
 
 // The answer to an operator request (docs/operator.md, "Lifecycle").

@@ -1,8 +1,8 @@
 // DaemonCore::fill_snapshot: the core's state as the operator interface shows it.
 #include <algorithm>
 
-#include "core.hpp"
-#include "loop_snapshot.hpp"
+#include "daemon_core/core.hpp"
+#include "daemon_core/loop_snapshot.hpp"
 
 namespace skid {
 

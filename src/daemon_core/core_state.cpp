@@ -1,4 +1,4 @@
-#include "core_state.hpp"
+#include "daemon_core/core_state.hpp"
 
 namespace skid {
 

@@ -1,4 +1,4 @@
-#include "gate_summary.hpp"
+#include "daemon_core/gate_summary.hpp"
 
 namespace skid {
 

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "core.hpp"
+#include "daemon_core/core.hpp"
 
 namespace skid {
 

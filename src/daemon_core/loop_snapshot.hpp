@@ -4,8 +4,8 @@
 #pragma once
 #include <array>
 
-#include "core.hpp"
-#include "mission.hpp"
+#include "daemon_core/core.hpp"
+#include "daemon_core/mission.hpp"
 
 namespace skid {
 

@@ -1,4 +1,4 @@
-#include "mission.hpp"
+#include "daemon_core/mission.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -11,7 +11,7 @@
 
 #include "skid/config.hpp"
 #include "skid/controller.hpp"
-#include "skid/feasibility.hpp"
+#include "skid/reference.hpp"
 #include "skid/trajectory.hpp"
 
 namespace skid {

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "skid/check.hpp"
-#include "skid/plant.hpp"
+#include "skid/plant_vslam_error.hpp"
 #include "skid/text_file.hpp"
 
 namespace skid {

@@ -38,7 +38,7 @@ bool SolverParams::IsValid(std::string* error) const {
     if (kv.second.empty())
       return fail("solver.ipopt.options." + kv.first + ": empty value");
   }
-  // Solver threading (its cross-checks with the daemon's settings: src/apps/app_config.cpp).
+  // Solver threading (its cross-checks with the daemon's settings: src/app_config/app_config.cpp).
   Check c("solver", error);
   // A plan is sampled for at most one OCP stage past its estimate (checked against ocp.stage_dt_s
   // with the daemon's period in app_config); 1 s bounds it on its own.

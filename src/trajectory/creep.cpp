@@ -11,6 +11,7 @@
 #include <limits>
 #include <vector>
 
+#include "skid/creep.hpp"
 #include "skid/feasibility.hpp"
 
 namespace skid {

@@ -9,7 +9,7 @@
 #include <cstdio>
 #include <limits>
 
-#include "skid/feasibility.hpp"
+#include "skid/ramp.hpp"
 
 namespace skid {
 namespace {

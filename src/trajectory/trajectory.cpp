@@ -1,4 +1,5 @@
-// Analytic reference trajectories: circle and Gerono lemniscate under a smooth start/stop time warp.
+// Analytic reference trajectories: circle and Gerono lemniscate under a smooth start/stop time
+// warp.
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -7,14 +8,17 @@
 
 #include "skid/check.hpp"
 #include "skid/trajectory.hpp"
+#include "skid/trajectory_file.hpp"
 
 namespace skid {
 namespace {
 
 // Maps time t to the path parameter s (in "nominal seconds") so the reference starts from rest and
 // stops smoothly. s'(t) follows the cubic smoothstep 3x^2 - 2x^3 over [0, ramp], stays 1 in the
-// middle and falls back to 0 over the last ramp; s is C2 (s'' = 0 at both ends of each ramp), so the
-// feed-forward wheel acceleration is continuous and peaks at 1.5 / ramp times the nominal wheel speed.
+// middle and falls back to 0 over the last ramp; s is C2 (s'' = 0 at both ends of each ramp), so
+// the
+// feed-forward wheel acceleration is continuous and peaks at 1.5 / ramp times the nominal wheel
+// speed.
 class TimeWarp {
  public:
   TimeWarp(double total_param_s, double ramp_s) : total_(total_param_s) {

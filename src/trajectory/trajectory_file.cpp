@@ -15,7 +15,7 @@
 
 #include <Eigen/Dense>
 
-#include "skid/trajectory.hpp"
+#include "skid/trajectory_file.hpp"
 #include "skid/text_file.hpp"
 
 namespace skid {

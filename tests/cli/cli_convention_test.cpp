@@ -1,4 +1,5 @@
-// The one command-line convention (src/apps/tool_cli.hpp, docs/daemon.md "Command line") over
+// The one command-line convention (programs/runtime/tool_cli.hpp, docs/daemon.md "Command line")
+// over
 // every installed tool as a process: one table of (tool, arguments, exit code, a substring of
 // the output). Each rule has a row for each tool it applies to: sysexits codes, NaN / infinity /
 // out-of-range rejected for every numeric flag, every output checked writable before the run
@@ -17,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "tool_cli.hpp"
+#include "runtime/tool_cli.hpp"
 #include "skid/text_file.hpp"
 
 namespace skid {
@@ -54,7 +55,7 @@ void PrintTo(const Row& row, std::ostream* os) {
 }
 
 std::string exe(const std::string& tool) {
-  return std::string(SKID_BINARY_DIR) + (tool == "skid-nmpcd" ? "/src/daemon/" : "/tools/") + tool;
+  return std::string(SKID_BINARY_DIR) + "/bin/" + tool;
 }
 
 struct Outcome {

@@ -15,12 +15,13 @@
 #include <unistd.h>
 #include <vector>
 
-#include "closed_loop.hpp"
-#include "closed_loop_safety.hpp"
+#include "daemon_core/closed_loop.hpp"
+#include "support/closed_loop_safety.hpp"
 #include "skid/config.hpp"
-#include "skid/feasibility.hpp"
-#include "csv_fields.hpp"
-#include "tight_turns.hpp"
+#include "skid/reference.hpp"
+#include "skid/trajectory_file.hpp"
+#include "support/csv_fields.hpp"
+#include "support/tight_turns.hpp"
 
 namespace {
 

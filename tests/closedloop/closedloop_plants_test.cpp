@@ -11,9 +11,9 @@
 #include <cstdio>
 #include <string>
 
-#include "closed_loop.hpp"
-#include "closed_loop_safety.hpp"
-#include "skid/feasibility.hpp"
+#include "daemon_core/closed_loop.hpp"
+#include "support/closed_loop_safety.hpp"
+#include "skid/reference.hpp"
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
 

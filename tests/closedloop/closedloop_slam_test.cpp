@@ -9,10 +9,10 @@
 
 #include <string>
 
-#include "closed_loop.hpp"
-#include "closed_loop_safety.hpp"
+#include "daemon_core/closed_loop.hpp"
+#include "support/closed_loop_safety.hpp"
 #include "skid/config.hpp"
-#include "skid/feasibility.hpp"
+#include "skid/reference.hpp"
 
 namespace {
 

@@ -9,12 +9,12 @@
 #include <string>
 #include <vector>
 
-#include "closed_loop.hpp"
-#include "closed_loop_safety.hpp"
-#include "skid/feasibility.hpp"
+#include "daemon_core/closed_loop.hpp"
+#include "support/closed_loop_safety.hpp"
+#include "skid/reference.hpp"
 #include "skid/config.hpp"
-#include "csv_fields.hpp"
-#include "csv_fields.hpp"
+#include "support/csv_fields.hpp"
+#include "support/csv_fields.hpp"
 
 namespace {
 

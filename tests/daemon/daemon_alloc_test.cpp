@@ -10,15 +10,15 @@
 #include <vector>
 #include <string>
 
-#include "alloc_counter.hpp"
-#include "core.hpp"
-#include "mission.hpp"
-#include "operator_link.hpp"
-#include "daemon_feed.hpp"
-#include "daemon_io.hpp"
+#include "support/alloc_counter.hpp"
+#include "daemon_core/core.hpp"
+#include "daemon_core/mission.hpp"
+#include "skid-nmpcd/operator_link.hpp"
+#include "support/daemon_feed.hpp"
+#include "runtime/daemon_io.hpp"
 #include "skid/config.hpp"
 #include "skid/protocol.hpp"
-#include "solver_thread.hpp"
+#include "skid-nmpcd/solver_thread.hpp"
 
 namespace skid {
 namespace {

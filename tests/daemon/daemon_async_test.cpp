@@ -1,4 +1,5 @@
-// solver.threading: async (src/daemon/solver_thread.*, docs/daemon.md "Solver threading"): the
+// solver.threading: async (programs/skid-nmpcd/solver_thread.*, docs/daemon.md "Solver threading"):
+// the
 // command side in simulated time with the solver side stepped by hand (deterministic), then once
 // with the real solver thread. The hazards: a command that is not the newest plan's at the
 // current time, a stale plan that is not taken as a failure (no DECEL), a plan of the run before
@@ -11,9 +12,9 @@
 #include <memory>
 #include <thread>
 
-#include "core.hpp"
+#include "daemon_core/core.hpp"
 #include "skid/config.hpp"
-#include "solver_thread.hpp"
+#include "skid-nmpcd/solver_thread.hpp"
 
 namespace skid {
 namespace {

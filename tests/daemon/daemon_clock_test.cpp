@@ -11,8 +11,8 @@
 #include <cmath>
 #include <memory>
 
-#include "core.hpp"
-#include "app_config.hpp"
+#include "daemon_core/core.hpp"
+#include "app_config/app_config.hpp"
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
 

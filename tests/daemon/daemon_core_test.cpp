@@ -9,11 +9,12 @@
 #include <cmath>
 #include <memory>
 
-#include "core.hpp"
-#include "daemon_feed.hpp"
-#include "daemon_io.hpp"
+#include "daemon_core/core.hpp"
+#include "support/daemon_feed.hpp"
+#include "runtime/daemon_io.hpp"
 #include "skid/config.hpp"
 #include "skid/wheel_floor.hpp"
+#include "skid/trajectory_file.hpp"
 
 namespace skid {
 namespace {

@@ -9,11 +9,11 @@
 #include <memory>
 #include <string>
 
-#include "core.hpp"
-#include "daemon_summary.hpp"
+#include "daemon_core/core.hpp"
+#include "skid-nmpcd/daemon_summary.hpp"
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
-#include "status_text.hpp"
+#include "skid-nmpcd/status_text.hpp"
 
 namespace skid {
 namespace {

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
-#include "core.hpp"
-#include "mission.hpp"
+#include "app_config/app_config.hpp"
+#include "daemon_core/core.hpp"
+#include "daemon_core/mission.hpp"
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
 

@@ -11,8 +11,8 @@
 #include <cstring>
 #include <memory>
 
-#include "app_config.hpp"
-#include "core.hpp"
+#include "app_config/app_config.hpp"
+#include "daemon_core/core.hpp"
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
 

@@ -4,8 +4,8 @@
 
 #include <string>
 
-#include "app_config.hpp"
-#include "reload.hpp"
+#include "app_config/app_config.hpp"
+#include "skid-nmpcd/reload.hpp"
 
 namespace skid {
 namespace {

@@ -14,9 +14,9 @@
 #include <memory>
 #include <vector>
 
-#include "daemon_io.hpp"
-#include "pcap_writer.hpp"
-#include "replay.hpp"
+#include "runtime/daemon_io.hpp"
+#include "support/pcap_writer.hpp"
+#include "skid-replay/replay.hpp"
 #include "skid/protocol.hpp"
 
 namespace skid {
@@ -191,7 +191,7 @@ TEST(Replay, TheToolPrintsCountsAndExitsZero) {
   const Written w = write_capture(path, 1.0);
   const std::string cfg = tmp_path("replay_tool.yaml");
   std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, max_path_heading_error_rad: 3.14159, start: {max_heading_error_rad: 3.14159}}\n";
-  const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + path + " --config " + cfg +
+  const std::string cmd = std::string(SKID_BINARY_DIR) + "/bin/skid-replay " + path + " --config " + cfg +
                           " --print-every-s 0.5 2>&1";
   std::FILE* p = popen(cmd.c_str(), "r");
   ASSERT_NE(p, nullptr);
@@ -203,7 +203,7 @@ TEST(Replay, TheToolPrintsCountsAndExitsZero) {
   EXPECT_NE(out.find("accepted " + std::to_string(w.wheels)), std::string::npos) << out;
   EXPECT_NE(out.find("bad_crc " + std::to_string(w.bad_crc)), std::string::npos) << out;
   EXPECT_NE(out.find("mode WAIT_DATA -> RUN"), std::string::npos) << out;
-  const std::string bad = std::string(SKID_BINARY_DIR) + "/tools/skid-replay /nonexistent.pcap --config " + cfg + " >/dev/null 2>&1";
+  const std::string bad = std::string(SKID_BINARY_DIR) + "/bin/skid-replay /nonexistent.pcap --config " + cfg + " >/dev/null 2>&1";
   EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), kExitNoInput);
 }
 
@@ -211,7 +211,7 @@ TEST(Replay, TheToolPrintsCountsAndExitsZero) {
 int run_replay_tool(const std::string& pcap, const std::string& flags, std::string* out) {
   const std::string cfg = tmp_path("replay_tool_cfg.yaml");
   std::ofstream(cfg) << "daemon: {control_rate_hz: 200, pose_port: 47601, wheel_port: 47602, command_port: 47603, max_path_heading_error_rad: 3.14159, start: {max_heading_error_rad: 3.14159}}\n";
-  const std::string cmd = std::string(SKID_BINARY_DIR) + "/tools/skid-replay " + pcap + " --config " + cfg +
+  const std::string cmd = std::string(SKID_BINARY_DIR) + "/bin/skid-replay " + pcap + " --config " + cfg +
                           " --print-every-s 0 " + flags + " 2>&1";
   std::FILE* f = popen(cmd.c_str(), "r");
   if (!f) return -1;

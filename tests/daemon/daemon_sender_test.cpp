@@ -4,7 +4,7 @@
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 
-#include "app_config.hpp"
+#include "app_config/app_config.hpp"
 
 namespace skid {
 namespace {

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "daemon_summary.hpp"
+#include "skid-nmpcd/daemon_summary.hpp"
 
 namespace skid {
 namespace {

@@ -1,8 +1,8 @@
 # End-to-end tests: skid-nmpcd and skid-sim as real processes on 127.0.0.1 (tests/e2e/e2e.py),
-# plus the tests of the daemon's socket glue (tests/e2e/*_test.cpp, real UDP sockets).
+# plus the tests of the daemon's socket glue (real UDP sockets).
 # Real-time processes: RUN_SERIAL so that they do not compete with other tests for the 2 cores.
-if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
-  set(_e2e ${CMAKE_CURRENT_SOURCE_DIR}/e2e/e2e.py)
+if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_nmpcd)
+  set(_e2e ${CMAKE_CURRENT_SOURCE_DIR}/e2e.py)
   foreach(scenario config sigterm send_fault freeze restart inject stall pose_outage tracking
                    tracking_async daemon_restart sim_freeze impostor auth start_turn_in_place
                    start_gate_heading stop_at_end reload)
@@ -32,7 +32,7 @@ if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
                        SKIP_RETURN_CODE 77)
   # The operator interface end to end with Debian's python3-grpcio as the client: ~45 s.
   add_test(NAME e2e_operator
-           COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e/operator_e2e.py
+           COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/operator_e2e.py
                    --source-dir ${PROJECT_SOURCE_DIR} --build-dir ${PROJECT_BINARY_DIR})
   set_tests_properties(e2e_operator PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS "e2e;operator")
   # skid-view on the real daemon (tests/e2e/view_e2e.py, docs/view.md "Tests"): the page in
@@ -42,18 +42,16 @@ if(TARGET skid-nmpcd AND TARGET skid-sim AND TARGET skid_daemon)
   if(TARGET skid-view)
     foreach(_scenario browser clients)
       add_test(NAME e2e_view_${_scenario}
-               COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e/view_e2e.py ${_scenario}
+               COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view_e2e.py ${_scenario}
                        --source-dir ${PROJECT_SOURCE_DIR} --build-dir ${PROJECT_BINARY_DIR})
       set_tests_properties(e2e_view_${_scenario} PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS "e2e;view"
                            SKIP_RETURN_CODE 77)
     endforeach()
   endif()
-  file(GLOB _socket_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*_test.cpp)
-  foreach(src ${_socket_tests})
-    skid_daemon_gtest(${src})
-  endforeach()
+  skid_daemon_gtest(check_config_test.cpp)
+  skid_daemon_gtest(daemon_io_test.cpp)
 elseif(SKID_BUILD_APPS)
-  message(FATAL_ERROR "tests/e2e: SKID_BUILD_APPS is ON but skid-nmpcd, skid-sim or skid_daemon is missing")
+  message(FATAL_ERROR "tests/e2e: SKID_BUILD_APPS is ON but skid-nmpcd, skid-sim or skid_nmpcd is missing")
 else()
   skid_test_group_opted_out(e2e "SKID_BUILD_APPS=OFF")
 endif()

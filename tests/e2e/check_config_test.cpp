@@ -20,7 +20,7 @@
 
 namespace {
 
-const std::string kDaemon = std::string(SKID_BINARY_DIR) + "/src/daemon/skid-nmpcd";
+const std::string kDaemon = std::string(SKID_BINARY_DIR) + "/bin/skid-nmpcd";
 const std::string kShipped = std::string(SKID_SOURCE_DIR) + "/config/skid-nmpcd.yaml";
 
 std::string tmp_path(const std::string& name) {
@@ -32,7 +32,8 @@ struct Outcome {
   std::string output;  // stdout and stderr
 };
 
-// Runs `cmd` (stdout and stderr) under timeout(1): a check that hangs fails the test, never the run.
+// Runs `cmd` (stdout and stderr) under timeout(1): a check that hangs fails the test, never the
+// run.
 Outcome run_command(const std::string& cmd) {
   Outcome o;
   FILE* p = ::popen(("timeout -s KILL 60 " + cmd + " 2>&1").c_str(), "r");
@@ -45,7 +46,8 @@ Outcome run_command(const std::string& cmd) {
   return o;
 }
 
-// Runs the daemon with `args`. as_service_user: as an unprivileged user like the unit's (nobody via setpriv when this test
+// Runs the daemon with `args`. as_service_user: as an unprivileged user like the unit's (nobody via
+// setpriv when this test
 // runs as root), for the permission cases.
 Outcome run_daemon(const std::string& args, bool as_service_user = false) {
   const std::string user =
@@ -252,7 +254,7 @@ class AuthKeyFile : public ::testing::Test {
 };
 
 TEST_F(AuthKeyFile, AGroupOrWorldReadableKeyExits78NamingThePath) {
-  const std::string sim = std::string(SKID_BINARY_DIR) + "/tools/skid-sim";
+  const std::string sim = std::string(SKID_BINARY_DIR) + "/bin/skid-sim";
   for (mode_t mode : {0644, 0640, 0604, 0660}) {
     const std::string key = write_key("key_" + std::to_string(mode), 32, mode);
     const Outcome o = check_key(key);

@@ -12,11 +12,11 @@
 #include <time.h>
 #include <chrono>
 
-#include "daemon_io.hpp"
-#include "rt.hpp"
-#include "spsc_queue.hpp"
-#include "summary_json.hpp"
-#include "udp.hpp"
+#include "runtime/daemon_io.hpp"
+#include "runtime/rt.hpp"
+#include "runtime/spsc_queue.hpp"
+#include "runtime/summary_json.hpp"
+#include "runtime/udp.hpp"
 
 namespace skid {
 namespace {

@@ -93,12 +93,12 @@ class Run:
         self.sims = []
 
     def daemon_cmd(self):
-        return [os.path.join(self.args.build_dir, "src/daemon/skid-nmpcd"),
+        return [os.path.join(self.args.build_dir, "bin/skid-nmpcd"),
                 "--config", os.path.join(self.args.source_dir, "config/skid-nmpcd.yaml"),
                 "--config", self.override]
 
     def sim_cmd(self):
-        return [os.path.join(self.args.build_dir, "tools/skid-sim"),
+        return [os.path.join(self.args.build_dir, "bin/skid-sim"),
                 "--config", os.path.join(self.args.source_dir, "config/skid-sim.yaml"),
                 "--config", self.override]
 

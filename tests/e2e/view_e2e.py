@@ -100,7 +100,7 @@ class Setup:
     def __init__(self, args, name):
         self.run = Run(args, name)
         self.pb = proto_module(args.source_dir, tempfile.mkdtemp(prefix="skid-view-pb-", dir=self.run.dir))
-        self.view = Processes(os.path.join(args.build_dir, "src/view/skid-view"), args.source_dir)
+        self.view = Processes(os.path.join(args.build_dir, "bin/skid-view"), args.source_dir)
         self.watch = None
         try:
             self._start()

@@ -1,10 +1,11 @@
-// libFuzzer target: the configuration loader (src/config.cpp) on arbitrary YAML text, then the
+// libFuzzer target: the configuration loader (src/config/config.cpp) on arbitrary YAML text, then
+// the
 // whole-configuration validation. Any exception escaping, crash or sanitizer report is a finding.
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
-#include "app_config.hpp"
+#include "app_config/app_config.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

@@ -1,12 +1,13 @@
-// libFuzzer target: the pcap reader of skid-replay (src/daemon/replay.cpp: libpcap, link layers,
+// libFuzzer target: the pcap reader of skid-replay (programs/skid-replay/replay.cpp: libpcap, link
+// layers,
 // IPv4/UDP extraction, then the daemon's intake and core). The input is the capture file; packet
 // time is bounded to 50 ms (50 control cycles) so that one input stays cheap.
 #include <cstddef>
 #include <cstdint>
 
-#include "memfile.hpp"
-#include "replay.hpp"
-#include "app_config.hpp"
+#include "fuzz/memfile.hpp"
+#include "skid-replay/replay.hpp"
+#include "app_config/app_config.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const skid::AppConfig config = [] {

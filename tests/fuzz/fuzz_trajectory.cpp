@@ -1,4 +1,5 @@
-// libFuzzer target: the trajectory file parser (src/trajectory_file.cpp). The input is the file;
+// libFuzzer target: the trajectory file parser (src/trajectory/trajectory_file.cpp). The input is
+// the file;
 // a parsed trajectory is sampled over its whole duration (the spline must stay finite and defined).
 #include <cmath>
 #include <cstddef>
@@ -6,8 +7,9 @@
 #include <cstdlib>
 #include <string>
 
-#include "memfile.hpp"
+#include "fuzz/memfile.hpp"
 #include "skid/trajectory.hpp"
+#include "skid/trajectory_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   MemFile file(data, size);

@@ -6,11 +6,11 @@ execute_process(COMMAND /usr/bin/python3 -c "import numpy" RESULT_VARIABLE _skid
 if(NOT SKID_SYS_PYTHON3 OR _skid_numpy_missing)
   skid_test_group_opted_out(identify "/usr/bin/python3 with python3-numpy not installed")
 else()
-  add_executable(make_identify_log ${CMAKE_CURRENT_SOURCE_DIR}/identify/make_identify_log.cpp)
-  target_link_libraries(make_identify_log PRIVATE skid_core pcap)
+  add_executable(make_identify_log ${CMAKE_CURRENT_SOURCE_DIR}/make_identify_log.cpp)
+  target_link_libraries(make_identify_log PRIVATE skid_core skid_test_support pcap)
   foreach(_case default mismatch closed_loop lateral two_pairs same_port)
     add_test(NAME identify_${_case}
-             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/identify/identify_test.py
+             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/identify_test.py
                      --case ${_case} --generator $<TARGET_FILE:make_identify_log>
                      --tool ${PROJECT_SOURCE_DIR}/tools/skid-identify
                      --work ${CMAKE_CURRENT_BINARY_DIR}/identify_${_case})

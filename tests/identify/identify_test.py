@@ -2,7 +2,7 @@
 """skid-identify against captures of the simulated plant with known parameters (ctest identify_*).
 
 Debian's /usr/bin/python3 with python3-numpy. Each case writes a 180 s capture with
-make_identify_log (the simulated plant, src/plant.cpp), runs tools/skid-identify on it and checks
+make_identify_log (the simulated plant, src/plant/plant.cpp), runs tools/skid-identify on it and checks
 the recovered parameters against the truth the generator printed. Tolerances are set from
 measurement (seeds 1-3, this file's cases), with the margin written beside each.
 """

@@ -1,7 +1,7 @@
 // Writes the UDP traffic of a simulated platform as tcpdump would capture it on the daemon's host:
 // WHEEL_COMMAND setpoints (an excitation sequence: drives, turns, spins, slow creeps near the dead
 // zone, stops), the plant's WHEEL_SPEEDS at 1 kHz and its VSLAM POSEs, all from the simulated
-// plant (src/plant.cpp) with the parameters given. skid-identify's tests fit that capture and
+// plant (src/plant/plant.cpp) with the parameters given. skid-identify's tests fit that capture and
 // compare with the parameters printed here (the truth).
 //
 //   make_identify_log OUT.pcap SEED DURATION_S [key=value ...]   keys: the PlantParams below, and
@@ -16,7 +16,7 @@
 #include <random>
 #include <string>
 
-#include "../support/pcap_writer.hpp"
+#include "support/pcap_writer.hpp"
 #include "skid/plant.hpp"
 #include "skid/protocol.hpp"
 

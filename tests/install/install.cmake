@@ -1,4 +1,5 @@
-# install_find_package: install the build tree into a temporary prefix, build tests/install (a
+# install_find_package: install the build tree into a temporary prefix, build tests/install/consumer
+# (a
 # consumer using find_package(skid_nmpc CONFIG) and skid::core) against it, and run it.
 # Included by tests/CMakeLists.txt (defines the test) and run by that test with cmake -P.
 # It installs what `all` built, so it needs the whole build finished (as in CI: build, then ctest).
@@ -32,12 +33,12 @@ if(CMAKE_SCRIPT_MODE_FILE)
     message(FATAL_ERROR "install_find_package: the package config or the headers are not "
                         "installed under ${prefix}")
   endif()
-  run("configure tests/install"
-      "${CMAKE_COMMAND}" -S "${SRC}/tests/install" -B "${WORK}/build" -G "${GENERATOR}"
+  run("configure tests/install/consumer"
+      "${CMAKE_COMMAND}" -S "${SRC}/tests/install/consumer" -B "${WORK}/build" -G "${GENERATOR}"
       "-DCMAKE_BUILD_TYPE=${CONFIG}" "-DCMAKE_CXX_COMPILER=${CXX}"
       "-DCMAKE_PREFIX_PATH=${prefix}" "-DSKID_EXPECTED_PREFIX=${prefix}"
       "-DSKID_EXPECTED_VERSION=${VERSION}")
-  run("build tests/install" "${CMAKE_COMMAND}" --build "${WORK}/build" --config "${CONFIG}")
+  run("build tests/install/consumer" "${CMAKE_COMMAND}" --build "${WORK}/build" --config "${CONFIG}")
   run("run the consumer" "${WORK}/build/consumer")
 else()
   set(_cfg "${CMAKE_BUILD_TYPE}")

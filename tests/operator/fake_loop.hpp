@@ -12,8 +12,8 @@
 #include <thread>
 #include <vector>
 
-#include "operator_link.hpp"
-#include "operator_server.hpp"
+#include "skid-nmpcd/operator_link.hpp"
+#include "skid-nmpcd/operator/operator_server.hpp"
 
 namespace skid::test {
 

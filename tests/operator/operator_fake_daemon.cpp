@@ -4,8 +4,8 @@
 #include <iostream>
 #include <string>
 
-#include "fake_loop.hpp"
-#include "operator_server.hpp"
+#include "operator/fake_loop.hpp"
+#include "skid-nmpcd/operator/operator_server.hpp"
 
 int main() {
   skid::AppConfig config;

@@ -20,8 +20,8 @@
 #include <memory>
 #include <thread>
 
-#include "fake_loop.hpp"
-#include "operator_server.hpp"
+#include "operator/fake_loop.hpp"
+#include "skid-nmpcd/operator/operator_server.hpp"
 #include "skid/operator/v1/operator.grpc.pb.h"
 
 extern char** environ;
@@ -818,7 +818,7 @@ TEST_F(OperatorServerTest, ABindFailureNamesTheAddress) {
 namespace skid {
 namespace {
 
-// The operator section's checks (validate(OperatorParams), src/apps/app_config.cpp).
+// The operator section's checks (validate(OperatorParams), src/app_config/app_config.cpp).
 std::string operator_config_error(const std::string& yaml, AppConfig* out = nullptr) {
   AppConfig c;
   std::string error;

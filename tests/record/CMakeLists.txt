@@ -10,7 +10,7 @@ elseif(NOT TARGET skid-nmpcd OR NOT TARGET skid-eval)
 else()
   foreach(_case capture live)
     add_test(NAME record_${_case}
-             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/record/record_test.py
+             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/record_test.py
                      --case ${_case} --tool ${PROJECT_SOURCE_DIR}/tools/skid-record
                      --daemon $<TARGET_FILE:skid-nmpcd> --eval $<TARGET_FILE:skid-eval>
                      --work ${CMAKE_CURRENT_BINARY_DIR}/record_${_case})

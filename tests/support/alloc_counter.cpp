@@ -1,6 +1,6 @@
 // Replacement allocation functions for test binaries (see alloc_counter.hpp). Everything forwards
 // to glibc's internal entry points, so nothing here recurses into the replaced functions.
-#include "alloc_counter.hpp"
+#include "support/alloc_counter.hpp"
 
 #include <atomic>
 #include <cerrno>

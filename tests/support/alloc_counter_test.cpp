@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "alloc_counter.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace skid::test {
 namespace {

@@ -8,7 +8,7 @@
 
 #include <string>
 
-#include "closed_loop.hpp"
+#include "daemon_core/closed_loop.hpp"
 #include "skid/ocp.hpp"
 
 namespace skid {

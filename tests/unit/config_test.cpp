@@ -1,5 +1,5 @@
 // YAML configuration: defaults, shipped files, every key, and errors that name the key.
-#include "app_config.hpp"
+#include "app_config/app_config.hpp"
 #include "skid/config.hpp"
 #include "skid/names.hpp"
 

@@ -10,7 +10,7 @@
 #include "skid/model.hpp"
 #include "skid/ocp.hpp"
 #include "skid/rti.hpp"
-#include "alloc_counter.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace {
 

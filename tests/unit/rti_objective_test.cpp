@@ -13,7 +13,7 @@
 #include "skid/ocp.hpp"
 #include "skid/rti.hpp"
 #include "skid/solver.hpp"
-#include "ocp_cases.hpp"
+#include "support/ocp_cases.hpp"
 
 namespace {
 

@@ -7,8 +7,8 @@
 #include <Eigen/Dense>
 #include <random>
 
-#include "rti_reference_qp.hpp"
-#include "../src/solver/rti/rate_qp.hpp"
+#include "unit/rti_reference_qp.hpp"
+#include "solver/rti/rate_qp.hpp"
 
 namespace {
 

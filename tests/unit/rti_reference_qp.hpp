@@ -19,7 +19,7 @@
 #include <limits>
 #include <vector>
 
-#include "../src/solver/rti/ipm.hpp"  // QpSettings, QpStatus, QpInfo
+#include "solver/rti/ipm.hpp"  // QpSettings, QpStatus, QpInfo
 
 namespace skid::rti {
 

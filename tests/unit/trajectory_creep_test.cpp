@@ -14,7 +14,7 @@
 #include <string>
 #include <unistd.h>
 
-#include "skid/feasibility.hpp"
+#include "skid/reference.hpp"
 
 namespace skid {
 namespace {

@@ -12,9 +12,10 @@
 #include <string>
 #include <unistd.h>
 
-#include "skid/feasibility.hpp"
+#include "skid/reference.hpp"
 #include "skid/names.hpp"
-#include "tight_turns.hpp"
+#include "skid/trajectory_file.hpp"
+#include "support/tight_turns.hpp"
 
 namespace skid {
 namespace {

@@ -14,7 +14,8 @@
 #include <string>
 #include <unistd.h>
 
-#include "skid/feasibility.hpp"
+#include "skid/reference.hpp"
+#include "skid/trajectory_file.hpp"
 
 namespace skid {
 namespace {

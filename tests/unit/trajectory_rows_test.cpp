@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "skid/trajectory.hpp"
+#include "skid/trajectory_file.hpp"
 
 namespace skid {
 namespace {

@@ -16,6 +16,7 @@
 
 #include "skid/model.hpp"  // PlatformParams defaults only (header, no link dependency)
 #include "skid/trajectory.hpp"
+#include "skid/trajectory_file.hpp"
 
 namespace skid {
 namespace {

@@ -1,4 +1,5 @@
-# skid-view, the live view (src/view, docs/view.md). Label view. The unit tests (no sockets), its
+# skid-view, the live view (programs/skid-view, docs/view.md). Label view. The unit tests (no
+# sockets), its
 # command line (view_cli), and
 # clients that are not ours against skid-view fed by a fake Watch daemon (tests/view/
 # fake_watch_daemon.py, Debian's python3-grpcio): Python's sockets (bad input), Debian's chromium
@@ -6,19 +7,14 @@
 # process tests are RUN_SERIAL (a browser and real-time rates on 2 cores) and skip with 77 and a
 # message when their tool is missing.
 if(TARGET skid-view)
-  file(GLOB _view_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/view/*_test.cpp)
-  foreach(_src ${_view_tests})
-    get_filename_component(_name ${_src} NAME_WE)
-    add_executable(${_name} ${_src})
-    target_link_libraries(${_name} PRIVATE skid_view GTest::gtest_main)
-    gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS view)
-  endforeach()
-  add_test(NAME view_cli COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view/view_cli_test.py
+  skid_gtest(view_hub_test.cpp LINKS skid_view LABELS view)
+  skid_gtest(view_protocol_test.cpp LINKS skid_view LABELS view)
+  add_test(NAME view_cli COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view_cli_test.py
                                  $<TARGET_FILE:skid-view>)
   set_tests_properties(view_cli PROPERTIES LABELS view TIMEOUT 120)
   foreach(_t http browser foxglove)
     add_test(NAME view_${_t}
-             COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view/view_${_t}_test.py
+             COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view_${_t}_test.py
                      $<TARGET_FILE:skid-view> ${PROJECT_SOURCE_DIR})
     set_tests_properties(view_${_t} PROPERTIES LABELS view RUN_SERIAL TRUE TIMEOUT 300
                          SKIP_RETURN_CODE 77)

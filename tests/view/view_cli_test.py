@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""skid-view's command line under the project's convention (src/apps/tool_cli.hpp): --help with
+"""skid-view's command line under the project's convention (programs/runtime/tool_cli.hpp): --help with
 the exit codes, --version, sysexits codes for bad flags (64), an unreadable token file (66) and
 a port in use (71), each failure one line "skid-view: ...".
 

@@ -1,4 +1,5 @@
-// ViewHub without sockets (src/view/view_hub.hpp, docs/view.md "The page"): the trails of the
+// ViewHub without sockets (programs/skid-view/view_hub.hpp, docs/view.md "The page"): the trails of
+// the
 // present mission (spacing, cap, a new mission starts new ones), what /status.json says up and
 // down.
 #include <gtest/gtest.h>
@@ -7,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "view_hub.hpp"
+#include "skid-view/view_hub.hpp"
 
 namespace skid::view {
 namespace {

@@ -7,9 +7,9 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "bounded_queue.hpp"
-#include "foxglove_protocol.hpp"
-#include "status_json.hpp"
+#include "skid-view/bounded_queue.hpp"
+#include "skid-view/foxglove_protocol.hpp"
+#include "skid-view/status_json.hpp"
 
 namespace skid::view {
 namespace {

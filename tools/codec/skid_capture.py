@@ -10,7 +10,7 @@ import struct
 import sys
 
 SYSTEM_CONFIG = "/etc/skid-nmpc/skid-nmpcd.yaml"
-# The daemon's built-in defaults (src/apps/app_config.hpp, skid/config.hpp) under any config.
+# The daemon's built-in defaults (src/app_config/app_config.hpp, skid/config.hpp) under any config.
 DEFAULT_CONFIG = {"pose_port": 47601, "wheel_port": 47602, "command_port": 47603,
                   "wheel_radius_m": 0.5, "half_track_m": 0.95, "dead_zone_rad_s": 0.05}
 

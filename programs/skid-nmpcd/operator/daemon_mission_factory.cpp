@@ -1,7 +1,7 @@
 // The daemon's MissionFactory (operator_server.hpp): apart from the server so that the server
-// and its tests link without skid_daemon's make_mission.
-#include "operator_server.hpp"
-#include "skid/feasibility.hpp"
+// and its tests link without the daemon's loop (skid_nmpcd).
+#include "skid-nmpcd/operator/operator_server.hpp"
+#include "skid/reference.hpp"
 
 #include <sstream>
 

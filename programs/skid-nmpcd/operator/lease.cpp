@@ -1,4 +1,4 @@
-#include "lease.hpp"
+#include "skid-nmpcd/operator/lease.hpp"
 
 #include <sodium.h>
 

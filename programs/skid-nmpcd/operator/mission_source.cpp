@@ -1,8 +1,10 @@
-#include "mission_source.hpp"
+#include "skid-nmpcd/operator/mission_source.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+
+#include "skid/trajectory_file.hpp"
 
 namespace skid {
 

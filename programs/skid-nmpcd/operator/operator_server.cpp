@@ -1,4 +1,4 @@
-#include "operator_server.hpp"
+#include "skid-nmpcd/operator/operator_server.hpp"
 
 #include <grpc/support/log.h>
 #include <grpcpp/grpcpp.h>
@@ -13,10 +13,10 @@
 #include <mutex>
 #include <thread>
 
-#include "lease.hpp"
-#include "mission_source.hpp"
-#include "operator_status.hpp"
-#include "secret_file.hpp"
+#include "skid-nmpcd/operator/lease.hpp"
+#include "skid-nmpcd/operator/mission_source.hpp"
+#include "skid-nmpcd/operator/operator_status.hpp"
+#include "skid-nmpcd/operator/secret_file.hpp"
 #include "skid/operator/v1/operator.grpc.pb.h"
 
 namespace skid {

@@ -8,11 +8,11 @@
 #include <memory>
 #include <string>
 
-#include "app_config.hpp"
-#include "log.hpp"
-#include "mission.hpp"
-#include "operator_link.hpp"
-#include "skid/feasibility.hpp"
+#include "app_config/app_config.hpp"
+#include "runtime/log.hpp"
+#include "daemon_core/mission.hpp"
+#include "skid-nmpcd/operator_link.hpp"
+#include "skid/reference.hpp"
 
 namespace skid {
 

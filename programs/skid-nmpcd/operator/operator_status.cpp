@@ -1,4 +1,4 @@
-#include "operator_status.hpp"
+#include "skid-nmpcd/operator/operator_status.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -4,7 +4,7 @@
 #pragma once
 #include <string>
 
-#include "operator_link.hpp"
+#include "skid-nmpcd/operator_link.hpp"
 #include "skid/operator/v1/operator.pb.h"
 
 namespace skid {

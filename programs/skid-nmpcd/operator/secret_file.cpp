@@ -1,4 +1,4 @@
-#include "secret_file.hpp"
+#include "skid-nmpcd/operator/secret_file.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>

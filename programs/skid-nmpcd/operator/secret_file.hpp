@@ -1,5 +1,6 @@
 // The operator interface's credential files (operator.token_file, tls_key_file, tls_cert_file),
-// read once at OperatorServer::start with the rules of daemon.auth's key (src/apps/auth_key.hpp):
+// read once at OperatorServer::start with the rules of daemon.auth's key
+// (src/app_config/auth_key.hpp):
 // a regular file, no symbolic link, bounded in size, and for a secret (token, TLS key) owned by
 // this user or root with no permission bits for group or others.
 #pragma once

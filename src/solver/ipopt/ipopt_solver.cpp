@@ -24,7 +24,7 @@ constexpr double kWarmMu = 1e-6;      // barrier parameter of the warm-started s
 // x_0 and u_0 (variables 0..4) are pinned to the measured state and the last command. Ipopt gets
 // them as fixed variables (lower bound == upper bound, fixed_variable_treatment make_parameter:
 // they leave its KKT system) instead of the NLP's five equality rows 0..4, which the TNLP leaves
-// out; its rows are the NLP's from row kPinned on (tools/ipopt_profile.md).
+// out; its rows are the NLP's from row kPinned on (docs/ipopt_profile.md).
 constexpr int kPinned = 5;
 
 bool all_finite(const std::vector<double>& v) {
@@ -261,16 +261,16 @@ bool IpoptSolver::init(std::string* error) {
     // With one iteration per call L-BFGS has no curvature pairs yet (its memory restarts on
     // every call), so its Hessian is limited_memory_init_val * I. Ipopt's default 1 is far below
     // the cost's curvature (weights 0.2-20), so the commands sit far from the converged ones; 10
-    // brings them close, and smaller values are unstable at times (tools/ipopt_profile.md has the
+    // brings them close, and smaller values are unstable at times (docs/ipopt_profile.md has the
     // figures).
     if (params.ipopt.hessian == HessianMode::kLimitedMemory)
       opt->SetNumericValue("limited_memory_init_val", 10.0);
     // Ipopt recomputes least-squares multipliers (an extra factorisation and solve) once the
     // iterate is feasible in limited-memory mode; the warm-started multipliers are better, and
-    // the call a third cheaper at the same commands (tools/ipopt_profile.md, "Options the
+    // the call a third cheaper at the same commands (docs/ipopt_profile.md, "Options the
     // backend sets").
     opt->SetStringValue("recalc_y", "no");
-    // Per-call overhead (each option's effect: tools/ipopt_profile.md).
+    // Per-call overhead (each option's effect: docs/ipopt_profile.md).
     opt->SetStringValue("mu_strategy", "monotone");
     opt->SetStringValue("nlp_scaling_method", "none");
     opt->SetIntegerValue("mumps_scaling", 0);
@@ -409,7 +409,7 @@ SolveSummary IpoptSolver::solve(const OcpInput& in, bool converge) {
       optimized_once_ = true;
       // From now on the same sparsity structure: Ipopt keeps its spaces and the Jacobian and
       // Hessian structure (-2 % per call). Its MUMPS interface still redoes the symbolic analysis.
-      // Bounds (the pinned x_0, u_0) are still read on every call (tools/ipopt_profile.md).
+      // Bounds (the pinned x_0, u_0) are still read on every call (docs/ipopt_profile.md).
       set_str("warm_start_same_structure", "yes");
     }
   } catch (...) {

@@ -4,7 +4,7 @@
 // Ipopt 3.11 times each of its ~30 internal tasks per iteration with Ipopt::CpuTime() and
 // Ipopt::SysTime(), i.e. two getrusage() system calls per start and per end (no option turns
 // this off before 3.14's timing_statistics): ~120 system calls per real-time call
-// (tools/ipopt_profile.md). libipopt calls both through its PLT, so these definitions in the
+// (docs/ipopt_profile.md). libipopt calls both through its PLT, so these definitions in the
 // executable take their place for the whole process: the monotonic clock (vDSO, ~50 ns) stands
 // in for CPU time (max_cpu_time becomes wall time) and system time reads as zero. Ipopt's
 // WallclockTime() is left as it is. A process that links this file changes the meaning of

@@ -1,6 +1,6 @@
 // Private to the rti backend: the structure-independent part of the primal-dual interior-point
 // QP solver (Mehrotra predictor-corrector), for every QP structure of the backend (rate_qp.hpp;
-// the tests' dense reference keeps its own loop, see tests/rti_reference_qp.hpp). A structure
+// the tests' dense reference keeps its own loop, see tests/unit/rti_reference_qp.hpp). A structure
 // owns its data, iterate and factorisation and supplies only
 //   int stages() const;                         number of stages (the iterate is stage-wise)
 //   int active() const;                         number of inequalities present (for mu)

@@ -2,7 +2,7 @@
 // is s_j = [x_j (3); p_j (2)] with p_j = u_{j-1} (the previous control), so that the rate bound
 // is a stage constraint; the Riccati recursion works on the blocks (A acts on x only, p_{j+1} =
 // u_j exactly), about a third of the flops of the dense 5x5 / 5x2 recursion of the tests'
-// reference (tests/rti_reference_qp.hpp), which solves the same QP generically.
+// reference (tests/unit/rti_reference_qp.hpp), which solves the same QP generically.
 //
 //   min  sum_{j<M} 1/2 [x;u]' [Qx S'; S R] [x;u] + qx'x + r'u  +  1/2 s_M' QM s_M + qM's_M
 //   s.t. x_0, p_0 given;  x_{j+1} = A_j x_j + B_j u_j + b_j,  p_{j+1} = u_j;
@@ -18,7 +18,7 @@
 #include <limits>
 #include <vector>
 
-#include "ipm.hpp"  // QpSettings, QpStatus, QpInfo, ipm_solve
+#include "solver/rti/ipm.hpp"  // QpSettings, QpStatus, QpInfo, ipm_solve
 
 namespace skid::rti {
 

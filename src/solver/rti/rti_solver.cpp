@@ -1,7 +1,7 @@
 // SQP real-time iteration for the multiple-shooting NLP of ocp.hpp: Gauss-Newton Hessian from
 // the residual Jacobians, exact A, B from Model::step, and a Riccati interior-point QP
 // (rate_qp.hpp on the interior point of ipm.hpp; the tests check it against a generic dense-block
-// version, tests/rti_reference_qp.hpp).
+// version, tests/unit/rti_reference_qp.hpp).
 //
 // QP stages j = 0..N-1 carry the NLP stage j+1 with the previous control in the state:
 //   s_j = [dx_{j+1}; du_j] (5),  v_j = du_{j+1} (2, j < N-1),
@@ -13,14 +13,14 @@
 // point's warm start: the shifted multipliers are close to the next QP's, so a real-time QP takes
 // a few interior-point iterations instead of a cold start's many (the count per cycle:
 // docs/results.md, "Where the rti cycle goes"). All memory is sized in the
-// constructor; solve() and shift() do not allocate (tests/rti_alloc_test.cpp).
+// constructor; solve() and shift() do not allocate (tests/unit/rti_alloc_test.cpp).
 #include "skid/rti.hpp"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 
-#include "rate_qp.hpp"
+#include "solver/rti/rate_qp.hpp"
 
 namespace skid {
 namespace {

@@ -1,5 +1,5 @@
 # A tiny consumer of the installed package, built by the ctest test install_find_package
-# (tests/cmake/install.cmake) against a temporary install prefix.
+# (tests/install/install.cmake) against a temporary install prefix.
 cmake_minimum_required(VERSION 3.18)
 project(skid_install_consumer LANGUAGES CXX)
 
