@@ -170,8 +170,8 @@ bool DaemonCore::leaves_path(double now_s, const Pose& pose, bool aligning, Cycl
   ++c_.off_path_trips;
   c_.off_path_error_m = pos_err;
   c_.off_path_heading_error_rad = head_err;
-  latched_stop_ = kOffPath;
-  set_state(now_s, State::kDecel, kOffPath, r, pos_err, head_err);
+  set_state(now_s, Mode::decel(to_string(Latch::kOffPath), DecelEnd::kStop, Latch::kOffPath), r,
+            pos_err, head_err);
   return true;
 }
 
@@ -215,19 +215,20 @@ void DaemonCore::request_stop(double now_s, const char* reason) {
   if (!stop_requested_ && moving()) {
     ShortText by;
     by.set("daemon");
-    end_mission(now_s, kAborted, by, reason, &dummy);
+    end_mission(now_s, to_string(Latch::kAborted), by, reason, &dummy);
   }
   stop_requested_ = true;
   close_gate_hold(now_s, /*passed=*/false);  // no gate is evaluated after a stop request
-  if (state_ != State::kStop && state_ != State::kFinished) set_state(now_s, State::kStop, reason, &dummy);
+  if (mode_.state != State::kStop && mode_.state != State::kFinished)
+    set_state(now_s, Mode::stop(reason, mode_.latch), &dummy);
 }
 
 const char* DaemonCore::hold_reason() const {
   if (moving()) return "";
   if (stop_requested_) return "stop requested";
   if (!mission_) return "no mission";
-  if (latched_stop_) return latched_stop_;
-  if (state_ == State::kFinished) return "mission complete";
+  if (latched()) return to_string(mode_.latch);
+  if (mode_.state == State::kFinished) return "mission complete";
   if (!armed_) return "waiting for start";
   if (gate_.open) return "start gate";
   return "waiting for data";
@@ -254,7 +255,7 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
       else if (!q.mission && !mission_) refuse("no mission loaded");
       else if (pending_mission_) refuse("a preemption is already waiting for its stop");
       else if (moving() && !q.mission) refuse("the mission is already running");
-      else if (state_ == State::kRun && !latched_stop_ &&
+      else if (mode_.state == State::kRun && !latched() &&
                (spliced = splice(now_s, q, r, &not_spliced))) {
         a.accepted = true;
         a.detail = "preempted: the new mission spliced in where the platform is (within the start gate)";
@@ -263,18 +264,16 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
         // through the start gate (finish_stop).
         pending_mission_ = q.mission;
         stop_by_ = q.by;
-        latched_stop_ = kPreempted;
-        abort_at_stop_ = false;
-        if (state_ == State::kRun) set_state(now_s, State::kDecel, kPreempted, r);
+        latch_stop(now_s, Latch::kPreempted, r);
         a.accepted = true;
         a.detail = not_spliced;
-      } else if (latched(kPaused) && !q.mission) {
+      } else if (latched(Latch::kPaused) && !q.mission) {
         refuse("the mission is paused: Resume it or Abort it");
       } else {
-        if (q.mission && mission_ && ever_ran_ && state_ != State::kFinished)
-          end_mission(now_s, kPreempted, q.by, "", r);
+        if (q.mission && mission_ && ever_ran_ && mode_.state != State::kFinished)
+          end_mission(now_s, to_string(Latch::kPreempted), q.by, "", r);
         install_mission(q.mission, r);
-        if (state_ != State::kWaitData) set_state(now_s, State::kWaitData, "start", r);
+        set_state(now_s, Mode::wait_data("start"), r);
         a.accepted = true;
         a.detail = "started: RUN once the data are fresh and the start gate passes";
       }
@@ -283,21 +282,20 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
       if (!spliced) r->retired[2] = q.moving;
       break;
     case OperatorCommand::kPause:
-      if (!mission_ || state_ == State::kFinished || (!moving() && !armed_)) refuse("nothing to pause");
-      else if (latched(kPaused)) refuse("already paused");
-      else if (latched_stop_ || stop_requested_) refuse("the mission is already stopping");
+      if (!mission_ || mode_.state == State::kFinished || (!moving() && !armed_)) refuse("nothing to pause");
+      else if (latched(Latch::kPaused)) refuse("already paused");
+      else if (latched() || stop_requested_) refuse("the mission is already stopping");
       else {
-        latched_stop_ = kPaused;
         stop_by_ = q.by;
-        if (state_ == State::kRun) set_state(now_s, State::kDecel, kPaused, r);
+        latch_stop(now_s, Latch::kPaused, r);
         a.accepted = true;
         a.detail = "pausing: DECEL to STOP, the trajectory clock waits";
       }
       break;
     case OperatorCommand::kResume:
-      if (!latched(kPaused)) refuse("not paused");
+      if (!latched(Latch::kPaused)) refuse("not paused");
       else {
-        latched_stop_ = nullptr;
+        latch(Latch::kNone);
         resuming_ = ever_ran_;
         a.accepted = true;
         a.detail = "resuming: RUN again through the start gate";
@@ -315,18 +313,25 @@ void DaemonCore::handle_request(double now_s, CycleResult* r) {
       }
       a.accepted = true;
       if (moving()) {
-        latched_stop_ = kAborted;
-        abort_at_stop_ = true;
-        if (state_ == State::kRun) set_state(now_s, State::kDecel, kAborted, r);
+        latch_stop(now_s, Latch::kAborted, r);
         a.detail = "aborting: DECEL to STOP, then the mission is cleared";
       } else {
-        if (state_ != State::kFinished) end_mission(now_s, kAborted, q.by, "", r);
+        if (mode_.state != State::kFinished) end_mission(now_s, to_string(Latch::kAborted), q.by, "", r);
         retire_mission(r);
         a.detail = "aborted: the mission is cleared";
       }
       break;
   }
-  a.state = state_;
+  a.state = mode_.state;
+}
+
+// docs/operator.md, "Lifecycle": a DECEL that takes a latch ends in STOP (a pause in the final
+// DECEL still completes the mission: decel_step).
+void DaemonCore::latch_stop(double now_s, Latch l, CycleResult* r) {
+  if (mode_.state == State::kRun)
+    set_state(now_s, Mode::decel(to_string(l), DecelEnd::kStop, l), r);
+  else
+    latch(l);
 }
 
 // A preemption in RUN whose new reference is within the start gate of the platform where the
@@ -373,7 +378,7 @@ bool DaemonCore::splice(double now_s, const OperatorRequest& q, CycleResult* r,
            "joins): the running mission stops first, then the new one starts";
     return false;
   }
-  end_mission(now_s, kPreempted, q.by, "spliced", r);
+  end_mission(now_s, to_string(Latch::kPreempted), q.by, "spliced", r);
   if (q.moving) r->retired[2] = q.mission;
   install_mission(next, r);
   clock_.join(t_join);
@@ -381,7 +386,7 @@ bool DaemonCore::splice(double now_s, const OperatorRequest& q, CycleResult* r,
   WheelSpeeds first = shaper_.last();
   if (!start_run(now_s, r, &first)) {
     // The new mission's start-up solve failed: stop, and start it again from rest.
-    set_state(now_s, State::kDecel, "splice_failed", r);
+    set_state(now_s, Mode::decel("splice_failed", DecelEnd::kStop), r);
   }
   return true;
 }
@@ -403,14 +408,12 @@ void DaemonCore::retire_mission(CycleResult* r) {
 void DaemonCore::reset_run(bool armed) {
   clock_.reset();
   ever_ran_ = false;
-  finish_after_decel_ = false;
   first_run_s_ = 0.0;
   off_path_since_s_ = -1.0;
   fresh_since_s_ = -1.0;
   consecutive_failures_ = 0;
   resuming_ = false;
-  latched_stop_ = nullptr;
-  abort_at_stop_ = false;
+  latch(Latch::kNone);
   c_.schedule_lag_s = 0.0;
   armed_ = armed;
 }
@@ -430,30 +433,30 @@ void DaemonCore::end_mission(double now_s, const char* outcome, const ShortText&
 }
 
 void DaemonCore::finish_stop(double now_s, CycleResult* r) {
-  if (abort_at_stop_) {
-    end_mission(now_s, kAborted, stop_by_, "", r);
+  if (latched(Latch::kAborted)) {
+    end_mission(now_s, to_string(Latch::kAborted), stop_by_, "", r);
     retire_mission(r);
-  } else if (pending_mission_ && latched(kPreempted)) {
+  } else if (pending_mission_ && latched(Latch::kPreempted)) {
     Mission* next = pending_mission_;
     pending_mission_ = nullptr;
-    end_mission(now_s, kPreempted, stop_by_, "", r);
+    end_mission(now_s, to_string(Latch::kPreempted), stop_by_, "", r);
     install_mission(next, r);
-    set_state(now_s, State::kWaitData, "start", r);
+    set_state(now_s, Mode::wait_data("start"), r);
   }
 }
 
-void DaemonCore::set_state(double now_s, State s, const char* reason, CycleResult* r,
-                           double path_error_m, double path_heading_error_rad) {
-  if (s == state_) return;
-  ModeChange m{now_s,   state_, s, reason, clock_.time_s(),
+// A mode change to the state it is in changes nothing (neither the state's data nor the record).
+void DaemonCore::set_state(double now_s, const Mode& next, CycleResult* r, double path_error_m,
+                           double path_heading_error_rad) {
+  if (next.state == mode_.state) return;
+  ModeChange m{now_s,   mode_.state, next.state, next.reason, clock_.time_s(),
                have_wheels_ ? now_s - wheel_rx_s_ : std::numeric_limits<double>::quiet_NaN(),
                path_error_m, path_heading_error_rad};
   keep_or_count(&changes_, m, &changes_dropped_);
   r->mode_changed = true;
   r->change = m;
-  state_ = s;
-  decel_for_late_wheels_ = false;  // set again by the caller that enters DECEL for late wheels
-  if (s == State::kStop) {
+  mode_ = next;
+  if (next.state == State::kStop) {
     // Whatever comes back (maybe a restarted simulator) starts from a fresh fix.
     retire_estimator();
     estimator_.reset();
@@ -548,7 +551,7 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
     fresh_since_s_ = now_s;  // retry after another hold period
     return false;
   }
-  set_state(now_s, State::kRun, !ever_ran_ ? "started" : resuming_ ? "resumed" : "recovered", r);
+  set_state(now_s, Mode::run(!ever_ran_ ? "started" : resuming_ ? "resumed" : "recovered"), r);
   resuming_ = false;
   off_path_since_s_ = -1.0;
   begin_clock_ramp();
@@ -589,14 +592,14 @@ CycleResult DaemonCore::cycle(double now_s) {
   WheelSpeeds cmd = WheelSpeeds::Zero();
   // The RUN clamp's lower bound: u_lower, or the controller's where the reference comes to rest.
   WheelSpeeds floor = ocp_.u_lower();
-  switch (state_) {
+  switch (mode_.state) {
     case State::kWaitData:
     case State::kStop: hold_step(now_s, f, &r, &cmd); break;
     case State::kRun: run_step(now_s, dt, f, catch_up, &r, &cmd, &floor); break;
     case State::kDecel: decel_step(now_s, dt, f, &r, &cmd); break;
     case State::kFinished: break;
   }
-  r.command = shaper_.shape(state_, cmd, floor, !r.initialised || spliced_, dt_since_cmd_s);
+  r.command = shaper_.shape(mode_.state, cmd, floor, !r.initialised || spliced_, dt_since_cmd_s);
   spliced_ = false;
   record(now_s, &r);
   return r;
@@ -658,19 +661,19 @@ DaemonCore::Freshness DaemonCore::freshness(double now_s) const {
 // while a bidirectional start turns in place (StartAlignment).
 bool DaemonCore::catch_up_clock() const {
   return p_.recovery.clock == RecoveryClock::kCatchUp && ever_ran_ &&
-         state_ != State::kFinished && !alignment_.waiting();
+         mode_.state != State::kFinished && !alignment_.waiting();
 }
 
 // WAIT_DATA and STOP: RUN once both streams are fresh (for recovery_hold_s after a fault), the
 // mission is armed and the start gate passes.
 void DaemonCore::hold_step(double now_s, const Freshness& f, CycleResult* r, WheelSpeeds* cmd) {
-  if (state_ == State::kStop) finish_stop(now_s, r);
+  if (mode_.state == State::kStop) finish_stop(now_s, r);
   if (r->mode_changed) return;  // one mode change per cycle from a request: each one is seen
   if (!mission_ || !armed_) {
     fresh_since_s_ = -1.0;  // the recovery hold counts from the start
     return;
   }
-  if (stop_requested_ || latched_stop_) return;
+  if (stop_requested_ || latched()) return;
   if (f.wheels_fresh && f.pose_age_s <= p_.pose_timeout_s && estimator_.has_pose()) {
     if (fresh_since_s_ < 0.0) fresh_since_s_ = now_s;
     const double hold = ever_ran_ ? p_.recovery_hold_s : 0.0;
@@ -685,12 +688,11 @@ void DaemonCore::hold_step(double now_s, const Freshness& f, CycleResult* r, Whe
 void DaemonCore::run_step(double now_s, double dt, const Freshness& f, bool catch_up,
                           CycleResult* r, WheelSpeeds* cmd, WheelSpeeds* floor) {
   if (!f.wheels_fresh) {
-    set_state(now_s, State::kStop, "wheel_speeds_timeout", r);
+    set_state(now_s, Mode::stop("wheel_speeds_timeout", Latch::kNone), r);
     return;
   }
   if (!f.wheels_predictable && f.wheels_late) {
-    set_state(now_s, State::kDecel, "wheel_speeds_late", r);
-    decel_for_late_wheels_ = true;
+    set_state(now_s, Mode::decel("wheel_speeds_late", DecelEnd::kRun), r);
     *cmd = shaper_.ramp_down(dt);
     return;
   }
@@ -707,7 +709,7 @@ void DaemonCore::run_step(double now_s, double dt, const Freshness& f, bool catc
   }
   steer(now_s, f, pose, r, cmd, floor);
   if (consecutive_failures_ >= p_.max_consecutive_failures) {
-    set_state(now_s, State::kDecel, "consecutive_failures", r);
+    set_state(now_s, Mode::decel("consecutive_failures", DecelEnd::kStop), r);
     *cmd = shaper_.ramp_down(dt);
   }
 }
@@ -715,12 +717,11 @@ void DaemonCore::run_step(double now_s, double dt, const Freshness& f, bool catc
 // RUN's guards after the clock: true when one entered DECEL.
 bool DaemonCore::run_ends(double now_s, const Freshness& f, const Pose& pose, CycleResult* r) {
   if (clock_.time_s() >= traj().duration_s()) {
-    finish_after_decel_ = true;
-    set_state(now_s, State::kDecel, "end_of_trajectory", r);
+    set_state(now_s, Mode::decel("end_of_trajectory", DecelEnd::kFinished), r);
     return true;
   }
   if (f.pose_age_s > p_.pose_timeout_s + p_.odometry_limit_s) {
-    set_state(now_s, State::kDecel, "pose_timeout", r);
+    set_state(now_s, Mode::decel("pose_timeout", DecelEnd::kStop), r);
     return true;
   }
   return leaves_path(now_s, pose, r->aligning, r);
@@ -772,12 +773,12 @@ void DaemonCore::steer(double now_s, const Freshness& f, const Pose& pose, Cycle
 void DaemonCore::decel_step(double now_s, double dt, const Freshness& f, CycleResult* r,
                             WheelSpeeds* cmd) {
   if (!f.wheels_fresh) {
-    set_state(now_s, State::kStop, "wheel_speeds_timeout", r);
+    set_state(now_s, Mode::stop("wheel_speeds_timeout", mode_.latch), r);
     return;
   }
   *cmd = shaper_.ramp_down(dt);
-  if (decel_for_late_wheels_ && !f.wheels_late && !latched_stop_) {
-    set_state(now_s, State::kRun, "wheel_speeds_resumed", r);
+  if (mode_.decel_end == DecelEnd::kRun && !f.wheels_late && !latched()) {
+    set_state(now_s, Mode::run("wheel_speeds_resumed"), r);
     off_path_since_s_ = -1.0;  // persistence counts RUN time only
     begin_clock_ramp();
     return;
@@ -785,21 +786,22 @@ void DaemonCore::decel_step(double now_s, double dt, const Freshness& f, CycleRe
   if ((*cmd)(0) != 0.0 || (*cmd)(1) != 0.0) return;
   ShortText daemon;
   daemon.set("daemon");
-  if (finish_after_decel_ && !abort_at_stop_ && !pending_mission_) {
-    set_state(now_s, State::kFinished, "trajectory_complete", r);
+  if (mode_.decel_end == DecelEnd::kFinished && !latched(Latch::kAborted) && !pending_mission_) {
+    // A pause in the final DECEL lets the mission complete: the latch ends with the mode.
+    set_state(now_s, Mode::finished("trajectory_complete"), r);
     end_mission(now_s, "completed", daemon, "", r);
     armed_ = false;
-    latched_stop_ = nullptr;
   } else {
-    set_state(now_s, State::kStop, latched_stop_ ? latched_stop_ : "decelerated", r);
-    if (latched(kOffPath)) end_mission(now_s, "failed", daemon, kOffPath, r);
+    const Latch l = mode_.latch;
+    set_state(now_s, Mode::stop(l != Latch::kNone ? to_string(l) : "decelerated", l), r);
+    if (l == Latch::kOffPath) end_mission(now_s, "failed", daemon, to_string(l), r);
   }
 }
 
 void DaemonCore::record(double now_s, CycleResult* r) {
-  r->state = state_;
+  r->state = mode_.state;
   r->trajectory_time_s = clock_.time_s();
-  if (ever_ran_ && state_ != State::kFinished) {
+  if (ever_ran_ && mode_.state != State::kFinished) {
     c_.schedule_lag_s = (now_s - first_run_s_) - clock_.time_s();
     c_.schedule_lag_max_s = std::max(c_.schedule_lag_max_s, c_.schedule_lag_s);
   }

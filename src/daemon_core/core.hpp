@@ -225,7 +225,7 @@ class DaemonCore {
   // Emergency stop request (SIGTERM): the next cycles send STOP.
   void request_stop(double now_s, const char* reason);
 
-  State state() const { return state_; }
+  State state() const { return mode_.state; }
   const CoreCounters& counters() const { return c_; }
   const std::vector<ModeChange>& mode_changes() const { return changes_; }
   // The start gate's current hold (open) or the latest closed one; the closed holds in order.
@@ -240,7 +240,7 @@ class DaemonCore {
   // Why WAIT_DATA or STOP holds the platform: "no mission", "waiting for start", "paused",
   // "aborted", "off_path", "waiting for data", "start gate", "stop requested"; "" when moving.
   const char* hold_reason() const;
-  bool paused() const { return latched(kPaused); }
+  bool paused() const { return latched(Latch::kPaused); }
   // The core's part of the operator interface's snapshot (operator_link.hpp): mode, mission,
   // progress, estimate, reference, plan. No allocation.
   void fill_snapshot(double now_s, LoopSnapshot* s) const;
@@ -255,10 +255,11 @@ class DaemonCore {
   double trajectory_time_s() const { return clock_.time_s(); }
   // The newest measured side speeds [right, left] the last cycle took (zero before the first).
   const WheelSpeeds& wheel_speeds() const { return wheels_; }
-  bool finished() const { return state_ == State::kFinished; }
+  bool finished() const { return mode_.state == State::kFinished; }
 
  private:
-  void set_state(double now_s, State s, const char* reason, CycleResult* r,
+  // Every mode change: the new mode with its data (core_state.hpp, Mode) and the record.
+  void set_state(double now_s, const Mode& m, CycleResult* r,
                  double path_error_m = std::numeric_limits<double>::quiet_NaN(),
                  double path_heading_error_rad = std::numeric_limits<double>::quiet_NaN());
   bool start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd);
@@ -295,7 +296,7 @@ class DaemonCore {
   void record(double now_s, CycleResult* r);
   // Operator requests (docs/operator.md, "Lifecycle"), taken at the start of a cycle.
   void handle_request(double now_s, CycleResult* r);
-  bool moving() const { return state_ == State::kRun || state_ == State::kDecel; }
+  bool moving() const { return mode_.state == State::kRun || mode_.state == State::kDecel; }
   // Swaps `m` in (the old one to r->retired; null: keeps the mission) with the trajectory clock
   // at its start, armed.
   void install_mission(Mission* m, CycleResult* r);
@@ -310,15 +311,14 @@ class DaemonCore {
   void finish_stop(double now_s, CycleResult* r);
   const Trajectory& traj() const { return *mission_->trajectory; }
 
-  static constexpr const char* kPaused = "paused";
-  static constexpr const char* kAborted = "aborted";
-  static constexpr const char* kPreempted = "preempted";
-  static constexpr const char* kOffPath = "off_path";
-  // By text: the same literal need not have one address across translation units (a sanitizer
-  // build keeps them apart).
-  bool latched(const char* reason) const {
-    return latched_stop_ != nullptr && std::strcmp(latched_stop_, reason) == 0;
-  }
+  bool latched() const { return mode_.latch != Latch::kNone; }
+  bool latched(Latch l) const { return mode_.latch == l; }
+  // The current mode keeps its state and takes (or drops) a latched stop: a request in DECEL,
+  // WAIT_DATA or STOP changes what the mode ends in, not the mode (docs/operator.md).
+  void latch(Latch l) { mode_.latch = l; }
+  // A pause, an abort or a preemption: RUN decelerates to a STOP latched by it; DECEL,
+  // WAIT_DATA and STOP keep their state and take the latch.
+  void latch_stop(double now_s, Latch l, CycleResult* r);
 
   SafetyParams p_;
   OcpParams ocp_;
@@ -329,7 +329,7 @@ class DaemonCore {
   Model model_;  // the nominal model: the clock ramp's wheel speeds
   std::string error_;  // why the start-up mission could not be made
   AsyncPlanner* async_ = nullptr;
-  State state_ = State::kWaitData;
+  Mode mode_;  // the state and its data; changed by set_state (a request may latch a stop)
   // Newest samples not yet moved into the estimator.
   struct PendingPose { bool valid = false; double rx = 0, t = 0; Pose pose = Pose::Zero(); uint32_t seq = 0; };
   struct PendingWheels { bool valid = false; double t = 0; WheelSpeeds w = WheelSpeeds::Zero(); uint32_t seq = 0; };
@@ -343,23 +343,23 @@ class DaemonCore {
   bool first_cycle_ = true;
   double first_run_s_ = 0.0;  // daemon clock of the first RUN command (schedule lag)
   double fresh_since_s_ = -1.0;
+  // This run of the mission has been in RUN (reset with the run, kept across its STOPs): its
+  // starts are recoveries (the recovery hold, the rejoin, the schedule lag).
   bool ever_ran_ = false;
-  bool finish_after_decel_ = false;
-  bool decel_for_late_wheels_ = false;  // this DECEL ends in RUN when the wheel speeds return
+  // The next cycle's step takes no trajectory time: the one after a start-up solve, in whatever
+  // mode it runs (a splice may decelerate in its own cycle), so it is not RUN's data.
   bool skip_dt_ = false;
   StartAlignment alignment_;  // begun at each start_run
-  bool stop_requested_ = false;
-  // A reason that ends this DECEL in STOP and keeps the core there (off_path) until a restart.
-  const char* latched_stop_ = nullptr;
+  bool stop_requested_ = false;  // the daemon's end: no start after it, whatever the mode
   double off_path_since_s_ = -1.0;  // first cycle of the current stretch beyond the path limits
   long consecutive_failures_ = 0;
   // The lifecycle (docs/operator.md): armed_ lets WAIT_DATA / STOP start the mission; a Start
-  // that preempts a moving mission waits in pending_mission_ for the STOP; an Abort's mission is
-  // let go at its STOP.
+  // that preempts a moving mission waits in pending_mission_ for the STOP (owned here: it
+  // outlives the DECEL and STOP of the preemption); an Abort's mission (Latch::kAborted) is let
+  // go at its STOP.
   bool armed_ = true;
   bool resuming_ = false;        // the next start is a Resume ("resumed")
   Mission* pending_mission_ = nullptr;
-  bool abort_at_stop_ = false;
   bool spliced_ = false;         // this cycle spliced a mission in while moving
   ShortText stop_by_;            // who paused, aborted or preempted
   bool pending_request_ = false;

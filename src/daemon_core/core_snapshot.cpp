@@ -8,8 +8,8 @@ namespace skid {
 
 void DaemonCore::fill_snapshot(double now_s, LoopSnapshot* s) const {
   s->time_s = now_s;
-  s->state = state_;
-  s->reason = changes_.empty() ? "" : changes_.back().reason;
+  s->state = mode_.state;
+  s->reason = mode_.reason;  // the newest change's, also once the record is full
   s->hold_reason = hold_reason();
   s->paused = paused();
   s->mission_id.set(mission_ ? mission_->id.c_str() : "");

@@ -3,6 +3,7 @@
 namespace skid {
 
 const char* to_string(State s) { return enum_name(s); }
+const char* to_string(Latch l) { return enum_name(l); }
 
 protocol::CommandMode wire_mode(State s) {
   switch (s) {
