@@ -14,17 +14,17 @@
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
 #include "skid-nmpcd/status_text.hpp"
+#include "support/core_rig.hpp"
 
 namespace skid {
 namespace {
 
 constexpr double kRate = 100.0;  // control rate [Hz]: fewer solver calls than 1 kHz
-constexpr double kDt = 1.0 / kRate;
 // The displaced fixes: captured in [kBurstStart_s, kBurstStart_s + kBurst_s), 0.3 m off in x
 // (30 times the configured fix noise: every one fails the gate), fewer than max_rejected_in_row.
 constexpr double kBurstStart_s = 12.0, kBurst_s = 0.4, kBurstOffset_m = 0.3;
 
-class EstimatorReportTest : public ::testing::Test {
+class EstimatorReportTest : public test::CoreRig {
  protected:
   void SetUp() override {
     CircleParams cp;
@@ -43,48 +43,32 @@ class EstimatorReportTest : public ::testing::Test {
     plant_p_.vslam_heading_noise_rad = 0.003;
     plant_p_.vslam_dropout_probability = 0.0;
     plant_p_.seed = 3;
-    core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                         safety_, *traj_);
-    std::string err;
-    ASSERT_TRUE(core_->ok(&err)) << err;
-    plant_ = std::make_unique<Plant>(plant_p_, traj_->sample(0.0).pose);
+    make_core();
+    make_plant(plant_p_, traj_->sample(0.0).pose);
   }
 
-  // One control period: the plant's 1 kHz steps, its newest wheel sample and the fixes delivered
-  // meanwhile into the core (on the plant's clock), one cycle, its command to the plant.
+  // One control period: the plant's 1 kHz steps, the fixes delivered meanwhile into the core (on
+  // the plant's clock) with a cycle at every fix, since one fix per cycle reaches the estimator
+  // (newest-sample buffer); then its newest wheel sample, one cycle, its command to the plant.
   void period(bool wheels = true) {
-    const int steps = static_cast<int>(std::lround(plant_p_.loop_rate_hz * kDt));
-    for (int i = 0; i < steps; ++i) {
+    for (int i = 0; i < plant_steps_; ++i) {
       plant_->step();
-      VslamFix fix;
-      while (plant_->poll_vslam(&fix)) {
-        Pose z = fix.pose;
-        const bool displaced = fix.capture_time_s >= kBurstStart_s &&
-                               fix.capture_time_s < kBurstStart_s + kBurst_s;
-        if (displaced) {
-          z(0) += kBurstOffset_m;
-          ++displaced_;
-        }
-        core_->on_pose(plant_->time_s(), fix.capture_time_s, z, pose_seq_++);
-        // One fix per cycle reaches the estimator (newest-sample buffer): cycle at every fix.
-        cycle();
-      }
+      plant_fixes(/*cycle_each=*/true);
     }
-    if (wheels) core_->on_wheels(plant_->time_s(), plant_->measure_wheel_speeds(), wheel_seq_++);
-    cycle();
+    if (wheels) plant_wheels();
+    plant_command();
   }
-  void cycle() {
-    const CycleResult r = core_->cycle(plant_->time_s());
-    plant_->set_command(r.command);
+  // The fixes captured in the burst are displaced.
+  Pose fix_seen(const VslamFix& fix) override {
+    Pose z = fix.pose;
+    if (fix.capture_time_s >= kBurstStart_s && fix.capture_time_s < kBurstStart_s + kBurst_s) {
+      z(0) += kBurstOffset_m;
+      ++displaced_;
+    }
+    return z;
   }
 
-  AppConfig cfg_;
-  SafetyParams safety_;
   PlantParams plant_p_;
-  std::unique_ptr<Trajectory> traj_;
-  std::unique_ptr<DaemonCore> core_;
-  std::unique_ptr<Plant> plant_;
-  uint32_t pose_seq_ = 0, wheel_seq_ = 0;
   long displaced_ = 0;
 };
 

@@ -16,6 +16,7 @@
 #include "skid-nmpcd/daemon_summary.hpp"
 #include "skid/config.hpp"
 #include "skid-nmpcd/status_text.hpp"
+#include "support/core_rig.hpp"
 
 namespace skid {
 namespace {
@@ -42,7 +43,7 @@ ShownHold parse(const std::string& text) {
   return s;
 }
 
-class GateStatusTest : public ::testing::Test {
+class GateStatusTest : public test::CoreRig {
  protected:
   void make(DriveDirection direction = DriveDirection::kForwardOnly) {
     CircleParams cp;
@@ -53,25 +54,14 @@ class GateStatusTest : public ::testing::Test {
     safety_.control_rate_hz = kRate;
     safety_.wheel_timeout_s = 0.05;
     safety_.recovery_hold_s = 0.3;
-    core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                         safety_, *traj_);
-    std::string err;
-    ASSERT_TRUE(core_->ok(&err)) << err;
+    make_core();
   }
   // One cycle with perfect sensors: the platform at the reference pose of trajectory time t_ref
   // moved by dx_m along x (dy_m along y) and turned by dheading_rad, its wheels at the
   // reference's speeds (none when !wheels); a pose every 5th cycle.
   CycleResult cycle(double t_ref, double dx_m, double dheading_rad, bool wheels = true,
                     double dy_m = 0.0) {
-    const ReferenceSample ref = traj_->sample(t_ref);
-    if (wheels) {
-      const WheelSpeeds u = Model(cfg_.platform).wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
-      core_->on_wheels(now_, {u(1), u(0), u(0), u(1)}, wheel_seq_++);
-    }
-    if (n_++ % 5 == 0) core_->on_pose(now_, now_, ref.pose + Pose(dx_m, dy_m, dheading_rad), pose_seq_++);
-    const CycleResult r = core_->cycle(now_);
-    now_ += kDt;
-    return r;
+    return sensor_cycle(t_ref, Pose(dx_m, dy_m, dheading_rad), wheels);
   }
   // Up to n cycles at the start pose offset by (dx_m, dheading_rad); stops early in RUN.
   CycleResult at_start(int n, double dx_m, double dheading_rad) {
@@ -124,14 +114,6 @@ class GateStatusTest : public ::testing::Test {
     const std::string text = status_text(status());
     EXPECT_EQ(text.rfind("RUN t=", 0), 0u) << text;
   }
-
-  AppConfig cfg_;
-  SafetyParams safety_;
-  std::unique_ptr<Trajectory> traj_;
-  std::unique_ptr<DaemonCore> core_;
-  double now_ = 10.0;
-  uint32_t wheel_seq_ = 0, pose_seq_ = 0;
-  long n_ = 0;
 };
 
 TEST_F(GateStatusTest, PositionBeyondTheLimitIsShownWithTheDistanceThenReleases) {

@@ -17,6 +17,7 @@
 #include "daemon_core/mission.hpp"
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
+#include "support/core_rig.hpp"
 
 namespace skid {
 namespace {
@@ -32,9 +33,12 @@ std::unique_ptr<Trajectory> circle(double laps, double speed_mps = CircleParams{
   return make_circle(cp);
 }
 
-class Lifecycle : public ::testing::Test {
+class Lifecycle : public test::CoreRig {
  protected:
-  void SetUp() override { safety_.control_rate_hz = 1.0 / kPeriod; }
+  void SetUp() override {
+    safety_.control_rate_hz = 1.0 / kPeriod;
+    clock_offset_s_ = kClockOffset;
+  }
 
   std::unique_ptr<Mission> mission(const char* id, double laps,
                                    double speed_mps = CircleParams{}.speed_mps) {
@@ -48,25 +52,19 @@ class Lifecycle : public ::testing::Test {
   // The core with `first` as its start-up mission; the platform at rest at its start.
   void begin(std::unique_ptr<Mission> first, bool autostart) {
     const Pose start = first->trajectory->sample(0.0).pose;
-    core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                         safety_, std::move(first));
+    make_core(std::move(first));
     core_->set_autostart(autostart);
-    plant_ = std::make_unique<Plant>(cfg_.plant, start);
+    make_plant(cfg_.plant, start);
   }
 
-  // One cycle: samples in, the cycle, the command to the platform, one plant step.
+  // One cycle: samples in, the cycle, the command to the platform, one plant step; what the
+  // cycle let go and reported kept.
   CycleResult cycle() {
-    const double now = plant_->time_s() + kClockOffset;
-    core_->on_wheels(now, plant_->measure_wheel_speeds(), seq_++);
-    VslamFix fix;
-    while (plant_->poll_vslam(&fix)) core_->on_pose(now, fix.capture_time_s + kClockOffset, fix.pose, pose_seq_++);
-    const CycleResult r = core_->cycle(now);
+    const CycleResult r = plant_period();
     for (Mission* m : r.retired)
       if (m) retired_.emplace_back(m);
     if (r.result_ready) results_.push_back(r.result);
     if (wire_mode(r.state) == protocol::CommandMode::kRun) ++run_cycles_;
-    plant_->set_command(wire_mode(r.state) == protocol::CommandMode::kRun ? r.command : WheelSpeeds::Zero());
-    plant_->step();
     return r;
   }
   void run_for(double s) {
@@ -112,13 +110,8 @@ class Lifecycle : public ::testing::Test {
     return std::hypot(plant_->true_pose()(0) - ref(0), plant_->true_pose()(1) - ref(1));
   }
 
-  AppConfig cfg_;
-  SafetyParams safety_;
-  std::unique_ptr<DaemonCore> core_;
-  std::unique_ptr<Plant> plant_;
   std::vector<std::unique_ptr<Mission>> retired_;
   std::vector<MissionResult> results_;
-  uint32_t seq_ = 0, pose_seq_ = 0;
   uint64_t request_id_ = 0;
   long run_cycles_ = 0;
 };

@@ -15,6 +15,7 @@
 #include "daemon_core/core.hpp"
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
+#include "support/core_rig.hpp"
 
 namespace skid {
 namespace {
@@ -32,47 +33,42 @@ struct GuardRun {
   double first_run_trajectory_time_s = -1.0;
 };
 
-class PathGuard : public ::testing::Test {
+class PathGuard : public test::CoreRig {
  protected:
-  void SetUp() override { safety_.control_rate_hz = 1.0 / kPeriod; }
+  void SetUp() override {
+    safety_.control_rate_hz = 1.0 / kPeriod;
+    clock_offset_s_ = kClockOffset;
+  }
 
   // The platform starts at rest at the reference pose of trajectory time start_s.
   GuardRun run(const Trajectory& traj, double duration_s, double start_s = 0.0) {
-    DaemonCore core(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator, safety_, traj);
-    std::string err;
-    EXPECT_TRUE(core.ok(&err)) << err;
-    Plant plant(cfg_.plant, traj.sample(start_s).pose);
+    make_core(traj);
+    make_plant(cfg_.plant, traj.sample(start_s).pose);
     GuardRun out;
-    uint32_t seq = 0, pose_seq = 0;
     bool stopped = false;
     double first_run_t = -1.0;
     for (long k = 0; k < static_cast<long>(duration_s / kPeriod); ++k) {
-      const double now = plant.time_s() + kClockOffset;
-      core.on_wheels(now, plant.measure_wheel_speeds(), seq++);
-      VslamFix fix;
-      while (plant.poll_vslam(&fix))
-        core.on_pose(now, fix.capture_time_s + kClockOffset, fix.pose, pose_seq++);
-      const CycleResult r = core.cycle(now);
-      if (first_run_t < 0.0 && r.state == State::kRun) first_run_t = r.trajectory_time_s;
-      const bool run_on_wire = wire_mode(r.state) == protocol::CommandMode::kRun;
-      if (r.mode_changed && std::strcmp(r.change.reason, "off_path") == 0 &&
-          r.change.to == State::kDecel)
-        out.trip_wheel_speed_rad_s = plant.true_wheel_speeds().cwiseAbs().maxCoeff();
-      if (r.state == State::kStop) stopped = true;
-      if (stopped && run_on_wire) ++out.run_cycles_after_stop;
-      if (run_on_wire) {
-        const Pose ref = traj.sample(r.trajectory_time_s).pose;
-        out.max_true_error_m = std::max(
-            out.max_true_error_m,
-            std::hypot(plant.true_pose()(0) - ref(0), plant.true_pose()(1) - ref(1)));
-      }
-      plant.set_command(run_on_wire ? r.command : WheelSpeeds::Zero());
-      plant.step();
+      plant_period(true, [&](const CycleResult& r) {
+        if (first_run_t < 0.0 && r.state == State::kRun) first_run_t = r.trajectory_time_s;
+        const bool run_on_wire = wire_mode(r.state) == protocol::CommandMode::kRun;
+        if (r.mode_changed && std::strcmp(r.change.reason, "off_path") == 0 &&
+            r.change.to == State::kDecel)
+          out.trip_wheel_speed_rad_s = plant_->true_wheel_speeds().cwiseAbs().maxCoeff();
+        if (r.state == State::kStop) stopped = true;
+        if (stopped && run_on_wire) ++out.run_cycles_after_stop;
+        if (run_on_wire) {
+          const Pose ref = traj.sample(r.trajectory_time_s).pose;
+          out.max_true_error_m = std::max(
+              out.max_true_error_m,
+              std::hypot(plant_->true_pose()(0) - ref(0), plant_->true_pose()(1) - ref(1)));
+        }
+      });
     }
-    out.final_state = core.state();
+    out.final_state = core_->state();
     out.first_run_trajectory_time_s = first_run_t;
-    out.changes = core.mode_changes();
-    out.counters = core.counters();
+    out.changes = core_->mode_changes();
+    out.counters = core_->counters();
+    core_.reset();  // it refers to `traj`, which the test body ends before the fixture
     return out;
   }
 
@@ -92,9 +88,6 @@ class PathGuard : public ::testing::Test {
     cp.ramp_s = 2.0;
     return make_circle(cp);
   }
-
-  AppConfig cfg_;
-  SafetyParams safety_;
 };
 
 // The stop comes from the guard, in time: the true error stays below the limit plus the distance
