@@ -7,14 +7,14 @@ namespace skid {
 CommandShaper::CommandShaper(const OcpParams& ocp, double control_rate_hz, double decel_rad_s2)
     : ocp_(ocp), period_s_(1.0 / control_rate_hz), decel_rad_s2_(decel_rad_s2) {}
 
+// Both wheels by one factor: the faster one decel_rad_s2 * dt_s closer to 0, the slower one in
+// proportion, so the ratio of the wheels, the curvature of the arc, is kept to rest (equal steps
+// would stop the inner wheel first and pivot the platform off a curve; docs/safety.md, "Rate limit").
 WheelSpeeds CommandShaper::ramp_down(double dt_s) const {
-  WheelSpeeds u = last_;
-  const double step = decel_rad_s2_ * dt_s;
-  for (int i = 0; i < 2; ++i) {
-    if (u(i) > 0.0) u(i) = std::max(0.0, u(i) - step);
-    else u(i) = std::min(0.0, u(i) + step);
-  }
-  return u;
+  const double fastest = last_.cwiseAbs().maxCoeff();
+  const double factor = (fastest - decel_rad_s2_ * dt_s) / fastest;
+  if (!(factor > 0.0)) return WheelSpeeds::Zero();  // within one step of rest, or at rest (0 / 0)
+  return last_ * factor;
 }
 
 // The NLP bounds u*_1 against the measured u_0 over one stage, which alone allows du * stage_dt

@@ -12,7 +12,8 @@ class CommandShaper {
  public:
   CommandShaper(const OcpParams& ocp, double control_rate_hz, double decel_rad_s2);
 
-  // DECEL's command: each wheel decel_rad_s2 * dt_s closer to 0 than the last one sent.
+  // DECEL's command: the last one sent scaled towards 0, its faster wheel decel_rad_s2 * dt_s
+  // closer to 0, the other in proportion (the arc is kept).
   WheelSpeeds ramp_down(double dt_s) const;
   // `u` at most du * T from `from`, T the time since the last command: in RUN at most 10
   // periods' worth (after a stall the stream resumes as a ramp, not a step), decelerating the

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "core.hpp"
+#include "decel_step.hpp"
 #include "skid/config.hpp"
 #include "solver_thread.hpp"
 
@@ -191,7 +192,7 @@ class AsyncRti : public AsyncTest {};
 
 // The solver stops delivering: each cycle whose newest plan is older than max_plan_age_s is a
 // fallback, and max_consecutive_failures of them in a row decelerate, as K failed solves do in
-// sync mode; the ramp is decel_rad_s2 exactly.
+// sync mode; the ramp is DECEL's (expect_decel_step).
 TEST_F(AsyncRti, StalePlanIsTheFallbackAndDeceleratesAfterKCycles) {
   make(SolverBackend::kRti);
   start();
@@ -228,8 +229,7 @@ TEST_F(AsyncRti, StalePlanIsTheFallbackAndDeceleratesAfterKCycles) {
     prev = r.command;
     r = cycle();
     ASSERT_EQ(r.state, State::kDecel);
-    for (int s = 0; s < 2; ++s)
-      EXPECT_NEAR(prev(s) - r.command(s), safety_.decel_rad_s2 * kDt, 1e-12) << "side " << s;
+    expect_decel_step(prev, r.command, safety_.decel_rad_s2, kDt);
   }
 }
 

@@ -12,6 +12,7 @@
 #include "core.hpp"
 #include "daemon_feed.hpp"
 #include "daemon_io.hpp"
+#include "decel_step.hpp"
 #include "skid/config.hpp"
 #include "skid/wheel_floor.hpp"
 
@@ -55,16 +56,8 @@ class CoreTest : public ::testing::Test {
     now_ += kDt;
     return r;
   }
-  // One DECEL step: each side moves towards 0 by exactly decel_rad_s2 * period, or reaches 0.
-  void expect_decel_step(const WheelSpeeds& prev, const WheelSpeeds& cmd) const {
-    const double step = safety_.decel_rad_s2 * kDt;
-    for (int i = 0; i < 2; ++i) {
-      const double want = prev(i) > 0.0 ? std::max(0.0, prev(i) - step) : std::min(0.0, prev(i) + step);
-      EXPECT_NEAR(cmd(i), want, 1e-12) << "side " << i << " from " << prev(i);
-    }
-  }
   // From the start to FINISHED on the reference: the number of DECEL cycles, each checked by
-  // expect_decel_step.
+  // expect_decel_step (tests/support/decel_step.hpp).
   int decel_steps_to_the_end() {
     start();
     const int max_steps = static_cast<int>((traj_->duration_s() + 10.0) * kRate);
@@ -73,7 +66,7 @@ class CoreTest : public ::testing::Test {
     for (int i = 0; i < max_steps; ++i) {
       const CycleResult r = step();
       if (r.state == State::kDecel) {
-        expect_decel_step(prev, r.command);
+        expect_decel_step(prev, r.command, safety_.decel_rad_s2, kDt);
         ++decel_steps;
       }
       if (r.state == State::kFinished) break;
@@ -178,7 +171,7 @@ TEST_F(CoreTest, StalePoseRunsOnOdometryThenDeceleratesWithinTheBoundToStop) {
     if (r.state == State::kDecel) {
       if (!saw_decel) decel_start = r.change.time_s;
       saw_decel = true;
-      expect_decel_step(prev, r.command);
+      expect_decel_step(prev, r.command, safety_.decel_rad_s2, kDt);
       EXPECT_EQ(wire_mode(r.state), protocol::CommandMode::kRun);
     }
     prev = r.command;
@@ -628,8 +621,9 @@ TEST_F(GateTest, WheelSpeedLossPredictsThenDeceleratesThenStops) {
 // --- safety claims without a test before (docs/safety.md; tools/mutants.list names each) -------
 
 // decel_rad_s2 below the rate bound (0.1 against du 0.2, the smallest valid value is u_max / 10 s
-// = 0.08): each DECEL step is exactly decel_rad_s2 * T, so a ramp up to 2x too steep, which the
-// rate limit alone would let through, is seen. (At decel_rad_s2 = du the rate limit caps it.)
+// = 0.08): each DECEL step of the faster wheel is exactly decel_rad_s2 * T, so a ramp up to 2x
+// too steep, which the rate limit alone would let through, is seen. (At decel_rad_s2 = du the
+// rate limit caps it.)
 TEST_F(CoreTest, DecelerationBelowTheRateBoundRampsAtItsOwnRate) {
   safety_.decel_rad_s2 = 0.1;
   core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
@@ -652,8 +646,7 @@ TEST_F(CoreTest, StallInDecelDoesNotDelayTheStop) {
   r = step(false, true);  // wheel speeds of this cycle: fresh
   ASSERT_EQ(r.state, State::kDecel);
   const double dt = now_ - kDt - t_prev;
-  for (int s = 0; s < 2; ++s)
-    EXPECT_NEAR(r.command(s), std::max(0.0, prev(s) - safety_.decel_rad_s2 * dt), 1e-9) << s;
+  expect_decel_step(prev, r.command, safety_.decel_rad_s2, dt);
 }
 
 // After a stall in RUN the stream resumes as a ramp: the first command moves at most 10 periods'

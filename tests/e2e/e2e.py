@@ -929,8 +929,9 @@ def scenario_pose_outage(args):
         check(0.05 < decel_s <= 0.8 / 0.2 + 0.2, f"deceleration took {decel_s:.2f} s (<= u_max / 0.2 rad/s^2)")
         # The ramp on the wire, from the commands the simulator received, on the daemon's clock
         # (each command's sender time; the simulator's plant time jumps over a stall of its own):
-        # the RUN-mode commands before the STOP. Each side falls at decel_rad_s2 until 0, so the
-        # larger one is decel x (time left to the STOP); the speed before the ramp sets its duration.
+        # the RUN-mode commands before the STOP. The larger side falls at decel_rad_s2 until 0 (the
+        # other in proportion: docs/safety.md, "Rate limit"), so it is decel x (time left to the
+        # STOP); the speed before the ramp sets its duration.
         decel = shipped_value(args, "daemon.decel_rad_s2")
         start_ns = s["start_monotonic_ns"]
         cmds = [dict(r, t=(r["sender_ns"] - start_ns) * 1e-9) for r in read_commands(sim.commands)]
@@ -945,6 +946,9 @@ def scenario_pose_outage(args):
         slope = sum((t - tm) * (u - um) for t, u in zip(ts, us)) / sum((t - tm) ** 2 for t in ts)
         check(abs(-slope / decel - 1.0) <= 0.05,
               f"DECEL on the wire falls at {-slope:.4f} rad/s^2 (decel_rad_s2 {decel} +-5 %)")
+        # One factor for both sides: every DECEL command has the ratio of the first (the arc kept).
+        skew = max(abs(r["right"] * ramp[0]["left"] - r["left"] * ramp[0]["right"]) for r in ramp)
+        check(skew <= 1e-6, f"DECEL keeps the ratio of the wheels (cross product within {skew:.1e})")
         # A command is sent at the end of its cycle, up to the longest cycle after the time its
         # ramp step was computed for; the STOP's cycle began at t_stop.
         lag_s = s["cycle_time_us"]["max"] * 1e-6 + 1.0 / s["control_rate_hz"]
