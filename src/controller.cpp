@@ -45,6 +45,18 @@ Controller::Controller(const PlatformParams& platform, const OcpParams& ocp,
 
 Controller::~Controller() = default;
 
+// The rate grows linearly until it reaches 1 (after t1), then stays there: the time is its
+// integral. Rate 1 gives s itself, so a clock that runs with time samples the stages as before.
+double ClockRate::elapsed_s(double s) const {
+  if (rate >= 1.0 || !(rate_per_s > 0.0)) return std::min(rate, 1.0) * s;
+  const double t1 = std::min(s, (1.0 - rate) / rate_per_s);
+  return rate * t1 + 0.5 * rate_per_s * t1 * t1 + (s - t1);
+}
+
+double ClockRate::rate_after(double s) const {
+  return rate >= 1.0 || !(rate_per_s > 0.0) ? std::min(rate, 1.0) : std::min(1.0, rate + rate_per_s * s);
+}
+
 WheelSpeeds Controller::feed_forward(double t_s) const {
   const ReferenceSample s = trajectory_.sample(t_s);
   const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);
@@ -59,8 +71,14 @@ void Controller::fill_input(const ControllerInput& in) {
   input_.slip = in.slip.usable() ? in.slip : ModelSlip();
   model_.set_slip(input_.slip);
   for (int k = 0; k <= N; ++k) {
-    const double t_k = in.time_s + k * ocp_.stage_dt_s;
-    const ReferenceSample s = trajectory_.sample(t_k);
+    // Stage k is k * stage_dt from now; the reference there is where the trajectory clock will
+    // have taken it, moving at the clock's rate (the wheels' ratio, the turn, is the path's).
+    const double t_k = in.time_s + in.clock.elapsed_s(k * ocp_.stage_dt_s);
+    const double rate_k = in.clock.rate_after(k * ocp_.stage_dt_s);
+    ReferenceSample s = trajectory_.sample(t_k);
+    s.rate *= rate_k;
+    s.speed_mps *= rate_k;
+    s.yaw_rate_radps *= rate_k;
     const WheelSpeeds lo = floor_.at(t_k);
     input_.ref.u_lo[k] = lo;
     input_.ref.pose[k] = s.pose;

@@ -109,13 +109,14 @@ bool SolverWorker::solve() {
   served_seq_ = rq.seq;
   // Delay compensation: the plan takes effect about delay_s_ after its estimate, so the solve
   // starts from the estimate predicted that far on the current wheel speeds, and the reference
-  // window starts that much later.
+  // window starts that much later (on the trajectory clock: at its rate).
   const double d = delay_s_;
   ControllerInput in = rq.in;
   if (d > 0.0) {
     in.pose = controller_->model().step(controller_->ocp().integrator, rq.in.pose,
                                         rq.in.wheel_speeds, d);
-    in.time_s += d;
+    in.time_s += rq.in.clock.elapsed_s(d);
+    in.clock.rate = rq.in.clock.rate_after(d);
   }
   const ControllerOutput out = controller_->step(in);
   ++solves_;

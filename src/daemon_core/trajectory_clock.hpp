@@ -33,6 +33,7 @@ class TrajectoryClock {
     rate_per_s_ = rate_per_s;
   }
   double rate() const { return rate_; }
+  double rate_per_s() const { return rate_per_s_; }
 
  private:
   double t_s_ = 0.0;

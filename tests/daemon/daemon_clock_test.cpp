@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include "core.hpp"
@@ -166,11 +167,14 @@ TEST_F(ClockTest, PauseFallsBehindTheScheduleByThePausedTime) {
   EXPECT_GT(r.rate_pairs, 5000);
   EXPECT_FALSE(r.below_u_min);
   // The transient is bounded: the reference resumes beside the platform, its clock ramping from
-  // the platform's speed (docs/safety.md, "Recovery and the trajectory clock"; measured 3.5 cm
-  // at most and 2.3 cm 5 s after the recovery: the STOP restarts the estimator, slip included).
+  // the platform's speed, and the controller plans for the reference as the ramp moves it
+  // (docs/safety.md, "Recovery and the trajectory clock"): at most 5 cm after the recovery and
+  // within 2 cm 5 s after RUN resumes (the measured figures are printed).
+  std::printf("error after the recovery: peak %.2f cm, %.2f cm 5 s after RUN resumed\n",
+              100.0 * r.max_error_after_recovery_m, 100.0 * r.error_5s_after_recovery_m);
   EXPECT_LE(r.max_error_after_recovery_m, 0.05);
   EXPECT_GE(r.error_5s_after_recovery_m, 0.0);
-  EXPECT_LE(r.error_5s_after_recovery_m, 0.03);
+  EXPECT_LE(r.error_5s_after_recovery_m, 0.02);
 }
 
 TEST_F(ClockTest, CatchUpKeepsTheScheduleAndCatchesUpWithinTheBounds) {

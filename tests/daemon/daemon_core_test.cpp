@@ -649,6 +649,23 @@ TEST_F(CoreTest, StallInDecelDoesNotDelayTheStop) {
   expect_decel_step(prev, r.command, safety_.decel_rad_s2, dt);
 }
 
+// A stall longer than what is left of the DECEL ramp ends it at rest, never past 0: the cycle
+// after it is the STOP with 0 on the wire, not a step beyond 0 (docs/safety.md, "Rate limit").
+TEST_F(CoreTest, StallAtTheEndOfDecelStopsAtRest) {
+  start();
+  for (int i = 0; i < 300; ++i) step();
+  CycleResult r = run_until(State::kDecel, 2000, /*pose=*/false, /*wheels=*/true);
+  ASSERT_EQ(r.state, State::kDecel);
+  while (r.state == State::kDecel && r.command.cwiseAbs().maxCoeff() >= 0.5 * safety_.decel_rad_s2)
+    r = step(false, true);
+  ASSERT_EQ(r.state, State::kDecel);
+  ASSERT_GT(r.command.cwiseAbs().minCoeff(), 0.0) << "both sides still moving";
+  now_ += 0.9;  // the ramp's step over the stall (0.9 s at decel_rad_s2) is beyond what is left
+  r = step(false, true);
+  EXPECT_EQ(r.state, State::kStop);
+  EXPECT_TRUE(r.command.isZero()) << r.command.transpose();
+}
+
 // After a stall in RUN the stream resumes as a ramp: the first command moves at most 10 periods'
 // worth of du from the last one (docs/safety.md, "Rate limit"), however long the stall and
 // whatever the controller asks. Here the wheel speeds after a 30 ms stall say the platform sped
