@@ -222,6 +222,44 @@ TEST(Controller, WrappedHeadingIsUnwrappedNearTheReference) {
   EXPECT_NEAR(b.fallback_plan().x[0][2], in.pose[2], 1e-3);
 }
 
+// The trajectory clock as the reference window sees it (docs/safety.md, "Recovery and the
+// trajectory clock"): the time is the integral of a rate that grows linearly to 1 and then stays
+// there; rate 1 is time itself.
+TEST(Controller, ClockRateIsTheIntegralOfTheRampingRate) {
+  const ClockRate with_time;
+  EXPECT_EQ(with_time.elapsed_s(1.5), 1.5);
+  EXPECT_EQ(with_time.rate_after(1.5), 1.0);
+  const ClockRate ramp{0.25, 0.5};  // at 1 after 1.5 s
+  EXPECT_NEAR(ramp.elapsed_s(1.0), 0.25 * 1.0 + 0.5 * 0.5 * 1.0, 1e-12);
+  EXPECT_NEAR(ramp.rate_after(1.0), 0.75, 1e-12);
+  EXPECT_NEAR(ramp.elapsed_s(3.0), 0.25 * 1.5 + 0.5 * 0.5 * 1.5 * 1.5 + 1.5, 1e-12);
+  EXPECT_EQ(ramp.rate_after(3.0), 1.0);
+  const ClockRate steady{0.5, 0.0};
+  EXPECT_NEAR(steady.elapsed_s(2.0), 1.0, 1e-12);
+  EXPECT_EQ(steady.rate_after(2.0), 0.5);
+}
+
+// On a clock at half rate the plan follows the path at half its speed: its last stage is near
+// where the clock takes the reference by then, far from where the schedule would.
+TEST(Controller, PlanFollowsTheReferenceAtTheClocksRate) {
+  Loop L;
+  const auto c = Controller::make(L.platform, L.ocp, L.sp, L.traj, nullptr);
+  ASSERT_TRUE(c);
+  const double t0 = 5.0;
+  ControllerInput in;
+  in.time_s = t0;
+  in.clock = ClockRate{0.5, 0.0};
+  in.pose = L.traj.sample(t0).pose;
+  in.wheel_speeds = 0.5 * c->feed_forward(t0);
+  ASSERT_TRUE(c->initialise(in).usable());
+  const int N = L.ocp.horizon;
+  const Pose end = c->fallback_plan().x[N];
+  const Pose on_clock = L.traj.sample(t0 + 0.5 * N * L.ocp.stage_dt_s).pose;
+  const Pose on_schedule = L.traj.sample(t0 + N * L.ocp.stage_dt_s).pose;
+  EXPECT_LT((end.head<2>() - on_clock.head<2>()).norm(), 0.02);
+  EXPECT_GT((end.head<2>() - on_schedule.head<2>()).norm(), 0.1);
+}
+
 // (An invalid controller cannot be made, so there is none to step.)
 TEST(Controller, InvalidSettingsAreReported) {
   Loop L;

@@ -505,11 +505,11 @@ WheelSpeeds DaemonCore::floor_at(double t_s) const {
 // clock itself ramps, from the platform's measured speed as a share of the reference's to 1 at
 // kRampAccelShare of the wheel acceleration bound, as the prepared ends of a reference do
 // (skid/feasibility.hpp, ramp_moving_ends). A recovery on the catch_up clock keeps its schedule.
-ClockRate DaemonCore::clock_ramp() const {
-  const ClockRate none;
-  if (ever_ran_ && p_.recovery.clock != RecoveryClock::kPause) return none;
+void DaemonCore::begin_clock_ramp() {
+  clock_.ramp_from(1.0, 0.0);
+  if (ever_ran_ && p_.recovery.clock != RecoveryClock::kPause) return;
   const ReferenceSample ref = traj().sample(clock_.time_s());
-  if (!(std::abs(ref.speed_mps) > 0.01)) return none;  // at rest or nearly: nothing to ramp
+  if (!(std::abs(ref.speed_mps) > 0.01)) return;  // at rest or nearly: nothing to ramp
   const WheelSpeeds u = model_.wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
   const double k = time_map_rate_per_s(ref, model_, ocp_, kRampAccelShare);
   const double v = wheels_.allFinite() ? model_.twist(wheels_)(0) : 0.0;
@@ -520,15 +520,10 @@ ClockRate DaemonCore::clock_ramp() const {
   if (ocp_.direction == DriveDirection::kForwardOnly && u.minCoeff() > 0.0)
     rate = std::max(rate, std::min(1.0, (ocp_.u_min.array() / u.array()).maxCoeff()));
   const double rate_per_s = std::isfinite(k) ? k : 0.0;
-  if (rate_per_s <= 0.0 || rate >= 1.0) return none;
-  return ClockRate{rate, rate_per_s};
-}
-
-void DaemonCore::begin_clock_ramp(const ClockRate& ramp) {
-  clock_.ramp_from(ramp.rate, ramp.rate_per_s);
-  if (ramp.rate >= 1.0) return;
+  if (rate_per_s <= 0.0 || rate >= 1.0) return;
+  clock_.ramp_from(rate, rate_per_s);
   ++c_.clock_ramps;
-  c_.clock_ramp_lost_s += (1.0 - ramp.rate) * (1.0 - ramp.rate) / (2.0 * ramp.rate_per_s);
+  c_.clock_ramp_lost_s += (1.0 - rate) * (1.0 - rate) / (2.0 * rate_per_s);
 }
 
 bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd) {
@@ -538,9 +533,6 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   in.slip = estimator_.model_slip();
   in.wheel_speeds = wheels_;
   if (!mission_) return false;
-  // The start-up solve plans for the clock's ramp, as every solve after it does.
-  const ClockRate ramp = clock_ramp();
-  in.clock = ramp;
   if (!finite3(in.pose)) {
     ++c_.non_finite_estimates;
     return false;
@@ -559,7 +551,7 @@ bool DaemonCore::start_run(double now_s, CycleResult* r, WheelSpeeds* first_cmd)
   set_state(now_s, State::kRun, !ever_ran_ ? "started" : resuming_ ? "resumed" : "recovered", r);
   resuming_ = false;
   off_path_since_s_ = -1.0;
-  begin_clock_ramp(ramp);
+  begin_clock_ramp();
   alignment_.begin(ocp_);
   if (async_) async_->begin(now_s, in, *mission_->controller);
   // The first command moves from the measured wheel speeds towards the converged plan's u_1
@@ -788,7 +780,7 @@ void DaemonCore::decel_step(double now_s, double dt, const Freshness& f, CycleRe
   if (decel_for_late_wheels_ && !f.wheels_late && !latched_stop_) {
     set_state(now_s, State::kRun, "wheel_speeds_resumed", r);
     off_path_since_s_ = -1.0;  // persistence counts RUN time only
-    begin_clock_ramp(clock_ramp());
+    begin_clock_ramp();
     return;
   }
   if ((*cmd)(0) != 0.0 || (*cmd)(1) != 0.0) return;

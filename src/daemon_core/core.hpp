@@ -267,10 +267,8 @@ class DaemonCore {
   bool gate_passes(double now_s, CycleResult* r);
   // The trajectory time a start at `pose` joins (the start gate compares against it).
   double join_time_s(const Pose& pose) const;
-  // RUN resumes after a recovery: the trajectory clock ramps from the platform's speed
-  // (clock_ramp: the ramp, rate 1 for none; begin_clock_ramp sets and counts it).
-  ClockRate clock_ramp() const;
-  void begin_clock_ramp(const ClockRate& ramp);
+  // RUN resumes after a recovery: the trajectory clock ramps from the platform's speed.
+  void begin_clock_ramp();
   void close_gate_hold(double now_s, bool passed);
   // The off-path guard: true once the estimate has been beyond the path limits for
   // path_error_persist_s in a row (then it latches the stop and enters DECEL).

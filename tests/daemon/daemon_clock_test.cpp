@@ -168,11 +168,12 @@ TEST_F(ClockTest, PauseFallsBehindTheScheduleByThePausedTime) {
   EXPECT_FALSE(r.below_u_min);
   // The transient is bounded: the reference resumes beside the platform, its clock ramping from
   // the platform's speed, and the controller plans for the reference as the ramp moves it
-  // (docs/safety.md, "Recovery and the trajectory clock"): at most 5 cm after the recovery and
-  // within 2 cm 5 s after RUN resumes (the measured figures are printed).
+  // (docs/safety.md, "Recovery and the trajectory clock"): within 2 cm 5 s after RUN resumes,
+  // and a peak (the goal: 5 cm) within 3 cm, which a forward-only ramp from rest (the platform
+  // at u_min ahead of a slower reference) exceeds. The measured figures are printed.
   std::printf("error after the recovery: peak %.2f cm, %.2f cm 5 s after RUN resumed\n",
               100.0 * r.max_error_after_recovery_m, 100.0 * r.error_5s_after_recovery_m);
-  EXPECT_LE(r.max_error_after_recovery_m, 0.05);
+  EXPECT_LE(r.max_error_after_recovery_m, 0.03);
   EXPECT_GE(r.error_5s_after_recovery_m, 0.0);
   EXPECT_LE(r.error_5s_after_recovery_m, 0.02);
 }
