@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "daemon_core/core.hpp"
+#include "support/decel_step.hpp"
 #include "skid/config.hpp"
 #include "skid-nmpcd/solver_thread.hpp"
 
@@ -192,7 +193,7 @@ class AsyncRti : public AsyncTest {};
 
 // The solver stops delivering: each cycle whose newest plan is older than max_plan_age_s is a
 // fallback, and max_consecutive_failures of them in a row decelerate, as K failed solves do in
-// sync mode; the ramp is decel_rad_s2 exactly.
+// sync mode; the ramp is DECEL's (expect_decel_step).
 TEST_F(AsyncRti, StalePlanIsTheFallbackAndDeceleratesAfterKCycles) {
   make(SolverBackend::kRti);
   start();
@@ -229,8 +230,7 @@ TEST_F(AsyncRti, StalePlanIsTheFallbackAndDeceleratesAfterKCycles) {
     prev = r.command;
     r = cycle();
     ASSERT_EQ(r.state, State::kDecel);
-    for (int s = 0; s < 2; ++s)
-      EXPECT_NEAR(prev(s) - r.command(s), safety_.decel_rad_s2 * kDt, 1e-12) << "side " << s;
+    expect_decel_step(prev, r.command, safety_.decel_rad_s2, kDt);
   }
 }
 
