@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "daemon_core/core.hpp"
+#include "support/core_rig.hpp"
 #include "support/decel_step.hpp"
 #include "skid/config.hpp"
 #include "skid-nmpcd/solver_thread.hpp"
@@ -23,8 +24,9 @@ namespace {
 constexpr double kRate = 100.0;  // fewer solves than 1 kHz; the logic does not depend on the rate
 constexpr double kDt = 1.0 / kRate;
 
-class AsyncTest : public ::testing::TestWithParam<SolverBackend> {
+class AsyncTest : public test::CoreRigOn<::testing::TestWithParam<SolverBackend>> {
  protected:
+  AsyncTest() { wheel_seq_ = pose_seq_ = 1; }  // the streams' first sequence number
   // ramp_s 0 keeps CircleParams' default 8 s: a stop at rest within the acceleration bound.
   void make(SolverBackend backend, double laps = 0.02, double ramp_s = 1.5) {
     CircleParams cp;
@@ -39,27 +41,14 @@ class AsyncTest : public ::testing::TestWithParam<SolverBackend> {
     safety_.wheel_timeout_s = 0.05;
     safety_.recovery_hold_s = 0.3;
     safety_.max_consecutive_failures = 5;
-    core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                         safety_, *traj_);
+    make_core();
     std::string err;
-    ASSERT_TRUE(core_->ok(&err)) << err;
     async_ = make_async_solver(cfg_.platform, cfg_.ocp, cfg_.solver, *traj_, 100000, &err);
     ASSERT_TRUE(async_) << err;
     core_->set_async_planner(&async_->command);
   }
-  // Perfect sensors on the reference (as daemon_core_test).
-  void feed(bool wheels) {
-    const ReferenceSample ref = traj_->sample(core_->trajectory_time_s());
-    const WheelSpeeds u = Model(cfg_.platform).wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
-    if (wheels) core_->on_wheels(now_, {u(1), u(0), u(0), u(1)}, wheel_seq_++);
-    if (pose_phase_++ % 5 == 0) core_->on_pose(now_, now_, ref.pose, pose_seq_++);
-  }
-  CycleResult cycle(bool wheels = true) {
-    feed(wheels);
-    const CycleResult r = core_->cycle(now_);
-    now_ += kDt;
-    return r;
-  }
+  // Perfect sensors on the reference at the core's trajectory time (test::CoreRig).
+  CycleResult cycle(bool wheels = true) { return sensor_cycle(Pose::Zero(), wheels); }
   // The solver side serves the newest request and its plan is ready delay_s after it.
   bool solve(double delay_s) {
     if (!async_->worker.solve()) return false;
@@ -71,15 +60,8 @@ class AsyncTest : public ::testing::TestWithParam<SolverBackend> {
     ASSERT_EQ(core_->state(), State::kRun);
   }
 
-  AppConfig cfg_;
-  SafetyParams safety_;
-  std::unique_ptr<Trajectory> traj_;
-  std::unique_ptr<DaemonCore> core_;
   std::unique_ptr<AsyncSolver> async_;
   CycleResult started_;  // the start cycle
-  double now_ = 10.0;
-  uint32_t wheel_seq_ = 1, pose_seq_ = 1;
-  int pose_phase_ = 0;
 };
 
 std::string backend_name(const ::testing::TestParamInfo<SolverBackend>& i) {

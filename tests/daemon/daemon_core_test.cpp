@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "daemon_core/core.hpp"
+#include "support/core_rig.hpp"
 #include "support/daemon_feed.hpp"
 #include "runtime/daemon_io.hpp"
 #include "support/decel_step.hpp"
@@ -23,7 +24,7 @@ namespace {
 constexpr double kRate = 100.0;  // control rate of these tests (fewer solver calls than 1 kHz)
 constexpr double kDt = 1.0 / kRate;
 
-class CoreTest : public ::testing::Test {
+class CoreTest : public test::CoreRig {
  protected:
   void SetUp() override {
     CircleParams cp;
@@ -36,26 +37,12 @@ class CoreTest : public ::testing::Test {
     safety_.wheel_timeout_s = 0.05;
     safety_.recovery_hold_s = 0.3;
     safety_.decel_rad_s2 = 0.2;
-    core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                         safety_, *traj_);
-    std::string err;
-    ASSERT_TRUE(core_->ok(&err)) << err;
+    make_core();
   }
 
-  // Perfect sensors on the reference: the pose of the reference at the core's trajectory time,
-  // its feed-forward wheel speeds on all four wheels.
-  void feed(bool pose, bool wheels) {
-    const double tr = core_->trajectory_time_s();
-    const ReferenceSample ref = traj_->sample(tr);
-    const WheelSpeeds u = Model(cfg_.platform).wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
-    if (wheels) core_->on_wheels(now_, {u(1), u(0), u(0), u(1)}, wheel_seq_++);
-    if (pose && pose_phase_++ % 5 == 0) core_->on_pose(now_, now_, ref.pose, pose_seq_++);
-  }
+  // Perfect sensors on the reference at the core's trajectory time (test::CoreRig).
   CycleResult step(bool pose = true, bool wheels = true) {
-    feed(pose, wheels);
-    const CycleResult r = core_->cycle(now_);
-    now_ += kDt;
-    return r;
+    return sensor_cycle(Pose::Zero(), wheels, pose);
   }
   // From the start to FINISHED on the reference: the number of DECEL cycles, each checked by
   // expect_decel_step (tests/support/decel_step.hpp).
@@ -88,14 +75,6 @@ class CoreTest : public ::testing::Test {
     for (int i = 0; i < 20 && core_->state() != State::kRun; ++i) step();
     ASSERT_EQ(core_->state(), State::kRun);
   }
-
-  AppConfig cfg_;
-  SafetyParams safety_;
-  std::unique_ptr<Trajectory> traj_;
-  std::unique_ptr<DaemonCore> core_;
-  double now_ = 10.0;
-  uint32_t wheel_seq_ = 0, pose_seq_ = 0;
-  int pose_phase_ = 0;
 };
 
 TEST_F(CoreTest, WaitsForBothStreamsThenInitialisesAndRuns) {
@@ -138,8 +117,7 @@ TEST_F(CoreTest, AfterAStallTheNextCycleUsesTheNewestSampleNotTheBacklog) {
 // wheel_predict_s = wheel_timeout_s: no DECEL window, STOP at wheel_timeout_s (docs/safety.md).
 TEST_F(CoreTest, StaleWheelSpeedsStopAtOnce) {
   safety_.wheel_predict_s = safety_.wheel_timeout_s;
-  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                       safety_, *traj_);
+  make_core();
   start();
   step();
   const double last_wheels = now_ - kDt;
@@ -342,8 +320,7 @@ TEST_F(CoreTest, RunCommandsStayWithinTheWheelSpeedBoundsAndFollowTheReferenceTo
   CircleParams cp;
   cp.laps = 0.06;
   traj_ = make_circle(cp);
-  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                       safety_, *traj_);
+  make_core();
   start();
   const WheelFloor& floor = core_->controller().wheel_floor();
   ASSERT_EQ(floor.rests().size(), 1u);
@@ -383,15 +360,12 @@ TEST_F(CoreTest, FirstRunCommandAfterStartIsWithinTheWheelSpeedBounds) {
 // Consecutive RUN commands 1 ms apart change by at most du * 1 ms (docs/safety.md, "Rate limit").
 TEST_F(CoreTest, SentCommandRateWithinTheBoundAtOneKilohertz) {
   safety_.control_rate_hz = 1000.0;
-  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                       safety_, *traj_);
+  make_core();
   const double period = 1e-3;
   WheelSpeeds prev = WheelSpeeds::Zero();
   bool have_prev = false;
   for (int i = 0; i < 3000; ++i) {
-    feed(true, true);
-    const CycleResult r = core_->cycle(now_);
-    now_ += period;
+    const CycleResult r = sensor_cycle();  // the period is 1 / control_rate_hz = 1 ms
     if (r.state != State::kRun) { have_prev = false; continue; }
     if (have_prev)
       for (int s = 0; s < 2; ++s) {
@@ -413,10 +387,7 @@ TEST_F(CoreTest, InfeasibleQpsInARowDecelerate) {
   // The fed pose is 1.3 m off the reference (so the state bound makes every QP infeasible): the
   // off-path guard (its own tests: daemon_path_guard_test) is opened to reach the K failures.
   safety_.max_path_error_m = 100.0;
-  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                       safety_, *traj_);
-  std::string err;
-  ASSERT_TRUE(core_->ok(&err)) << err;
+  make_core();
   start();
   for (int i = 0; i < 50; ++i) ASSERT_FALSE(step().fallback) << "feasible while on the path";
   CycleResult r;
@@ -473,10 +444,7 @@ class GateTest : public CoreTest {
     cp.ramp_s = 1.5;
     traj_ = make_circle(cp);
     safety_.control_rate_hz = rate_hz;
-    core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                         safety_, *traj_);
-    std::string err;
-    ASSERT_TRUE(core_->ok(&err)) << err;
+    make_core();
   }
   // Sensors of a platform standing (or driving) at the reference time t, offset in x.
   CycleResult step_at(double t_ref, double dx_m, double period_s, bool wheels = true,
@@ -484,7 +452,7 @@ class GateTest : public CoreTest {
     const ReferenceSample ref = traj_->sample(t_ref);
     const WheelSpeeds u = Model(cfg_.platform).wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
     if (wheels) core_->on_wheels(now_, {u(1), u(0), u(0), u(1)}, wheel_seq_++);
-    if (pose_phase_++ % 5 == 0)
+    if (n_++ % pose_every_ == 0)
       core_->on_pose(now_, now_, ref.pose + Pose(dx_m, dy_m, dheading_rad), pose_seq_++);
     const CycleResult r = core_->cycle(now_);
     now_ += period_s;
@@ -627,8 +595,7 @@ TEST_F(GateTest, WheelSpeedLossPredictsThenDeceleratesThenStops) {
 // rate limit caps it.)
 TEST_F(CoreTest, DecelerationBelowTheRateBoundRampsAtItsOwnRate) {
   safety_.decel_rad_s2 = 0.1;
-  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                       safety_, *traj_);
+  make_core();
   EXPECT_GT(decel_steps_to_the_end(), 1);
 }
 
@@ -784,9 +751,7 @@ TEST_F(GateTest, RecoveryNeverRejoinsPastAStop) {
   std::remove(path.c_str());
   ASSERT_TRUE(traj_) << err;
   safety_.control_rate_hz = kRate;
-  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                       safety_, *traj_);
-  ASSERT_TRUE(core_->ok(&err)) << err;
+  make_core();
   for (int i = 0; i < 20 && core_->state() != State::kRun; ++i) step_at(0.0, 0.0, kDt);
   ASSERT_EQ(core_->state(), State::kRun);
   while (core_->trajectory_time_s() < 7.0) step_at(core_->trajectory_time_s(), 0.0, kDt);
@@ -840,8 +805,7 @@ TEST_F(GateTest, ResumeBelowUMinClimbsBackWithinTheRateBound) {
   // The weights the 0.1004 rad/s above were measured with (the defaults before docs/velocity.md).
   cfg_.ocp.effort = EffortTerm::kAbsolute;
   cfg_.ocp.q_rate = cfg_.ocp.q_rate_terminal = Vec3(2.0, 2.0, 2.0);
-  core_ = std::make_unique<DaemonCore>(cfg_.platform, cfg_.ocp, cfg_.solver, cfg_.estimator,
-                                       safety_, *traj_);
+  make_core();
   RateChecker rate{cfg_.ocp, period};
   ASSERT_NO_FATAL_FAILURE(run_with_a_decel_window(20, &rate));
   double lowest = 1e300;

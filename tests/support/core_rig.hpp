@@ -25,7 +25,9 @@
 
 namespace skid::test {
 
-class CoreRig : public ::testing::Test {
+// Fixture is the gtest base: ::testing::Test, or TestWithParam<T> for a parameterised suite.
+template <class Fixture = ::testing::Test>
+class CoreRigOn : public Fixture {
  protected:
   // The control period follows the rate the core runs at, so the simulated time, the plant's
   // steps and the core agree on it.
@@ -52,21 +54,24 @@ class CoreRig : public ::testing::Test {
 
   // Perfect sensors, one cycle at now_: the reference pose of trajectory time t_ref moved by
   // `offset`, the reference's wheel speeds on all four wheels (none when !wheels), a pose every
-  // pose_every_-th cycle only (as a VSLAM slower than the loop delivers them).
-  CycleResult sensor_cycle(double t_ref, const Pose& offset, bool wheels = true) {
+  // pose_every_-th cycle that has one (none when !pose), as a VSLAM slower than the loop
+  // delivers them.
+  CycleResult sensor_cycle(double t_ref, const Pose& offset, bool wheels = true, bool pose = true) {
     const ReferenceSample ref = traj_->sample(t_ref);
     if (wheels) {
       const WheelSpeeds u = Model(cfg_.platform).wheel_speeds(ref.speed_mps, ref.yaw_rate_radps);
       core_->on_wheels(now_, {u(1), u(0), u(0), u(1)}, wheel_seq_++);  // FL, FR, RR, RL
     }
-    if (n_++ % pose_every_ == 0) core_->on_pose(now_, now_, ref.pose + offset, pose_seq_++);
+    if (pose && n_++ % pose_every_ == 0)
+      core_->on_pose(now_, now_, ref.pose + offset, pose_seq_++);
     const CycleResult r = core_->cycle(now_);
     now_ += period_s();
     return r;
   }
   // The same on the reference at the core's own trajectory time: the platform tracking perfectly.
-  CycleResult sensor_cycle(const Pose& offset = Pose::Zero(), bool wheels = true) {
-    return sensor_cycle(core_->trajectory_time_s(), offset, wheels);
+  CycleResult sensor_cycle(const Pose& offset = Pose::Zero(), bool wheels = true,
+                           bool pose = true) {
+    return sensor_cycle(core_->trajectory_time_s(), offset, wheels, pose);
   }
 
   // The daemon clock while the plant runs.
@@ -123,7 +128,7 @@ class CoreRig : public ::testing::Test {
   double now_ = 10.0;            // the daemon clock with perfect sensors
   int pose_every_ = 5;
   uint32_t wheel_seq_ = 0, pose_seq_ = 0;
-  long n_ = 0;  // perfect-sensor cycles so far
+  long n_ = 0;  // perfect-sensor cycles with a pose so far
 
  private:
   void expect_ok() {
@@ -131,5 +136,7 @@ class CoreRig : public ::testing::Test {
     ASSERT_TRUE(core_->ok(&err)) << err;
   }
 };
+
+using CoreRig = CoreRigOn<>;
 
 }  // namespace skid::test
