@@ -13,8 +13,11 @@ if(SKID_FUZZ)
   set(SKID_SANITIZE ON)
   add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
+# -g1, line tables only (the last -g option wins over the build type's -g; clang and gcc): a
+# report's stack still names file and line, and the build is faster and its objects far smaller
+# than with full debug information (measured: docs/results.md, "CI").
 if(SKID_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer -g)
+                      -fno-omit-frame-pointer -g1)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined)
 endif()

@@ -51,6 +51,5 @@ else()
                    -DVERSION=${PROJECT_VERSION}
                    "-DGENERATOR=${CMAKE_GENERATOR}" -DCXX=${CMAKE_CXX_COMPILER}
                    -P ${CMAKE_CURRENT_LIST_FILE})
-  # RUN_SERIAL: it compiles a project, which would compete for the two cores with timed tests.
-  set_tests_properties(install_find_package PROPERTIES LABELS install TIMEOUT 120 RUN_SERIAL ON)
+  set_tests_properties(install_find_package PROPERTIES LABELS install TIMEOUT 120)
 endif()

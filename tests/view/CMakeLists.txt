@@ -4,8 +4,8 @@
 # clients that are not ours against skid-view fed by a fake Watch daemon (tests/view/
 # fake_watch_daemon.py, Debian's python3-grpcio): Python's sockets (bad input), Debian's chromium
 # through python3-selenium (the page), npm's @foxglove/ws-protocol (the Foxglove port). The
-# process tests are RUN_SERIAL (a browser and real-time rates on 2 cores) and skip with 77 and a
-# message when their tool is missing.
+# process tests are skid_realtime_test (a browser and real-time rates, one at a time) and skip
+# with 77 and a message when their tool is missing.
 if(TARGET skid-view)
   skid_gtest(view_hub_test.cpp LINKS skid_view LABELS view)
   skid_gtest(view_protocol_test.cpp LINKS skid_view LABELS view)
@@ -16,8 +16,8 @@ if(TARGET skid-view)
     add_test(NAME view_${_t}
              COMMAND ${SKID_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view_${_t}_test.py
                      $<TARGET_FILE:skid-view> ${PROJECT_SOURCE_DIR})
-    set_tests_properties(view_${_t} PROPERTIES LABELS view RUN_SERIAL TRUE TIMEOUT 300
-                         SKIP_RETURN_CODE 77)
+    set_tests_properties(view_${_t} PROPERTIES LABELS view TIMEOUT 300 SKIP_RETURN_CODE 77)
+    skid_realtime_test(view_${_t})
   endforeach()
 elseif(SKID_BUILD_APPS)
   message(FATAL_ERROR "tests/view: SKID_BUILD_APPS is ON but skid-view is missing")

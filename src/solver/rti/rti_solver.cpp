@@ -26,7 +26,6 @@ namespace skid {
 namespace {
 
 using Qp = rti::RateQp;
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 class RtiSolver final : public Solver {
