@@ -146,9 +146,13 @@ install(CODE "
     endif()
   endforeach()
   " COMPONENT Runtime)
+# The documentation keeps the source tree's layout (README.md beside docs/ and codegen/README.md),
+# so every link between the pages works where it is installed too (tests/install: doc_links).
 install(FILES "${PROJECT_SOURCE_DIR}/README.md" DESTINATION "${SKID_INSTALL_DOCDIR}"
         COMPONENT Runtime)
-install(DIRECTORY "${PROJECT_SOURCE_DIR}/docs/" DESTINATION "${SKID_INSTALL_DOCDIR}"
+install(DIRECTORY "${PROJECT_SOURCE_DIR}/docs/" DESTINATION "${SKID_INSTALL_DOCDIR}/docs"
+        COMPONENT Runtime)
+install(FILES "${PROJECT_SOURCE_DIR}/codegen/README.md" DESTINATION "${SKID_INSTALL_DOCDIR}/codegen"
         COMPONENT Runtime)
 
 # --- Debian packages ------------------------------------------------------------------------

@@ -45,18 +45,6 @@ Controller::Controller(const PlatformParams& platform, const OcpParams& ocp,
 
 Controller::~Controller() = default;
 
-// The rate grows linearly until it reaches 1 (after t1), then stays there: the time is its
-// integral. Rate 1 gives s itself, so a clock that runs with time samples the stages as before.
-double ClockRate::elapsed_s(double s) const {
-  if (rate >= 1.0 || !(rate_per_s > 0.0)) return std::min(rate, 1.0) * s;
-  const double t1 = std::min(s, (1.0 - rate) / rate_per_s);
-  return rate * t1 + 0.5 * rate_per_s * t1 * t1 + (s - t1);
-}
-
-double ClockRate::rate_after(double s) const {
-  return rate >= 1.0 || !(rate_per_s > 0.0) ? std::min(rate, 1.0) : std::min(1.0, rate + rate_per_s * s);
-}
-
 WheelSpeeds Controller::feed_forward(double t_s) const {
   const ReferenceSample s = trajectory_.sample(t_s);
   const WheelSpeeds u = model_.wheel_speeds(s.speed_mps, s.yaw_rate_radps);

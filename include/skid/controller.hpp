@@ -5,24 +5,13 @@
 #include <memory>
 #include <string>
 
+#include "skid/clock_rate.hpp"
 #include "skid/ocp.hpp"
 #include "skid/solver.hpp"
 #include "skid/trajectory.hpp"
 #include "skid/wheel_floor.hpp"
 
 namespace skid {
-
-// How the trajectory clock runs from now: its rate (trajectory seconds per second) growing at
-// rate_per_s up to 1. Rate 1: the clock runs with time. A clock that ramps after a recovery
-// (docs/safety.md, "Recovery and the trajectory clock") moves the reference slower than its own
-// schedule, and the controller's reference window moves with it.
-struct ClockRate {
-  double rate = 1.0;
-  double rate_per_s = 0.0;
-  // The trajectory time that passes in the next s seconds, and the rate s seconds on.
-  double elapsed_s(double s) const;
-  double rate_after(double s) const;
-};
 
 struct ControllerInput {
   double time_s = 0.0;  // trajectory time

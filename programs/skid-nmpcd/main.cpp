@@ -19,6 +19,7 @@
 #include "daemon_core/core.hpp"
 #include "daemon_core/mission.hpp"
 #include "skid-nmpcd/operator_link.hpp"
+#include "skid-nmpcd/operator/daemon_mission_factory.hpp"
 #include "skid-nmpcd/operator/operator_server.hpp"
 #include "skid-nmpcd/reload.hpp"
 #include "runtime/daemon_io.hpp"

@@ -736,7 +736,7 @@ void DaemonCore::steer(double now_s, const Freshness& f, const Pose& pose, Cycle
   if (r->on_odometry) ++c_.odometry_cycles;
   ControllerInput in;
   in.time_s = clock_.time_s();
-  in.clock = ClockRate{clock_.rate(), clock_.rate_per_s()};
+  in.clock = clock_.rate();
   in.pose = pose;
   in.slip = estimator_.model_slip();
   in.wheel_speeds = wheels_;

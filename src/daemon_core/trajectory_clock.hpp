@@ -5,6 +5,8 @@
 #pragma once
 #include <algorithm>
 
+#include "skid/clock_rate.hpp"
+
 namespace skid {
 
 class TrajectoryClock {
@@ -13,31 +15,27 @@ class TrajectoryClock {
   // A run of a mission starts again: time 0, rate 1.
   void reset() {
     t_s_ = 0.0;
-    rate_ = 1.0;
-    rate_per_s_ = 0.0;
+    rate_ = ClockRate{};
   }
   // RUN joins the reference here (the start gate's join, a splice's).
   void join(double t_s) { t_s_ = t_s; }
-  // RUN's time step: dt_s at the current rate, which then grows towards 1.
+  // RUN's time step: the trajectory time dt_s passes at the ramping rate, which then has grown.
   void advance(double dt_s) {
-    t_s_ += dt_s * rate_;
-    rate_ = std::min(1.0, rate_ + rate_per_s_ * dt_s);
+    t_s_ += rate_.elapsed_s(dt_s);
+    rate_ = rate_.after(dt_s);
   }
   // The catch_up clock: the schedule's time, up to the trajectory's end.
   void keep_schedule(double dt_s, double duration_s) {
     if (t_s_ < duration_s) t_s_ = std::min(t_s_ + dt_s, duration_s);
   }
   // A ramp from `rate` (in [0, 1)) growing at rate_per_s; rate 1: no ramp.
-  void ramp_from(double rate, double rate_per_s) {
-    rate_ = rate;
-    rate_per_s_ = rate_per_s;
-  }
-  double rate() const { return rate_; }
-  double rate_per_s() const { return rate_per_s_; }
+  void ramp_from(double rate, double rate_per_s) { rate_ = ClockRate{rate, rate_per_s}; }
+  // How the clock runs from now (the controller plans on it).
+  const ClockRate& rate() const { return rate_; }
 
  private:
   double t_s_ = 0.0;
-  double rate_ = 1.0, rate_per_s_ = 0.0;
+  ClockRate rate_;
 };
 
 }  // namespace skid

@@ -13,6 +13,7 @@
 #include <memory>
 
 #include "daemon_core/core.hpp"
+#include "daemon_core/trajectory_clock.hpp"
 #include "app_config/app_config.hpp"
 #include "skid/config.hpp"
 #include "skid/plant.hpp"
@@ -221,6 +222,27 @@ TEST_F(ClockTest, CatchUpAfterAFaultBeyondTheGateHolds) {
   // The same fault with the paused clock recovers: the refusal is the moved reference's doing.
   run(RecoveryClock::kPause, 3.0, 3.0, 2.0);
   EXPECT_TRUE(recovered());
+}
+
+// The clock's steps add up to the integral of its ramp, the one the controller plans on
+// (ClockRate::elapsed_s), and the ramp ends at rate 1; a join and a reset start it over.
+TEST(TrajectoryClock, StepsAddUpToTheRampsIntegralAndEndAtRateOne) {
+  TrajectoryClock clock;
+  clock.join(2.0);
+  clock.ramp_from(0.25, 0.5);  // rate 1 after 1.5 s
+  const ClockRate planned = clock.rate();
+  for (int i = 0; i < 1000; ++i) clock.advance(kPeriod);
+  EXPECT_NEAR(clock.time_s(), 2.0 + planned.elapsed_s(1.0), 1e-12);
+  EXPECT_NEAR(clock.rate().rate, 0.75, 1e-12);
+  for (int i = 0; i < 2000; ++i) clock.advance(kPeriod);
+  EXPECT_NEAR(clock.time_s(), 2.0 + planned.elapsed_s(3.0), 1e-12);
+  EXPECT_EQ(clock.rate().rate, 1.0);
+  clock.keep_schedule(10.0, 8.0);  // catch_up: the schedule's time, not past the end
+  EXPECT_EQ(clock.time_s(), 8.0);
+  clock.reset();
+  EXPECT_EQ(clock.time_s(), 0.0);
+  EXPECT_EQ(clock.rate().rate, 1.0);
+  EXPECT_EQ(clock.rate().rate_per_s, 0.0);
 }
 
 TEST(RecoveryParams, ClockKeyIsReadAndValidated) {

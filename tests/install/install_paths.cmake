@@ -1,7 +1,8 @@
 # install_no_build_paths: install the build tree into a temporary prefix outside the source and
 # build folders and check that the installed tree carries no build path: no installed file (the
 # binaries included) contains the source or the build folder, and the installed skid-nmpcd and
-# skid-sim, run without --config, read only /etc/skid-nmpc (docs/daemon.md, "Configuration").
+# skid-sim, run without --config, read only /etc/skid-nmpc (docs/daemon.md, "Configuration"); the
+# links between the installed documents resolve.
 # Included by tests/CMakeLists.txt (defines the test) and run by that test with cmake -P. Like
 # install_find_package it installs what `all` built, so it needs the whole build finished.
 # Release-type builds only: a Debug build's assert() messages and debug info name the sources.
@@ -73,6 +74,16 @@ if(CMAKE_SCRIPT_MODE_FILE)
     endif()
     message(STATUS "install_no_build_paths: ${_tool} --check-config: ${_said}")
   endforeach()
+
+  # 3. Every link between the installed documents resolves where they are installed.
+  set(_doc "${prefix}/share/doc/skid-nmpc")
+  execute_process(COMMAND "${PYTHON}" "${SRC}/tests/install/doc_links.py" "${_doc}" README.md docs
+                          codegen/README.md
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    fail("links of the installed documentation (exit ${rc}):\n${out}${err}")
+  endif()
+  message(STATUS "install_no_build_paths: ${out}")
   file(REMOVE_RECURSE "${prefix}")
 else()
   set(_cfg "${CMAKE_BUILD_TYPE}")
@@ -82,7 +93,7 @@ else()
   if(_cfg MATCHES "^(Release|MinSizeRel)$" AND TARGET skid-nmpcd AND TARGET skid-sim)
     add_test(NAME install_no_build_paths
              COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
-                     -DCONFIG=${_cfg} -P ${CMAKE_CURRENT_LIST_FILE})
+                     -DCONFIG=${_cfg} -DPYTHON=${SKID_PYTHON} -P ${CMAKE_CURRENT_LIST_FILE})
     set_tests_properties(install_no_build_paths PROPERTIES LABELS install TIMEOUT 120)
   elseif(NOT (TARGET skid-nmpcd AND TARGET skid-sim))
     skid_test_group_opted_out(install_no_build_paths "SKID_BUILD_APPS=OFF: no skid-nmpcd / skid-sim")

@@ -1,6 +1,5 @@
-// The daemon's MissionFactory (operator_server.hpp): apart from the server so that the server
-// and its tests link without the daemon's loop (skid_nmpcd).
-#include "skid-nmpcd/operator/operator_server.hpp"
+// The daemon's MissionFactory: prepare_reference, then make_mission.
+#include "skid-nmpcd/operator/daemon_mission_factory.hpp"
 #include "skid/reference.hpp"
 
 #include <sstream>

@@ -24,10 +24,6 @@ using MissionFactory = std::function<std::unique_ptr<Mission>(
     const std::string& id, std::unique_ptr<Trajectory> trajectory, const PlatformStart& start,
     std::string* error, bool* refused)>;
 
-// The daemon's factory for a copy of `config`: prepare_reference with config.trajectory, then
-// make_mission (src/daemon_core/mission.cpp; library skid_operator_daemon).
-MissionFactory daemon_mission_factory(const AppConfig& config);
-
 class OperatorServer {
  public:
   // Called from the server's threads (several at once): must be thread-safe, as the daemon's
