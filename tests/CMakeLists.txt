@@ -19,8 +19,13 @@ function(skid_gtest src)
     target_link_libraries(${name} PRIVATE skid_alloc_counter)
   endif()
   target_compile_definitions(${name} PRIVATE
-      SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SKID_BINARY_DIR="${PROJECT_BINARY_DIR}"
-      SKID_WITH_IPOPT=$<BOOL:${SKID_WITH_IPOPT}>)
+      SKID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SKID_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  # The backend flag only where the file reads it: the other test files compile the same with
+  # and without Ipopt, so the no-ipopt build (tools/run-tests) is ccache hits of the normal one.
+  file(STRINGS ${src} _reads_backend_flag REGEX "SKID_WITH_IPOPT" LIMIT_COUNT 1)
+  if(_reads_backend_flag)
+    target_compile_definitions(${name} PRIVATE SKID_WITH_IPOPT=$<BOOL:${SKID_WITH_IPOPT}>)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
 endfunction()
 
