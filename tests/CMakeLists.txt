@@ -7,6 +7,18 @@ include(GoogleTest)
 # build/tests (the scripts run the fuzzers and replays from there).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 
+# tests/support: helpers shared by several tests (header-only, included as "support/<name>")
+# and the one allocation counter, an object library so that its replacement malloc / operator
+# new always reach the executable. A test sees the core's private headers too (src/).
+add_library(skid_test_support INTERFACE)
+target_include_directories(skid_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}
+                           ${PROJECT_SOURCE_DIR}/src)
+add_library(skid_alloc_counter OBJECT support/alloc_counter.cpp)
+target_include_directories(skid_alloc_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+add_executable(alloc_counter_test support/alloc_counter_test.cpp)
+target_link_libraries(alloc_counter_test PRIVATE skid_alloc_counter Eigen3::Eigen GTest::gtest_main)
+gtest_discover_tests(alloc_counter_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS support)
+
 # skid_gtest(<file> LINKS <targets...> LABELS <labels...>): a gtest file as an executable of its
 # name, linked to what it tests and the shared support, its cases registered with the labels.
 # An *_alloc_test counts allocations with the shared counter.
@@ -49,26 +61,13 @@ endfunction()
 # (tools/run-tests gives ctest one slot more than the cores for them: docs/daemon.md, "How the
 # suite is scheduled").
 function(skid_realtime_test)
-  set_tests_properties(${ARGN} PROPERTIES RESOURCE_LOCK skid_realtime PROCESSORS 1)
+  set_tests_properties(${ARGN} PROPERTIES RESOURCE_LOCK skid_realtime)
 endfunction()
 
 # The long chains first: a fresh clone has no ctest cost data, so ctest starts tests in this
 # order. The package build and the real-time chain then run beside each other and beside the
 # CPU-bound tests from the start, not alone at the end.
 add_subdirectory(package)
-
-# tests/support: helpers shared by several tests (header-only, included as "support/<name>")
-# and the one allocation counter, an object library so that its replacement malloc / operator
-# new always reach the executable. A test sees the core's private headers too (src/).
-add_library(skid_test_support INTERFACE)
-target_include_directories(skid_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}
-                           ${PROJECT_SOURCE_DIR}/src)
-add_library(skid_alloc_counter OBJECT support/alloc_counter.cpp)
-target_include_directories(skid_alloc_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-add_executable(alloc_counter_test support/alloc_counter_test.cpp)
-target_link_libraries(alloc_counter_test PRIVATE skid_alloc_counter Eigen3::Eigen GTest::gtest_main)
-gtest_discover_tests(alloc_counter_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS support)
-
 add_subdirectory(e2e)
 add_subdirectory(soak)
 add_subdirectory(view)
